@@ -1,0 +1,51 @@
+"""The colour seam: one linear-sRGB <-> XYZ matrix and the sRGB curve, for every module.
+
+Both renderers hand over CIE 1931 XYZ with display white at Y = 1 (DESIGN.md §6). Linear sRGB
+means the BT.709 primaries with a D65 white. The matrix is derived from the primaries and the
+white point (colour-science's sRGB colourspace with ``use_derived_matrix_RGB_to_XYZ``), so RGB
+(1, 1, 1) maps exactly to the D65 white (0.95046, 1, 1.08906) used by Lab.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Derived from the sRGB primaries and D65 xy (0.3127, 0.3290): IEC 61966-2-1, colour-science 0.4.7.
+SRGB_TO_XYZ = np.array(
+    [[0.41239079926595934, 0.357584339383878, 0.1804807884018343],
+     [0.21263900587151027, 0.715168678767756, 0.07219231536073371],
+     [0.019330818715591832, 0.11919477979462598, 0.9505321522496607]])
+XYZ_TO_SRGB = np.linalg.inv(SRGB_TO_XYZ)
+D65_xy = np.array([0.3127, 0.3290])
+D65_XYZ = SRGB_TO_XYZ.sum(axis=1)          # white with Y = 1
+
+
+def linear_srgb_to_xyz(rgb: np.ndarray) -> np.ndarray:
+    """Linear sRGB (..., 3) -> CIE XYZ (..., 3), white (1, 1, 1) -> D65 with Y = 1. Keeps the dtype."""
+    rgb = np.asarray(rgb)
+    return (rgb @ SRGB_TO_XYZ.T.astype(rgb.dtype if rgb.dtype.kind == "f" else np.float64))
+
+
+def xyz_to_linear_srgb(xyz: np.ndarray) -> np.ndarray:
+    """CIE XYZ (..., 3) -> linear sRGB (..., 3); may be negative (out of gamut) or > 1."""
+    xyz = np.asarray(xyz)
+    return (xyz @ XYZ_TO_SRGB.T.astype(xyz.dtype if xyz.dtype.kind == "f" else np.float64))
+
+
+def srgb_encode(linear: np.ndarray) -> np.ndarray:
+    """sRGB OETF (IEC 61966-2-1), extended sign-symmetrically to negative values.
+
+    ``linear`` (...,) any real values; returns encoded values of the same shape and dtype.
+    """
+    x = np.asarray(linear)
+    a = np.abs(x)
+    out = np.where(a <= 0.0031308, 12.92 * a, 1.055 * np.power(a, 1.0 / 2.4) - 0.055)
+    return (np.sign(x) * out).astype(x.dtype if x.dtype.kind == "f" else np.float64)
+
+
+def srgb_decode(encoded: np.ndarray) -> np.ndarray:
+    """sRGB EOTF (IEC 61966-2-1), extended sign-symmetrically; inverse of :func:`srgb_encode`."""
+    v = np.asarray(encoded)
+    a = np.abs(v)
+    out = np.where(a <= 0.04045, a / 12.92, np.power((a + 0.055) / 1.055, 2.4))
+    return (np.sign(v) * out).astype(v.dtype if v.dtype.kind == "f" else np.float64)

@@ -1,0 +1,13 @@
+"""`python -m compare run`: not implemented yet."""
+
+from __future__ import annotations
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("run", help="(not implemented yet)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from compare.errors import CompareError
+    raise CompareError("'run' is not implemented yet")

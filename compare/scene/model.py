@@ -1,0 +1,282 @@
+"""The scene model: frozen dataclasses that describe one scene in OpenGL terms.
+
+This is the in-memory form of a scene file (DESIGN.md §3). :func:`compare.scene.load.load_scene`
+builds it from TOML and validates every field; code that builds a :class:`Scene` by hand is
+trusted to respect the ranges documented in ``docs/scene-reference.md``.
+
+Conventions
+-----------
+-   All colours stored here are **linear** (scene-referred) RGB triples in the sRGB/BT.709
+    primaries with a D65 white, whatever ``colors`` the file used: a file with
+    ``colors = "srgb"`` is decoded once at load time. ``Scene.colors`` remembers the file's
+    encoding. The heuristic ``legacy`` workflow re-encodes colours with the sRGB curve before it
+    runs the lighting equation (see :func:`compare.colour.srgb_encode`).
+-   Positions and directions are world-space triples; the camera's ``look_at`` defines eye
+    space, and lights are specified in world space (as if ``glLight`` were called with the view
+    matrix on the modelview stack).
+-   Angles are in degrees where the name says ``_deg``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+Vec3 = tuple[float, float, float]
+
+LightKind = Literal["directional", "point", "spot"]
+ShapeKind = Literal["sphere", "plane", "box", "cylinder", "torus", "mesh"]
+FogMode = Literal["none", "linear", "exp", "exp2"]
+FogDistance = Literal["eye_z", "radial"]
+SpecularModel = Literal["blinn", "phong"]
+ShadingMode = Literal["flat", "gouraud", "phong"]
+Workflow = Literal["legacy", "linear"]
+NormalsMode = Literal["file", "average", "angle"]
+
+SHAPE_KINDS: tuple[str, ...] = ("sphere", "plane", "box", "cylinder", "torus", "mesh")
+SHADING_MODES: tuple[str, ...] = ("flat", "gouraud", "phong")
+WORKFLOWS: tuple[str, ...] = ("legacy", "linear")
+SPECULAR_MODELS: tuple[str, ...] = ("blinn", "phong")
+
+
+@dataclass(frozen=True)
+class SpectrumSpec:
+    """A spectrum named in a scene file, for the reference renderer.
+
+    Exactly one of the three forms is used, chosen by ``kind``:
+
+    -   ``"named"``: ``name`` is a key of colour-science's bundled datasets (illuminants such as
+        ``"D65"``, ``"A"``, ``"FL2"``, ``"LED-B1"``; ColorChecker patches such as
+        ``"ColorChecker N Ohta:dark skin"``), resolved by :mod:`compare.spectra`.
+    -   ``"monochromatic"``: a line at ``wavelength_nm`` (360..830).
+    -   ``"sampled"``: ``wavelengths_nm`` (strictly increasing, 360..830) and ``values`` (>= 0).
+    """
+
+    kind: Literal["named", "monochromatic", "sampled"]
+    name: str | None = None
+    wavelength_nm: float | None = None
+    wavelengths_nm: tuple[float, ...] = ()
+    values: tuple[float, ...] = ()
+
+
+@dataclass(frozen=True)
+class ImageSpec:
+    """Output image size in pixels."""
+
+    width: int = 320
+    height: int = 240
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A ``gluLookAt`` + ``gluPerspective`` camera (vertical field of view, square pixels)."""
+
+    eye: Vec3 = (0.0, 0.0, 4.0)
+    target: Vec3 = (0.0, 0.0, 0.0)
+    up: Vec3 = (0.0, 1.0, 0.0)
+    fov_y_deg: float = 40.0
+    near: float = 0.1
+    far: float = 100.0
+
+
+@dataclass(frozen=True)
+class LightModel:
+    """``glLightModel`` state plus the specular model (an option beyond OpenGL)."""
+
+    ambient: Vec3 = (0.2, 0.2, 0.2)          # GL_LIGHT_MODEL_AMBIENT
+    local_viewer: bool = False               # GL_LIGHT_MODEL_LOCAL_VIEWER
+    two_sided: bool = False                  # GL_LIGHT_MODEL_TWO_SIDE
+    specular: SpecularModel = "blinn"        # "blinn" (n·h, OpenGL) or "phong" (r·v)
+    separate_specular: bool = False          # GL_SEPARATE_SPECULAR_COLOR
+
+
+@dataclass(frozen=True)
+class Light:
+    """One OpenGL light, defaults of ``GL_LIGHT0`` (research/opengl.md §2).
+
+    ``direction`` is the direction the light *travels* (directional lights); OpenGL's
+    ``GL_POSITION`` for such a light is ``(-direction, 0)``. ``attenuation`` = (k0, k1, k2)
+    applies to point and spot lights only. ``spot_cutoff_deg`` is in [0, 90] or exactly 180
+    (no spot); ``spot_exponent`` >= 0 (OpenGL allows up to 128; larger values are an option).
+    ``spectrum`` (optional) is the reference's emission spectrum; when it is given,
+    ``diffuse`` and ``specular`` hold its linear sRGB (luminance ``luminance``) for the
+    heuristic side.
+    """
+
+    kind: LightKind = "directional"
+    position: Vec3 = (0.0, 0.0, 1.0)
+    direction: Vec3 = (0.0, 0.0, -1.0)
+    ambient: Vec3 = (0.0, 0.0, 0.0)
+    diffuse: Vec3 = (1.0, 1.0, 1.0)
+    specular: Vec3 = (1.0, 1.0, 1.0)
+    attenuation: Vec3 = (1.0, 0.0, 0.0)
+    spot_direction: Vec3 = (0.0, 0.0, -1.0)
+    spot_exponent: float = 0.0
+    spot_cutoff_deg: float = 180.0
+    spectrum: SpectrumSpec | None = None
+    luminance: float = 1.0
+
+    @property
+    def is_positional(self) -> bool:
+        return self.kind in ("point", "spot")
+
+    @property
+    def is_spot(self) -> bool:
+        return self.kind == "spot" and self.spot_cutoff_deg != 180.0
+
+    @property
+    def is_attenuated(self) -> bool:
+        return self.is_positional and tuple(self.attenuation) != (1.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Material:
+    """An OpenGL material, defaults of OpenGL's default material (research/opengl.md §2).
+
+    The same material applies to front and back faces (``GL_FRONT_AND_BACK``).
+    ``shininess`` >= 0 (OpenGL allows up to 128; larger values are an option).
+    ``reflectance_spectrum`` (optional) is the reference's reflectance; when it is given,
+    ``ambient`` and ``diffuse`` hold its linear sRGB under D65 for the heuristic side.
+    """
+
+    name: str = "default"
+    ambient: Vec3 = (0.2, 0.2, 0.2)
+    diffuse: Vec3 = (0.8, 0.8, 0.8)
+    specular: Vec3 = (0.0, 0.0, 0.0)
+    emission: Vec3 = (0.0, 0.0, 0.0)
+    shininess: float = 0.0
+    reflectance_spectrum: SpectrumSpec | None = None
+
+    @property
+    def has_specular(self) -> bool:
+        return max(self.specular) > 0.0
+
+    @property
+    def has_emission(self) -> bool:
+        return max(self.emission) > 0.0
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """One shape with its placement and material.
+
+    The object-to-world transform is ``T(center) · R(rotation_deg) · S(scale)`` with the
+    rotation applied as X, then Y, then Z (degrees), i.e. ``R = Rz · Ry · Rx``.
+
+    Shape parameters (the loader rejects those a shape does not take):
+
+    -   sphere: ``radius``; ``tessellation`` = segments around (latitude rings = tessellation / 2).
+    -   plane: a square of side ``size[0]`` x ``size[2]`` in the local XZ plane, normal +Y;
+        ``tessellation`` = subdivisions per side.
+    -   box: ``size`` (full extents); ``tessellation`` = subdivisions per face edge.
+    -   cylinder: ``radius``, ``height`` along local Y, closed with caps; ``tessellation`` =
+        segments around.
+    -   torus: ``major_radius``, ``minor_radius`` in the local XZ plane; ``tessellation`` =
+        segments around the major circle (the minor circle gets tessellation / 2).
+    -   mesh: ``file`` (PLY or OBJ, resolved relative to the scene file); ``normals`` =
+        ``"file"`` (use the file's vertex normals; falls back to ``normals_fallback``),
+        ``"average"`` or ``"angle"`` (recompute by plain or angle-weighted averaging).
+
+    ``color`` (optional) is the colour-material trick: it sets this object's ambient and diffuse
+    (Ka = Kd = color), leaving specular, emission and shininess from ``material``.
+    """
+
+    shape: ShapeKind
+    material: str = "default"
+    center: Vec3 = (0.0, 0.0, 0.0)
+    rotation_deg: Vec3 = (0.0, 0.0, 0.0)
+    scale: Vec3 = (1.0, 1.0, 1.0)
+    radius: float = 1.0
+    size: Vec3 = (1.0, 1.0, 1.0)
+    height: float = 1.0
+    major_radius: float = 1.0
+    minor_radius: float = 0.25
+    tessellation: int = 32
+    file: Path | None = None
+    normals: NormalsMode = "file"
+    normals_fallback: Literal["average", "angle"] = "angle"
+    color: Vec3 | None = None
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class Fog:
+    """``glFog`` state; ``mode = "none"`` disables fog.
+
+    ``distance`` is OpenGL's default ``"eye_z"`` (|z_eye|, interpolated) or ``"radial"``
+    (Euclidean eye distance, evaluated per fragment). ``albedo`` is the single-scattering albedo
+    of the reference's homogeneous medium (0 = absorbing only); the heuristic ignores it.
+    """
+
+    mode: FogMode = "none"
+    color: Vec3 = (0.0, 0.0, 0.0)
+    density: float = 1.0
+    start: float = 0.0
+    end: float = 1.0
+    distance: FogDistance = "eye_z"
+    albedo: float = 0.0
+
+    @property
+    def enabled(self) -> bool:
+        return self.mode != "none"
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """Heuristic variants the report runs (each axis a tuple of values)."""
+
+    shading: tuple[str, ...] = ("flat", "gouraud", "phong")
+    tessellation: tuple[int, ...] = ()      # empty: each object's own tessellation only
+    specular: tuple[str, ...] = ()          # empty: the light model's specular only
+    workflow: tuple[str, ...] = ("legacy", "linear")
+    reference_spp: tuple[int, ...] = (4, 16, 64)
+
+
+@dataclass(frozen=True)
+class ReferenceSettings:
+    """Optional overrides for the reference renderer; unset fields are derived from the scene."""
+
+    spp: int | None = None                  # spp budget (total over both halves)
+    max_time_s: float | None = None
+    noise_target_p95: float = 0.5           # stop when the p95 noise floor (ΔE00) is below this
+    integrator: Literal["auto", "direct", "path", "volpath"] = "auto"
+    max_depth: int | None = None
+    seed: int = 0
+    point_reference_distance: float | None = None   # where k0/k1 point lights are matched
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One scene: everything both renderers need."""
+
+    name: str
+    description: str = ""
+    colors: Literal["srgb", "linear"] = "linear"
+    background: Vec3 = (0.0, 0.0, 0.0)      # glClearColor (linear); the reference sees the same colour
+    image: ImageSpec = field(default_factory=ImageSpec)
+    camera: Camera = field(default_factory=Camera)
+    light_model: LightModel = field(default_factory=LightModel)
+    lights: tuple[Light, ...] = ()
+    materials: tuple[Material, ...] = (Material(),)
+    objects: tuple[SceneObject, ...] = ()
+    fog: Fog = field(default_factory=Fog)
+    sweep: Sweep = field(default_factory=Sweep)
+    reference: ReferenceSettings = field(default_factory=ReferenceSettings)
+    source: Path | None = None               # the file it was loaded from, for messages
+
+    def material(self, name: str) -> Material:
+        """Return the material called ``name`` (the loader guarantees it exists)."""
+        for m in self.materials:
+            if m.name == name:
+                return m
+        raise KeyError(name)
+
+    def object_material(self, index: int) -> Material:
+        """Return the effective material of object ``index``, colour material applied."""
+        obj = self.objects[index]
+        mat = self.material(obj.material)
+        if obj.color is None:
+            return mat
+        from dataclasses import replace
+        return replace(mat, ambient=obj.color, diffuse=obj.color, reflectance_spectrum=None)
