@@ -1,0 +1,109 @@
+"""Wall-clock timing of a callable: warm-up rounds, then repeated rounds, median and IQR.
+
+Follows pytest-benchmark's habits (research/aesthetics.md §5, §6.6): never a single run, report
+the median and the inter-quartile range, and keep the first call (which pays for JIT tracing and
+kernel compilation, e.g. Dr.Jit's LLVM backend) apart from the steady-state rounds.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from compare.errors import InputError
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Statistics of repeated calls of one function.
+
+    Attributes
+    ----------
+    median_s, iqr_s, min_s, max_s
+        Median, inter-quartile range (p75 - p25, numpy's default linear interpolation), minimum
+        and maximum of ``samples``, in seconds.
+    samples
+        Wall time of each timed round (after the warm-up), seconds, in call order.
+    first_call_s
+        Wall time of the very first call (the first warm-up round), seconds: it includes any
+        one-off compile or cache-fill cost. ``first_call_s - median_s`` estimates that cost.
+    result
+        The return value of the last timed call (not part of equality or ``as_dict``).
+    """
+
+    median_s: float
+    iqr_s: float
+    min_s: float
+    max_s: float
+    samples: tuple[float, ...]
+    first_call_s: float
+    result: Any = field(default=None, repr=False, compare=False)
+
+    @property
+    def compile_estimate_s(self) -> float:
+        """``max(0, first_call_s - median_s)``: the one-off cost of the first call, seconds."""
+        return max(0.0, self.first_call_s - self.median_s)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready statistics (no result)."""
+        return {"median_s": self.median_s, "iqr_s": self.iqr_s, "min_s": self.min_s,
+                "max_s": self.max_s, "samples": list(self.samples),
+                "first_call_s": self.first_call_s}
+
+
+def summarise_samples(samples: list[float] | tuple[float, ...], first_call_s: float,
+                      result: Any = None) -> Timing:
+    """Build a :class:`Timing` from measured round times (seconds, at least one)."""
+    if len(samples) < 1:
+        raise InputError("summarise_samples: need at least one sample")
+    a = np.asarray(samples, dtype=np.float64)
+    q25, q50, q75 = np.percentile(a, [25.0, 50.0, 75.0])
+    return Timing(median_s=float(q50), iqr_s=float(q75 - q25), min_s=float(a.min()),
+                  max_s=float(a.max()), samples=tuple(float(s) for s in a),
+                  first_call_s=float(first_call_s), result=result)
+
+
+def time_call(fn: Callable[[], Any], warmup: int = 1, repeats: int = 5, *,
+              clock: Callable[[], float] = time.perf_counter) -> Timing:
+    """Time ``fn()``: ``warmup`` untimed rounds, then ``repeats`` timed rounds.
+
+    Parameters
+    ----------
+    fn
+        A callable without arguments; its return value of the last round is kept in
+        ``Timing.result``.
+    warmup
+        Rounds run before timing, >= 0. The first round's time (warm-up or not) is
+        ``first_call_s``.
+    repeats
+        Timed rounds, >= 1 (the report uses 5: DESIGN.md §7).
+    clock
+        A monotonic clock in seconds (``time.perf_counter``); injectable for tests.
+
+    Returns
+    -------
+    Timing
+    """
+    if not isinstance(warmup, int) or warmup < 0:
+        raise InputError(f"time_call: warmup must be an integer >= 0, got {warmup!r}")
+    if not isinstance(repeats, int) or repeats < 1:
+        raise InputError(f"time_call: repeats must be an integer >= 1, got {repeats!r}")
+    first_call_s: float | None = None
+    result = None
+    for _ in range(warmup):
+        t0 = clock()
+        result = fn()
+        dt = clock() - t0
+        if first_call_s is None:
+            first_call_s = dt
+    samples = []
+    for _ in range(repeats):
+        t0 = clock()
+        result = fn()
+        samples.append(clock() - t0)
+    if first_call_s is None:               # no warm-up: the first timed round is the first call
+        first_call_s = samples[0]
+    return summarise_samples(samples, first_call_s, result)
