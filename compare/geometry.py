@@ -1,0 +1,477 @@
+"""Triangle meshes of the scene's shapes, for the heuristic renderer (the reference uses exact shapes).
+
+Every shape is tessellated in its local frame, then placed with the object's transform
+``M = T(center) · R(rotation_deg) · S(scale)``, ``R = Rz · Ry · Rx`` (degrees). Positions map by
+``M``; normals by the inverse transpose of the linear part, ``(R S)^{-T} = R S^{-1}``, then are
+renormalised (OpenGL 2.1 §2.11.3; research/opengl.md §3). Faces are counter-clockwise seen from
+outside (``GL_CCW`` front faces).
+
+Local frames (Y is "up" for every shape):
+
+-   sphere: centred at the origin, poles on ±Y; ``tessellation`` segments around, ``max(2,
+    tessellation // 2)`` rings; vertex normals are the exact sphere normals ``(p - c) / r``.
+-   plane: a ``size[0]`` x ``size[2]`` square in y = 0, normal +Y, ``tessellation`` cells per side.
+-   box: full extents ``size``, centred; each face a ``tessellation`` x ``tessellation`` grid with
+    its own vertices and the face normal (sharp edges).
+-   cylinder: axis Y, y in [-height/2, height/2], ``tessellation`` segments around and
+    ``max(1, tessellation // 4)`` bands along the axis; radial side normals; closed with caps
+    whose vertices carry the cap's flat normal ±Y.
+-   torus: axis Y, ``major_radius`` R in the XZ plane, ``minor_radius`` r; ``tessellation``
+    segments around the major circle, ``max(3, tessellation // 2)`` around the minor one;
+    exact torus normals.
+-   mesh: PLY (read with ``plyfile``) or OBJ; polygons are fan-triangulated. Vertex normals are
+    the file's when ``normals = "file"`` and the file has them, else recomputed by plain
+    (``"average"``: mean of unit face normals) or angle-weighted (``"angle"``: Thürmer &
+    Wüthrich 1998, the weighting Mitsuba uses) averaging. Zero-area triangles contribute
+    nothing; a vertex without any valid face gets a **zero normal** (never NaN): the renderer
+    decides what a zero normal means.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from compare.errors import SceneError
+from compare.scene.model import Scene, SceneObject
+
+
+@dataclass(frozen=True)
+class TriangleMesh:
+    """One object's triangles in world space.
+
+    Attributes
+    ----------
+    positions
+        (V, 3) float64 world-space vertex positions.
+    normals
+        (V, 3) float64 world-space unit vertex normals, or exactly zero for a degenerate vertex.
+    faces
+        (F, 3) int32 vertex indices, counter-clockwise seen from outside.
+    object_index
+        Index of the object in ``scene.objects``.
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    object_index: int
+
+    @property
+    def n_triangles(self) -> int:
+        return int(self.faces.shape[0])
+
+
+# ------------------------------------------------------------------------------------------------
+# Small helpers
+
+def _normalise_rows(v: np.ndarray) -> np.ndarray:
+    """Unit rows; rows of zero length stay exactly zero (no NaN)."""
+    n = np.linalg.norm(v, axis=1, keepdims=True)
+    out = np.zeros_like(v)
+    ok = n[:, 0] > 0.0
+    out[ok] = v[ok] / n[ok]
+    return out
+
+
+def _grid_faces(rows: int, cols: int, offset: int = 0) -> np.ndarray:
+    """Two triangles per cell of a (rows+1) x (cols+1) vertex grid indexed ``i * (cols+1) + j``.
+
+    Winding: (i, j) -> (i, j+1) -> (i+1, j), which is CCW seen from the side the vector
+    (j-axis x i-axis) points to; callers reverse the columns when that side is inward.
+    """
+    i, j = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
+    a = (i * (cols + 1) + j).ravel()
+    b = a + (cols + 1)          # (i+1, j)
+    c_ = a + 1                  # (i, j+1)
+    d = b + 1                   # (i+1, j+1)
+    tri = np.concatenate([np.stack([a, c_, b], 1), np.stack([c_, d, b], 1)])
+    return (tri + offset).astype(np.int32)
+
+
+def face_normals(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit face normals and areas.
+
+    Parameters
+    ----------
+    positions : (V, 3) float64
+    faces : (F, 3) int
+
+    Returns
+    -------
+    normals : (F, 3) float64
+        Unit normals by the right-hand rule (CCW); zero for a zero-area face.
+    areas : (F,) float64
+        Triangle areas, in the units of ``positions`` squared.
+    """
+    p = positions[faces]
+    cr = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    return _normalise_rows(cr), 0.5 * np.linalg.norm(cr, axis=1)
+
+
+def vertex_normals(positions: np.ndarray, faces: np.ndarray, weighting: str = "angle") -> np.ndarray:
+    """Vertex normals by averaging the normals of the faces around each vertex.
+
+    Parameters
+    ----------
+    positions : (V, 3) float64
+    faces : (F, 3) int
+    weighting : {"average", "angle"}
+        ``"average"``: plain mean of unit face normals (Gouraud 1971, as the seed describes);
+        ``"angle"``: each face weighted by its interior angle at the vertex (Thürmer & Wüthrich,
+        "Computing vertex normals from polygonal facets", JGT 3(1), 1998).
+
+    Returns
+    -------
+    (V, 3) float64
+        Unit normals; zero for a vertex without a face of non-zero area.
+    """
+    if weighting not in ("average", "angle"):
+        raise ValueError(f"weighting {weighting!r}: allowed 'average', 'angle'")
+    fn, area = face_normals(positions, faces)
+    valid = area > 0.0
+    acc = np.zeros_like(positions, dtype=np.float64)
+    for k in range(3):
+        if weighting == "average":
+            w = valid.astype(np.float64)
+        else:
+            p0 = positions[faces[:, k]]
+            e1 = positions[faces[:, (k + 1) % 3]] - p0
+            e2 = positions[faces[:, (k + 2) % 3]] - p0
+            # atan2(|e1 x e2|, e1.e2) is accurate for all angles, unlike acos of a normalised dot.
+            w = np.arctan2(np.linalg.norm(np.cross(e1, e2), axis=1), np.einsum("ij,ij->i", e1, e2))
+            w = np.where(valid, w, 0.0)
+        np.add.at(acc, faces[:, k], fn * w[:, None])
+    return _normalise_rows(acc)
+
+
+def rotation_matrix(rotation_deg) -> np.ndarray:
+    """``R = Rz · Ry · Rx`` (X applied first), angles in degrees; (3, 3) float64."""
+    ax, ay, az = (math.radians(float(a)) for a in rotation_deg)
+    cx, sx, cy, sy, cz, sz = math.cos(ax), math.sin(ax), math.cos(ay), math.sin(ay), math.cos(az), math.sin(az)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def object_matrix(obj: SceneObject) -> np.ndarray:
+    """The object-to-world matrix ``T · R · S`` as a (4, 4) float64 array."""
+    m = np.eye(4)
+    m[:3, :3] = rotation_matrix(obj.rotation_deg) @ np.diag(np.asarray(obj.scale, dtype=np.float64))
+    m[:3, 3] = obj.center
+    return m
+
+
+def _place(obj: SceneObject, p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r = rotation_matrix(obj.rotation_deg)
+    s = np.asarray(obj.scale, dtype=np.float64)
+    pw = (p * s) @ r.T + np.asarray(obj.center, dtype=np.float64)
+    nw = _normalise_rows((n / s) @ r.T)
+    return pw, nw
+
+
+# ------------------------------------------------------------------------------------------------
+# Shapes in their local frames: each returns (positions (V,3), normals (V,3), faces (F,3) int32)
+
+def sphere_local(radius: float, tessellation: int):
+    """Lat-long sphere, poles on ±Y; pole rows are single triangles (no zero-area faces)."""
+    seg, rings = int(tessellation), max(2, int(tessellation) // 2)
+    theta = np.linspace(0.0, math.pi, rings + 1)           # from +Y down to -Y
+    phi = np.linspace(0.0, 2.0 * math.pi, seg + 1)         # seam duplicated for clean indexing
+    th, ph = np.meshgrid(theta, phi, indexing="ij")
+    # Exact pole and seam values: sin(pi) is 1.2e-16, not 0; the seam must coincide with phi = 0.
+    st = np.sin(th)
+    st[0], st[-1] = 0.0, 0.0
+    cp, sp = np.cos(ph), np.sin(ph)
+    cp[:, -1], sp[:, -1] = 1.0, 0.0
+    n = np.stack([st * cp, np.cos(th), -st * sp], axis=-1).reshape(-1, 3)
+    n[: seg + 1] = (0.0, 1.0, 0.0)
+    n[-(seg + 1):] = (0.0, -1.0, 0.0)
+    # theta runs down and phi clockwise seen from +Y, so the grid's (i,j)->(i,j+1)->(i+1,j)
+    # winding is inward: reverse it.
+    faces = _grid_faces(rings, seg)[:, ::-1]
+    # Drop the degenerate half of each pole cell: at the top, (i=0,j)-(i=0,j+1) coincide.
+    p = n * radius
+    fn, area = face_normals(p, faces)
+    faces = faces[area > 0.0]
+    return p, n, faces
+
+
+def plane_local(sx: float, sz: float, tessellation: int):
+    """Square in y = 0, normal +Y."""
+    k = int(tessellation)
+    x = np.linspace(-0.5 * sx, 0.5 * sx, k + 1)
+    z = np.linspace(0.5 * sz, -0.5 * sz, k + 1)
+    zz, xx = np.meshgrid(z, x, indexing="ij")              # i along -Z, j along +X
+    p = np.stack([xx, np.zeros_like(xx), zz], axis=-1).reshape(-1, 3)
+    n = np.tile([0.0, 1.0, 0.0], (p.shape[0], 1))
+    # Grid faces wind (i,j)->(i,j+1)->(i+1,j): +X then -Z, and X x (-Z) = +Y: outward.
+    return p, n, _grid_faces(k, k)
+
+
+def box_local(size, tessellation: int):
+    """Axis-aligned box of full extents ``size``; six grids with flat normals."""
+    hx, hy, hz = (0.5 * float(s) for s in size)
+    k = int(tessellation)
+    ps, ns, fs = [], [], []
+    base = 0
+    u = np.linspace(-1.0, 1.0, k + 1)
+    uu, vv = np.meshgrid(u, u, indexing="ij")              # i -> second axis (b), j -> first axis (a)
+    # (normal, a, b): a x b = normal, so (i,j)->(i,j+1)->(i+1,j) (a then b) is CCW from outside.
+    frames = [((1, 0, 0), (0, 0, -1), (0, 1, 0)), ((-1, 0, 0), (0, 0, 1), (0, 1, 0)),
+              ((0, 1, 0), (1, 0, 0), (0, 0, -1)), ((0, -1, 0), (1, 0, 0), (0, 0, 1)),
+              ((0, 0, 1), (1, 0, 0), (0, 1, 0)), ((0, 0, -1), (-1, 0, 0), (0, 1, 0))]
+    half = np.array([hx, hy, hz])
+    for nrm, a, b in frames:
+        nrm, a, b = (np.asarray(x, dtype=np.float64) for x in (nrm, a, b))
+        p = (nrm[None, None] + vv[..., None] * a + uu[..., None] * b) * half
+        ps.append(p.reshape(-1, 3))
+        ns.append(np.tile(nrm, ((k + 1) ** 2, 1)))
+        fs.append(_grid_faces(k, k, base))
+        base += (k + 1) ** 2
+    return np.concatenate(ps), np.concatenate(ns), np.concatenate(fs).astype(np.int32)
+
+
+def cylinder_local(radius: float, height: float, tessellation: int):
+    """Closed cylinder, axis Y; caps have their own vertices with flat normals ±Y."""
+    seg = int(tessellation)
+    bands = max(1, seg // 4)
+    phi = np.linspace(0.0, 2.0 * math.pi, seg + 1)
+    cp, sp = np.cos(phi), -np.sin(phi)
+    cp[-1], sp[-1] = 1.0, 0.0
+    y = np.linspace(0.5 * height, -0.5 * height, bands + 1)  # i goes down
+    yy, cc = np.meshgrid(y, cp, indexing="ij")
+    _, ss = np.meshgrid(y, sp, indexing="ij")
+    side_n = np.stack([cc, np.zeros_like(cc), ss], -1).reshape(-1, 3)
+    side_p = side_n * radius
+    side_p[:, 1] = yy.ravel()
+    side_f = _grid_faces(bands, seg)[:, ::-1]      # y runs down: reverse to wind outward
+    ps, ns, fs = [side_p], [side_n], [side_f]
+    base = side_p.shape[0]
+    ring = np.stack([cp[:-1] * radius, np.zeros(seg), sp[:-1] * radius], -1)
+    for sign in (1.0, -1.0):
+        p = np.concatenate([[[0.0, 0.5 * height * sign, 0.0]], ring + [0.0, 0.5 * height * sign, 0.0]])
+        n = np.tile([0.0, sign, 0.0], (seg + 1, 1))
+        j = np.arange(seg)
+        nxt = (j + 1) % seg
+        # Ring runs with phi, which is clockwise seen from +Y (z = -sin phi): centre, j, j+1 is CCW
+        # from +Y; the bottom cap takes the reverse order.
+        f = np.stack([np.zeros(seg, int), 1 + j, 1 + nxt], 1) if sign > 0 else \
+            np.stack([np.zeros(seg, int), 1 + nxt, 1 + j], 1)
+        ps.append(p)
+        ns.append(n)
+        fs.append(f + base)
+        base += seg + 1
+    return np.concatenate(ps), np.concatenate(ns), np.concatenate(fs).astype(np.int32)
+
+
+def torus_local(major: float, minor: float, tessellation: int):
+    """Ring torus, axis Y; exact normals."""
+    seg, tube = int(tessellation), max(3, int(tessellation) // 2)
+    u = np.linspace(0.0, 2.0 * math.pi, seg + 1)
+    v = np.linspace(0.0, 2.0 * math.pi, tube + 1)
+    vv, uu = np.meshgrid(v, u, indexing="ij")            # i: around the tube, j: around the ring
+    cu, su, cv, sv = np.cos(uu), np.sin(uu), np.cos(vv), np.sin(vv)
+    cu[:, -1], su[:, -1], cv[-1], sv[-1] = 1.0, 0.0, 1.0, 0.0
+    n = np.stack([cv * cu, sv, -cv * su], -1).reshape(-1, 3)
+    ring = np.stack([cu, np.zeros_like(cu), -su], -1).reshape(-1, 3)
+    p = ring * major + n * minor
+    return p, n, _grid_faces(tube, seg)
+
+
+# ------------------------------------------------------------------------------------------------
+# Mesh files
+
+def _fail(file, key, message: str) -> SceneError:
+    return SceneError(message, file=file, key=key)
+
+
+def _read_ply(path: Path, file, key):
+    from plyfile import PlyData
+    try:
+        ply = PlyData.read(str(path))
+        v = ply["vertex"].data
+        names = v.dtype.names or ()
+        pos = np.stack([np.asarray(v[c], dtype=np.float64) for c in ("x", "y", "z")], 1)
+        nrm = None
+        if all(c in names for c in ("nx", "ny", "nz")):
+            nrm = np.stack([np.asarray(v[c], dtype=np.float64) for c in ("nx", "ny", "nz")], 1)
+        fe = ply["face"].data
+        fname = next((c for c in ("vertex_indices", "vertex_index") if c in (fe.dtype.names or ())), None)
+        if fname is None:
+            raise ValueError("face element has no vertex_indices property")
+        polys = [np.asarray(f, dtype=np.int64) for f in fe[fname]]
+    except (ValueError, KeyError, IndexError, TypeError, EOFError, OSError, UnicodeDecodeError) as exc:
+        # plyfile raises PlyParseError (a ValueError subclass) or struct/numpy errors on bad data.
+        raise _fail(file, key, f"got {str(path)!r}: corrupt or unsupported PLY file ({exc})") from None
+    except Exception as exc:       # noqa: BLE001 - any parser failure is a bad input, not a bug here
+        raise _fail(file, key, f"got {str(path)!r}: corrupt PLY file ({type(exc).__name__}: {exc})") from None
+    return pos, nrm, polys
+
+
+def _read_obj(path: Path, file, key):
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise _fail(file, key, f"got {str(path)!r}: corrupt OBJ file (not UTF-8 text)") from None
+    vs, vns, corners = [], [], []
+    for lineno, line in enumerate(text.splitlines(), 1):
+        parts = line.split("#", 1)[0].split()
+        if not parts:
+            continue
+        try:
+            if parts[0] == "v":
+                vs.append([float(x) for x in parts[1:4]])
+                if len(vs[-1]) != 3:
+                    raise ValueError("a vertex needs 3 coordinates")
+            elif parts[0] == "vn":
+                vns.append([float(x) for x in parts[1:4]])
+                if len(vns[-1]) != 3:
+                    raise ValueError("a normal needs 3 components")
+            elif parts[0] == "f":
+                poly = []
+                for tok in parts[1:]:
+                    fields = tok.split("/")
+                    vi = int(fields[0])
+                    ni = int(fields[2]) if len(fields) >= 3 and fields[2] else None
+                    # OBJ indices are 1-based; negative ones count back from the latest entry.
+                    vi = vi - 1 if vi > 0 else len(vs) + vi
+                    if ni is not None:
+                        ni = ni - 1 if ni > 0 else len(vns) + ni
+                    poly.append((vi, ni))
+                if len(poly) < 3:
+                    raise ValueError("a face needs at least 3 vertices")
+                corners.append(poly)
+        except ValueError as exc:
+            raise _fail(file, key, f"got {str(path)!r}: corrupt OBJ file, line {lineno}: {exc}") from None
+    if not vs:
+        raise _fail(file, key, f"got {str(path)!r}: corrupt OBJ file (no vertices)")
+    pos = np.asarray(vs, dtype=np.float64)
+    for poly in corners:
+        for vi, ni in poly:
+            if not 0 <= vi < len(vs) or (ni is not None and not 0 <= ni < len(vns)):
+                raise _fail(file, key, f"got {str(path)!r}: corrupt OBJ file (index out of range)")
+    has_n = bool(corners) and all(ni is not None for poly in corners for _, ni in poly)
+    if not has_n:
+        return pos, None, [np.array([vi for vi, _ in poly]) for poly in corners]
+    # OBJ normals belong to face corners: split vertices on distinct (position, normal) pairs.
+    index: dict[tuple[int, int], int] = {}
+    polys = []
+    for poly in corners:
+        polys.append(np.array([index.setdefault(c, len(index)) for c in poly]))
+    keys = np.array(list(index), dtype=np.int64)
+    return pos[keys[:, 0]], np.asarray(vns, dtype=np.float64)[keys[:, 1]], polys
+
+
+def read_mesh_file(path: str | Path, *, file: object = None, key: str | None = None):
+    """Read a PLY or OBJ triangle/polygon mesh.
+
+    Parameters
+    ----------
+    path
+        The mesh file (``.ply`` or ``.obj``).
+    file, key
+        The scene file and key path (``objects[3].file``) for error messages.
+
+    Returns
+    -------
+    positions : (V, 3) float64
+        Local-frame vertex positions (finite).
+    normals : (V, 3) float64 or None
+        The file's vertex normals, unit length (zero where the file has a zero normal), or None.
+    faces : (F, 3) int32
+        Fan-triangulated polygons.
+
+    Raises
+    ------
+    SceneError
+        Missing, unreadable or corrupt file, non-finite coordinates, indices out of range, no faces.
+    """
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in (".ply", ".obj"):
+        raise _fail(file, key, f"got {str(p)!r}, expected a .ply or .obj file")
+    if not p.is_file():
+        raise _fail(file, key, f"got {str(p)!r}: mesh file not found")
+    pos, nrm, polys = (_read_ply if suffix == ".ply" else _read_obj)(p, file, key)
+    tris = []
+    for poly in polys:
+        if len(poly) < 3:
+            raise _fail(file, key, f"got {str(p)!r}: corrupt mesh (a face with {len(poly)} vertices)")
+        for k in range(1, len(poly) - 1):
+            tris.append((poly[0], poly[k], poly[k + 1]))
+    if not tris:
+        raise _fail(file, key, f"got {str(p)!r}: the mesh has no faces")
+    faces = np.asarray(tris, dtype=np.int64)
+    if faces.min() < 0 or faces.max() >= pos.shape[0]:
+        raise _fail(file, key, f"got {str(p)!r}: corrupt mesh (face index out of range 0..{pos.shape[0] - 1})")
+    if not np.isfinite(pos).all() or (nrm is not None and not np.isfinite(nrm).all()):
+        raise _fail(file, key, f"got {str(p)!r}: the mesh has non-finite (NaN/Inf) coordinates")
+    if nrm is not None:
+        nrm = _normalise_rows(nrm)
+    return pos, nrm, faces.astype(np.int32)
+
+
+def mesh_local(obj: SceneObject, *, file: object = None, key: str | None = None):
+    """A mesh object's local positions, normals (chosen by ``obj.normals``) and faces."""
+    pos, nrm, faces = read_mesh_file(obj.file, file=file, key=key)
+    if obj.normals == "file" and nrm is not None:
+        return pos, nrm, faces
+    weighting = obj.normals if obj.normals != "file" else obj.normals_fallback
+    return pos, vertex_normals(pos, faces, weighting), faces
+
+
+# ------------------------------------------------------------------------------------------------
+# Public entry points
+
+def local_mesh(obj: SceneObject, tessellation: int | None = None, *, file: object = None,
+               key: str | None = None):
+    """(positions, normals, faces) of ``obj`` in its local frame; ``tessellation`` overrides its own."""
+    t = obj.tessellation if tessellation is None else int(tessellation)
+    if obj.shape == "sphere":
+        return sphere_local(obj.radius, max(3, t))
+    if obj.shape == "plane":
+        return plane_local(obj.size[0], obj.size[2], max(1, t))
+    if obj.shape == "box":
+        return box_local(obj.size, max(1, t))
+    if obj.shape == "cylinder":
+        return cylinder_local(obj.radius, obj.height, max(3, t))
+    if obj.shape == "torus":
+        return torus_local(obj.major_radius, obj.minor_radius, max(3, t))
+    if obj.shape == "mesh":
+        return mesh_local(obj, file=file, key=key)
+    raise SceneError(f"got {obj.shape!r}, expected one of sphere, plane, box, cylinder, torus, mesh",
+                     file=file, key=key and key.rsplit(".", 1)[0] + ".shape")
+
+
+def object_mesh(scene: Scene, index: int, tessellation: int | None = None) -> TriangleMesh:
+    """World-space triangle mesh of ``scene.objects[index]``.
+
+    Parameters
+    ----------
+    scene
+        The scene.
+    index
+        Object index.
+    tessellation
+        Overrides the object's ``tessellation`` (ignored by mesh objects).
+
+    Returns
+    -------
+    TriangleMesh
+        Positions/normals (V, 3) float64 in world space, faces (F, 3) int32 CCW from outside.
+    """
+    obj = scene.objects[index]
+    p, n, f = local_mesh(obj, tessellation, file=scene.source, key=f"objects[{index}].file")
+    pw, nw = _place(obj, np.asarray(p, dtype=np.float64), np.asarray(n, dtype=np.float64))
+    return TriangleMesh(positions=pw, normals=nw, faces=np.ascontiguousarray(f, dtype=np.int32),
+                        object_index=index)
+
+
+def scene_meshes(scene: Scene, tessellation: int | None = None) -> tuple[TriangleMesh, ...]:
+    """World-space meshes of every object of ``scene``, in order (see :func:`object_mesh`)."""
+    return tuple(object_mesh(scene, i, tessellation) for i in range(len(scene.objects)))

@@ -1,0 +1,630 @@
+"""Load and validate a scene file (TOML, DESIGN.md §3) into a :class:`~compare.scene.model.Scene`.
+
+Every field is typed, ranged and defaulted (OpenGL's defaults where OpenGL has one,
+research/opengl.md §2); unknown keys are rejected. The first problem found raises
+:class:`~compare.errors.SceneError` with the message ``"<file>: <keypath>: got <value!r>,
+expected <range/type>"``, e.g. ``scenes/x.toml: lights[1].spot_cutoff_deg: got 120, expected a
+number in [0, 90] or exactly 180``. NaN and infinities (TOML's ``nan``/``inf`` literals) are
+rejected everywhere. ``docs/scene-reference.md`` lists every field with its default and range.
+
+With ``colors = "srgb"`` every colour triple of the file is decoded once with
+:func:`compare.colour.srgb_decode` (sign-symmetric); the model always holds linear values.
+Colours derived from spectra (:mod:`compare.spectra`) are linear already and are not decoded.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from compare.colour import srgb_decode
+from compare.errors import InputError, SceneError
+from compare.scene.model import (
+    SHADING_MODES, SHAPE_KINDS, SPECULAR_MODELS, WORKFLOWS,
+    Camera, Fog, ImageSpec, Light, LightModel, Material, ReferenceSettings, Scene, SceneObject,
+    SpectrumSpec, Sweep,
+)
+
+NAME_RE = re.compile(r"[a-z0-9_-]+")
+MAX_LIGHTS = 8                       # GL_MAX_LIGHTS (research/opengl.md §2)
+MAX_IMAGE_SIDE = 8192
+MAX_IMAGE_PIXELS = 1 << 24           # 16.7 M pixels: a 4096 x 4096 float32 RGB image is 192 MiB
+MAX_SHININESS = 1e6                  # OpenGL stops at 128; beyond is the documented extension
+MAX_SPOT_EXPONENT = 1e4              # OpenGL stops at 128; beyond is the documented extension
+MAX_COLOUR = 1e6                     # over-bright studies use large values; this only catches typos
+TESSELLATION_RANGE = {"sphere": (3, 4096), "cylinder": (3, 4096), "torus": (3, 4096),
+                      "plane": (1, 4096), "box": (1, 4096)}
+WAVELENGTH_RANGE = (360.0, 830.0)    # the CIE 1931 2° observer tables colour-science ships
+
+SHAPE_KEYS = {
+    "sphere": ("radius", "tessellation"),
+    "plane": ("size", "tessellation"),
+    "box": ("size", "tessellation"),
+    "cylinder": ("radius", "height", "tessellation"),
+    "torus": ("major_radius", "minor_radius", "tessellation"),
+    "mesh": ("file", "normals", "normals_fallback"),
+}
+OBJECT_COMMON = ("shape", "name", "material", "center", "rotation_deg", "scale", "color")
+LIGHT_KEYS = {
+    "directional": ("kind", "direction", "ambient", "diffuse", "specular", "spectrum", "luminance"),
+    "point": ("kind", "position", "ambient", "diffuse", "specular", "attenuation", "spectrum", "luminance"),
+    "spot": ("kind", "position", "ambient", "diffuse", "specular", "attenuation", "spot_direction",
+             "spot_exponent", "spot_cutoff_deg", "spectrum", "luminance"),
+}
+TOP_KEYS = ("name", "description", "colors", "background", "image", "camera", "light_model", "lights",
+            "materials", "objects", "fog", "sweep", "reference")
+
+
+class _Ctx:
+    """The file being read, for error messages."""
+
+    def __init__(self, file: object, base_dir: Path):
+        self.file = file
+        self.base_dir = base_dir
+
+    def fail(self, key: str, value: Any, expected: str) -> SceneError:
+        return SceneError(f"got {_show(value)}, expected {expected}", file=self.file, key=key)
+
+
+def _show(value: Any) -> str:
+    s = repr(value)
+    return s if len(s) <= 80 else s[:77] + "..."
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}"
+
+
+# ------------------------------------------------------------------------------------------------
+# Scalar and triple validators. Each takes the context, the key path and the raw TOML value.
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _number(c: _Ctx, key: str, v: Any, lo: float = -math.inf, hi: float = math.inf, *,
+            lo_open: bool = False, hi_open: bool = False, expected: str | None = None) -> float:
+    lb = "(" if lo_open else "["
+    rb = ")" if hi_open else "]"
+    exp = expected or f"a finite number in {lb}{_fmt(lo)}, {_fmt(hi)}{rb}"
+    if not _is_number(v) or not math.isfinite(float(v)):
+        raise c.fail(key, v, exp)
+    x = float(v)
+    if x < lo or x > hi or (lo_open and x == lo) or (hi_open and x == hi):
+        raise c.fail(key, v, exp)
+    return x
+
+
+def _integer(c: _Ctx, key: str, v: Any, lo: int, hi: int) -> int:
+    if not isinstance(v, int) or isinstance(v, bool) or not lo <= v <= hi:
+        raise c.fail(key, v, f"an integer in [{lo}, {hi}]")
+    return int(v)
+
+
+def _bool(c: _Ctx, key: str, v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise c.fail(key, v, "true or false")
+    return v
+
+
+def _choice(c: _Ctx, key: str, v: Any, allowed: tuple[str, ...]) -> str:
+    if not isinstance(v, str) or v not in allowed:
+        raise c.fail(key, v, "one of " + ", ".join(repr(a) for a in allowed))
+    return v
+
+
+def _string(c: _Ctx, key: str, v: Any) -> str:
+    if not isinstance(v, str):
+        raise c.fail(key, v, "a string")
+    return v
+
+
+def _name(c: _Ctx, key: str, v: Any) -> str:
+    if not isinstance(v, str) or not NAME_RE.fullmatch(v):
+        raise c.fail(key, v, "a name matching [a-z0-9_-]+")
+    return v
+
+
+def _vec(c: _Ctx, key: str, v: Any, n: int = 3, *, lo: float = -math.inf, hi: float = math.inf,
+         what: str = "finite numbers") -> tuple[float, ...]:
+    exp = f"a list of {n} {what}"
+    if not isinstance(v, list) or len(v) != n:
+        raise c.fail(key, v, exp)
+    out = []
+    for i, x in enumerate(v):
+        if not _is_number(x) or not math.isfinite(float(x)) or not lo <= float(x) <= hi:
+            raise c.fail(f"{key}[{i}]", x, exp)
+        out.append(float(x))
+    return tuple(out)
+
+
+def _point(c: _Ctx, key: str, v: Any) -> tuple[float, float, float]:
+    return _vec(c, key, v)  # type: ignore[return-value]
+
+
+def _direction(c: _Ctx, key: str, v: Any) -> tuple[float, float, float]:
+    d = _vec(c, key, v)
+    if math.hypot(*d) == 0.0:
+        raise c.fail(key, v, "a direction of non-zero length")
+    return d  # type: ignore[return-value]
+
+
+def _reflectance(c: _Ctx, key: str, v: Any) -> tuple[float, float, float]:
+    return _vec(c, key, v, lo=0.0, hi=MAX_COLOUR,  # type: ignore[return-value]
+                what=f"finite numbers in [0, {_fmt(MAX_COLOUR)}] (material colours cannot be negative)")
+
+
+def _light_colour(c: _Ctx, key: str, v: Any) -> tuple[float, float, float]:
+    # Negative light colours are allowed: out-of-gamut lights are a stability case (DESIGN.md §7).
+    return _vec(c, key, v, lo=-MAX_COLOUR, hi=MAX_COLOUR,  # type: ignore[return-value]
+                what=f"finite numbers in [-{_fmt(MAX_COLOUR)}, {_fmt(MAX_COLOUR)}]")
+
+
+def _table(c: _Ctx, key: str, v: Any, allowed: tuple[str, ...], *, what: str = "") -> dict:
+    if not isinstance(v, dict):
+        raise c.fail(key, v, "a table")
+    for k in v:
+        if k not in allowed:
+            sub = f"{key}.{k}" if key else k
+            extra = f" ({what})" if what else ""
+            raise SceneError(f"unknown key{extra}; allowed keys: {', '.join(allowed)}",
+                             file=c.file, key=sub)
+    return v
+
+
+def _list(c: _Ctx, key: str, v: Any, *, nonempty: bool = False) -> list:
+    if not isinstance(v, list) or (nonempty and not v):
+        raise c.fail(key, v, "a non-empty list" if nonempty else "a list")
+    return v
+
+
+def _get(d: dict, k: str, default: Any, convert: Callable[[Any], Any]) -> Any:
+    return convert(d[k]) if k in d else default
+
+
+# ------------------------------------------------------------------------------------------------
+# Spectra
+
+def _spectrum(c: _Ctx, key: str, v: Any, role: str) -> SpectrumSpec:
+    if isinstance(v, str):
+        if v.startswith("mono:"):
+            try:
+                wl = float(v[5:])
+            except ValueError:
+                raise c.fail(key, v, "'mono:<wavelength nm>' with a number in [360, 830]") from None
+            _number(c, key, wl, *WAVELENGTH_RANGE, expected="'mono:<wavelength nm>' in [360, 830]")
+            spec = SpectrumSpec(kind="monochromatic", wavelength_nm=wl)
+        elif v:
+            spec = SpectrumSpec(kind="named", name=v)
+        else:
+            raise c.fail(key, v, "a spectrum name, 'mono:<nm>' or a table {wavelengths_nm, values}")
+    elif isinstance(v, dict):
+        _table(c, key, v, ("wavelengths_nm", "values"))
+        for k in ("wavelengths_nm", "values"):
+            if k not in v:
+                raise SceneError("missing key of a sampled spectrum", file=c.file, key=f"{key}.{k}")
+        wl = _list(c, f"{key}.wavelengths_nm", v["wavelengths_nm"], nonempty=True)
+        vals = _list(c, f"{key}.values", v["values"], nonempty=True)
+        wl_f = tuple(_number(c, f"{key}.wavelengths_nm[{i}]", x, *WAVELENGTH_RANGE) for i, x in enumerate(wl))
+        vals_f = tuple(_number(c, f"{key}.values[{i}]", x, 0.0, MAX_COLOUR) for i, x in enumerate(vals))
+        if len(wl_f) != len(vals_f) or len(wl_f) < 2:
+            raise c.fail(f"{key}.values", vals, f"{len(wl_f)} values (one per wavelength, at least 2)")
+        if any(b <= a for a, b in zip(wl_f, wl_f[1:])):
+            raise c.fail(f"{key}.wavelengths_nm", wl, "strictly increasing wavelengths")
+        spec = SpectrumSpec(kind="sampled", wavelengths_nm=wl_f, values=vals_f)
+    else:
+        raise c.fail(key, v, "a spectrum name, 'mono:<nm>' or a table {wavelengths_nm, values}")
+    from compare import spectra     # lazy: colour-science datasets load on first use
+    try:
+        spectra.validate_spectrum(spec, role)
+    except InputError as exc:
+        raise SceneError(f"got {_show(v)}: {exc}", file=c.file, key=key) from None
+    return spec
+
+
+def _spectral_rgb(c: _Ctx, key: str, v: Any, fn: Callable[[], tuple]) -> tuple[float, float, float]:
+    try:
+        rgb = tuple(float(x) for x in fn())
+    except InputError as exc:
+        raise SceneError(f"got {_show(v)}: {exc}", file=c.file, key=key) from None
+    if len(rgb) != 3 or not all(math.isfinite(x) for x in rgb):
+        raise SceneError(f"got {_show(v)}: its linear sRGB {rgb!r} is not finite", file=c.file, key=key)
+    return rgb  # type: ignore[return-value]
+
+
+# ------------------------------------------------------------------------------------------------
+# Sections
+
+def _image(c: _Ctx, d: Any) -> ImageSpec:
+    d = _table(c, "image", d, ("width", "height"))
+    dflt = ImageSpec()
+    w = _get(d, "width", dflt.width, lambda v: _integer(c, "image.width", v, 1, MAX_IMAGE_SIDE))
+    h = _get(d, "height", dflt.height, lambda v: _integer(c, "image.height", v, 1, MAX_IMAGE_SIDE))
+    if w * h > MAX_IMAGE_PIXELS:
+        raise c.fail("image", {"width": w, "height": h}, f"width*height <= {MAX_IMAGE_PIXELS}")
+    return ImageSpec(width=w, height=h)
+
+
+def _camera(c: _Ctx, d: Any) -> Camera:
+    d = _table(c, "camera", d, ("eye", "target", "up", "fov_y_deg", "near", "far"))
+    df = Camera()
+    eye = _get(d, "eye", df.eye, lambda v: _point(c, "camera.eye", v))
+    target = _get(d, "target", df.target, lambda v: _point(c, "camera.target", v))
+    up = _get(d, "up", df.up, lambda v: _direction(c, "camera.up", v))
+    fov = _get(d, "fov_y_deg", df.fov_y_deg,
+               lambda v: _number(c, "camera.fov_y_deg", v, 0.0, 180.0, lo_open=True, hi_open=True))
+    near = _get(d, "near", df.near, lambda v: _number(c, "camera.near", v, 0.0, lo_open=True))
+    far = _get(d, "far", df.far, lambda v: _number(c, "camera.far", v))
+    if not far > near:
+        raise c.fail("camera.far", far, f"a number > near ({_fmt(near)})")
+    view = np.subtract(target, eye)
+    if float(np.linalg.norm(view)) == 0.0:
+        raise c.fail("camera.target", list(target), "a point different from camera.eye")
+    cross = float(np.linalg.norm(np.cross(view, up)))
+    # Relative threshold: gluLookAt normalises cross(view, up); below ~1e-9 of the product of the
+    # lengths the side vector is rounding noise and the camera's roll is undefined.
+    if cross <= 1e-9 * float(np.linalg.norm(view)) * float(np.linalg.norm(up)):
+        raise c.fail("camera.up", list(up), "a direction not parallel to target - eye")
+    return Camera(eye=eye, target=target, up=up, fov_y_deg=fov, near=near, far=far)
+
+
+def _light_model(c: _Ctx, d: Any) -> LightModel:
+    d = _table(c, "light_model", d, ("ambient", "local_viewer", "two_sided", "specular", "separate_specular"))
+    df = LightModel()
+    return LightModel(
+        ambient=_get(d, "ambient", df.ambient, lambda v: _light_colour(c, "light_model.ambient", v)),
+        local_viewer=_get(d, "local_viewer", df.local_viewer, lambda v: _bool(c, "light_model.local_viewer", v)),
+        two_sided=_get(d, "two_sided", df.two_sided, lambda v: _bool(c, "light_model.two_sided", v)),
+        specular=_get(d, "specular", df.specular, lambda v: _choice(c, "light_model.specular", v, SPECULAR_MODELS)),
+        separate_specular=_get(d, "separate_specular", df.separate_specular,
+                               lambda v: _bool(c, "light_model.separate_specular", v)),
+    )
+
+
+def _light(c: _Ctx, i: int, d: Any) -> tuple[Light, set[str]]:
+    key = f"lights[{i}]"
+    if not isinstance(d, dict):
+        raise c.fail(key, d, "a table")
+    kind = _choice(c, f"{key}.kind", d.get("kind", "directional"), tuple(LIGHT_KEYS))
+    _table(c, key, d, LIGHT_KEYS[kind], what=f"not used by a {kind} light")
+    df = Light()
+    k = lambda name: f"{key}.{name}"  # noqa: E731
+    kw: dict[str, Any] = {"kind": kind}
+    colour_keys = set()
+    for name in ("ambient", "diffuse", "specular"):
+        if name in d:
+            kw[name] = _light_colour(c, k(name), d[name])
+            colour_keys.add(name)
+    if kind == "directional":
+        kw["direction"] = _get(d, "direction", df.direction, lambda v: _direction(c, k("direction"), v))
+    else:
+        kw["position"] = _get(d, "position", df.position, lambda v: _point(c, k("position"), v))
+        att = _get(d, "attenuation", df.attenuation,
+                   lambda v: _vec(c, k("attenuation"), v, lo=0.0, what="finite numbers >= 0 (k0, k1, k2)"))
+        if max(att) <= 0.0:
+            raise c.fail(k("attenuation"), list(att), "k0, k1, k2 >= 0, not all zero")
+        kw["attenuation"] = att
+    if kind == "spot":
+        kw["spot_direction"] = _get(d, "spot_direction", df.spot_direction,
+                                    lambda v: _direction(c, k("spot_direction"), v))
+        kw["spot_exponent"] = _get(d, "spot_exponent", df.spot_exponent,
+                                   lambda v: _number(c, k("spot_exponent"), v, 0.0, MAX_SPOT_EXPONENT))
+        if "spot_cutoff_deg" in d:
+            v = d["spot_cutoff_deg"]
+            exp = "a number in [0, 90] or exactly 180"
+            if not _is_number(v) or not math.isfinite(float(v)) or not (0 <= v <= 90 or v == 180):
+                raise c.fail(k("spot_cutoff_deg"), v, exp)
+            kw["spot_cutoff_deg"] = float(v)
+    if "luminance" in d and "spectrum" not in d:
+        raise c.fail(k("luminance"), d["luminance"], "no luminance without a spectrum (it scales the spectrum)")
+    if "spectrum" in d:
+        for name in ("diffuse", "specular"):
+            if name in d:
+                raise c.fail(k(name), d[name], "no diffuse/specular colour on a light with a spectrum "
+                             "(they are derived from the spectrum)")
+        spec = _spectrum(c, k("spectrum"), d["spectrum"], "emission")
+        lum = _get(d, "luminance", df.luminance, lambda v: _number(c, k("luminance"), v, 0.0, MAX_COLOUR))
+        from compare import spectra
+        rgb = _spectral_rgb(c, k("spectrum"), d["spectrum"], lambda: spectra.emission_linear_srgb(spec, lum))
+        kw.update(spectrum=spec, luminance=lum, diffuse=rgb, specular=rgb)
+    return Light(**kw), colour_keys
+
+
+def _material(c: _Ctx, i: int, d: Any) -> tuple[Material, set[str]]:
+    key = f"materials[{i}]"
+    d = _table(c, key, d, ("name", "ambient", "diffuse", "specular", "emission", "shininess",
+                           "reflectance_spectrum"))
+    if "name" not in d:
+        raise SceneError("missing key: every material needs a name", file=c.file, key=f"{key}.name")
+    df = Material()
+    kw: dict[str, Any] = {"name": _name(c, f"{key}.name", d["name"])}
+    colour_keys = set()
+    for name in ("ambient", "diffuse", "specular", "emission"):
+        if name in d:
+            kw[name] = _reflectance(c, f"{key}.{name}", d[name])
+            colour_keys.add(name)
+    kw["shininess"] = _get(d, "shininess", df.shininess,
+                           lambda v: _number(c, f"{key}.shininess", v, 0.0, MAX_SHININESS))
+    if "reflectance_spectrum" in d:
+        for name in ("ambient", "diffuse"):
+            if name in d:
+                raise c.fail(f"{key}.{name}", d[name], "no ambient/diffuse on a material with a "
+                             "reflectance_spectrum (they are derived from the spectrum)")
+        rk = f"{key}.reflectance_spectrum"
+        spec = _spectrum(c, rk, d["reflectance_spectrum"], "reflectance")
+        from compare import spectra
+        rgb = _spectral_rgb(c, rk, d["reflectance_spectrum"], lambda: spectra.reflectance_linear_srgb(spec))
+        kw.update(reflectance_spectrum=spec, ambient=rgb, diffuse=rgb)
+    return Material(**kw), colour_keys
+
+
+def _object(c: _Ctx, i: int, d: Any, materials: set[str]) -> SceneObject:
+    key = f"objects[{i}]"
+    if not isinstance(d, dict):
+        raise c.fail(key, d, "a table")
+    if "shape" not in d:
+        raise SceneError("missing key; allowed shapes: " + ", ".join(SHAPE_KINDS), file=c.file,
+                         key=f"{key}.shape")
+    shape = _choice(c, f"{key}.shape", d["shape"], SHAPE_KINDS)
+    _table(c, key, d, OBJECT_COMMON + SHAPE_KEYS[shape], what=f"not a parameter of a {shape}")
+    k = lambda name: f"{key}.{name}"  # noqa: E731
+    df = SceneObject(shape=shape)
+    kw: dict[str, Any] = {"shape": shape}
+    kw["name"] = _get(d, "name", f"{shape}{i}", lambda v: _name(c, k("name"), v))
+    kw["material"] = _get(d, "material", "default", lambda v: _name(c, k("material"), v))
+    if kw["material"] not in materials:
+        raise c.fail(k("material"), kw["material"], "the name of a [[materials]] entry or 'default' "
+                     f"(defined: {', '.join(sorted(materials))})")
+    kw["center"] = _get(d, "center", df.center, lambda v: _point(c, k("center"), v))
+    kw["rotation_deg"] = _get(d, "rotation_deg", df.rotation_deg, lambda v: _point(c, k("rotation_deg"), v))
+    # Mirroring scales would flip the winding (front faces); they are not supported.
+    kw["scale"] = _get(d, "scale", df.scale,
+                       lambda v: _vec(c, k("scale"), v, lo=0.0, what="finite numbers > 0"))
+    if min(kw["scale"]) <= 0.0:
+        raise c.fail(k("scale"), d["scale"], "a list of 3 finite numbers > 0")
+    if "color" in d:
+        kw["color"] = _reflectance(c, k("color"), d["color"])
+    if shape in TESSELLATION_RANGE:
+        lo, hi = TESSELLATION_RANGE[shape]
+        kw["tessellation"] = _get(d, "tessellation", df.tessellation,
+                                  lambda v: _integer(c, k("tessellation"), v, lo, hi))
+    pos = lambda name: _get(d, name, getattr(df, name),  # noqa: E731
+                            lambda v: _number(c, k(name), v, 0.0, lo_open=True))
+    if shape in ("sphere", "cylinder"):
+        kw["radius"] = pos("radius")
+    if shape == "cylinder":
+        kw["height"] = pos("height")
+    if shape == "box":
+        size = _get(d, "size", df.size, lambda v: _vec(c, k("size"), v, lo=0.0, what="finite numbers > 0"))
+        if min(size) <= 0.0:
+            raise c.fail(k("size"), d["size"], "a list of 3 finite numbers > 0")
+        kw["size"] = size
+    if shape == "plane":
+        # A plane is a square in its local XZ plane: size = [sx, sz], stored as (sx, 0, sz).
+        if "size" in d:
+            sx, sz = _vec(c, k("size"), d["size"], 2, lo=0.0, what="finite numbers > 0 ([sx, sz])")
+            if min(sx, sz) <= 0.0:
+                raise c.fail(k("size"), d["size"], "a list of 2 finite numbers > 0 ([sx, sz])")
+            kw["size"] = (sx, 0.0, sz)
+        else:
+            kw["size"] = (df.size[0], 0.0, df.size[2])
+    if shape == "torus":
+        kw["major_radius"] = pos("major_radius")
+        kw["minor_radius"] = pos("minor_radius")
+        if not kw["minor_radius"] < kw["major_radius"]:
+            raise c.fail(k("minor_radius"), kw["minor_radius"],
+                         f"a number in (0, major_radius = {_fmt(kw['major_radius'])}) (a ring torus)")
+    if shape == "mesh":
+        if "file" not in d:
+            raise SceneError("missing key: a mesh needs file = \"<path>.ply|.obj\"", file=c.file, key=k("file"))
+        rel = _string(c, k("file"), d["file"])
+        path = (c.base_dir / rel)
+        kw["file"] = path
+        kw["normals"] = _get(d, "normals", df.normals,
+                             lambda v: _choice(c, k("normals"), v, ("file", "average", "angle")))
+        kw["normals_fallback"] = _get(d, "normals_fallback", df.normals_fallback,
+                                      lambda v: _choice(c, k("normals_fallback"), v, ("average", "angle")))
+        from compare.geometry import read_mesh_file
+        # Parse now so a missing or corrupt file fails at load, before any output is written.
+        read_mesh_file(path, file=c.file, key=k("file"))
+    return SceneObject(**kw)
+
+
+def _fog(c: _Ctx, d: Any) -> Fog:
+    d = _table(c, "fog", d, ("mode", "color", "density", "start", "end", "distance", "albedo"))
+    if "mode" not in d:
+        raise SceneError("missing key: a [fog] table needs mode = 'none' | 'linear' | 'exp' | 'exp2'",
+                         file=c.file, key="fog.mode")
+    df = Fog()
+    fog = Fog(
+        mode=_choice(c, "fog.mode", d["mode"], ("none", "linear", "exp", "exp2")),
+        color=_get(d, "color", df.color, lambda v: _reflectance(c, "fog.color", v)),
+        density=_get(d, "density", df.density, lambda v: _number(c, "fog.density", v, 0.0, MAX_COLOUR)),
+        start=_get(d, "start", df.start, lambda v: _number(c, "fog.start", v)),
+        end=_get(d, "end", df.end, lambda v: _number(c, "fog.end", v)),
+        distance=_get(d, "distance", df.distance, lambda v: _choice(c, "fog.distance", v, ("eye_z", "radial"))),
+        albedo=_get(d, "albedo", df.albedo, lambda v: _number(c, "fog.albedo", v, 0.0, 1.0)),
+    )
+    if fog.end < fog.start:
+        raise c.fail("fog.end", d.get("end", fog.end), f"a number >= start ({_fmt(fog.start)}); equal is allowed")
+    return fog
+
+
+def _values(c: _Ctx, key: str, v: Any, convert: Callable[[str, Any], Any]) -> tuple:
+    lst = _list(c, key, v, nonempty=True)
+    out = tuple(convert(f"{key}[{i}]", x) for i, x in enumerate(lst))
+    if len(set(out)) != len(out):
+        raise c.fail(key, v, "a list without repeated values")
+    return out
+
+
+def _sweep(c: _Ctx, d: Any) -> Sweep:
+    d = _table(c, "sweep", d, ("shading", "tessellation", "specular", "workflow", "reference_spp"))
+    df = Sweep()
+    return Sweep(
+        shading=_get(d, "shading", df.shading, lambda v: _values(
+            c, "sweep.shading", v, lambda k, x: _choice(c, k, x, SHADING_MODES))),
+        tessellation=_get(d, "tessellation", df.tessellation, lambda v: _values(
+            c, "sweep.tessellation", v, lambda k, x: _integer(c, k, x, 3, 4096))),
+        specular=_get(d, "specular", df.specular, lambda v: _values(
+            c, "sweep.specular", v, lambda k, x: _choice(c, k, x, SPECULAR_MODELS))),
+        workflow=_get(d, "workflow", df.workflow, lambda v: _values(
+            c, "sweep.workflow", v, lambda k, x: _choice(c, k, x, WORKFLOWS))),
+        reference_spp=_get(d, "reference_spp", df.reference_spp, lambda v: _values(
+            c, "sweep.reference_spp", v, lambda k, x: _integer(c, k, x, 1, 1 << 20))),
+    )
+
+
+def _reference(c: _Ctx, d: Any) -> ReferenceSettings:
+    d = _table(c, "reference", d, ("spp", "max_time_s", "noise_target_p95", "integrator", "max_depth", "seed",
+                                   "point_reference_distance"))
+    df = ReferenceSettings()
+    pos = lambda name: _get(d, name, getattr(df, name),  # noqa: E731
+                            lambda v: _number(c, f"reference.{name}", v, 0.0, lo_open=True))
+    return ReferenceSettings(
+        spp=_get(d, "spp", df.spp, lambda v: _integer(c, "reference.spp", v, 1, 1 << 20)),
+        max_time_s=pos("max_time_s"),
+        noise_target_p95=pos("noise_target_p95"),
+        integrator=_get(d, "integrator", df.integrator, lambda v: _choice(
+            c, "reference.integrator", v, ("auto", "direct", "path", "volpath"))),
+        max_depth=_get(d, "max_depth", df.max_depth, lambda v: _integer(c, "reference.max_depth", v, 1, 1024)),
+        seed=_get(d, "seed", df.seed, lambda v: _integer(c, "reference.seed", v, 0, 2**31 - 1)),
+        point_reference_distance=pos("point_reference_distance"),
+    )
+
+
+def _decode(rgb: tuple[float, ...]) -> tuple[float, float, float]:
+    return tuple(float(x) for x in srgb_decode(np.asarray(rgb, dtype=np.float64)))  # type: ignore[return-value]
+
+
+def _decode_fields(obj: Any, names: set[str] | tuple[str, ...]) -> Any:
+    from dataclasses import replace
+    return replace(obj, **{n: _decode(getattr(obj, n)) for n in names})
+
+
+# ------------------------------------------------------------------------------------------------
+# Entry points
+
+def _build(data: dict, c: _Ctx, default_name: str | None) -> Scene:
+    _table(c, "", data, TOP_KEYS)
+    if "name" in data:
+        name = _name(c, "name", data["name"])
+    elif default_name is not None and NAME_RE.fullmatch(default_name):
+        name = default_name
+    else:
+        raise SceneError(f"missing key (the file name {default_name!r} is not a valid default); "
+                         "expected a name matching [a-z0-9_-]+", file=c.file, key="name")
+    description = _get(data, "description", "", lambda v: _string(c, "description", v))
+    colors = _get(data, "colors", "linear", lambda v: _choice(c, "colors", v, ("linear", "srgb")))
+    srgb = colors == "srgb"
+    background = _get(data, "background", Scene.__dataclass_fields__["background"].default,
+                      lambda v: _reflectance(c, "background", v))
+    image = _image(c, data.get("image", {}))
+    camera = _camera(c, data.get("camera", {}))
+    light_model = _light_model(c, data.get("light_model", {}))
+
+    lights = []
+    raw_lights = _list(c, "lights", data.get("lights", []))
+    if len(raw_lights) > MAX_LIGHTS:
+        raise c.fail("lights", f"{len(raw_lights)} lights", f"at most {MAX_LIGHTS} lights (GL_MAX_LIGHTS)")
+    for i, d in enumerate(raw_lights):
+        light, ck = _light(c, i, d)
+        lights.append(_decode_fields(light, ck) if srgb else light)
+
+    materials = []
+    seen: set[str] = set()
+    for i, d in enumerate(_list(c, "materials", data.get("materials", []))):
+        mat, ck = _material(c, i, d)
+        if mat.name in seen:
+            raise c.fail(f"materials[{i}].name", mat.name, "a name not used by another material")
+        seen.add(mat.name)
+        materials.append(_decode_fields(mat, ck) if srgb else mat)
+    if "default" not in seen:
+        materials.append(Material())          # OpenGL's default material
+        seen.add("default")
+
+    objects = []
+    names: set[str] = set()
+    for i, d in enumerate(_list(c, "objects", data.get("objects", []))):
+        obj = _object(c, i, d, seen)
+        if obj.name in names:
+            raise c.fail(f"objects[{i}].name", obj.name, "a name not used by another object")
+        names.add(obj.name)
+        objects.append(_decode_fields(obj, ("color",)) if srgb and obj.color is not None else obj)
+
+    fog = _fog(c, data["fog"]) if "fog" in data else Fog()
+    sweep = _sweep(c, data.get("sweep", {}))
+    reference = _reference(c, data.get("reference", {}))
+
+    if srgb:
+        background = _decode(background)
+        light_model = _decode_fields(light_model, ("ambient",))
+        fog = _decode_fields(fog, ("color",))
+
+    return Scene(name=name, description=description, colors=colors, background=background, image=image,
+                 camera=camera, light_model=light_model, lights=tuple(lights), materials=tuple(materials),
+                 objects=tuple(objects), fog=fog, sweep=sweep, reference=reference,
+                 source=c.file if isinstance(c.file, Path) else None)
+
+
+def loads_scene(text: str, source: str | Path | None = None, *, base_dir: str | Path | None = None) -> Scene:
+    """Parse and validate a scene from TOML text.
+
+    Parameters
+    ----------
+    text
+        The TOML document.
+    source
+        Where it came from, for messages and as the default ``name`` (its stem) and the base of
+        relative mesh paths; ``None`` for text with no file ("<string>", paths relative to
+        ``base_dir`` or the working directory).
+    base_dir
+        Directory relative mesh paths are resolved against (default: the source's folder).
+
+    Raises
+    ------
+    SceneError
+        The first invalid field: ``"<file>: <keypath>: got <value>, expected <range>"``.
+    """
+    file: object = Path(source) if source is not None else "<string>"
+    if base_dir is None:
+        base_dir = Path(source).parent if source is not None else Path(".")
+    c = _Ctx(file, Path(base_dir))
+    if not isinstance(text, str):
+        raise SceneError(f"got {type(text).__name__}, expected TOML text (str)", file=file)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"malformed TOML: {exc}", file=file) from None
+    default_name = Path(source).stem if source is not None else None
+    return _build(data, c, default_name)
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Load, validate and return the scene in the TOML file ``path`` (DESIGN.md §3).
+
+    Raises
+    ------
+    SceneError
+        The file is missing, unreadable, not UTF-8, malformed TOML, or a field is invalid; the
+        message names the file, the key path, the value and the allowed range.
+    """
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise SceneError("scene file not found", file=p) from None
+    except IsADirectoryError:
+        raise SceneError("is a directory, expected a .toml scene file", file=p) from None
+    except OSError as exc:
+        raise SceneError(f"cannot read the scene file: {exc.strerror}", file=p) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"not UTF-8 text (byte {exc.start}): TOML files are UTF-8", file=p) from None
+    return loads_scene(text, p)
