@@ -1,0 +1,232 @@
+"""Scene loading and validation (compare.scene.load): defaults, decoding, and one clear error per bad input."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from compare.errors import SceneError
+from compare.scene.load import load_scene, loads_scene
+from compare.scene.model import Light, LightModel, Material
+
+BASE = """
+name = "t"
+[camera]
+eye = [0, 0, 4]
+[[lights]]
+kind = "point"
+position = [1, 2, 3]
+[[materials]]
+name = "m"
+diffuse = [0.5, 0.4, 0.3]
+[[objects]]
+shape = "sphere"
+material = "m"
+"""
+
+
+def test_defaults_are_opengl_defaults():
+    """research/opengl.md §2: GL_LIGHT0, the default material and the light model defaults."""
+    s = loads_scene('name = "x"\n[[lights]]\n[[objects]]\nshape = "sphere"\n')
+    li = s.lights[0]
+    assert (li.ambient, li.diffuse, li.specular) == ((0, 0, 0), (1, 1, 1), (1, 1, 1))
+    assert li.attenuation == (1, 0, 0) and li.spot_cutoff_deg == 180 and li.spot_exponent == 0
+    m = s.object_material(0)
+    assert (m.ambient, m.diffuse, m.specular, m.emission, m.shininess) == \
+        ((0.2, 0.2, 0.2), (0.8, 0.8, 0.8), (0, 0, 0), (0, 0, 0), 0)
+    assert s.light_model.ambient == (0.2, 0.2, 0.2)
+    assert not s.light_model.local_viewer and not s.light_model.two_sided
+    assert s.fog.mode == "none"
+    assert s.objects[0].name == "sphere0"
+    assert Light() == li and Material() == m and LightModel() == s.light_model
+
+
+def test_base_scene_loads():
+    s = loads_scene(BASE)
+    assert s.lights[0].position == (1, 2, 3)
+    assert s.object_material(0).diffuse == (0.5, 0.4, 0.3)
+
+
+def test_srgb_file_is_decoded_with_the_srgb_eotf():
+    """An independent implementation: colour-science's sRGB EOTF (IEC 61966-2-1)."""
+    import colour
+    text = BASE.replace('name = "t"', 'name = "t"\ncolors = "srgb"\nbackground = [0.2, 0.5, 0.04]')
+    text = text.replace("[camera]", "[light_model]\nambient = [0.1, 0.1, 0.1]\n[camera]")
+    s = loads_scene(text)
+    dec = lambda v: colour.cctf_decoding(np.asarray(v), function="sRGB")  # noqa: E731
+    # 1e-12: both are the same closed-form curve in float64; only rounding differs.
+    np.testing.assert_allclose(s.object_material(0).diffuse, dec([0.5, 0.4, 0.3]), rtol=1e-12)
+    np.testing.assert_allclose(s.background, dec([0.2, 0.5, 0.04]), rtol=1e-12)
+    np.testing.assert_allclose(s.light_model.ambient, dec([0.1] * 3), rtol=1e-12)
+    assert s.lights[0].diffuse == (1.0, 1.0, 1.0)       # 1 decodes to exactly 1
+    assert s.colors == "srgb"
+
+
+def test_srgb_negative_light_decodes_sign_symmetrically():
+    s = loads_scene('name = "x"\ncolors = "srgb"\n[[lights]]\ndiffuse = [-0.5, 0.5, 0]\n')
+    assert s.lights[0].diffuse[0] == pytest.approx(-s.lights[0].diffuse[1], rel=1e-15)
+
+
+def test_colour_material_sets_ambient_and_diffuse():
+    s = loads_scene(BASE.replace('material = "m"', 'material = "m"\ncolor = [0.1, 0.7, 0.2]'))
+    m = s.object_material(0)
+    assert m.ambient == m.diffuse == (0.1, 0.7, 0.2)
+
+
+def test_plane_size_is_stored_as_xz():
+    s = loads_scene('name = "x"\n[[objects]]\nshape = "plane"\nsize = [3, 5]\n')
+    assert s.objects[0].size == (3.0, 0.0, 5.0)
+
+
+def test_spectrum_light_takes_its_colour_from_compare_spectra():
+    from compare import spectra
+    s = loads_scene('name = "x"\n[[lights]]\nspectrum = "mono:546.1"\nluminance = 0.5\n')
+    li = s.lights[0]
+    want = spectra.emission_linear_srgb(li.spectrum, 0.5)
+    np.testing.assert_allclose(li.diffuse, want, rtol=0, atol=0)
+    assert li.spectrum.kind == "monochromatic" and li.spectrum.wavelength_nm == 546.1
+    # A 546.1 nm line lies outside the sRGB gamut: its linear sRGB has a negative component.
+    assert min(li.diffuse) < 0
+
+
+def test_reflectance_spectrum_sets_ambient_and_diffuse():
+    from compare import spectra
+    s = loads_scene('name = "x"\n[[materials]]\nname = "p"\n'
+                    'reflectance_spectrum = "ColorChecker N Ohta:dark skin"\n')
+    m = s.material("p")
+    assert m.ambient == m.diffuse == tuple(spectra.reflectance_linear_srgb(m.reflectance_spectrum))
+
+
+def test_mesh_path_is_relative_to_the_scene_file(tmp_path: Path):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "tri.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    f = tmp_path / "s.toml"
+    f.write_text('[[objects]]\nshape = "mesh"\nfile = "sub/tri.obj"\n')
+    s = load_scene(f)
+    assert s.objects[0].file == tmp_path / "sub" / "tri.obj"
+    assert s.name == "s" and s.source == f
+
+
+# ------------------------------------------------------------------------------------------------
+# Bad input: one SceneError naming the key path (and the value / range)
+
+def _mut(old: str, new: str) -> str:
+    assert old in BASE
+    return BASE.replace(old, new, 1)
+
+
+BAD = [
+    ("malformed", "name = \n[camera", None, "malformed TOML"),
+    ("wrong type", _mut("eye = [0, 0, 4]", 'eye = "up"'), "camera.eye", "list of 3"),
+    ("nan", _mut("eye = [0, 0, 4]", "eye = [0, nan, 4]"), "camera.eye[1]", "finite"),
+    ("inf", _mut("position = [1, 2, 3]", "position = [inf, 2, 3]"), "lights[0].position[0]", "finite"),
+    ("negative shininess", _mut('name = "m"', 'name = "m"\nshininess = -1'), "materials[0].shininess",
+     "[0, 1e+06]"),
+    ("cutoff 120", _mut('kind = "point"', 'kind = "spot"\nspot_cutoff_deg = 120'),
+     "lights[0].spot_cutoff_deg", "[0, 90] or exactly 180"),
+    ("zero direction", _mut('kind = "point"\nposition = [1, 2, 3]', 'kind = "directional"\ndirection = [0, 0, 0]'),
+     "lights[0].direction", "non-zero length"),
+    ("zero spot direction", _mut('kind = "point"', 'kind = "spot"\nspot_direction = [0, 0, 0]'),
+     "lights[0].spot_direction", "non-zero length"),
+    ("huge image", _mut("[camera]", "[image]\nwidth = 100000\nheight = 100000\n[camera]"), "image.width",
+     "[1, 8192]"),
+    ("too many pixels", _mut("[camera]", "[image]\nwidth = 8192\nheight = 8192\n[camera]"), "image",
+     "width*height"),
+    ("unknown key", _mut("[camera]", "[camera]\nfov = 30"), "camera.fov", "unknown key"),
+    ("unknown top key", _mut('name = "t"', 'name = "t"\nlight = 1'), "light", "unknown key"),
+    ("radius on a box", _mut('shape = "sphere"', 'shape = "box"\nradius = 1'), "objects[0].radius",
+     "not a parameter of a box"),
+    ("position on a directional light", _mut('kind = "point"', 'kind = "directional"'), "lights[0].position",
+     "not used by a directional light"),
+    ("bad shape", _mut('shape = "sphere"', 'shape = "cone"'), "objects[0].shape", "sphere"),
+    ("undefined material", _mut('material = "m"', 'material = "gold"'), "objects[0].material", "defined"),
+    ("negative reflectance", _mut("diffuse = [0.5, 0.4, 0.3]", "diffuse = [-0.5, 0.4, 0.3]"),
+     "materials[0].diffuse[0]", "cannot be negative"),
+    ("zero attenuation", _mut("position = [1, 2, 3]", "position = [1, 2, 3]\nattenuation = [0, 0, 0]"),
+     "lights[0].attenuation", "not all zero"),
+    ("negative attenuation", _mut("position = [1, 2, 3]", "position = [1, 2, 3]\nattenuation = [1, -1, 0]"),
+     "lights[0].attenuation[1]", ">= 0"),
+    ("fov 180", _mut("[camera]", "[camera]\nfov_y_deg = 180"), "camera.fov_y_deg", "(0, 180)"),
+    ("far < near", _mut("[camera]", "[camera]\nnear = 2\nfar = 1"), "camera.far", "> near"),
+    ("eye = target", _mut("eye = [0, 0, 4]", "eye = [0, 0, 0]"), "camera.target", "different"),
+    ("up parallel", _mut("eye = [0, 0, 4]", "eye = [0, 5, 0]"), "camera.up", "not parallel"),
+    ("bad name", _mut('name = "t"', 'name = "Big Scene"'), "name", "[a-z0-9_-]+"),
+    ("tessellation 2", _mut('shape = "sphere"', 'shape = "sphere"\ntessellation = 2'),
+     "objects[0].tessellation", "[3, 4096]"),
+    ("tessellation float", _mut('shape = "sphere"', 'shape = "sphere"\ntessellation = 8.5'),
+     "objects[0].tessellation", "integer"),
+    ("bool as number", _mut('shape = "sphere"', 'shape = "sphere"\nradius = true'), "objects[0].radius",
+     "finite number"),
+    ("zero radius", _mut('shape = "sphere"', 'shape = "sphere"\nradius = 0'), "objects[0].radius", "(0, inf]"),
+    ("torus minor >= major", _mut('shape = "sphere"', 'shape = "torus"\nmajor_radius = 1\nminor_radius = 1'),
+     "objects[0].minor_radius", "ring torus"),
+    ("fog density", _mut("[camera]", '[fog]\nmode = "exp"\ndensity = -0.1\n[camera]'), "fog.density", "[0,"),
+    ("fog end < start", _mut("[camera]", '[fog]\nmode = "linear"\nstart = 5\nend = 1\n[camera]'), "fog.end",
+     ">= start"),
+    ("fog without mode", _mut("[camera]", "[fog]\ndensity = 1\n[camera]"), "fog.mode", "missing"),
+    ("nine lights", BASE + '[[lights]]\n' * 8, "lights", "GL_MAX_LIGHTS"),
+    ("duplicate material", BASE + '[[materials]]\nname = "m"\n', "materials[1].name", "not used by another"),
+    ("duplicate object name", BASE + '[[objects]]\nshape = "sphere"\nname = "sphere0"\n', "objects[1].name",
+     "not used by another"),
+    ("spectrum and diffuse", _mut("position = [1, 2, 3]", 'position = [1, 2, 3]\nspectrum = "D65"\n'
+                                  "diffuse = [1, 1, 1]"), "lights[0].diffuse", "derived from the spectrum"),
+    ("unknown spectrum", _mut("position = [1, 2, 3]", 'position = [1, 2, 3]\nspectrum = "D99"'),
+     "lights[0].spectrum", "D99"),
+    ("mono out of range", _mut("position = [1, 2, 3]", 'position = [1, 2, 3]\nspectrum = "mono:900"'),
+     "lights[0].spectrum", "[360, 830]"),
+    ("luminance without spectrum", _mut("position = [1, 2, 3]", "position = [1, 2, 3]\nluminance = 2"),
+     "lights[0].luminance", "without a spectrum"),
+    ("sweep value", BASE + '[sweep]\nshading = ["gouraud", "toon"]\n', "sweep.shading[1]", "'flat'"),
+    ("sweep empty", BASE + "[sweep]\nworkflow = []\n", "sweep.workflow", "non-empty"),
+    ("mirror scale", _mut('shape = "sphere"', 'shape = "sphere"\nscale = [1, -1, 1]'), "objects[0].scale[1]",
+     "> 0"),
+    ("missing mesh", _mut('shape = "sphere"', 'shape = "mesh"\nfile = "nope.ply"'), "objects[0].file",
+     "not found"),
+    ("mesh extension", _mut('shape = "sphere"', 'shape = "mesh"\nfile = "x.stl"'), "objects[0].file", ".ply"),
+]
+
+
+@pytest.mark.parametrize("case,text,key,fragment", BAD, ids=[b[0] for b in BAD])
+def test_bad_input_gives_one_scene_error_naming_the_key(case, text, key, fragment):
+    with pytest.raises(SceneError) as info:
+        loads_scene(text, "bad.toml")
+    msg = str(info.value)
+    assert msg.startswith("bad.toml: ")
+    if key is not None:
+        assert info.value.key == key and f": {key}: " in msg
+    assert fragment in msg
+    assert "\n" not in msg.strip() or case == "malformed"
+
+
+def test_value_and_range_are_in_the_message():
+    with pytest.raises(SceneError) as info:
+        loads_scene(_mut('kind = "point"', 'kind = "spot"\nspot_cutoff_deg = 120'), "scenes/x.toml")
+    assert str(info.value) == ("scenes/x.toml: lights[0].spot_cutoff_deg: got 120, "
+                               "expected a number in [0, 90] or exactly 180")
+
+
+def test_corrupt_mesh_file(tmp_path: Path):
+    (tmp_path / "bad.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 10\n"
+                                       b"property float x\nend_header\n\x00\x01")
+    f = tmp_path / "s.toml"
+    f.write_text('[[objects]]\nshape = "mesh"\nfile = "bad.ply"\n')
+    with pytest.raises(SceneError) as info:
+        load_scene(f)
+    assert info.value.key == "objects[0].file" and "corrupt" in str(info.value)
+
+
+def test_missing_and_undecodable_files(tmp_path: Path):
+    with pytest.raises(SceneError, match="not found"):
+        load_scene(tmp_path / "nope.toml")
+    (tmp_path / "bin.toml").write_bytes(b"name = \"\xff\"\n")
+    with pytest.raises(SceneError, match="not UTF-8"):
+        load_scene(tmp_path / "bin.toml")
+
+
+def test_shininess_above_128_is_the_documented_extension():
+    s = loads_scene(_mut('name = "m"', 'name = "m"\nshininess = 1000'))
+    assert s.material("m").shininess == 1000.0
+    assert math.isfinite(s.material("m").shininess)
