@@ -1,13 +1,63 @@
-"""`python -m compare stability`: not implemented yet."""
+"""``python -m compare stability``: the stiff and extreme cases, a verdict per case (DESIGN.md §7).
+
+Writes ``stability.json`` (the record), ``stability.md`` (the report section) and ``index.html``
+into ``--out`` (default ``reports/stability/``), each atomically. Exit 0 when the study ran
+(unstable cases are findings, listed in the outputs), 1 with ``--fail-on-unstable`` when a case
+is unstable or a case's loader outcome was not the expected one, 2 on bad arguments.
+"""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("stability", help="(not implemented yet)")
+    from compare.stability.cases import case_names
+    from compare.stability.study import DEFAULT_SHADINGS, DEFAULT_SPP
+
+    p = sub.add_parser("stability", help="numerical stability on stiff and extreme cases",
+                       description="Render each stiff case with both renderers and report non-finite "
+                                   "pixels, float32 vs float64 ΔE00, the response to a 1e-6 input "
+                                   "perturbation and the reference's convergence slope.")
+    p.add_argument("--case", action="append", dest="cases", metavar="NAME",
+                   help=f"run only this case (repeatable); cases: {', '.join(case_names())}")
+    p.add_argument("--out", default="reports/stability", help="output folder (default: reports/stability)")
+    p.add_argument("--spp", type=int, nargs="+", default=list(DEFAULT_SPP),
+                   help=f"reference spp levels for the convergence slope (default: {list(DEFAULT_SPP)})")
+    p.add_argument("--no-reference", action="store_true", help="heuristic renderer only")
+    p.add_argument("--shading", action="append", dest="shadings", choices=("flat", "gouraud", "phong"),
+                   help=f"heuristic shading modes (repeatable; default: {', '.join(DEFAULT_SHADINGS)})")
+    p.add_argument("--seed", type=int, default=0, help="base seed (reference levels, perturbation signs)")
+    p.add_argument("--no-cache", action="store_true", help="do not reuse or fill the reference cache")
+    p.add_argument("--cache-dir", default=None, help="reference cache folder (default: $COMPARE_CACHE_DIR "
+                                                       "or ~/.cache/compare-shading)")
+    p.add_argument("--scheduler", default=None, help="'local' (Dask on loopback) or a Dask scheduler address")
+    p.add_argument("--fail-on-unstable", action="store_true",
+                   help="exit 1 when a case is unstable or its load outcome is unexpected")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from compare.errors import CompareError
-    raise CompareError("'stability' is not implemented yet")
+    from compare.imageio import atomic_write_text
+    from compare.stability.cases import get_case
+    from compare.stability.section import stability_html, stability_markdown
+    from compare.stability.study import DEFAULT_SHADINGS, run_stability
+
+    study = run_stability(args.cases, spp=() if args.no_reference else tuple(args.spp), seed=args.seed,
+                          shadings=tuple(args.shadings or DEFAULT_SHADINGS), cache=not args.no_cache,
+                          cache_dir=args.cache_dir, scheduler=args.scheduler)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "stability.json", json.dumps(study, indent=1, allow_nan=False) + "\n")
+    atomic_write_text(out / "stability.md", stability_markdown(study))
+    atomic_write_text(out / "index.html", stability_html(study))
+    bad = 0
+    for c in study["cases"]:
+        expected = get_case(c["name"]).expect_valid
+        unexpected = (expected is True and not c["loaded"]) or (expected is False and c["loaded"])
+        flag = " (UNEXPECTED)" if unexpected else ""
+        print(f"{c['name']:28s} {c['verdict']}{flag}: {c['reason']}")
+        bad += int(c["verdict"] == "unstable" or unexpected)
+    print(f"wrote {out / 'stability.json'}, {out / 'stability.md'}, {out / 'index.html'}")
+    return 1 if (args.fail_on_unstable and bad) else 0

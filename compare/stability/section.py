@@ -1,0 +1,84 @@
+"""The stability study as a report section: Markdown and a small self-contained HTML page.
+
+Both are built from the study's JSON record (:func:`compare.stability.study.run_stability`) alone,
+so a section can be rebuilt without rendering again.
+"""
+
+from __future__ import annotations
+
+import html
+from typing import Any
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return str(v)
+
+
+def _rows(study: dict[str, Any]) -> list[list[str]]:
+    rows = []
+    for c in study["cases"]:
+        ref = c.get("reference", {}) or {}
+        slope = ref.get("slope") if "levels" in ref else None
+        f32 = pert = None
+        nonfinite = 0
+        for h in (c.get("heuristic") or {}).values():
+            if "error" in h:
+                continue
+            nonfinite += h["nonfinite_f32"] + h["nonfinite_f64"]
+            m = h["f32_vs_f64"]["max"]
+            f32 = m if f32 is None or (m is not None and m > f32) else f32
+            p = h.get("perturbation", {}).get("max")
+            pert = p if pert is None or (p is not None and p > pert) else pert
+        nonfinite += int(ref.get("nonfinite", 0) or 0)
+        rows.append([c["name"], c["verdict"], _fmt(nonfinite if c.get("loaded") else None), _fmt(f32),
+                     _fmt(pert), _fmt(slope), c["reason"]])
+    return rows
+
+
+HEADER = ["case", "verdict", "non-finite px", "f32 vs f64 ΔE00 max", "1e-6 perturbation ΔE00 max",
+          "reference slope", "reason"]
+
+
+def _intro(study: dict[str, Any]) -> str:
+    t = study["thresholds"]
+    s = study["settings"]
+    counts = ", ".join(f"{n} {k}" for k, n in sorted(study["counts"].items()))
+    return (f"{len(study['cases'])} cases ({counts}); heuristic shadings {', '.join(s['shadings'])}; "
+            f"reference spp {s['spp'] or 'not run'}. A case is *unstable* when it has non-finite pixels, "
+            f"float32 and float64 differ by more than ΔE00 {t['f32_de']}, a {s['perturbation_rel']:g} relative "
+            f"perturbation of the inputs moves the image by more than ΔE00 {t['jump_de']} (a jump), or the "
+            f"reference's noise falls slower than spp^{t['min_slope']}. Pixels whose coverage changes are "
+            "counted apart (rasterisation, not shading). See docs/stability.md.")
+
+
+def stability_markdown(study: dict[str, Any]) -> str:
+    """The section as Markdown (a heading, one paragraph, one table)."""
+    lines = ["## Numerical stability", "", _intro(study), "", "| " + " | ".join(HEADER) + " |",
+             "|" + "---|" * len(HEADER)]
+    for r in _rows(study):
+        lines.append("| " + " | ".join(x.replace("|", "\\|") for x in r) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def stability_html(study: dict[str, Any]) -> str:
+    """The section as a self-contained HTML page (no external resources)."""
+    colour = {"stable": "#1a7f37", "unstable": "#cf222e"}
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in HEADER)
+    body = []
+    for r in _rows(study):
+        cells = [f"<td>{html.escape(x)}</td>" for x in r]
+        cells[1] = f'<td style="color:{colour.get(r[1], "#57606a")};font-weight:600">{html.escape(r[1])}</td>'
+        body.append("<tr>" + "".join(cells) + "</tr>")
+    prov = study.get("provenance", {})
+    return ("<!doctype html><html><head><meta charset='utf-8'><title>Numerical stability</title>"
+            "<style>body{font:14px system-ui,sans-serif;margin:2em;max-width:90em}"
+            "table{border-collapse:collapse}td,th{border:1px solid #d0d7de;padding:3px 6px;"
+            "vertical-align:top;text-align:left}th{background:#f6f8fa}</style></head><body>"
+            f"<h2>Numerical stability</h2><p>{html.escape(_intro(study))}</p>"
+            f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+            f"<p><small>commit {html.escape(str(prov.get('commit')))}, "
+            f"{html.escape(str(prov.get('created_utc')))}</small></p></body></html>\n")

@@ -1,0 +1,383 @@
+"""The stability study: each stiff case through both renderers, a verdict and its reason.
+
+For every case of :mod:`compare.stability.cases` (DESIGN.md §7, issue 6 item 2):
+
+1.  The case is written as a scene file and loaded; a :class:`compare.errors.SceneError` gives
+    the verdict ``"rejected (invalid input)"`` with the loader's message.
+2.  Heuristic renderer, per shading mode: non-finite pixel count at float32 and float64, and
+    ΔE00 between the float32 and float64 images (rounding).
+3.  The ΔE00 response of the float64 image to a 1e-6 relative perturbation of every float of
+    the scene file (:func:`compare.stability.cases.perturb_document`): a smooth model responds
+    with ΔE ~ 1e-4 (κ · 1e-6 · ~100 L* units for condition numbers κ ~ 1); a jump flags an
+    instability or an ill-conditioned input.
+4.  Reference renderer at increasing spp (independent seeds): non-finite count and the noise
+    floor (ΔE00 between the two halves of the samples); the slope of log(noise) against
+    log(spp) is −½ for plain Monte Carlo and steeper for low-discrepancy samplers.
+
+Pixels whose pixel-centre coverage (``object_id``) differs between the two images of a pair are
+a discrete rasterisation effect (an edge moved across a pixel centre), not a shading
+instability; they are excluded from the ΔE statistics of that pair and counted separately.
+Non-finite pixels are counted, excluded explicitly from the ΔE statistics, and decide the
+verdict; they are never replaced in any image that is stored.
+"""
+
+from __future__ import annotations
+
+import platform
+import tempfile
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from compare.errors import CompareError, ReferenceUnavailableError, SceneError
+from compare.stability.cases import CASES, StabilityCase, get_case, perturb_document, write_case
+
+SCHEMA_VERSION = 1
+
+#: Relative size of the input perturbation (issue 6): 16x float32's epsilon (6e-8), so the
+#: perturbation is not lost in the float32 rounding of the inputs, yet far below any change a
+#: user would make on purpose.
+PERTURBATION_REL = 1e-6
+#: A response above this (max ΔE00 over pixels with unchanged coverage) is a jump. A smooth,
+#: well-conditioned pipeline responds with ~1e-4 (1e-6 relative change x ~100 L* units); 0.05
+#: allows condition numbers up to ~500 and is still 20x below the JND of ΔE00 = 1.
+JUMP_DE = 0.05
+#: float32 vs float64 max ΔE00 above this is a precision problem: float32's epsilon 6e-8 through
+#: ~100 operations gives ~1e-5 relative, i.e. ~1e-3 ΔE00 for well-conditioned pixels; 0.1 is 100x
+#: that and 10x below the JND, so it only trips on real cancellation or an ill-conditioned term.
+F32_DE = 0.1
+#: A reference whose noise floor falls slower than spp^-0.35 is not converging (plain Monte
+#: Carlo gives -0.5; a bias or fireflies flatten the curve towards 0). The margin below -0.5
+#: covers the scatter of a 3-point fit on a 40 x 40 image (~±0.1 measured on the control case).
+MIN_SLOPE = -0.35
+#: Noise floors below this (mean ΔE00) count as noise-free: no slope is fitted.
+NOISE_FREE_DE = 1e-4
+
+DEFAULT_SPP = (4, 16, 64)
+DEFAULT_SHADINGS = ("gouraud", "phong")
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def nonfinite_pixels(result) -> int:
+    """Pixels with any non-finite channel in the framebuffer or the XYZ image of ``result``."""
+    bad = ~np.isfinite(np.asarray(result.framebuffer)).all(axis=-1)
+    bad |= ~np.isfinite(np.asarray(result.xyz)).all(axis=-1)
+    return int(bad.sum())
+
+
+def delta_e00_map(xyz_a: np.ndarray, xyz_b: np.ndarray) -> np.ndarray:
+    """(H, W) float64 ΔE00 between two (H, W, 3) XYZ images (display white Y = 1).
+
+    Display-referred, as the report's default: both images go through
+    :func:`compare.metrics.lab.prepare_xyz` (linear sRGB clipped to [0, 1]), the shared-white Lab
+    of the colour seam and CIEDE2000 (Sharma et al. 2005) from :mod:`compare.metrics.delta_e`,
+    kept in float64 because the study resolves differences of 1e-5. The caller passes finite
+    images only (see :func:`pair_stats`).
+    """
+    from compare.metrics.delta_e import delta_E_CIE2000
+    from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz
+
+    with warnings.catch_warnings():
+        # Over-bright cases give L* > 100 (a DomainWarning by design); it is the case's point.
+        warnings.simplefilter("ignore")
+        lab_a = XYZ_to_Lab_shared(prepare_xyz(xyz_a, "display")[0])
+        lab_b = XYZ_to_Lab_shared(prepare_xyz(xyz_b, "display")[0])
+        return np.asarray(delta_E_CIE2000(lab_a, lab_b), dtype=np.float64)
+
+
+def pair_stats(a, b) -> dict[str, Any]:
+    """ΔE00 statistics between two renders of the same case, coverage flips and non-finites excluded.
+
+    Returns ``{"max", "p99", "mean", "pixels", "coverage_changed", "nonfinite_excluded"}``
+    (ΔE00 units; counts in pixels).
+    """
+    xa, xb = np.asarray(a.xyz, np.float64), np.asarray(b.xyz, np.float64)
+    finite = np.isfinite(xa).all(-1) & np.isfinite(xb).all(-1)
+    same = np.asarray(a.object_id) == np.asarray(b.object_id)
+    use = finite & same
+    # The excluded pixels are zeroed in these private copies only so that the metric is
+    # computable; they are masked out of every statistic below and counted.
+    de = delta_e00_map(np.where(use[..., None], xa, 0.0), np.where(use[..., None], xb, 0.0))
+    v = de[use]
+    if v.size == 0:
+        return {"max": None, "p99": None, "mean": None, "pixels": 0,
+                "coverage_changed": int((~same).sum()), "nonfinite_excluded": int((~finite).sum())}
+    return {"max": float(v.max()), "p99": float(np.percentile(v, 99)), "mean": float(v.mean()),
+            "pixels": int(v.size), "coverage_changed": int((~same).sum()),
+            "nonfinite_excluded": int((~finite).sum())}
+
+
+def convergence_slope(spp: list[int], noise: list[float]) -> float | None:
+    """Least-squares slope of log(noise) against log(spp); None when noise-free or < 2 points."""
+    pts = [(s, n) for s, n in zip(spp, noise) if n is not None and n > NOISE_FREE_DE]
+    if len(pts) < 2:
+        return None
+    x = np.log([p[0] for p in pts])
+    y = np.log([p[1] for p in pts])
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def _skip_perturbation(path: tuple[str, ...]) -> bool:
+    # A spot cutoff of exactly 90 or 180 sits on the boundary of its valid range ([0, 90] or the
+    # sentinel 180): moving it by 1e-6 would make the input invalid, not perturbed.
+    return bool(path) and path[-1] == "spot_cutoff_deg"
+
+
+def _record_warnings(caught: list[warnings.WarningMessage]) -> list[str]:
+    return sorted({f"{w.category.__name__}: {w.message}" for w in caught})
+
+
+def _load(path: Path):
+    from compare.scene.load import load_scene
+
+    return load_scene(path)
+
+
+# ----------------------------------------------------------------------------- one case
+
+
+def _heuristic(scene, perturbed, control, shadings: tuple[str, ...]) -> dict[str, Any]:
+    from compare.heuristic import render_heuristic
+
+    out: dict[str, Any] = {}
+    for shading in shadings:
+        rec: dict[str, Any] = {}
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                r32 = render_heuristic(scene, shading=shading, dtype="float32")
+                r64 = render_heuristic(scene, shading=shading, dtype="float64")
+            except CompareError as exc:
+                out[shading] = {"error": f"{type(exc).__name__}: {exc}"}
+                continue
+            rec["nonfinite_f32"] = nonfinite_pixels(r32)
+            rec["nonfinite_f64"] = nonfinite_pixels(r64)
+            rec["f32_vs_f64"] = pair_stats(r64, r32)
+            if perturbed is not None:
+                try:
+                    rp = render_heuristic(perturbed, shading=shading, dtype="float64")
+                    rec["nonfinite_perturbed"] = nonfinite_pixels(rp)
+                    rec["perturbation"] = pair_stats(r64, rp)
+                except CompareError as exc:
+                    rec["perturbation"] = {"error": f"{type(exc).__name__}: {exc}"}
+            if control is not None:
+                try:
+                    rc = render_heuristic(control, shading=shading, dtype="float64")
+                    rec["vs_control"] = pair_stats(rc, r64)
+                except CompareError as exc:
+                    rec["vs_control"] = {"error": f"{type(exc).__name__}: {exc}"}
+        rec["warnings"] = _record_warnings(caught)
+        out[shading] = rec
+    return out
+
+
+def _reference(scene, spp_levels: tuple[int, ...], seed: int, cache: bool,
+               cache_dir: str | None) -> dict[str, Any]:
+    try:
+        from compare.reference import render_reference
+    except ImportError as exc:
+        return {"unavailable": f"ImportError: {exc}"}
+    levels = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for i, spp in enumerate(spp_levels):
+            try:
+                r = render_reference(scene, spp=spp, seed=seed + i, noise_target_p95=None, cache=cache,
+                                     cache_dir=cache_dir, progress=False)
+            except ReferenceUnavailableError as exc:
+                return {"unavailable": str(exc)}
+            except CompareError as exc:
+                return {"error": f"{type(exc).__name__}: {exc}", "levels": levels}
+            nf = r.noise_floor
+            levels.append({"spp": int(r.spp or spp), "seed": seed + i, "nonfinite": nonfinite_pixels(r),
+                           "noise_floor_mean": None if nf is None else float(nf.mean),
+                           "noise_floor_p95": None if nf is None else float(nf.p95),
+                           "variant": r.variant, "integrator": r.integrator})
+    slope = convergence_slope([lv["spp"] for lv in levels], [lv["noise_floor_mean"] for lv in levels])
+    return {"levels": levels, "slope": slope, "nonfinite": sum(lv["nonfinite"] for lv in levels),
+            "warnings": _record_warnings(caught)}
+
+
+def verdict(case: StabilityCase, rec: dict[str, Any]) -> tuple[str, str]:
+    """The case's verdict (``"stable"``, ``"unstable"``, ``"rejected (invalid input)"``) and reason."""
+    if not rec["loaded"]:
+        if case.expect_valid is True:
+            return "rejected (invalid input)", f"UNEXPECTED: a valid case was rejected: {rec['load_error']}"
+        return "rejected (invalid input)", rec["load_error"]
+    if case.expect_valid is False:
+        return "unstable", "invalid input was accepted by the loader (it must be rejected with a clear error)"
+    problems: list[str] = []
+    facts: list[str] = []
+    nonfinite = 0
+    f32_max = 0.0
+    pert_max = 0.0
+    control_max: float | None = None
+    for shading, h in rec["heuristic"].items():
+        if "error" in h:
+            problems.append(f"heuristic {shading} raised {h['error']}")
+            continue
+        nonfinite += h["nonfinite_f32"] + h["nonfinite_f64"] + h.get("nonfinite_perturbed", 0)
+        m = h["f32_vs_f64"]["max"]
+        if m is not None:
+            f32_max = max(f32_max, m)
+            if m > F32_DE:
+                problems.append(f"{shading}: f32 vs f64 ΔE00 max {m:.3g} > {F32_DE}")
+        p = h.get("perturbation", {})
+        if "error" in p:
+            problems.append(f"{shading}: perturbed input failed: {p['error']}")
+        elif p.get("max") is not None:
+            pert_max = max(pert_max, p["max"])
+            if p["max"] > JUMP_DE:
+                problems.append(f"{shading}: 1e-6 perturbation moves ΔE00 by {p['max']:.3g} (jump)")
+        c = h.get("vs_control", {})
+        if c.get("max") is not None:
+            control_max = max(control_max or 0.0, c["max"])
+            if c["max"] > F32_DE:
+                problems.append(f"{shading}: ΔE00 max {c['max']:.3g} against the control case {case.control}")
+    ref = rec["reference"]
+    if "levels" in ref and "error" not in ref:
+        nonfinite += ref["nonfinite"]
+    if nonfinite:
+        problems.insert(0, f"{nonfinite} non-finite pixels")
+    facts.append(f"{nonfinite} non-finite")
+    facts.append(f"f32 vs f64 ΔE00 max {f32_max:.3g}")
+    facts.append(f"perturbation response {pert_max:.3g} ({'jump' if pert_max > JUMP_DE else 'smooth'})")
+    if control_max is not None:
+        facts.append(f"vs {case.control} ΔE00 max {control_max:.3g}")
+    if "unavailable" in ref:
+        facts.append("reference not run" if ref["unavailable"] == "not run"
+                     else f"reference unavailable ({ref['unavailable']})")
+    elif "error" in ref:
+        problems.append(f"reference raised {ref['error']}")
+    else:
+        slope = ref["slope"]
+        if slope is None:
+            facts.append("reference noise-free (no slope)")
+        else:
+            facts.append(f"reference slope {slope:.2f}")
+            if slope > MIN_SLOPE:
+                problems.append(f"reference noise falls as spp^{slope:.2f}, slower than spp^{MIN_SLOPE}")
+    reason = "; ".join(facts)
+    if problems:
+        return "unstable", "; ".join(problems) + " — " + reason
+    return "stable", reason
+
+
+def run_case(item: dict[str, Any]) -> dict[str, Any]:
+    """Study one case. Module level and driven by a plain dict: picklable for Dask.
+
+    ``item``: ``name`` (a case name), ``spp`` (tuple of reference spp levels, empty: no
+    reference), ``seed``, ``shadings``, ``cache`` and ``cache_dir`` (reference cache).
+    """
+    case = get_case(item["name"])
+    t0 = time.perf_counter()
+    rec: dict[str, Any] = {"name": case.name, "description": case.description,
+                           "expect_valid": case.expect_valid}
+    rng = np.random.default_rng(int(item.get("seed", 0)) + 1)
+    with tempfile.TemporaryDirectory(prefix=f"stability-{case.name}-") as tmp:
+        tmp_path = Path(tmp)
+        try:
+            scene = _load(write_case(case, tmp_path))
+        except SceneError as exc:
+            rec.update(loaded=False, load_error=str(exc).replace(str(tmp_path) + "/", ""))
+        else:
+            rec.update(loaded=True, load_error=None)
+            try:
+                pdoc = perturb_document(case.document, PERTURBATION_REL, rng, skip=_skip_perturbation)
+                perturbed = _load(write_case(case, tmp_path / "perturbed", pdoc))
+            except SceneError as exc:
+                perturbed = None
+                rec["perturbation_load_error"] = str(exc)
+            control = None
+            if case.control:
+                control = _load(write_case(get_case(case.control), tmp_path / "control"))
+            rec["heuristic"] = _heuristic(scene, perturbed, control, tuple(item["shadings"]))
+            spp = tuple(item.get("spp", ()))
+            rec["reference"] = (_reference(scene, spp, int(item.get("seed", 0)), bool(item.get("cache", True)),
+                                           item.get("cache_dir"))
+                                if spp else {"unavailable": "not run"})
+    rec["verdict"], rec["reason"] = verdict(case, rec)
+    rec["wall_s"] = time.perf_counter() - t0
+    return rec
+
+
+# ----------------------------------------------------------------------------- the study
+
+
+def provenance() -> dict[str, Any]:
+    """Package versions, machine and commit of this run (JSON-serialisable)."""
+    import subprocess
+    from importlib import metadata
+
+    versions = {}
+    for pkg in ("compare-shading", "numpy", "mitsuba", "drjit", "colour-science", "dask", "distributed"):
+        try:
+            versions[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            versions[pkg] = None
+    try:
+        root = Path(__file__).resolve().parents[2]
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                                text=True, timeout=10).stdout.strip() or None
+        dirty = bool(subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                                    capture_output=True, text=True, timeout=10).stdout.strip())
+    except (OSError, subprocess.SubprocessError):
+        commit, dirty = None, None
+    return {"versions": versions, "commit": commit, "dirty": dirty, "python": platform.python_version(),
+            "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+                        "cpus": __import__("os").cpu_count()},
+            "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+
+
+def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tuple[int, ...] = DEFAULT_SPP,
+                  seed: int = 0, shadings: tuple[str, ...] = DEFAULT_SHADINGS, cache: bool = True,
+                  cache_dir: str | None = None, scheduler: str | None = None) -> dict[str, Any]:
+    """Run the stability study.
+
+    Parameters
+    ----------
+    names
+        Case names (default: all of :data:`compare.stability.cases.CASES`, in that order).
+    spp
+        Reference spp levels (increasing, each >= 2 so that it has two halves); empty: no reference.
+    seed
+        Base seed of the reference levels (level i uses ``seed + i``) and of the perturbation signs.
+    shadings
+        Heuristic shading modes studied.
+    cache, cache_dir
+        The reference's render cache.
+    scheduler
+        :func:`compare.distributed.map_tasks` scheduler (None: serial). Results do not depend on it.
+
+    Returns
+    -------
+    dict
+        ``{"schema_version", "provenance", "settings", "thresholds", "cases": [...], "counts"}``;
+        each case has ``verdict`` and ``reason``.
+    """
+    from compare.distributed import map_tasks
+    from compare.errors import InputError
+
+    selected = [c.name for c in CASES] if not names else [get_case(n).name for n in names]
+    spp = tuple(int(s) for s in spp)
+    if any(s < 2 for s in spp) or list(spp) != sorted(set(spp)):
+        raise InputError(f"--spp levels must be strictly increasing integers >= 2, got {list(spp)}")
+    items = [{"name": n, "spp": spp, "seed": seed, "shadings": tuple(shadings), "cache": cache,
+              "cache_dir": cache_dir} for n in selected]
+    t0 = time.perf_counter()
+    cases = map_tasks(run_case, items, scheduler=scheduler)
+    counts: dict[str, int] = {}
+    for c in cases:
+        counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
+    return {"schema_version": SCHEMA_VERSION, "provenance": provenance(),
+            "settings": {"cases": selected, "spp": list(spp), "seed": seed, "shadings": list(shadings),
+                         "perturbation_rel": PERTURBATION_REL, "scheduler": scheduler},
+            "thresholds": {"jump_de": JUMP_DE, "f32_de": F32_DE, "min_slope": MIN_SLOPE,
+                           "noise_free_de": NOISE_FREE_DE},
+            "cases": cases, "counts": counts, "wall_s": time.perf_counter() - t0}
+
