@@ -29,6 +29,11 @@ SIZE = 40
 TESSELLATION = 16
 
 
+#: Values the cases use at the upper end of a valid range: 1 (reflectances, the default k0) and
+#: 1e6 (the loader's largest shininess / spot exponent). :func:`perturb_document` moves them down.
+UPPER_BOUNDS = (1.0, 1e6)
+
+
 @dataclass(frozen=True)
 class StabilityCase:
     """One case of the study.
@@ -290,7 +295,7 @@ def perturb_document(doc: dict[str, Any], rel: float, rng: np.random.Generator,
     """Multiply every float of ``doc`` by ``1 + rel·σ`` with a random sign σ = ±1 per value.
 
     Integers (image size, tessellation), strings and booleans are left alone, and so are zeros
-    (a relative perturbation of 0 is 0); values equal to 1 move down. ``skip(path)`` may exclude
+    (a relative perturbation of 0 is 0); values in :data:`UPPER_BOUNDS` move down. ``skip(path)`` may exclude
     keys. The signs come from ``rng`` (seeded by the caller: the study is reproducible).
     """
     def walk(node: Any, path: tuple[str, ...]) -> Any:
@@ -302,9 +307,8 @@ def perturb_document(doc: dict[str, Any], rel: float, rng: np.random.Generator,
             if skip is not None and skip(path):
                 return node
             sign = float(rng.choice((-1.0, 1.0)))
-            if node == 1.0:
-                # 1 is the upper end of reflectances (and of the default k0): move inwards so that
-                # the perturbed file stays valid.
+            if node in UPPER_BOUNDS:
+                # Move inwards so that the perturbed file stays valid (see UPPER_BOUNDS).
                 sign = -1.0
             return node * (1.0 + rel * sign)
         return node

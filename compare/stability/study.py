@@ -247,6 +247,9 @@ def verdict(case: StabilityCase, rec: dict[str, Any]) -> tuple[str, str]:
     facts.append(f"{nonfinite} non-finite")
     facts.append(f"f32 vs f64 ΔE00 max {f32_max:.3g}")
     facts.append(f"perturbation response {pert_max:.3g} ({'jump' if pert_max > JUMP_DE else 'smooth'})")
+    if rec.get("perturbation_load_error"):
+        facts.append(f"perturbed file rejected by the loader, no perturbation response "
+                     f"({rec['perturbation_load_error']})")
     if control_max is not None:
         facts.append(f"vs {case.control} ΔE00 max {control_max:.3g}")
     if "unavailable" in ref:

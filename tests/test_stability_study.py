@@ -1,0 +1,130 @@
+"""The stability study: its statistics, its verdicts and the command."""
+
+from __future__ import annotations
+
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from compare.cli import main
+from compare.stability.cases import CASES, get_case
+from compare.stability.study import (F32_DE, convergence_slope, nonfinite_pixels, pair_stats, run_case,
+                                     run_stability, verdict)
+
+
+def _result(xyz, oid=None):
+    xyz = np.asarray(xyz, np.float32)
+    oid = np.zeros(xyz.shape[:2], np.int32) if oid is None else oid
+    return SimpleNamespace(xyz=xyz, framebuffer=xyz, object_id=oid)
+
+
+def test_slope_of_monte_carlo_noise_is_minus_half():
+    spp = [4, 16, 64, 256]
+    assert convergence_slope(spp, [0.8 * s ** -0.5 for s in spp]) == pytest.approx(-0.5, abs=1e-12)
+    assert convergence_slope(spp, [0.0] * 4) is None                  # noise-free: no slope
+
+
+def test_pair_stats_identity_and_coverage(rng):
+    xyz = rng.uniform(0.05, 0.9, (8, 8, 3))
+    a = _result(xyz)
+    s = pair_stats(a, a)
+    assert s["max"] == 0.0 and s["coverage_changed"] == 0                # ΔE(x, x) = 0
+    oid = np.zeros((8, 8), np.int32)
+    oid[0, 0] = -1
+    xyz2 = xyz.copy()
+    xyz2[0, 0] = 0.0
+    xyz2[1, 1, 0] = np.nan
+    s = pair_stats(a, _result(xyz2, oid))
+    # the coverage flip and the NaN pixel are excluded and counted, nothing else differs
+    assert s["coverage_changed"] == 1 and s["nonfinite_excluded"] == 1 and s["max"] == 0.0
+    assert nonfinite_pixels(_result(xyz2)) == 1
+
+
+def test_nonfinite_pixels_make_a_case_unstable():
+    case = get_case("baseline")
+    h = {"nonfinite_f32": 3, "nonfinite_f64": 0, "f32_vs_f64": {"max": 0.0},
+         "perturbation": {"max": 0.0}}
+    v, reason = verdict(case, {"loaded": True, "heuristic": {"gouraud": h}, "reference": {"unavailable": "x"}})
+    assert v == "unstable" and reason.startswith("3 non-finite pixels")
+
+
+def test_invalid_input_accepted_is_flagged():
+    v, reason = verdict(get_case("invalid_nan_colour"), {"loaded": True, "heuristic": {}, "reference": {}})
+    assert v == "unstable" and "accepted" in reason
+
+
+def test_slow_reference_convergence_is_flagged():
+    h = {"nonfinite_f32": 0, "nonfinite_f64": 0, "f32_vs_f64": {"max": 0.0}, "perturbation": {"max": 0.0}}
+    ref = {"levels": [], "slope": -0.1, "nonfinite": 0}
+    v, reason = verdict(get_case("baseline"), {"loaded": True, "heuristic": {"phong": h}, "reference": ref})
+    assert v == "unstable" and "spp^-0.10" in reason
+
+
+def test_every_valid_case_renders_finite_heuristic_images():
+    """Issue 6: the non-finite count must be 0 for valid input, in float32 and float64."""
+    study = run_stability([c.name for c in CASES], spp=(), shadings=("flat", "gouraud", "phong"))
+    for c in study["cases"]:
+        if not c["loaded"]:
+            assert get_case(c["name"]).expect_valid is not True, c["reason"]
+            continue
+        for shading, h in c["heuristic"].items():
+            assert "error" not in h, (c["name"], shading, h)
+            assert h["nonfinite_f32"] == 0 and h["nonfinite_f64"] == 0, (c["name"], shading)
+
+
+def test_control_case_is_stable_and_precise():
+    rec = run_case({"name": "baseline", "spp": (), "seed": 0, "shadings": ("gouraud", "phong")})
+    assert rec["verdict"] == "stable", rec["reason"]
+    for h in rec["heuristic"].values():
+        # float32 rounding (eps 6e-8) must stay far below the study's own threshold
+        assert h["f32_vs_f64"]["max"] < F32_DE / 10
+
+
+def test_scale_cases_match_their_control():
+    """Scaling every length by s and k2 by 1/s² leaves the image unchanged (analytic identity)."""
+    for name in ("scale_1e-4", "scale_1e4"):
+        rec = run_case({"name": name, "spp": (), "seed": 0, "shadings": ("gouraud", "phong")})
+        for h in rec["heuristic"].values():
+            # float32 framebuffer: relative rounding 6e-8 -> ΔE00 ~1e-5; 1e-3 leaves margin for the
+            # 1e4 range of the coordinates in float64 intermediates
+            assert h["vs_control"]["max"] < 1e-3
+            assert h["vs_control"]["coverage_changed"] == 0
+
+
+def test_command_writes_json_markdown_html(tmp_path, capsys):
+    out = tmp_path / "stab"
+    rc = main(["stability", "--no-reference", "--case", "baseline", "--case", "invalid_spot_cutoff_120",
+               "--out", str(out)])
+    assert rc == 0
+    data = json.loads((out / "stability.json").read_text())
+    assert [c["name"] for c in data["cases"]] == ["baseline", "invalid_spot_cutoff_120"]
+    assert data["cases"][1]["verdict"] == "rejected (invalid input)"
+    assert "spot_cutoff_deg" in data["cases"][1]["reason"]
+    md = (out / "stability.md").read_text()
+    assert "| baseline | stable |" in md
+    assert "<table>" in (out / "index.html").read_text()
+
+
+def test_command_rejects_bad_arguments(tmp_path, capsys):
+    assert main(["stability", "--no-reference", "--case", "nope", "--out", str(tmp_path)]) == 2
+    assert "valid cases" in capsys.readouterr().err
+    assert main(["stability", "--spp", "16", "4", "--case", "baseline", "--out", str(tmp_path)]) == 2
+
+
+@pytest.mark.reference
+def test_reference_converges_on_the_control_case(tmp_path):
+    pytest.importorskip("compare.reference")
+    from compare.errors import ReferenceUnavailableError
+    try:
+        rec = run_case({"name": "baseline", "spp": (4, 16, 64), "seed": 0, "shadings": ("gouraud",),
+                        "cache": False, "cache_dir": str(tmp_path)})
+    except ReferenceUnavailableError as exc:
+        pytest.skip(str(exc))
+    ref = rec["reference"]
+    if "unavailable" in ref:
+        pytest.skip(ref["unavailable"])
+    assert ref["nonfinite"] == 0
+    # Monte Carlo: -1/2; a stratified/low-discrepancy sampler converges faster, never slower
+    assert ref["slope"] is None or ref["slope"] < -0.35
