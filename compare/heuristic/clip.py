@@ -1,0 +1,85 @@
+"""Clipping of triangles in homogeneous clip space (GL 2.1 §2.12), carrying barycentric weights.
+
+Triangles are clipped (Sutherland–Hodgman) against the near plane z >= -w and against a guard
+band |x|, |y| <= G·w. Only the near plane changes the image: the guard band keeps window
+coordinates small enough for exact 64-bit fixed-point edge functions (G·w is far outside the
+viewport, so it never cuts a visible pixel), and the far plane is applied per fragment by the
+rasterizer (z_w <= 1), which is equivalent because z_ndc is affine in window space.
+
+Each output vertex carries its weights over the parent triangle's three vertices, so any
+vertex attribute a is recovered as ``B @ a_parent`` and perspective-correct interpolation over
+the clipped triangle equals interpolation over the parent (attributes are linear in clip space).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+GUARD_BAND = 16.0
+
+
+def _plane_distances(clip: np.ndarray) -> np.ndarray:
+    """(..., 4) clip coords -> (..., 5) signed distances to near, x±, y± planes (>= 0 inside)."""
+    x, y, z, w = clip[..., 0], clip[..., 1], clip[..., 2], clip[..., 3]
+    g = GUARD_BAND * w
+    return np.stack([z + w, g - x, g + x, g - y, g + y], axis=-1)
+
+
+def _clip_polygon(verts: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.ndarray, np.ndarray]]:
+    for p in range(5):
+        if not verts:
+            break
+        out = []
+        for i, (ca, ba) in enumerate(verts):
+            cb, bb = verts[(i + 1) % len(verts)]
+            da, db = _plane_distances(ca)[p], _plane_distances(cb)[p]
+            if da >= 0:
+                out.append((ca, ba))
+            if (da >= 0) != (db >= 0):
+                t = da / (da - db)
+                out.append((ca + t * (cb - ca), ba + t * (bb - ba)))
+        verts = out
+    return verts
+
+
+def clip_triangles(clip: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Clip triangles given by their vertices' clip coordinates.
+
+    Parameters
+    ----------
+    clip : (T, 3, 4) clip-space vertices, any float dtype.
+
+    Returns
+    -------
+    tri_clip : (T', 3, 4) clip coordinates of the output triangles (same dtype), in draw order.
+    parent : (T',) int64 index of the input triangle each output triangle comes from.
+    bary : (T', 3, 3) weights of each output vertex over its parent's vertices (identity for
+        triangles that needed no clipping).
+    """
+    T = clip.shape[0]
+    d = _plane_distances(clip)                      # (T, 3, 5)
+    inside = (d >= 0).all(axis=(1, 2))
+    culled = (d < 0).all(axis=1).any(axis=1)        # all three vertices outside one plane
+    todo = np.nonzero(~inside & ~culled)[0]
+    keep = np.nonzero(inside)[0]
+    eye3 = np.eye(3, dtype=clip.dtype)
+    out_c, out_p, out_b = [clip[keep]], [keep], [np.broadcast_to(eye3, (len(keep), 3, 3))]
+    if len(todo):
+        cs, ps, bs = [], [], []
+        c64 = clip.astype(np.float64)
+        for t in todo:
+            poly = _clip_polygon([(c64[t, i], np.eye(3)[i]) for i in range(3)])
+            for i in range(1, len(poly) - 1):          # fan, keeps the polygon's winding
+                tri = (poly[0], poly[i], poly[i + 1])
+                cs.append(np.stack([v[0] for v in tri]))
+                bs.append(np.stack([v[1] for v in tri]))
+                ps.append(t)
+        if cs:
+            out_c.append(np.array(cs, dtype=clip.dtype))
+            out_p.append(np.array(ps, dtype=np.int64))
+            out_b.append(np.array(bs, dtype=clip.dtype))
+    tri_clip = np.concatenate(out_c)
+    parent = np.concatenate(out_p).astype(np.int64)
+    bary = np.concatenate(out_b).astype(clip.dtype)
+    order = np.argsort(parent, kind="stable")       # draw order: GL_LESS keeps the first of equal depths
+    return tri_clip[order], parent[order], bary[order]

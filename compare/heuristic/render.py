@@ -1,0 +1,287 @@
+"""``render_heuristic``: the OpenGL 2.1 fixed-function pipeline in numpy (DESIGN.md §4).
+
+Pipeline: meshes (world space) -> eye space (modelview = view; lights transformed by the view
+like ``glLight`` under the view matrix) -> per-vertex lighting (flat/Gouraud) -> clip space ->
+near-plane clipping -> window space -> visibility (:mod:`.raster`) -> per-pixel interpolation
+(perspective-correct), or per-fragment lighting (Phong shading) -> colour sum -> fog.
+
+The rasterizer resolves visibility first and the colour is computed once per covered pixel
+from the winning triangle ("visibility buffer"); this is the same value OpenGL writes, since
+with GL_LESS and no blending only the nearest fragment survives.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from compare.colour import linear_srgb_to_xyz, srgb_decode, srgb_encode
+from compare.errors import InputError, NumericalWarning
+from compare.result import RenderResult
+from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS, Scene
+
+from .clip import clip_triangles
+from .fog import apply_fog, fog_factor
+from .lighting import EyeLight, PointMaterial, light_points
+from .raster import barycentrics, perspective_weights, rasterize, signed_area2, snap
+from .transform import look_at, normal_matrix, perspective, viewport
+
+DTYPES = ("float32", "float64")
+
+
+@dataclass(frozen=True)
+class MeshSoup:
+    """All meshes of a scene concatenated in draw order.
+
+    positions, normals : (V, 3) float64 world space; vertex_object : (V,) int64 object index;
+    faces : (F, 3) int64 indices into the vertices, counter-clockwise seen from outside.
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    vertex_object: np.ndarray
+    faces: np.ndarray
+
+
+def concat_meshes(meshes) -> MeshSoup:
+    """Concatenate ``compare.geometry.TriangleMesh`` objects (draw order = tuple order)."""
+    P, N, O, F = [], [], [], []
+    off = 0
+    for m in meshes:
+        pos = np.asarray(m.positions, dtype=np.float64).reshape(-1, 3)
+        P.append(pos)
+        N.append(np.asarray(m.normals, dtype=np.float64).reshape(-1, 3))
+        O.append(np.full(len(pos), int(m.object_index), dtype=np.int64))
+        F.append(np.asarray(m.faces, dtype=np.int64).reshape(-1, 3) + off)
+        off += len(pos)
+    if not P:
+        z = np.zeros((0, 3))
+        return MeshSoup(z, z, np.zeros(0, np.int64), np.zeros((0, 3), np.int64))
+    return MeshSoup(np.concatenate(P), np.concatenate(N), np.concatenate(O), np.concatenate(F))
+
+
+def workflow_encoder(workflow: str):
+    """The function applied to every input colour: identity ("linear") or the sRGB OETF ("legacy")."""
+    if workflow == "legacy":
+        return lambda c: srgb_encode(np.asarray(c, dtype=np.float64))
+    return lambda c: np.asarray(c, dtype=np.float64)
+
+
+def material_table(scene: Scene, encode, dtype) -> PointMaterial:
+    """Per-object effective materials (colour material applied): (O, 3) colours, (O,) shininess."""
+    mats = [scene.object_material(i) for i in range(len(scene.objects))] or [None]
+    mats = [m for m in mats if m is not None]
+    if not mats:
+        z = np.zeros((0, 3), dtype=dtype)
+        return PointMaterial(z, z, z, z, np.zeros(0, dtype=dtype))
+    return PointMaterial(
+        ambient=np.array([encode(m.ambient) for m in mats], dtype=dtype),
+        diffuse=np.array([encode(m.diffuse) for m in mats], dtype=dtype),
+        specular=np.array([encode(m.specular) for m in mats], dtype=dtype),
+        emission=np.array([encode(m.emission) for m in mats], dtype=dtype),
+        shininess=np.array([m.shininess for m in mats], dtype=dtype))
+
+
+def eye_lights(scene: Scene, view: np.ndarray, encode, dtype) -> tuple[EyeLight, ...]:
+    """Scene lights (world space) -> eye space, as ``glLightfv`` under the view modelview.
+
+    Directional: GL_POSITION = (-direction, 0); positional: (position, 1). The spot direction is
+    transformed by the view's upper-left 3×3 and normalised (Mesa normalises it too).
+    """
+    v64 = view.astype(np.float64)
+    out = []
+    for L in scene.lights:
+        if L.kind == "directional":
+            pos = np.append(-np.asarray(L.direction, dtype=np.float64), 0.0)
+        else:
+            pos = np.append(np.asarray(L.position, dtype=np.float64), 1.0)
+        pos_e = v64 @ pos
+        sd = v64[:3, :3] @ np.asarray(L.spot_direction, dtype=np.float64)
+        sd = sd / np.linalg.norm(sd) if np.linalg.norm(sd) > 0 else sd
+        cut = float(L.spot_cutoff_deg)
+        is_spot = bool(L.is_spot)
+        cosc = max(float(np.cos(np.radians(cut))), 0.0) if is_spot else -1.0
+        out.append(EyeLight(
+            position=pos_e.astype(dtype),
+            ambient=encode(L.ambient).astype(dtype), diffuse=encode(L.diffuse).astype(dtype),
+            specular=encode(L.specular).astype(dtype),
+            attenuation=np.asarray(L.attenuation, dtype=dtype),
+            spot_direction=sd.astype(dtype), spot_exponent=float(L.spot_exponent),
+            cos_cutoff=np.float32(cosc).item() if dtype == np.float32 else cosc, is_spot=is_spot))
+    return tuple(out)
+
+
+def _check_args(shading, workflow, specular, dtype, tessellation):
+    if shading not in SHADING_MODES:
+        raise InputError(f"shading={shading!r}: allowed {', '.join(SHADING_MODES)}")
+    if workflow not in WORKFLOWS:
+        raise InputError(f"workflow={workflow!r}: allowed {', '.join(WORKFLOWS)}")
+    if specular is not None and specular not in SPECULAR_MODELS:
+        raise InputError(f"specular={specular!r}: allowed {', '.join(SPECULAR_MODELS)} or None (scene's)")
+    if dtype not in DTYPES:
+        raise InputError(f"dtype={dtype!r}: allowed {', '.join(DTYPES)}")
+    if tessellation is not None and (not isinstance(tessellation, (int, np.integer)) or tessellation < 3):
+        raise InputError(f"tessellation={tessellation!r}: allowed an integer >= 3 or None (each object's own)")
+
+
+def _has_specular(scene: Scene) -> bool:
+    lit = any(max(L.specular) != 0 for L in scene.lights)
+    return lit and any(max(abs(c) for c in scene.object_material(i).specular) != 0
+                       for i in range(len(scene.objects)))
+
+
+def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear",
+                     specular: str | None = None, tessellation: int | None = None,
+                     dtype: str = "float32", clamp: bool = True, meshes=None) -> RenderResult:
+    """Render ``scene`` as OpenGL 2.1 fixed function would (research/opengl.md §1-§6).
+
+    Parameters
+    ----------
+    scene : the scene (colours linear sRGB).
+    shading : "flat" (provoking = last vertex), "gouraud" (per-vertex lighting, perspective-correct
+        colour interpolation) or "phong" (the same equation per fragment on the interpolated eye
+        position and normal).
+    workflow : "linear" (light linear colours) or "legacy" (sRGB-encode every input colour first;
+        the display decodes the framebuffer).
+    specular : "blinn" (n·h, OpenGL) or "phong" (r·v); None: the scene's light model.
+    tessellation : overrides every object's tessellation.
+    dtype : "float32" (as Mesa) or "float64" for all arithmetic.
+    clamp : clamp colours per vertex (per fragment for Phong shading) to [0, 1], as
+        GL_CLAMP_VERTEX_COLOR; False keeps every value.
+    meshes : optional pre-built ``TriangleMesh`` tuple (default ``compare.geometry.scene_meshes``).
+
+    Returns
+    -------
+    RenderResult with ``framebuffer`` (H, W, 3) float32 (row 0 at the top; the values a float
+    framebuffer receives, display-encoded in the legacy workflow), ``object_id`` (H, W) int32 (-1
+    background), ``xyz`` (H, W, 3) float32 with display white Y = 1, ``wall_s``, ``settings``.
+    Non-finite framebuffer values are counted in ``extras["non_finite"]`` and warned about
+    (:class:`NumericalWarning`), never replaced.
+    """
+    _check_args(shading, workflow, specular, dtype, tessellation)
+    t_start = time.perf_counter()
+    if meshes is None:
+        from compare.geometry import scene_meshes
+        meshes = scene_meshes(scene, tessellation)
+    fb, oid, extras = _render(scene, concat_meshes(meshes), shading=shading, workflow=workflow,
+                              specular=specular or scene.light_model.specular,
+                              dtype=np.dtype(dtype).type, clamp=clamp)
+    xyz = display_xyz(fb, workflow, clamp)
+    wall = time.perf_counter() - t_start
+    non_finite = int((~np.isfinite(fb)).any(axis=-1).sum())
+    extras["non_finite"] = non_finite
+    if non_finite:
+        warnings.warn(f"render_heuristic({scene.name}): {non_finite} pixels have non-finite values",
+                      NumericalWarning, stacklevel=2)
+    left_out = {}
+    if not scene.fog.enabled:
+        left_out["fog"] = "scene has no fog"
+    if not _has_specular(scene):
+        left_out["specular"] = "every Ks (or every light's specular) is 0"
+    return RenderResult(
+        framebuffer=fb, object_id=oid, xyz=xyz, wall_s=wall,
+        settings=dict(shading=shading, workflow=workflow, specular=specular or scene.light_model.specular,
+                      tessellation=tessellation, dtype=dtype, clamp=clamp),
+        renderer="heuristic", left_out=left_out, extras=extras)
+
+
+def display_xyz(fb: np.ndarray, workflow: str, clamp: bool) -> np.ndarray:
+    """CIE XYZ (display white Y = 1) of a framebuffer: linear -> XYZ; legacy -> decode first.
+
+    Legacy, clamped: the display shows clip(fb, 0, 1) through the sRGB EOTF; unclamped: the
+    sign-symmetric EOTF on every value (scene-referred extension).
+    """
+    fb = fb.astype(np.float32)
+    if workflow == "legacy":
+        fb = srgb_decode(np.clip(fb, 0, 1) if clamp else fb)
+    return linear_srgb_to_xyz(fb).astype(np.float32)
+
+
+def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype, clamp):
+    W, H = scene.image.width, scene.image.height
+    cam = scene.camera
+    enc = workflow_encoder(workflow)
+    view = look_at(cam.eye, cam.target, cam.up)
+    proj = perspective(cam.fov_y_deg, W / H, cam.near, cam.far)
+    vp = viewport(W, H)
+    lm = scene.light_model
+    background = enc(scene.background).astype(np.float32)
+    fb = np.empty((H * W, 3), dtype=np.float32)
+    fb[:] = background
+    oid = np.full(H * W, -1, dtype=np.int32)
+    extras: dict = {"n_triangles": int(len(soup.faces))}
+    if len(soup.faces) == 0:
+        return fb.reshape(H, W, 3)[::-1].copy(), oid.reshape(H, W)[::-1].copy(), extras
+
+    # --- vertex stage (float32 like Mesa's vertex program, or float64) ---
+    t0 = time.perf_counter()
+    Pw = soup.positions.astype(dtype)
+    v_d = view.astype(dtype)
+    Pe = Pw @ v_d[:3, :3].T + v_d[:3, 3]
+    Ne = soup.normals.astype(dtype) @ normal_matrix(view).astype(dtype).T
+    clip = np.concatenate([Pe, np.ones((len(Pe), 1), dtype=dtype)], axis=1) @ proj.astype(dtype).T
+    mats = material_table(scene, enc, dtype)
+    lights = eye_lights(scene, view, enc, dtype)
+    spec_model = specular if _has_specular(scene) else None
+    light_kw = dict(scene_ambient=enc(lm.ambient).astype(dtype), local_viewer=lm.local_viewer,
+                    specular=spec_model, separate_specular=lm.separate_specular, clamp=clamp)
+    if shading != "phong":
+        vm = mats.take(soup.vertex_object)
+        front = light_points(Pe, Ne, vm, lights, **light_kw)
+        back = light_points(Pe, -Ne, vm, lights, **light_kw) if lm.two_sided else front
+
+    # --- primitive assembly, clipping, window transform ---
+    tc, parent, B = clip_triangles(clip[soup.faces])
+    ndc = tc[..., :3] / tc[..., 3:4]
+    win = ndc * vp.diagonal()[:3].astype(dtype) + vp[:3, 3].astype(dtype)
+    extras["n_clipped_out"] = int(len(tc))
+    t1 = time.perf_counter()
+
+    # --- visibility ---
+    tri = rasterize(win, W, H).reshape(-1)
+    t2 = time.perf_counter()
+
+    # --- per-pixel attributes ---
+    pix = np.nonzero(tri >= 0)[0]
+    t = tri[pix]
+    py, px = np.divmod(pix, W)
+    lam = barycentrics(win, t, px, py)
+    wts = perspective_weights(lam, tc[t, :, 3].astype(np.float64))
+    pw = np.einsum("ni,nij->nj", wts, B[t].astype(np.float64)).astype(dtype)   # over parent vertices
+    vid = soup.faces[parent[t]]                                                 # (N, 3)
+    XY = snap(win[..., :2])
+    is_front = signed_area2(XY[..., 0], XY[..., 1])[t] > 0
+
+    def interp(a):
+        return np.einsum("nj,njc->nc", pw, a[vid])
+
+    Pe_px = interp(Pe)
+    if shading == "phong":
+        n_px = interp(Ne)
+        if lm.two_sided:
+            n_px = np.where(is_front[:, None], n_px, -n_px)
+        prim, sec = light_points(Pe_px, n_px, mats.take(soup.vertex_object[vid[:, 0]]), lights, **light_kw)
+    else:
+        sel = is_front[:, None] if lm.two_sided else True
+        if shading == "flat":
+            last = vid[:, 2]                      # provoking vertex: the last (GL_LAST_VERTEX_CONVENTION)
+            prim = np.where(sel, front[0][last], back[0][last])
+            sec = np.where(sel, front[1][last], back[1][last])
+        else:
+            prim = np.where(sel, interp(front[0]), interp(back[0]))
+            sec = np.where(sel, interp(front[1]), interp(back[1]))
+    col = prim + sec if lm.separate_specular else prim
+    fog = scene.fog
+    if fog.enabled:
+        c = np.abs(Pe_px[:, 2]) if fog.distance == "eye_z" else np.sqrt(np.einsum("nc,nc->n", Pe_px, Pe_px))
+        f = fog_factor(c, fog.mode, fog.density, fog.start, fog.end)
+        col = apply_fog(col, f, enc(fog.color).astype(dtype))
+    fb[pix] = col.astype(np.float32)
+    oid[pix] = soup.vertex_object[vid[:, 0]].astype(np.int32)
+    t3 = time.perf_counter()
+    extras.update(vertex_s=t1 - t0, raster_s=t2 - t1, shade_s=t3 - t2)
+    # window row 0 is the bottom; images have row 0 at the top
+    return fb.reshape(H, W, 3)[::-1].copy(), oid.reshape(H, W)[::-1].copy(), extras
