@@ -1,0 +1,166 @@
+"""Scene x sweep -> the variants a run renders, and the ``--quick`` settings.
+
+A variant is one heuristic (or GL) render setting, identified by a stable id derived from its
+settings alone (``gouraud-linear-blinn-t32``), so ids match across runs and machines. Sweep axes
+that cannot change the image are dropped by :func:`compare.features.sweep_axes` (their reasons
+are in ``scene_features(scene).left_out``), so no time is spent rendering identical images.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from compare.scene.model import ImageSpec, Scene
+
+#: Default value of an axis the scene's sweep does not vary (OpenGL's default shading; the
+#: linear workflow the comparator recommends).
+DEFAULT_SHADING = "gouraud"
+DEFAULT_WORKFLOW = "linear"
+
+
+@dataclass(frozen=True)
+class ExperimentSettings:
+    """How a run is sized. All fields are recorded in ``summary.json["settings"]``.
+
+    Attributes
+    ----------
+    quick
+        Demo/CI mode: images at most ``quick_width`` px wide, reference spp at most
+        ``quick_spp``.
+    quick_width
+        Maximum image width in quick mode, px (the height keeps the aspect ratio).
+    quick_spp
+        Maximum reference spp budget in quick mode.
+    warmup, repeats
+        Timing rounds per heuristic variant (DESIGN.md §7: warm-up, then >= 5 repeats).
+    seed
+        Base seed of the reference; convergence levels use ``seed + 1 + level index`` so that
+        they are independent of the converged image they are compared with.
+    include_gl
+        Add one variant drawn by real OpenGL (OSMesa) when it is available.
+    """
+
+    quick: bool = False
+    quick_width: int = 64
+    quick_spp: int = 64
+    warmup: int = 1
+    repeats: int = 5
+    seed: int = 0
+    include_gl: bool = True
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"quick": self.quick, "quick_width": self.quick_width, "quick_spp": self.quick_spp,
+                "warmup": self.warmup, "repeats": self.repeats, "seed": self.seed,
+                "include_gl": self.include_gl}
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One render setting of the sweep.
+
+    Attributes
+    ----------
+    id
+        Stable identifier derived from the settings (``<shading>-<workflow>-<specular>-t<n>``,
+        prefixed ``gl-`` for the OpenGL variant).
+    renderer
+        ``"heuristic"`` or ``"gl"``.
+    settings
+        Keyword arguments of the renderer: ``shading``, ``workflow``, ``specular`` (None: the
+        scene's model) and ``tessellation`` (None: each object's own).
+    label
+        The effective values, for tables: ``specular`` and ``tessellation`` resolved.
+    """
+
+    id: str
+    renderer: str
+    settings: dict[str, Any]
+    label: dict[str, Any] = field(default_factory=dict)
+
+
+def quick_scene(scene: Scene, settings: ExperimentSettings) -> Scene:
+    """Shrink ``scene`` for ``--quick``: width <= ``quick_width`` (aspect kept), spp <= ``quick_spp``.
+
+    Never enlarges an image or raises a budget; the sweep's reference spp levels above the
+    budget are dropped.
+    """
+    if not settings.quick:
+        return scene
+    w, h = scene.image.width, scene.image.height
+    if w > settings.quick_width:
+        h = max(1, round(h * settings.quick_width / w))
+        w = settings.quick_width
+    spp = min(scene.reference.spp or settings.quick_spp, settings.quick_spp)
+    levels = tuple(s for s in scene.sweep.reference_spp if s < spp) or (max(1, spp // 4),)
+    return replace(scene, image=ImageSpec(width=w, height=h),
+                   reference=replace(scene.reference, spp=spp),
+                   sweep=replace(scene.sweep, reference_spp=levels))
+
+
+def scene_tessellation(scene: Scene) -> str:
+    """The label of "each object's own tessellation": the common value, or ``obj`` if mixed."""
+    values = {o.tessellation for o in scene.objects if o.shape != "mesh"}
+    return str(values.pop()) if len(values) == 1 else "obj"
+
+
+def variant_id(shading: str, workflow: str, specular: str, tessellation: str, renderer: str = "heuristic") -> str:
+    """``gouraud-linear-blinn-t32``; ``gl-`` prefix for the OpenGL variant."""
+    core = f"{shading}-{workflow}-{specular}-t{tessellation}"
+    return core if renderer == "heuristic" else f"{renderer}-{core}"
+
+
+def plan_scene(scene: Scene, axes: dict[str, tuple], *, include_gl: bool = False) -> list[Variant]:
+    """The variants of ``scene``'s sweep: the product shading x tessellation x specular x workflow.
+
+    Parameters
+    ----------
+    scene
+        The (possibly quick-shrunk) scene.
+    axes
+        :func:`compare.features.sweep_axes` of the scene: axis -> values; a missing or empty axis
+        means the scene's own value only.
+    include_gl
+        Append one ``gl`` variant (Gouraud, linear: what real OpenGL draws by default).
+
+    Returns
+    -------
+    list of Variant
+        In a fixed order (the product's order), ids unique.
+    """
+    shading = tuple(axes.get("shading") or (DEFAULT_SHADING,))
+    workflow = tuple(axes.get("workflow") or (DEFAULT_WORKFLOW,))
+    specular = tuple(axes.get("specular") or (None,))
+    tessellation = tuple(axes.get("tessellation") or (None,))
+    own_spec = scene.light_model.specular
+    own_tess = scene_tessellation(scene)
+    out: list[Variant] = []
+    seen: set[str] = set()
+    for sh, tess, spec, wf in itertools.product(shading, tessellation, specular, workflow):
+        spec_label = spec or own_spec
+        tess_label = own_tess if tess is None else str(int(tess))
+        vid = variant_id(sh, wf, spec_label, tess_label)
+        if vid in seen:           # e.g. specular axis ("blinn",) equal to the scene's own
+            continue
+        seen.add(vid)
+        out.append(Variant(id=vid, renderer="heuristic",
+                           settings={"shading": sh, "workflow": wf, "specular": spec,
+                                     "tessellation": None if tess is None else int(tess)},
+                           label={"shading": sh, "workflow": wf, "specular": spec_label,
+                                  "tessellation": tess_label}))
+    if include_gl:
+        sh = DEFAULT_SHADING if DEFAULT_SHADING in shading else shading[0]
+        wf = DEFAULT_WORKFLOW if DEFAULT_WORKFLOW in workflow else workflow[0]
+        out.append(Variant(id=variant_id(sh, wf, own_spec, own_tess, renderer="gl"), renderer="gl",
+                           settings={"shading": sh, "workflow": wf},
+                           label={"shading": sh, "workflow": wf, "specular": own_spec,
+                                  "tessellation": own_tess}))
+    return out
+
+
+def reference_levels(scene: Scene) -> tuple[int, ...]:
+    """The spp levels of the reference's convergence curve: the sweep's, below the budget, sorted."""
+    budget = scene.reference.spp
+    levels = sorted({int(s) for s in scene.sweep.reference_spp if budget is None or s < budget})
+    return tuple(levels)

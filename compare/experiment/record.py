@@ -1,0 +1,171 @@
+"""The ``summary.json`` record: schema version, provenance, validation, CSV (docs/report.md).
+
+``summary.json`` is the record of a run; ``index.html`` and ``summary.csv`` are derived from it
+(and the EXR files) alone, so a report can be rebuilt, and any plot redrawn, without rendering.
+The JSON Schema lives in ``compare/report/schema/summary.schema.json``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import platform
+import subprocess
+import time
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from compare.errors import InputError
+
+SCHEMA_VERSION = 1
+SCHEMA_PATH = Path(__file__).resolve().parents[1] / "report" / "schema" / "summary.schema.json"
+
+#: Distributions whose versions are recorded (the real components of the pipeline).
+PACKAGES = ("compare-shading", "numpy", "colour-science", "mitsuba", "drjit", "OpenEXR",
+            "matplotlib", "flip-evaluator", "PyOpenGL", "dask", "tqdm", "jsonschema")
+
+#: Statistics of each mask copied into ``summary.csv`` (mask "all"), in column order.
+CSV_STATS = ("mean", "median", "p95", "p99", "max", "frac_above_1", "frac_above_2_3",
+             "noise_floor_p95", "resolved")
+#: Masks whose mean and p95 also get CSV columns.
+CSV_MASKS = ("interior", "silhouette", "background")
+
+
+def package_versions() -> dict[str, str | None]:
+    """Installed version of each of :data:`PACKAGES` (None when not installed)."""
+    out: dict[str, str | None] = {}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def git_state(repo: Path | None = None) -> dict[str, Any]:
+    """``{"commit": sha or None, "dirty": bool or None}`` of the repository holding this package."""
+    repo = repo or Path(__file__).resolve().parents[2]
+    try:
+        sha = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=10, check=True).stdout.strip()
+        st = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
+                            capture_output=True, text=True, timeout=10, check=True).stdout
+        return {"commit": sha, "dirty": bool(st.strip())}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+
+
+def machine() -> dict[str, Any]:
+    """Host description: CPU timings are only comparable on the same machine."""
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:
+        n = os.cpu_count()
+    return {"node": platform.node(), "system": platform.system(), "release": platform.release(),
+            "machine": platform.machine(), "cpu": cpu, "cpus": n,
+            "python": platform.python_version()}
+
+
+def provenance(started: float) -> dict[str, Any]:
+    """Package versions, git commit and dirty flag, machine, start time (UTC, ISO 8601)."""
+    return {"packages": package_versions(), "git": git_state(), "machine": machine(),
+            "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started)),
+            "command": os.environ.get("COMPARE_COMMAND")}
+
+
+def build_summary(scenes: list[dict[str, Any]], *, settings: dict[str, Any], started: float,
+                  wall_s: float) -> dict[str, Any]:
+    """Assemble the summary of a run (``scenes`` are the per-scene records of the runner)."""
+    prov = provenance(started)
+    prov["wall_s"] = wall_s
+    prov["seeds"] = {s["name"]: {"reference": s["reference"]["seed"],
+                                 "convergence": [c["seed"] for c in s["reference"]["convergence"]],
+                                 "encoding_dither": s["encoding_study"].get("seed")} for s in scenes}
+    return {"schema_version": SCHEMA_VERSION, "provenance": prov, "settings": settings,
+            "scenes": scenes}
+
+
+def load_schema() -> dict[str, Any]:
+    return json.loads(SCHEMA_PATH.read_text())
+
+
+def validate_summary(summary: dict[str, Any]) -> None:
+    """Raise :class:`InputError` naming the first violation of the schema (JSON path + message)."""
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(load_schema())
+    errors = sorted(validator.iter_errors(summary), key=lambda e: list(e.absolute_path))
+    if errors:
+        e = errors[0]
+        where = "/".join(str(p) for p in e.absolute_path) or "(root)"
+        raise InputError(f"summary.json does not match schema version {SCHEMA_VERSION}: "
+                         f"at {where}: {e.message} ({len(errors)} error(s))")
+
+
+def summary_csv(summary: dict[str, Any]) -> str:
+    """One row per scene x variant: settings, wall time, pooled ΔE00 of mask "all" (+ others)."""
+    cols = ["scene", "variant", "renderer", "shading", "workflow", "specular", "tessellation", "spp",
+            "wall_s", "wall_s_iqr", "compile_s"]
+    cols += [f"all_{k}" for k in CSV_STATS]
+    cols += [f"{m}_{k}" for m in CSV_MASKS for k in ("mean", "p95")]
+    cols += ["dL", "dC", "dH", "flip_mean"]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
+    w.writeheader()
+    for s in summary["scenes"]:
+        for v in s["variants"]:
+            st = v.get("settings", {})
+            row = {"scene": s["name"], "variant": v["id"], "renderer": v["renderer"],
+                   "shading": st.get("effective_shading", st.get("shading")),
+                   "workflow": st.get("effective_workflow", st.get("workflow")),
+                   "specular": st.get("effective_specular", st.get("specular")),
+                   "tessellation": st.get("effective_tessellation", st.get("tessellation")),
+                   "spp": st.get("spp"), "wall_s": v.get("wall_s"), "wall_s_iqr": v.get("wall_s_iqr"),
+                   "compile_s": v.get("compile_s"), "flip_mean": v.get("flip_mean")}
+            stats = v.get("stats") or {}
+            for k in CSV_STATS:
+                row[f"all_{k}"] = (stats.get("all") or {}).get(k)
+            for m in CSV_MASKS:
+                for k in ("mean", "p95"):
+                    row[f"{m}_{k}"] = (stats.get(m) or {}).get(k)
+            for k in ("dL", "dC", "dH"):
+                row[k] = (v.get("split") or {}).get(k)
+            w.writerow(row)
+    return buf.getvalue()
+
+
+def write_summary(out_dir: Path, summary: dict[str, Any]) -> None:
+    """Validate, then write ``summary.json`` and ``summary.csv`` atomically into ``out_dir``."""
+    from compare.imageio import atomic_write_text
+
+    validate_summary(summary)
+    out_dir = Path(out_dir)
+    atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=1, allow_nan=False) + "\n")
+    atomic_write_text(out_dir / "summary.csv", summary_csv(summary))
+
+
+def read_summary(out_dir: Path) -> dict[str, Any]:
+    """Load and validate ``out_dir/summary.json``; InputError naming the file when it is bad."""
+    path = Path(out_dir) / "summary.json"
+    try:
+        summary = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: no summary.json (run `python -m compare run` or `report` first)") from None
+    except (OSError, json.JSONDecodeError) as exc:
+        raise InputError(f"{path}: unreadable summary ({exc})") from exc
+    if summary.get("schema_version") != SCHEMA_VERSION:
+        raise InputError(f"{path}: schema_version {summary.get('schema_version')!r}, "
+                         f"this version reads {SCHEMA_VERSION}")
+    validate_summary(summary)
+    return summary

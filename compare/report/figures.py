@@ -1,0 +1,191 @@
+"""Figures of the report, as PNG bytes (matplotlib's Agg back end; no window, no global state).
+
+Every ΔE00 map uses the same fixed scale (0-10, the JND 2.3 marked on the colour bar) so that
+maps can be compared by eye across variants, scenes and runs (research/aesthetics.md §6.6);
+banding maps use their own fixed 0-2 ΔE00 scale (banding steps are small: research/metrics.md
+§4.4). Plots share one size (:data:`FIGSIZE`) so the page lays out evenly.
+"""
+
+from __future__ import annotations
+
+import io
+from typing import Sequence
+
+import numpy as np
+
+from compare.colour import srgb_encode, xyz_to_linear_srgb
+from compare.imageio import png_bytes
+
+#: Fixed ΔE00 scale of every error map and histogram.
+DELTA_E_MAX = 10.0
+#: Just-noticeable difference marked on the scale (Sharma 2003, "Digital Color Imaging Handbook").
+JND = 2.3
+#: Fixed scale of banding-step maps, ΔE00.
+BANDING_MAX = 2.0
+#: Colour map of error maps: perceptually uniform, readable in grey scale.
+CMAP = "magma"
+#: Colour of non-finite map pixels (they are counted in the alt text, never painted as 0).
+NONFINITE_RGB = (0, 255, 255)
+FIGSIZE = (6.4, 4.0)
+DPI = 100
+
+
+def _figure(figsize=FIGSIZE):
+    # A Figure with its own Agg canvas: no pyplot state machine, safe in any thread/process.
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=figsize, dpi=DPI)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    return buf.getvalue()
+
+
+def display_rgb8(xyz: np.ndarray) -> np.ndarray:
+    """(H, W, 3) CIE XYZ (white Y = 1) -> (H, W, 3) uint8 sRGB as a monitor shows it.
+
+    Linear sRGB is clipped to [0, 1] (display-referred, DESIGN.md §6), encoded with the sRGB
+    curve and rounded half to even; non-finite pixels are shown in :data:`NONFINITE_RGB`.
+    """
+    lin = xyz_to_linear_srgb(np.asarray(xyz, dtype=np.float64))
+    bad = ~np.isfinite(lin).all(axis=-1)
+    enc = srgb_encode(np.clip(np.where(np.isfinite(lin), lin, 0.0), 0.0, 1.0))
+    out = np.rint(enc * 255.0).astype(np.uint8)
+    out[bad] = NONFINITE_RGB
+    return out
+
+
+def image_png(xyz: np.ndarray) -> bytes:
+    """PNG bytes of :func:`display_rgb8`."""
+    return png_bytes(display_rgb8(xyz))
+
+
+def map_rgb8(values: np.ndarray, vmax: float = DELTA_E_MAX, cmap: str = CMAP) -> np.ndarray:
+    """(H, W) error map -> (H, W, 3) uint8 false colour on the fixed scale [0, vmax].
+
+    Values above ``vmax`` saturate; non-finite values get :data:`NONFINITE_RGB`.
+    """
+    from matplotlib import colormaps
+    v = np.asarray(values, dtype=np.float64)
+    finite = np.isfinite(v)
+    t = np.clip(np.where(finite, v, 0.0) / vmax, 0.0, 1.0)
+    rgba = colormaps[cmap](t, bytes=True)
+    out = np.ascontiguousarray(rgba[..., :3])
+    out[~finite] = NONFINITE_RGB
+    return out
+
+
+def map_png(values: np.ndarray, vmax: float = DELTA_E_MAX) -> bytes:
+    """PNG bytes of :func:`map_rgb8`."""
+    return png_bytes(map_rgb8(values, vmax))
+
+
+def colorbar_png(label: str, vmax: float, marks: Sequence[tuple[float, str]] = ()) -> bytes:
+    """A horizontal colour bar of the fixed scale [0, vmax] with labelled marks (e.g. the JND)."""
+    from matplotlib import colormaps
+    from matplotlib.colorbar import ColorbarBase
+    from matplotlib.colors import Normalize
+    fig = _figure((6.4, 0.9))
+    ax = fig.add_axes([0.04, 0.5, 0.92, 0.3])
+    cb = ColorbarBase(ax, cmap=colormaps[CMAP], norm=Normalize(0.0, vmax), orientation="horizontal",
+                      extend="max")
+    cb.set_label(label, fontsize=9)
+    for x, text in marks:
+        ax.axvline(x, color="cyan", lw=2)
+        ax.text(x, 1.15, text, transform=ax.get_xaxis_transform(), ha="center", va="bottom",
+                fontsize=8)
+    return _png(fig)
+
+
+def histogram_png(maps: dict[str, np.ndarray], *, vmax: float = DELTA_E_MAX, bins: int = 50) -> bytes:
+    """ΔE00 histograms of several maps on one fixed axis [0, vmax] (overflow in the last bin).
+
+    The y axis is the fraction of finite pixels per bin, log scale (errors are long-tailed).
+    """
+    fig = _figure()
+    ax = fig.add_subplot(1, 1, 1)
+    edges = np.linspace(0.0, vmax, bins + 1)
+    for label, m in maps.items():
+        v = np.asarray(m, dtype=np.float64)
+        v = v[np.isfinite(v)]
+        if v.size == 0:
+            continue
+        h, _ = np.histogram(np.minimum(v, vmax), bins=edges)
+        ax.stairs(h / v.size, edges, label=label, lw=1.4)
+    ax.axvline(JND, color="grey", ls="--", lw=1)
+    ax.text(JND, 0.98, " JND 2.3", transform=ax.get_xaxis_transform(), va="top", fontsize=8, color="grey")
+    ax.set_yscale("log")
+    ax.set_xlim(0.0, vmax)
+    ax.set_xlabel("ΔE00 (values ≥ 10 in the last bin)")
+    ax.set_ylabel("fraction of pixels")
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    return _png(fig)
+
+
+def pareto_front(times: Sequence[float], errors: Sequence[float]) -> list[int]:
+    """Indices of the points no other point beats in both time and error, fastest first.
+
+    A point is on the front when every faster point has a strictly larger error (ties in time
+    keep the lower error). Non-finite points are ignored.
+    """
+    idx = [i for i in range(len(times)) if np.isfinite(times[i]) and np.isfinite(errors[i])]
+    idx.sort(key=lambda i: (times[i], errors[i]))
+    front, best = [], np.inf
+    for i in idx:
+        if errors[i] < best:
+            front.append(i)
+            best = errors[i]
+    return front
+
+
+def error_time_png(points: Sequence[dict], convergence: Sequence[dict], *, noise_floor: float | None,
+                   statistic: str = "mean") -> bytes:
+    """Error against median wall time (log axis) with the Pareto front and the reference curve.
+
+    Parameters
+    ----------
+    points
+        ``{"label", "wall_s", "error", "group", "iqr"}`` per heuristic/GL variant; ``group``
+        picks the marker colour (e.g. the shading mode).
+    convergence
+        ``{"spp", "wall_s", "error"}`` of the reference at increasing spp.
+    noise_floor
+        The converged reference's ΔE00 noise floor of this statistic (a horizontal line) or None.
+    """
+    fig = _figure()
+    ax = fig.add_subplot(1, 1, 1)
+    groups = sorted({p["group"] for p in points})
+    colours = {g: f"C{i}" for i, g in enumerate(groups)}
+    for g in groups:
+        ps = [p for p in points if p["group"] == g]
+        ax.errorbar([p["wall_s"] for p in ps], [p["error"] for p in ps],
+                    xerr=[[p.get("iqr") or 0.0 for p in ps], [p.get("iqr") or 0.0 for p in ps]],
+                    fmt="o", ms=5, color=colours[g], label=g, alpha=0.85, elinewidth=0.8)
+    t = [p["wall_s"] for p in points]
+    e = [p["error"] for p in points]
+    front = pareto_front(t, e)
+    if front:
+        ax.step([t[i] for i in front], [e[i] for i in front], where="post", color="black", lw=1.2,
+                label="Pareto front")
+    if convergence:
+        cs = sorted(convergence, key=lambda c: c["spp"])
+        ax.plot([c["wall_s"] for c in cs], [c["error"] for c in cs], "s-", color="grey", ms=4,
+                label="reference vs spp")
+        for c in cs:
+            ax.annotate(f"{c['spp']}", (c["wall_s"], c["error"]), fontsize=7, xytext=(3, 3),
+                        textcoords="offset points", color="grey")
+    if noise_floor is not None and np.isfinite(noise_floor):
+        ax.axhline(noise_floor, color="grey", ls=":", lw=1, label="noise floor")
+    ax.set_xscale("log")
+    ax.set_xlabel("median wall time per render (s, log scale)")
+    ax.set_ylabel(f"ΔE00 {statistic} (all pixels)")
+    ax.set_ylim(bottom=0.0)
+    ax.grid(True, which="both", alpha=0.25)
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    return _png(fig)
