@@ -152,10 +152,11 @@ def _scene_section(s: dict, load: _Loader) -> tuple[str, dict]:
 
     # --- images: reference and featured variants ---
     parts.append("<h3>Images, ΔE00 maps and banding maps</h3>")
-    bars = (f'<div class="bars">{img(_bar_de(), "colour bar of every ΔE00 map: fixed scale 0 to 10, the '
-            'just-noticeable difference 2.3 marked", "bar", 640, 90)}'
-            f'{img(_bar_banding(), "colour bar of every banding map: step ΔE00 on a fixed scale 0 to 2", "bar", 640, 90)}'
-            "</div>")
+    bar_de = img(_bar_de(), "colour bar of every ΔE00 map: fixed scale 0 to 10, the just-noticeable "
+                 "difference 2.3 marked", "bar", 640, 90)
+    bar_band = img(_bar_banding(), "colour bar of every banding map: step ΔE00 on a fixed scale 0 to 2",
+                   "bar", 640, 90)
+    bars = f'<div class="bars">{bar_de}{bar_band}</div>'
     cards = []
     ref_xyz = load.xyz(ref["files"].get("image"))
     if ref_xyz is not None:
