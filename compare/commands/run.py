@@ -1,13 +1,66 @@
-"""`python -m compare run`: not implemented yet."""
+"""``python -m compare run SCENE... --out DIR``: run scenes' sweeps and write a report directory.
+
+The directory (``index.html``, ``summary.json``, ``summary.csv``, EXR files) is built in a hidden
+sibling and swapped in only when the run succeeds; Ctrl-C or SIGTERM leaves the previous report
+untouched (exit code 130).
+"""
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import sys
+
+
+def add_common(p) -> None:
+    """Options shared by ``run`` and ``report``."""
+    p.add_argument("--quick", action="store_true",
+                   help="small images (<= 64 px wide) and low spp (<= 64): demos and CI")
+    p.add_argument("--no-cache", dest="cache", action="store_false",
+                   help="render references again instead of reusing the on-disk cache")
+    p.add_argument("--scheduler", default=None,
+                   help="per-variant work: omit for serial, 'local' for a loopback Dask cluster, or a "
+                        "scheduler address tcp://host:port (timings then include contention)")
+    p.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bars")
+
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("run", help="(not implemented yet)")
+    p = sub.add_parser("run", help="run scenes' sweeps (heuristic variants, reference convergence) "
+                                   "and write a report directory",
+                       description=__doc__)
+    p.add_argument("scenes", nargs="+", metavar="SCENE", help="scene files (TOML)")
+    p.add_argument("--out", required=True, help="report directory (replaced atomically when done)")
+    add_common(p)
     p.set_defaults(func=run)
 
 
+@contextlib.contextmanager
+def sigterm_as_interrupt():
+    """Turn SIGTERM into KeyboardInterrupt for the duration (CLI only: libraries never touch
+    signal handlers), so the runner's clean-up runs for ``kill`` as for Ctrl-C."""
+    def handler(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:             # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def execute(paths, args, out) -> int:
+    from compare.experiment.run import run_scenes
+    with sigterm_as_interrupt():
+        summary = run_scenes(paths, quick=args.quick, out_dir=out, cache=args.cache,
+                             scheduler=args.scheduler, progress=args.progress)
+    n = sum(len(s["variants"]) for s in summary["scenes"])
+    print(f"wrote {out}/index.html: {len(summary['scenes'])} scene(s), {n} variant(s), "
+          f"{summary['provenance']['wall_s']:.1f} s", file=sys.stderr)
+    return 0
+
+
 def run(args) -> int:
-    from compare.errors import CompareError
-    raise CompareError("'run' is not implemented yet")
+    return execute(args.scenes, args, args.out)

@@ -26,7 +26,6 @@ import numpy as np
 
 from compare.errors import CompareError, InputError
 from compare.experiment import record
-from compare.experiment.encoding import encoding_study
 from compare.experiment.plan import (ExperimentSettings, Variant, plan_scene, quick_scene,
                                      reference_levels)
 from compare.timing import time_call
@@ -188,6 +187,9 @@ def comparison_record(cmp) -> dict[str, Any]:
     maps = cmp.maps
     out: dict[str, Any] = {"stats": normalise_stats(cmp.stats)}
     split = d.get("split")
+    st_all = out["stats"].get("all") or {}
+    if split is None and "mean_abs_dL" in st_all:
+        split = {k: st_all.get(f"mean_abs_{k}") for k in ("dL", "dC", "dH")}
     if split is None:
         # mean absolute lightness/chroma/hue terms over the finite pixels of the whole image
         split = {}
@@ -207,10 +209,30 @@ def comparison_record(cmp) -> dict[str, Any]:
     out["flip_mean"] = jsonable(flip)
     banding = d.get("banding", getattr(cmp, "banding", None))
     out["banding"] = jsonable(banding) if banding is not None else None
-    for key in ("display", "stability", "nonfinite", "referred", "method"):
+    for key in ("gamut", "non_finite", "notes", "referred", "method"):
         if key in d:
             out[key] = jsonable(d[key])
     return out
+
+
+def run_encoding_study(ref, *, seed: int, left_out: dict[str, str]) -> dict[str, Any]:
+    """:func:`compare.metrics.encoding_study` of the converged reference, in the summary's form.
+
+    The reference's linear sRGB is quantized by each framebuffer encoding and compared with
+    itself: the error and banding the encoding alone causes (DESIGN.md §6).
+    """
+    from compare.metrics import encoding_study
+    try:
+        figs = encoding_study(np.asarray(ref.framebuffer, dtype=np.float64), seed=seed)
+    except InputError as exc:          # e.g. a non-finite reference: recorded, not repaired
+        left_out["encoding_study"] = str(exc)
+        return {"encodings": {}, "seed": seed}
+    enc = {}
+    for name, f in figs.items():
+        d = f.as_dict()
+        enc[name] = {"bits": d["bits"], "curve": d["curve"], "dither": d["dither"],
+                     "stats": normalise_stats({"all": d["delta_e"]}), "banding": jsonable(d["banding"])}
+    return {"encodings": enc, "seed": seed}
 
 
 # --------------------------------------------------------------------- per-variant task
@@ -347,7 +369,7 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
 
     # --- encoding study ---
     t0 = time.perf_counter()
-    enc = encoding_study(ref, seed=seed)
+    enc = run_encoding_study(ref, seed=seed, left_out=left_out)
     stage["encoding_s"] = time.perf_counter() - t0
 
     return {

@@ -106,10 +106,15 @@ STAT_HEAD = ["mean", "median", "p95", "p99", "max", ">1", ">2.3"]
 
 
 def _banding_text(b: dict | None) -> str:
+    """The banding figures that answer "is it visible": step p95/max, banded area > 0.5, width."""
     if not b:
         return "–"
-    items = [(k, v) for k, v in b.items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
-    return ", ".join(f"{k} {fmt(v)}" for k, v in items[:6]) or "–"
+    area = (b.get("banded_area") or {}).get("0.5")
+    parts = [f"step p95 {fmt(b.get('step_p95'))}", f"max {fmt(b.get('step_max'))}",
+             f"area>0.5 {fmt(area)}", f"width {fmt(b.get('band_width_px'))} px"]
+    if all(b.get(k) is None for k in ("step_p95", "step_max")) and area is None:
+        return "no band edges" if b.get("n_edges") == 0 else "–"
+    return ", ".join(parts)
 
 
 def _bar_de() -> bytes:
