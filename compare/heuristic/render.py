@@ -200,13 +200,44 @@ def display_xyz(fb: np.ndarray, workflow: str, clamp: bool) -> np.ndarray:
     return linear_srgb_to_xyz(fb).astype(np.float32)
 
 
+def assemble(clip: np.ndarray, faces: np.ndarray, width: int, height: int):
+    """Primitive assembly: clip triangles and map them to window space.
+
+    Parameters
+    ----------
+    clip : (V, 4) clip-space vertices; faces : (F, 3) vertex indices in draw order.
+
+    Returns
+    -------
+    tri_clip (T, 3, 4), parent (T,), bary (T, 3, 3) as :func:`.clip.clip_triangles`, and
+    win (T, 3, 3) window coordinates (x, y px with y up, z in [0, 1]), dtype of ``clip``.
+    """
+    tc, parent, B = clip_triangles(clip[faces])
+    vp = viewport(width, height)
+    ndc = tc[..., :3] / tc[..., 3:4]
+    win = ndc * vp.diagonal()[:3].astype(clip.dtype) + vp[:3, 3].astype(clip.dtype)
+    return tc, parent, B, win
+
+
+def window_triangles(scene: Scene, meshes, dtype: str = "float32") -> np.ndarray:
+    """(T, 3, 3) window coordinates of the scene's clipped triangles (for edge-distance tests)."""
+    soup = concat_meshes(meshes)
+    dt = np.dtype(dtype).type
+    W, H = scene.image.width, scene.image.height
+    cam = scene.camera
+    view = look_at(cam.eye, cam.target, cam.up).astype(dt)
+    proj = perspective(cam.fov_y_deg, W / H, cam.near, cam.far).astype(dt)
+    Pe = soup.positions.astype(dt) @ view[:3, :3].T + view[:3, 3]
+    clip = np.concatenate([Pe, np.ones((len(Pe), 1), dtype=dt)], axis=1) @ proj.T
+    return assemble(clip, soup.faces, W, H)[3]
+
+
 def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype, clamp):
     W, H = scene.image.width, scene.image.height
     cam = scene.camera
     enc = workflow_encoder(workflow)
     view = look_at(cam.eye, cam.target, cam.up)
     proj = perspective(cam.fov_y_deg, W / H, cam.near, cam.far)
-    vp = viewport(W, H)
     lm = scene.light_model
     background = enc(scene.background).astype(np.float32)
     fb = np.empty((H * W, 3), dtype=np.float32)
@@ -234,9 +265,7 @@ def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype,
         back = light_points(Pe, -Ne, vm, lights, **light_kw) if lm.two_sided else front
 
     # --- primitive assembly, clipping, window transform ---
-    tc, parent, B = clip_triangles(clip[soup.faces])
-    ndc = tc[..., :3] / tc[..., 3:4]
-    win = ndc * vp.diagonal()[:3].astype(dtype) + vp[:3, 3].astype(dtype)
+    tc, parent, B, win = assemble(clip, soup.faces, W, H)
     extras["n_clipped_out"] = int(len(tc))
     t1 = time.perf_counter()
 
