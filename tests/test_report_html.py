@@ -1,0 +1,54 @@
+"""compare.report.html and build_page: escaping, self-containment, tables."""
+
+from __future__ import annotations
+
+import re
+
+from compare.report import build_page
+from compare.report.html import esc, fmt, table
+
+
+def _summary(description: str) -> dict:
+    stats = {"all": {"mean": 1.5, "median": 1.0, "p95": 4.0, "p99": 6.0, "max": 9.0}}
+    v = {"id": "gouraud-linear-blinn-t8", "renderer": "heuristic",
+         "settings": {"shading": "gouraud", "effective_shading": "gouraud"}, "wall_s": 0.01,
+         "wall_s_iqr": 0.001, "compile_s": 0.0, "stats": stats, "split": {"dL": 1.0},
+         "flip_mean": 0.1, "banding": None, "files": {"image": "x/missing.exr"}}
+    return {"schema_version": 1, "provenance": {"git": {"commit": "abc", "dirty": True}},
+            "settings": {"quick": True},
+            "scenes": [{"name": "evil", "file": "evil.toml", "description": description,
+                        "image": {"width": 8, "height": 8}, "features": {"has_fog": False},
+                        "left_out": {"fog": "<b>no fog</b>"},
+                        "reference": {"spp": 4, "variant": "v", "integrator": "direct", "wall_s": 1.0,
+                                      "noise_floor": {"mean": 0.1, "p95": 0.2}, "convergence": [],
+                                      "files": {"image": "x/missing.exr"}},
+                        "variants": [v], "encoding_study": {"encodings": {}}}]}
+
+
+def test_script_in_description_is_text(tmp_path):
+    page = build_page(_summary('<script>alert("x")</script> & more'), tmp_path)
+    assert "<script>" not in page
+    assert "&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt; &amp; more" in page
+    assert "<b>no fog</b>" not in page and "&lt;b&gt;no fog&lt;/b&gt;" in page
+
+
+def test_page_is_self_contained(tmp_path):
+    page = build_page(_summary("plain"), tmp_path)
+    # no external resource of any kind: every src/href is a data URI or an in-page anchor
+    for attr in re.findall(r'(?:src|href)="([^"]*)"', page):
+        assert attr.startswith("data:image/png;base64,") or attr.startswith("#"), attr
+    assert "http://" not in page and "https://" not in page
+    # every image carries alt text
+    imgs = re.findall(r"<img[^>]*>", page)
+    assert imgs and all(re.search(r'alt="[^"]+"', i) for i in imgs)
+
+
+def test_table_escapes_cells_and_formats_numbers():
+    t = table(["a", "b"], [["<x>", 0.123456], ["y", None]])
+    assert "&lt;x&gt;" in t and "<x>" not in t
+    assert ">0.123<" in t and ">–<" in t
+
+
+def test_fmt_and_esc():
+    assert fmt(True) == "yes" and fmt(3) == "3" and fmt(12345.6) == "12346"
+    assert esc('"') == "&quot;" and esc(None) == ""
