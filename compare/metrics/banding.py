@@ -1,0 +1,332 @@
+"""Banding (false contours) measured in ΔE00: plateaus of a quantized test over smooth reference gradients.
+
+Definition (DESIGN.md §6, research/metrics.md §4.4; full-reference):
+
+1.  **Smooth-gradient mask from the reference.** The per-pixel gradient ``g`` is the magnitude
+    of the mean forward/backward neighbour ΔE00 along x and along y (ΔE00/px). A pixel is in
+    the mask if the 7×7 box mean of ``g`` lies in [``g_flat`` = 1e-4, ``g_smooth`` = 0.5] and
+    the 7×7 maximum stays below ``g_edge`` = 2: a gradient that is neither flat nor an edge.
+2.  **Plateaus in the test.** Each row and each column of the quantized test is split into runs
+    of identical pixels. A **band edge** is a boundary between two runs both at least ``w_min``
+    = 3 px long, with both pixels of the boundary in the mask.
+3.  **Step.** ΔE00 between the two test pixels either side of a band edge, with its lightness
+    and chroma/hue parts.
+4.  **Report.** Step p50/p95/max; the banded area, the fraction of mask pixels lying in a
+    plateau bounded (on either side) by a step above T, for T ∈ {0.3, 0.5, 1.0}; the median
+    band width in px (length of the runs that end at a band edge).
+
+Why those thresholds: a 1.0 ΔE00 JND would call no 8-bit sRGB ramp banded although CAMBI rates
+a dark one 23.5 of 24 (research/metrics.md §4.1, §4.4); sRGB 8-bit steps reach 0.40 ΔE00, so
+0.3 and 0.5 separate "8-bit sRGB" from "worse than 8-bit sRGB".
+
+The reference must be converged (or denoised): Monte Carlo noise would fail the smoothness test
+and hide the gradient. Dither and noise create steps but rarely plateaus of ≥ 3 px, so they
+contribute little banded area, as intended.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from compare.errors import InputError
+from compare.metrics.delta_e import delta_E_CIE2000, delta_E_CIE2000_split
+from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz, validate_referred
+
+BANDING_THRESHOLDS = (0.3, 0.5, 1.0)
+
+# Two quantized pixels are "identical" when their XYZ agree to this (absolute, Y_white = 1).
+# One code step of a 12-bit sRGB encoding near black moves some XYZ component by >= 2e-6
+# (1/4095/12.92 times the sRGB matrix's smallest gain, about 0.1), while float32 rounding of
+# the same code's XYZ is < 1e-7: the tolerance separates the two. Pass ``test_codes`` for
+# deeper encodings.
+_SAME_PIXEL_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class BandingParameters:
+    """Parameters of the banding measure (module docstring; research/metrics.md §4.4)."""
+
+    w_min: int = 3                 # px: shortest run that counts as a plateau
+    window: int = 7                # px: side of the box for the reference smoothness test
+    g_flat: float = 1e-4           # ΔE00/px: below this mean gradient a region is flat
+    g_smooth: float = 0.5          # ΔE00/px: above this mean gradient it is not a smooth ramp
+    g_edge: float = 2.0            # ΔE00/px: a neighbour step this large anywhere in the box is an edge
+    thresholds: tuple[float, ...] = BANDING_THRESHOLDS
+
+    def __post_init__(self):
+        if not (isinstance(self.w_min, int) and self.w_min >= 1):
+            raise InputError(f"w_min must be an integer >= 1, got {self.w_min!r}")
+        if not (isinstance(self.window, int) and self.window >= 1 and self.window % 2 == 1):
+            raise InputError(f"window must be an odd integer >= 1, got {self.window!r}")
+        if not 0 <= self.g_flat < self.g_smooth <= self.g_edge:
+            raise InputError("need 0 <= g_flat < g_smooth <= g_edge, got "
+                             f"{self.g_flat}, {self.g_smooth}, {self.g_edge}")
+
+    def as_dict(self) -> dict:
+        return {"w_min": self.w_min, "window": self.window, "g_flat": self.g_flat,
+                "g_smooth": self.g_smooth, "g_edge": self.g_edge, "thresholds": list(self.thresholds)}
+
+
+@dataclass(frozen=True)
+class BandingResult:
+    """Banding figures of one test image against one reference.
+
+    Attributes
+    ----------
+    step_p50, step_p95, step_max
+        ΔE00 of the steps at band edges (None when there is no band edge).
+    step_lightness_p50, step_chromatic_p50
+        Median |ΔL'/S_L| and median sqrt((ΔC'/S_C)² + (ΔH'/S_H)²) of the steps: a gray ramp
+        has chromatic 0, a coloured ramp whose channels step at different places does not.
+    banded_area
+        Threshold T (ΔE00) -> fraction of smooth-mask pixels in a plateau bounded by a step > T.
+    band_width_px
+        Median length in px of the runs that end at a band edge (None without band edges).
+    n_edges
+        Band edges found (rows and columns together).
+    smooth_fraction
+        Fraction of the valid image in the smooth-gradient mask (0: nothing to measure).
+    map
+        (H, W) float32: the step ΔE00 on both pixels of every band edge (the larger one where a
+        pixel borders several), 0 elsewhere.
+    smooth_mask
+        (H, W) bool smooth-gradient mask.
+    parameters
+        The :class:`BandingParameters` used.
+    """
+
+    step_p50: float | None
+    step_p95: float | None
+    step_max: float | None
+    step_lightness_p50: float | None
+    step_chromatic_p50: float | None
+    banded_area: dict[float, float]
+    band_width_px: float | None
+    n_edges: int
+    smooth_fraction: float
+    map: np.ndarray = field(repr=False)
+    smooth_mask: np.ndarray = field(repr=False)
+    parameters: BandingParameters = field(default_factory=BandingParameters)
+
+    def as_dict(self) -> dict:
+        """JSON-ready figures (no arrays)."""
+        return {"step_p50": self.step_p50, "step_p95": self.step_p95, "step_max": self.step_max,
+                "step_lightness_p50": self.step_lightness_p50,
+                "step_chromatic_p50": self.step_chromatic_p50,
+                "banded_area": {f"{t:g}": v for t, v in self.banded_area.items()},
+                "band_width_px": self.band_width_px, "n_edges": self.n_edges,
+                "smooth_fraction": self.smooth_fraction, "parameters": self.parameters.as_dict()}
+
+
+def gradient_magnitude(Lab: np.ndarray) -> np.ndarray:
+    """Per-pixel ΔE00 gradient magnitude of a CIELAB image, in ΔE00/px.
+
+    Parameters
+    ----------
+    Lab
+        (H, W, 3) CIELAB, H, W ≥ 2.
+
+    Returns
+    -------
+    numpy.ndarray
+        (H, W) float32: hypot(g_x, g_y), g_x the mean of the ΔE00 to the left and right
+        neighbours (one of them at the border), g_y likewise. NaN where a neighbour is NaN.
+    """
+    Lab32 = np.asarray(Lab, dtype=np.float32)      # float32: ΔE error ~1e-5, far below g_flat
+    gh = delta_E_CIE2000(Lab32[:, :-1], Lab32[:, 1:])        # (H, W-1)
+    gv = delta_E_CIE2000(Lab32[:-1], Lab32[1:])              # (H-1, W)
+    gh = np.pad(gh, ((0, 0), (1, 1)), mode="edge")
+    gv = np.pad(gv, ((1, 1), (0, 0)), mode="edge")
+    gx = 0.5 * (gh[:, :-1] + gh[:, 1:])
+    gy = 0.5 * (gv[:-1] + gv[1:])
+    return np.hypot(gx, gy)
+
+
+def smooth_gradient_mask(Lab_reference: np.ndarray, parameters: BandingParameters = BandingParameters(),
+                         valid: np.ndarray | None = None) -> np.ndarray:
+    """Smooth-gradient mask of a (converged) reference: (H, W) bool, step 1 of the module docstring."""
+    g = gradient_magnitude(Lab_reference)
+    p = parameters
+    # mode="nearest": the box is clipped at the border by repeating it, not padded with zeros
+    # (zeros would make every border pixel look flat).
+    mean = ndimage.uniform_filter(g, size=p.window, mode="nearest")
+    peak = ndimage.maximum_filter(g, size=p.window, mode="nearest")
+    with np.errstate(invalid="ignore"):             # NaN compares False: never smooth
+        mask = (mean >= p.g_flat) & (mean <= p.g_smooth) & (peak < p.g_edge)
+    if valid is not None:
+        mask &= valid
+    return mask
+
+
+def _runs_1d(same_next: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Run ids and lengths along the last axis.
+
+    ``same_next`` (R, N-1) bool: pixel i equals pixel i+1. Returns ``run_id`` (R, N) int64,
+    consecutive over the flattened array (a new run starts every row), and ``length`` (n_runs,).
+    """
+    R, n1 = same_next.shape
+    start = np.ones((R, n1 + 1), dtype=bool)
+    start[:, 1:] = ~same_next
+    run_id = np.cumsum(start.ravel()).reshape(R, n1 + 1) - 1
+    length = np.bincount(run_id.ravel())
+    return run_id, length
+
+
+def _edges_along_rows(same_next: np.ndarray, smooth: np.ndarray, w_min: int):
+    """Band edges of every row: (rows, cols of the right pixel), the runs either side, run data."""
+    run_id, length = _runs_1d(same_next)
+    left = run_id[:, :-1]
+    right = run_id[:, 1:]
+    is_edge = (~same_next & smooth[:, :-1] & smooth[:, 1:]
+               & (length[left] >= w_min) & (length[right] >= w_min))
+    ys, xs = np.nonzero(is_edge)
+    xs = xs + 1                                       # column of the pixel right of the edge
+    return ys, xs, run_id, length
+
+
+def _direction(test_xyz: np.ndarray, same_next: np.ndarray, smooth: np.ndarray, w_min: int):
+    """Band edges along rows: steps (ΔE00 split), per-pixel plateau step and band-edge run lengths."""
+    ys, xs, run_id, length = _edges_along_rows(same_next, smooth, w_min)
+    # Lab only where a step is measured: band edges are sparse, the image is not.
+    split = delta_E_CIE2000_split(XYZ_to_Lab_shared(test_xyz[ys, xs - 1]), XYZ_to_Lab_shared(test_xyz[ys, xs]))
+    step = split.delta_E
+    # The runs either side of the edge are consecutive ids: right = left + 1.
+    r_right = run_id[ys, xs]
+    run_step = np.zeros(length.size, dtype=np.float64)
+    np.maximum.at(run_step, r_right, step)
+    np.maximum.at(run_step, r_right - 1, step)
+    touched = np.zeros(length.size, dtype=bool)
+    touched[r_right] = True
+    touched[r_right - 1] = True
+    pixel_step = run_step[run_id]                     # (H, W): largest step bounding its plateau
+    edge_map = np.zeros(smooth.shape, dtype=np.float32)
+    np.maximum.at(edge_map, (ys, xs), step.astype(np.float32))
+    np.maximum.at(edge_map, (ys, xs - 1), step.astype(np.float32))
+    return split, pixel_step, length[touched], edge_map
+
+
+def _same_next(test: np.ndarray, codes: bool) -> np.ndarray:
+    """(R, N-1) bool: pixel i equals pixel i+1 along axis 1 (channel by channel, for speed)."""
+    same = np.ones((test.shape[0], test.shape[1] - 1), dtype=bool)
+    for c in range(test.shape[-1]):
+        a, b = test[:, 1:, c], test[:, :-1, c]
+        same &= (a == b) if codes else (np.abs(a - b) <= _SAME_PIXEL_TOL)
+    return same
+
+
+def banding_from_lab(Lab_reference: np.ndarray, test_xyz: np.ndarray, test_values: np.ndarray, *,
+                     codes: bool = False, parameters: BandingParameters = BandingParameters(),
+                     valid: np.ndarray | None = None, smooth_mask: np.ndarray | None = None) -> BandingResult:
+    """Banding of a quantized test against a reference given in CIELAB (shared white).
+
+    Parameters
+    ----------
+    Lab_reference
+        (H, W, 3) CIELAB (shared white) of the reference (smooth, converged).
+    test_xyz
+        (H, W, 3) CIE XYZ (white Y = 1) of the quantized test, as compared (display-clipped or
+        not); converted to CIELAB with the same white only at band edges.
+    test_values
+        (H, W, C) what decides "identical pixels": integer codes (``codes=True``, exact
+        equality) or XYZ (equal within 1e-6).
+    parameters
+        :class:`BandingParameters`.
+    valid
+        (H, W) bool pixels finite in both images; the smooth mask is restricted to it.
+    smooth_mask
+        Precomputed smooth-gradient mask (as returned in a :class:`BandingResult`), to reuse it
+        for many tests against one reference.
+
+    Returns
+    -------
+    BandingResult
+    """
+    p = parameters
+    H, W = Lab_reference.shape[:2]
+    smooth = smooth_mask if smooth_mask is not None else smooth_gradient_mask(Lab_reference, p, valid)
+    n_smooth = int(np.count_nonzero(smooth))
+    n_valid = int(np.count_nonzero(valid)) if valid is not None else H * W
+
+    rows = _direction(test_xyz, _same_next(test_values, codes), smooth, p.w_min)
+    cols = _direction(test_xyz.swapaxes(0, 1), _same_next(test_values.swapaxes(0, 1), codes),
+                      smooth.T, p.w_min)
+    steps = np.concatenate([rows[0].delta_E, cols[0].delta_E])
+    dL = np.abs(np.concatenate([rows[0].dL, cols[0].dL]))
+    dCH = np.hypot(np.concatenate([rows[0].dC, cols[0].dC]), np.concatenate([rows[0].dH, cols[0].dH]))
+    pixel_step = np.maximum(rows[1], cols[1].T)
+    widths = np.concatenate([rows[2], cols[2]])
+    edge_map = np.maximum(rows[3], cols[3].T)
+
+    area = {t: (float(np.count_nonzero(smooth & (pixel_step > t))) / n_smooth if n_smooth else 0.0)
+            for t in p.thresholds}
+    if steps.size:
+        p50, p95 = np.percentile(steps, [50, 95])
+        figures = (float(p50), float(p95), float(steps.max()), float(np.median(dL)), float(np.median(dCH)))
+        width = float(np.median(widths))
+    else:
+        figures, width = (None,) * 5, None
+    return BandingResult(*figures, banded_area=area, band_width_px=width, n_edges=int(steps.size),
+                         smooth_fraction=n_smooth / n_valid if n_valid else 0.0, map=edge_map,
+                         smooth_mask=smooth, parameters=p)
+
+
+def _as_image(name: str, a, shape=None) -> np.ndarray:
+    a = np.asarray(a)
+    if a.ndim != 3 or a.shape[-1] != 3 or a.shape[0] < 2 or a.shape[1] < 2:
+        raise InputError(f"{name} must have shape (H, W, 3) with H, W >= 2, got {a.shape}")
+    if shape is not None and a.shape != shape:
+        raise InputError(f"{name} has shape {a.shape}, the reference has {shape}")
+    return a
+
+
+def banding_index(reference_xyz: np.ndarray, test_xyz_quantized: np.ndarray, *,
+                  test_codes: np.ndarray | None = None, referred: str = "display",
+                  parameters: BandingParameters | None = None) -> BandingResult:
+    """Banding of a quantized test image against a smooth reference, in ΔE00 (module docstring).
+
+    Parameters
+    ----------
+    reference_xyz
+        (H, W, 3) CIE XYZ (white Y = 1) of the converged reference, H, W ≥ 2.
+    test_xyz_quantized
+        (H, W, 3) CIE XYZ of the test after quantization (e.g. decoded 8-bit sRGB codes).
+    test_codes
+        Optional (H, W, 3) integer codes of the test: runs are then found by exact equality of
+        the codes instead of XYZ within 1e-6 (needed beyond 12 bits).
+    referred
+        ``"display"`` (default) or ``"scene"``, as in :func:`compare.metrics.compare_images`.
+    parameters
+        :class:`BandingParameters` (defaults: w_min 3, window 7, g 1e-4 / 0.5 / 2, T 0.3/0.5/1).
+
+    Returns
+    -------
+    BandingResult
+
+    Raises
+    ------
+    InputError
+        Wrong shapes or mismatched sizes.
+
+    Notes
+    -----
+    Non-finite pixels of either image are left out of the smooth mask (and so of every
+    figure); they are not replaced. Count them with :func:`compare.metrics.compare_images`.
+    """
+    validate_referred(referred)
+    ref = _as_image("reference_xyz", reference_xyz)
+    test = _as_image("test_xyz_quantized", test_xyz_quantized, ref.shape)
+    if test_codes is not None:
+        test_codes = np.asarray(test_codes)
+        if test_codes.shape != ref.shape or test_codes.dtype.kind not in "iu":
+            raise InputError(f"test_codes must be integers of shape {ref.shape}, "
+                             f"got {test_codes.dtype} {test_codes.shape}")
+    valid = np.isfinite(ref).all(axis=-1) & np.isfinite(test).all(axis=-1)
+    with np.errstate(invalid="ignore"):             # only at non-finite pixels, kept out of the mask
+        Lab_ref = XYZ_to_Lab_shared(prepare_xyz(ref, referred)[0])
+        test_prep = prepare_xyz(test, referred)[0]
+    return banding_from_lab(Lab_ref, test_prep, test_codes if test_codes is not None else test,
+                            codes=test_codes is not None, parameters=parameters or BandingParameters(),
+                            valid=valid)

@@ -1,0 +1,302 @@
+"""``compare_images``: the per-pixel comparison of a test image against a reference.
+
+Pipeline (DESIGN.md §6), reference first everywhere::
+
+    XYZ (white Y = 1) ─prepare (display: clip linear sRGB to [0,1] | scene)─▶ Lab (one D65 white)
+        ─▶ ΔE map (CIE 2000 default) + CIEDE2000 split ΔL'/ΔC'/ΔH'
+        ─▶ pooled statistics per mask (all, background, interior, silhouette, object_<k>),
+           each with the reference noise floor beside it
+        ─▶ banding of the test's 8-bit display encoding over the reference's smooth gradients
+        ─▶ FLIP (LDR) as a second opinion
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from compare.colour import D65_XYZ, linear_srgb_to_xyz, xyz_to_linear_srgb
+from compare.errors import InputError, NumericalWarning
+from compare.metrics.banding import BandingParameters, BandingResult, banding_from_lab
+from compare.metrics.delta_e import delta_E_CIE2000_split, delta_E_map, validate_method
+from compare.metrics.encoding import get_encoding
+from compare.metrics.flip import DEFAULT_PPD, flip_ldr
+from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz, validate_referred
+from compare.metrics.masks import region_masks
+from compare.metrics.pooling import pool
+from compare.result import NoiseFloor, RenderResult
+
+SCHEMA = "compare.metrics/1"
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Everything :func:`compare_images` measured for one (reference, test) pair.
+
+    Attributes
+    ----------
+    maps
+        name -> (H, W) float32: ``delta_e`` (the chosen method), ``dL``, ``dC``, ``dH``
+        (signed CIEDE2000 terms, test minus reference), ``flip`` (if computed) and
+        ``banding`` (step ΔE00 at band edges, if computed). NaN exactly at the pixels that
+        are non-finite in either input (see ``non_finite``), nowhere else.
+    stats
+        mask name -> pooled statistics of ``delta_e`` over that mask:
+        ``{"n", "mean", "median", "p95", "p99", "max", "frac_above_1", "frac_above_2.3",
+        "noise_floor": {same keys}, "resolved": {same keys -> bool | None}, "floor_source",
+        "mean_abs_dL", "mean_abs_dC", "mean_abs_dH", "flip_mean"}``.
+    banding
+        :class:`BandingResult` of the test's quantized display encoding, or None.
+    masks
+        mask name -> (H, W) bool.
+    flip_mean
+        Mean LDR-FLIP over the whole image, or None (not requested or not computable).
+    method, referred
+        ΔE method and ``"display"``/``"scene"``.
+    gamut
+        ``{"reference": {...}, "test": {...}}`` over-range / out-of-gamut / L* > 100 counts and
+        fractions (:class:`compare.metrics.lab.GamutCounts`).
+    non_finite
+        ``{"reference": n, "test": n, "excluded": n}`` pixels with a non-finite channel.
+    notes
+        Human-readable notes (what was skipped and why, CIELAB extrapolation, ...).
+    parameters
+        Everything that chose how the figures were made.
+    compute_s
+        Wall time of the comparison, in seconds.
+    """
+
+    maps: dict[str, np.ndarray]
+    stats: dict[str, dict[str, Any]]
+    banding: BandingResult | None
+    masks: dict[str, np.ndarray] = field(repr=False)
+    flip_mean: float | None
+    method: str
+    referred: str
+    gamut: dict[str, dict]
+    non_finite: dict[str, int]
+    notes: tuple[str, ...]
+    parameters: dict[str, Any]
+    compute_s: float
+
+    def as_dict(self) -> dict:
+        """JSON-ready summary (no arrays): schema, settings, gamut, counts, stats, banding, FLIP."""
+        return {"schema": SCHEMA, "method": self.method, "referred": self.referred,
+                "parameters": dict(self.parameters), "gamut": self.gamut,
+                "non_finite": dict(self.non_finite), "stats": self.stats,
+                "banding": self.banding.as_dict() if self.banding is not None else None,
+                "flip_mean": self.flip_mean, "maps": sorted(self.maps), "notes": list(self.notes),
+                "compute_s": self.compute_s}
+
+
+# ---------------------------------------------------------------- input handling
+
+def _unpack(name: str, x, object_id) -> tuple[np.ndarray, np.ndarray | None, NoiseFloor | None]:
+    if isinstance(x, RenderResult):
+        if object_id is not None:
+            raise InputError(f"{name} is a RenderResult: its object_id is used; do not pass "
+                             f"{name}_object_id as well")
+        return np.asarray(x.xyz), np.asarray(x.object_id), x.noise_floor
+    return np.asarray(x), (None if object_id is None else np.asarray(object_id)), None
+
+
+def _check_image(name: str, xyz: np.ndarray, shape=None) -> None:
+    if xyz.ndim != 3 or xyz.shape[-1] != 3:
+        raise InputError(f"{name} must be an (H, W, 3) CIE XYZ image, got shape {xyz.shape}")
+    if xyz.dtype.kind not in "fiu":
+        raise InputError(f"{name} must be a real numeric array, got dtype {xyz.dtype}")
+    if min(xyz.shape[:2]) < 1:
+        raise InputError(f"{name} is empty: shape {xyz.shape}")
+    if shape is not None and xyz.shape != shape:
+        raise InputError(f"{name} has shape {xyz.shape} but reference has shape {shape}: "
+                         "the two images must have the same size")
+
+
+def _finite_pixels(img: np.ndarray) -> np.ndarray:
+    """(H, W) bool: every channel finite. Channel by channel: a reduction over a last axis of 3
+    is several times slower in numpy."""
+    f = np.isfinite(img[..., 0])
+    f &= np.isfinite(img[..., 1])
+    f &= np.isfinite(img[..., 2])
+    return f
+
+
+def _floor(noise_floor, shape) -> tuple[np.ndarray | None, tuple[float, float] | None]:
+    """(map, None) or (None, (mean, p95)) of the half-vs-half ΔE00, or (None, None)."""
+    if noise_floor is None:
+        return None, None
+    if isinstance(noise_floor, NoiseFloor):
+        if noise_floor.map is not None:
+            return _floor(noise_floor.map, shape)
+        return None, (float(noise_floor.mean), float(noise_floor.p95))
+    if np.isscalar(noise_floor):
+        v = float(noise_floor)
+        if not (np.isfinite(v) and v >= 0):
+            raise InputError(f"noise_floor must be >= 0 and finite, got {noise_floor!r}")
+        return None, (v, v)
+    m = np.asarray(noise_floor, dtype=np.float64)
+    if m.shape != shape:
+        raise InputError(f"noise_floor map has shape {m.shape}, the images are {shape}")
+    bad = int(np.count_nonzero(~np.isfinite(m)))
+    if bad:
+        raise InputError(f"noise_floor map has {bad} non-finite pixels")
+    return m, None
+
+
+# ---------------------------------------------------------------- the comparison
+
+def compare_images(reference, test, *, method: str = "CIE 2000", referred: str = "display",
+                   banding: bool = True, flip: bool = True, noise_floor=None,
+                   reference_object_id: np.ndarray | None = None,
+                   test_object_id: np.ndarray | None = None,
+                   banding_encoding: str | None = "srgb8",
+                   banding_parameters: BandingParameters | None = None,
+                   banding_seed: int = 0, ppd: float = DEFAULT_PPD) -> Comparison:
+    """Compare a test image with a reference: ΔE maps, pooled statistics per mask, banding, FLIP.
+
+    Parameters
+    ----------
+    reference, test
+        :class:`compare.result.RenderResult` (its ``xyz``, ``object_id`` and, for the
+        reference, ``noise_floor`` are used) or (H, W, 3) CIE XYZ arrays, display white Y = 1.
+    method
+        ΔE of the ``delta_e`` map and the pooled statistics: ``"CIE 2000"`` (default),
+        ``"CIE 1976"`` or ``"CIE 1994"`` (not symmetric: reference first). The CIEDE2000 split
+        maps are computed in every case.
+    referred
+        ``"display"`` (default): linear sRGB clipped to [0, 1], as a monitor shows it.
+        ``"scene"``: XYZ as rendered; L* > 100 in highlights (counted in ``gamut``).
+    banding
+        Measure banding (:mod:`compare.metrics.banding`) of the test's quantized encoding.
+    flip
+        Compute LDR-FLIP (needs every pixel finite; otherwise skipped, with a note).
+    noise_floor
+        Overrides the reference's: a :class:`NoiseFloor`, an (H, W) half-vs-half ΔE00 map, or
+        a scalar half-vs-half ΔE00. Each statistic's floor is that statistic of half the
+        half-vs-half ΔE (:mod:`compare.metrics.pooling`).
+    reference_object_id, test_object_id
+        (H, W) integer object ids (-1 background) for raw-array inputs; they build the masks.
+    banding_encoding
+        Encoding of the test before the banding measure (:data:`compare.metrics.encoding.ENCODINGS`,
+        default ``"srgb8"``, the 8-bit display encoding), or None if the test is already quantized.
+    banding_parameters
+        :class:`BandingParameters`.
+    banding_seed
+        Seed for a dithered ``banding_encoding``.
+    ppd
+        FLIP's pixels per degree.
+
+    Returns
+    -------
+    Comparison
+
+    Raises
+    ------
+    InputError
+        Wrong shapes, mismatched sizes, bad method/referred/encoding, bad noise floor.
+
+    Warns
+    -----
+    NumericalWarning
+        Non-finite pixels in either image: counted and excluded from every mask, never replaced.
+    """
+    t0 = time.perf_counter()
+    method = validate_method(method)
+    validate_referred(referred)
+    enc = get_encoding(banding_encoding) if (banding and banding_encoding is not None) else None
+    ref_xyz, ref_id, ref_floor = _unpack("reference", reference, reference_object_id)
+    test_xyz, test_id, _ = _unpack("test", test, test_object_id)
+    _check_image("reference", ref_xyz)
+    _check_image("test", test_xyz, ref_xyz.shape)
+    shape = ref_xyz.shape[:2]
+    floor_map, floor_scalar = _floor(noise_floor if noise_floor is not None else ref_floor, shape)
+    notes: list[str] = []
+
+    # --- non-finite pixels: counted, excluded, never replaced ---
+    ref_ok = _finite_pixels(ref_xyz)
+    test_ok = _finite_pixels(test_xyz)
+    valid = ref_ok & test_ok
+    non_finite = {"reference": int(ref_ok.size - np.count_nonzero(ref_ok)),
+                  "test": int(test_ok.size - np.count_nonzero(test_ok)),
+                  "excluded": int(valid.size - np.count_nonzero(valid))}
+    if non_finite["excluded"]:
+        warnings.warn(f"non-finite pixels: {non_finite['reference']} in the reference, "
+                      f"{non_finite['test']} in the test; {non_finite['excluded']} pixels excluded "
+                      "from every statistic (not replaced)", NumericalWarning, stacklevel=2)
+        notes.append(f"{non_finite['excluded']} pixels with non-finite values excluded; maps are NaN there")
+    masks = region_masks(ref_id, test_id, valid)
+
+    # --- colour seam: one white for both images ---
+    with np.errstate(invalid="ignore", over="ignore"):      # only at non-finite pixels, masked below
+        ref_prep, ref_gamut = prepare_xyz(ref_xyz, referred)
+        test_prep, test_gamut = prepare_xyz(test_xyz, referred)
+        Lab_ref = XYZ_to_Lab_shared(ref_prep)
+        Lab_test = XYZ_to_Lab_shared(test_prep)
+        # float32 arithmetic: the renderers hand over float32 XYZ, and the ΔE00 error it adds
+        # (< 1e-4, tests/test_metrics_comparison.py) is far below any threshold used; it halves
+        # the time of the largest step.
+        split = delta_E_CIE2000_split(Lab_ref.astype(np.float32), Lab_test.astype(np.float32))
+        dE = (split.delta_E if method == "CIE 2000" else delta_E_map(Lab_ref, Lab_test, method))
+    if referred == "scene" and (ref_gamut.l_star_over_100 or test_gamut.l_star_over_100):
+        notes.append(f"scene-referred: {ref_gamut.l_star_over_100} reference and "
+                     f"{test_gamut.l_star_over_100} test pixels have L* > 100, where CIELAB is "
+                     "extrapolated beyond its design range")
+    maps = {"delta_e": dE, "dL": split.dL, "dC": split.dC, "dH": split.dH}
+    invalid = ~valid
+    for k in maps:
+        m = np.asarray(maps[k], dtype=np.float32)
+        m[invalid] = np.nan                                   # undefined there, and visibly so
+        maps[k] = m
+
+    # --- FLIP, a second opinion ---
+    flip_mean = None
+    if flip and non_finite["excluded"]:
+        notes.append("FLIP skipped: it needs every pixel finite")
+    elif flip:
+        ref_rgb = np.clip(xyz_to_linear_srgb(ref_prep), 0.0, 1.0)
+        test_rgb = np.clip(xyz_to_linear_srgb(test_prep), 0.0, 1.0)
+        maps["flip"], flip_mean = flip_ldr(ref_rgb, test_rgb, ppd=ppd)
+        if referred == "scene":
+            notes.append("FLIP is LDR: computed on the display-clipped images")
+
+    # --- banding of the test's quantized encoding over the reference's smooth gradients ---
+    band = None
+    if banding and min(shape) >= 2:
+        if enc is not None:
+            with np.errstate(invalid="ignore"):
+                test_rgb = np.clip(xyz_to_linear_srgb(test_xyz.astype(np.float64)), 0.0, 1.0)
+            codes, decoded = enc.quantize(test_rgb, np.random.default_rng(banding_seed) if enc.dither else None)
+            band = banding_from_lab(Lab_ref, linear_srgb_to_xyz(decoded), codes, codes=True,
+                                    parameters=banding_parameters or BandingParameters(), valid=valid)
+        else:
+            band = banding_from_lab(Lab_ref, test_prep, test_xyz, codes=False,
+                                    parameters=banding_parameters or BandingParameters(), valid=valid)
+        maps["banding"] = band.map
+    elif banding:
+        notes.append("banding skipped: the image is narrower than 2 px")
+
+    # --- pooling per mask, each figure with the noise floor beside it ---
+    stats = {}
+    for name, mask in masks.items():
+        s = pool(maps["delta_e"], mask, floor_map=floor_map, floor_scalar=floor_scalar).as_dict()
+        n = s["n"]
+        for k in ("dL", "dC", "dH"):
+            s[f"mean_abs_{k}"] = float(np.abs(maps[k][mask]).mean()) if n else None
+        s["flip_mean"] = float(maps["flip"][mask].mean()) if ("flip" in maps and n) else None
+        stats[name] = s
+
+    params = {"method": method, "referred": referred, "white_XYZ": [float(v) for v in D65_XYZ],
+              "banding_encoding": banding_encoding if banding else None,
+              "banding": (banding_parameters or BandingParameters()).as_dict() if banding else None,
+              "flip_ppd": float(ppd) if flip else None,
+              "noise_floor": "map" if floor_map is not None else ("scalar" if floor_scalar is not None else None),
+              "noise_floor_rule": "floor of a statistic = that statistic of (half-vs-half ΔE00) / 2"}
+    return Comparison(maps=maps, stats=stats, banding=band, masks=masks, flip_mean=flip_mean,
+                      method=method, referred=referred,
+                      gamut={"reference": ref_gamut.as_dict(), "test": test_gamut.as_dict()},
+                      non_finite=non_finite, notes=tuple(notes), parameters=params,
+                      compute_s=time.perf_counter() - t0)
