@@ -1,13 +1,105 @@
-"""`python -m compare render`: not implemented yet."""
+"""``python -m compare render SCENE``: one image with one renderer, written as float32 EXR + sRGB PNG.
+
+Outputs in ``--out`` (created if needed), named ``<scene>-<renderer>[-<shading>-<workflow>]``:
+
+* ``.exr``: channels R, G, B (the framebuffer: what a float framebuffer receives; display-encoded
+  in the legacy workflow, linear otherwise), X, Y, Z (CIE XYZ, display white Y = 1) and
+  ``object_id`` (float, -1 = background); header attributes ``scene``, ``renderer``,
+  ``settings`` (JSON), ``version``, ``time`` (UTC ISO 8601), ``wall_s``.
+* ``.png``: the 8-bit sRGB image a display shows (round-half-even(float32(v)·255)).
+
+Every input is checked before anything is written; a bad scene or argument exits with code 2 and
+leaves no file (writes are atomic).
+"""
 
 from __future__ import annotations
 
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+RENDERERS = ("heuristic", "gl", "reference")
+
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("render", help="(not implemented yet)")
+    p = sub.add_parser("render", help="render one scene with one renderer (EXR + PNG)",
+                       description="Render SCENE with the heuristic (numpy OpenGL 2.1), gl (OSMesa) or "
+                                   "reference (Mitsuba 3 spectral) renderer.")
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--renderer", choices=RENDERERS, default="heuristic")
+    p.add_argument("--shading", choices=("flat", "gouraud", "phong"), default="gouraud")
+    p.add_argument("--workflow", choices=("legacy", "linear"), default="linear")
+    p.add_argument("--specular", choices=("blinn", "phong"), default=None,
+                   help="specular model (default: the scene's light model)")
+    p.add_argument("--tessellation", type=int, default=None, help="override every object's tessellation (>= 3)")
+    p.add_argument("--dtype", choices=("float32", "float64"), default="float32")
+    p.add_argument("--unclamped", action="store_true", help="keep colours outside [0, 1] (no vertex clamp)")
+    p.add_argument("--spp", type=int, default=None, help="reference: samples per pixel")
+    p.add_argument("--seed", type=int, default=None, help="reference: sampler seed")
+    p.add_argument("--no-cache", action="store_true", help="reference: do not use the render cache")
+    p.add_argument("--out", default="renders", help="output folder (default: renders)")
     p.set_defaults(func=run)
 
 
+def _render(scene, args):
+    if args.renderer == "heuristic":
+        from compare.heuristic import render_heuristic
+        return render_heuristic(scene, shading=args.shading, workflow=args.workflow, specular=args.specular,
+                                tessellation=args.tessellation, dtype=args.dtype, clamp=not args.unclamped)
+    if args.renderer == "gl":
+        from compare.gl import render_gl
+        return render_gl(scene, shading=args.shading, workflow=args.workflow, specular=args.specular,
+                         tessellation=args.tessellation, clamp=not args.unclamped)
+    from compare.errors import ReferenceUnavailableError
+    try:
+        from compare.reference import render_reference
+    except ImportError as exc:
+        raise ReferenceUnavailableError(f"the reference renderer is not available ({exc})") from exc
+    return render_reference(scene, spp=args.spp, seed=args.seed, cache=not args.no_cache)
+
+
+def display_8bit(result) -> np.ndarray:
+    """(H, W, 3) uint8 sRGB of a RenderResult as a display shows it."""
+    from compare.colour import srgb_encode, xyz_to_linear_srgb
+    if result.settings.get("workflow") == "legacy":
+        return result.framebuffer_8bit()
+    lin = np.clip(xyz_to_linear_srgb(result.xyz.astype(np.float32)), 0, 1)
+    return np.rint(np.clip(srgb_encode(lin).astype(np.float32), 0, 1) * np.float32(255)).astype(np.uint8)
+
+
 def run(args) -> int:
-    from compare.errors import CompareError
-    raise CompareError("'render' is not implemented yet")
+    import compare
+    from compare.errors import InputError
+    from compare.imageio import write_exr, write_png
+    from compare.scene.load import load_scene
+
+    path = Path(args.scene)
+    if not path.is_file():
+        raise InputError(f"{path}: scene file not found")
+    if args.tessellation is not None and args.tessellation < 3:
+        raise InputError(f"--tessellation {args.tessellation}: allowed an integer >= 3")
+    if args.spp is not None and args.spp < 1:
+        raise InputError(f"--spp {args.spp}: allowed an integer >= 1")
+    scene = load_scene(path)
+    result = _render(scene, args)
+    stem = f"{scene.name}-{args.renderer}"
+    if args.renderer != "reference":
+        stem += f"-{args.shading}-{args.workflow}"
+    meta = {"scene": str(path), "scene_name": scene.name, "renderer": result.renderer,
+            "settings": json.dumps(result.settings, sort_keys=True, default=str),
+            "version": compare.__version__, "wall_s": f"{result.wall_s:.6f}",
+            "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+    if result.extras.get("non_finite"):
+        meta["non_finite"] = str(result.extras["non_finite"])
+    fb, xyz = result.framebuffer, result.xyz
+    channels = {"R": fb[..., 0], "G": fb[..., 1], "B": fb[..., 2],
+                "X": xyz[..., 0], "Y": xyz[..., 1], "Z": xyz[..., 2],
+                "object_id": result.object_id.astype(np.float32)}
+    png = display_8bit(result)
+    out = Path(args.out)
+    write_exr(out / f"{stem}.exr", channels, meta)
+    write_png(out / f"{stem}.png", png)
+    print(f"{out / stem}.exr, .png  ({result.renderer}, {result.wall_s * 1e3:.1f} ms)")
+    return 0
