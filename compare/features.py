@@ -115,11 +115,30 @@ def _camera_inside(scene: Scene, i: int) -> bool:
     return d <= r * s
 
 
+def _coplanar_planes(scene: Scene, idx: list[int]) -> bool:
+    """True when all objects ``idx`` are planes lying in one common plane (they cannot see each other)."""
+    from compare.geometry import rotation_matrix
+
+    planes = []
+    for i in idx:
+        obj = scene.objects[i]
+        if obj.shape != "plane":
+            return False
+        n = rotation_matrix(obj.rotation_deg) @ (0.0, 1.0, 0.0)
+        planes.append((n, float(n @ obj.center)))
+    n0, d0 = planes[0]
+    # 1e-9: rotations by the same angles agree to rounding (~1e-16); anything larger is a real tilt.
+    return all(abs(abs(float(n @ n0)) - 1.0) < 1e-9 and abs(d * float(n @ n0) - d0) < 1e-9
+               for n, d in planes[1:])
+
+
 def _interreflection(scene: Scene) -> tuple[bool, str]:
     refl = [i for i in range(len(scene.objects)) if _reflecting(scene, i)]
     if not refl:
         return False, "no object reflects light (Kd = Ks = 0 everywhere): direct integration"
     if len(refl) >= 2:
+        if _coplanar_planes(scene, refl):
+            return False, "every reflecting object is a plane in one common plane: none sees another"
         return True, ""
     i = refl[0]
     shape = scene.objects[i].shape

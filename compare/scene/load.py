@@ -463,14 +463,16 @@ def _values(c: _Ctx, key: str, v: Any, convert: Callable[[str, Any], Any]) -> tu
     return out
 
 
-def _sweep(c: _Ctx, d: Any) -> Sweep:
+def _sweep(c: _Ctx, d: Any, objects: list[SceneObject]) -> Sweep:
     d = _table(c, "sweep", d, ("shading", "tessellation", "specular", "workflow", "reference_spp"))
     df = Sweep()
+    # A swept tessellation applies to every object: its lower bound is the strictest object's.
+    t_lo = max([TESSELLATION_RANGE[o.shape][0] for o in objects if o.shape in TESSELLATION_RANGE], default=1)
     return Sweep(
         shading=_get(d, "shading", df.shading, lambda v: _values(
             c, "sweep.shading", v, lambda k, x: _choice(c, k, x, SHADING_MODES))),
         tessellation=_get(d, "tessellation", df.tessellation, lambda v: _values(
-            c, "sweep.tessellation", v, lambda k, x: _integer(c, k, x, 3, 4096))),
+            c, "sweep.tessellation", v, lambda k, x: _integer(c, k, x, t_lo, 4096))),
         specular=_get(d, "specular", df.specular, lambda v: _values(
             c, "sweep.specular", v, lambda k, x: _choice(c, k, x, SPECULAR_MODELS))),
         workflow=_get(d, "workflow", df.workflow, lambda v: _values(
@@ -558,7 +560,7 @@ def _build(data: dict, c: _Ctx, default_name: str | None) -> Scene:
         objects.append(_decode_fields(obj, ("color",)) if srgb and obj.color is not None else obj)
 
     fog = _fog(c, data["fog"]) if "fog" in data else Fog()
-    sweep = _sweep(c, data.get("sweep", {}))
+    sweep = _sweep(c, data.get("sweep", {}), objects)
     reference = _reference(c, data.get("reference", {}))
 
     if srgb:
