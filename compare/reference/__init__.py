@@ -1,0 +1,193 @@
+"""The Mitsuba 3 spectral reference renderer (DESIGN.md §5).
+
+``render_reference(scene)`` translates the scene (:mod:`.translate`), picks the variant
+(:mod:`.variant`), renders progressive passes of two independent halves until the noise target
+or a budget is reached (:mod:`.passes`), casts pixel-centre rays for the object ids
+(:mod:`.masks`) and caches the result (:mod:`.cache`). Only this package imports mitsuba and
+drjit, lazily.
+
+Mitsuba's variant is process-global state: ``render_reference`` calls ``mi.set_variant`` with
+its choice every time and restores nothing; code that uses Mitsuba itself must set its own
+variant afterwards.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from compare.colour import linear_srgb_to_xyz, xyz_to_linear_srgb
+from compare.errors import CacheError, InputError, NumericalWarning, RenderError
+from compare.result import RenderResult
+from compare.scene.model import Scene
+
+from .variant import VariantSelector
+
+__all__ = ["render_reference", "default_selector", "VariantSelector"]
+
+_SELECTOR_HOLDER: dict[str, VariantSelector] = {}
+
+
+def default_selector() -> VariantSelector:
+    """The selector the public entry point uses: one probe per process, created on first use."""
+    # A holder dict rather than a rebindable global keeps the per-process probe cache explicit.
+    if "default" not in _SELECTOR_HOLDER:
+        _SELECTOR_HOLDER["default"] = VariantSelector()
+    return _SELECTOR_HOLDER["default"]
+
+
+def _versions() -> dict[str, str]:
+    import drjit as dr
+    import mitsuba as mi
+    return {"mitsuba": mi.__version__, "drjit": dr.__version__}
+
+
+def _composite(film: np.ndarray, plan, coverage, miss_tr) -> np.ndarray:
+    """Film (H, W, 4) XYZA -> (H, W, 3) XYZ with the background colour behind the objects.
+
+    ``film_alpha``: the environment was hidden, alpha is the coverage; ``raycast``: the
+    environment is visible where rays miss and is replaced by the background using the ray-grid
+    coverage and the fog transmittance of the missing rays.
+    """
+    xyz = film[..., :3].astype(np.float64)
+    bg = linear_srgb_to_xyz(np.asarray(plan.background_rgb, dtype=np.float64))
+    if plan.compositing == "film_alpha":
+        xyz = xyz + (1.0 - film[..., 3:4]) * bg
+    elif plan.compositing == "raycast":
+        env = linear_srgb_to_xyz(np.asarray(plan.environment_rgb, dtype=np.float64))
+        xyz = xyz - miss_tr[..., None] * env + (1.0 - coverage[..., None]) * bg
+    return xyz.astype(np.float32)
+
+
+def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None = None,
+                     noise_target_p95: float | None = None, max_time_s: float | None = None,
+                     cache: bool = True, cache_dir: str | Path | None = None,
+                     progress: bool = True, tessellation: int | None = None,
+                     selector: VariantSelector | None = None) -> RenderResult:
+    """Render ``scene`` with Mitsuba 3 in a spectral variant.
+
+    Parameters
+    ----------
+    scene
+        A validated scene (colours linear sRGB).
+    spp
+        Total samples per pixel (both halves). Given alone: exactly one pass of ``spp`` rounded
+        to 2 x a power of 4 (``ldsampler``). Given with ``noise_target_p95``: the budget.
+        Default budget: ``scene.reference.spp`` or :data:`.passes.DEFAULT_MAX_SPP`.
+    seed
+        Base seed (default ``scene.reference.seed``).
+    noise_target_p95
+        Stop when the p95 ΔE00 between the halves is <= this (default
+        ``scene.reference.noise_target_p95``, 0.5).
+    max_time_s
+        Time budget (default ``scene.reference.max_time_s``, none).
+    cache, cache_dir
+        Use the on-disk cache (default dir ``$COMPARE_CACHE_DIR`` or ``~/.cache/compare-shading``).
+    progress
+        Show a tqdm progress bar on stderr.
+    tessellation
+        Replace exact geometry by meshes of this tessellation (a study option).
+    selector
+        Variant selector (default: one probe per process).
+
+    Returns
+    -------
+    RenderResult
+        ``renderer="reference"``; ``xyz`` (H, W, 3) float32 CIE XYZ, display white Y = 1;
+        ``framebuffer`` its linear sRGB (may be negative: out of gamut); ``object_id`` at pixel
+        centres; ``spp``, ``noise_floor``, ``variant``, ``integrator``, ``left_out``;
+        ``extras``: ``pass_times_s``, ``passes``, ``stop_reason``, ``half_a_xyz``,
+        ``half_b_xyz``, ``nonfinite``, ``cache``.
+    """
+    from compare.reference import cache as rcache
+    from compare.reference.masks import coverage_maps, object_id_map
+    from compare.reference.passes import DEFAULT_MAX_SPP, DEFAULT_NOISE_TARGET_P95, run_passes
+    from compare.reference.translate import (TRANSLATION_VERSION, build_scene_dict, plan_scene,
+                                             plan_fingerprint)
+
+    if not isinstance(scene, Scene):
+        raise InputError(f"render_reference: expected a Scene, got {type(scene).__name__}")
+    if spp is not None and (not isinstance(spp, (int, np.integer)) or spp < 2):
+        raise InputError(f"render_reference: spp = {spp!r} must be an integer >= 2")
+    if max_time_s is not None and not max_time_s > 0:
+        raise InputError(f"render_reference: max_time_s = {max_time_s!r} must be > 0")
+    if noise_target_p95 is not None and not noise_target_p95 > 0:
+        raise InputError(f"render_reference: noise_target_p95 = {noise_target_p95!r} must be > 0")
+    rs = scene.reference
+    fixed = spp if (spp is not None and noise_target_p95 is None) else None
+    target = noise_target_p95 if noise_target_p95 is not None else (rs.noise_target_p95 or DEFAULT_NOISE_TARGET_P95)
+    budget = int(spp if spp is not None else (rs.spp or DEFAULT_MAX_SPP))
+    max_time_s = max_time_s if max_time_s is not None else rs.max_time_s
+    seed = int(seed if seed is not None else rs.seed)
+
+    choice = (selector or default_selector()).choice()
+    import mitsuba as mi
+    mi.set_variant(choice.variant)
+    plan = plan_scene(scene, tessellation=tessellation)
+    request = {"fixed_spp": fixed, "target_p95": None if fixed else target,
+               "max_spp": None if fixed else budget, "max_time_s": None if fixed else max_time_s,
+               "seed": seed}
+    key = rcache.cache_key({"scene": scene, "plan": plan_fingerprint(plan),
+                            "translation_version": TRANSLATION_VERSION,
+                            "variant": choice.variant, "request": request, **_versions()})
+    cdir = Path(cache_dir) if cache_dir is not None else rcache.default_cache_dir()
+    cache_note = {"hit": False, "key": key, "enabled": bool(cache)}
+    if cache:
+        try:
+            hit = rcache.load(cdir, key)
+        except CacheError as exc:
+            hit = None
+            cache_note["corrupt"] = str(exc)      # re-rendered below and overwritten
+        if hit is not None:
+            return hit
+
+    t0 = time.perf_counter()
+    import drjit as dr
+    try:
+        mscene = mi.load_dict(build_scene_dict(mi, plan, 16))
+    except Exception as exc:   # Mitsuba raises plain RuntimeError on a bad description
+        raise RenderError(f"Mitsuba could not build the scene {scene.name!r}: {exc}") from exc
+    W, H = scene.image.width, scene.image.height
+    oid = object_id_map(mi, mscene, plan.shape_ids, W, H)
+    coverage = miss_tr = None
+    if plan.compositing == "raycast":
+        sigma = (plan.settings.get("fog") or {}).get("sigma_t")
+        coverage, miss_tr = coverage_maps(mi, mscene, plan.shape_ids, W, H, sigma)
+
+    def render(n: int, s: int) -> np.ndarray:
+        img = mi.render(mscene, spp=int(n), seed=int(s))
+        out = np.array(img, dtype=np.float32)     # forces the launch to complete
+        dr.sync_thread()
+        return out
+
+    res = run_passes(render, mask=oid >= 0, to_xyz=lambda f: _composite(f, plan, coverage, miss_tr),
+                     seed=seed, noise_target_p95=None if fixed else target, max_spp=budget,
+                     max_time_s=max_time_s, fixed_spp=fixed, progress=progress)
+    a = _composite(res.half_a, plan, coverage, miss_tr)
+    b = _composite(res.half_b, plan, coverage, miss_tr)
+    xyz = (0.5 * (a + b)).astype(np.float32)
+    wall = time.perf_counter() - t0
+    nonfinite = int((~np.isfinite(xyz)).any(axis=-1).sum())
+    if nonfinite:
+        warnings.warn(f"reference {scene.name!r}: {nonfinite} pixels are NaN/Inf (kept, not repaired)",
+                      NumericalWarning, stacklevel=2)
+    settings = dict(plan.settings)
+    settings.update(variant=choice.variant, variant_reason=choice.reason, seed=seed,
+                    request=request, **_versions())
+    left = dict(plan.left_out)
+    if choice.warning:
+        left["variant"] = choice.warning
+    result = RenderResult(
+        framebuffer=xyz_to_linear_srgb(xyz).astype(np.float32), object_id=oid.astype(np.int32),
+        xyz=xyz, wall_s=wall, settings=settings, renderer="reference", spp=2 * res.spp_per_half,
+        noise_floor=res.noise, variant=choice.variant, integrator=plan.integrator, left_out=left,
+        extras={"pass_times_s": [p.seconds for p in res.passes],
+                "passes": [vars(p) for p in res.passes], "stop_reason": res.stop_reason,
+                "half_a_xyz": a, "half_b_xyz": b, "nonfinite": nonfinite,
+                "noise_excluded_nonfinite": res.excluded_nonfinite, "cache": cache_note})
+    if cache:
+        rcache.store(cdir, key, result)
+    return result

@@ -1,0 +1,180 @@
+"""Progressive rendering in passes, the noise floor and the stopping rule.
+
+Each pass renders **two independent halves** A and B (different seeds of the randomised
+low-discrepancy sampler) at ``n`` samples per pixel each; the estimate is (A + B)/2 at 2n spp.
+The **noise floor** is ΔE00 between A and B over the covered pixels (pixels whose centre ray
+hits an object), its mean and 95th percentile (DESIGN.md §5). The full estimate's own error
+against the converged image is about half of that (each half has twice its variance).
+
+Stopping rule: start at 16 spp per half and multiply by 4 per pass (``ldsampler`` only takes
+powers of 4) until the p95 noise floor is <= the target, or the next pass would exceed the spp
+budget or the time budget (predicted as 4x the last pass). A pass renders its halves afresh
+rather than adding to the previous ones: a randomised QMC estimate converges faster than
+1/√n (measured ΔE p95 0.13 -> 0.009 from 64 to 256 spp, research/mitsuba.md §5), so one
+4n-sample pass beats averaging independent n-sample passes, at most 4/3 of the last pass's
+cost in total.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from compare.colour import D65_XYZ
+from compare.errors import NumericalWarning
+from compare.result import NoiseFloor
+
+#: ``ldsampler`` rounds every sample count up to a power of 4 (measured, Mitsuba 3.9.1).
+LD_BASE = 4
+START_SPP_PER_HALF = 16
+DEFAULT_NOISE_TARGET_P95 = 0.5
+#: Total spp (both halves) when neither the caller nor the scene sets a budget.
+DEFAULT_MAX_SPP = 8192
+
+
+def power_of_4_at_most(n: float) -> int:
+    """Largest power of 4 <= n, at least 4."""
+    return max(LD_BASE, LD_BASE ** int(math.floor(math.log(max(n, 1), LD_BASE) + 1e-9)))
+
+
+def nearest_power_of_4(n: float) -> int:
+    """The power of 4 nearest to n in log scale, at least 4."""
+    return max(LD_BASE, LD_BASE ** int(round(math.log(max(n, 1), LD_BASE))))
+
+
+def xyz_to_lab(xyz: np.ndarray) -> np.ndarray:
+    """CIE XYZ (..., 3), display white Y = 1 -> CIELAB (..., 3) with the project's D65 white.
+
+    One white for every image (DESIGN.md §6): :data:`compare.colour.D65_XYZ`.
+    """
+    import colour
+    white_xy = np.asarray(colour.XYZ_to_xy(D65_XYZ))
+    return colour.XYZ_to_Lab(np.asarray(xyz, dtype=np.float64), illuminant=white_xy)
+
+
+def delta_e00_map(a_xyz: np.ndarray, b_xyz: np.ndarray) -> np.ndarray:
+    """(H, W) float64 CIEDE2000 between two XYZ images (Sharma et al. 2005 via colour-science)."""
+    import colour
+    return np.asarray(colour.delta_E(xyz_to_lab(a_xyz), xyz_to_lab(b_xyz), method="CIE 2000"))
+
+
+def noise_floor(a_xyz: np.ndarray, b_xyz: np.ndarray, mask: np.ndarray | None) -> tuple[NoiseFloor, int]:
+    """ΔE00 between two independent halves over ``mask`` (all pixels if empty or None).
+
+    Returns the :class:`NoiseFloor` (mean, p95, (H, W) float32 map) and the number of pixels
+    excluded from the statistics because a half is non-finite there (counted, never repaired).
+    """
+    de = delta_e00_map(a_xyz, b_xyz)
+    finite = np.isfinite(de)
+    m = np.ones(de.shape, bool) if mask is None or not mask.any() else mask.astype(bool)
+    sel = m & finite
+    bad = int((m & ~finite).sum())
+    if not sel.any():
+        return NoiseFloor(float("nan"), float("nan"), de.astype(np.float32)), bad
+    vals = de[sel]
+    return NoiseFloor(float(vals.mean()), float(np.percentile(vals, 95)), de.astype(np.float32)), bad
+
+
+@dataclass
+class PassLog:
+    """One pass: spp per half, seconds (both halves, synchronised), noise floor after it."""
+
+    index: int
+    spp_per_half: int
+    seconds: float
+    mean: float
+    p95: float
+
+
+@dataclass
+class PassesResult:
+    half_a: np.ndarray                  # (H, W, C) float32 film of half A
+    half_b: np.ndarray
+    spp_per_half: int
+    noise: NoiseFloor
+    passes: list[PassLog] = field(default_factory=list)
+    stop_reason: str = ""
+    excluded_nonfinite: int = 0
+
+
+def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | None,
+               to_xyz: Callable[[np.ndarray], np.ndarray], seed: int,
+               noise_target_p95: float | None, max_spp: int, max_time_s: float | None,
+               fixed_spp: int | None = None, progress: bool = True) -> PassesResult:
+    """Render passes until the noise target or a budget is reached.
+
+    Parameters
+    ----------
+    render
+        ``render(spp_per_half, seed) -> (H, W, C) float32`` film (synchronised).
+    mask
+        (H, W) bool covered pixels for the noise statistic.
+    to_xyz
+        Film -> (H, W, 3) XYZ (compositing applied), for the ΔE.
+    seed
+        Base seed; pass k uses seeds 2·(seed·1000 + k) and that + 1 for its halves.
+    noise_target_p95
+        Stop when the p95 noise floor is <= this (ΔE00). None: no target (budget only).
+    max_spp
+        Budget of total spp (both halves).
+    max_time_s
+        Budget of wall time; a pass predicted to end after it is not started.
+    fixed_spp
+        Render exactly one pass with this total spp (rounded to 2 x a power of 4).
+    """
+    from tqdm import tqdm
+    t0 = time.perf_counter()
+    if fixed_spp is not None:
+        plan = [nearest_power_of_4(fixed_spp / 2)]
+    else:
+        top = power_of_4_at_most(max(max_spp, 2 * LD_BASE) / 2)
+        n, plan = min(START_SPP_PER_HALF, top), []
+        while n <= top:
+            plan.append(n)
+            n *= LD_BASE
+    logs: list[PassLog] = []
+    bar = tqdm(total=len(plan), desc="reference", unit="pass", file=sys.stderr,
+               disable=not progress, leave=False)
+    a = b = None
+    noise = None
+    bad = 0
+    reason = "spp budget reached"
+    try:
+        for k, n in enumerate(plan):
+            if logs and max_time_s is not None:
+                predicted = logs[-1].seconds * (n / logs[-1].spp_per_half)
+                if time.perf_counter() - t0 + predicted > max_time_s:
+                    reason = f"time budget {max_time_s:g} s: the next pass would take ~{predicted:.3g} s"
+                    break
+            ts = time.perf_counter()
+            base = 2 * (int(seed) * 1000 + k)
+            a = render(n, base)
+            b = render(n, base + 1)
+            dt = time.perf_counter() - ts
+            noise, bad = noise_floor(to_xyz(a), to_xyz(b), mask)
+            logs.append(PassLog(k, n, dt, noise.mean, noise.p95))
+            elapsed = time.perf_counter() - t0
+            bar.set_postfix_str(f"pass {k + 1}, {2 * n} spp, p95 {noise.p95:.3g}, "
+                                f"{elapsed:.1f} s, next ~{dt * LD_BASE:.1f} s")
+            bar.update(1)
+            if fixed_spp is not None:
+                reason = "fixed spp"
+                break
+            if noise_target_p95 is not None and noise.p95 <= noise_target_p95:
+                reason = f"noise target p95 <= {noise_target_p95:g} reached"
+                break
+        else:
+            if fixed_spp is None:
+                reason = "spp budget reached"
+    finally:
+        bar.close()
+    if bad:
+        warnings.warn(f"reference: {bad} covered pixels are non-finite in a half (excluded from "
+                      "the noise statistics, kept in the image)", NumericalWarning, stacklevel=2)
+    return PassesResult(a, b, logs[-1].spp_per_half, noise, logs, reason, bad)

@@ -1,0 +1,102 @@
+"""``glspot``: a point emitter with OpenGL's spot profile, as a Mitsuba Python plugin.
+
+Mitsuba's ``spot`` ramps linearly in angle between ``beam_width`` and ``cutoff_angle``
+(``src/emitters/spot.cpp``); OpenGL's spot factor is ``max(cos θ, 0)^e`` inside the cone and
+exactly 0 outside (``cos θ < cos(cutoff)``; OpenGL 2.1 §2.14.1, research/opengl.md). An angular
+intensity profile is physical, so the reference reproduces it exactly:
+
+    radiance arriving at x = I(λ) · spot(θ) / |p - x|²,  spot(θ) = cos^e θ if cos θ >= cos(cutoff) else 0
+
+with θ the angle between the spot axis and the direction from the light to x. The plugin is a
+delta-position emitter implementing the methods the ``direct``/``path``/``volpath`` integrators
+call (``sample_direction``, ``pdf_direction``, ``eval``, ``sample_wavelengths``,
+``sample_position``); light tracing (``sample_ray``) is not supported. Python plugins cost
+nothing at run time in the JIT variants (research/mitsuba.md §2: traced once into the kernel);
+in ``scalar_spectral`` they run per sample and are much slower.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def register_glspot(mi) -> None:
+    """Register ``glspot`` for the current Mitsuba variant (idempotent per variant)."""
+    import drjit as dr
+
+    class GLSpot(mi.Emitter):
+        def __init__(self, props):
+            super().__init__(props)
+            self.m_flags = mi.EmitterFlags.DeltaPosition
+            self.intensity = props.get_emissive_texture("intensity", 1.0) \
+                if hasattr(props, "get_emissive_texture") else props["intensity"]
+            self.pos = [float(c) for c in props["position"]]
+            ax = np.asarray([float(c) for c in props["axis"]], dtype=np.float64)
+            self.axis = (ax / np.linalg.norm(ax)).tolist()
+            self.exponent = float(props["exponent"])
+            cutoff = float(props["cutoff_deg"])
+            self.cos_cutoff = math.cos(math.radians(cutoff))
+
+        def _spot(self, cos_theta):
+            inside = cos_theta >= self.cos_cutoff
+            c = dr.maximum(cos_theta, 0.0)
+            # 0^0 = 1 as in OpenGL (exponent 0: uniform cone); pow(c, 0) is 1 in drjit too.
+            return dr.select(inside, dr.power(c, self.exponent) if self.exponent != 0 else 1.0, 0.0)
+
+        def sample_direction(self, it, sample, active=True):
+            ds = dr.zeros(mi.DirectionSample3f)
+            p = mi.Point3f(*self.pos)
+            ds.p = p
+            ds.n = mi.Normal3f(0.0)
+            ds.pdf = mi.Float(1.0)
+            ds.delta = mi.Bool(True)
+            ds.time = it.time
+            v = p - it.p
+            dist = dr.norm(v)
+            inv = dr.rcp(dist)
+            ds.d = v * inv
+            ds.dist = dist
+            ds.emitter = mi.EmitterPtr(self)
+            cos_theta = -dr.dot(ds.d, mi.Vector3f(*self.axis))
+            falloff = self._spot(cos_theta)
+            si = dr.zeros(mi.SurfaceInteraction3f)
+            si.wavelengths = it.wavelengths
+            si.p = p
+            value = self.intensity.eval(si, active) * (falloff * inv * inv)
+            return ds, dr.select(active & (falloff > 0), value, 0.0)
+
+        def pdf_direction(self, it, ds, active=True):
+            return mi.Float(0.0)
+
+        def eval(self, si, active=True):
+            return mi.Spectrum(0.0)
+
+        def sample_wavelengths(self, si, sample, active=True):
+            return self.intensity.sample_spectrum(si, mi.sample_shifted(sample), active)
+
+        def sample_position(self, time, sample, active=True):
+            ps = dr.zeros(mi.PositionSample3f)
+            ps.p = mi.Point3f(*self.pos)
+            ps.n = mi.Normal3f(*self.axis)
+            ps.pdf = mi.Float(1.0)
+            ps.delta = mi.Bool(True)
+            ps.time = time
+            return ps, mi.Float(1.0)
+
+        def sample_ray(self, time, wavelength_sample, spatial_sample, direction_sample, active=True):
+            raise NotImplementedError("glspot does not support light tracing (sample_ray)")
+
+        def bbox(self):
+            p = mi.ScalarPoint3f(*self.pos)
+            return mi.ScalarBoundingBox3f(p, p)
+
+        def traverse(self, callback):
+            pass
+
+        def to_string(self):
+            return (f"GLSpot[position={self.pos}, axis={self.axis}, exponent={self.exponent}, "
+                    f"cos_cutoff={self.cos_cutoff}]")
+
+    mi.register_emitter("glspot", lambda props: GLSpot(props))
