@@ -1,0 +1,356 @@
+"""Regression check of pooled ΔE statistics against a stored baseline (issue 7, docs/check.md).
+
+A **baseline** is a JSON file::
+
+    {"schema_version": 1, "kind": "compare-baseline",
+     "provenance": {...},                      # who/what/where made it (compare.experiment.record)
+     "settings": {"quick": true, ...},         # the run settings the check re-uses
+     "scenes": [{"name": "diffuse_sphere",
+                 "file": "../scenes/diffuse_sphere.toml",     # relative to the baseline file
+                 "noise_floor": {"mean": 0.04, "p95": 0.11},  # of the scene's reference
+                 "variants": {"gouraud-linear-blinn-t32": {
+                     "all": {"mean": {"value": 1.234, "tolerance": {"abs": 0.04, "rel": 0.0,
+                                                                    "source": "noise_floor"}},
+                             ...}, ...}, ...}}]}
+
+A statistic *holds* when ``|new - value| <= max(abs, rel * |value|)``. Default tolerances come
+from the scene's reference noise floor (:func:`default_tolerance`); a tolerance whose
+``source`` is ``"user"`` was written by hand and is kept by ``--update-baseline``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from compare.errors import InputError
+
+SCHEMA_VERSION = 1
+KIND = "compare-baseline"
+
+#: ΔE-valued statistics and which noise floor bounds their jitter: a re-rendered reference moves
+#: each pixel's ΔE by at most about its own noise (triangle inequality), so a mask's mean, median
+#: and mean |ΔL|, |ΔC|, |ΔH| move by at most the mask's mean floor and its tails by at most the
+#: mask's p95 floor. The floors are the mask's own (``noise_floor_mean``/``noise_floor_p95`` of
+#: the stats), else the scene's reference floor.
+DELTA_E_STATS = {"mean": "mean", "median": "mean", "p95": "p95", "p99": "p95", "max": "p95",
+                 "mean_abs_dL": "mean", "mean_abs_dC": "mean", "mean_abs_dH": "mean"}
+#: Fractions of a mask's pixels: one noise floor moves a pixel across a threshold only where it
+#: is within the floor of it; 0.01 (1 % of the mask) is ~10 px of a 32 x 32 image.
+FRACTION_STATS = ("frac_above_1", "frac_above_2_3")
+FRACTION_ABS = 0.01
+#: Floor of every ΔE tolerance: the ΔE maps are float32 (relative rounding 6e-8) and pooled in
+#: a different order by another numpy build; 1e-3 ΔE00 is 1000x below the JND and far above that.
+MIN_ABS = 1e-3
+
+
+@dataclass(frozen=True)
+class MovedRow:
+    """One statistic that moved (or disappeared) since the baseline."""
+
+    scene: str
+    variant: str
+    mask: str
+    statistic: str
+    baseline: float | None
+    new: float | None
+    difference: float | None
+    allowed: float
+    maps: str | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """What :func:`check_against_baseline` found.
+
+    ``exit_code`` is 0 when every statistic holds and 1 when something moved; ``moved`` lists
+    what moved; ``checked`` counts the statistics compared; ``summary`` is the new run's summary.
+    """
+
+    exit_code: int
+    moved: tuple[MovedRow, ...]
+    checked: int
+    summary: dict[str, Any] = field(repr=False, default_factory=dict)
+    out_dir: Path | None = None
+    notes: tuple[str, ...] = ()
+
+
+# ----------------------------------------------------------------------------- tolerances
+
+
+def default_tolerance(statistic: str, mask_stats: dict[str, Any] | None,
+                      noise_floor: dict[str, Any] | None = None) -> dict[str, Any] | None:
+    """The default tolerance of ``statistic`` of a mask (its pooled ``mask_stats``).
+
+    ΔE statistics: the mask's noise floor (``noise_floor_mean`` or ``noise_floor_p95`` in
+    ``mask_stats``, else ``noise_floor["mean"/"p95"]`` of the scene's reference), at least
+    :data:`MIN_ABS`. Fractions: :data:`FRACTION_ABS`. Returns ``{"abs", "rel", "source"}``, or
+    None for a value that is not checked (counts, flags, the floors themselves, FLIP).
+    """
+    if statistic in DELTA_E_STATS:
+        which = DELTA_E_STATS[statistic]
+        nf = (mask_stats or {}).get(f"noise_floor_{which}")
+        if not _finite_number(nf):
+            nf = (noise_floor or {}).get(which)
+        floor = float(nf) if _finite_number(nf) else 0.0
+        return {"abs": max(floor, MIN_ABS), "rel": 0.0, "source": "noise_floor"}
+    if statistic in FRACTION_STATS:
+        return {"abs": FRACTION_ABS, "rel": 0.0, "source": "default"}
+    return None
+
+
+def _finite_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def allowed(value: float, tolerance: dict[str, Any]) -> float:
+    """``max(abs, rel * |value|)``: how far a statistic may move."""
+    return max(float(tolerance.get("abs", 0.0)), float(tolerance.get("rel", 0.0)) * abs(value))
+
+
+# ----------------------------------------------------------------------------- baseline file
+
+
+def _rel_file(file: str, baseline_dir: Path) -> str:
+    return os.path.relpath(Path(file).resolve(), baseline_dir.resolve())
+
+
+def build_baseline(summary: dict[str, Any], baseline_dir: Path, *,
+                   previous: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The baseline document of a run ``summary`` (see the module docstring).
+
+    Tolerances marked ``"source": "user"`` in ``previous`` are carried over.
+    """
+    from compare.experiment.record import provenance
+
+    user: dict[tuple[str, str, str, str], dict[str, Any]] = {}
+    for sc in (previous or {}).get("scenes", []):
+        for vid, masks in sc.get("variants", {}).items():
+            for mask, stats in masks.items():
+                for st, entry in stats.items():
+                    tol = entry.get("tolerance", {})
+                    if tol.get("source") == "user":
+                        user[(sc["name"], vid, mask, st)] = tol
+    scenes = []
+    for sc in summary["scenes"]:
+        nf = (sc.get("reference") or {}).get("noise_floor") or {}
+        variants: dict[str, Any] = {}
+        for v in sc.get("variants", []):
+            masks: dict[str, Any] = {}
+            for mask, stats in (v.get("stats") or {}).items():
+                entries = {}
+                for st, value in stats.items():
+                    tol = user.get((sc["name"], v["id"], mask, st)) or default_tolerance(st, stats, nf)
+                    if tol is None or not _finite_number(value):
+                        continue
+                    entries[st] = {"value": float(value), "tolerance": tol}
+                if entries:
+                    masks[mask] = entries
+            variants[v["id"]] = masks
+        scenes.append({"name": sc["name"], "file": _rel_file(sc["file"], baseline_dir),
+                       "noise_floor": {"mean": nf.get("mean"), "p95": nf.get("p95")},
+                       "variants": variants})
+    prov = provenance(time.time())
+    prov["from_run"] = summary.get("provenance", {}).get("git")
+    return {"schema_version": SCHEMA_VERSION, "kind": KIND, "provenance": prov,
+            "settings": dict(summary.get("settings", {})), "scenes": scenes}
+
+
+def write_baseline(summary: dict[str, Any], path: str | os.PathLike, *,
+                   previous: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Write the baseline of ``summary`` to ``path`` (atomically) and return it."""
+    from compare.imageio import atomic_write_text
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    doc = build_baseline(summary, path.parent, previous=previous)
+    atomic_write_text(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    return doc
+
+
+def read_baseline(path: str | os.PathLike) -> dict[str, Any]:
+    """Read and validate a baseline; :class:`InputError` names the file and the problem."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: baseline file not found (create one with --update-baseline --scenes ...)")
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"{path}: not a JSON baseline ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("kind") != KIND:
+        raise InputError(f'{path}: not a compare baseline (expected "kind": "{KIND}")')
+    if doc.get("schema_version") != SCHEMA_VERSION:
+        raise InputError(f"{path}: schema_version {doc.get('schema_version')!r} is not supported "
+                         f"(expected {SCHEMA_VERSION})")
+    scenes = doc.get("scenes")
+    if not isinstance(scenes, list) or not scenes:
+        raise InputError(f"{path}: scenes: expected a non-empty list")
+    for i, sc in enumerate(scenes):
+        for key in ("name", "file", "variants"):
+            if key not in sc:
+                raise InputError(f"{path}: scenes[{i}].{key}: missing")
+        for vid, masks in sc["variants"].items():
+            for mask, stats in masks.items():
+                for st, entry in stats.items():
+                    where = f"{path}: scenes[{i}].variants.{vid}.{mask}.{st}"
+                    value, tol = entry.get("value"), entry.get("tolerance")
+                    if not isinstance(value, (int, float)) or not math.isfinite(value):
+                        raise InputError(f"{where}.value: expected a finite number, got {value!r}")
+                    if not isinstance(tol, dict):
+                        raise InputError(f"{where}.tolerance: expected {{abs, rel}}, got {tol!r}")
+                    for k in ("abs", "rel"):
+                        t = tol.get(k, 0.0)
+                        if not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
+                            raise InputError(f"{where}.tolerance.{k}: expected a finite number >= 0, got {t!r}")
+    return doc
+
+
+def scene_paths(baseline: dict[str, Any], baseline_path: Path) -> list[Path]:
+    """The scene files a baseline names, resolved against the baseline's folder."""
+    out = []
+    for sc in baseline["scenes"]:
+        p = (baseline_path.parent / sc["file"]).resolve()
+        if not p.is_file():
+            raise InputError(f"{baseline_path}: scene {sc['name']!r}: file {sc['file']} not found ({p})")
+        out.append(p)
+    return out
+
+
+# ----------------------------------------------------------------------------- the check
+
+
+def compare_summary(baseline: dict[str, Any], summary: dict[str, Any]) -> tuple[list[MovedRow], int]:
+    """Every stored statistic against the new ``summary``: (moved rows, statistics checked)."""
+    moved: list[MovedRow] = []
+    checked = 0
+    new_scenes = {s["name"]: s for s in summary.get("scenes", [])}
+    for sc in baseline["scenes"]:
+        new_sc = new_scenes.get(sc["name"])
+        new_vars = {v["id"]: v for v in (new_sc or {}).get("variants", [])}
+        for vid, masks in sc["variants"].items():
+            nv = new_vars.get(vid)
+            maps = None
+            if nv is not None:
+                maps = (nv.get("files") or {}).get("delta_e")
+            for mask, stats in masks.items():
+                new_stats = ((nv or {}).get("stats") or {}).get(mask) or {}
+                for st, entry in stats.items():
+                    checked += 1
+                    value, tol = float(entry["value"]), entry["tolerance"]
+                    lim = allowed(value, tol)
+                    new = new_stats.get(st)
+                    if not isinstance(new, (int, float)) or not math.isfinite(new):
+                        moved.append(MovedRow(sc["name"], vid, mask, st, value,
+                                              None if new is None else float(new), None, lim, maps))
+                        continue
+                    diff = float(new) - value
+                    if abs(diff) > lim:
+                        moved.append(MovedRow(sc["name"], vid, mask, st, value, float(new), diff, lim, maps))
+    return moved, checked
+
+
+def moved_table(moved: list[MovedRow] | tuple[MovedRow, ...]) -> str:
+    """A fixed-width text table of what moved, by how much (ΔE00 units or fractions)."""
+    head = ("scene", "variant", "mask", "statistic", "baseline", "new", "change", "allowed", "maps")
+    rows = [head]
+    for m in moved:
+        rows.append((m.scene, m.variant, m.mask, m.statistic, _num(m.baseline), _num(m.new),
+                     "missing" if m.difference is None else f"{m.difference:+.4g}", f"{m.allowed:.3g}",
+                     m.maps or "–"))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows) + "\n"
+
+
+def _num(v: float | None) -> str:
+    return "–" if v is None else f"{v:.4g}"
+
+
+def _write_moved_maps(moved: list[MovedRow], run_dir: Path, out_dir: Path) -> None:
+    """A PNG of the ΔE00 map (fixed scale 0-10, DESIGN.md §8) of every variant that moved."""
+    import numpy as np
+    from matplotlib import colormaps
+
+    from compare.errors import CacheError
+    from compare.imageio import read_exr, write_png
+
+    done = set()
+    for m in moved:
+        if not m.maps or (m.scene, m.variant) in done:
+            continue
+        done.add((m.scene, m.variant))
+        try:
+            channels, _ = read_exr(run_dir / m.maps)
+        except (CacheError, OSError):
+            continue
+        de = channels.get("delta_e")
+        if de is None:
+            continue
+        rgba = colormaps["magma"](np.clip(np.nan_to_num(de, nan=10.0) / 10.0, 0.0, 1.0))
+        write_png(out_dir / "moved" / f"{m.scene}__{m.variant}__delta_e.png",
+                  (rgba[..., :3] * 255 + 0.5).astype(np.uint8))
+
+
+def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | os.PathLike,
+                           scheduler: str | None = None, cache: bool = True,
+                           progress: bool = False) -> CheckResult:
+    """Re-run the baseline's scenes at its settings and compare every stored statistic.
+
+    Parameters
+    ----------
+    baseline_path
+        The baseline JSON (see the module docstring).
+    out_dir
+        Where the new run's report goes (``out_dir/run``) and, when something moved,
+        ``moved.txt``, ``moved.json`` and ``moved/<scene>__<variant>__delta_e.png``.
+    scheduler, cache, progress
+        Passed to :func:`compare.experiment.run.run_scenes`.
+
+    Returns
+    -------
+    CheckResult
+        ``exit_code`` 0 when everything holds, 1 when something moved.
+    """
+    from compare.experiment.plan import ExperimentSettings
+    from compare.experiment.run import run_scenes
+    from compare.imageio import atomic_write_text
+
+    baseline_path = Path(baseline_path)
+    baseline = read_baseline(baseline_path)
+    paths = scene_paths(baseline, baseline_path)
+    out_dir = Path(out_dir)
+    run_dir = out_dir / "run"
+    summary = run_scenes(paths, out_dir=run_dir, cache=cache, scheduler=scheduler, progress=progress,
+                         settings=experiment_settings(baseline.get("settings", {}), ExperimentSettings))
+    moved, checked = compare_summary(baseline, summary)
+    notes = []
+    known = {(sc["name"], vid) for sc in baseline["scenes"] for vid in sc["variants"]}
+    for sc in summary["scenes"]:
+        for v in sc.get("variants", []):
+            if (sc["name"], v["id"]) not in known:
+                notes.append(f"{sc['name']}/{v['id']}: new variant, not in the baseline (not checked)")
+    report = {"baseline": str(baseline_path), "checked": checked, "moved": [m.as_dict() for m in moved],
+              "notes": notes, "run": str(run_dir)}
+    atomic_write_text(out_dir / "check.json", json.dumps(report, indent=1, allow_nan=False) + "\n")
+    if moved:
+        atomic_write_text(out_dir / "moved.txt", moved_table(moved))
+        _write_moved_maps(moved, run_dir, out_dir)
+    return CheckResult(exit_code=1 if moved else 0, moved=tuple(moved), checked=checked, summary=summary,
+                       out_dir=out_dir, notes=tuple(notes))
+
+
+def experiment_settings(settings: dict[str, Any], cls):
+    """The :class:`compare.experiment.plan.ExperimentSettings` a baseline was made with."""
+    import dataclasses
+
+    names = {f.name for f in dataclasses.fields(cls)}
+    # Timing rounds do not change any image or statistic: a check renders each variant once.
+    kept = {k: v for k, v in settings.items() if k in names and k not in ("warmup", "repeats")}
+    return cls(**kept, **({"warmup": 0, "repeats": 1} if {"warmup", "repeats"} <= names else {}))
