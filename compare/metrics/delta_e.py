@@ -8,6 +8,7 @@ argument is the reference, research/metrics.md §1.1), CIE 1976 and CIE 2000 are
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 
@@ -139,8 +140,8 @@ def delta_E_CIE2000_split(Lab_1: np.ndarray, Lab_2: np.ndarray, *, textiles: boo
 
     # --- weighting functions (eq. 15-21) ---
     h_r = np.radians(h_bar_p)
-    T = (1 - 0.17 * np.cos(h_r - np.radians(30)) + 0.24 * np.cos(2 * h_r)
-         + 0.32 * np.cos(3 * h_r + np.radians(6)) - 0.20 * np.cos(4 * h_r - np.radians(63)))
+    T = (1 - 0.17 * np.cos(h_r - math.radians(30)) + 0.24 * np.cos(2 * h_r)
+         + 0.32 * np.cos(3 * h_r + math.radians(6)) - 0.20 * np.cos(4 * h_r - math.radians(63)))
     del h_r
     L_m_50_2 = (L_bar_p - 50) ** 2
     S_L = 1 + 0.015 * L_m_50_2 / np.sqrt(20 + L_m_50_2)
