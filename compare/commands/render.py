@@ -5,7 +5,7 @@ Outputs in ``--out`` (created if needed), named ``<scene>-<renderer>[-<shading>-
 * ``.exr``: channels R, G, B (the framebuffer: what a float framebuffer receives; display-encoded
   in the legacy workflow, linear otherwise), X, Y, Z (CIE XYZ, display white Y = 1) and
   ``object_id`` (float, -1 = background); header attributes ``scene``, ``renderer``,
-  ``settings`` (JSON), ``version``, ``time`` (UTC ISO 8601), ``wall_s``.
+  ``settings`` (JSON), ``compare_version`` (EXR reserves ``version``), ``time`` (UTC ISO 8601), ``wall_s``.
 * ``.png``: the 8-bit sRGB image a display shows (round-half-even(float32(v)·255)).
 
 Every input is checked before anything is written; a bad scene or argument exits with code 2 and
@@ -89,7 +89,7 @@ def run(args) -> int:
         stem += f"-{args.shading}-{args.workflow}"
     meta = {"scene": str(path), "scene_name": scene.name, "renderer": result.renderer,
             "settings": json.dumps(result.settings, sort_keys=True, default=str),
-            "version": compare.__version__, "wall_s": f"{result.wall_s:.6f}",
+            "compare_version": compare.__version__, "wall_s": f"{result.wall_s:.6f}",
             "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     if result.extras.get("non_finite"):
         meta["non_finite"] = str(result.extras["non_finite"])
