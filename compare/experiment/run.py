@@ -328,17 +328,30 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     t0 = time.perf_counter()
     convergence = []
     levels = [s for s in reference_levels(scene) if ref.spp is None or s < ref.spp]
+    ref_cached = bool((ref.extras.get("cache") or {}).get("hit")) if isinstance(ref.extras, dict) else False
+    if levels and ref_cached:
+        # The converged reference came from the cache, so Mitsuba's kernels are not compiled in
+        # this process yet: one untimed, uncached render of the smallest level first, so that
+        # no level's pass times include JIT compilation.
+        render_reference(scene, spp=levels[0], seed=seed + 1, cache=False, progress=False)
+    seen_spp: set[int] = set()
     for i, spp in enumerate(levels):
         lseed = seed + 1 + i
         r = render_reference(scene, spp=spp, seed=lseed, cache=cache, progress=False)
+        # the renderer rounds spp (e.g. to 2 x a power of 4): keep distinct levels below the
+        # converged reference only
+        if (ref.spp is not None and r.spp is not None and r.spp >= ref.spp) or r.spp in seen_spp:
+            continue
+        seen_spp.add(r.spp)
+        spp = int(r.spp or spp)
         cmp = compare_images(ref, r, noise_floor=nf, banding=False, flip=False)
         lrel = f"{rel}/reference/spp{spp}"
         meta = _meta(scene.name, "reference_level", spp=spp, seed=lseed)
         _write_image(sdir / "reference" / f"spp{spp}" / "image.exr", r, meta)
         _write_maps(sdir / "reference" / f"spp{spp}" / "maps.exr", cmp.maps, meta)
         rec = comparison_record(cmp)
-        convergence.append({"spp": int(r.spp or spp), "seed": lseed, "wall_s": _reference_wall_s(r),
-                            "stats": rec["stats"], "split": rec["split"],
+        convergence.append({"spp": spp, "seed": lseed, "wall_s": _reference_wall_s(r),
+                            "wall_s_total": float(r.wall_s), "stats": rec["stats"], "split": rec["split"],
                             "files": {"image": f"{lrel}/image.exr", "delta_e": f"{lrel}/maps.exr"}})
     stage["convergence_s"] = time.perf_counter() - t0
 
@@ -380,10 +393,10 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         "sweep_axes": {k: list(v) for k, v in axes.items()},
         "left_out": left_out,
         "reference": {"spp": ref.spp, "seed": seed, "variant": ref.variant, "integrator": ref.integrator,
-                      "wall_s": _reference_wall_s(ref),
+                      "wall_s": _reference_wall_s(ref), "wall_s_total": float(ref.wall_s),
                       "noise_floor": {"mean": jsonable(nf.mean) if nf else None,
                                       "p95": jsonable(nf.p95) if nf else None},
-                      "settings": jsonable(ref.settings), "cached": bool(ref.extras.get("cached", False))
+                      "settings": jsonable(ref.settings), "cached": bool((ref.extras.get("cache") or {}).get("hit", False))
                       if isinstance(ref.extras, dict) else False,
                       "pass_times_s": jsonable(ref.extras.get("pass_times_s")) if isinstance(ref.extras, dict) else None,
                       "convergence": convergence, "files": ref_files},
