@@ -300,7 +300,7 @@ def _write_moved_maps(moved: list[MovedRow], run_dir: Path, out_dir: Path) -> No
 
 def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | os.PathLike,
                            scheduler: str | None = None, cache: bool = True,
-                           progress: bool = False) -> CheckResult:
+                           progress: bool = False, scenes: list[str] | None = None) -> CheckResult:
     """Re-run the baseline's scenes at its settings and compare every stored statistic.
 
     Parameters
@@ -312,6 +312,8 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
         ``moved.txt``, ``moved.json`` and ``moved/<scene>__<variant>__delta_e.png``.
     scheduler, cache, progress
         Passed to :func:`compare.experiment.run.run_scenes`.
+    scenes
+        Names of the baseline's scenes to check (default: all of them).
 
     Returns
     -------
@@ -324,6 +326,12 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
 
     baseline_path = Path(baseline_path)
     baseline = read_baseline(baseline_path)
+    if scenes is not None:
+        known = [sc["name"] for sc in baseline["scenes"]]
+        unknown = sorted(set(scenes) - set(known))
+        if unknown:
+            raise InputError(f"{baseline_path}: no scene {unknown} in this baseline; it has {known}")
+        baseline = {**baseline, "scenes": [sc for sc in baseline["scenes"] if sc["name"] in scenes]}
     paths = scene_paths(baseline, baseline_path)
     out_dir = Path(out_dir)
     run_dir = out_dir / "run"
