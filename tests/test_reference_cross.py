@@ -1,0 +1,45 @@
+"""Cross-renderer agreement where the heuristic and the physical model coincide.
+
+A diffuse convex object under a directional light, linear workflow, Phong shading of a fine
+mesh: OpenGL's Kd·Ld·max(n·l, 0) is exactly the Lambertian reflection Mitsuba computes for
+irradiance π·Ld, so what is left is the tessellation of the silhouette, pixel-area averaging
+(the reference) against pixel-centre sampling (the heuristic) and the reference's noise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.ndimage import binary_erosion
+
+from compare.scene.model import ImageSpec, Light, LightModel, Material, Scene, SceneObject
+
+pytestmark = pytest.mark.reference
+
+
+def test_diffuse_sphere_agrees_with_heuristic():
+    from compare.heuristic import render_heuristic
+    from compare.reference import VariantSelector, render_reference
+    from compare.reference.passes import delta_e00_map
+    mat = Material(name="c", ambient=(0, 0, 0), diffuse=(0.7, 0.45, 0.2))
+    scene = Scene(name="x", image=ImageSpec(64, 64), light_model=LightModel(ambient=(0, 0, 0)),
+                  lights=(Light(kind="directional", direction=(-0.5, -0.6, -1.0), specular=(0, 0, 0)),),
+                  materials=(mat,), objects=(SceneObject("sphere", material="c", tessellation=128),))
+    ref = render_reference(scene, selector=VariantSelector(), cache=False, progress=False,
+                           noise_target_p95=0.5, spp=1024)
+    test = render_heuristic(scene, shading="phong", workflow="linear")
+    both = (ref.object_id == 0) & (test.object_id == 0)
+    inner = binary_erosion(both, iterations=2)
+    lit = inner & (test.xyz[..., 1] > 0.01)     # the unlit side is black in both: ΔE is 0 there
+    de = delta_e00_map(ref.xyz, test.xyz)[lit]
+    # Criterion of the issue: mean ΔE00 < 0.5 over covered interior pixels. The measured noise
+    # floor of the reference (half vs half) is reported with it; the estimate's own noise is
+    # about half the half-vs-half figure, so noise alone cannot push the mean past 0.5 unless
+    # the noise floor mean exceeds ~1.
+    assert ref.noise_floor.mean < 1.0
+    assert float(de.mean()) < 0.5, (float(de.mean()), ref.noise_floor)
+    # Coverage masks agree away from edges: pixels two or more pixels inside either mask.
+    away = binary_erosion(ref.object_id == 0, iterations=1) | binary_erosion(test.object_id == 0, iterations=1)
+    outside = binary_erosion(ref.object_id < 0, iterations=1) | binary_erosion(test.object_id < 0, iterations=1)
+    assert np.array_equal((ref.object_id == 0)[away], (test.object_id == 0)[away])
+    assert np.array_equal((ref.object_id < 0)[outside], (test.object_id < 0)[outside])
