@@ -269,7 +269,12 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
         if enc is not None:
             with np.errstate(invalid="ignore"):
                 test_rgb = np.clip(xyz_to_linear_srgb(test_xyz.astype(np.float64)), 0.0, 1.0)
+            # Non-finite pixels are quantized as black and then given a code no encoding produces
+            # (65535 > 2^bits - 1 for bits <= 15): they break every run, and the smooth mask
+            # already excludes them, so they never count as plateau or edge.
+            test_rgb[invalid] = 0.0
             codes, decoded = enc.quantize(test_rgb, np.random.default_rng(banding_seed) if enc.dither else None)
+            codes[invalid] = np.iinfo(np.uint16).max
             band = banding_from_lab(Lab_ref, linear_srgb_to_xyz(decoded), codes, codes=True,
                                     parameters=banding_parameters or BandingParameters(), valid=valid)
         else:

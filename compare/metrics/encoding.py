@@ -58,6 +58,9 @@ class Encoding:
         """
         top = float(2 ** self.bits - 1)
         v = np.clip(np.asarray(linear_rgb, dtype=np.float64), 0.0, 1.0)
+        if not np.isfinite(v).all():
+            raise InputError(f"encoding {self.name!r}: {int(np.count_nonzero(~np.isfinite(v)))} "
+                             "non-finite values cannot be quantized")
         if self.curve == "srgb":
             v = srgb_encode(v)
         scaled = v * top

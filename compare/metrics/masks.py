@@ -76,12 +76,14 @@ def region_masks(reference_object_id: np.ndarray | None, test_object_id: np.ndar
     masks = {"all": valid}
     if reference_object_id is None and test_object_id is None:
         return masks
+    for name, ids in (("reference_object_id", reference_object_id), ("test_object_id", test_object_id)):
+        if ids is not None:
+            ids = np.asarray(ids)
+            if ids.shape != valid.shape or ids.dtype.kind not in "iu":
+                raise InputError(f"{name} must be an integer array of shape {valid.shape}, "
+                                 f"got {ids.dtype} {ids.shape}")
     ref = np.asarray(reference_object_id if reference_object_id is not None else test_object_id)
     test = np.asarray(test_object_id if test_object_id is not None else reference_object_id)
-    for name, ids in (("reference_object_id", ref), ("test_object_id", test)):
-        if ids.shape != valid.shape or ids.dtype.kind not in "iu":
-            raise InputError(f"{name} must be an integer array of shape {valid.shape}, "
-                             f"got {ids.dtype} {ids.shape}")
     silhouette = (boundary_band(ref) | boundary_band(test)) & valid
     inside = valid & ~silhouette
     masks["background"] = inside & (ref < 0) & (test < 0)
