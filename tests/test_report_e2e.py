@@ -1,5 +1,7 @@
 """End to end: ``python -m compare run`` on two small scenes with ``--quick`` (real renderers).
 
+The browser test (headless Chromium through the DevTools protocol) shares the same run.
+
 One cold run fills a private reference cache; the tests then check the outputs against the
 schema and against each other (CSV vs JSON, EXR maps vs pooled statistics, a rebuilt page vs
 the original), a warm run reusing the cache, and interrupted runs leaving the report intact.
@@ -8,6 +10,7 @@ the original), a warm run reusing the cache, and interrupted runs leaving the re
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 import shutil
@@ -21,6 +24,8 @@ import numpy as np
 import pytest
 
 from compare.errors import ReferenceUnavailableError
+
+from _report_cdp import CHROMIUM, Browser
 
 pytestmark = pytest.mark.reference
 
@@ -252,3 +257,42 @@ def test_interrupt_leaves_previous_report(e2e, tmp_path, sig):
     assert after == before                          # previous report byte for byte
     assert not staged.exists()                      # the partial run was removed
     assert sorted(p.name for p in out.parent.iterdir()) == ["latest"]
+
+
+@pytest.fixture
+def browser(tmp_path):
+    if not os.access(CHROMIUM, os.X_OK):
+        pytest.skip(f"{CHROMIUM} not installed (Debian package `chromium`)")
+    b = Browser(tmp_path / "profile")
+    yield b
+    b.close()
+
+
+@pytest.mark.browser
+def test_page_loads_cleanly_in_chromium(e2e, browser, tmp_path):
+    """No console errors, every <img> decodes, the screenshot is not blank, no script ran."""
+    page = e2e["out"] / "index.html"
+    browser.open(page.resolve().as_uri())
+    widths = browser.evaluate(
+        "Promise.all(Array.from(document.images).map("
+        "i => i.decode().then(() => i.naturalWidth, () => 0)))")
+    n_tags = page.read_text().count("<img ")
+    assert len(widths) == n_tags and n_tags > 10
+    assert all(w > 0 for w in widths), f"{sum(w == 0 for w in widths)} image(s) failed to decode"
+    # the description's <script> is text: it did not run, and the reader sees it verbatim
+    assert browser.evaluate("typeof window.__pwned") == "undefined"
+    assert "<script>window.__pwned = 1</script>" in browser.evaluate("document.body.innerText")
+    # the table of contents links to every scene section
+    ids = browser.evaluate("Array.from(document.querySelectorAll('nav.toc a')).map(a => "
+                           "!!document.getElementById(a.getAttribute('href').slice(1)))")
+    assert ids and all(ids)
+    png = browser.screenshot()
+    (tmp_path / "screenshot.png").write_bytes(png)
+    import matplotlib.image as mpimg
+    shot = mpimg.imread(io.BytesIO(png), format="png")
+    assert shot.shape[:2] == (browser.height, browser.width)
+    # not blank: a page of text, tables and images has many distinct grey levels
+    assert float(np.var(shot[..., :3])) > 1e-3
+    assert len(np.unique((shot[..., :3] * 255).astype(np.uint8).reshape(-1, 3), axis=0)) > 50
+    errors = browser.console_errors()
+    assert errors == [], errors
