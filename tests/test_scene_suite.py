@@ -106,3 +106,14 @@ def test_wright_guild_luminance_ratio(suite):
     # 1e-3: the file rounds the luminances to 4-5 significant digits.
     assert lum[1] / lum[0] == pytest.approx(4.5907, rel=1e-3)
     assert lum[2] / lum[0] == pytest.approx(0.0601, rel=1e-3)
+
+
+@pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
+def test_every_object_is_seen_by_the_heuristic_renderer(path: Path):
+    """Framing: each object covers at least one pixel centre, and no pixel is NaN/Inf."""
+    from compare.heuristic import render_heuristic
+    s = load_scene(path)
+    r = render_heuristic(s, shading="gouraud", workflow="linear")
+    assert np.isfinite(r.xyz).all()
+    seen = set(np.unique(r.object_id).tolist()) - {-1}
+    assert seen == set(range(len(s.objects))), [s.objects[i].name for i in set(range(len(s.objects))) - seen]
