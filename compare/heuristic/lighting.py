@@ -1,9 +1,11 @@
 """The OpenGL 2.1 lighting equation (§2.14.1) as array kernels, evaluated in eye space.
 
-One function per term; :func:`light_points` sums them the way Mesa's fixed-function vertex
-program does (research/opengl.md §1). It runs per vertex (flat and Gouraud shading) or per
-fragment (Phong shading) on the same inputs. All arrays share one float dtype (float32 like
-Mesa, or float64); colours are whatever encoding the workflow feeds in (linear or sRGB-encoded).
+One function per term; :func:`light_vec` sums them the way Mesa's fixed-function vertex program
+does (research/opengl.md §1). It runs per vertex (flat and Gouraud shading) or per fragment
+(Phong shading). Vectors are tuples of three 1-D arrays (x, y, z), so the same code runs on numpy
+arrays (any float dtype) and on Dr.Jit arrays (see :mod:`.arrays`); :func:`light_points` is the
+numpy (N, 3) front end. Colours are whatever encoding the workflow feeds in (linear or
+sRGB-encoded).
 
 Numerical guards (each yields the limit of the formula, never NaN, for valid input):
 
@@ -21,6 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from .arrays import ops_for
 
 
 @dataclass(frozen=True)
@@ -52,7 +56,7 @@ class EyeLight:
 
 @dataclass(frozen=True)
 class PointMaterial:
-    """Material parameters per evaluated point: (N, 3) colours and (N,) shininess."""
+    """Material parameters per evaluated point: (N, 3) colours and (N,) shininess (numpy)."""
 
     ambient: np.ndarray
     diffuse: np.ndarray
@@ -64,83 +68,134 @@ class PointMaterial:
         return PointMaterial(*(a[idx] for a in (self.ambient, self.diffuse, self.specular,
                                                 self.emission, self.shininess)))
 
-
-def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise dot product of (N, 3) arrays (or (3,) broadcast) -> (N,)."""
-    return np.einsum("...i,...i->...", a, b)
-
-
-def normalize(v: np.ndarray) -> np.ndarray:
-    """(N, 3) -> unit rows; a zero row stays zero (see the module notes)."""
-    n = np.sqrt(dot(v, v))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(n[..., None] > 0, v / n[..., None], np.zeros_like(v))
+    def vec(self) -> "VecMaterial":
+        return VecMaterial(*(_cols(a) for a in (self.ambient, self.diffuse, self.specular, self.emission)),
+                           self.shininess)
 
 
-def attenuation(d: np.ndarray, k: np.ndarray) -> np.ndarray:
+@dataclass(frozen=True)
+class VecMaterial:
+    """Material per point as 3-tuples of 1-D arrays (numpy or Dr.Jit) and a 1-D shininess."""
+
+    ambient: tuple
+    diffuse: tuple
+    specular: tuple
+    emission: tuple
+    shininess: object
+
+
+def _cols(a):
+    """(N, 3) numpy array -> tuple of 3 columns; a tuple passes through."""
+    if isinstance(a, np.ndarray):
+        return (a[..., 0], a[..., 1], a[..., 2])
+    return tuple(a)
+
+
+def _stack(v) -> np.ndarray:
+    return np.stack(v, axis=-1)
+
+
+def dot(a, b):
+    """Dot product of two 3-vectors (tuples or (N, 3) arrays) -> 1-D array."""
+    a, b = _cols(a), _cols(b)
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _normalize(v):
+    x = ops_for(v[0])
+    n = x.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    inv = x.where(n > 0, x.divide(1.0, n), 0.0)
+    return (v[0] * inv, v[1] * inv, v[2] * inv)
+
+
+def normalize(v):
+    """Unit vector(s); a zero vector stays zero (see the module notes). (N, 3) in, (N, 3) out."""
+    if isinstance(v, np.ndarray):
+        return _stack(_normalize(_cols(v))).astype(v.dtype)
+    return _normalize(v)
+
+
+def attenuation(d, k):
     """Distance attenuation 1 / (k0 + k1·d + k2·d²), GL 2.1 eq. 2.4; +inf where the denominator is 0."""
-    den = k[0] + k[1] * d + k[2] * d * d
-    with np.errstate(divide="ignore"):
-        return np.asarray(1, dtype=d.dtype) / den
+    den = float(k[0]) + float(k[1]) * d + float(k[2]) * d * d
+    return ops_for(d).divide(1.0, den)
 
 
-def spot_factor(s: np.ndarray, cos_cutoff: float, exponent: float) -> np.ndarray:
+def spot_factor(s, cos_cutoff: float, exponent: float):
     """Spotlight factor: s^exponent inside the cone (strict s > cos cutoff, as Mesa's SLT), else 0.
 
-    s : (N,) cosine of the angle between the light-to-point direction and the spot axis.
+    s : cosine of the angle between the light-to-point direction and the spot axis.
     """
-    dt = s.dtype.type
-    inside = s > dt(cos_cutoff)
-    return np.where(inside, np.power(np.maximum(s, dt(0)), dt(exponent)), dt(0))
+    x = ops_for(s)
+    inside = s > cos_cutoff
+    return x.where(inside, x.power(x.maximum(s, 0.0), exponent), 0.0)
 
 
-def lambert(n: np.ndarray, l: np.ndarray) -> np.ndarray:
-    """Diffuse factor n ⊙ l = max(n·l, 0), (N,)."""
-    return np.maximum(dot(n, l), n.dtype.type(0))
+def lambert(n, l):
+    """Diffuse factor n ⊙ l = max(n·l, 0)."""
+    d = dot(n, l)
+    return ops_for(d).maximum(d, 0.0)
 
 
-def specular_blinn(n: np.ndarray, l: np.ndarray, v: np.ndarray, shininess: np.ndarray) -> np.ndarray:
+def _spec_blinn(n, l, v, shininess):
+    x = ops_for(n[0])
+    hv = (l[0] + v[0], l[1] + v[1], l[2] + v[2])
+    h = _normalize(hv)
+    nh = dot(n, h)
+    spec = x.power(x.maximum(nh, 0.0), shininess)
+    ok = (dot(n, l) > 0) & (dot(hv, hv) > 0)
+    return x.where(ok, spec, 0.0)
+
+
+def _spec_phong(n, l, v, shininess):
+    x = ops_for(n[0])
+    nl = dot(n, l)
+    r = tuple(2.0 * nl * n[i] - l[i] for i in range(3))
+    rv = dot(r, v)
+    spec = x.power(x.maximum(rv, 0.0), shininess)
+    return x.where(nl > 0, spec, 0.0)
+
+
+def specular_blinn(n, l, v, shininess):
     """Blinn specular factor (OpenGL): (n ⊙ ĥ)^shininess with ĥ = normalize(l + v), gated by n·l > 0.
 
     ``0^0 = 1`` (the specification; Mesa's shininess-0 quirk with attenuated lights is not modelled,
     research/opengl.md §8.1). A zero half vector (l = -v) gives 0 (no reflection direction).
     """
-    h = normalize(l + v)
-    base = np.maximum(dot(n, h), n.dtype.type(0))
-    spec = np.power(base, shininess)
-    zero_h = dot(h, h) == 0
-    return np.where((dot(n, l) > 0) & ~zero_h, spec, n.dtype.type(0))
+    n, l, v = _cols(n), _bcols(l, n), _bcols(v, n)
+    return _spec_blinn(n, l, v, shininess)
 
 
-def specular_phong(n: np.ndarray, l: np.ndarray, v: np.ndarray, shininess: np.ndarray) -> np.ndarray:
+def specular_phong(n, l, v, shininess):
     """Phong specular factor (r ⊙ v)^shininess with r = reflect(-l, n) = 2(n·l)n - l, gated by n·l > 0.
 
     Phong 1975, "Illumination for computer generated pictures", CACM 18(6). Not in OpenGL.
     """
-    nl = dot(n, l)
-    r = 2 * nl[..., None] * n - l
-    spec = np.power(np.maximum(dot(r, v), n.dtype.type(0)), shininess)
-    return np.where(nl > 0, spec, n.dtype.type(0))
+    n, l, v = _cols(n), _bcols(l, n), _bcols(v, n)
+    return _spec_phong(n, l, v, shininess)
 
 
-def _scaled(factor: np.ndarray, term: np.ndarray) -> np.ndarray:
-    """factor (N,) · term (N, 3), where a zero term stays 0 even if factor is +inf."""
-    with np.errstate(invalid="ignore", over="ignore"):
-        out = factor[..., None] * term
-    return np.where(term == 0, np.zeros_like(out), out)
+def _bcols(a, like):
+    if isinstance(a, np.ndarray) and a.ndim == 1:
+        return tuple(np.full_like(_cols(like)[0], a[i]) for i in range(3))
+    return _cols(a)
 
 
-def light_points(P: np.ndarray, n: np.ndarray, mat: PointMaterial, lights: tuple[EyeLight, ...], *,
-                 scene_ambient: np.ndarray, local_viewer: bool, specular: str | None = "blinn",
-                 separate_specular: bool = False, clamp: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """Lit colour of N points, GL 2.1 §2.14.1 (and §2.14.6 clamping).
+def _scaled(factor, term):
+    """factor · term (3-vector), where a zero term component stays 0 even if factor is +inf."""
+    x = ops_for(factor)
+    return tuple(x.where(t == 0, 0.0, x.multiply(factor, t)) for t in term)
+
+
+def light_vec(P, n, mat: VecMaterial, lights, *, scene_ambient, local_viewer: bool,
+              specular: str | None = "blinn", separate_specular: bool = False, clamp: bool = True):
+    """Lit colour of points, GL 2.1 §2.14.1 (and §2.14.6 clamping), on 3-tuples of 1-D arrays.
 
     Parameters
     ----------
-    P : (N, 3) eye-space positions.
-    n : (N, 3) eye-space normals (normalised here, as with GL_NORMALIZE).
-    mat : per-point material, colours (N, 3), shininess (N,).
-    lights : enabled lights in eye space.
+    P : eye-space positions; n : eye-space normals (normalised here, as with GL_NORMALIZE).
+    mat : per-point material.
+    lights : enabled :class:`EyeLight` tuple.
     scene_ambient : (3,) GL_LIGHT_MODEL_AMBIENT.
     local_viewer : v = normalize(-P) if True, else (0, 0, 1).
     specular : "blinn" (n·h), "phong" (r·v), or None to skip the specular term (every Ks is 0).
@@ -149,40 +204,56 @@ def light_points(P: np.ndarray, n: np.ndarray, mat: PointMaterial, lights: tuple
 
     Returns
     -------
-    primary, secondary : (N, 3) colours in the input's encoding; secondary is zero unless
-    ``separate_specular``.
+    primary, secondary : 3-tuples; secondary is zero unless ``separate_specular``.
     """
-    dt = P.dtype.type
-    n = normalize(n)
+    x = ops_for(P[0])
+    zero = 0.0 * P[0]
+    n = _normalize(n)
     if local_viewer:
-        v = normalize(-P)
+        v = _normalize((-P[0], -P[1], -P[2]))
     else:
-        v = np.broadcast_to(np.array([0, 0, 1], dtype=P.dtype), P.shape)
-    spec_fn = {"blinn": specular_blinn, "phong": specular_phong, None: None}[specular]
-    primary = mat.emission + mat.ambient * scene_ambient.astype(P.dtype)
-    secondary = np.zeros_like(P)
+        v = (zero, zero, zero + 1.0)
+    spec_fn = {"blinn": _spec_blinn, "phong": _spec_phong, None: None}[specular]
+    sa = [float(c) for c in scene_ambient]
+    prim = [mat.emission[i] + mat.ambient[i] * sa[i] for i in range(3)]
+    sec = [zero, zero, zero]
     for L in lights:
-        if L.positional:
-            VP = L.position[:3] / L.position[3] - P
-            d = np.sqrt(dot(VP, VP))
-            VP = normalize(VP)
+        pos = [float(c) for c in L.position]
+        if pos[3] != 0:
+            VP = tuple(pos[i] / pos[3] - P[i] for i in range(3))
+            d = x.sqrt(dot(VP, VP))
+            VP = _normalize(VP)
             att = attenuation(d, L.attenuation)
         else:
-            VP = np.broadcast_to(normalize(L.position[:3][None])[0], P.shape)
-            att = np.ones(P.shape[0], dtype=P.dtype)
+            ln = float(np.sqrt(sum(c * c for c in pos[:3])))
+            VP = tuple(zero + (pos[i] / ln if ln > 0 else 0.0) for i in range(3))
+            att = zero + 1.0
         if L.is_spot:
-            att = att * spot_factor(-dot(VP, L.spot_direction), L.cos_cutoff, L.spot_exponent)
-        ambdiff = mat.ambient * L.ambient + lambert(n, VP)[..., None] * (mat.diffuse * L.diffuse)
+            sd = [float(c) for c in L.spot_direction]
+            s = -(VP[0] * sd[0] + VP[1] * sd[1] + VP[2] * sd[2])
+            att = att * spot_factor(s, float(L.cos_cutoff), float(L.spot_exponent))
+        nl = lambert(n, VP)
+        ambdiff = tuple(mat.ambient[i] * float(L.ambient[i]) + nl * (mat.diffuse[i] * float(L.diffuse[i]))
+                        for i in range(3))
         if spec_fn is None:
-            spec = np.zeros_like(ambdiff)
+            spec = (zero, zero, zero)
         else:
-            spec = spec_fn(n, VP, v, mat.shininess)[..., None] * (mat.specular * L.specular)
+            sf = spec_fn(n, VP, v, mat.shininess)
+            spec = tuple(sf * (mat.specular[i] * float(L.specular[i])) for i in range(3))
         if separate_specular:
-            primary = primary + _scaled(att, ambdiff)
-            secondary = secondary + _scaled(att, spec)
+            a, s_ = _scaled(att, ambdiff), _scaled(att, spec)
+            prim = [prim[i] + a[i] for i in range(3)]
+            sec = [sec[i] + s_[i] for i in range(3)]
         else:
-            primary = primary + _scaled(att, ambdiff + spec)
+            a = _scaled(att, tuple(ambdiff[i] + spec[i] for i in range(3)))
+            prim = [prim[i] + a[i] for i in range(3)]
     if clamp:
-        primary = np.clip(primary, dt(0), dt(1))
-        secondary = np.clip(secondary, dt(0), dt(1))
-    return primary, secondary
+        prim = [x.minimum(x.maximum(c, 0.0), 1.0) for c in prim]
+        sec = [x.minimum(x.maximum(c, 0.0), 1.0) for c in sec]
+    return tuple(prim), tuple(sec)
+
+
+def light_points(P: np.ndarray, n: np.ndarray, mat: PointMaterial, lights, **kw):
+    """numpy front end of :func:`light_vec`: P, n (N, 3) -> primary, secondary (N, 3), dtype of P."""
+    prim, sec = light_vec(_cols(P), _cols(n), mat.vec(), lights, **kw)
+    return _stack(prim).astype(P.dtype), _stack(sec).astype(P.dtype)
