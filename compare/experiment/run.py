@@ -258,7 +258,12 @@ def variant_task(item: dict[str, Any]) -> dict[str, Any]:
     else:
         from compare.heuristic import render_heuristic
         fn = lambda: render_heuristic(scene, **v.settings)         # noqa: E731
-        timing = time_call(fn, warmup=item["warmup"], repeats=item["repeats"])
+        try:
+            timing = time_call(fn, warmup=item["warmup"], repeats=item["repeats"])
+        except CompareError as exc:
+            # a setting the renderer rejects (e.g. a sweep value outside its range): the
+            # variant is reported as failed with the renderer's message; the run goes on
+            return {"id": v.id, "renderer": v.renderer, "failed": f"{type(exc).__name__}: {exc}"}
     result = timing.result
     cmp = compare_images(reference, result, noise_floor=reference.noise_floor)
     vdir, rel = Path(item["dir"]) / v.id, f"{item['rel']}/{v.id}"
@@ -371,6 +376,8 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     for r in records:
         if "unavailable" in r:
             left_out[f"variant.{r['id']}"] = f"{r['renderer']} renderer unavailable: {r['unavailable']}"
+        elif "failed" in r:
+            left_out[f"variant.{r['id']}"] = f"{r['renderer']} renderer refused these settings: {r['failed']}"
         else:
             out_variants.append(r)
     for c in convergence:
