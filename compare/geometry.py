@@ -428,6 +428,25 @@ def mesh_local(obj: SceneObject, *, file: object = None, key: str | None = None)
 # ------------------------------------------------------------------------------------------------
 # Public entry points
 
+def triangle_count(shape: str, tessellation: int) -> int:
+    """Number of triangles :func:`local_mesh` makes for a built-in ``shape`` (not ``mesh``).
+
+    Used by the loader to refuse scenes whose meshes would not fit in memory before any work.
+    """
+    t = int(tessellation)
+    if shape == "sphere":
+        return 2 * t * (max(2, t // 2) - 1)          # the pole rows lose their degenerate halves
+    if shape == "plane":
+        return 2 * t * t
+    if shape == "box":
+        return 12 * t * t
+    if shape == "cylinder":
+        return 2 * t * max(1, t // 4) + 2 * t
+    if shape == "torus":
+        return 2 * t * max(3, t // 2)
+    raise ValueError(f"shape {shape!r}: allowed sphere, plane, box, cylinder, torus")
+
+
 def local_mesh(obj: SceneObject, tessellation: int | None = None, *, file: object = None,
                key: str | None = None):
     """(positions, normals, faces) of ``obj`` in its local frame; ``tessellation`` overrides its own."""

@@ -97,6 +97,14 @@ def test_plane_faces_point_up_and_have_the_right_area():
     assert m.n_triangles == 2 * 4 * 4
 
 
+@pytest.mark.parametrize("shape", ["sphere", "plane", "box", "cylinder", "torus"])
+def test_triangle_count_predicts_the_mesh(shape):
+    """The loader's memory guard counts triangles without building meshes: it must agree."""
+    for t in (3, 4, 5, 8, 17, 64):
+        m = g.object_mesh(_scene(SceneObject(shape=shape, minor_radius=0.25)), 0, tessellation=t)
+        assert m.n_triangles == g.triangle_count(shape, t), t
+
+
 def test_cylinder_caps_have_flat_normals():
     m = g.object_mesh(_scene(SceneObject(shape="cylinder", radius=1.0, height=2.0, tessellation=8)), 0)
     top = m.positions[:, 1] == 1.0

@@ -34,6 +34,7 @@ NAME_RE = re.compile(r"[a-z0-9_-]+")
 MAX_LIGHTS = 8                       # GL_MAX_LIGHTS (research/opengl.md §2)
 MAX_IMAGE_SIDE = 8192
 MAX_IMAGE_PIXELS = 1 << 24           # 16.7 M pixels: a 4096 x 4096 float32 RGB image is 192 MiB
+MAX_TRIANGLES = 1 << 24              # per scene: positions + normals of 3x that many vertices ~ 2 GiB
 MAX_SHININESS = 1e6                  # OpenGL stops at 128; beyond is the documented extension
 MAX_SPOT_EXPONENT = 1e4              # OpenGL stops at 128; beyond is the documented extension
 MAX_COLOUR = 1e6                     # over-bright studies use large values; this only catches typos
@@ -500,6 +501,32 @@ def _reference(c: _Ctx, d: Any) -> ReferenceSettings:
     )
 
 
+def _check_triangles(c: _Ctx, objects: list[SceneObject], sweep: Sweep) -> None:
+    """Refuse scenes whose tessellated meshes would exhaust memory (like a 10^5 x 10^5 image)."""
+    from compare.geometry import read_mesh_file, triangle_count
+
+    def total(t: int | None) -> tuple[int, int]:
+        n = 0
+        for i, o in enumerate(objects):
+            if o.shape == "mesh":
+                n += read_mesh_file(o.file)[2].shape[0]
+            else:
+                n += triangle_count(o.shape, o.tessellation if t is None else t)
+            if n > MAX_TRIANGLES:
+                return n, i
+        return n, -1
+
+    n, i = total(None)
+    if i >= 0:
+        raise c.fail(f"objects[{i}].tessellation", objects[i].tessellation,
+                     f"a tessellation that keeps the scene under {MAX_TRIANGLES} triangles (reached {n})")
+    if sweep.tessellation:
+        n, i = total(max(sweep.tessellation))
+        if i >= 0:
+            raise c.fail("sweep.tessellation", list(sweep.tessellation),
+                         f"values that keep the scene under {MAX_TRIANGLES} triangles (the largest reaches {n})")
+
+
 def _decode(rgb: tuple[float, ...]) -> tuple[float, float, float]:
     return tuple(float(x) for x in srgb_decode(np.asarray(rgb, dtype=np.float64)))  # type: ignore[return-value]
 
@@ -561,6 +588,7 @@ def _build(data: dict, c: _Ctx, default_name: str | None) -> Scene:
 
     fog = _fog(c, data["fog"]) if "fog" in data else Fog()
     sweep = _sweep(c, data.get("sweep", {}), objects)
+    _check_triangles(c, objects, sweep)
     reference = _reference(c, data.get("reference", {}))
 
     if srgb:
