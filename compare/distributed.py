@@ -77,11 +77,25 @@ def _gather(client: Any, fn: Callable[[T], R], tasks: Sequence[T]) -> list[R]:
     return list(client.gather(futures))
 
 
-def _map_local(fn: Callable[[T], R], tasks: Sequence[T], processes: int) -> list[R]:
-    from dask.distributed import Client, LocalCluster
+def local_cluster(processes: int = DEFAULT_LOCAL_PROCESSES):
+    """A :class:`dask.distributed.LocalCluster` that listens on loopback only.
 
-    with LocalCluster(n_workers=min(processes, len(tasks)), threads_per_worker=1, processes=True,
-                      host="127.0.0.1", dashboard_address=None) as cluster, Client(cluster) as client:
+    ``processes`` worker processes with one thread each (renders are CPU-bound numpy/LLVM work
+    and release no GIL worth sharing). The scheduler's HTTP server (health and metrics routes,
+    always started by distributed) is bound to ``127.0.0.1`` on a free port, and no dashboard is
+    served. Use it as a context manager; its ``scheduler_address`` works as ``scheduler=``.
+    """
+    from dask.distributed import LocalCluster
+
+    return LocalCluster(n_workers=processes, threads_per_worker=1, processes=True, host="127.0.0.1",
+                        dashboard_address=None,
+                        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
+
+
+def _map_local(fn: Callable[[T], R], tasks: Sequence[T], processes: int) -> list[R]:
+    from dask.distributed import Client
+
+    with local_cluster(min(processes, len(tasks))) as cluster, Client(cluster) as client:
         return _gather(client, fn, tasks)
 
 
