@@ -185,7 +185,9 @@ BAD = [
      "> 0"),
     ("too many triangles", _mut('shape = "sphere"', 'shape = "box"\ntessellation = 4096'),
      "objects[0].tessellation", "triangles"),
-    ("sweep too many triangles", BASE + "[sweep]\ntessellation = [8, 4096]\n", "sweep.tessellation", "triangles"),
+    # One sphere at 4096 is 16 769 024 triangles, just under 2^24; a second one goes over.
+    ("sweep too many triangles", BASE + '[[objects]]\nshape = "sphere"\n[sweep]\ntessellation = [8, 4096]\n',
+     "sweep.tessellation", "triangles"),
     ("missing mesh", _mut('shape = "sphere"', 'shape = "mesh"\nfile = "nope.ply"'), "objects[0].file",
      "not found"),
     ("mesh extension", _mut('shape = "sphere"', 'shape = "mesh"\nfile = "x.stl"'), "objects[0].file", ".ply"),
