@@ -239,7 +239,8 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
         # float32 arithmetic: the renderers hand over float32 XYZ, and the ΔE00 error it adds
         # (< 1e-4, tests/test_metrics_comparison.py) is far below any threshold used; it halves
         # the time of the largest step.
-        split = delta_E_CIE2000_split(Lab_ref.astype(np.float32), Lab_test.astype(np.float32))
+        Lab_ref32 = Lab_ref.astype(np.float32)
+        split = delta_E_CIE2000_split(Lab_ref32, Lab_test.astype(np.float32))
         dE = (split.delta_E if method == "CIE 2000" else delta_E_map(Lab_ref, Lab_test, method))
     if referred == "scene" and (ref_gamut.l_star_over_100 or test_gamut.l_star_over_100):
         notes.append(f"scene-referred: {ref_gamut.l_star_over_100} reference and "
@@ -275,10 +276,10 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
             test_rgb[invalid] = 0.0
             codes, decoded = enc.quantize(test_rgb, np.random.default_rng(banding_seed) if enc.dither else None)
             codes[invalid] = np.iinfo(np.uint16).max
-            band = banding_from_lab(Lab_ref, linear_srgb_to_xyz(decoded), codes, codes=True,
+            band = banding_from_lab(Lab_ref32, linear_srgb_to_xyz(decoded), codes, codes=True,
                                     parameters=banding_parameters or BandingParameters(), valid=valid)
         else:
-            band = banding_from_lab(Lab_ref, test_prep, test_xyz, codes=False,
+            band = banding_from_lab(Lab_ref32, test_prep, test_xyz, codes=False,
                                     parameters=banding_parameters or BandingParameters(), valid=valid)
         maps["banding"] = band.map
     elif banding:

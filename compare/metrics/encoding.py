@@ -72,10 +72,13 @@ class Encoding:
             # 1992), which is what breaks plateaus into noise.
             scaled = scaled + (rng.random(scaled.shape) - rng.random(scaled.shape))
         codes = np.clip(np.rint(scaled), 0, top).astype(np.uint16)
-        decoded = codes / top
-        if self.curve == "srgb":
-            decoded = srgb_decode(decoded)
-        return codes, decoded
+        return codes, self.decode_table()[codes]
+
+    def decode_table(self) -> np.ndarray:
+        """(2^bits,) float64 linear value of every code: decoding is a table look-up, the
+        transfer curve is evaluated 2^bits times instead of once per pixel."""
+        table = np.arange(2 ** self.bits, dtype=np.float64) / (2 ** self.bits - 1)
+        return srgb_decode(table) if self.curve == "srgb" else table
 
 
 ENCODINGS = {
