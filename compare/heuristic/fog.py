@@ -1,11 +1,18 @@
-"""Fog (GL 2.1 §3.10): the blend factor from the fog distance, and the per-fragment blend."""
+"""Fog (GL 2.1 §3.10): the blend factor from the fog distance, and the per-fragment blend.
+
+Written on 1-D arrays (numpy or Dr.Jit, see :mod:`.arrays`); colours are 3-tuples or (N, 3) arrays.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
+from .arrays import ops_for
 
-def fog_factor(c: np.ndarray, mode: str, density: float, start: float, end: float) -> np.ndarray:
+FOG_MODES = ("linear", "exp", "exp2")
+
+
+def fog_factor(c, mode: str, density: float, start: float, end: float):
     """Fog factor f in [0, 1] (1 = no fog) for fog distances ``c`` (eye units, >= 0).
 
     GL 2.1 eqs. 3.24-3.26: linear f = (end - c)/(end - start), exp f = e^(-density·c),
@@ -15,22 +22,26 @@ def fog_factor(c: np.ndarray, mode: str, density: float, start: float, end: floa
     limit, a hard cut: f = 1 for c < end and 0 for c >= end (Mesa instead uses f = c - end,
     research/opengl.md §4; the oracle tests avoid this case).
     """
-    dt = c.dtype.type
+    x = ops_for(c)
     if mode == "linear":
         if end == start:
-            f = np.where(c < dt(end), dt(1), dt(0))
+            f = x.where(c < end, 1.0, 0.0) + 0.0 * c
         else:
-            f = (dt(end) - c) / dt(end - start)
+            f = (end - c) * (1.0 / (end - start))
     elif mode == "exp":
-        f = np.exp(-dt(density) * c)
+        f = x.exp(-float(density) * c)
     elif mode == "exp2":
-        f = np.exp(-np.square(dt(density) * c))
+        dc = float(density) * c
+        f = x.exp(-(dc * dc))
     else:
-        raise ValueError(f"unknown fog mode {mode!r}; allowed: linear, exp, exp2")
-    return np.clip(f, dt(0), dt(1))
+        raise ValueError(f"unknown fog mode {mode!r}; allowed: {', '.join(FOG_MODES)}")
+    return x.minimum(x.maximum(f, 0.0), 1.0)
 
 
-def apply_fog(color: np.ndarray, f: np.ndarray, fog_color: np.ndarray) -> np.ndarray:
-    """C = f·C_frag + (1 - f)·C_fog; ``color`` (N, 3), ``f`` (N,), ``fog_color`` (3,). Not clamped."""
-    f = f[..., None]
-    return f * color + (1 - f) * fog_color.astype(color.dtype)
+def apply_fog(color, f, fog_color):
+    """C = f·C_frag + (1 - f)·C_fog per channel; ``color`` (N, 3) array or 3-tuple, ``f`` (N,),
+    ``fog_color`` (3,). Not clamped (a float framebuffer keeps the value)."""
+    if isinstance(color, np.ndarray):
+        f2 = f[..., None]
+        return f2 * color + (1 - f2) * np.asarray(fog_color).astype(color.dtype)
+    return tuple(f * color[i] + (1.0 - f) * float(fog_color[i]) for i in range(3))

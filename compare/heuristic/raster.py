@@ -14,6 +14,8 @@ memory.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 SUBPIXEL = 256                 # llvmpipe FIXED_ORDER 8
@@ -42,8 +44,68 @@ def signed_area2(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return (X[:, 1] - X[:, 0]) * (Y[:, 2] - Y[:, 0]) - (X[:, 2] - X[:, 0]) * (Y[:, 1] - Y[:, 0])
 
 
+@dataclass(frozen=True)
+class TriangleSetup:
+    """Per-triangle rasterization data of the triangles that can produce fragments.
+
+    tri : (L,) int64 index into the input triangles; x0, y0 : (L,) first pixel of the clipped
+    bounding box; bw, bh : (L,) its size in px; base : (L, 3) int64 edge values at the box's first
+    centre with the top-left bias folded in (inside <=> E > 0); stepx, stepy : (L, 3) int64 edge
+    increments per pixel; incl : (L, 3) the bias (1 on left/bottom edges); zw : (L, 3) float64 window
+    z of the vertices; abs_area2 : (L,) float64 twice the snapped area.
+    """
+
+    tri: np.ndarray
+    x0: np.ndarray
+    y0: np.ndarray
+    bw: np.ndarray
+    bh: np.ndarray
+    base: np.ndarray
+    stepx: np.ndarray
+    stepy: np.ndarray
+    incl: np.ndarray
+    zw: np.ndarray
+    abs_area2: np.ndarray
+
+
+def setup_triangles(win: np.ndarray, width: int, height: int) -> TriangleSetup:
+    """Snap, orient and bound triangles for rasterization (see the module notes for the rules).
+
+    win : (T, 3, 3) window coordinates (x, y px with y up, z) in draw order.
+    """
+    if win.shape[0] >= 1 << _TRI_BITS:
+        raise ValueError(f"too many triangles ({win.shape[0]}); at most {1 << _TRI_BITS}")
+    XY = snap(win[..., :2])
+    X, Y = XY[..., 0], XY[..., 1]
+    A = signed_area2(X, Y)
+    s = np.sign(A)
+    # Make every triangle counter-clockwise for the inclusion test by flipping the sign of its
+    # edge functions (E/A, and so the barycentrics and depth, is unchanged).
+    a, b, c = _edge_coeffs(X, Y)
+    a, b, c = a * s[:, None], b * s[:, None], c * s[:, None]
+    # Top-left rule in y-up window space: a CCW edge runs along (dx, dy) = (b, -a); it owns the
+    # centres on it if it is a left edge (dy < 0) or a bottom edge (dy == 0, dx > 0).
+    incl = ((-a < 0) | ((a == 0) & (b > 0))).astype(np.int64)
+    half = SUBPIXEL // 2
+    x0 = -((-(X.min(1) - half)) // SUBPIXEL)        # ceil((xmin - 1/2) px): first centre >= xmin
+    x1 = (X.max(1) - half) // SUBPIXEL
+    y0 = -((-(Y.min(1) - half)) // SUBPIXEL)
+    y1 = (Y.max(1) - half) // SUBPIXEL
+    x0, y0 = np.maximum(x0, 0), np.maximum(y0, 0)
+    x1, y1 = np.minimum(x1, width - 1), np.minimum(y1, height - 1)
+    bw, bh = x1 - x0 + 1, y1 - y0 + 1
+    live = np.nonzero((A != 0) & (bw > 0) & (bh > 0))[0]   # zero-area triangles produce no fragments
+    a, b, c, incl = a[live], b[live], c[live], incl[live]
+    x0, y0 = x0[live], y0[live]
+    px0, py0 = x0 * SUBPIXEL + half, y0 * SUBPIXEL + half
+    return TriangleSetup(tri=live, x0=x0, y0=y0, bw=bw[live], bh=bh[live],
+                         base=a * px0[:, None] + b * py0[:, None] + c + incl,
+                         stepx=a * SUBPIXEL, stepy=b * SUBPIXEL, incl=incl,
+                         zw=win[live, :, 2].astype(np.float64), abs_area2=np.abs(A[live]).astype(np.float64))
+
+
 def rasterize(win: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Resolve visibility: the triangle seen at each pixel centre.
+    """Resolve visibility: the triangle seen at each pixel centre (numpy).
 
     Parameters
     ----------
@@ -55,54 +117,24 @@ def rasterize(win: np.ndarray, width: int, height: int) -> np.ndarray:
     (height, width) int64 triangle index per pixel, -1 where nothing covers the centre; row 0 is
     window y = 0 (the *bottom*; flip for an image with row 0 at the top).
     """
-    T = win.shape[0]
-    if T >= 1 << _TRI_BITS:
-        raise ValueError(f"too many triangles ({T}); at most {1 << _TRI_BITS}")
     zbuf = np.full(width * height, _EMPTY, dtype=np.int64)
-    if T == 0:
+    if win.shape[0] == 0:
         return np.full((height, width), -1, dtype=np.int64)
-    XY = snap(win[..., :2])
-    X, Y = XY[..., 0], XY[..., 1]
-    A = signed_area2(X, Y)
-    s = np.sign(A)
-    live = A != 0                                   # zero-area triangles produce no fragments
-    # Make every triangle counter-clockwise for the inclusion test by flipping the sign of its
-    # edge functions (E/A, and so the barycentrics and depth, is unchanged).
-    a, b, c = _edge_coeffs(X, Y)
-    a, b, c = a * s[:, None], b * s[:, None], c * s[:, None]
-    # Top-left rule in y-up window space: with CCW winding the edge direction is (b, -a)... here
-    # (dx, dy) = s·(xb - xa, yb - ya) = (b, -a); left edge: dy < 0; bottom edge: dy == 0, dx > 0.
-    incl = ((-a < 0) | ((a == 0) & (b > 0))).astype(np.int64)
-    half = SUBPIXEL // 2
-    x0 = -((-(X.min(1) - half)) // SUBPIXEL)        # ceil((xmin - 1/2) px): first centre >= xmin
-    x1 = (X.max(1) - half) // SUBPIXEL
-    y0 = -((-(Y.min(1) - half)) // SUBPIXEL)
-    y1 = (Y.max(1) - half) // SUBPIXEL
-    x0, y0 = np.maximum(x0, 0), np.maximum(y0, 0)
-    x1, y1 = np.minimum(x1, width - 1), np.minimum(y1, height - 1)
-    bw, bh = x1 - x0 + 1, y1 - y0 + 1
-    live &= (bw > 0) & (bh > 0)
-    # Edge value at the bounding box's first pixel centre, with the inclusion bias folded in so
-    # that "inside" is simply E > 0 (edge functions are integers).
-    px0, py0 = x0 * SUBPIXEL + half, y0 * SUBPIXEL + half
-    base = a * px0[:, None] + b * py0[:, None] + c + incl
-    stepx, stepy = a * SUBPIXEL, b * SUBPIXEL
-    zw = win[..., 2].astype(np.float64)
-    Af = A.astype(np.float64)
-    gw = 1 << np.ceil(np.log2(np.maximum(bw, 1))).astype(np.int64)
-    gh = 1 << np.ceil(np.log2(np.maximum(bh, 1))).astype(np.int64)
-    gkey = np.where(live, gw * (1 << 20) + gh, -1)
-    for key in np.unique(gkey[gkey >= 0]):
+    S = setup_triangles(win, width, height)
+    gw = 1 << np.ceil(np.log2(S.bw)).astype(np.int64)
+    gh = 1 << np.ceil(np.log2(S.bh)).astype(np.int64)
+    gkey = gw * (1 << 20) + gh
+    for key in np.unique(gkey):
         gx, gy = int(key >> 20), int(key & ((1 << 20) - 1))
         tris = np.nonzero(gkey == key)[0]
         oy, ox = np.divmod(np.arange(gx * gy, dtype=np.int64), gx)
         per = max(1, _CHUNK // (gx * gy))
         for s0 in range(0, len(tris), per):
             t = tris[s0:s0 + per]
-            inside = (ox[None, :] < bw[t, None]) & (oy[None, :] < bh[t, None])
+            inside = (ox[None, :] < S.bw[t, None]) & (oy[None, :] < S.bh[t, None])
             E = []
             for k in range(3):
-                e = base[t, k, None] + stepx[t, k, None] * ox[None, :] + stepy[t, k, None] * oy[None, :]
+                e = S.base[t, k, None] + S.stepx[t, k, None] * ox[None, :] + S.stepy[t, k, None] * oy[None, :]
                 inside &= e > 0
                 E.append(e)
             ti, ci = np.nonzero(inside)
@@ -110,14 +142,12 @@ def rasterize(win: np.ndarray, width: int, height: int) -> np.ndarray:
                 continue
             tt = t[ti]
             # depth from the snapped plane: window z is affine in screen space
-            e0 = (E[0][ti, ci] - incl[tt, 0]).astype(np.float64)
-            e1 = (E[1][ti, ci] - incl[tt, 1]).astype(np.float64)
-            e2 = (E[2][ti, ci] - incl[tt, 2]).astype(np.float64)
-            z = (e0 * zw[tt, 0] + e1 * zw[tt, 1] + e2 * zw[tt, 2]) / (Af[tt] * s[tt])
+            z = sum((E[k][ti, ci] - S.incl[tt, k]).astype(np.float64) * S.zw[tt, k] for k in range(3))
+            z = z / S.abs_area2[tt]
             ok = (z <= 1.0) & (z >= -1e-7)          # depth clipping (far plane; near up to rounding)
             zf = np.clip(z[ok], 0.0, 1.0).astype(np.float32)
-            keyv = (zf.view(np.int32).astype(np.int64) << _TRI_BITS) | tt[ok]
-            pix = (y0[tt[ok]] + oy[ci[ok]]) * width + x0[tt[ok]] + ox[ci[ok]]
+            keyv = (zf.view(np.int32).astype(np.int64) << _TRI_BITS) | S.tri[tt[ok]]
+            pix = (S.y0[tt[ok]] + oy[ci[ok]]) * width + S.x0[tt[ok]] + ox[ci[ok]]
             np.minimum.at(zbuf, pix, keyv)
     tri = np.where(zbuf == _EMPTY, -1, zbuf & ((1 << _TRI_BITS) - 1))
     return tri.reshape(height, width)

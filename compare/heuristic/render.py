@@ -127,6 +127,21 @@ def _check_args(shading, workflow, specular, dtype, tessellation):
         raise InputError(f"tessellation={tessellation!r}: allowed an integer >= 3 or None (each object's own)")
 
 
+BACKENDS = ("auto", "numpy", "drjit")
+
+
+def _backend(name: str) -> str:
+    if name not in BACKENDS:
+        raise InputError(f"backend={name!r}: allowed {', '.join(BACKENDS)}")
+    if name == "auto":
+        try:
+            import drjit.llvm  # noqa: F401
+        except Exception:      # no Dr.Jit or no LLVM: the numpy path computes the same image
+            return "numpy"
+        return "drjit"
+    return name
+
+
 def _has_specular(scene: Scene) -> bool:
     lit = any(max(L.specular) != 0 for L in scene.lights)
     return lit and any(max(abs(c) for c in scene.object_material(i).specular) != 0
@@ -135,7 +150,8 @@ def _has_specular(scene: Scene) -> bool:
 
 def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear",
                      specular: str | None = None, tessellation: int | None = None,
-                     dtype: str = "float32", clamp: bool = True, meshes=None) -> RenderResult:
+                     dtype: str = "float32", clamp: bool = True, meshes=None,
+                     backend: str = "auto") -> RenderResult:
     """Render ``scene`` as OpenGL 2.1 fixed function would (research/opengl.md §1-§6).
 
     Parameters
@@ -152,6 +168,9 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     clamp : clamp colours per vertex (per fragment for Phong shading) to [0, 1], as
         GL_CLAMP_VERTEX_COLOR; False keeps every value.
     meshes : optional pre-built ``TriangleMesh`` tuple (default ``compare.geometry.scene_meshes``).
+    backend : "numpy" (reference implementation), "drjit" (the same kernels fused by Dr.Jit LLVM,
+        multi-threaded) or "auto" (Dr.Jit when it imports, else numpy). Both give the same coverage
+        and colours to float rounding (tests/test_heuristic_backends.py).
 
     Returns
     -------
@@ -162,13 +181,14 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     (:class:`NumericalWarning`), never replaced.
     """
     _check_args(shading, workflow, specular, dtype, tessellation)
+    _backend(backend)
     t_start = time.perf_counter()
     if meshes is None:
         from compare.geometry import scene_meshes
         meshes = scene_meshes(scene, tessellation)
     fb, oid, extras = _render(scene, concat_meshes(meshes), shading=shading, workflow=workflow,
                               specular=specular or scene.light_model.specular,
-                              dtype=np.dtype(dtype).type, clamp=clamp)
+                              dtype=np.dtype(dtype).type, clamp=clamp, backend=_backend(backend))
     xyz = display_xyz(fb, workflow, clamp)
     wall = time.perf_counter() - t_start
     non_finite = int((~np.isfinite(fb)).any(axis=-1).sum())
@@ -232,85 +252,136 @@ def window_triangles(scene: Scene, meshes, dtype: str = "float32") -> np.ndarray
     return assemble(clip, soup.faces, W, H)[3]
 
 
-def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype, clamp):
+@dataclass(frozen=True)
+class Frame:
+    """Everything the pixel stage needs, after the vertex stage and primitive assembly (numpy).
+
+    Vertex arrays (V, ...): ``Pe``/``Ne`` eye-space positions and (unnormalised) normals,
+    ``vertex_object``. Triangle arrays (T, ...) after clipping: ``win`` window coordinates,
+    ``w`` clip w, ``parent`` input face, ``bary`` weights over the parent's vertices (None when no
+    triangle was clipped: the identity), ``front`` (T,) bool (counter-clockwise in window space).
+    ``faces`` (F, 3) input faces. ``mats`` per-object material table; ``lights`` eye lights;
+    ``light_kw`` the light-model keywords of :func:`.lighting.light_vec`.
+    """
+
+    W: int
+    H: int
+    dtype: type
+    shading: str
+    Pe: np.ndarray
+    Ne: np.ndarray
+    vertex_object: np.ndarray
+    faces: np.ndarray
+    win: np.ndarray
+    w: np.ndarray
+    parent: np.ndarray
+    bary: np.ndarray | None
+    front: np.ndarray
+    mats: PointMaterial
+    lights: tuple
+    light_kw: dict
+    two_sided: bool
+    separate_specular: bool
+    fog: object
+    fog_color: np.ndarray
+    background: np.ndarray
+
+
+def build_frame(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype, clamp) -> Frame:
+    """Vertex stage (eye space, float32 like Mesa's vertex program, or float64) and primitive assembly."""
     W, H = scene.image.width, scene.image.height
     cam = scene.camera
     enc = workflow_encoder(workflow)
     view = look_at(cam.eye, cam.target, cam.up)
     proj = perspective(cam.fov_y_deg, W / H, cam.near, cam.far)
     lm = scene.light_model
-    background = enc(scene.background).astype(np.float32)
-    fb = np.empty((H * W, 3), dtype=np.float32)
-    fb[:] = background
-    oid = np.full(H * W, -1, dtype=np.int32)
-    extras: dict = {"n_triangles": int(len(soup.faces))}
-    if len(soup.faces) == 0:
-        return fb.reshape(H, W, 3)[::-1].copy(), oid.reshape(H, W)[::-1].copy(), extras
-
-    # --- vertex stage (float32 like Mesa's vertex program, or float64) ---
-    t0 = time.perf_counter()
-    Pw = soup.positions.astype(dtype)
     v_d = view.astype(dtype)
-    Pe = Pw @ v_d[:3, :3].T + v_d[:3, 3]
+    Pe = soup.positions.astype(dtype) @ v_d[:3, :3].T + v_d[:3, 3]
     Ne = soup.normals.astype(dtype) @ normal_matrix(view).astype(dtype).T
     clip = np.concatenate([Pe, np.ones((len(Pe), 1), dtype=dtype)], axis=1) @ proj.astype(dtype).T
-    mats = material_table(scene, enc, dtype)
-    lights = eye_lights(scene, view, enc, dtype)
-    spec_model = specular if _has_specular(scene) else None
-    light_kw = dict(scene_ambient=enc(lm.ambient).astype(dtype), local_viewer=lm.local_viewer,
-                    specular=spec_model, separate_specular=lm.separate_specular, clamp=clamp)
-    if shading != "phong":
-        vm = mats.take(soup.vertex_object)
-        front = light_points(Pe, Ne, vm, lights, **light_kw)
-        back = light_points(Pe, -Ne, vm, lights, **light_kw) if lm.two_sided else front
-
-    # --- primitive assembly, clipping, window transform ---
     tc, parent, B, win = assemble(clip, soup.faces, W, H)
-    extras["n_clipped_out"] = int(len(tc))
+    clipped = not (len(parent) == len(soup.faces) and np.array_equal(parent, np.arange(len(parent))))
+    XY = snap(win[..., :2])
+    front = signed_area2(XY[..., 0], XY[..., 1]) > 0
+    light_kw = dict(scene_ambient=enc(lm.ambient).astype(dtype), local_viewer=lm.local_viewer,
+                    specular=specular if _has_specular(scene) else None,
+                    separate_specular=lm.separate_specular, clamp=clamp)
+    return Frame(W=W, H=H, dtype=dtype, shading=shading, Pe=Pe, Ne=Ne, vertex_object=soup.vertex_object,
+                 faces=soup.faces, win=win, w=tc[..., 3], parent=parent, bary=B if clipped else None,
+                 front=front, mats=material_table(scene, enc, dtype), lights=eye_lights(scene, view, enc, dtype),
+                 light_kw=light_kw, two_sided=lm.two_sided, separate_specular=lm.separate_specular,
+                 fog=scene.fog, fog_color=enc(scene.fog.color).astype(dtype),
+                 background=enc(scene.background).astype(np.float32))
+
+
+def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype, clamp, backend):
+    W, H = scene.image.width, scene.image.height
+    extras: dict = {"n_triangles": int(len(soup.faces)), "backend": backend}
+    if len(soup.faces) == 0:
+        fb = np.empty((H, W, 3), dtype=np.float32)
+        fb[:] = workflow_encoder(workflow)(scene.background).astype(np.float32)
+        return fb, np.full((H, W), -1, dtype=np.int32), extras
+    t0 = time.perf_counter()
+    fr = build_frame(scene, soup, shading=shading, workflow=workflow, specular=specular, dtype=dtype, clamp=clamp)
+    extras["n_triangles_clipped"] = int(len(fr.parent))
     t1 = time.perf_counter()
-
-    # --- visibility ---
-    tri = rasterize(win, W, H).reshape(-1)
+    if backend == "drjit":
+        from .fast import shade_frame_drjit
+        fb, oid, more = shade_frame_drjit(fr)
+        extras.update(more)
+    else:
+        fb, oid = _shade_frame_numpy(fr)
     t2 = time.perf_counter()
+    extras.update(vertex_s=t1 - t0, pixel_s=t2 - t1)
+    # window row 0 is the bottom; images have row 0 at the top
+    return fb.reshape(H, W, 3)[::-1].copy(), oid.reshape(H, W)[::-1].copy(), extras
 
-    # --- per-pixel attributes ---
+
+def _shade_frame_numpy(fr: Frame):
+    """Visibility and per-pixel colour in numpy: (H·W, 3) float32 framebuffer, (H·W,) int32 ids."""
+    W, H, dtype = fr.W, fr.H, fr.dtype
+    fb = np.empty((H * W, 3), dtype=np.float32)
+    fb[:] = fr.background
+    oid = np.full(H * W, -1, dtype=np.int32)
+    if fr.shading != "phong":
+        vm = fr.mats.take(fr.vertex_object)
+        front = light_points(fr.Pe, fr.Ne, vm, fr.lights, **fr.light_kw)
+        back = light_points(fr.Pe, -fr.Ne, vm, fr.lights, **fr.light_kw) if fr.two_sided else front
+    tri = rasterize(fr.win, W, H).reshape(-1)
     pix = np.nonzero(tri >= 0)[0]
     t = tri[pix]
     py, px = np.divmod(pix, W)
-    lam = barycentrics(win, t, px, py)
-    wts = perspective_weights(lam, tc[t, :, 3].astype(np.float64))
-    pw = np.einsum("ni,nij->nj", wts, B[t].astype(np.float64)).astype(dtype)   # over parent vertices
-    vid = soup.faces[parent[t]]                                                 # (N, 3)
-    XY = snap(win[..., :2])
-    is_front = signed_area2(XY[..., 0], XY[..., 1])[t] > 0
+    lam = barycentrics(fr.win, t, px, py)
+    wts = perspective_weights(lam, fr.w[t].astype(np.float64))
+    if fr.bary is not None:
+        wts = np.einsum("ni,nij->nj", wts, fr.bary[t].astype(np.float64))    # over parent vertices
+    pw = wts.astype(dtype)
+    vid = fr.faces[fr.parent[t]]                                               # (N, 3)
+    is_front = fr.front[t]
 
     def interp(a):
-        return np.einsum("nj,njc->nc", pw, a[vid])
+        return pw[:, 0, None] * a[vid[:, 0]] + pw[:, 1, None] * a[vid[:, 1]] + pw[:, 2, None] * a[vid[:, 2]]
 
-    Pe_px = interp(Pe)
-    if shading == "phong":
-        n_px = interp(Ne)
-        if lm.two_sided:
+    Pe_px = interp(fr.Pe)
+    if fr.shading == "phong":
+        n_px = interp(fr.Ne)
+        if fr.two_sided:
             n_px = np.where(is_front[:, None], n_px, -n_px)
-        prim, sec = light_points(Pe_px, n_px, mats.take(soup.vertex_object[vid[:, 0]]), lights, **light_kw)
+        prim, sec = light_points(Pe_px, n_px, fr.mats.take(fr.vertex_object[vid[:, 0]]), fr.lights, **fr.light_kw)
     else:
-        sel = is_front[:, None] if lm.two_sided else True
-        if shading == "flat":
+        sel = is_front[:, None] if fr.two_sided else True
+        if fr.shading == "flat":
             last = vid[:, 2]                      # provoking vertex: the last (GL_LAST_VERTEX_CONVENTION)
             prim = np.where(sel, front[0][last], back[0][last])
             sec = np.where(sel, front[1][last], back[1][last])
         else:
             prim = np.where(sel, interp(front[0]), interp(back[0]))
             sec = np.where(sel, interp(front[1]), interp(back[1]))
-    col = prim + sec if lm.separate_specular else prim
-    fog = scene.fog
+    col = prim + sec if fr.separate_specular else prim
+    fog = fr.fog
     if fog.enabled:
         c = np.abs(Pe_px[:, 2]) if fog.distance == "eye_z" else np.sqrt(np.einsum("nc,nc->n", Pe_px, Pe_px))
-        f = fog_factor(c, fog.mode, fog.density, fog.start, fog.end)
-        col = apply_fog(col, f, enc(fog.color).astype(dtype))
+        col = apply_fog(col, fog_factor(c, fog.mode, fog.density, fog.start, fog.end), fr.fog_color)
     fb[pix] = col.astype(np.float32)
-    oid[pix] = soup.vertex_object[vid[:, 0]].astype(np.int32)
-    t3 = time.perf_counter()
-    extras.update(vertex_s=t1 - t0, raster_s=t2 - t1, shade_s=t3 - t2)
-    # window row 0 is the bottom; images have row 0 at the top
-    return fb.reshape(H, W, 3)[::-1].copy(), oid.reshape(H, W)[::-1].copy(), extras
+    oid[pix] = fr.vertex_object[vid[:, 0]].astype(np.int32)
+    return fb, oid

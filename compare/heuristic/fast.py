@@ -1,0 +1,186 @@
+"""The pixel stage on Dr.Jit (LLVM): visibility and shading as fused, multi-threaded kernels.
+
+Same rules and the same kernels as the numpy path in :mod:`.render` / :mod:`.raster`:
+
+* visibility: one thread per triangle walks its pixel bounding box (a symbolic ``while_loop``),
+  evaluates the three int64 edge functions of the 1/256-snapped vertices with the top-left bias,
+  and keeps the nearest fragment with an atomic 64-bit minimum of (float32 depth bits << 31 |
+  triangle index), i.e. GL_LESS with the first-drawn triangle winning ties;
+* shading: one thread per covered pixel recomputes float64 barycentrics from the unsnapped
+  window positions, perspective-corrects them, and interpolates / lights / fogs with
+  :func:`.lighting.light_vec` and :func:`.fog.fog_factor` running on Dr.Jit arrays.
+
+Only this module (and :mod:`.arrays`) imports drjit, lazily.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .fog import apply_fog, fog_factor
+from .lighting import VecMaterial, light_vec
+from .raster import _EMPTY, _TRI_BITS, setup_triangles
+
+
+def _types(dtype):
+    from drjit import llvm
+    return llvm.Float if dtype == np.float32 else llvm.Float64
+
+
+def rasterize_drjit(win: np.ndarray, width: int, height: int):
+    """Visibility buffer on Dr.Jit: (width·height,) UInt64 keys, ``_EMPTY`` where uncovered
+    (pixel index = y·width + x with window y up). See :func:`.raster.rasterize` for the rules."""
+    import drjit as dr
+    from drjit.llvm import Float, Float64, Int64, UInt32, UInt64
+
+    zbuf = dr.full(UInt64, int(_EMPTY), width * height)
+    if win.shape[0] == 0:
+        return zbuf
+    S = setup_triangles(win, width, height)
+    if len(S.tri) == 0:
+        return zbuf
+    order = np.argsort(S.bw * S.bh, kind="stable")      # similar loop lengths share a SIMD packet
+    g = lambda a: a[order]                               # noqa: E731
+    bw, bh = UInt32(g(S.bw).astype(np.uint32)), UInt32(g(S.bh).astype(np.uint32))
+    x0, y0 = UInt32(g(S.x0).astype(np.uint32)), UInt32(g(S.y0).astype(np.uint32))
+    base = [Int64(np.ascontiguousarray(g(S.base)[:, k])) for k in range(3)]
+    sx = [Int64(np.ascontiguousarray(g(S.stepx)[:, k])) for k in range(3)]
+    sy = [Int64(np.ascontiguousarray(g(S.stepy)[:, k])) for k in range(3)]
+    inc = [Int64(np.ascontiguousarray(g(S.incl)[:, k])) for k in range(3)]
+    zw = [Float64(np.ascontiguousarray(g(S.zw)[:, k])) for k in range(3)]
+    inv_area = Float64(1.0 / g(S.abs_area2))
+    tid = UInt64(g(S.tri).astype(np.uint64))
+    n = len(order)
+
+    def cond(ox, oy):
+        return oy < bh
+
+    def body(ox, oy):
+        oxl, oyl = Int64(ox), Int64(oy)
+        e = [base[k] + sx[k] * oxl + sy[k] * oyl for k in range(3)]
+        inside = (e[0] > 0) & (e[1] > 0) & (e[2] > 0)
+        z = (Float64(e[0] - inc[0]) * zw[0] + Float64(e[1] - inc[1]) * zw[1]
+             + Float64(e[2] - inc[2]) * zw[2]) * inv_area
+        ok = inside & (z <= 1.0) & (z >= -1e-7)          # depth clipping, as in raster.rasterize
+        zf = Float(dr.clip(z, 0.0, 1.0))
+        key = (UInt64(dr.reinterpret_array(UInt32, zf)) << _TRI_BITS) | tid
+        dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, (y0 + oy) * width + x0 + ox, active=ok)
+        ox = ox + 1
+        wrap = ox >= bw
+        return dr.select(wrap, 0, ox), dr.select(wrap, oy + 1, oy)
+
+    dr.while_loop((dr.zeros(UInt32, n), dr.zeros(UInt32, n)), cond, body)
+    return zbuf
+
+
+def shade_frame_drjit(fr):
+    """The pixel stage of :func:`.render._render` on Dr.Jit.
+
+    Returns (H·W, 3) float32 framebuffer (window row order), (H·W,) int32 object ids, extras with
+    ``compile_s`` (Dr.Jit code generation + LLVM compile time of this call's kernels; ~0 when
+    the kernels came from Dr.Jit's cache).
+    """
+    import drjit as dr
+    from drjit.llvm import Bool, Float, Float64, Int32, UInt32, UInt64
+
+    with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
+        dr.kernel_history()                               # clear earlier entries
+        fb, oid = _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64)
+        hist = dr.kernel_history()
+    compile_s = sum(h.get("codegen_time", 0.0) + h.get("backend_time", 0.0) for h in hist) / 1e3
+    return fb, oid, {"compile_s": compile_s, "kernels": len(hist)}
+
+
+def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
+    FT = _types(fr.dtype)
+    W, H = fr.W, fr.H
+    npf = np.float32 if fr.dtype == np.float32 else np.float64
+
+    def vec(a):                                          # (N, 3) numpy -> 3-tuple of FT
+        return tuple(FT(np.ascontiguousarray(a[:, i], dtype=npf)) for i in range(3))
+
+    Pe, Ne = vec(fr.Pe), vec(fr.Ne)
+    vobj = UInt32(fr.vertex_object.astype(np.uint32))
+    mt = fr.mats
+    mtab = [vec(mt.ambient), vec(mt.diffuse), vec(mt.specular), vec(mt.emission)]
+    mshin = FT(mt.shininess.astype(npf))
+
+    def material(obj):
+        cols = [tuple(dr.gather(FT, c[i], obj) for i in range(3)) for c in mtab]
+        return VecMaterial(*cols, dr.gather(FT, mshin, obj))
+
+    if fr.shading != "phong":
+        vm = material(vobj)
+        front = light_vec(Pe, Ne, vm, fr.lights, **fr.light_kw)
+        if fr.two_sided:
+            back = light_vec(Pe, tuple(-c for c in Ne), vm, fr.lights, **fr.light_kw)
+        else:
+            back = front
+        dr.eval(front, back)
+
+    zbuf = rasterize_drjit(fr.win, W, H)
+    covered = zbuf != int(_EMPTY)
+    pix = dr.compress(covered)
+    t = UInt32(dr.gather(UInt64, zbuf, pix) & ((1 << _TRI_BITS) - 1))
+    py = pix // W
+    px = pix - py * W
+    PX, PY = Float64(px) + 0.5, Float64(py) + 0.5
+    winf = Float64(np.ascontiguousarray(fr.win[..., :2], dtype=np.float64).reshape(-1))
+    X = [dr.gather(Float64, winf, t * 6 + 2 * k) for k in range(3)]
+    Y = [dr.gather(Float64, winf, t * 6 + 2 * k + 1) for k in range(3)]
+    area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+    lam = []
+    for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):
+        lam.append(((X[j] - X[i]) * (PY - Y[i]) - (Y[j] - Y[i]) * (PX - X[i])) / area)
+    wf = Float64(np.ascontiguousarray(fr.w, dtype=np.float64).reshape(-1))
+    q = [lam[k] / dr.gather(Float64, wf, t * 3 + k) for k in range(3)]
+    qs = q[0] + q[1] + q[2]
+    wts = [qk / qs for qk in q]
+    if fr.bary is not None:
+        Bf = Float64(np.ascontiguousarray(fr.bary, dtype=np.float64).reshape(-1))
+        wts = [sum(wts[k] * dr.gather(Float64, Bf, t * 9 + 3 * k + j) for k in range(3)) for j in range(3)]
+    pw = [FT(wk) for wk in wts]
+    parent = dr.gather(UInt32, UInt32(fr.parent.astype(np.uint32)), t)
+    faces = UInt32(fr.faces.astype(np.uint32).reshape(-1))
+    vid = [dr.gather(UInt32, faces, parent * 3 + j) for j in range(3)]
+    is_front = dr.gather(Bool, Bool(fr.front), t)
+
+    def interp(a):
+        return tuple(sum(pw[j] * dr.gather(FT, a[i], vid[j]) for j in range(3)) for i in range(3))
+
+    P_px = interp(Pe)
+    obj = dr.gather(UInt32, vobj, vid[0])
+    if fr.shading == "phong":
+        n_px = interp(Ne)
+        if fr.two_sided:
+            n_px = tuple(dr.select(is_front, c, -c) for c in n_px)
+        prim, sec = light_vec(P_px, n_px, material(obj), fr.lights, **fr.light_kw)
+    else:
+        def pick(fc, bc):
+            return tuple(dr.select(is_front, f, b) for f, b in zip(fc, bc)) if fr.two_sided else fc
+        if fr.shading == "flat":          # provoking vertex: the last (GL_LAST_VERTEX_CONVENTION)
+            prim = pick(tuple(dr.gather(FT, c, vid[2]) for c in front[0]),
+                        tuple(dr.gather(FT, c, vid[2]) for c in back[0]))
+            sec = pick(tuple(dr.gather(FT, c, vid[2]) for c in front[1]),
+                       tuple(dr.gather(FT, c, vid[2]) for c in back[1]))
+        else:
+            prim = pick(interp(front[0]), interp(back[0]))
+            sec = pick(interp(front[1]), interp(back[1]))
+    col = tuple(p + s for p, s in zip(prim, sec)) if fr.separate_specular else prim
+    fog = fr.fog
+    if fog.enabled:
+        if fog.distance == "eye_z":
+            c = dr.abs(P_px[2])
+        else:
+            c = dr.sqrt(P_px[0] * P_px[0] + P_px[1] * P_px[1] + P_px[2] * P_px[2])
+        col = apply_fog(col, fog_factor(c, fog.mode, fog.density, fog.start, fog.end), fr.fog_color)
+    out = []
+    for i in range(3):
+        ch = dr.full(Float, float(fr.background[i]), W * H)
+        dr.scatter(ch, Float(col[i]), pix)
+        out.append(ch)
+    ids = dr.full(Int32, -1, W * H)
+    dr.scatter(ids, Int32(obj), pix)
+    dr.eval(out, ids)
+    fb = np.stack([np.asarray(c) for c in out], axis=-1).astype(np.float32, copy=False)
+    return fb, np.asarray(ids).astype(np.int32, copy=False)
