@@ -126,7 +126,7 @@ def _bar_banding() -> bytes:
     return figures.colorbar_png("banding step ΔE00 (fixed scale)", figures.BANDING_MAX)
 
 
-def _short(text: str, n: int = 90) -> str:
+def _short(text: str, n: int = 70) -> str:
     text = " ".join(str(text).split())
     return text if len(text) <= n else text[: n - 1].rsplit(" ", 1)[0] + " …"
 
@@ -247,7 +247,13 @@ def _scene_section(s: dict, load: _Loader) -> tuple[str, dict]:
     for v in feats:
         st = v.get("stats") or {}
         masks = [m for m in MASK_ORDER if m in st] + sorted(m for m in st if m not in MASK_ORDER)
-        mrows = [[m, (st[m] or {}).get("n"), *_stats_cells(st[m]), (st[m] or {}).get("noise_floor_mean"),
+        objs = s.get("objects") or []
+
+        def mask_label(m: str) -> str:
+            if m.startswith("object_") and m[7:].isdigit() and int(m[7:]) < len(objs):
+                return f"{m} ({objs[int(m[7:])]})"
+            return m
+        mrows = [[mask_label(m), (st[m] or {}).get("n"), *_stats_cells(st[m]), (st[m] or {}).get("noise_floor_mean"),
                   (st[m] or {}).get("noise_floor_p95"), (st[m] or {}).get("resolved")] for m in masks]
         parts.append(f"<details{' open' if v is feats[0] else ''}><summary>Per-mask statistics: "
                      f"{esc(v['id'])}</summary>" + table(
@@ -303,11 +309,11 @@ def build_page(summary: dict[str, Any], out_dir: Path) -> str:
                              f"{s['image']['width']}×{s['image']['height']}", ref.get("spp"),
                              (ref.get("noise_floor") or {}).get("p95"), fmt_s(ref.get("wall_s")),
                              sum(1 for v in s["variants"] if v["renderer"] != "reference"),
-                             _mean(d) if d else None, b["id"] if b else None, _mean(b) if b else None,
+                             _mean(d) if d else None, Raw(f'<span class="l">{esc(b["id"])}</span>') if b else None, _mean(b) if b else None,
                              fmt_s(f["wall_s"]) if f else None])
     head = ('<h2 id="summary">Summary</h2>' + table(
         ["scene", "description", "size", "ref spp", "noise p95", "ref time", "variants",
-         "default ΔE00", "best variant", "best ΔE00", "fastest"], summary_rows, left=2,
+         "default ΔE00", "best variant", "best ΔE00", "fastest"], summary_rows, left=2, cls="summary",
         caption="Mean ΔE00 over all pixels against the converged spectral reference; default = "
                 "Gouraud shading, linear workflow."))
     pk = prov.get("packages") or {}

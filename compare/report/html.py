@@ -32,7 +32,9 @@ table { border-collapse:collapse; margin:6px 0 12px; background:var(--card); fon
 th, td { border:1px solid var(--line); padding:3px 7px; text-align:right; white-space:nowrap; }
 th { background:#eef0f4; font-weight:600; }
 td.l, th.l { text-align:left; }
-td .wrap { white-space:normal; display:inline-block; min-width:220px; max-width:360px; }
+td .wrap { white-space:normal; display:inline-block; min-width:180px; max-width:250px; }
+table.summary { font-size:12px; }
+table.summary th, table.summary td { padding:3px 5px; }
 caption { caption-side:top; text-align:left; color:var(--muted); padding:2px 0 4px; font-size:12px; }
 .scroll { overflow-x:auto; max-width:100%; }
 .grid { display:flex; flex-wrap:wrap; gap:12px; }
@@ -100,7 +102,7 @@ def img(png: bytes, alt: str, cls: str = "", width: int | None = None, height: i
 
 
 def table(headers: Sequence[str], rows: Iterable[Sequence[Any]], *, caption: str = "",
-          left: int = 1) -> str:
+          left: int = 1, cls: str = "") -> str:
     """A table; the first ``left`` columns are left-aligned text, the rest formatted numbers.
 
     Cells that are already HTML must be wrapped in :class:`Raw`; everything else is escaped.
@@ -112,7 +114,8 @@ def table(headers: Sequence[str], rows: Iterable[Sequence[Any]], *, caption: str
     cap = f"<caption>{esc(caption)}</caption>" if caption else ""
     head = "".join(cell(i, h, "th") for i, h in enumerate(headers))
     body = "".join("<tr>" + "".join(cell(i, v) for i, v in enumerate(r)) + "</tr>" for r in rows)
-    return f'<div class="scroll"><table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>'
+    tcls = f' class="{esc(cls)}"' if cls else ""
+    return f'<div class="scroll"><table{tcls}>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>'
 
 
 class Raw:
