@@ -172,3 +172,26 @@ def test_flip_second_opinion_and_validation():
         flip_ldr(rgb, rgb, ppd=0.0)
     with pytest.raises(InputError, match="reference has"):
         flip_ldr(rgb, rgb[:, :-1])
+
+
+def test_banding_of_the_test_encoding():
+    """A smooth dark ramp compared with itself: the 8-bit sRGB display encoding of the test bands
+    (steps ~0.3 ΔE00, research/metrics.md §4.4), 10-bit bands less, an already-quantized test
+    (banding_encoding=None) is measured as given: a float test has no plateaus."""
+    rgb = np.repeat(np.linspace(0, 0.05, 480)[None, :, None], 12, 0).repeat(3, 2)
+    x = linear_srgb_to_xyz(rgb)
+    c8 = compare_images(x, x, flip=False)
+    c10 = compare_images(x, x, flip=False, banding_encoding="srgb10")
+    cf = compare_images(x, x, flip=False, banding_encoding=None)
+    assert c8.banding.step_p50 == pytest.approx(0.31, abs=0.02)
+    assert c10.banding.step_max < c8.banding.step_max / 3
+    assert cf.banding.n_edges == 0
+    assert c8.parameters["banding_encoding"] == "srgb8"
+    with pytest.raises(InputError, match="encoding"):
+        compare_images(x, x, banding_encoding="srgb9")
+
+
+def test_render_result_with_extra_object_id_is_an_error():
+    rgb, ids = _scene()
+    with pytest.raises(InputError, match="reference_object_id"):
+        compare_images(_result(rgb, ids), _result(rgb, ids), reference_object_id=ids)
