@@ -19,7 +19,7 @@ from compare.scene.model import Scene
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 # Small, fast scenes that together hold every section (fog, spot, mesh, colour material, sweep, reference).
 NAMES = ("diffuse_sphere", "spot_light", "fog_exp", "ply_mesh", "colour_material", "point_attenuation",
-         "cornell_box")
+         "cornell_box", "wright_guild_primaries")
 BASES = {n: tomllib.loads((SCENES / f"{n}.toml").read_text()) for n in NAMES}
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
