@@ -286,11 +286,13 @@ def variant_task(item: dict[str, Any]) -> dict[str, Any]:
 
 # --------------------------------------------------------------------- per-scene run
 
-def _progress(iterable, total: int, desc: str, enabled: bool):
+def _progress(iterable, total: int, desc: str, enabled: bool, *, unit: str = "variant",
+              leave: bool = False):
+    """A tqdm bar with ETA on stderr (or ``iterable`` itself when disabled)."""
     if not enabled:
         return iterable
     from tqdm import tqdm
-    return tqdm(iterable, total=total, desc=desc, file=sys.stderr, unit="variant", leave=False)
+    return tqdm(iterable, total=total, desc=desc, file=sys.stderr, unit=unit, leave=leave)
 
 
 def _reference_wall_s(r) -> float:
@@ -464,8 +466,17 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     t0 = time.perf_counter()
     tmp = staging_dir(out_dir)
     try:
-        records = [_run_scene(s, str(p), exp, tmp, cache=cache, scheduler=scheduler, progress=progress)
-                   for s, p in zip(scenes, paths)]
+        records = []
+        bar = _progress(None, len(scenes), "scenes", progress, unit="scene", leave=True)
+        for s, p in zip(scenes, paths):
+            if bar is not None:
+                bar.set_postfix_str(s.name)
+            records.append(_run_scene(s, str(p), exp, tmp, cache=cache, scheduler=scheduler,
+                                      progress=progress))
+            if bar is not None:
+                bar.update(1)
+        if bar is not None:
+            bar.close()
         summary = record.build_summary(records, settings={**exp.as_dict(), "cache": cache,
                                                           "scheduler": scheduler},
                                        started=started, wall_s=time.perf_counter() - t0)

@@ -1,0 +1,119 @@
+"""compare.experiment.run: the directory swap, JSON conversion, and serial == Dask results."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from compare.experiment.run import (OLD_PREFIX, STAGING_PREFIX, jsonable, normalise_stats,
+                                    publish_dir, recover_dir, staging_dir)
+
+
+def _tree(d):
+    return {p.relative_to(d).as_posix(): p.read_text() for p in sorted(d.rglob("*")) if p.is_file()}
+
+
+def test_publish_replaces_whole_directory(tmp_path):
+    out = tmp_path / "latest"
+    out.mkdir()
+    (out / "old.txt").write_text("old")
+    new = staging_dir(out)
+    assert new.parent == out.parent and new.name.startswith(STAGING_PREFIX)
+    (new / "index.html").write_text("new")
+    publish_dir(new, out)
+    assert _tree(out) == {"index.html": "new"}          # nothing of the old report survives
+    assert [p.name for p in tmp_path.iterdir()] == ["latest"]
+
+
+def test_publish_into_missing_directory(tmp_path):
+    out = tmp_path / "reports" / "latest"
+    new = staging_dir(out)
+    (new / "a").write_text("1")
+    publish_dir(new, out)
+    assert _tree(out) == {"a": "1"}
+
+
+def test_recover_restores_old_report_and_removes_dead_staging(tmp_path):
+    out = tmp_path / "latest"
+    old = tmp_path / f"{OLD_PREFIX}latest-123-abcd"      # a crash between the two renames
+    old.mkdir()
+    (old / "index.html").write_text("previous")
+    # a staging dir of a process that no longer exists (pid 2**22 + 1 is above Linux's pid_max
+    # default of 4194304, so it cannot be alive)
+    dead = tmp_path / f"{STAGING_PREFIX}latest-{2 ** 22 + 1}-ffff"
+    dead.mkdir()
+    live = tmp_path / f"{STAGING_PREFIX}latest-{os.getpid()}-eeee"   # ours: kept
+    live.mkdir()
+    recover_dir(out)
+    assert _tree(out) == {"index.html": "previous"}
+    assert not old.exists() and not dead.exists() and live.exists()
+
+
+def test_jsonable_never_emits_nan():
+    d = jsonable({"a": np.float32(1.5), "b": float("nan"), "c": np.int64(3), "d": np.array([1.0]),
+                  "e": [np.inf, np.bool_(True)]})
+    assert d == {"a": 1.5, "b": None, "c": 3, "e": [None, True]}
+    json.dumps(d, allow_nan=False)
+
+
+def test_normalise_stats_flattens_pooled_stats():
+    from compare.metrics.pooling import pool
+    v = np.array([[0.0, 1.0], [2.0, 3.0]])
+    st = pool(v, np.ones((2, 2), bool), floor_scalar=(1.0, 2.0))
+    out = normalise_stats({"all": st})["all"]
+    # mean 1.5 > floor mean 0.5 (half of the half-vs-half mean: compare.metrics.pooling)
+    assert out["mean"] == 1.5 and out["noise_floor_mean"] == 0.5 and out["noise_floor_p95"] == 1.0
+    assert out["resolved"] is True
+    assert out["frac_above_2_3"] == 0.25 and "frac_above_2.3" not in out
+
+
+SCENE = """
+name = "dask_id"
+colors = "linear"
+[image]
+width = 24
+height = 18
+[[lights]]
+kind = "directional"
+direction = [-1, -1, -1]
+[[materials]]
+name = "m"
+diffuse = [0.6, 0.5, 0.4]
+specular = [0.4, 0.4, 0.4]
+shininess = 20
+[[objects]]
+shape = "sphere"
+material = "m"
+tessellation = 12
+[sweep]
+shading = ["flat", "gouraud"]
+workflow = ["linear"]
+reference_spp = [8]
+[reference]
+spp = 32
+"""
+
+
+@pytest.mark.reference
+@pytest.mark.slow
+def test_dask_scheduler_gives_the_serial_results(tmp_path, monkeypatch):
+    from compare.errors import ReferenceUnavailableError
+    from compare.experiment.run import run_scenes
+    try:
+        from compare.reference import default_selector
+        default_selector().choice()
+    except (ImportError, ReferenceUnavailableError) as exc:
+        pytest.skip(f"reference renderer unavailable: {exc}")
+    monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))
+    p = tmp_path / "s.toml"
+    p.write_text(SCENE)
+    a = run_scenes([p], quick=True, out_dir=tmp_path / "serial", progress=False)
+    b = run_scenes([p], quick=True, out_dir=tmp_path / "dask", progress=False, scheduler="local")
+
+    def errors(s):
+        return {v["id"]: v["stats"] for v in s["scenes"][0]["variants"]}
+    # timings differ run to run; the images and their errors must not (seeds are explicit)
+    assert errors(a) == errors(b)
