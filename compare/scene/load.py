@@ -38,6 +38,9 @@ MAX_TRIANGLES = 1 << 24              # per scene: positions + normals of 3x that
 MAX_SHININESS = 1e6                  # OpenGL stops at 128; beyond is the documented extension
 MAX_SPOT_EXPONENT = 1e4              # OpenGL stops at 128; beyond is the documented extension
 MAX_COLOUR = 1e6                     # over-bright studies use large values; this only catches typos
+# Lengths, coordinates and angles: squares and products of such values stay finite in float32
+# (1e15^2 = 1e30 < 3.4e38), while the stability study's scene scales (1e-4 .. 1e4) fit easily.
+MAX_LENGTH = 1e15
 TESSELLATION_RANGE = {"sphere": (3, 4096), "cylinder": (3, 4096), "torus": (3, 4096),
                       "plane": (1, 4096), "box": (1, 4096)}
 WAVELENGTH_RANGE = (360.0, 830.0)    # the CIE 1931 2° observer tables colour-science ships
@@ -88,7 +91,7 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _number(c: _Ctx, key: str, v: Any, lo: float = -math.inf, hi: float = math.inf, *,
+def _number(c: _Ctx, key: str, v: Any, lo: float = -MAX_LENGTH, hi: float = MAX_LENGTH, *,
             lo_open: bool = False, hi_open: bool = False, expected: str | None = None) -> float:
     lb = "(" if lo_open else "["
     rb = ")" if hi_open else "]"
@@ -131,8 +134,8 @@ def _name(c: _Ctx, key: str, v: Any) -> str:
     return v
 
 
-def _vec(c: _Ctx, key: str, v: Any, n: int = 3, *, lo: float = -math.inf, hi: float = math.inf,
-         what: str = "finite numbers") -> tuple[float, ...]:
+def _vec(c: _Ctx, key: str, v: Any, n: int = 3, *, lo: float = -MAX_LENGTH, hi: float = MAX_LENGTH,
+         what: str = f"finite numbers in [-{MAX_LENGTH:g}, {MAX_LENGTH:g}]") -> tuple[float, ...]:
     exp = f"a list of {n} {what}"
     if not isinstance(v, list) or len(v) != n:
         raise c.fail(key, v, exp)
@@ -306,7 +309,8 @@ def _light(c: _Ctx, i: int, d: Any) -> tuple[Light, set[str]]:
     else:
         kw["position"] = _get(d, "position", df.position, lambda v: _point(c, k("position"), v))
         att = _get(d, "attenuation", df.attenuation,
-                   lambda v: _vec(c, k("attenuation"), v, lo=0.0, what="finite numbers >= 0 (k0, k1, k2)"))
+                   lambda v: _vec(c, k("attenuation"), v, lo=0.0,
+                                  what=f"finite numbers in [0, {MAX_LENGTH:g}] (k0, k1, k2)"))
         if max(att) <= 0.0:
             raise c.fail(k("attenuation"), list(att), "k0, k1, k2 >= 0, not all zero")
         kw["attenuation"] = att
@@ -385,7 +389,7 @@ def _object(c: _Ctx, i: int, d: Any, materials: set[str]) -> SceneObject:
     kw["rotation_deg"] = _get(d, "rotation_deg", df.rotation_deg, lambda v: _point(c, k("rotation_deg"), v))
     # Mirroring scales would flip the winding (front faces); they are not supported.
     kw["scale"] = _get(d, "scale", df.scale,
-                       lambda v: _vec(c, k("scale"), v, lo=0.0, what="finite numbers > 0"))
+                       lambda v: _vec(c, k("scale"), v, lo=0.0, what=f"finite numbers in (0, {MAX_LENGTH:g}]"))
     if min(kw["scale"]) <= 0.0:
         raise c.fail(k("scale"), d["scale"], "a list of 3 finite numbers > 0")
     if "color" in d:
@@ -401,14 +405,16 @@ def _object(c: _Ctx, i: int, d: Any, materials: set[str]) -> SceneObject:
     if shape == "cylinder":
         kw["height"] = pos("height")
     if shape == "box":
-        size = _get(d, "size", df.size, lambda v: _vec(c, k("size"), v, lo=0.0, what="finite numbers > 0"))
+        size = _get(d, "size", df.size,
+                    lambda v: _vec(c, k("size"), v, lo=0.0, what=f"finite numbers in (0, {MAX_LENGTH:g}]"))
         if min(size) <= 0.0:
             raise c.fail(k("size"), d["size"], "a list of 3 finite numbers > 0")
         kw["size"] = size
     if shape == "plane":
         # A plane is a square in its local XZ plane: size = [sx, sz], stored as (sx, 0, sz).
         if "size" in d:
-            sx, sz = _vec(c, k("size"), d["size"], 2, lo=0.0, what="finite numbers > 0 ([sx, sz])")
+            sx, sz = _vec(c, k("size"), d["size"], 2, lo=0.0,
+                          what=f"finite numbers in (0, {MAX_LENGTH:g}] ([sx, sz])")
             if min(sx, sz) <= 0.0:
                 raise c.fail(k("size"), d["size"], "a list of 2 finite numbers > 0 ([sx, sz])")
             kw["size"] = (sx, 0.0, sz)
