@@ -42,6 +42,37 @@ def _clip_polygon(verts: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.n
     return verts
 
 
+def _clip_list(clip: np.ndarray, todo: np.ndarray):
+    """Sutherland–Hodgman on the triangles ``todo`` of (T, 3, 4) ``clip``; fan-triangulated output."""
+    cs, ps, bs = [], [], []
+    c64 = clip.astype(np.float64)
+    for t in todo:
+        poly = _clip_polygon([(c64[t, i], np.eye(3)[i]) for i in range(3)])
+        for i in range(1, len(poly) - 1):          # fan, keeps the polygon's winding
+            tri = (poly[0], poly[i], poly[i + 1])
+            cs.append(np.stack([v[0] for v in tri]))
+            bs.append(np.stack([v[1] for v in tri]))
+            ps.append(t)
+    return (np.array(cs, dtype=clip.dtype).reshape(-1, 3, 4), np.array(ps, dtype=np.int64),
+            np.array(bs, dtype=clip.dtype).reshape(-1, 3, 3))
+
+
+def classify_faces(clip_v: np.ndarray, faces: np.ndarray):
+    """Split faces into (inside, culled, to clip) boolean masks from per-vertex plane tests.
+
+    clip_v : (V, 4) clip-space vertices; faces : (F, 3). A face is culled when all three vertices
+    are outside one plane, inside when no vertex is outside any plane.
+    """
+    d = _plane_distances(clip_v)                    # (V, 5)
+    bits = ((d < 0) * (1 << np.arange(5))).sum(axis=1).astype(np.uint8)
+    b = bits[faces]
+    any_out = b[:, 0] | b[:, 1] | b[:, 2]
+    all_out = b[:, 0] & b[:, 1] & b[:, 2]
+    inside = any_out == 0
+    culled = all_out != 0
+    return inside, culled, ~inside & ~culled
+
+
 def clip_triangles(clip: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Clip triangles given by their vertices' clip coordinates.
 
@@ -57,29 +88,29 @@ def clip_triangles(clip: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
         triangles that needed no clipping).
     """
     T = clip.shape[0]
-    d = _plane_distances(clip)                      # (T, 3, 5)
-    inside = (d >= 0).all(axis=(1, 2))
-    culled = (d < 0).all(axis=1).any(axis=1)        # all three vertices outside one plane
-    todo = np.nonzero(~inside & ~culled)[0]
+    inside, culled, todo = classify_faces(clip.reshape(-1, 4), np.arange(3 * T).reshape(T, 3))
     keep = np.nonzero(inside)[0]
     eye3 = np.eye(3, dtype=clip.dtype)
-    out_c, out_p, out_b = [clip[keep]], [keep], [np.broadcast_to(eye3, (len(keep), 3, 3))]
-    if len(todo):
-        cs, ps, bs = [], [], []
-        c64 = clip.astype(np.float64)
-        for t in todo:
-            poly = _clip_polygon([(c64[t, i], np.eye(3)[i]) for i in range(3)])
-            for i in range(1, len(poly) - 1):          # fan, keeps the polygon's winding
-                tri = (poly[0], poly[i], poly[i + 1])
-                cs.append(np.stack([v[0] for v in tri]))
-                bs.append(np.stack([v[1] for v in tri]))
-                ps.append(t)
-        if cs:
-            out_c.append(np.array(cs, dtype=clip.dtype))
-            out_p.append(np.array(ps, dtype=np.int64))
-            out_b.append(np.array(bs, dtype=clip.dtype))
-    tri_clip = np.concatenate(out_c)
-    parent = np.concatenate(out_p).astype(np.int64)
-    bary = np.concatenate(out_b).astype(clip.dtype)
+    tc, pc, bc = _clip_list(clip, np.nonzero(todo)[0])
+    tri_clip = np.concatenate([clip[keep], tc])
+    parent = np.concatenate([keep, pc]).astype(np.int64)
+    bary = np.concatenate([np.broadcast_to(eye3, (len(keep), 3, 3)), bc]).astype(clip.dtype)
     order = np.argsort(parent, kind="stable")       # draw order: GL_LESS keeps the first of equal depths
     return tri_clip[order], parent[order], bary[order]
+
+
+def clip_faces(clip_v: np.ndarray, faces: np.ndarray):
+    """Clip an indexed mesh; the common case (nothing crosses a plane) costs no per-corner copies.
+
+    Returns
+    -------
+    keep : (K,) int64 faces passed through unchanged; extra_clip (C, 3, 4), extra_parent (C,),
+    extra_bary (C, 3, 3): triangles produced by clipping the faces that cross a plane.
+    """
+    inside, culled, todo = classify_faces(clip_v, faces)
+    keep = np.nonzero(inside)[0]
+    todo_idx = np.nonzero(todo)[0]
+    if len(todo_idx) == 0:
+        return keep, np.zeros((0, 3, 4), clip_v.dtype), np.zeros(0, np.int64), np.zeros((0, 3, 3), clip_v.dtype)
+    tc, pc, bc = _clip_list(clip_v[faces[todo_idx]], np.arange(len(todo_idx)))
+    return keep, tc, todo_idx[pc], bc

@@ -19,7 +19,7 @@ import numpy as np
 
 from .fog import apply_fog, fog_factor
 from .lighting import VecMaterial, light_vec
-from .raster import _EMPTY, _TRI_BITS, setup_triangles
+from .raster import _EMPTY, _TRI_BITS, SUBPIXEL
 
 
 def _types(dtype):
@@ -27,30 +27,65 @@ def _types(dtype):
     return llvm.Float if dtype == np.float32 else llvm.Float64
 
 
-def rasterize_drjit(win: np.ndarray, width: int, height: int):
-    """Visibility buffer on Dr.Jit: (width·height,) UInt64 keys, ``_EMPTY`` where uncovered
-    (pixel index = y·width + x with window y up). See :func:`.raster.rasterize` for the rules."""
-    import drjit as dr
-    from drjit.llvm import Float, Float64, Int64, UInt32, UInt64
+def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int):
+    """Visibility on Dr.Jit, the rules of :func:`.raster.setup_triangles` / :func:`.raster.rasterize`.
 
+    Parameters
+    ----------
+    win_v : (V, 3) window coordinates of the corners; tri : (T, 3) triangles (indices into win_v).
+
+    Returns
+    -------
+    zbuf : (width·height,) UInt64 keys (depth bits << 31 | triangle), ``_EMPTY`` where uncovered
+    (pixel index = y·width + x, window y up); front : (T,) Bool, counter-clockwise on the snapped grid.
+    """
+    import drjit as dr
+    from drjit.llvm import Bool, Float, Float64, Int64, UInt32, UInt64
+
+    T = tri.shape[0]
     zbuf = dr.full(UInt64, int(_EMPTY), width * height)
-    if win.shape[0] == 0:
-        return zbuf
-    S = setup_triangles(win, width, height)
-    if len(S.tri) == 0:
-        return zbuf
-    order = np.argsort(S.bw * S.bh, kind="stable")      # similar loop lengths share a SIMD packet
-    g = lambda a: a[order]                               # noqa: E731
-    bw, bh = UInt32(g(S.bw).astype(np.uint32)), UInt32(g(S.bh).astype(np.uint32))
-    x0, y0 = UInt32(g(S.x0).astype(np.uint32)), UInt32(g(S.y0).astype(np.uint32))
-    base = [Int64(np.ascontiguousarray(g(S.base)[:, k])) for k in range(3)]
-    sx = [Int64(np.ascontiguousarray(g(S.stepx)[:, k])) for k in range(3)]
-    sy = [Int64(np.ascontiguousarray(g(S.stepy)[:, k])) for k in range(3)]
-    inc = [Int64(np.ascontiguousarray(g(S.incl)[:, k])) for k in range(3)]
-    zw = [Float64(np.ascontiguousarray(g(S.zw)[:, k])) for k in range(3)]
-    inv_area = Float64(1.0 / g(S.abs_area2))
-    tid = UInt64(g(S.tri).astype(np.uint64))
-    n = len(order)
+    if T == 0:
+        return zbuf, Bool()
+    if T >= 1 << _TRI_BITS:
+        raise ValueError(f"too many triangles ({T}); at most {1 << _TRI_BITS}")
+    wv = [Float64(np.ascontiguousarray(win_v[:, i], dtype=np.float64)) for i in range(3)]
+    tv = [UInt32(np.ascontiguousarray(tri[:, k], dtype=np.uint32)) for k in range(3)]
+    sub = float(SUBPIXEL)
+    # snapped corners (round to nearest, as raster.snap), float64 depth
+    X = [Int64(dr.round(dr.gather(Float64, wv[0], tv[k]) * sub)) for k in range(3)]
+    Y = [Int64(dr.round(dr.gather(Float64, wv[1], tv[k]) * sub)) for k in range(3)]
+    zw = [dr.gather(Float64, wv[2], tv[k]) for k in range(3)]
+    A = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+    front = A > 0
+    sgn = dr.select(front, Int64(1), Int64(-1))
+    half = SUBPIXEL // 2
+    xmin = dr.minimum(dr.minimum(X[0], X[1]), X[2])
+    xmax = dr.maximum(dr.maximum(X[0], X[1]), X[2])
+    ymin = dr.minimum(dr.minimum(Y[0], Y[1]), Y[2])
+    ymax = dr.maximum(dr.maximum(Y[0], Y[1]), Y[2])
+    # exact in float64 (|values| < 2^53, division by a power of two): floor/ceil without sdiv rounding
+    x0 = dr.maximum(Int64(dr.ceil(Float64(xmin - half) / sub)), 0)
+    x1 = dr.minimum(Int64(dr.floor(Float64(xmax - half) / sub)), width - 1)
+    y0 = dr.maximum(Int64(dr.ceil(Float64(ymin - half) / sub)), 0)
+    y1 = dr.minimum(Int64(dr.floor(Float64(ymax - half) / sub)), height - 1)
+    live = (A != 0) & (x1 >= x0) & (y1 >= y0)
+    bw = UInt32(dr.select(live, x1 - x0 + 1, 0))
+    bh = UInt32(dr.select(live, y1 - y0 + 1, 0))
+    px0, py0 = x0 * SUBPIXEL + half, y0 * SUBPIXEL + half
+    base, sx, sy, inc = [], [], [], []
+    for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):
+        a = -(Y[j] - Y[i]) * sgn
+        b = (X[j] - X[i]) * sgn
+        c = ((Y[j] - Y[i]) * X[i] - (X[j] - X[i]) * Y[i]) * sgn
+        incl = Int64(dr.select((-a < 0) | ((a == 0) & (b > 0)), 1, 0))     # top-left rule
+        base.append(a * px0 + b * py0 + c + incl)
+        sx.append(a * SUBPIXEL)
+        sy.append(b * SUBPIXEL)
+        inc.append(incl)
+    inv_area = 1.0 / Float64(dr.abs(A))
+    x0u, y0u = UInt32(x0), UInt32(y0)
+    tid = UInt64(dr.arange(UInt32, T))
+    dr.eval(front, bw, bh, x0u, y0u, base, sx, sy, inc, zw, inv_area)
 
     def cond(ox, oy):
         return oy < bh
@@ -64,13 +99,13 @@ def rasterize_drjit(win: np.ndarray, width: int, height: int):
         ok = inside & (z <= 1.0) & (z >= -1e-7)          # depth clipping, as in raster.rasterize
         zf = Float(dr.clip(z, 0.0, 1.0))
         key = (UInt64(dr.reinterpret_array(UInt32, zf)) << _TRI_BITS) | tid
-        dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, (y0 + oy) * width + x0 + ox, active=ok)
+        dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, (y0u + oy) * width + x0u + ox, active=ok)
         ox = ox + 1
         wrap = ox >= bw
         return dr.select(wrap, 0, ox), dr.select(wrap, oy + 1, oy)
 
-    dr.while_loop((dr.zeros(UInt32, n), dr.zeros(UInt32, n)), cond, body)
-    return zbuf
+    dr.while_loop((dr.zeros(UInt32, T), dr.zeros(UInt32, T)), cond, body)
+    return zbuf, front
 
 
 def shade_frame_drjit(fr):
@@ -118,22 +153,25 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
             back = front
         dr.eval(front, back)
 
-    zbuf = rasterize_drjit(fr.win, W, H)
+    zbuf, front_tri = rasterize_drjit(fr.win_v, fr.tri, W, H)
     covered = zbuf != int(_EMPTY)
     pix = dr.compress(covered)
     t = UInt32(dr.gather(UInt64, zbuf, pix) & ((1 << _TRI_BITS) - 1))
     py = pix // W
     px = pix - py * W
     PX, PY = Float64(px) + 0.5, Float64(py) + 0.5
-    winf = Float64(np.ascontiguousarray(fr.win[..., :2], dtype=np.float64).reshape(-1))
-    X = [dr.gather(Float64, winf, t * 6 + 2 * k) for k in range(3)]
-    Y = [dr.gather(Float64, winf, t * 6 + 2 * k + 1) for k in range(3)]
+    tv = UInt32(np.ascontiguousarray(fr.tri, dtype=np.uint32).reshape(-1))
+    corner = [dr.gather(UInt32, tv, t * 3 + k) for k in range(3)]
+    wx = Float64(np.ascontiguousarray(fr.win_v[:, 0], dtype=np.float64))
+    wy = Float64(np.ascontiguousarray(fr.win_v[:, 1], dtype=np.float64))
+    X = [dr.gather(Float64, wx, corner[k]) for k in range(3)]
+    Y = [dr.gather(Float64, wy, corner[k]) for k in range(3)]
     area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
     lam = []
     for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):
         lam.append(((X[j] - X[i]) * (PY - Y[i]) - (Y[j] - Y[i]) * (PX - X[i])) / area)
-    wf = Float64(np.ascontiguousarray(fr.w, dtype=np.float64).reshape(-1))
-    q = [lam[k] / dr.gather(Float64, wf, t * 3 + k) for k in range(3)]
+    wf = Float64(np.ascontiguousarray(fr.w_v, dtype=np.float64))
+    q = [lam[k] / dr.gather(Float64, wf, corner[k]) for k in range(3)]
     qs = q[0] + q[1] + q[2]
     wts = [qk / qs for qk in q]
     if fr.bary is not None:
@@ -143,7 +181,7 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     parent = dr.gather(UInt32, UInt32(fr.parent.astype(np.uint32)), t)
     faces = UInt32(fr.faces.astype(np.uint32).reshape(-1))
     vid = [dr.gather(UInt32, faces, parent * 3 + j) for j in range(3)]
-    is_front = dr.gather(Bool, Bool(fr.front), t)
+    is_front = dr.gather(Bool, front_tri, t)
 
     def interp(a):
         return tuple(sum(pw[j] * dr.gather(FT, a[i], vid[j]) for j in range(3)) for i in range(3))

@@ -23,7 +23,7 @@ from compare.errors import InputError, NumericalWarning
 from compare.result import RenderResult
 from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS, Scene
 
-from .clip import clip_triangles
+from .clip import clip_faces
 from .fog import apply_fog, fog_factor
 from .lighting import EyeLight, PointMaterial, light_points
 from .raster import barycentrics, perspective_weights, rasterize, signed_area2, snap
@@ -221,7 +221,7 @@ def display_xyz(fb: np.ndarray, workflow: str, clamp: bool) -> np.ndarray:
 
 
 def assemble(clip: np.ndarray, faces: np.ndarray, width: int, height: int):
-    """Primitive assembly: clip triangles and map them to window space.
+    """Primitive assembly: clip triangles and map their vertices to window space.
 
     Parameters
     ----------
@@ -229,14 +229,43 @@ def assemble(clip: np.ndarray, faces: np.ndarray, width: int, height: int):
 
     Returns
     -------
-    tri_clip (T, 3, 4), parent (T,), bary (T, 3, 3) as :func:`.clip.clip_triangles`, and
-    win (T, 3, 3) window coordinates (x, y px with y up, z in [0, 1]), dtype of ``clip``.
+    win_v : (V', 3) window coordinates (x, y px with y up, z in [0, 1]) of the V input vertices
+        followed by the corners of triangles made by clipping (V' = V + 3·C).
+    w_v : (V',) their clip w.
+    tri : (T, 3) int64 output triangles as indices into ``win_v``, in draw order.
+    parent : (T,) input face of each output triangle.
+    bary : (T, 3, 3) weights of each output corner over the parent's vertices, or None when no
+        face was clipped (the identity).
     """
-    tc, parent, B = clip_triangles(clip[faces])
     vp = viewport(width, height)
-    ndc = tc[..., :3] / tc[..., 3:4]
-    win = ndc * vp.diagonal()[:3].astype(clip.dtype) + vp[:3, 3].astype(clip.dtype)
-    return tc, parent, B, win
+    scale, offset = vp.diagonal()[:3].astype(clip.dtype), vp[:3, 3].astype(clip.dtype)
+    keep, xc, xp, xb = clip_faces(clip, faces)
+    with np.errstate(divide="ignore", invalid="ignore"):   # vertices behind the eye: only in clipped faces
+        win_v = clip[:, :3] / clip[:, 3:4] * scale + offset
+    w_v = clip[:, 3]
+    tri, parent = faces[keep], keep
+    if len(xp) == 0:
+        return win_v, w_v, tri, parent, None
+    V = len(clip)
+    xwin = (xc[..., :3] / xc[..., 3:4] * scale + offset).reshape(-1, 3)
+    win_v = np.concatenate([win_v, xwin])
+    w_v = np.concatenate([w_v, xc[..., 3].reshape(-1)])
+    xtri = V + np.arange(3 * len(xp), dtype=np.int64).reshape(-1, 3)
+    eye3 = np.eye(3, dtype=clip.dtype)
+    parent = np.concatenate([keep, xp])
+    order = np.argsort(parent, kind="stable")       # draw order: GL_LESS keeps the first of equal depths
+    bary = np.concatenate([np.broadcast_to(eye3, (len(keep), 3, 3)), xb])[order]
+    return win_v, w_v, np.concatenate([tri, xtri])[order], parent[order], bary
+
+
+def _affine(m: np.ndarray, p: np.ndarray, cols: int) -> np.ndarray:
+    """Rows of ``p`` (N, 3) times the first ``cols`` rows of the (4, 4) or (3, 3) matrix ``m`` (w = 1
+    when m is 4×4), written out per column: small matrix products are slow through BLAS."""
+    out = np.empty((len(p), cols), dtype=p.dtype)
+    for r in range(cols):
+        v = p[:, 0] * m[r, 0] + p[:, 1] * m[r, 1] + p[:, 2] * m[r, 2]
+        out[:, r] = v + m[r, 3] if m.shape[1] == 4 else v
+    return out
 
 
 def window_triangles(scene: Scene, meshes, dtype: str = "float32") -> np.ndarray:
@@ -247,9 +276,10 @@ def window_triangles(scene: Scene, meshes, dtype: str = "float32") -> np.ndarray
     cam = scene.camera
     view = look_at(cam.eye, cam.target, cam.up).astype(dt)
     proj = perspective(cam.fov_y_deg, W / H, cam.near, cam.far).astype(dt)
-    Pe = soup.positions.astype(dt) @ view[:3, :3].T + view[:3, 3]
-    clip = np.concatenate([Pe, np.ones((len(Pe), 1), dtype=dt)], axis=1) @ proj.T
-    return assemble(clip, soup.faces, W, H)[3]
+    Pe = _affine(view, soup.positions.astype(dt), 3)
+    clip = _affine(proj, Pe, 4)
+    win_v, _, tri, _, _ = assemble(clip, soup.faces, W, H)
+    return win_v[tri]
 
 
 @dataclass(frozen=True)
@@ -257,10 +287,10 @@ class Frame:
     """Everything the pixel stage needs, after the vertex stage and primitive assembly (numpy).
 
     Vertex arrays (V, ...): ``Pe``/``Ne`` eye-space positions and (unnormalised) normals,
-    ``vertex_object``. Triangle arrays (T, ...) after clipping: ``win`` window coordinates,
-    ``w`` clip w, ``parent`` input face, ``bary`` weights over the parent's vertices (None when no
-    triangle was clipped: the identity), ``front`` (T,) bool (counter-clockwise in window space).
-    ``faces`` (F, 3) input faces. ``mats`` per-object material table; ``lights`` eye lights;
+    ``vertex_object``; ``faces`` (F, 3) input faces. After clipping (see :func:`assemble`):
+    ``win_v`` (V', 3) window coordinates and ``w_v`` (V',) clip w of the output corners, ``tri``
+    (T, 3) output triangles, ``parent`` (T,) input face, ``bary`` weights over the parent's vertices
+    (None when no triangle was clipped: the identity). ``mats`` per-object material table; ``lights`` eye lights;
     ``light_kw`` the light-model keywords of :func:`.lighting.light_vec`.
     """
 
@@ -272,11 +302,11 @@ class Frame:
     Ne: np.ndarray
     vertex_object: np.ndarray
     faces: np.ndarray
-    win: np.ndarray
-    w: np.ndarray
+    win_v: np.ndarray
+    w_v: np.ndarray
+    tri: np.ndarray
     parent: np.ndarray
     bary: np.ndarray | None
-    front: np.ndarray
     mats: PointMaterial
     lights: tuple
     light_kw: dict
@@ -295,20 +325,16 @@ def build_frame(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dt
     view = look_at(cam.eye, cam.target, cam.up)
     proj = perspective(cam.fov_y_deg, W / H, cam.near, cam.far)
     lm = scene.light_model
-    v_d = view.astype(dtype)
-    Pe = soup.positions.astype(dtype) @ v_d[:3, :3].T + v_d[:3, 3]
-    Ne = soup.normals.astype(dtype) @ normal_matrix(view).astype(dtype).T
-    clip = np.concatenate([Pe, np.ones((len(Pe), 1), dtype=dtype)], axis=1) @ proj.astype(dtype).T
-    tc, parent, B, win = assemble(clip, soup.faces, W, H)
-    clipped = not (len(parent) == len(soup.faces) and np.array_equal(parent, np.arange(len(parent))))
-    XY = snap(win[..., :2])
-    front = signed_area2(XY[..., 0], XY[..., 1]) > 0
+    Pe = _affine(view.astype(dtype), soup.positions.astype(dtype), 3)
+    Ne = _affine(normal_matrix(view).astype(dtype), soup.normals.astype(dtype), 3)
+    clip = _affine(proj.astype(dtype), Pe, 4)
+    win_v, w_v, tri, parent, B = assemble(clip, soup.faces, W, H)
     light_kw = dict(scene_ambient=enc(lm.ambient).astype(dtype), local_viewer=lm.local_viewer,
                     specular=specular if _has_specular(scene) else None,
                     separate_specular=lm.separate_specular, clamp=clamp)
     return Frame(W=W, H=H, dtype=dtype, shading=shading, Pe=Pe, Ne=Ne, vertex_object=soup.vertex_object,
-                 faces=soup.faces, win=win, w=tc[..., 3], parent=parent, bary=B if clipped else None,
-                 front=front, mats=material_table(scene, enc, dtype), lights=eye_lights(scene, view, enc, dtype),
+                 faces=soup.faces, win_v=win_v, w_v=w_v, tri=tri, parent=parent, bary=B,
+                 mats=material_table(scene, enc, dtype), lights=eye_lights(scene, view, enc, dtype),
                  light_kw=light_kw, two_sided=lm.two_sided, separate_specular=lm.separate_specular,
                  fog=scene.fog, fog_color=enc(scene.fog.color).astype(dtype),
                  background=enc(scene.background).astype(np.float32))
@@ -347,17 +373,20 @@ def _shade_frame_numpy(fr: Frame):
         vm = fr.mats.take(fr.vertex_object)
         front = light_points(fr.Pe, fr.Ne, vm, fr.lights, **fr.light_kw)
         back = light_points(fr.Pe, -fr.Ne, vm, fr.lights, **fr.light_kw) if fr.two_sided else front
-    tri = rasterize(fr.win, W, H).reshape(-1)
+    win = fr.win_v[fr.tri]
+    XY = snap(win[..., :2])
+    front_tri = signed_area2(XY[..., 0], XY[..., 1]) > 0        # counter-clockwise in window space
+    tri = rasterize(win, W, H).reshape(-1)
     pix = np.nonzero(tri >= 0)[0]
     t = tri[pix]
     py, px = np.divmod(pix, W)
-    lam = barycentrics(fr.win, t, px, py)
-    wts = perspective_weights(lam, fr.w[t].astype(np.float64))
+    lam = barycentrics(win, t, px, py)
+    wts = perspective_weights(lam, fr.w_v[fr.tri[t]].astype(np.float64))
     if fr.bary is not None:
         wts = np.einsum("ni,nij->nj", wts, fr.bary[t].astype(np.float64))    # over parent vertices
     pw = wts.astype(dtype)
     vid = fr.faces[fr.parent[t]]                                               # (N, 3)
-    is_front = fr.front[t]
+    is_front = front_tri[t]
 
     def interp(a):
         return pw[:, 0, None] * a[vid[:, 0]] + pw[:, 1, None] * a[vid[:, 1]] + pw[:, 2, None] * a[vid[:, 2]]
