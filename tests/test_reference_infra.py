@@ -189,3 +189,25 @@ def test_bad_arguments_are_input_errors(selector):
     for kw in ({"spp": 1}, {"max_time_s": -1.0}, {"noise_target_p95": 0.0}):
         with pytest.raises(InputError):
             render_reference(small_scene(), selector=selector, cache=False, **kw)
+
+
+def test_scalar_fallback_renders_correctly():
+    # The fallback must give the same physics, including the Python spot plugin run per sample:
+    # a white plate under a k2-only spot on its axis, E = π·Ld·cos^e(0)/h² -> Y = Kd·Ld/h².
+    from compare.reference import VariantSelector, render_reference
+    from compare.scene.model import Camera
+    h = 2.0
+    light = Light(kind="spot", position=(0.0, h, 0.0), spot_direction=(0.0, -1.0, 0.0),
+                  spot_exponent=4.0, spot_cutoff_deg=60.0, attenuation=(0.0, 0.0, 1.0), specular=(0, 0, 0))
+    mat = Material(name="m", ambient=(0, 0, 0), diffuse=(1.0, 1.0, 1.0))
+    scene = Scene(name="s", image=ImageSpec(9, 9), light_model=LightModel(ambient=(0, 0, 0)),
+                  camera=Camera(eye=(0.0, 3.0, 0.0), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, -1.0),
+                                fov_y_deg=10.0),
+                  lights=(light,), materials=(mat,),
+                  objects=(SceneObject("plane", material="m", size=(4.0, 1.0, 4.0), tessellation=1),))
+    r = render_reference(scene, selector=VariantSelector(prefer="scalar_spectral"), spp=32,
+                         cache=False, progress=False)
+    assert r.variant == "scalar_spectral"
+    # The centre pixel spans ±0.03 units: cos^5 falls by < 0.1 % there; D65 round trip 2e-4;
+    # noise of a flat, white, 16-spp-per-half ldsampler pixel < 1e-3 (measured).
+    assert float(r.xyz[4, 4, 1]) == pytest.approx(1.0 / h ** 2, rel=5e-3)

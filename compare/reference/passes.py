@@ -44,8 +44,12 @@ def power_of_4_at_most(n: float) -> int:
 
 
 def nearest_power_of_4(n: float) -> int:
-    """The power of 4 nearest to n in log scale, at least 4."""
-    return max(LD_BASE, LD_BASE ** int(round(math.log(max(n, 1), LD_BASE))))
+    """The power of 4 nearest to n in log scale (halfway rounds up), at least 4.
+
+    So requests of 4, 16, 64 total spp give halves of 4, 16, 64 (8, 32, 128 in total): distinct
+    and increasing, as a sweep needs.
+    """
+    return max(LD_BASE, LD_BASE ** int(math.floor(math.log(max(n, 1), LD_BASE) + 0.5 + 1e-9)))
 
 
 def xyz_to_lab(xyz: np.ndarray) -> np.ndarray:

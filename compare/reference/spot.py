@@ -46,10 +46,13 @@ def register_glspot(mi) -> None:
             return dr.select(inside, dr.power(c, self.exponent) if self.exponent != 0 else 1.0, 0.0)
 
         def sample_direction(self, it, sample, active=True):
-            ds = dr.zeros(mi.DirectionSample3f)
+            # Default-constructed and every field set: dr.zeros() cannot build these in the
+            # scalar variants.
+            ds = mi.DirectionSample3f()
             p = mi.Point3f(*self.pos)
             ds.p = p
             ds.n = mi.Normal3f(0.0)
+            ds.uv = mi.Point2f(0.0)
             ds.pdf = mi.Float(1.0)
             ds.delta = mi.Bool(True)
             ds.time = it.time
@@ -58,12 +61,15 @@ def register_glspot(mi) -> None:
             inv = dr.rcp(dist)
             ds.d = v * inv
             ds.dist = dist
-            ds.emitter = mi.EmitterPtr(self)
+            ds.emitter = mi.EmitterPtr(self) if hasattr(mi, "EmitterPtr") else self
             cos_theta = -dr.dot(ds.d, mi.Vector3f(*self.axis))
             falloff = self._spot(cos_theta)
-            si = dr.zeros(mi.SurfaceInteraction3f)
+            si = mi.SurfaceInteraction3f()
             si.wavelengths = it.wavelengths
             si.p = p
+            si.t = mi.Float(0.0)
+            si.time = it.time
+            si.uv = mi.Point2f(0.0)
             value = self.intensity.eval(si, active) * (falloff * inv * inv)
             return ds, dr.select(active & (falloff > 0), value, 0.0)
 
@@ -77,7 +83,8 @@ def register_glspot(mi) -> None:
             return self.intensity.sample_spectrum(si, mi.sample_shifted(sample), active)
 
         def sample_position(self, time, sample, active=True):
-            ps = dr.zeros(mi.PositionSample3f)
+            ps = mi.PositionSample3f()
+            ps.uv = mi.Point2f(0.5)
             ps.p = mi.Point3f(*self.pos)
             ps.n = mi.Normal3f(*self.axis)
             ps.pdf = mi.Float(1.0)

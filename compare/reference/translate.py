@@ -507,10 +507,11 @@ def _build_mesh(mi, name: str, spec: dict, built_children: dict):
     mesh = mi.Mesh(name, vertex_count=len(V), face_count=len(F), props=props,
                    has_vertex_normals=N is not None)
     p = mi.traverse(mesh)
-    p["vertex_positions"] = mi.Float(V.astype(np.float32).ravel())
-    p["faces"] = mi.UInt32(F.astype(np.uint32).ravel())
+    # The buffers' own types: mi.Float in JIT variants, dynamic ArrayXf/ArrayXu in scalar ones.
+    p["vertex_positions"] = type(p["vertex_positions"])(V.astype(np.float32).ravel())
+    p["faces"] = type(p["faces"])(F.astype(np.uint32).ravel())
     if N is not None:
-        p["vertex_normals"] = mi.Float(np.asarray(N, dtype=np.float32).ravel())
+        p["vertex_normals"] = type(p["vertex_normals"])(np.asarray(N, dtype=np.float32).ravel())
     p.update()
     return mesh
 
