@@ -26,6 +26,11 @@ def register_glspot(mi) -> None:
     """Register ``glspot`` for the current Mitsuba variant (idempotent per variant)."""
     import drjit as dr
 
+    # Bound now, for this variant: ``mi.<name>`` can resolve to another variant's class later
+    # (the variant is process-global), and scalar variants have no EmitterPtr.
+    scalar = mi.variant().startswith("scalar")
+    emitter_ptr = (lambda e: e) if scalar else mi.EmitterPtr
+
     class GLSpot(mi.Emitter):
         def __init__(self, props):
             super().__init__(props)
@@ -61,7 +66,7 @@ def register_glspot(mi) -> None:
             inv = dr.rcp(dist)
             ds.d = v * inv
             ds.dist = dist
-            ds.emitter = mi.EmitterPtr(self) if hasattr(mi, "EmitterPtr") else self
+            ds.emitter = emitter_ptr(self)
             cos_theta = -dr.dot(ds.d, mi.Vector3f(*self.axis))
             falloff = self._spot(cos_theta)
             si = mi.SurfaceInteraction3f()
