@@ -22,6 +22,21 @@ from .lighting import VecMaterial, light_vec
 from .raster import _EMPTY, _TRI_BITS, SUBPIXEL
 
 
+def _np(a, dtype) -> np.ndarray:
+    """A contiguous 1-D copy of ``a`` starting on a 64-byte boundary.
+
+    Dr.Jit reads numpy memory in place and specialises its loads on the pointer's alignment, so an
+    unaligned buffer gives a different kernel (and a fresh LLVM compile, ~50 ms) on every call.
+    """
+    a = np.asarray(a, dtype=dtype).reshape(-1)
+    item = np.dtype(dtype).itemsize
+    buf = np.empty(a.size + 64 // item, dtype=dtype)
+    off = (-buf.ctypes.data % 64) // item
+    out = buf[off:off + a.size]
+    out[...] = a
+    return out
+
+
 def _types(dtype):
     from drjit import llvm
     return llvm.Float if dtype == np.float32 else llvm.Float64
@@ -48,8 +63,8 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
         return zbuf, Bool()
     if T >= 1 << _TRI_BITS:
         raise ValueError(f"too many triangles ({T}); at most {1 << _TRI_BITS}")
-    wv = [Float64(np.ascontiguousarray(win_v[:, i], dtype=np.float64)) for i in range(3)]
-    tv = [UInt32(np.ascontiguousarray(tri[:, k], dtype=np.uint32)) for k in range(3)]
+    wv = [Float64(_np(win_v[:, i], np.float64)) for i in range(3)]
+    tv = [UInt32(_np(tri[:, k], np.uint32)) for k in range(3)]
     sub = float(SUBPIXEL)
     # snapped corners (round to nearest, as raster.snap), float64 depth
     X = [Int64(dr.round(dr.gather(Float64, wv[0], tv[k]) * sub)) for k in range(3)]
@@ -111,7 +126,7 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
 def shade_frame_drjit(fr):
     """The pixel stage of :func:`.render._render` on Dr.Jit.
 
-    Returns (H·W, 3) float32 framebuffer (window row order), (H·W,) int32 object ids, extras with
+    Returns (H, W, 3) float32 framebuffer and (H, W) int32 object ids (row 0 at the top), extras with
     ``compile_s`` (Dr.Jit code generation + LLVM compile time of this call's kernels; ~0 when
     the kernels came from Dr.Jit's cache).
     """
@@ -132,13 +147,13 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     npf = np.float32 if fr.dtype == np.float32 else np.float64
 
     def vec(a):                                          # (N, 3) numpy -> 3-tuple of FT
-        return tuple(FT(np.ascontiguousarray(a[:, i], dtype=npf)) for i in range(3))
+        return tuple(FT(_np(a[:, i], npf)) for i in range(3))
 
     Pe, Ne = vec(fr.Pe), vec(fr.Ne)
-    vobj = UInt32(fr.vertex_object.astype(np.uint32))
+    vobj = UInt32(_np(fr.vertex_object, np.uint32))
     mt = fr.mats
     mtab = [vec(mt.ambient), vec(mt.diffuse), vec(mt.specular), vec(mt.emission)]
-    mshin = FT(mt.shininess.astype(npf))
+    mshin = FT(_np(mt.shininess, npf))
 
     def material(obj):
         cols = [tuple(dr.gather(FT, c[i], obj) for i in range(3)) for c in mtab]
@@ -160,26 +175,26 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     py = pix // W
     px = pix - py * W
     PX, PY = Float64(px) + 0.5, Float64(py) + 0.5
-    tv = UInt32(np.ascontiguousarray(fr.tri, dtype=np.uint32).reshape(-1))
+    tv = UInt32(_np(fr.tri, np.uint32))
     corner = [dr.gather(UInt32, tv, t * 3 + k) for k in range(3)]
-    wx = Float64(np.ascontiguousarray(fr.win_v[:, 0], dtype=np.float64))
-    wy = Float64(np.ascontiguousarray(fr.win_v[:, 1], dtype=np.float64))
+    wx = Float64(_np(fr.win_v[:, 0], np.float64))
+    wy = Float64(_np(fr.win_v[:, 1], np.float64))
     X = [dr.gather(Float64, wx, corner[k]) for k in range(3)]
     Y = [dr.gather(Float64, wy, corner[k]) for k in range(3)]
     area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
     lam = []
     for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):
         lam.append(((X[j] - X[i]) * (PY - Y[i]) - (Y[j] - Y[i]) * (PX - X[i])) / area)
-    wf = Float64(np.ascontiguousarray(fr.w_v, dtype=np.float64))
+    wf = Float64(_np(fr.w_v, np.float64))
     q = [lam[k] / dr.gather(Float64, wf, corner[k]) for k in range(3)]
     qs = q[0] + q[1] + q[2]
     wts = [qk / qs for qk in q]
     if fr.bary is not None:
-        Bf = Float64(np.ascontiguousarray(fr.bary, dtype=np.float64).reshape(-1))
+        Bf = Float64(_np(fr.bary, np.float64))
         wts = [sum(wts[k] * dr.gather(Float64, Bf, t * 9 + 3 * k + j) for k in range(3)) for j in range(3)]
     pw = [FT(wk) for wk in wts]
-    parent = dr.gather(UInt32, UInt32(fr.parent.astype(np.uint32)), t)
-    faces = UInt32(fr.faces.astype(np.uint32).reshape(-1))
+    parent = dr.gather(UInt32, UInt32(_np(fr.parent, np.uint32)), t)
+    faces = UInt32(_np(fr.faces, np.uint32))
     vid = [dr.gather(UInt32, faces, parent * 3 + j) for j in range(3)]
     is_front = dr.gather(Bool, front_tri, t)
 
@@ -212,13 +227,15 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
         else:
             c = dr.sqrt(P_px[0] * P_px[0] + P_px[1] * P_px[1] + P_px[2] * P_px[2])
         col = apply_fog(col, fog_factor(c, fog.mode, fog.density, fog.start, fog.end), fr.fog_color)
-    out = []
+    # interleaved RGB with image row 0 at the top (window y is up): no flip or stack afterwards
+    dst = (H - 1 - py) * W + px
+    rgb = dr.zeros(Float, 3 * W * H)
     for i in range(3):
-        ch = dr.full(Float, float(fr.background[i]), W * H)
-        dr.scatter(ch, Float(col[i]), pix)
-        out.append(ch)
+        dr.scatter(rgb, float(fr.background[i]), dr.arange(UInt32, W * H) * 3 + i)
+    for i in range(3):
+        dr.scatter(rgb, Float(col[i]), dst * 3 + i)
     ids = dr.full(Int32, -1, W * H)
-    dr.scatter(ids, Int32(obj), pix)
-    dr.eval(out, ids)
-    fb = np.stack([np.asarray(c) for c in out], axis=-1).astype(np.float32, copy=False)
-    return fb, np.asarray(ids).astype(np.int32, copy=False)
+    dr.scatter(ids, Int32(obj), dst)
+    dr.eval(rgb, ids)
+    fb = np.asarray(rgb).reshape(H, W, 3)
+    return fb, np.asarray(ids).reshape(H, W)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from compare.colour import linear_srgb_to_xyz, srgb_decode, srgb_encode
+from compare.colour import SRGB_TO_XYZ, srgb_decode, srgb_encode
 from compare.errors import InputError, NumericalWarning
 from compare.result import RenderResult
 from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS, Scene
@@ -214,10 +214,15 @@ def display_xyz(fb: np.ndarray, workflow: str, clamp: bool) -> np.ndarray:
     Legacy, clamped: the display shows clip(fb, 0, 1) through the sRGB EOTF; unclamped: the
     sign-symmetric EOTF on every value (scene-referred extension).
     """
-    fb = fb.astype(np.float32)
+    fb = fb.astype(np.float32, copy=False)
     if workflow == "legacy":
-        fb = srgb_decode(np.clip(fb, 0, 1) if clamp else fb)
-    return linear_srgb_to_xyz(fb).astype(np.float32)
+        fb = srgb_decode(np.clip(fb, 0, 1) if clamp else fb).astype(np.float32)
+    # written out per channel with the seam's matrix: a (N, 3) @ (3, 3) BLAS product is slow
+    M = SRGB_TO_XYZ.astype(np.float32)
+    xyz = np.empty_like(fb)
+    for c in range(3):
+        xyz[..., c] = fb[..., 0] * M[c, 0] + fb[..., 1] * M[c, 1] + fb[..., 2] * M[c, 2]
+    return xyz
 
 
 def assemble(clip: np.ndarray, faces: np.ndarray, width: int, height: int):
@@ -357,10 +362,11 @@ def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype,
         extras.update(more)
     else:
         fb, oid = _shade_frame_numpy(fr)
+        # window row 0 is the bottom; images have row 0 at the top
+        fb, oid = fb.reshape(H, W, 3)[::-1].copy(), oid.reshape(H, W)[::-1].copy()
     t2 = time.perf_counter()
     extras.update(vertex_s=t1 - t0, pixel_s=t2 - t1)
-    # window row 0 is the bottom; images have row 0 at the top
-    return fb.reshape(H, W, 3)[::-1].copy(), oid.reshape(H, W)[::-1].copy(), extras
+    return fb, oid, extras
 
 
 def _shade_frame_numpy(fr: Frame):
