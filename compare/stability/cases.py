@@ -29,9 +29,10 @@ SIZE = 40
 TESSELLATION = 16
 
 
-#: Values the cases use at the upper end of a valid range: 1 (reflectances, the default k0) and
-#: 1e6 (the loader's largest shininess / spot exponent). :func:`perturb_document` moves them down.
-UPPER_BOUNDS = (1.0, 1e6)
+#: Values the cases use at the upper end of a valid range: 1 (reflectances, the default k0), 1e4
+#: (the loader's largest spot exponent) and 1e6 (its largest shininess). :func:`perturb_document`
+#: moves them down.
+UPPER_BOUNDS = (1.0, 1e4, 1e6)
 
 
 @dataclass(frozen=True)

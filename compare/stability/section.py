@@ -80,5 +80,5 @@ def stability_html(study: dict[str, Any]) -> str:
             "vertical-align:top;text-align:left}th{background:#f6f8fa}</style></head><body>"
             f"<h2>Numerical stability</h2><p>{html.escape(_intro(study))}</p>"
             f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
-            f"<p><small>commit {html.escape(str(prov.get('commit')))}, "
-            f"{html.escape(str(prov.get('created_utc')))}</small></p></body></html>\n")
+            f"<p><small>commit {html.escape(str((prov.get('git') or {}).get('commit')))}, "
+            f"{html.escape(str(prov.get('started_utc')))}</small></p></body></html>\n")

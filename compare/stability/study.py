@@ -23,7 +23,6 @@ verdict; they are never replaced in any image that is stored.
 
 from __future__ import annotations
 
-import platform
 import tempfile
 import time
 import warnings
@@ -124,8 +123,11 @@ def convergence_slope(spp: list[int], noise: list[float]) -> float | None:
 
 def _skip_perturbation(path: tuple[str, ...]) -> bool:
     # A spot cutoff of exactly 90 or 180 sits on the boundary of its valid range ([0, 90] or the
-    # sentinel 180): moving it by 1e-6 would make the input invalid, not perturbed.
-    return bool(path) and path[-1] == "spot_cutoff_deg"
+    # sentinel 180): moving it by 1e-6 would make the input invalid, not perturbed. Fog start and
+    # end are an ordered pair (end >= start): independent signs can invert an equal pair.
+    if not path:
+        return False
+    return path[-1] == "spot_cutoff_deg" or path in (("fog", "start"), ("fog", "end"))
 
 
 def _record_warnings(caught: list[warnings.WarningMessage]) -> list[str]:
@@ -265,6 +267,13 @@ def verdict(case: StabilityCase, rec: dict[str, Any]) -> tuple[str, str]:
             facts.append(f"reference slope {slope:.2f}")
             if slope > MIN_SLOPE:
                 problems.append(f"reference noise falls as spp^{slope:.2f}, slower than spp^{MIN_SLOPE}")
+    if pert_max > JUMP_DE and f32_max <= F32_DE:
+        # float32 and float64 agree, yet a 1e-6 change of the input moves the image: the lighting
+        # model itself is discontinuous or singular at this input (e.g. the n·l > 0 gate of a
+        # specular term that is 1 for shininess 0), which no precision can fix.
+        problems.append("float32 = float64 here, so the jump is the model's own discontinuity at this input")
+    elif f32_max > F32_DE:
+        problems.append("float32 and float64 disagree: precision loss at this input")
     reason = "; ".join(facts)
     if problems:
         return "unstable", "; ".join(problems) + " — " + reason
@@ -295,7 +304,7 @@ def run_case(item: dict[str, Any]) -> dict[str, Any]:
                 perturbed = _load(write_case(case, tmp_path / "perturbed", pdoc))
             except SceneError as exc:
                 perturbed = None
-                rec["perturbation_load_error"] = str(exc)
+                rec["perturbation_load_error"] = str(exc).replace(str(tmp_path) + "/", "")
             control = None
             if case.control:
                 control = _load(write_case(get_case(case.control), tmp_path / "control"))
@@ -310,31 +319,6 @@ def run_case(item: dict[str, Any]) -> dict[str, Any]:
 
 
 # ----------------------------------------------------------------------------- the study
-
-
-def provenance() -> dict[str, Any]:
-    """Package versions, machine and commit of this run (JSON-serialisable)."""
-    import subprocess
-    from importlib import metadata
-
-    versions = {}
-    for pkg in ("compare-shading", "numpy", "mitsuba", "drjit", "colour-science", "dask", "distributed"):
-        try:
-            versions[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            versions[pkg] = None
-    try:
-        root = Path(__file__).resolve().parents[2]
-        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
-                                text=True, timeout=10).stdout.strip() or None
-        dirty = bool(subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                                    capture_output=True, text=True, timeout=10).stdout.strip())
-    except (OSError, subprocess.SubprocessError):
-        commit, dirty = None, None
-    return {"versions": versions, "commit": commit, "dirty": dirty, "python": platform.python_version(),
-            "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-                        "cpus": __import__("os").cpu_count()},
-            "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
 
 
 def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tuple[int, ...] = DEFAULT_SPP,
@@ -372,12 +356,15 @@ def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tupl
         raise InputError(f"--spp levels must be strictly increasing integers >= 2, got {list(spp)}")
     items = [{"name": n, "spp": spp, "seed": seed, "shadings": tuple(shadings), "cache": cache,
               "cache_dir": cache_dir} for n in selected]
+    from compare.experiment.record import provenance
+
+    started = time.time()
     t0 = time.perf_counter()
     cases = map_tasks(run_case, items, scheduler=scheduler)
     counts: dict[str, int] = {}
     for c in cases:
         counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
-    return {"schema_version": SCHEMA_VERSION, "provenance": provenance(),
+    return {"schema_version": SCHEMA_VERSION, "provenance": provenance(started),
             "settings": {"cases": selected, "spp": list(spp), "seed": seed, "shadings": list(shadings),
                          "perturbation_rel": PERTURBATION_REL, "scheduler": scheduler},
             "thresholds": {"jump_de": JUMP_DE, "f32_de": F32_DE, "min_slope": MIN_SLOPE,
