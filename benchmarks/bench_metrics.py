@@ -22,7 +22,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
+import time
 
 import colour
 import numpy as np
@@ -52,6 +54,25 @@ def make_pair(n: int):
     return (linear_srgb_to_xyz(rgb).astype(np.float32), linear_srgb_to_xyz(test).astype(np.float32), ids)
 
 
+def _cases(repeats: int):
+    def cases_for(ref, test, ids, Lab_r, Lab_t):
+        L32r, L32t = Lab_r.astype(np.float32), Lab_t.astype(np.float32)
+        return {
+            "colour_delta_E_CIE2000_float64": (
+                lambda: colour.delta_E(Lab_r, Lab_t, method="CIE 2000"), repeats),
+            "ours_dE00_split_float64": (lambda: delta_E_CIE2000_split(Lab_r, Lab_t), repeats),
+            "ours_dE00_split_float32 (as compare_images)": (
+                lambda: delta_E_CIE2000_split(L32r, L32t), repeats),
+            "compare_images (no FLIP)": (
+                lambda: compare_images(ref, test, reference_object_id=ids, test_object_id=ids,
+                                       flip=False, noise_floor=0.3), repeats),
+            "compare_images (with FLIP)": (
+                lambda: compare_images(ref, test, reference_object_id=ids, test_object_id=ids,
+                                       flip=True, noise_floor=0.3), max(3, repeats // 2)),
+        }
+    return cases_for
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=1024)
@@ -62,35 +83,34 @@ def main() -> None:
     ref, test, ids = make_pair(a.size)
     Lab_r = XYZ_to_Lab_shared(prepare_xyz(ref)[0])
     Lab_t = XYZ_to_Lab_shared(prepare_xyz(test)[0])
-    L32r, L32t = Lab_r.astype(np.float32), Lab_t.astype(np.float32)
-    t = {
-        "colour_delta_E_CIE2000_float64": time_call(
-            lambda: colour.delta_E(Lab_r, Lab_t, method="CIE 2000"), 1, a.repeats),
-        "ours_dE00_split_float64": time_call(lambda: delta_E_CIE2000_split(Lab_r, Lab_t), 1, a.repeats),
-        "ours_dE00_split_float32 (as compare_images)": time_call(
-            lambda: delta_E_CIE2000_split(L32r, L32t), 1, a.repeats),
-        "compare_images (no FLIP)": time_call(
-            lambda: compare_images(ref, test, reference_object_id=ids, test_object_id=ids, flip=False,
-                                   noise_floor=0.3), 1, a.repeats),
-        "compare_images (with FLIP)": time_call(
-            lambda: compare_images(ref, test, reference_object_id=ids, test_object_id=ids, flip=True,
-                                   noise_floor=0.3), 1, max(3, a.repeats // 2)),
-    }
+    cases_for = _cases(a.repeats)
     ramp = np.repeat(np.linspace(0, 0.05, 960)[None, :, None], 270, 0).repeat(3, 2)
     codes, dec = ENCODINGS["srgb8"].quantize(ramp)
     rx, tx = linear_srgb_to_xyz(ramp), linear_srgb_to_xyz(dec)
-    t["banding_index 960x270 ramp"] = time_call(lambda: banding_index(rx, tx, test_codes=codes), 1, a.repeats)
 
-    base = t["colour_delta_E_CIE2000_float64"].median_s
-    print(f"machine: {platform.processor() or platform.machine()}, numpy {np.__version__}, "
-          f"colour {colour.__version__}; {a.size}x{a.size}, median of {a.repeats}")
-    print(f"{'case':46s} {'median s':>9s} {'IQR s':>7s} {'first s':>8s} {'vs colour':>9s}")
-    for k, v in t.items():
-        ratio = f"{v.median_s / base:8.2f}x" if k.startswith(("ours", "colour")) else ""
-        print(f"{k:46s} {v.median_s:9.3f} {v.iqr_s:7.3f} {v.first_call_s:8.3f} {ratio:>9s}")
+    # CPU time as well as wall time: on a shared 2-core machine the wall time of one call swings
+    # with the other jobs' load, the process's CPU time much less.
+    cases = {**cases_for(ref, test, ids, Lab_r, Lab_t), "banding_index 960x270 ramp": (
+        lambda: banding_index(rx, tx, test_codes=codes), a.repeats)}
+    cpu = {k: time_call(fn, 1, n, clock=time.process_time) for k, (fn, n) in cases.items()}
+    wall = {k: time_call(fn, 1, n) for k, (fn, n) in cases.items()}
+
+    base_w = wall["colour_delta_E_CIE2000_float64"].median_s
+    base_c = cpu["colour_delta_E_CIE2000_float64"].median_s
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, load "
+          f"{os.getloadavg()[0]:.1f}, numpy {np.__version__}, colour {colour.__version__}; "
+          f"{a.size}x{a.size}, median of {a.repeats}")
+    print(f"{'case':46s} {'wall s':>8s} {'IQR':>6s} {'first':>6s} {'CPU s':>7s} {'ratio wall/CPU':>15s}")
+    for k in cases:
+        w, c = wall[k], cpu[k]
+        ratio = (f"{w.median_s / base_w:6.2f}x/{c.median_s / base_c:5.2f}x"
+                 if k.startswith(("ours", "colour")) else "")
+        print(f"{k:46s} {w.median_s:8.3f} {w.iqr_s:6.3f} {w.first_call_s:6.3f} {c.median_s:7.3f} {ratio:>15s}")
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({k: v.as_dict() for k, v in t.items()}, f, indent=1)
+            json.dump({"wall": {k: v.as_dict() for k, v in wall.items()},
+                       "cpu": {k: v.as_dict() for k, v in cpu.items()},
+                       "load": os.getloadavg()[0]}, f, indent=1, default=str)
 
 
 if __name__ == "__main__":
