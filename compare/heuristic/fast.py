@@ -99,46 +99,77 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
         inc.append(incl)
     inv_area = 1.0 / Float64(dr.abs(A))
     x0u, y0u = UInt32(x0), UInt32(y0)
-    tid = UInt64(dr.arange(UInt32, T))
     dr.eval(front, bw, bh, x0u, y0u, base, sx, sy, inc, zw, inv_area)
+    # One thread per (triangle, bounding-box row): large triangles spread over many threads and
+    # the threads of a SIMD packet walk rows of similar length.
+    bh_np = np.asarray(bh).astype(np.int64)
+    R = int(bh_np.sum())
+    if R == 0:
+        return zbuf, front
+    row_tri = np.repeat(np.arange(T, dtype=np.uint32), bh_np)
+    row_y = np.arange(R, dtype=np.int64) - np.repeat(np.cumsum(bh_np) - bh_np, bh_np)
+    t = UInt32(_np(row_tri, np.uint32))
+    oy = UInt32(_np(row_y, np.uint32))
+    g64 = lambda a: dr.gather(Int64, a, t)               # noqa: E731
+    oyl = Int64(oy)
+    e_row = [g64(base[k]) + g64(sy[k]) * oyl for k in range(3)]
+    sxt = [g64(sx[k]) for k in range(3)]
+    inct = [g64(inc[k]) for k in range(3)]
+    zwt = [dr.gather(Float64, zw[k], t) for k in range(3)]
+    inv_at = dr.gather(Float64, inv_area, t)
+    bwt = dr.gather(UInt32, bw, t)
+    row_pix = (dr.gather(UInt32, y0u, t) + oy) * width + dr.gather(UInt32, x0u, t)
+    tid = UInt64(t)
 
-    def cond(ox, oy):
-        return oy < bh
+    def cond(ox, e0, e1, e2):
+        return ox < bwt
 
-    def body(ox, oy):
-        oxl, oyl = Int64(ox), Int64(oy)
-        e = [base[k] + sx[k] * oxl + sy[k] * oyl for k in range(3)]
-        inside = (e[0] > 0) & (e[1] > 0) & (e[2] > 0)
-        z = (Float64(e[0] - inc[0]) * zw[0] + Float64(e[1] - inc[1]) * zw[1]
-             + Float64(e[2] - inc[2]) * zw[2]) * inv_area
+    def body(ox, e0, e1, e2):
+        e = (e0, e1, e2)
+        inside = (e0 > 0) & (e1 > 0) & (e2 > 0)
+        z = (Float64(e0 - inct[0]) * zwt[0] + Float64(e1 - inct[1]) * zwt[1]
+             + Float64(e2 - inct[2]) * zwt[2]) * inv_at
         ok = inside & (z <= 1.0) & (z >= -1e-7)          # depth clipping, as in raster.rasterize
         zf = Float(dr.clip(z, 0.0, 1.0))
         key = (UInt64(dr.reinterpret_array(UInt32, zf)) << _TRI_BITS) | tid
-        dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, (y0u + oy) * width + x0u + ox, active=ok)
-        ox = ox + 1
-        wrap = ox >= bw
-        return dr.select(wrap, 0, ox), dr.select(wrap, oy + 1, oy)
+        # Direct atomics: the default (Expand) mode clears and reduces a private copy of the
+        # depth buffer per thread, which costs more than the conflicts it avoids here
+        dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, row_pix + ox, active=ok, mode=dr.ReduceMode.Direct)
+        return (ox + 1,) + tuple(e[k] + sxt[k] for k in range(3))
 
-    dr.while_loop((dr.zeros(UInt32, T), dr.zeros(UInt32, T)), cond, body)
+    dr.while_loop((dr.zeros(UInt32, R), *e_row), cond, body)
     return zbuf, front
 
 
-def shade_frame_drjit(fr):
+def shade_frame_drjit(fr, xyz_matrix=None):
     """The pixel stage of :func:`.render._render` on Dr.Jit.
 
     Returns (H, W, 3) float32 framebuffer and (H, W) int32 object ids (row 0 at the top), extras with
     ``compile_s`` (Dr.Jit code generation + LLVM compile time of this call's kernels; ~0 when
-    the kernels came from Dr.Jit's cache).
+    the kernels came from Dr.Jit's cache) and, when ``xyz_matrix`` (3, 3) is given (linear
+    workflow: XYZ = M · framebuffer, the colour seam's matrix), ``xyz`` (H, W, 3) float32.
     """
     import drjit as dr
     from drjit.llvm import Bool, Float, Float64, Int32, UInt32, UInt64
 
     with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
         dr.kernel_history()                               # clear earlier entries
-        fb, oid = _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64)
+        rgb, ids = _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64)
+        more = {}
+        if xyz_matrix is not None:
+            M = np.asarray(xyz_matrix, dtype=np.float32)
+            i3 = dr.arange(UInt32, fr.W * fr.H) * 3
+            c = [dr.gather(Float, rgb, i3 + k) for k in range(3)]
+            xyz = dr.zeros(Float, 3 * fr.W * fr.H)
+            for r in range(3):
+                dr.scatter(xyz, c[0] * float(M[r, 0]) + c[1] * float(M[r, 1]) + c[2] * float(M[r, 2]), i3 + r)
+            dr.eval(xyz)
+            more["xyz"] = np.asarray(xyz).reshape(fr.H, fr.W, 3)
         hist = dr.kernel_history()
     compile_s = sum(h.get("codegen_time", 0.0) + h.get("backend_time", 0.0) for h in hist) / 1e3
-    return fb, oid, {"compile_s": compile_s, "kernels": len(hist)}
+    fb = np.asarray(rgb).reshape(fr.H, fr.W, 3)
+    oid = np.asarray(ids).reshape(fr.H, fr.W)
+    return fb, oid, {"compile_s": compile_s, "kernels": len(hist), **more}
 
 
 def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
@@ -227,15 +258,17 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
         else:
             c = dr.sqrt(P_px[0] * P_px[0] + P_px[1] * P_px[1] + P_px[2] * P_px[2])
         col = apply_fog(col, fog_factor(c, fog.mode, fog.density, fog.start, fog.end), fr.fog_color)
-    # interleaved RGB with image row 0 at the top (window y is up): no flip or stack afterwards
+    # image row 0 at the top (window y is up); all scatters of this size run as one kernel
     dst = (H - 1 - py) * W + px
-    rgb = dr.zeros(Float, 3 * W * H)
+    chans = [dr.full(Float, float(fr.background[i]), W * H) for i in range(3)]
     for i in range(3):
-        dr.scatter(rgb, float(fr.background[i]), dr.arange(UInt32, W * H) * 3 + i)
-    for i in range(3):
-        dr.scatter(rgb, Float(col[i]), dst * 3 + i)
+        dr.scatter(chans[i], Float(col[i]), dst)
     ids = dr.full(Int32, -1, W * H)
     dr.scatter(ids, Int32(obj), dst)
-    dr.eval(rgb, ids)
-    fb = np.asarray(rgb).reshape(H, W, 3)
-    return fb, np.asarray(ids).reshape(H, W)
+    dr.eval(chans, ids)
+    i3 = dr.arange(UInt32, W * H) * 3
+    rgb = dr.zeros(Float, 3 * W * H)
+    for i in range(3):
+        dr.scatter(rgb, chans[i], i3 + i)
+    dr.eval(rgb)
+    return rgb, ids

@@ -48,6 +48,13 @@ class MeshSoup:
 
 def concat_meshes(meshes) -> MeshSoup:
     """Concatenate ``compare.geometry.TriangleMesh`` objects (draw order = tuple order)."""
+    meshes = tuple(meshes)
+    if len(meshes) == 1:                  # no copies for the common single-mesh case
+        m = meshes[0]
+        pos = np.asarray(m.positions, dtype=np.float64).reshape(-1, 3)
+        return MeshSoup(pos, np.asarray(m.normals, dtype=np.float64).reshape(-1, 3),
+                        np.full(len(pos), int(m.object_index), dtype=np.int64),
+                        np.asarray(m.faces).reshape(-1, 3).astype(np.int64, copy=False))
     P, N, O, F = [], [], [], []
     off = 0
     for m in meshes:
@@ -189,9 +196,11 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     fb, oid, extras = _render(scene, concat_meshes(meshes), shading=shading, workflow=workflow,
                               specular=specular or scene.light_model.specular,
                               dtype=np.dtype(dtype).type, clamp=clamp, backend=_backend(backend))
-    xyz = display_xyz(fb, workflow, clamp)
+    xyz = extras.pop("xyz", None)
+    if xyz is None:
+        xyz = display_xyz(fb, workflow, clamp)
     wall = time.perf_counter() - t_start
-    non_finite = int((~np.isfinite(fb)).any(axis=-1).sum())
+    non_finite = 0 if np.isfinite(fb).all() else int((~np.isfinite(fb)).any(axis=-1).sum())
     extras["non_finite"] = non_finite
     if non_finite:
         warnings.warn(f"render_heuristic({scene.name}): {non_finite} pixels have non-finite values",
@@ -358,7 +367,7 @@ def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype,
     t1 = time.perf_counter()
     if backend == "drjit":
         from .fast import shade_frame_drjit
-        fb, oid, more = shade_frame_drjit(fr)
+        fb, oid, more = shade_frame_drjit(fr, xyz_matrix=SRGB_TO_XYZ if workflow == "linear" else None)
         extras.update(more)
     else:
         fb, oid = _shade_frame_numpy(fr)
