@@ -47,6 +47,21 @@ class CIE2000Split:
     dH: np.ndarray
 
 
+def _pow7(x: np.ndarray) -> np.ndarray:
+    """x**7 by three multiplications: numpy's generic ``power`` is ~50x slower than a multiply
+    and the products' rounding (a few ulp) is far below ΔE00's precision."""
+    x2 = x * x
+    return x2 * x2 * x2 * x
+
+
+def _hue_deg(b: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """atan2(b, a) in degrees in [0, 360]: the same values as colour's ``% 360`` for arctan2's
+    range (-180, 180] (adding 360 to a negative angle is what ``remainder`` does there), without
+    the cost of ``remainder``."""
+    h = np.degrees(np.arctan2(b, a))
+    return np.where(h < 0, h + 360, h)
+
+
 def delta_E_CIE2000_split(Lab_1: np.ndarray, Lab_2: np.ndarray, *, textiles: bool = False) -> CIE2000Split:
     """CIEDE2000 colour difference with its lightness, chroma and hue terms.
 
@@ -102,7 +117,7 @@ def delta_E_CIE2000_split(Lab_1: np.ndarray, Lab_2: np.ndarray, *, textiles: boo
     C_bar_ab = np.hypot(a_1, b_1)
     C_bar_ab += np.hypot(a_2, b_2)
     C_bar_ab *= 0.5
-    C_bar_ab_7 = C_bar_ab ** 7
+    C_bar_ab_7 = _pow7(C_bar_ab)
     G = 1.5 - 0.5 * np.sqrt(C_bar_ab_7 / (C_bar_ab_7 + dt.type(_25_7)))      # 1 + G of eq. 4
     del C_bar_ab, C_bar_ab_7
     a_p_1 = G * a_1
@@ -112,8 +127,8 @@ def delta_E_CIE2000_split(Lab_1: np.ndarray, Lab_2: np.ndarray, *, textiles: boo
     C_p_2 = np.hypot(a_p_2, b_2)
 
     # --- hue angles h' in degrees, [0, 360); achromatic -> 0 (eq. 7) ---
-    h_p_1 = np.where((b_1 == 0) & (a_p_1 == 0), 0, np.degrees(np.arctan2(b_1, a_p_1)) % 360)
-    h_p_2 = np.where((b_2 == 0) & (a_p_2 == 0), 0, np.degrees(np.arctan2(b_2, a_p_2)) % 360)
+    h_p_1 = np.where((b_1 == 0) & (a_p_1 == 0), 0, _hue_deg(b_1, a_p_1))
+    h_p_2 = np.where((b_2 == 0) & (a_p_2 == 0), 0, _hue_deg(b_2, a_p_2))
     del a_p_1, a_p_2
 
     # --- differences (eq. 8-11) ---
@@ -150,7 +165,7 @@ def delta_E_CIE2000_split(Lab_1: np.ndarray, Lab_2: np.ndarray, *, textiles: boo
     S_H = 1 + 0.015 * C_bar_p * T
     del T
     delta_theta = 30 * np.exp(-(((h_bar_p - 275) / 25) ** 2))
-    C_bar_p_7 = C_bar_p ** 7
+    C_bar_p_7 = _pow7(C_bar_p)
     R_C = 2 * np.sqrt(C_bar_p_7 / (C_bar_p_7 + dt.type(_25_7)))
     R_T = -np.sin(np.radians(2 * delta_theta)) * R_C
     del delta_theta, C_bar_p_7, R_C, C_bar_p, h_bar_p
