@@ -105,7 +105,8 @@ def main() -> None:
         w, c = wall[k], cpu[k]
         ratio = (f"{w.median_s / base_w:6.2f}x/{c.median_s / base_c:5.2f}x"
                  if k.startswith(("ours", "colour")) else "")
-        print(f"{k:46s} {w.median_s:8.3f} {w.iqr_s:6.3f} {w.first_call_s:6.3f} {c.median_s:7.3f} {ratio:>15s}")
+        print(f"{k:46s} {w.median_s:8.3f} {w.iqr_s:6.3f} {w.first_call_s:6.3f} {c.median_s:7.3f} "
+              f"{ratio:>15s}")
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"wall": {k: v.as_dict() for k, v in wall.items()},

@@ -30,7 +30,9 @@ def test_XYZ_to_Lab_published_example():
 
 def test_lightness_analytic():
     """L* = 116 (Y/Y_n)^(1/3) - 16 above (6/29)^3, and (29/3)^3 Y/Y_n below (CIE 15:2004 eq. 8.3)."""
-    for Y, L in ((0.18, 116 * 0.18 ** (1 / 3) - 16), (0.001, (29 / 3) ** 3 * 0.001), (2.0, 116 * 2 ** (1 / 3) - 16)):
+    cases = ((0.18, 116 * 0.18 ** (1 / 3) - 16), (0.001, (29 / 3) ** 3 * 0.001),
+             (2.0, 116 * 2 ** (1 / 3) - 16))
+    for Y, L in cases:
         assert XYZ_to_Lab_shared(D65_XYZ * Y)[0] == pytest.approx(L, abs=1e-9)
 
 

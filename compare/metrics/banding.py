@@ -191,7 +191,8 @@ def _direction(test_xyz: np.ndarray, same_next: np.ndarray, smooth: np.ndarray, 
     """Band edges along rows: steps (ΔE00 split), per-pixel plateau step and band-edge run lengths."""
     ys, xs, run_id, length = _edges_along_rows(same_next, smooth, w_min)
     # Lab only where a step is measured: band edges are sparse, the image is not.
-    split = delta_E_CIE2000_split(XYZ_to_Lab_shared(test_xyz[ys, xs - 1]), XYZ_to_Lab_shared(test_xyz[ys, xs]))
+    split = delta_E_CIE2000_split(XYZ_to_Lab_shared(test_xyz[ys, xs - 1]),
+                                  XYZ_to_Lab_shared(test_xyz[ys, xs]))
     step = split.delta_E
     # The runs either side of the edge are consecutive ids: right = left + 1.
     r_right = run_id[ys, xs]

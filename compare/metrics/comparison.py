@@ -274,7 +274,8 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
             # (65535 > 2^bits - 1 for bits <= 15): they break every run, and the smooth mask
             # already excludes them, so they never count as plateau or edge.
             test_rgb[invalid] = 0.0
-            codes, decoded = enc.quantize(test_rgb, np.random.default_rng(banding_seed) if enc.dither else None)
+            rng = np.random.default_rng(banding_seed) if enc.dither else None
+            codes, decoded = enc.quantize(test_rgb, rng)
             codes[invalid] = np.iinfo(np.uint16).max
             band = banding_from_lab(Lab_ref32, linear_srgb_to_xyz(decoded), codes, codes=True,
                                     parameters=banding_parameters or BandingParameters(), valid=valid)
@@ -299,7 +300,8 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
               "banding_encoding": banding_encoding if banding else None,
               "banding": (banding_parameters or BandingParameters()).as_dict() if banding else None,
               "flip_ppd": float(ppd) if flip else None,
-              "noise_floor": "map" if floor_map is not None else ("scalar" if floor_scalar is not None else None),
+              "noise_floor": ("map" if floor_map is not None
+                              else "scalar" if floor_scalar is not None else None),
               "noise_floor_rule": "floor of a statistic = that statistic of (half-vs-half ΔE00) / 2"}
     return Comparison(maps=maps, stats=stats, banding=band, masks=masks, flip_mean=flip_mean,
                       method=method, referred=referred,
