@@ -283,6 +283,16 @@ def _draw_meshes(GL, vbo, per_object=None):
 
 
 def _draw_lit(GL, scene, vbo, view, proj, enc, *, shading, specular, clamp, use_glsl, has_spec):
+    set_material = _setup_lit(GL, scene, view, proj, enc, shading=shading, specular=specular, clamp=clamp,
+                              use_glsl=use_glsl, has_spec=has_spec)
+    GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
+    _draw_meshes(GL, vbo, set_material)
+    GL.glUseProgram(0)
+    GL.glDisable(GL.GL_VERTEX_PROGRAM_TWO_SIDE)
+
+
+def _setup_lit(GL, scene, view, proj, enc, *, shading, specular, clamp, use_glsl, has_spec):
+    """Set all lit-pass state (and bind the GLSL program if used); returns the per-object material setter."""
     W, H = scene.image.width, scene.image.height
     lm = scene.light_model
     GL.glViewport(0, 0, W, H)
@@ -364,10 +374,7 @@ def _draw_lit(GL, scene, vbo, view, proj, enc, *, shading, specular, clamp, use_
         if prog is not None:
             GL.glUniform1f(GL.glGetUniformLocation(prog, "u_shininess"), float(m.shininess))
 
-    _draw_meshes(GL, vbo, set_material)
-    if prog is not None:
-        GL.glUseProgram(0)
-        GL.glDisable(GL.GL_VERTEX_PROGRAM_TWO_SIDE)
+    return set_material
 
 
 def _draw_ids(GL, vbo, view, proj):

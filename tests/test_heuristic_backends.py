@@ -1,0 +1,56 @@
+"""The two pixel-stage backends of render_heuristic (numpy reference, Dr.Jit LLVM) agree.
+
+Both evaluate the same kernels (compare.heuristic.lighting/fog on numpy or Dr.Jit arrays) and the
+same integer coverage rules, so object ids must match exactly and colours to float rounding:
+LLVM may contract a·b + c into one FMA and Dr.Jit evaluates exp/pow with its own polynomials,
+each worth a few float32 ulps (observed max 3e-7 on these scenes); 1e-5 leaves a 30× margin and is
+still 400× below one 8-bit level.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from heuristic_cases import CASES
+
+from compare.errors import NumericalWarning
+from compare.geometry import scene_meshes
+from compare.heuristic import render_heuristic
+from compare.scene.model import Light, SceneObject
+
+dr = pytest.importorskip("drjit")
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_numpy_and_drjit_agree(name):
+    scene, kw = CASES[name]
+    meshes = scene_meshes(scene)
+    a = render_heuristic(scene, meshes=meshes, backend="numpy", **kw)
+    b = render_heuristic(scene, meshes=meshes, backend="drjit", **kw)
+    np.testing.assert_array_equal(a.object_id, b.object_id)
+    assert np.abs(a.framebuffer - b.framebuffer).max() <= 1e-5
+    assert np.abs(a.xyz - b.xyz).max() <= 1e-5
+    assert a.settings == b.settings
+    assert b.extras["backend"] == "drjit" and b.extras["compile_s"] >= 0
+
+
+def test_drjit_counts_non_finite_like_numpy():
+    scene, _ = CASES["directional_diffuse"]
+    objs = (SceneObject(shape="plane", material="shiny", size=(2, 1, 2), rotation_deg=(90, 0, 0), tessellation=2),)
+    L = Light(kind="point", position=(0.0, 0.0, 0.0), ambient=(0.5, 0.5, 0.5), attenuation=(0.0, 0.0, 1.0))
+    s = replace(scene, objects=objs, lights=(L,))
+    counts = []
+    for backend in ("numpy", "drjit"):
+        with pytest.warns(NumericalWarning):
+            r = render_heuristic(s, clamp=False, shading="flat", backend=backend)
+        counts.append(r.extras["non_finite"])
+    assert counts[0] == counts[1] > 0
+
+
+def test_unknown_backend_is_an_input_error():
+    from compare.errors import InputError
+    scene, _ = CASES["directional_diffuse"]
+    with pytest.raises(InputError, match="allowed"):
+        render_heuristic(scene, backend="cuda")
