@@ -20,7 +20,7 @@ import json
 import os
 import statistics
 import time
-import tracemalloc
+from pathlib import Path
 
 os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 
@@ -109,13 +109,27 @@ def time_mesa(scene, mesh, shading, repeats):
         osmesa.OSMesaDestroyContext(ctx)
 
 
-def peak_memory_mb(scene, mesh, shading) -> float:
-    from compare.heuristic import render_heuristic
-    tracemalloc.start()
-    render_heuristic(scene, meshes=(mesh,), shading=shading)
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
-    return peak / 2**20
+def peak_memory_mb(size: int, triangles: int, shading: str, backend: str = "auto") -> float:
+    """Peak resident memory (MiB) of a fresh process that renders the benchmark scene once.
+
+    A subprocess, because Dr.Jit's allocations are invisible to tracemalloc and the process peak
+    (``ru_maxrss``) must not include earlier cases; the baseline of the imports is subtracted."""
+    import subprocess
+    import sys
+    code = f"""
+import resource, sys
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+from bench_heuristic_vs_mesa import bench_scene, latlong_sphere
+from compare.heuristic import render_heuristic
+import drjit, drjit.llvm
+scene, mesh = bench_scene({size}), latlong_sphere({triangles})
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+render_heuristic(scene, meshes=(mesh,), shading={shading!r}, backend={backend!r})
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, base)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    peak, base = (int(v) for v in out.split()[-2:])
+    return peak / 1024, base / 1024
 
 
 def main(argv=None) -> int:
@@ -145,11 +159,15 @@ def main(argv=None) -> int:
                   f"Mesa {row['mesa_ms']:7.1f} ms  ratio {row['ratio']:5.2f}", flush=True)
     mem = None
     if args.memory_size:
-        mem = peak_memory_mb(bench_scene(args.memory_size), latlong_sphere(max(args.triangles)), "phong")
-        print(f"peak traced memory, {args.memory_size}² phong, {max(args.triangles)} tris: {mem:.0f} MiB")
+        mem = {}
+        for backend in ("drjit", "numpy"):
+            peak, base = peak_memory_mb(args.memory_size, max(args.triangles), "phong", backend)
+            mem[backend] = dict(peak_rss_mib=peak, after_imports_mib=base)
+            print(f"peak RSS, {args.memory_size}² phong, {max(args.triangles)} tris, {backend}: {peak:.0f} MiB "
+                  f"(after imports {base:.0f} MiB)")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump(dict(rows=rows, peak_memory_mib=mem), f, indent=1)
+            json.dump(dict(rows=rows, memory=mem), f, indent=1)
     return 0
 
 
