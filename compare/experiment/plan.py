@@ -40,6 +40,11 @@ class ExperimentSettings:
         they are independent of the converged image they are compared with.
     include_gl
         Add one variant drawn by real OpenGL (OSMesa) when it is available.
+    reference_max_time_s, quick_reference_max_time_s
+        Wall-time budget of each converged reference (its noise target may stop it earlier; a
+        scene's own smaller ``reference.max_time_s`` wins). It keeps the main job within its
+        time budget (15 min cold on a 2-core machine for the default suite); whether the
+        reference then resolved each error is in ``stats[mask]["resolved"]``.
     """
 
     quick: bool = False
@@ -49,11 +54,20 @@ class ExperimentSettings:
     repeats: int = 5
     seed: int = 0
     include_gl: bool = True
+    reference_max_time_s: float | None = 20.0
+    quick_reference_max_time_s: float | None = 5.0
+
+    def reference_time_budget(self, scene_max_time_s: float | None) -> float | None:
+        """The converged reference's time budget, seconds (None: no limit)."""
+        mine = self.quick_reference_max_time_s if self.quick else self.reference_max_time_s
+        budgets = [b for b in (mine, scene_max_time_s) if b is not None]
+        return min(budgets) if budgets else None
 
     def as_dict(self) -> dict[str, Any]:
         return {"quick": self.quick, "quick_width": self.quick_width, "quick_spp": self.quick_spp,
                 "warmup": self.warmup, "repeats": self.repeats, "seed": self.seed,
-                "include_gl": self.include_gl}
+                "include_gl": self.include_gl, "reference_max_time_s": self.reference_max_time_s,
+                "quick_reference_max_time_s": self.quick_reference_max_time_s}
 
 
 @dataclass(frozen=True)

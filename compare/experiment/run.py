@@ -318,7 +318,8 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     # --- converged reference ---
     t0 = time.perf_counter()
     seed = int(scene.reference.seed) + int(exp.seed)
-    ref = render_reference(scene, seed=seed, cache=cache, progress=progress)
+    ref_budget_s = exp.reference_time_budget(scene.reference.max_time_s)
+    ref = render_reference(scene, seed=seed, max_time_s=ref_budget_s, cache=cache, progress=progress)
     stage["reference_s"] = time.perf_counter() - t0
     left_out.update({f"reference.{k}": v for k, v in (ref.left_out or {}).items()})
     _write_image(sdir / "reference" / "image.exr", ref,
@@ -394,6 +395,10 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     enc = run_encoding_study(ref, seed=seed, left_out=left_out)
     stage["encoding_s"] = time.perf_counter() - t0
 
+    stop = str((ref.extras or {}).get("stop_reason") or "")
+    if stop.startswith("time budget"):
+        left_out["reference.converged"] = (f"the reference stopped at {ref.spp} spp before its noise "
+                                           f"target ({stop}); its noise floor is in every table")
     return {
         "name": scene.name, "file": file, "description": scene.description,
         "image": {"width": scene.image.width, "height": scene.image.height},
@@ -401,7 +406,8 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         "features": {k: v for k, v in feats.as_dict().items() if k != "left_out"},
         "sweep_axes": {k: list(v) for k, v in axes.items()},
         "left_out": left_out,
-        "reference": {"spp": ref.spp, "seed": seed, "variant": ref.variant, "integrator": ref.integrator,
+        "reference": {"spp": ref.spp, "seed": seed, "max_time_s": ref_budget_s,
+                      "stop_reason": (ref.extras or {}).get("stop_reason"), "variant": ref.variant, "integrator": ref.integrator,
                       "wall_s": _reference_wall_s(ref), "wall_s_total": float(ref.wall_s),
                       "noise_floor": {"mean": jsonable(nf.mean) if nf else None,
                                       "p95": jsonable(nf.p95) if nf else None},
