@@ -142,10 +142,12 @@ def _point_lit_sphere(name: str, description: str) -> dict[str, Any]:
     return doc
 
 
-def _spot(doc: dict[str, Any], cutoff: float, exponent: float) -> dict[str, Any]:
+def _spot(doc: dict[str, Any], cutoff: float, exponent: float,
+          direction: tuple[float, float, float] = (0.0, -1.0, 0.0)) -> dict[str, Any]:
+    """A spot 3 above the floor's centre; a 30° cone lights a disc of radius 1.7 of the 4 x 4 floor."""
     out = copy.deepcopy(doc)
     out["lights"] = [{"kind": "spot", "position": [0.0, 3.0, 0.0], "attenuation": [1.0, 0.0, 0.0],
-                      "spot_direction": [0.0, -1.0, 0.0], "spot_cutoff_deg": cutoff,
+                      "spot_direction": list(direction), "spot_cutoff_deg": cutoff,
                       "spot_exponent": exponent, "diffuse": [1.0, 1.0, 1.0], "specular": [1.0, 1.0, 1.0]}]
     return out
 
@@ -228,14 +230,14 @@ def _cases() -> list[StabilityCase]:
                       files={"degenerate.obj": _DEGENERATE_OBJ}),
         StabilityCase("spot_cutoff_0", "spot cutoff 0°: the cone is empty (strict test cos 0 < s)",
                       _spot(pl("spot_cutoff_0", ""), 0.0, 0.0)),
-        StabilityCase("spot_cutoff_90", "spot cutoff 90°: a hemisphere, cos cutoff = 0",
-                      _spot(pl("spot_cutoff_90", ""), 90.0, 0.0)),
+        StabilityCase("spot_cutoff_90", "spot cutoff 90° tilted to x: a half-space whose edge (cos cutoff = 0) "
+                      "crosses the floor at x = -0.6", _spot(pl("spot_cutoff_90", ""), 90.0, 0.0, (1.0, -0.2, 0.0))),
         StabilityCase("spot_cutoff_180", "spot cutoff 180°: no spot (a point light)",
                       _spot(pl("spot_cutoff_180", ""), 180.0, 0.0)),
-        StabilityCase("spot_exponent_0", "spot exponent 0 inside a 45° cone: a hard-edged disc",
-                      _spot(pl("spot_exponent_0", ""), 45.0, 0.0)),
-        StabilityCase("spot_exponent_1e4", "spot exponent 10^4: (cos)^1e4, a pinpoint, pow underflow",
-                      _spot(pl("spot_exponent_1e4", ""), 45.0, 1e4)),
+        StabilityCase("spot_exponent_0", "spot exponent 0 inside a 30° cone: a hard-edged disc",
+                      _spot(pl("spot_exponent_0", ""), 30.0, 0.0)),
+        StabilityCase("spot_exponent_1e4", "spot exponent 10^4 (the loader's maximum): (cos)^1e4, a pinpoint, "
+                      "pow underflow", _spot(pl("spot_exponent_1e4", ""), 30.0, 1e4)),
         StabilityCase("fog_end_equals_start", "linear fog with end = start: (end - z)/(end - start) = x/0",
                       _fog(sph("fog_end_equals_start", ""), mode="linear", start=4.0, end=4.0),
                       expect_valid=None),
