@@ -15,6 +15,8 @@ Only this module (and :mod:`.arrays`) imports drjit, lazily.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from .fog import apply_fog, fog_factor
@@ -141,35 +143,32 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
     return zbuf, front
 
 
-def shade_frame_drjit(fr, xyz_matrix=None):
+def shade_frame_drjit(fr):
     """The pixel stage of :func:`.render._render` on Dr.Jit.
 
     Returns (H, W, 3) float32 framebuffer and (H, W) int32 object ids (row 0 at the top), extras with
     ``compile_s`` (Dr.Jit code generation + LLVM compile time of this call's kernels; ~0 when
-    the kernels came from Dr.Jit's cache) and, when ``xyz_matrix`` (3, 3) is given (linear
-    workflow: XYZ = M · framebuffer, the colour seam's matrix), ``xyz`` (H, W, 3) float32.
+    the kernels came from Dr.Jit's cache), the wall time of each step (``lighting_s``,
+    ``raster_s``, ``shade_s``) and, when ``fr.xyz_matrix`` is set (linear workflow: XYZ = M ·
+    framebuffer with the colour seam's matrix), ``xyz`` (H, W, 3) float32.
     """
     import drjit as dr
     from drjit.llvm import Bool, Float, Float64, Int32, UInt32, UInt64
 
     with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
         dr.kernel_history()                               # clear earlier entries
-        rgb, ids = _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64)
-        more = {}
-        if xyz_matrix is not None:
-            M = np.asarray(xyz_matrix, dtype=np.float32)
-            i3 = dr.arange(UInt32, fr.W * fr.H) * 3
-            c = [dr.gather(Float, rgb, i3 + k) for k in range(3)]
-            xyz = dr.zeros(Float, 3 * fr.W * fr.H)
-            for r in range(3):
-                dr.scatter(xyz, c[0] * float(M[r, 0]) + c[1] * float(M[r, 1]) + c[2] * float(M[r, 2]), i3 + r)
-            dr.eval(xyz)
-            more["xyz"] = np.asarray(xyz).reshape(fr.H, fr.W, 3)
+        t0 = time.perf_counter()
+        outs, stamps = _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64)
         hist = dr.kernel_history()
     compile_s = sum(h.get("codegen_time", 0.0) + h.get("backend_time", 0.0) for h in hist) / 1e3
-    fb = np.asarray(rgb).reshape(fr.H, fr.W, 3)
-    oid = np.asarray(ids).reshape(fr.H, fr.W)
-    return fb, oid, {"compile_s": compile_s, "kernels": len(hist), **more}
+    fb = np.asarray(outs[0]).reshape(fr.H, fr.W, 3)
+    oid = np.asarray(outs[1]).reshape(fr.H, fr.W)
+    more = {"xyz": np.asarray(outs[2]).reshape(fr.H, fr.W, 3)} if len(outs) == 3 else {}
+    prev, steps = t0, {}
+    for k, v in stamps.items():
+        steps[f"{k}_s"] = v - prev
+        prev = v
+    return fb, oid, {"compile_s": compile_s, "kernels": len(hist), **steps, **more}
 
 
 def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
@@ -198,8 +197,13 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
         else:
             back = front
         dr.eval(front, back)
+    dr.sync_thread()                               # kernels run asynchronously: wait, then stamp
+    stamps = {"lighting": time.perf_counter()}     # wall time at the end of each evaluated step
 
     zbuf, front_tri = rasterize_drjit(fr.win_v, fr.tri, W, H)
+    dr.eval(zbuf)
+    dr.sync_thread()
+    stamps["raster"] = time.perf_counter()
     covered = zbuf != int(_EMPTY)
     pix = dr.compress(covered)
     t = UInt32(dr.gather(UInt64, zbuf, pix) & ((1 << _TRI_BITS) - 1))
@@ -258,17 +262,30 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
         else:
             c = dr.sqrt(P_px[0] * P_px[0] + P_px[1] * P_px[1] + P_px[2] * P_px[2])
         col = apply_fog(col, fog_factor(c, fog.mode, fog.density, fog.start, fog.end), fr.fog_color)
-    # image row 0 at the top (window y is up); all scatters of this size run as one kernel
+    # Image row 0 at the top (window y is up). The background is written by one fill kernel over
+    # all pixels; the covered pixels' scatters then run inside the shading kernel.
     dst = (H - 1 - py) * W + px
-    chans = [dr.full(Float, float(fr.background[i]), W * H) for i in range(3)]
-    for i in range(3):
-        dr.scatter(chans[i], Float(col[i]), dst)
+    i3 = dr.arange(UInt32, 3 * W * H)
+    ch = i3 % 3
+    bg = [float(c) for c in fr.background]
+    rgb = dr.select(ch == 0, bg[0], dr.select(ch == 1, bg[1], bg[2])) + dr.zeros(Float, 3 * W * H)
     ids = dr.full(Int32, -1, W * H)
-    dr.scatter(ids, Int32(obj), dst)
-    dr.eval(chans, ids)
-    i3 = dr.arange(UInt32, W * H) * 3
-    rgb = dr.zeros(Float, 3 * W * H)
+    outs = [rgb, ids]
+    M = None if fr.xyz_matrix is None else np.asarray(fr.xyz_matrix, dtype=np.float32)
+    if M is not None:
+        bgx = [float(M[r, 0] * bg[0] + M[r, 1] * bg[1] + M[r, 2] * bg[2]) for r in range(3)]
+        xyz = dr.select(ch == 0, bgx[0], dr.select(ch == 1, bgx[1], bgx[2])) + dr.zeros(Float, 3 * W * H)
+        outs.append(xyz)
+    dr.eval(outs)
+    c32 = [Float(c) for c in col]
     for i in range(3):
-        dr.scatter(rgb, chans[i], i3 + i)
-    dr.eval(rgb)
-    return rgb, ids
+        dr.scatter(rgb, c32[i], dst * 3 + i)
+        if M is not None:
+            dr.scatter(xyz, c32[0] * float(M[i, 0]) + c32[1] * float(M[i, 1]) + c32[2] * float(M[i, 2]),
+                       dst * 3 + i)
+    dr.scatter(ids, Int32(obj), dst)
+    dr.eval(outs)
+    dr.sync_thread()
+    stamps["shade"] = time.perf_counter()
+    return outs, stamps
+

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -329,6 +329,7 @@ class Frame:
     fog: object
     fog_color: np.ndarray
     background: np.ndarray
+    xyz_matrix: np.ndarray | None = None
 
 
 def build_frame(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype, clamp) -> Frame:
@@ -367,7 +368,7 @@ def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype,
     t1 = time.perf_counter()
     if backend == "drjit":
         from .fast import shade_frame_drjit
-        fb, oid, more = shade_frame_drjit(fr, xyz_matrix=SRGB_TO_XYZ if workflow == "linear" else None)
+        fb, oid, more = shade_frame_drjit(replace(fr, xyz_matrix=SRGB_TO_XYZ if workflow == "linear" else None))
         extras.update(more)
     else:
         fb, oid = _shade_frame_numpy(fr)
