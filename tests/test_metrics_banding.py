@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from compare.colour import linear_srgb_to_xyz
+from compare.colour import linear_srgb_to_xyz, srgb_decode
 from compare.errors import InputError
 from compare.metrics.banding import BandingParameters, banding_index
 from compare.metrics.encoding import ENCODINGS, encoding_study
@@ -153,3 +153,26 @@ def test_banding_input_errors():
         encoding_study(ramp(0.1), ["srgb9"])
     with pytest.raises(InputError, match="non-finite"):
         encoding_study(np.full((4, 4, 3), np.nan))
+
+
+@pytest.mark.parametrize("name", ["srgb8", "linear8", "srgb10"])
+def test_quantizer_round_trips_every_code(name):
+    """Decoding code k and quantizing it again gives k back, for every code (exact identity)."""
+    enc = ENCODINGS[name]
+    table = enc.decode_table()
+    codes, decoded = enc.quantize(np.repeat(table[:, None], 3, 1))
+    np.testing.assert_array_equal(codes[:, 0], np.arange(2 ** enc.bits))
+    np.testing.assert_array_equal(decoded[:, 0], table)
+
+
+def test_tpdf_dither_is_unbiased(rng):
+    """TPDF dither makes the mean code equal the un-rounded value (Lipshitz & Vanderkooy 1992).
+    20,000 draws of a value 0.3 code above an integer: the code's standard deviation is
+    sqrt(1/12 + 1/6) = 0.5 (rounding plus dither variance), so the mean's is 0.0035; 0.02 is
+    over 5 of them."""
+    enc = ENCODINGS["srgb8_dither"]
+    v = (100.3 / 255) * np.ones((20000, 1, 3))
+    codes, _ = enc.quantize(srgb_decode(v), rng)
+    assert codes.mean() == pytest.approx(100.3, abs=0.02)
+    with pytest.raises(InputError, match="rng"):
+        enc.quantize(v)
