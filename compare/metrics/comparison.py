@@ -42,8 +42,9 @@ class Comparison:
     maps
         name -> (H, W) float32: ``delta_e`` (the chosen method), ``dL``, ``dC``, ``dH``
         (signed CIEDE2000 terms, test minus reference), ``flip`` (if computed) and
-        ``banding`` (step ΔE00 at band edges, if computed). NaN exactly at the pixels that
-        are non-finite in either input (see ``non_finite``), nowhere else.
+        ``banding`` (step ΔE00 at band edges, if computed). The four ΔE maps are NaN
+        exactly at the pixels that are non-finite in either input (see ``non_finite``) and
+        nowhere else; ``banding`` is 0 there (no band edge), ``flip`` is then absent.
     stats
         mask name -> pooled statistics of ``delta_e`` over that mask:
         ``{"n", "mean", "median", "p95", "p99", "max", "frac_above_1", "frac_above_2.3",
