@@ -236,7 +236,14 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     def interp(a):
         return tuple(sum(pw[j] * dr.gather(FT, a[i], vid[j]) for j in range(3)) for i in range(3))
 
-    P_px = interp(Pe)
+    def interp1(a):
+        return sum(pw[j] * dr.gather(FT, a, vid[j]) for j in range(3))
+
+    # eye position: all of it for per-fragment lighting or radial fog, only z for eye-z fog
+    if fr.shading == "phong" or (fr.fog.enabled and fr.fog.distance == "radial"):
+        P_px = interp(Pe)
+    else:
+        P_px = (None, None, interp1(Pe[2]) if fr.fog.enabled else None)
     obj = dr.gather(UInt32, vobj, vid[0])
     if fr.shading == "phong":
         n_px = interp(Ne)
@@ -270,22 +277,25 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     bg = [float(c) for c in fr.background]
     rgb = dr.select(ch == 0, bg[0], dr.select(ch == 1, bg[1], bg[2])) + dr.zeros(Float, 3 * W * H)
     ids = dr.full(Int32, -1, W * H)
-    outs = [rgb, ids]
     M = None if fr.xyz_matrix is None else np.asarray(fr.xyz_matrix, dtype=np.float32)
+    xyz = None
     if M is not None:
         bgx = [float(M[r, 0] * bg[0] + M[r, 1] * bg[1] + M[r, 2] * bg[2]) for r in range(3)]
         xyz = dr.select(ch == 0, bgx[0], dr.select(ch == 1, bgx[1], bgx[2])) + dr.zeros(Float, 3 * W * H)
-        outs.append(xyz)
-    dr.eval(outs)
     c32 = [Float(c) for c in col]
+    obj32 = Int32(obj)
+    # Evaluate the shading once: otherwise each scatter target below gets its own kernel that
+    # recomputes it. (No other reference to the targets may exist, or a scatter copies them.)
+    dr.eval(rgb, xyz, ids, c32, obj32, dst)
     for i in range(3):
         dr.scatter(rgb, c32[i], dst * 3 + i)
         if M is not None:
             dr.scatter(xyz, c32[0] * float(M[i, 0]) + c32[1] * float(M[i, 1]) + c32[2] * float(M[i, 2]),
                        dst * 3 + i)
-    dr.scatter(ids, Int32(obj), dst)
-    dr.eval(outs)
+    dr.scatter(ids, obj32, dst)
+    dr.eval(rgb, xyz, ids)
     dr.sync_thread()
     stamps["shade"] = time.perf_counter()
+    outs = [rgb, ids] if xyz is None else [rgb, ids, xyz]
     return outs, stamps
 
