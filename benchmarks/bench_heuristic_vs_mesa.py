@@ -62,15 +62,19 @@ def bench_scene(size: int = 1024) -> Scene:
         fog=Fog(mode="exp", color=(0.5, 0.5, 0.6), density=0.1))
 
 
-def time_heuristic(scene, mesh, shading, repeats):
+def time_heuristic(scene, mesh, shading, repeats, backend="auto"):
+    """Wall and process-CPU seconds of each timed call, and the warm-up (first) call's wall time."""
     from compare.heuristic import render_heuristic
-    render_heuristic(scene, meshes=(mesh,), shading=shading)
-    ts = []
+    t = time.perf_counter()
+    render_heuristic(scene, meshes=(mesh,), shading=shading, backend=backend)
+    first = time.perf_counter() - t
+    ts, cs = [], []
     for _ in range(repeats):
-        t = time.perf_counter()
-        render_heuristic(scene, meshes=(mesh,), shading=shading)
+        t, c = time.perf_counter(), time.process_time()
+        render_heuristic(scene, meshes=(mesh,), shading=shading, backend=backend)
         ts.append(time.perf_counter() - t)
-    return ts
+        cs.append(time.process_time() - c)
+    return ts, cs, first
 
 
 def time_mesa(scene, mesh, shading, repeats):
@@ -99,12 +103,13 @@ def time_mesa(scene, mesh, shading, repeats):
             _draw_meshes(GL, vbo, set_material)
             GL.glFinish()
         draw()
-        ts = []
+        ts, cs = [], []
         for _ in range(repeats):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             draw()
             ts.append(time.perf_counter() - t)
-        return ts
+            cs.append(time.process_time() - c)
+        return ts, cs
     finally:
         osmesa.OSMesaDestroyContext(ctx)
 
@@ -140,6 +145,7 @@ def main(argv=None) -> int:
     ap.add_argument("--shading", nargs="+", default=["gouraud", "phong"])
     ap.add_argument("--memory-size", type=int, default=2048, help="image size for the peak-memory check")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--backend", default="auto", choices=("auto", "numpy", "drjit"))
     args = ap.parse_args(argv)
     if args.repeats < 5:
         ap.error("--repeats must be >= 5")
@@ -148,15 +154,20 @@ def main(argv=None) -> int:
     for n in args.triangles:
         mesh = latlong_sphere(n)
         for shading in args.shading:
-            th = time_heuristic(scene, mesh, shading, args.repeats)
-            tm = time_mesa(scene, mesh, shading, args.repeats)
-            row = dict(triangles=n, shading=shading, size=args.size,
-                       heuristic_ms=1e3 * statistics.median(th), mesa_ms=1e3 * statistics.median(tm),
-                       heuristic_spread_ms=1e3 * (max(th) - min(th)), mesa_spread_ms=1e3 * (max(tm) - min(tm)))
+            th, ch, first = time_heuristic(scene, mesh, shading, args.repeats, args.backend)
+            tm, cm = time_mesa(scene, mesh, shading, args.repeats)
+            med = lambda v: 1e3 * statistics.median(v)   # noqa: E731
+            row = dict(triangles=n, shading=shading, size=args.size, backend=args.backend,
+                       heuristic_ms=med(th), mesa_ms=med(tm), heuristic_cpu_ms=med(ch), mesa_cpu_ms=med(cm),
+                       heuristic_first_call_ms=1e3 * first,
+                       heuristic_range_ms=[1e3 * min(th), 1e3 * max(th)], mesa_range_ms=[1e3 * min(tm), 1e3 * max(tm)],
+                       load_average=os.getloadavg()[0])
             row["ratio"] = row["heuristic_ms"] / row["mesa_ms"]
+            row["cpu_ratio"] = row["heuristic_cpu_ms"] / row["mesa_cpu_ms"]
             rows.append(row)
-            print(f"{n:7d} tris {shading:8s} heuristic {row['heuristic_ms']:8.1f} ms  "
-                  f"Mesa {row['mesa_ms']:7.1f} ms  ratio {row['ratio']:5.2f}", flush=True)
+            print(f"{n:7d} tris {shading:8s} heuristic {row['heuristic_ms']:7.1f} ms (cpu {row['heuristic_cpu_ms']:6.1f}, "
+                  f"first {row['heuristic_first_call_ms']:6.0f})  Mesa {row['mesa_ms']:6.1f} ms (cpu {row['mesa_cpu_ms']:6.1f})"
+                  f"  ratio {row['ratio']:4.2f} (cpu {row['cpu_ratio']:4.2f})  load {row['load_average']:.1f}", flush=True)
     mem = None
     if args.memory_size:
         mem = {}

@@ -103,13 +103,32 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
     x0u, y0u = UInt32(x0), UInt32(y0)
     dr.eval(front, bw, bh, x0u, y0u, base, sx, sy, inc, zw, inv_area)
     # One thread per (triangle, bounding-box row): large triangles spread over many threads and
-    # the threads of a SIMD packet walk rows of similar length.
+    # the threads of a SIMD packet walk rows of similar length. Front faces go first; back-face
+    # fragments then skip the atomic where a snapshot of the depth buffer already holds a smaller
+    # key (exact: the buffer only decreases, so such a fragment can never win). For a closed
+    # object seen from outside this removes half of the atomics.
     bh_np = np.asarray(bh).astype(np.int64)
-    R = int(bh_np.sum())
-    if R == 0:
-        return zbuf, front
-    row_tri = np.repeat(np.arange(T, dtype=np.uint32), bh_np)
-    row_y = np.arange(R, dtype=np.int64) - np.repeat(np.cumsum(bh_np) - bh_np, bh_np)
+    front_np = np.asarray(front).astype(bool)
+    for group in (front_np, ~front_np):
+        tris = np.nonzero(group & (bh_np > 0))[0]
+        if len(tris) == 0:
+            continue
+        zread = None if group is front_np else UInt64(zbuf) + 0
+        if zread is not None:
+            dr.eval(zread)
+        _rows(dr, tris.astype(np.uint32), bh_np[tris], zbuf, zread, width,
+              (bw, x0u, y0u, base, sx, sy, inc, zw, inv_area))
+    return zbuf, front
+
+
+def _rows(dr, tris, heights, zbuf, zread, width, setup):
+    """Walk the bounding-box rows of triangles ``tris`` (one thread per row), atomically keeping
+    the minimum (depth bits << 31 | triangle) per pixel in ``zbuf``; see :func:`rasterize_drjit`."""
+    from drjit.llvm import Float, Float64, Int64, UInt32, UInt64
+    bw, x0u, y0u, base, sx, sy, inc, zw, inv_area = setup
+    R = int(heights.sum())
+    row_tri = np.repeat(tris, heights)
+    row_y = np.arange(R, dtype=np.int64) - np.repeat(np.cumsum(heights) - heights, heights)
     t = UInt32(_np(row_tri, np.uint32))
     oy = UInt32(_np(row_y, np.uint32))
     g64 = lambda a: dr.gather(Int64, a, t)               # noqa: E731
@@ -134,13 +153,16 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
         ok = inside & (z <= 1.0) & (z >= -1e-7)          # depth clipping, as in raster.rasterize
         zf = Float(dr.clip(z, 0.0, 1.0))
         key = (UInt64(dr.reinterpret_array(UInt32, zf)) << _TRI_BITS) | tid
+        pix = row_pix + ox
+        if zread is not None:
+            ok &= key < dr.gather(UInt64, zread, pix, active=ok)
         # Direct atomics: the default (Expand) mode clears and reduces a private copy of the
         # depth buffer per thread, which costs more than the conflicts it avoids here
-        dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, row_pix + ox, active=ok, mode=dr.ReduceMode.Direct)
+        dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, pix, active=ok, mode=dr.ReduceMode.Direct)
         return (ox + 1,) + tuple(e[k] + sxt[k] for k in range(3))
 
     dr.while_loop((dr.zeros(UInt32, R), *e_row), cond, body)
-    return zbuf, front
+    dr.eval(zbuf)
 
 
 def shade_frame_drjit(fr):
@@ -228,9 +250,12 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
         Bf = Float64(_np(fr.bary, np.float64))
         wts = [sum(wts[k] * dr.gather(Float64, Bf, t * 9 + 3 * k + j) for k in range(3)) for j in range(3)]
     pw = [FT(wk) for wk in wts]
-    parent = dr.gather(UInt32, UInt32(_np(fr.parent, np.uint32)), t)
-    faces = UInt32(_np(fr.faces, np.uint32))
-    vid = [dr.gather(UInt32, faces, parent * 3 + j) for j in range(3)]
+    if fr.bary is None:                  # nothing clipped: the corners are the mesh's vertices
+        vid = corner
+    else:
+        parent = dr.gather(UInt32, UInt32(_np(fr.parent, np.uint32)), t)
+        faces = UInt32(_np(fr.faces, np.uint32))
+        vid = [dr.gather(UInt32, faces, parent * 3 + j) for j in range(3)]
     is_front = dr.gather(Bool, front_tri, t)
 
     def interp(a):
