@@ -3,7 +3,10 @@
 Two savings, each measured with and without the pruning in one run:
 
 1.  **Sweep axes** (:func:`compare.features.sweep_axes`): the full sweep is the product of the
-    scene's ``[sweep]`` axes; the pruned one drops the axes that cannot change the image. Both
+    generic sweep a user writes without looking at the scene (:data:`GENERIC_SWEEP`: shading x
+    tessellation x specular model x workflow, 36 variants; ``--own-sweep`` uses each scene's
+    ``[sweep]`` instead, which the suite's authors already trimmed); the pruned one drops the
+    axes that cannot change the image. Both
     are rendered (heuristic, each variant timed: 1 warm-up, ``--repeats`` rounds, median), and
     every variant the pruning removed is compared with the variant that stands for it: the
     images must be the same (max ΔE00 reported; 0 up to float32 rounding).
@@ -30,6 +33,10 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+
+#: The sweep of a user who does not prune by hand: every axis, a few values each.
+GENERIC_SWEEP = {"shading": ("flat", "gouraud", "phong"), "tessellation": (8, 16, 32),
+                 "specular": ("blinn", "phong"), "workflow": ("legacy", "linear")}
 
 
 def _full_axes(scene) -> dict[str, tuple]:
@@ -117,7 +124,8 @@ def integrator_saving(scene, spp: int, seed: int) -> dict | None:
     return out
 
 
-def run(width: int, spp: int, repeats: int, seed: int, reference: bool, only: list[str] | None) -> dict:
+def run(width: int, spp: int, repeats: int, seed: int, reference: bool, only: list[str] | None,
+        own_sweep: bool = False) -> dict:
     from compare.experiment.plan import ExperimentSettings, quick_scene
     from compare.scene.load import load_scene
 
@@ -127,6 +135,8 @@ def run(width: int, spp: int, repeats: int, seed: int, reference: bool, only: li
         if only and scene.name not in only:
             continue
         scene = quick_scene(scene, ExperimentSettings(quick=True, quick_width=width, quick_spp=spp))
+        if not own_sweep:
+            scene = replace(scene, sweep=replace(scene.sweep, **GENERIC_SWEEP))
         row = {"scene": scene.name, "sweep": sweep_saving(scene, repeats)}
         if reference:
             try:
@@ -141,7 +151,8 @@ def run(width: int, spp: int, repeats: int, seed: int, reference: bool, only: li
     tot_full = sum(r["sweep"]["time_full_s"] for r in rows)
     tot_pruned = sum(r["sweep"]["time_pruned_s"] for r in rows)
     refs = [r["reference"] for r in rows if r.get("reference") and "error" not in r["reference"]]
-    return {"width": width, "spp": spp, "repeats": repeats, "seed": seed, "scenes": rows,
+    return {"width": width, "spp": spp, "repeats": repeats, "seed": seed,
+            "sweep": "own" if own_sweep else {k: list(v) for k, v in GENERIC_SWEEP.items()}, "scenes": rows,
             "sweep_total_full_s": tot_full, "sweep_total_pruned_s": tot_pruned,
             "reference_total_auto_s": sum(r["auto"]["render_s"] for r in refs),
             "reference_total_alternative_s": sum(r[r["alternative"]]["render_s"] for r in refs)}
@@ -149,7 +160,8 @@ def run(width: int, spp: int, repeats: int, seed: int, reference: bool, only: li
 
 def markdown(res: dict) -> str:
     lines = [f"Images at most {res['width']} px wide, reference {res['spp']} spp (seed {res['seed']}), "
-             f"heuristic variants timed with 1 warm-up + {res['repeats']} rounds (median).", "",
+             f"heuristic variants timed with 1 warm-up + {res['repeats']} rounds (median); sweep: "
+             f"{'each scene' + chr(39) + 's own' if res['sweep'] == 'own' else 'generic ' + ' × '.join(f'{k} {v}' for k, v in res['sweep'].items())}.", "",
              "| scene | variants full → pruned | sweep s full → pruned | max ΔE00 removed vs kept | "
              "reference s: auto (integrator) vs unpruned | mean ΔE00 between | within noise |",
              "|---|---:|---:|---:|---:|---:|---|"]
@@ -157,8 +169,10 @@ def markdown(res: dict) -> str:
     for r in res["scenes"]:
         s = r["sweep"]
         ref = r.get("reference")
-        if ref is None:
-            rc = "needs interreflection: not pruned | – | –"
+        if "reference" not in r:
+            rc = "not run | – | –"
+        elif ref is None:
+            rc = "not pruned (needs path or volpath) | – | –"
         elif "error" in ref:
             rc = f"{ref['error'][:60]} | – | –"
         else:
@@ -190,12 +204,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-reference", action="store_true")
+    ap.add_argument("--own-sweep", action="store_true", help="each scene's own [sweep] instead of the generic one")
     ap.add_argument("--scene", action="append", help="only this scene (repeatable)")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args(argv)
     if args.quick:
         args.width, args.spp, args.repeats = 32, 16, 2
-    res = run(args.width, args.spp, args.repeats, args.seed, not args.no_reference, args.scene)
+    res = run(args.width, args.spp, args.repeats, args.seed, not args.no_reference, args.scene, args.own_sweep)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(res, indent=1) + "\n")
