@@ -183,6 +183,8 @@ def test_banding_of_the_test_encoding():
     c8 = compare_images(x, x, flip=False)
     c10 = compare_images(x, x, flip=False, banding_encoding="srgb10")
     cf = compare_images(x, x, flip=False, banding_encoding=None)
+    # 0.31: §4.4's dark-ramp median step; 0.02 because this 480-px ramp meets the codes at
+    # other points than the 960-px one (the steps differ by ~0.01 from code to code)
     assert c8.banding.step_p50 == pytest.approx(0.31, abs=0.02)
     assert c10.banding.step_max < c8.banding.step_max / 3
     assert cf.banding.n_edges == 0
