@@ -231,6 +231,13 @@ def test_warm_run_reuses_cached_references(e2e, tmp_path):
         a = read_exr(e2e["out"] / c["reference"]["files"]["image"])[0]["Y"]
         b = read_exr(out / w["reference"]["files"]["image"])[0]["Y"]
         assert np.array_equal(a, b)
+        # variant records come from the variant cache: the cold run's measurement, marked
+        for cv, wv in zip(c["variants"], w["variants"]):
+            assert wv["id"] == cv["id"]
+            if wv["renderer"] != "reference":
+                assert wv["cached"] is True and cv["cached"] is False
+                assert wv["wall_s"] == cv["wall_s"] and wv["stats"] == cv["stats"]
+                assert wv["measured_utc"] == cv["measured_utc"]
     print(f"cold {e2e['cold_s']:.1f} s, warm {warm_s:.1f} s")
 
 

@@ -235,6 +235,73 @@ def run_encoding_study(ref, *, seed: int, left_out: dict[str, str]) -> dict[str,
     return {"encodings": enc, "seed": seed}
 
 
+# --------------------------------------------------------------------- variant result cache
+
+def code_fingerprint() -> str:
+    """sha256 of every ``compare/**/*.py`` source file (path and content), computed per call.
+
+    Part of the variant cache key: any change to the renderers, metrics or this runner
+    invalidates every cached variant result.
+    """
+    import hashlib
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        h.update(f.relative_to(root).as_posix().encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def variant_cache_key(item: dict[str, Any]) -> str:
+    """Content hash of everything that determines a variant's record: the scene, the variant's
+    settings, the timing rounds, the reference's pixels and noise floor, the source code, the
+    package versions and the machine (timings are only valid on the machine that measured them)."""
+    import hashlib
+    ref = item["reference"]
+    h = hashlib.sha256()
+    parts = {"scene": repr(replace(item["scene"], source=None)), "variant": item["variant"].id,
+             "settings": item["variant"].settings, "renderer": item["variant"].renderer,
+             "warmup": item["warmup"], "repeats": item["repeats"], "code": item["code"],
+             "packages": record.package_versions(), "machine": record.machine()}
+    h.update(json.dumps(parts, sort_keys=True, default=str).encode())
+    h.update(np.ascontiguousarray(ref.xyz, dtype=np.float32).tobytes())
+    if ref.noise_floor is not None and ref.noise_floor.map is not None:
+        h.update(np.ascontiguousarray(ref.noise_floor.map, dtype=np.float32).tobytes())
+    return h.hexdigest()[:32]
+
+
+def _cache_load(cdir: Path, vdir: Path) -> dict[str, Any] | None:
+    """Copy a cached variant's files into ``vdir`` and return its record, or None if absent or
+    damaged (a damaged entry is re-measured and overwritten, never trusted)."""
+    from compare.errors import CacheError
+    from compare.imageio import read_exr
+    try:
+        rec = json.loads((cdir / "record.json").read_text())
+        for name in ("image.exr", "maps.exr"):
+            read_exr(cdir / name)               # raises CacheError when truncated or corrupt
+    except (OSError, ValueError, CacheError):
+        return None
+    vdir.mkdir(parents=True, exist_ok=True)
+    for name in ("image.exr", "maps.exr"):
+        shutil.copyfile(cdir / name, vdir / name)
+    return rec
+
+
+def _cache_store(cdir: Path, vdir: Path, rec: dict[str, Any]) -> None:
+    """Store a variant's record and files under ``cdir`` atomically (a complete entry or none)."""
+    tmp = cdir.parent / f".tmp-{cdir.name}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    try:
+        tmp.mkdir(parents=True)
+        for name in ("image.exr", "maps.exr"):
+            shutil.copyfile(vdir / name, tmp / name)
+        (tmp / "record.json").write_text(json.dumps(rec, allow_nan=False))
+        if cdir.exists():
+            shutil.rmtree(cdir, ignore_errors=True)
+        os.rename(tmp, cdir)
+    except OSError:
+        shutil.rmtree(tmp, ignore_errors=True)   # the cache is an optimisation: never fatal
+
+
 # --------------------------------------------------------------------- per-variant task
 
 def variant_task(item: dict[str, Any]) -> dict[str, Any]:
@@ -248,6 +315,15 @@ def variant_task(item: dict[str, Any]) -> dict[str, Any]:
     from compare.metrics import compare_images
 
     scene, v, reference = item["scene"], item["variant"], item["reference"]
+    vdir, rel = Path(item["dir"]) / v.id, f"{item['rel']}/{v.id}"
+    cdir = None
+    if item.get("cache_dir"):
+        cdir = Path(item["cache_dir"]) / variant_cache_key(item)
+        rec = _cache_load(cdir, vdir)
+        if rec is not None:
+            rec["cached"] = True
+            rec["files"] = {"image": f"{rel}/image.exr", "delta_e": f"{rel}/maps.exr"}
+            return rec
     if v.renderer == "gl":
         try:
             from compare.gl import render_gl
@@ -266,7 +342,6 @@ def variant_task(item: dict[str, Any]) -> dict[str, Any]:
             return {"id": v.id, "renderer": v.renderer, "failed": f"{type(exc).__name__}: {exc}"}
     result = timing.result
     cmp = compare_images(reference, result, noise_floor=reference.noise_floor)
-    vdir, rel = Path(item["dir"]) / v.id, f"{item['rel']}/{v.id}"
     meta = _meta(scene.name, "variant", variant=v.id, renderer=v.renderer, settings=v.settings,
                  wall_s=timing.median_s)
     _write_image(vdir / "image.exr", result, meta)
@@ -279,8 +354,11 @@ def variant_task(item: dict[str, Any]) -> dict[str, Any]:
            "first_call_s": timing.first_call_s,
            "compile_s": float(compile_s) if compile_s is not None else timing.compile_estimate_s,
            "compile_s_source": "renderer" if compile_s is not None else "first_call_minus_median",
-           "files": {"image": f"{rel}/image.exr", "delta_e": f"{rel}/maps.exr"}}
+           "files": {"image": f"{rel}/image.exr", "delta_e": f"{rel}/maps.exr"},
+           "cached": False, "measured_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     rec.update(comparison_record(cmp))
+    if cdir is not None:
+        _cache_store(cdir, vdir, rec)
     return rec
 
 
@@ -366,8 +444,14 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     # --- heuristic (and GL) variants ---
     t0 = time.perf_counter()
     variants = plan_scene(scene, axes, include_gl=exp.include_gl)
+    vcache = None
+    if cache:
+        from compare.reference.cache import default_cache_dir
+        vcache = str(default_cache_dir() / "variants")
+    code = code_fingerprint()
     items = [{"scene": scene, "variant": v, "reference": ref, "warmup": exp.warmup,
-              "repeats": exp.repeats, "dir": str(sdir), "rel": rel} for v in variants]
+              "repeats": exp.repeats, "dir": str(sdir), "rel": rel, "cache_dir": vcache,
+              "code": code} for v in variants]
     from compare.distributed import map_tasks
     if scheduler is None:
         records = [map_tasks(variant_task, [it])[0]

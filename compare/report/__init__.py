@@ -234,7 +234,7 @@ def _scene_section(s: dict, load: _Loader) -> tuple[str, dict]:
     for v in sorted(variants, key=lambda v: (v["renderer"] == "reference", _mean(v) if _finite(_mean(v)) else 1e9)):
         sp = v.get("split") or {}
         rows.append([Raw(esc(v["id"]) + (" ★" if v["id"] in front_ids else "")), v["renderer"],
-                     fmt_s(v.get("wall_s")), fmt_s(v.get("wall_s_iqr")), fmt_s(v.get("compile_s")),
+                     fmt_s(v.get("wall_s")) + (" †" if v.get("cached") else ""), fmt_s(v.get("wall_s_iqr")), fmt_s(v.get("compile_s")),
                      *_stats_cells((v.get("stats") or {}).get("all")),
                      sp.get("dL"), sp.get("dC"), sp.get("dH"), v.get("flip_mean"), _banding_text(v.get("banding"))])
     parts.append("<h3>All variants (mask: all pixels)</h3>" + table(
@@ -242,7 +242,8 @@ def _scene_section(s: dict, load: _Loader) -> tuple[str, dict]:
          "FLIP", "banding"], rows, left=2,
         caption="ΔE00 pooled over all pixels; ★ = on the Pareto front of time vs mean ΔE00; "
                 "the split columns are the mean absolute lightness, chroma and hue terms of CIEDE2000; "
-                "compile = the first call's extra time (or the renderer's own compile time)."))
+                "compile = the first call's extra time (or the renderer's own compile time); "
+                "† = measured by an earlier run with identical inputs, code and machine (variant cache)."))
 
     for v in feats:
         st = v.get("stats") or {}
