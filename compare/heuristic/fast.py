@@ -294,33 +294,35 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
         else:
             c = dr.sqrt(P_px[0] * P_px[0] + P_px[1] * P_px[1] + P_px[2] * P_px[2])
         col = apply_fog(col, fog_factor(c, fog.mode, fog.density, fog.start, fog.end), fr.fog_color)
-    # Image row 0 at the top (window y is up). The background is written by one fill kernel over
-    # all pixels; the covered pixels' scatters then run inside the shading kernel.
+    # Image row 0 at the top (window y is up): planar outputs, background by memset, then one
+    # scatter kernel for the covered pixels.
     dst = (H - 1 - py) * W + px
-    i3 = dr.arange(UInt32, 3 * W * H)
-    ch = i3 % 3
     bg = [float(c) for c in fr.background]
-    rgb = dr.select(ch == 0, bg[0], dr.select(ch == 1, bg[1], bg[2])) + dr.zeros(Float, 3 * W * H)
-    ids = dr.full(Int32, -1, W * H)
     M = None if fr.xyz_matrix is None else np.asarray(fr.xyz_matrix, dtype=np.float32)
-    xyz = None
-    if M is not None:
-        bgx = [float(M[r, 0] * bg[0] + M[r, 1] * bg[1] + M[r, 2] * bg[2]) for r in range(3)]
-        xyz = dr.select(ch == 0, bgx[0], dr.select(ch == 1, bgx[1], bgx[2])) + dr.zeros(Float, 3 * W * H)
     c32 = [Float(c) for c in col]
     obj32 = Int32(obj)
-    # Evaluate the shading once: otherwise each scatter target below gets its own kernel that
-    # recomputes it. (No other reference to the targets may exist, or a scatter copies them.)
-    dr.eval(rgb, xyz, ids, c32, obj32, dst)
-    for i in range(3):
-        dr.scatter(rgb, c32[i], dst * 3 + i)
-        if M is not None:
-            dr.scatter(xyz, c32[0] * float(M[i, 0]) + c32[1] * float(M[i, 1]) + c32[2] * float(M[i, 2]),
-                       dst * 3 + i)
+    planes = [dr.full(Float, bg[i], W * H) for i in range(3)]
+    vals = list(c32)
+    if M is not None:
+        planes += [dr.full(Float, float(M[r, 0] * bg[0] + M[r, 1] * bg[1] + M[r, 2] * bg[2]), W * H)
+                   for r in range(3)]
+        vals += [c32[0] * float(M[r, 0]) + c32[1] * float(M[r, 1]) + c32[2] * float(M[r, 2]) for r in range(3)]
+    ids = dr.full(Int32, -1, W * H)
+    for p_, v in zip(planes, vals):
+        dr.scatter(p_, v, dst)
     dr.scatter(ids, obj32, dst)
-    dr.eval(rgb, xyz, ids)
+    dr.eval(planes, ids)
+    # interleave to (H, W, 3): out[i] = plane[i % 3][i // 3], one gather-only kernel for all
+    # outputs (several scatters into one target would each get a kernel of their own)
+    i = dr.arange(UInt32, 3 * W * H)
+    pix3, ch3 = i // 3, i % 3
+    inter = []
+    for n_ in range(len(planes) // 3):
+        g = [dr.gather(Float, planes[3 * n_ + k], pix3, active=ch3 == k) for k in range(3)]
+        inter.append(dr.select(ch3 == 0, g[0], dr.select(ch3 == 1, g[1], g[2])))
+    dr.eval(inter)
     dr.sync_thread()
     stamps["shade"] = time.perf_counter()
-    outs = [rgb, ids] if xyz is None else [rgb, ids, xyz]
+    outs = [inter[0], ids] + inter[1:]
     return outs, stamps
 
