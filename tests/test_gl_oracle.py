@@ -102,3 +102,18 @@ def test_background_is_clear_colour_without_fog():
     assert bg.any()
     np.testing.assert_array_equal(h.framebuffer[bg], g.framebuffer[bg])
     np.testing.assert_array_equal(h.framebuffer[bg], np.float32([0.2, 0.3, 0.4])[None].repeat(bg.sum(), 0))
+
+
+def test_render_cli_gl_matches_heuristic(tmp_path, repo_root):
+    """`render --renderer gl` writes the same image (oracle tolerance) as `--renderer heuristic`."""
+    from compare.cli import main
+    from compare.imageio import exr_rgb, read_exr
+    scene = str(repo_root / "scenes" / "diffuse_sphere.toml")
+    for renderer in ("gl", "heuristic"):
+        assert main(["render", scene, "--renderer", renderer, "--out", str(tmp_path)]) == 0
+    g, gm = read_exr(tmp_path / "diffuse_sphere-gl-gouraud-linear.exr")
+    h, _ = read_exr(tmp_path / "diffuse_sphere-heuristic-gouraud-linear.exr")
+    assert gm["renderer"] == "gl"
+    inner = ~silhouette(h["object_id"].astype(int)) & (h["object_id"] >= 0)
+    assert inner.any()
+    assert np.abs(exr_rgb(g) - exr_rgb(h))[inner].max() <= 1 / 255
