@@ -238,14 +238,15 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     wy = Float64(_np(fr.win_v[:, 1], np.float64))
     X = [dr.gather(Float64, wx, corner[k]) for k in range(3)]
     Y = [dr.gather(Float64, wy, corner[k]) for k in range(3)]
-    area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+    # two divisions per pixel (float64 division is slow): 1/area here, 1/w per vertex in numpy
+    inv_area = 1.0 / ((X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]))
     lam = []
     for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):
-        lam.append(((X[j] - X[i]) * (PY - Y[i]) - (Y[j] - Y[i]) * (PX - X[i])) / area)
-    wf = Float64(_np(fr.w_v, np.float64))
-    q = [lam[k] / dr.gather(Float64, wf, corner[k]) for k in range(3)]
-    qs = q[0] + q[1] + q[2]
-    wts = [qk / qs for qk in q]
+        lam.append(((X[j] - X[i]) * (PY - Y[i]) - (Y[j] - Y[i]) * (PX - X[i])) * inv_area)
+    inv_w = Float64(_np(1.0 / fr.w_v.astype(np.float64), np.float64))
+    q = [lam[k] * dr.gather(Float64, inv_w, corner[k]) for k in range(3)]
+    inv_qs = 1.0 / (q[0] + q[1] + q[2])
+    wts = [qk * inv_qs for qk in q]
     if fr.bary is not None:
         Bf = Float64(_np(fr.bary, np.float64))
         wts = [sum(wts[k] * dr.gather(Float64, Bf, t * 9 + 3 * k + j) for k in range(3)) for j in range(3)]
@@ -294,35 +295,35 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
         else:
             c = dr.sqrt(P_px[0] * P_px[0] + P_px[1] * P_px[1] + P_px[2] * P_px[2])
         col = apply_fog(col, fog_factor(c, fog.mode, fog.density, fog.start, fog.end), fr.fog_color)
-    # Image row 0 at the top (window y is up): planar outputs, background by memset, then one
-    # scatter kernel for the covered pixels.
+    # Image row 0 at the top (window y is up). Outputs are interleaved (H, W, 3) arrays written by
+    # one 3-vector scatter per target (several scatters into one target would each get a kernel
+    # of their own): a background fill first, then one kernel for the covered pixels.
+    from drjit.llvm import Array3f
     dst = (H - 1 - py) * W + px
     bg = [float(c) for c in fr.background]
-    M = None if fr.xyz_matrix is None else np.asarray(fr.xyz_matrix, dtype=np.float32)
-    c32 = [Float(c) for c in col]
-    obj32 = Int32(obj)
-    planes = [dr.full(Float, bg[i], W * H) for i in range(3)]
-    vals = list(c32)
+    M = None if fr.xyz_matrix is None else np.asarray(fr.xyz_matrix, dtype=np.float64)
+    c32 = Array3f(*(Float(c) for c in col))
+    targets, values, fills = [], [c32], [bg]
     if M is not None:
-        planes += [dr.full(Float, float(M[r, 0] * bg[0] + M[r, 1] * bg[1] + M[r, 2] * bg[2]), W * H)
-                   for r in range(3)]
-        vals += [c32[0] * float(M[r, 0]) + c32[1] * float(M[r, 1]) + c32[2] * float(M[r, 2]) for r in range(3)]
+        values.append(Array3f(*(c32[0] * float(M[r, 0]) + c32[1] * float(M[r, 1]) + c32[2] * float(M[r, 2])
+                                for r in range(3))))
+        fills.append([float(M[r] @ np.asarray(bg)) for r in range(3)])
+    all_pix = dr.arange(UInt32, W * H)
+    for f in fills:
+        if f[0] == f[1] == f[2]:
+            targets.append(dr.full(Float, f[0], 3 * W * H))       # a memset
+        else:
+            t_ = dr.zeros(Float, 3 * W * H)
+            dr.scatter(t_, Array3f(*f), all_pix)
+            targets.append(t_)
     ids = dr.full(Int32, -1, W * H)
-    for p_, v in zip(planes, vals):
-        dr.scatter(p_, v, dst)
-    dr.scatter(ids, obj32, dst)
-    dr.eval(planes, ids)
-    # interleave to (H, W, 3): out[i] = plane[i % 3][i // 3], one gather-only kernel for all
-    # outputs (several scatters into one target would each get a kernel of their own)
-    i = dr.arange(UInt32, 3 * W * H)
-    pix3, ch3 = i // 3, i % 3
-    inter = []
-    for n_ in range(len(planes) // 3):
-        g = [dr.gather(Float, planes[3 * n_ + k], pix3, active=ch3 == k) for k in range(3)]
-        inter.append(dr.select(ch3 == 0, g[0], dr.select(ch3 == 1, g[1], g[2])))
-    dr.eval(inter)
+    dr.eval(targets)
+    for t_, v in zip(targets, values):
+        dr.scatter(t_, v, dst)
+    dr.scatter(ids, Int32(obj), dst)
+    dr.eval(targets, ids)
     dr.sync_thread()
     stamps["shade"] = time.perf_counter()
-    outs = [inter[0], ids] + inter[1:]
+    outs = [targets[0], ids] + targets[1:]
     return outs, stamps
 
