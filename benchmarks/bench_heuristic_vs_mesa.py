@@ -4,6 +4,9 @@
 and an attenuated point light), Blinn specular, exp fog; Gouraud and Phong shading. Each case:
 one warm-up call, then the median of ``--repeats`` (>= 5) calls.
 
+Reported per case: median wall time (the target's statistic), median process CPU time (less
+sensitive to other jobs on a shared machine), the ratio of the fastest runs, and the load average.
+
 * heuristic: the whole ``render_heuristic`` call with the mesh given (geometry generation is not
   timed, as Mesa gets ready-made vertex arrays), including XYZ conversion.
 * Mesa: one OSMesa context with all state set once (and the GLSL program compiled once for Phong);
@@ -164,10 +167,12 @@ def main(argv=None) -> int:
                        load_average=os.getloadavg()[0])
             row["ratio"] = row["heuristic_ms"] / row["mesa_ms"]
             row["cpu_ratio"] = row["heuristic_cpu_ms"] / row["mesa_cpu_ms"]
+            row["min_ratio"] = min(th) / min(tm)
             rows.append(row)
             print(f"{n:7d} tris {shading:8s} heuristic {row['heuristic_ms']:7.1f} ms (cpu {row['heuristic_cpu_ms']:6.1f}, "
                   f"first {row['heuristic_first_call_ms']:6.0f})  Mesa {row['mesa_ms']:6.1f} ms (cpu {row['mesa_cpu_ms']:6.1f})"
-                  f"  ratio {row['ratio']:4.2f} (cpu {row['cpu_ratio']:4.2f})  load {row['load_average']:.1f}", flush=True)
+                  f"  ratio {row['ratio']:4.2f} (cpu {row['cpu_ratio']:4.2f}, min {row['min_ratio']:4.2f})"
+                  f"  load {row['load_average']:.1f}", flush=True)
     mem = None
     if args.memory_size:
         mem = {}
