@@ -22,6 +22,8 @@ end == start, lights exactly at a vertex.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from heuristic_cases import CASES, base_scene
@@ -117,3 +119,22 @@ def test_render_cli_gl_matches_heuristic(tmp_path, repo_root):
     inner = ~silhouette(h["object_id"].astype(int)) & (h["object_id"] >= 0)
     assert inner.any()
     assert np.abs(exr_rgb(g) - exr_rgb(h))[inner].max() <= 1 / 255
+
+
+def test_mesa_departure_shininess_zero_is_documented_not_copied():
+    """research/opengl.md §8.1: with shininess 0 and an attenuated light Mesa uses (n·l)^(n·l) for the
+    specular factor; the specification (and this renderer) uses 1 wherever n·l > 0.
+
+    Ours must equal the limit shininess -> 0+ (1e-12: (n·h)^1e-12 = 1 to 1e-10 for n·h > 1e-9),
+    and Mesa must differ from it by more than 1/255 somewhere (else the exclusion would be moot).
+    """
+    mat = replace(base_scene().materials[0], shininess=0.0)
+    scene = base_scene(lights=(CASES["point_attenuated"][0].lights[0],), materials=(mat,) + base_scene().materials[1:])
+    meshes = scene_meshes(scene)
+    ours = render_heuristic(scene, meshes=meshes)
+    limit = render_heuristic(replace(scene, materials=(replace(mat, shininess=1e-12),) + scene.materials[1:]),
+                             meshes=meshes)
+    mesa = gl.render_gl(scene, meshes=meshes)
+    inner = (ours.object_id >= 0) & ~silhouette(ours.object_id) & ~silhouette(mesa.object_id)
+    assert np.abs(ours.framebuffer - limit.framebuffer)[inner].max() < 1e-5
+    assert np.abs(ours.framebuffer - mesa.framebuffer)[inner].max() > 1 / 255

@@ -203,8 +203,7 @@ def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear
     (H, W) int32 from a second, unlit pass, ``xyz`` as the heuristic renderer computes it, and
     ``extras["path"]`` ("fixed-function" or "glsl") with ``extras["glsl_reasons"]``.
     """
-    from compare.heuristic.render import (_check_args, _has_specular, concat_meshes, display_xyz,
-                                          workflow_encoder)
+    from compare.heuristic.render import _check_args, _has_specular, display_xyz, workflow_encoder
     from compare.heuristic.transform import look_at, perspective
     _check_args(shading, workflow, specular, "float32", tessellation)
     specular = specular or scene.light_model.specular
@@ -318,7 +317,8 @@ def _setup_lit(GL, scene, view, proj, enc, *, shading, specular, clamp, use_glsl
             GL.glLightfv(li, GL.GL_POSITION, _vec4([-x for x in L.direction], 0.0))
         else:
             GL.glLightfv(li, GL.GL_POSITION, _vec4(L.position, 1.0))
-        for pname, c in ((GL.GL_AMBIENT, L.ambient), (GL.GL_DIFFUSE, L.diffuse), (GL.GL_SPECULAR, L.specular)):
+        for pname, c in ((GL.GL_AMBIENT, L.ambient), (GL.GL_DIFFUSE, L.diffuse),
+                         (GL.GL_SPECULAR, L.specular)):
             GL.glLightfv(li, pname, _vec4(enc(c)))
         k = L.attenuation if L.is_positional else (1.0, 0.0, 0.0)
         for pname, v in zip((GL.GL_CONSTANT_ATTENUATION, GL.GL_LINEAR_ATTENUATION,

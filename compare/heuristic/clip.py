@@ -111,6 +111,7 @@ def clip_faces(clip_v: np.ndarray, faces: np.ndarray):
     keep = np.nonzero(inside)[0]
     todo_idx = np.nonzero(todo)[0]
     if len(todo_idx) == 0:
-        return keep, np.zeros((0, 3, 4), clip_v.dtype), np.zeros(0, np.int64), np.zeros((0, 3, 3), clip_v.dtype)
+        dt = clip_v.dtype
+        return keep, np.zeros((0, 3, 4), dt), np.zeros(0, np.int64), np.zeros((0, 3, 3), dt)
     tc, pc, bc = _clip_list(clip_v[faces[todo_idx]], np.arange(len(todo_idx)))
     return keep, tc, todo_idx[pc], bc

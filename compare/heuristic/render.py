@@ -131,7 +131,8 @@ def _check_args(shading, workflow, specular, dtype, tessellation):
     if dtype not in DTYPES:
         raise InputError(f"dtype={dtype!r}: allowed {', '.join(DTYPES)}")
     if tessellation is not None and (not isinstance(tessellation, (int, np.integer)) or tessellation < 3):
-        raise InputError(f"tessellation={tessellation!r}: allowed an integer >= 3 or None (each object's own)")
+        raise InputError(f"tessellation={tessellation!r}: allowed an integer >= 3 "
+                         "or None (each object's own)")
 
 
 BACKENDS = ("auto", "numpy", "drjit")
@@ -304,7 +305,8 @@ class Frame:
     ``vertex_object``; ``faces`` (F, 3) input faces. After clipping (see :func:`assemble`):
     ``win_v`` (V', 3) window coordinates and ``w_v`` (V',) clip w of the output corners, ``tri``
     (T, 3) output triangles, ``parent`` (T,) input face, ``bary`` weights over the parent's vertices
-    (None when no triangle was clipped: the identity). ``mats`` per-object material table; ``lights`` eye lights;
+    (None when no triangle was clipped: the identity). ``mats`` per-object material table;
+    ``lights`` eye lights;
     ``light_kw`` the light-model keywords of :func:`.lighting.light_vec`.
     """
 
@@ -363,12 +365,14 @@ def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype,
         fb[:] = workflow_encoder(workflow)(scene.background).astype(np.float32)
         return fb, np.full((H, W), -1, dtype=np.int32), extras
     t0 = time.perf_counter()
-    fr = build_frame(scene, soup, shading=shading, workflow=workflow, specular=specular, dtype=dtype, clamp=clamp)
+    fr = build_frame(scene, soup, shading=shading, workflow=workflow, specular=specular, dtype=dtype,
+                     clamp=clamp)
     extras["n_triangles_clipped"] = int(len(fr.parent))
     t1 = time.perf_counter()
     if backend == "drjit":
         from .fast import shade_frame_drjit
-        fb, oid, more = shade_frame_drjit(replace(fr, xyz_matrix=SRGB_TO_XYZ if workflow == "linear" else None))
+        fr = replace(fr, xyz_matrix=SRGB_TO_XYZ if workflow == "linear" else None)
+        fb, oid, more = shade_frame_drjit(fr)
         extras.update(more)
     else:
         fb, oid = _shade_frame_numpy(fr)
@@ -412,7 +416,8 @@ def _shade_frame_numpy(fr: Frame):
         n_px = interp(fr.Ne)
         if fr.two_sided:
             n_px = np.where(is_front[:, None], n_px, -n_px)
-        prim, sec = light_points(Pe_px, n_px, fr.mats.take(fr.vertex_object[vid[:, 0]]), fr.lights, **fr.light_kw)
+        mat_px = fr.mats.take(fr.vertex_object[vid[:, 0]])
+        prim, sec = light_points(Pe_px, n_px, mat_px, fr.lights, **fr.light_kw)
     else:
         sel = is_front[:, None] if fr.two_sided else True
         if fr.shading == "flat":
