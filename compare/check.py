@@ -151,7 +151,9 @@ def build_baseline(summary: dict[str, Any], baseline_dir: Path, *,
                     tol = user.get((sc["name"], v["id"], mask, st)) or default_tolerance(st, stats, nf)
                     if tol is None or not _finite_number(value):
                         continue
-                    entries[st] = {"value": float(value), "tolerance": tol}
+                    # 7 significant digits: the maps are float32 (6e-8 relative), far below MIN_ABS
+                    entries[st] = {"value": float(f"{value:.7g}"),
+                                   "tolerance": {**tol, "abs": float(f"{tol['abs']:.4g}")}}
                 if entries:
                     masks[mask] = entries
             variants[v["id"]] = masks
@@ -164,6 +166,17 @@ def build_baseline(summary: dict[str, Any], baseline_dir: Path, *,
             "settings": dict(summary.get("settings", {})), "scenes": scenes}
 
 
+def dump_baseline(doc: Any, level: int = 0) -> str:
+    """JSON text of a baseline: indented, with each statistic's entry on one line (small diffs)."""
+    pad, inner = " " * level, " " * (level + 1)
+    if isinstance(doc, dict) and doc and not ("value" in doc and "tolerance" in doc):
+        items = [f"{inner}{json.dumps(str(k))}: {dump_baseline(v, level + 1)}" for k, v in doc.items()]
+        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
+    if isinstance(doc, list) and doc and any(isinstance(x, (dict, list)) for x in doc):
+        return "[\n" + ",\n".join(inner + dump_baseline(x, level + 1) for x in doc) + "\n" + pad + "]"
+    return json.dumps(doc, allow_nan=False)
+
+
 def write_baseline(summary: dict[str, Any], path: str | os.PathLike, *,
                    previous: dict[str, Any] | None = None) -> dict[str, Any]:
     """Write the baseline of ``summary`` to ``path`` (atomically) and return it."""
@@ -172,7 +185,7 @@ def write_baseline(summary: dict[str, Any], path: str | os.PathLike, *,
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     doc = build_baseline(summary, path.parent, previous=previous)
-    atomic_write_text(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    atomic_write_text(path, dump_baseline(doc) + "\n")
     return doc
 
 

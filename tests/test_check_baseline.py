@@ -98,3 +98,13 @@ def read_baseline_from(tmp_path, summary):
     path = tmp_path / "b.json"
     write_baseline(summary, path)
     return read_baseline(path)
+
+
+def test_committed_baseline_is_valid(repo_root):
+    """baselines/quick.json (what CI checks) parses, and every scene it names exists."""
+    from compare.check import scene_paths
+
+    path = repo_root / "baselines" / "quick.json"
+    doc = read_baseline(path)
+    assert doc["settings"]["quick"] is True
+    assert len(scene_paths(doc, path)) == len(doc["scenes"])
