@@ -94,6 +94,8 @@ CASES = {
                         {"workflow": "legacy"}),
     "float64": (base_scene(lights=(SUN, SPOT)), {"dtype": "float64"}),
     "near_plane_clipping": (near_clip(), {}),
+    "near_plane_clipping_flat": (near_clip(), {"shading": "flat"}),
+    "near_plane_clipping_phong": (near_clip(), {"shading": "phong"}),
     "combined_gouraud": (combined(), {}),
     "combined_flat": (combined(), {"shading": "flat"}),
     "combined_phong": (combined(), {"shading": "phong"}),

@@ -5,6 +5,10 @@ same integer coverage rules, so object ids must match exactly and colours to flo
 LLVM may contract a·b + c into one FMA and Dr.Jit evaluates exp/pow with its own polynomials,
 each worth a few float32 ulps (observed max 3e-7 on these scenes); 1e-5 leaves a 30× margin and is
 still 400× below one 8-bit level.
+
+This holds for well-conditioned scenes. Where the input makes a decision depend on the last bit
+(e.g. the stability study's point light lying in the lit surface: the sign of n·l is rounding noise
+and an attenuation of 1/d² amplifies it), the two backends may differ like float32 and float64 do.
 """
 
 from __future__ import annotations
