@@ -128,3 +128,23 @@ def test_reference_converges_on_the_control_case(tmp_path):
     assert ref["nonfinite"] == 0
     # Monte Carlo: -1/2; a stratified/low-discrepancy sampler converges faster, never slower
     assert ref["slope"] is None or ref["slope"] < -0.35
+
+
+#: Cases where Mesa and the heuristic renderer legitimately part: a singular input (d = 0), a knife
+#: edge (the empty cone of cutoff 0, decided by rounding) and zero vertex normals (see docs/stability.md).
+MESA_KNIFE_EDGES = {"point_light_on_surface", "spot_cutoff_0", "degenerate_mesh"}
+
+
+@pytest.mark.gl
+def test_mesa_agrees_with_the_heuristic_on_stiff_cases():
+    pytest.importorskip("OpenGL")
+    from compare.stability.study import MESA_DE
+    names = [c.name for c in CASES if c.expect_valid is not False and c.name not in MESA_KNIFE_EDGES]
+    study = run_stability(names, spp=(), shadings=("gouraud",))
+    for c in study["cases"]:
+        gl = c["gl"]
+        if "unavailable" in gl:
+            pytest.skip(gl["unavailable"])
+        assert gl["nonfinite"] == 0, c["name"]
+        # the oracle tolerance of an 8-bit step (~0.4 ΔE00) is met with a wide margin on these
+        assert gl["vs_heuristic"]["max"] < MESA_DE, (c["name"], gl["vs_heuristic"])

@@ -25,7 +25,8 @@ def add_parser(sub) -> None:
     p.add_argument("--out", default="reports/stability", help="output folder (default: reports/stability)")
     p.add_argument("--spp", type=int, nargs="+", default=list(DEFAULT_SPP),
                    help=f"reference spp levels for the convergence slope (default: {list(DEFAULT_SPP)})")
-    p.add_argument("--no-reference", action="store_true", help="heuristic renderer only")
+    p.add_argument("--no-reference", action="store_true", help="no reference renders")
+    p.add_argument("--no-gl", action="store_true", help="do not draw the cases through Mesa (OSMesa)")
     p.add_argument("--shading", action="append", dest="shadings", choices=("flat", "gouraud", "phong"),
                    help=f"heuristic shading modes (repeatable; default: {', '.join(DEFAULT_SHADINGS)})")
     p.add_argument("--seed", type=int, default=0, help="base seed (reference levels, perturbation signs)")
@@ -39,6 +40,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    from compare.experiment.run import jsonable
     from compare.imageio import atomic_write_text
     from compare.stability.cases import get_case
     from compare.stability.section import stability_html, stability_markdown
@@ -46,10 +48,11 @@ def run(args) -> int:
 
     study = run_stability(args.cases, spp=() if args.no_reference else tuple(args.spp), seed=args.seed,
                           shadings=tuple(args.shadings or DEFAULT_SHADINGS), cache=not args.no_cache,
-                          cache_dir=args.cache_dir, scheduler=args.scheduler)
+                          cache_dir=args.cache_dir, scheduler=args.scheduler, gl=not args.no_gl)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "stability.json", json.dumps(study, indent=1, allow_nan=False) + "\n")
+    # jsonable: a non-finite statistic becomes null (JSON has no NaN); counts say where they were
+    atomic_write_text(out / "stability.json", json.dumps(jsonable(study), indent=1, allow_nan=False) + "\n")
     atomic_write_text(out / "stability.md", stability_markdown(study))
     atomic_write_text(out / "index.html", stability_html(study))
     bad = 0

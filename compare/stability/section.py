@@ -34,13 +34,14 @@ def _rows(study: dict[str, Any]) -> list[list[str]]:
             p = h.get("perturbation", {}).get("max")
             pert = p if pert is None or (p is not None and p > pert) else pert
         nonfinite += int(ref.get("nonfinite", 0) or 0)
+        mesa = ((c.get("gl") or {}).get("vs_heuristic") or {}).get("max")
         rows.append([c["name"], c["verdict"], _fmt(nonfinite if c.get("loaded") else None), _fmt(f32),
-                     _fmt(pert), _fmt(slope), c["reason"]])
+                     _fmt(pert), _fmt(slope), _fmt(mesa), c["reason"]])
     return rows
 
 
 HEADER = ["case", "verdict", "non-finite px", "f32 vs f64 ΔE00 max", "1e-6 perturbation ΔE00 max",
-          "reference slope", "reason"]
+          "reference slope", "Mesa vs heuristic ΔE00 max", "reason"]
 
 
 def _intro(study: dict[str, Any]) -> str:

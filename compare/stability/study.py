@@ -52,6 +52,10 @@ F32_DE = 0.1
 #: Carlo gives -0.5; a bias or fireflies flatten the curve towards 0). The margin below -0.5
 #: covers the scatter of a 3-point fit on a 40 x 40 image (~±0.1 measured on the control case).
 MIN_SLOPE = -0.35
+#: Mesa (the heuristic renderer's oracle) vs heuristic max ΔE00 above this is a disagreement: 1/255
+#: of an 8-bit step is ~0.4 ΔE00 at mid grey, the oracle tests' tolerance; 1.0 is a visible step.
+#: Reported as a fact; it does not change the stability verdict (fidelity, not stability).
+MESA_DE = 1.0
 #: Noise floors below this (mean ΔE00) count as noise-free: no slope is fitted.
 NOISE_FREE_DE = 1e-4
 
@@ -178,6 +182,28 @@ def _heuristic(scene, perturbed, control, shadings: tuple[str, ...]) -> dict[str
     return out
 
 
+def _gl(scene) -> dict[str, Any]:
+    """Mesa's own answer (OSMesa llvmpipe, Gouraud, float32): its non-finite count and its ΔE00
+    against the heuristic renderer, which is meant to compute exactly what Mesa computes."""
+    try:
+        from compare.gl import render_gl
+        from compare.heuristic import render_heuristic
+    except ImportError as exc:
+        return {"unavailable": f"ImportError: {exc}"}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            g = render_gl(scene, shading="gouraud")
+        except (CompareError, OSError) as exc:
+            return {"unavailable": f"{type(exc).__name__}: {exc}"}
+        try:
+            h = render_heuristic(scene, shading="gouraud", dtype="float32")
+        except CompareError as exc:
+            return {"nonfinite": nonfinite_pixels(g), "vs_heuristic": {"error": f"{type(exc).__name__}: {exc}"}}
+    return {"nonfinite": nonfinite_pixels(g), "vs_heuristic": pair_stats(g, h),
+            "path": (g.extras or {}).get("path"), "warnings": _record_warnings(caught)}
+
+
 def _reference(scene, spp_levels: tuple[int, ...], seed: int, cache: bool,
                cache_dir: str | None) -> dict[str, Any]:
     try:
@@ -249,6 +275,14 @@ def verdict(case: StabilityCase, rec: dict[str, Any]) -> tuple[str, str]:
     facts.append(f"{nonfinite} non-finite")
     facts.append(f"f32 vs f64 ΔE00 max {f32_max:.3g}")
     facts.append(f"perturbation response {pert_max:.3g} ({'jump' if pert_max > JUMP_DE else 'smooth'})")
+    gl = rec.get("gl") or {}
+    if "nonfinite" in gl:
+        vs = gl.get("vs_heuristic", {})
+        if vs.get("max") is not None:
+            facts.append(f"Mesa: {gl['nonfinite']} non-finite, vs heuristic ΔE00 max {vs['max']:.3g}"
+                         + (" (differs from the oracle)" if vs["max"] > MESA_DE else ""))
+        else:
+            facts.append(f"Mesa: {gl['nonfinite']} non-finite")
     if rec.get("perturbation_load_error"):
         facts.append(f"perturbed file rejected by the loader, no perturbation response "
                      f"({rec['perturbation_load_error']})")
@@ -284,7 +318,8 @@ def run_case(item: dict[str, Any]) -> dict[str, Any]:
     """Study one case. Module level and driven by a plain dict: picklable for Dask.
 
     ``item``: ``name`` (a case name), ``spp`` (tuple of reference spp levels, empty: no
-    reference), ``seed``, ``shadings``, ``cache`` and ``cache_dir`` (reference cache).
+    reference), ``seed``, ``shadings``, ``cache`` and ``cache_dir`` (reference cache), ``gl``
+    (also draw it through Mesa, default True).
     """
     case = get_case(item["name"])
     t0 = time.perf_counter()
@@ -309,6 +344,7 @@ def run_case(item: dict[str, Any]) -> dict[str, Any]:
             if case.control:
                 control = _load(write_case(get_case(case.control), tmp_path / "control"))
             rec["heuristic"] = _heuristic(scene, perturbed, control, tuple(item["shadings"]))
+            rec["gl"] = _gl(scene) if item.get("gl", True) else {"unavailable": "not run"}
             spp = tuple(item.get("spp", ()))
             rec["reference"] = (_reference(scene, spp, int(item.get("seed", 0)), bool(item.get("cache", True)),
                                            item.get("cache_dir"))
@@ -323,7 +359,7 @@ def run_case(item: dict[str, Any]) -> dict[str, Any]:
 
 def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tuple[int, ...] = DEFAULT_SPP,
                   seed: int = 0, shadings: tuple[str, ...] = DEFAULT_SHADINGS, cache: bool = True,
-                  cache_dir: str | None = None, scheduler: str | None = None) -> dict[str, Any]:
+                  cache_dir: str | None = None, scheduler: str | None = None, gl: bool = True) -> dict[str, Any]:
     """Run the stability study.
 
     Parameters
@@ -340,6 +376,8 @@ def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tupl
         The reference's render cache.
     scheduler
         :func:`compare.distributed.map_tasks` scheduler (None: serial). Results do not depend on it.
+    gl
+        Also draw each case through Mesa (OSMesa llvmpipe) when it is available.
 
     Returns
     -------
@@ -355,7 +393,7 @@ def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tupl
     if any(s < 2 for s in spp) or list(spp) != sorted(set(spp)):
         raise InputError(f"--spp levels must be strictly increasing integers >= 2, got {list(spp)}")
     items = [{"name": n, "spp": spp, "seed": seed, "shadings": tuple(shadings), "cache": cache,
-              "cache_dir": cache_dir} for n in selected]
+              "cache_dir": cache_dir, "gl": gl} for n in selected]
     from compare.experiment.record import provenance
 
     started = time.time()
@@ -366,8 +404,8 @@ def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tupl
         counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
     return {"schema_version": SCHEMA_VERSION, "provenance": provenance(started),
             "settings": {"cases": selected, "spp": list(spp), "seed": seed, "shadings": list(shadings),
-                         "perturbation_rel": PERTURBATION_REL, "scheduler": scheduler},
-            "thresholds": {"jump_de": JUMP_DE, "f32_de": F32_DE, "min_slope": MIN_SLOPE,
+                         "perturbation_rel": PERTURBATION_REL, "scheduler": scheduler, "gl": gl},
+            "thresholds": {"jump_de": JUMP_DE, "f32_de": F32_DE, "min_slope": MIN_SLOPE, "mesa_de": MESA_DE,
                            "noise_free_de": NOISE_FREE_DE},
             "cases": cases, "counts": counts, "wall_s": time.perf_counter() - t0}
 
