@@ -27,8 +27,10 @@ def test_bad_arguments(kwargs, message):
         map_tasks(math.sqrt, [1.0], **kwargs)
 
 
-def test_unreachable_scheduler_is_a_clear_error():
-    # port 9 (discard) on loopback: nothing listens, the connection is refused at once
+def test_unreachable_scheduler_is_a_clear_error(monkeypatch):
+    # port 9 (discard) on loopback: nothing listens; Dask retries until the timeout (1 s here)
+    import compare.distributed
+    monkeypatch.setattr(compare.distributed, "CONNECT_TIMEOUT_S", 1)
     with pytest.raises(InputError, match="cannot connect to a Dask scheduler"):
         map_tasks(math.sqrt, [1.0], scheduler="tcp://127.0.0.1:9")
 
