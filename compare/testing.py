@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 from pathlib import Path
 
 import pytest
@@ -53,7 +54,8 @@ def assert_within_baseline(scene_path: str | os.PathLike, baseline_path: str | o
     baseline_path
         The baseline JSON (``python -m compare check --update-baseline`` writes one).
     maps_dir
-        Where the run, ``moved.txt`` and the ΔE map PNGs go.
+        Where the run, ``moved.txt`` and the ΔE map PNGs go; removed again when nothing moved
+        (unless it existed before).
     cache
         Reuse the reference render cache.
 
@@ -72,7 +74,12 @@ def assert_within_baseline(scene_path: str | os.PathLike, baseline_path: str | o
     baseline_path = Path(baseline_path)
     scene_path = Path(scene_path)
     entry = _scene_entry(read_baseline(baseline_path), baseline_path, scene_path)
+    maps_dir = Path(maps_dir)
+    existed = maps_dir.exists()
     result = check_against_baseline(baseline_path, out_dir=maps_dir, cache=cache, scenes=[entry["name"]])
+    if not result.exit_code and not existed:
+        # nothing moved: leave no folder behind (the maps are only kept for failures)
+        shutil.rmtree(maps_dir, ignore_errors=True)
     if result.exit_code:
         pytest.fail(f"scene {entry['name']!r} ({scene_path}): {len(result.moved)} of {result.checked} "
                     f"ΔE statistics moved beyond the baseline {baseline_path}\n\n"
