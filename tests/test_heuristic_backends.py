@@ -22,9 +22,11 @@ from heuristic_cases import CASES
 from compare.errors import NumericalWarning
 from compare.geometry import scene_meshes
 from compare.heuristic import render_heuristic
+from compare.heuristic.render import drjit_llvm_usable
 from compare.scene.model import Light, SceneObject
 
-dr = pytest.importorskip("drjit")
+_ok, _why = drjit_llvm_usable()
+pytestmark = pytest.mark.skipif(not _ok, reason=f"Dr.Jit LLVM backend unusable: {_why}")
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -58,3 +60,18 @@ def test_unknown_backend_is_an_input_error():
     scene, _ = CASES["directional_diffuse"]
     with pytest.raises(InputError, match="allowed"):
         render_heuristic(scene, backend="cuda")
+
+
+def test_auto_falls_back_to_numpy_without_llvm(repo_root):
+    """A machine without a usable LLVM renders with the numpy backend (checked in a subprocess:
+    Dr.Jit picks its LLVM library once per process)."""
+    import os
+    import subprocess
+    import sys
+    code = ("from compare.scene.load import load_scene; from compare.heuristic import render_heuristic;"
+            "r = render_heuristic(load_scene('scenes/diffuse_sphere.toml'));"
+            "print(r.extras['backend'], int((r.object_id >= 0).sum()))")
+    env = dict(os.environ, DRJIT_LIBLLVM_PATH="/nonexistent")
+    out = subprocess.run([sys.executable, "-c", code], cwd=repo_root, env=env, capture_output=True,
+                         text=True, timeout=120, check=True).stdout.split()
+    assert out[0] == "numpy" and int(out[1]) > 0

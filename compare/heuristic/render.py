@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from compare.colour import SRGB_TO_XYZ, srgb_decode, srgb_encode
-from compare.errors import InputError, NumericalWarning
+from compare.errors import InputError, NumericalWarning, RenderError
 from compare.result import RenderResult
 from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS, Scene
 
@@ -138,15 +138,36 @@ def _check_args(shading, workflow, specular, dtype, tessellation):
 BACKENDS = ("auto", "numpy", "drjit")
 
 
+def drjit_llvm_usable() -> tuple[bool, str]:
+    """(True, "") if Dr.Jit's LLVM backend can run our kernels here, else (False, why).
+
+    Checked in process without launching a kernel: drjit 1.5 with LLVM 15 aborts the process on
+    its first ``minimum`` (research/mitsuba.md §7), so the version is tested before any use.
+    """
+    try:
+        import drjit as dr
+        if not dr.has_backend(dr.JitBackend.LLVM):
+            return False, "Dr.Jit found no usable LLVM"
+        ver = tuple(dr.detail.llvm_version())
+        if ver[0] < 16:
+            return False, f"LLVM {ver[0]} is too old for drjit 1.5 (needs >= 16)"
+        import drjit.llvm  # noqa: F401
+    except Exception as exc:          # no Dr.Jit at all: the numpy path computes the same image
+        return False, f"Dr.Jit unavailable ({exc})"
+    return True, ""
+
+
 def _backend(name: str) -> str:
     if name not in BACKENDS:
         raise InputError(f"backend={name!r}: allowed {', '.join(BACKENDS)}")
+    if name == "numpy":
+        return name
+    ok, why = drjit_llvm_usable()
     if name == "auto":
-        try:
-            import drjit.llvm  # noqa: F401
-        except Exception:      # no Dr.Jit or no LLVM: the numpy path computes the same image
-            return "numpy"
-        return "drjit"
+        return "drjit" if ok else "numpy"
+    if not ok:
+        raise RenderError(f"backend='drjit': {why}; install LLVM >= 16 (apt-get install libllvm19) "
+                          "or use backend='numpy'")
     return name
 
 
