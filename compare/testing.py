@@ -105,4 +105,8 @@ def compare_baseline(request):
     def check(scene_path, baseline_path, *, cache: bool = True) -> int:
         return assert_within_baseline(scene_path, baseline_path, maps_dir=Path(root) / safe, cache=cache)
 
-    return check
+    yield check
+    try:
+        Path(root).rmdir()          # only succeeds when no test left maps there
+    except OSError:
+        pass
