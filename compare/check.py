@@ -287,7 +287,7 @@ def _num(v: float | None) -> str:
 
 
 def _write_moved_maps(moved: list[MovedRow], run_dir: Path, out_dir: Path) -> None:
-    """A PNG of the ΔE00 map (fixed scale 0-10, DESIGN.md §8) of every variant that moved."""
+    """A PNG of the ΔE00 map (fixed scale 0-10, magma; DESIGN.md §8) of every variant that moved."""
     import numpy as np
     from matplotlib import colormaps
 
@@ -306,9 +306,11 @@ def _write_moved_maps(moved: list[MovedRow], run_dir: Path, out_dir: Path) -> No
         de = channels.get("delta_e")
         if de is None:
             continue
-        rgba = colormaps["magma"](np.clip(np.nan_to_num(de, nan=10.0) / 10.0, 0.0, 1.0))
+        finite = np.isfinite(de)
+        rgb = colormaps["magma"](np.clip(np.where(finite, de, 0.0) / 10.0, 0.0, 1.0))[..., :3]
+        rgb[~finite] = (0.0, 1.0, 1.0)          # non-finite ΔE shown in cyan, outside the colour map
         write_png(out_dir / "moved" / f"{m.scene}__{m.variant}__delta_e.png",
-                  (rgba[..., :3] * 255 + 0.5).astype(np.uint8))
+                  (rgb * 255 + 0.5).astype(np.uint8))
 
 
 def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | os.PathLike,
