@@ -147,3 +147,12 @@ def test_large_triangle_crossing_guard_band_keeps_coverage():
     ndc = tc[..., :3] / tc[..., 3:]
     win = ndc * [8, 8, 0.5] + [8, 8, 0.5]
     assert (rasterize(win, 16, 16) >= 0).all()
+
+
+def test_apply_equals_homogeneous_product(rng):
+    from compare.heuristic.transform import apply
+    p = rng.normal(size=(50, 3))
+    m = rng.normal(size=(4, 4))
+    full = np.concatenate([p, np.ones((50, 1))], 1) @ m.T
+    np.testing.assert_allclose(apply(m, p, 4), full, atol=1e-12)
+    np.testing.assert_allclose(apply(m[:3, :3], p, 3), p @ m[:3, :3].T, atol=1e-12)

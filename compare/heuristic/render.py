@@ -27,7 +27,7 @@ from .clip import clip_faces
 from .fog import apply_fog, fog_factor
 from .lighting import EyeLight, PointMaterial, light_points
 from .raster import barycentrics, perspective_weights, rasterize, signed_area2, snap
-from .transform import look_at, normal_matrix, perspective, viewport
+from .transform import apply, look_at, normal_matrix, perspective, viewport
 
 DTYPES = ("float32", "float64")
 
@@ -294,16 +294,6 @@ def assemble(clip: np.ndarray, faces: np.ndarray, width: int, height: int):
     return win_v, w_v, np.concatenate([tri, xtri])[order], parent[order], bary
 
 
-def _affine(m: np.ndarray, p: np.ndarray, cols: int) -> np.ndarray:
-    """Rows of ``p`` (N, 3) times the first ``cols`` rows of the (4, 4) or (3, 3) matrix ``m`` (w = 1
-    when m is 4×4), written out per column: small matrix products are slow through BLAS."""
-    out = np.empty((len(p), cols), dtype=p.dtype)
-    for r in range(cols):
-        v = p[:, 0] * m[r, 0] + p[:, 1] * m[r, 1] + p[:, 2] * m[r, 2]
-        out[:, r] = v + m[r, 3] if m.shape[1] == 4 else v
-    return out
-
-
 def window_triangles(scene: Scene, meshes, dtype: str = "float32") -> np.ndarray:
     """(T, 3, 3) window coordinates of the scene's clipped triangles (for edge-distance tests)."""
     soup = concat_meshes(meshes)
@@ -312,8 +302,8 @@ def window_triangles(scene: Scene, meshes, dtype: str = "float32") -> np.ndarray
     cam = scene.camera
     view = look_at(cam.eye, cam.target, cam.up).astype(dt)
     proj = perspective(cam.fov_y_deg, W / H, cam.near, cam.far).astype(dt)
-    Pe = _affine(view, soup.positions.astype(dt), 3)
-    clip = _affine(proj, Pe, 4)
+    Pe = apply(view, soup.positions.astype(dt), 3)
+    clip = apply(proj, Pe, 4)
     win_v, _, tri, _, _ = assemble(clip, soup.faces, W, H)
     return win_v[tri]
 
@@ -363,9 +353,9 @@ def build_frame(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dt
     view = look_at(cam.eye, cam.target, cam.up)
     proj = perspective(cam.fov_y_deg, W / H, cam.near, cam.far)
     lm = scene.light_model
-    Pe = _affine(view.astype(dtype), soup.positions.astype(dtype), 3)
-    Ne = _affine(normal_matrix(view).astype(dtype), soup.normals.astype(dtype), 3)
-    clip = _affine(proj.astype(dtype), Pe, 4)
+    Pe = apply(view.astype(dtype), soup.positions.astype(dtype), 3)
+    Ne = apply(normal_matrix(view).astype(dtype), soup.normals.astype(dtype), 3)
+    clip = apply(proj.astype(dtype), Pe, 4)
     win_v, w_v, tri, parent, B = assemble(clip, soup.faces, W, H)
     light_kw = dict(scene_ambient=enc(lm.ambient).astype(dtype), local_viewer=lm.local_viewer,
                     specular=specular if _has_specular(scene) else None,

@@ -79,7 +79,15 @@ def normal_matrix(modelview: np.ndarray) -> np.ndarray:
     return np.linalg.inv(np.asarray(modelview, dtype=np.float64)[:3, :3]).T.astype(modelview.dtype)
 
 
-def transform_points(m: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Apply a (4, 4) matrix to (N, 3) points (w = 1); returns (N, 4) homogeneous, dtype of ``p``."""
+def apply(m: np.ndarray, p: np.ndarray, rows: int) -> np.ndarray:
+    """The first ``rows`` rows of ``m @ (p, 1)`` for (N, 3) points ``p`` (``m`` (4, 4) affine or
+    projective; or (3, 3), then without the translation column), dtype of ``p``.
+
+    Written out per output column: a (N, 3) @ (3, 3) product through BLAS costs ~20× more.
+    """
     m = np.asarray(m, dtype=p.dtype)
-    return p @ m[:3, :3].T + m[:3, 3] if m.shape == (3, 4) else (p @ m[:, :3].T + m[:, 3])
+    out = np.empty((len(p), rows), dtype=p.dtype)
+    for r in range(rows):
+        v = p[:, 0] * m[r, 0] + p[:, 1] * m[r, 1] + p[:, 2] * m[r, 2]
+        out[:, r] = v + m[r, 3] if m.shape[1] == 4 else v
+    return out
