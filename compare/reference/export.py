@@ -27,7 +27,8 @@ from compare.errors import InputError
 from compare.scene.model import Scene
 
 TAGS = {
-    "perspective": "sensor", "hdrfilm": "film", "ldsampler": "sampler", "box": "rfilter",
+    "perspective": "sensor", "hdrfilm": "film", "ldsampler": "sampler", "multijitter": "sampler",
+    "independent": "sampler", "box": "rfilter",
     "direct": "integrator", "path": "integrator", "volpath": "integrator",
     "directional": "emitter", "point": "emitter", "spot": "emitter", "glspot": "emitter",
     "constant": "emitter", "area": "emitter",

@@ -30,7 +30,8 @@ from compare.colour import D65_XYZ
 from compare.errors import NumericalWarning
 from compare.result import NoiseFloor
 
-#: ``ldsampler`` rounds every sample count up to a power of 4 (measured, Mitsuba 3.9.1).
+#: ``ldsampler`` rounds every sample count up to a power of 4 (measured, Mitsuba 3.9.1); the
+#: same counts (squares) suit ``multijitter``, used for path/volpath.
 LD_BASE = 4
 START_SPP_PER_HALF = 16
 DEFAULT_NOISE_TARGET_P95 = 0.5

@@ -366,6 +366,19 @@ def choose_integrator(scene: Scene) -> tuple[str, str]:
     return "direct", f.left_out.get("interreflection", "no interreflection is possible")
 
 
+def choose_sampler(integrator: str) -> str:
+    """``ldsampler`` for ``direct``, ``multijitter`` for ``path``/``volpath``.
+
+    Measured with the noise floor and against a 16k-spp reference (docs/reference.md §4): for
+    direct lighting the low-discrepancy sampler is far ahead (p95 ΔE00 0.13 vs 0.87 for
+    multijitter at 64 spp on a flat plate, research/mitsuba.md §5), but on path-traced and
+    volumetric scenes it stalls at high sample counts (Cornell box 32², 4096 spp per half: p95
+    half-vs-half 3.7 ldsampler, 2.2 independent, 1.8 multijitter; fog_exp 1024 spp: 6.7, 4.1,
+    3.4), while multijitter stays ahead of the independent sampler at every count tried.
+    """
+    return "ldsampler" if integrator == "direct" else "multijitter"
+
+
 # --------------------------------------------------------------------------------------------
 # The whole plan
 
@@ -398,6 +411,10 @@ def plan_scene(scene: Scene, *, tessellation: int | None = None) -> Plan:
         mat = scene.object_material(i)
         if mat.has_emission:
             ke = tuple(max(float(c), 0.0) for c in mat.emission)   # radiance may exceed 1
+            if min(mat.emission) < 0:
+                notes[f"objects[{i}].material.emission"] = (
+                    f"Ke {tuple(mat.emission)} has negative components: clipped to 0 for the "
+                    "area emitter (no surface emits negative power)")
             sh["emitter"] = {"type": "area", "radiance": _rgb(ke)}
         sid = f"object_{i}"
         shapes[sid], shape_ids[sid] = sh, i
@@ -454,6 +471,8 @@ def plan_scene(scene: Scene, *, tessellation: int | None = None) -> Plan:
             notes["fog.mode"] = rule
 
     sensor = plan_sensor(scene)
+    sampler = choose_sampler(integrator)
+    sensor["sampler"]["type"] = sampler
     if features.has_fog:
         sensor["medium"] = {"type": "ref", "id": "fog"}
     d["sensor"] = sensor
@@ -479,7 +498,7 @@ def plan_scene(scene: Scene, *, tessellation: int | None = None) -> Plan:
     settings = {
         "translation_version": TRANSLATION_VERSION,
         "integrator": integrator, "integrator_reason": why, "max_depth": max_depth,
-        "sampler": "ldsampler", "rfilter": "box", "film": "xyza float32",
+        "sampler": sampler, "rfilter": "box", "film": "xyza float32",
         "compositing": compositing, "environment_rgb": list(env_rgb),
         "background_rgb": list(bg), "shapes": shape_records, "bsdfs": bsdf_records,
         "fog": fog_rec, "tessellation_override": tessellation,
