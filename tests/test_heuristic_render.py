@@ -184,3 +184,14 @@ def test_render_cli_bad_scene_exit_2(tmp_path):
     out = tmp_path / "out"
     assert main(["render", str(bad), "--out", str(out)]) == 2
     assert not out.exists()
+
+
+@pytest.mark.parametrize("backend", ["numpy", "drjit"])
+@pytest.mark.parametrize("center", [(0.0, 0.0, 8.0), (4.5, 0.0, 0.0)], ids=["behind_camera", "off_screen"])
+def test_nothing_visible_gives_the_background(backend, center):
+    """All triangles culled by clipping, or inside the guard band but off screen: background only."""
+    objs = (SceneObject(shape="sphere", material="m", center=center, radius=0.5, tessellation=12),)
+    r = render_heuristic(scene(objects=objs, background=(0.1, 0.2, 0.3)), backend=backend)
+    assert (r.object_id == -1).all()
+    np.testing.assert_array_equal(r.framebuffer, np.broadcast_to(np.float32([0.1, 0.2, 0.3]), r.framebuffer.shape))
+    np.testing.assert_allclose(r.xyz, linear_srgb_to_xyz(r.framebuffer), atol=1e-6)

@@ -2,10 +2,11 @@
 
 Same rules and the same kernels as the numpy path in :mod:`.render` / :mod:`.raster`:
 
-* visibility: one thread per triangle walks its pixel bounding box (a symbolic ``while_loop``),
-  evaluates the three int64 edge functions of the 1/256-snapped vertices with the top-left bias,
-  and keeps the nearest fragment with an atomic 64-bit minimum of (float32 depth bits << 31 |
-  triangle index), i.e. GL_LESS with the first-drawn triangle winning ties;
+* visibility: a per-triangle setup kernel (1/256 snapping, orientation, top-left bias, bounding
+  box), then one thread per (triangle, bounding-box row) walks the row (a symbolic
+  ``while_loop``) stepping the three int64 edge functions and keeps the nearest fragment with an
+  atomic 64-bit minimum of (float32 depth bits << 31 | triangle index), i.e. GL_LESS with the
+  first-drawn triangle winning ties; front faces first, then back faces against a snapshot;
 * shading: one thread per covered pixel recomputes float64 barycentrics from the unsnapped
   window positions, perspective-corrects them, and interpolates / lights / fogs with
   :func:`.lighting.light_vec` and :func:`.fog.fog_factor` running on Dr.Jit arrays.
@@ -228,6 +229,8 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     stamps["raster"] = time.perf_counter()
     covered = zbuf != int(_EMPTY)
     pix = dr.compress(covered)
+    if dr.width(pix) == 0:               # nothing visible: the background alone
+        return _outputs(fr, dr, Float, Int32, UInt32, None, None, None, stamps)
     t = UInt32(dr.gather(UInt64, zbuf, pix) & ((1 << _TRI_BITS) - 1))
     py = pix // W
     px = pix - py * W
@@ -295,18 +298,27 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
         else:
             c = dr.sqrt(P_px[0] * P_px[0] + P_px[1] * P_px[1] + P_px[2] * P_px[2])
         col = apply_fog(col, fog_factor(c, fog.mode, fog.density, fog.start, fog.end), fr.fog_color)
+    dst = (H - 1 - py) * W + px
+    return _outputs(fr, dr, Float, Int32, UInt32, col, obj, dst, stamps)
+
+
+
+def _outputs(fr, dr, Float, Int32, UInt32, col, obj, dst, stamps):
+    """Framebuffer, ids and XYZ arrays: background everywhere, then ``col``/``obj`` at the covered
+    pixels ``dst`` (image index, row 0 at the top); ``col`` None: background only."""
+    W, H = fr.W, fr.H
     # Image row 0 at the top (window y is up). Outputs are interleaved (H, W, 3) arrays written by
     # one 3-vector scatter per target (several scatters into one target would each get a kernel
     # of their own): a background fill first, then one kernel for the covered pixels.
     from drjit.llvm import Array3f
-    dst = (H - 1 - py) * W + px
     bg = [float(c) for c in fr.background]
     M = None if fr.xyz_matrix is None else np.asarray(fr.xyz_matrix, dtype=np.float64)
-    c32 = Array3f(*(Float(c) for c in col))
+    c32 = None if col is None else Array3f(*(Float(c) for c in col))
     targets, values, fills = [], [c32], [bg]
     if M is not None:
-        values.append(Array3f(*(c32[0] * float(M[r, 0]) + c32[1] * float(M[r, 1]) + c32[2] * float(M[r, 2])
-                                for r in range(3))))
+        if col is not None:
+            values.append(Array3f(*(c32[0] * float(M[r, 0]) + c32[1] * float(M[r, 1])
+                                    + c32[2] * float(M[r, 2]) for r in range(3))))
         fills.append([float(M[r] @ np.asarray(bg)) for r in range(3)])
     all_pix = dr.arange(UInt32, W * H)
     for f in fills:
@@ -318,12 +330,12 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
             targets.append(t_)
     ids = dr.full(Int32, -1, W * H)
     dr.eval(targets)
-    for t_, v in zip(targets, values):
-        dr.scatter(t_, v, dst)
-    dr.scatter(ids, Int32(obj), dst)
+    if col is not None:
+        for t_, v in zip(targets, values):
+            dr.scatter(t_, v, dst)
+        dr.scatter(ids, Int32(obj), dst)
     dr.eval(targets, ids)
     dr.sync_thread()
     stamps["shade"] = time.perf_counter()
     outs = [targets[0], ids] + targets[1:]
     return outs, stamps
-
