@@ -10,6 +10,7 @@ import pytest
 from compare.colour import linear_srgb_to_xyz, srgb_decode, srgb_encode
 from compare.errors import InputError, NumericalWarning
 from compare.heuristic import render_heuristic
+from compare.heuristic.render import drjit_llvm_usable
 from compare.scene.model import (Camera, Fog, ImageSpec, Light, LightModel, Material, Scene,
                                  SceneObject)
 
@@ -186,7 +187,11 @@ def test_render_cli_bad_scene_exit_2(tmp_path):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("backend", ["numpy", "drjit"])
+_DRJIT = pytest.param("drjit", marks=pytest.mark.skipif(not drjit_llvm_usable()[0],
+                                                        reason="Dr.Jit LLVM backend unusable"))
+
+
+@pytest.mark.parametrize("backend", ["numpy", _DRJIT])
 @pytest.mark.parametrize("center", [(0.0, 0.0, 8.0), (4.5, 0.0, 0.0)], ids=["behind_camera", "off_screen"])
 def test_nothing_visible_gives_the_background(backend, center):
     """All triangles culled by clipping, or inside the guard band but off screen: background only."""
