@@ -30,7 +30,7 @@ from heuristic_cases import CASES, base_scene
 
 from compare.geometry import scene_meshes
 from compare.heuristic import render_heuristic
-from compare.heuristic.render import window_triangles
+from compare.heuristic.render import drjit_llvm_usable, window_triangles
 from compare.scene.model import Fog
 
 gl = pytest.importorskip("compare.gl")
@@ -72,7 +72,11 @@ def to8(fb: np.ndarray) -> np.ndarray:
     return np.rint(np.clip(fb.astype(np.float32), 0, 1) * np.float32(255)).astype(np.int16)
 
 
-@pytest.mark.parametrize("backend", ["numpy", "drjit"])
+_DRJIT = pytest.param("drjit", marks=pytest.mark.skipif(not drjit_llvm_usable()[0],
+                                                        reason="Dr.Jit LLVM backend unusable"))
+
+
+@pytest.mark.parametrize("backend", ["numpy", _DRJIT])
 @pytest.mark.parametrize("name", list(CASES))
 def test_matches_mesa(name, backend):
     scene, kw = CASES[name]
