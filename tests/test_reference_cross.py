@@ -43,3 +43,31 @@ def test_diffuse_sphere_agrees_with_heuristic():
     outside = binary_erosion(ref.object_id < 0, iterations=1) | binary_erosion(test.object_id < 0, iterations=1)
     assert np.array_equal((ref.object_id == 0)[away], (test.object_id == 0)[away])
     assert np.array_equal((ref.object_id < 0)[outside], (test.object_id < 0)[outside])
+
+
+@pytest.mark.parametrize("kind", ["spot", "point"])
+def test_plane_under_spot_and_point_light_agrees_with_heuristic(kind):
+    # Diffuse plane, k2-only attenuation, no ambient, Phong shading (per-fragment lighting of an
+    # exactly flat surface): OpenGL's Kd·Ld·(n·l)·spot/(k2 d²) is the physical radiance, so the
+    # spot profile, its direction convention and the inverse square are checked end to end.
+    from compare.heuristic import render_heuristic
+    from compare.reference import VariantSelector, render_reference
+    from compare.reference.passes import delta_e00_map
+    from compare.scene.model import Camera
+    mat = Material(name="c", ambient=(0, 0, 0), diffuse=(0.7, 0.6, 0.5))
+    spot = dict(spot_direction=(-0.2, -1.0, 0.1), spot_exponent=6.0, spot_cutoff_deg=40.0) if kind == "spot" else {}
+    li = Light(kind=kind, position=(0.3, 1.5, 0.2), attenuation=(0.0, 0.0, 0.8), specular=(0, 0, 0), **spot)
+    scene = Scene(name="x", image=ImageSpec(48, 48), light_model=LightModel(ambient=(0, 0, 0)),
+                  camera=Camera(eye=(0.0, 2.5, 2.5), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0)),
+                  lights=(li,), materials=(mat,),
+                  objects=(SceneObject("plane", material="c", size=(3.0, 1.0, 3.0), tessellation=1),))
+    ref = render_reference(scene, selector=VariantSelector(), cache=False, progress=False)
+    test = render_heuristic(scene, shading="phong", workflow="linear")
+    inner = binary_erosion((ref.object_id == 0) & (test.object_id == 0), iterations=2)
+    lit = inner & (test.xyz[..., 1] > 0.005)
+    de = delta_e00_map(ref.xyz, test.xyz)[lit]
+    # Measured: mean 0.085 (spot) / 0.04 (point) against a noise floor mean of 0.1 / 0.07; the
+    # spot's hard cutoff ring (pixels split by the edge, < 5 % of the plate) reaches ΔE ~5,
+    # hence the p95 rather than the max.
+    assert float(de.mean()) < 0.5
+    assert float(np.percentile(de, 95)) < 0.5
