@@ -72,7 +72,7 @@ def sweep_saving(scene, repeats: int) -> dict:
     times, images, errors = {}, {}, {}
     for v in full + [p for p in pruned if p.id not in {f.id for f in full}]:
         try:
-            t = time_call(lambda: render_heuristic(scene, **v.settings), warmup=1, repeats=repeats)
+            t = time_call(lambda v=v: render_heuristic(scene, **v.settings), warmup=1, repeats=repeats)
         except CompareError as exc:          # reported, and left out of both totals
             errors[v.id] = f"{type(exc).__name__}: {exc}"
             continue
@@ -141,7 +141,7 @@ def run(width: int, spp: int, repeats: int, seed: int, reference: bool, only: li
         if reference:
             try:
                 row["reference"] = integrator_saving(scene, spp, seed)
-            except Exception as exc:          # a benchmark reports a failure and goes on
+            except Exception as exc:  # noqa: BLE001 - a benchmark reports a failure and goes on
                 row["reference"] = {"error": f"{type(exc).__name__}: {exc}"}
         rows.append(row)
         s = row["sweep"]
@@ -159,11 +159,11 @@ def run(width: int, spp: int, repeats: int, seed: int, reference: bool, only: li
 
 
 def markdown(res: dict) -> str:
-    lines = [f"Images at most {res['width']} px wide, reference {res['spp']} spp (seed {res['seed']}), "
+    lines = [(f"Images at most {res['width']} px wide, reference {res['spp']} spp (seed {res['seed']}), "
              f"heuristic variants timed with 1 warm-up + {res['repeats']} rounds (median); sweep: "
-             f"{'each scene' + chr(39) + 's own' if res['sweep'] == 'own' else 'generic ' + ' × '.join(f'{k} {v}' for k, v in res['sweep'].items())}.", "",
-             "| scene | variants full → pruned | sweep s full → pruned | max ΔE00 removed vs kept | "
-             "reference s: auto (integrator) vs unpruned | mean ΔE00 between | within noise |",
+             f"{'each scene' + chr(39) + 's own' if res['sweep'] == 'own' else 'generic ' + ' × '.join(f'{k} {v}' for k, v in res['sweep'].items())}."), "",
+             ("| scene | variants full → pruned | sweep s full → pruned | max ΔE00 removed vs kept | "
+             "reference s: auto (integrator) vs unpruned | mean ΔE00 between | within noise |"),
              "|---|---:|---:|---:|---:|---:|---|"]
     notes: list[str] = []
     for r in res["scenes"]:
@@ -186,8 +186,8 @@ def markdown(res: dict) -> str:
         lines.append(f"| {r['scene']} | {s['variants_full']} → {s['variants_pruned']} | "
                      f"{s['time_full_s']:.3f} → {s['time_pruned_s']:.3f} | {s['max_de_removed_vs_kept']:.2g} | {rc} |")
     ratio = res["sweep_total_full_s"] / res["sweep_total_pruned_s"] if res["sweep_total_pruned_s"] else float("nan")
-    lines += ["", f"Sweep total {res['sweep_total_full_s']:.2f} s → {res['sweep_total_pruned_s']:.2f} s "
-                  f"(×{ratio:.2f} saved by pruning axes)."]
+    lines += ["", (f"Sweep total {res['sweep_total_full_s']:.2f} s → {res['sweep_total_pruned_s']:.2f} s "
+                  f"(×{ratio:.2f} saved by pruning axes).")]
     if res["reference_total_auto_s"]:
         r2 = res["reference_total_alternative_s"] / res["reference_total_auto_s"]
         lines.append(f"Reference total (scenes without interreflection) {res['reference_total_alternative_s']:.2f} s "

@@ -17,6 +17,7 @@ log(triangles) over the upper half of each sweep, where fixed per-call costs no 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import sys
 from dataclasses import replace
@@ -43,7 +44,7 @@ def slope(x: list[float], y: list[float]) -> float:
 
 def local(rows: list[dict], key: str) -> list[float]:
     """Slopes between consecutive points: where the fixed cost stops dominating."""
-    return [slope([a[key], b[key]], [a["median_s"], b["median_s"]]) for a, b in zip(rows, rows[1:])]
+    return [slope([a[key], b[key]], [a["median_s"], b["median_s"]]) for a, b in itertools.pairwise(rows)]
 
 
 def run(quick: bool, shading: str, repeats: int) -> dict:
@@ -57,17 +58,19 @@ def run(quick: bool, shading: str, repeats: int) -> dict:
     pix, tri = [], []
     for n in sides:
         sc = replace(base, image=ImageSpec(width=n, height=n))
-        t = time_call(lambda: render_heuristic(sc, shading=shading, tessellation=32), warmup=1, repeats=repeats)
+        t = time_call(lambda sc=sc: render_heuristic(sc, shading=shading, tessellation=32), warmup=1,
+                      repeats=repeats)
         pix.append({"side": n, "pixels": n * n, **t.as_dict()})
         print(f"pixels {n * n:7d}: median {t.median_s * 1e3:8.2f} ms  IQR {t.iqr_s * 1e3:6.2f} ms", file=sys.stderr)
     sc64 = replace(base, image=ImageSpec(width=64, height=64))
     for t_ in tess:
         from compare.geometry import scene_meshes
         ntri = int(sum(len(m.faces) for m in scene_meshes(sc64, t_)))
-        t = time_call(lambda: render_heuristic(sc64, shading=shading, tessellation=t_), warmup=1, repeats=repeats)
+        t = time_call(lambda t_=t_: render_heuristic(sc64, shading=shading, tessellation=t_), warmup=1,
+                      repeats=repeats)
         tri.append({"tessellation": t_, "triangles": ntri, **t.as_dict()})
         print(f"triangles {ntri:7d}: median {t.median_s * 1e3:8.2f} ms  IQR {t.iqr_s * 1e3:6.2f} ms", file=sys.stderr)
-    half = lambda rows: rows[len(rows) // 2 - (1 if len(rows) % 2 == 0 else 0):]   # noqa: E731
+    half = lambda rows: rows[len(rows) // 2 - (1 if len(rows) % 2 == 0 else 0):]
     out = {
         "shading": shading, "repeats": repeats,
         "pixels": pix, "triangles": tri,

@@ -6,8 +6,15 @@ import json
 
 import pytest
 
-from compare.check import (MIN_ABS, allowed, compare_summary, default_tolerance, moved_table, read_baseline,
-                           write_baseline)
+from compare.check import (
+    MIN_ABS,
+    allowed,
+    compare_summary,
+    default_tolerance,
+    moved_table,
+    read_baseline,
+    write_baseline,
+)
 from compare.errors import InputError
 
 
@@ -82,8 +89,8 @@ def test_user_tolerances_survive_an_update(tmp_path):
     ("{", "not a JSON baseline"),
     ('{"kind": "x"}', "not a compare baseline"),
     ('{"kind": "compare-baseline", "schema_version": 99, "scenes": []}', "schema_version 99"),
-    ('{"kind": "compare-baseline", "schema_version": 1, "scenes": [{"name": "a", "file": "a.toml", '
-     '"variants": {"v": {"all": {"mean": {"value": 1, "tolerance": {"abs": -1}}}}}}]}', "tolerance.abs"),
+    (('{"kind": "compare-baseline", "schema_version": 1, "scenes": [{"name": "a", "file": "a.toml", '
+     '"variants": {"v": {"all": {"mean": {"value": 1, "tolerance": {"abs": -1}}}}}}]}'), "tolerance.abs"),
 ])
 def test_bad_baselines_name_the_problem(tmp_path, text, message):
     p = tmp_path / "b.json"

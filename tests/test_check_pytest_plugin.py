@@ -69,7 +69,7 @@ def _pytest(suite, maps):
     env = {**os.environ, "COMPARE_CACHE_DIR": os.environ["COMPARE_CACHE_DIR"]}
     return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(suite),
                            "--compare-maps-dir", str(maps)], cwd=suite, capture_output=True, text=True,
-                          env=env, timeout=300)
+                          env=env, timeout=300, check=False)
 
 
 def test_plugin_passes_then_fails_readably(user_suite, tmp_path):

@@ -60,7 +60,7 @@ def test_stability_study_is_identical_under_dask(cluster):
     names = ["baseline", "zero_half_vector", "degenerate_mesh", "invalid_spot_cutoff_120"]
     serial = run_stability(names, spp=())
     dask = run_stability(names, spp=(), scheduler=cluster.scheduler_address)
-    strip = lambda cases: [{k: v for k, v in c.items() if k != "wall_s"} for c in cases]   # noqa: E731
+    strip = lambda cases: [{k: v for k, v in c.items() if k != "wall_s"} for c in cases]
     assert strip(dask["cases"]) == strip(serial["cases"])
 
 

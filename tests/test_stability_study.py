@@ -10,8 +10,15 @@ import pytest
 
 from compare.cli import main
 from compare.stability.cases import CASES, get_case
-from compare.stability.study import (F32_DE, convergence_slope, nonfinite_pixels, pair_stats, run_case,
-                                     run_stability, verdict)
+from compare.stability.study import (
+    F32_DE,
+    convergence_slope,
+    nonfinite_pixels,
+    pair_stats,
+    run_case,
+    run_stability,
+    verdict,
+)
 
 
 def _result(xyz, oid=None):
