@@ -208,15 +208,20 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     mtab = [vec(mt.ambient), vec(mt.diffuse), vec(mt.specular), vec(mt.emission)]
     mshin = FT(_np(mt.shininess, npf))
 
+    def param(v):                                        # value-independent kernels (cache hits)
+        return dr.opaque(FT, float(v))
+
+    lkw = dict(fr.light_kw, param=param)
+
     def material(obj):
         cols = [tuple(dr.gather(FT, c[i], obj) for i in range(3)) for c in mtab]
         return VecMaterial(*cols, dr.gather(FT, mshin, obj))
 
     if fr.shading != "phong":
         vm = material(vobj)
-        front = light_vec(Pe, Ne, vm, fr.lights, **fr.light_kw)
+        front = light_vec(Pe, Ne, vm, fr.lights, **lkw)
         if fr.two_sided:
-            back = light_vec(Pe, tuple(-c for c in Ne), vm, fr.lights, **fr.light_kw)
+            back = light_vec(Pe, tuple(-c for c in Ne), vm, fr.lights, **lkw)
         else:
             back = front
         dr.eval(front, back)
@@ -278,7 +283,7 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
         n_px = interp(Ne)
         if fr.two_sided:
             n_px = tuple(dr.select(is_front, c, -c) for c in n_px)
-        prim, sec = light_vec(P_px, n_px, material(obj), fr.lights, **fr.light_kw)
+        prim, sec = light_vec(P_px, n_px, material(obj), fr.lights, **lkw)
     else:
         def pick(fc, bc):
             return tuple(dr.select(is_front, f, b) for f, b in zip(fc, bc)) if fr.two_sided else fc
@@ -297,7 +302,8 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
             c = dr.abs(P_px[2])
         else:
             c = dr.sqrt(P_px[0] * P_px[0] + P_px[1] * P_px[1] + P_px[2] * P_px[2])
-        col = apply_fog(col, fog_factor(c, fog.mode, fog.density, fog.start, fog.end), fr.fog_color)
+        f = fog_factor(c, fog.mode, fog.density, fog.start, fog.end, param=param)
+        col = apply_fog(col, f, fr.fog_color, param=param)
     dst = (H - 1 - py) * W + px
     return _outputs(fr, dr, Float, Int32, UInt32, col, obj, dst, stamps)
 

@@ -12,7 +12,7 @@ from .arrays import ops_for
 FOG_MODES = ("linear", "exp", "exp2")
 
 
-def fog_factor(c, mode: str, density: float, start: float, end: float):
+def fog_factor(c, mode: str, density: float, start: float, end: float, param=float):
     """Fog factor f in [0, 1] (1 = no fog) for fog distances ``c`` (eye units, >= 0).
 
     GL 2.1 eqs. 3.24-3.26: linear f = (end - c)/(end - start), exp f = e^(-density·c),
@@ -21,27 +21,29 @@ def fog_factor(c, mode: str, density: float, start: float, end: float):
     Linear fog with end == start is a division by zero in the specification; here it is its
     limit, a hard cut: f = 1 for c < end and 0 for c >= end (Mesa instead uses f = c - end,
     research/opengl.md §4; the oracle tests avoid this case).
+
+    ``param`` converts the scalar parameters (see :func:`.lighting.light_vec`).
     """
     x = ops_for(c)
     if mode == "linear":
         if end == start:
-            f = x.where(c < end, 1.0, 0.0) + 0.0 * c
+            f = x.where(c < param(end), 1.0, 0.0) + 0.0 * c
         else:
-            f = (end - c) * (1.0 / (end - start))
+            f = (param(end) - c) * param(1.0 / (end - start))
     elif mode == "exp":
-        f = x.exp(-float(density) * c)
+        f = x.exp(-param(density) * c)
     elif mode == "exp2":
-        dc = float(density) * c
+        dc = param(density) * c
         f = x.exp(-(dc * dc))
     else:
         raise ValueError(f"unknown fog mode {mode!r}; allowed: {', '.join(FOG_MODES)}")
     return x.minimum(x.maximum(f, 0.0), 1.0)
 
 
-def apply_fog(color, f, fog_color):
+def apply_fog(color, f, fog_color, param=float):
     """C = f·C_frag + (1 - f)·C_fog per channel; ``color`` (N, 3) array or 3-tuple, ``f`` (N,),
     ``fog_color`` (3,). Not clamped (a float framebuffer keeps the value)."""
     if isinstance(color, np.ndarray):
         f2 = f[..., None]
         return f2 * color + (1 - f2) * np.asarray(fog_color).astype(color.dtype)
-    return tuple(f * color[i] + (1.0 - f) * float(fog_color[i]) for i in range(3))
+    return tuple(f * color[i] + (1.0 - f) * param(fog_color[i]) for i in range(3))

@@ -117,7 +117,7 @@ def normalize(v):
 
 def attenuation(d, k):
     """Distance attenuation 1 / (k0 + k1·d + k2·d²), GL 2.1 eq. 2.4; +inf where the denominator is 0."""
-    den = float(k[0]) + float(k[1]) * d + float(k[2]) * d * d
+    den = k[0] + k[1] * d + k[2] * d * d
     return ops_for(d).divide(1.0, den)
 
 
@@ -188,7 +188,8 @@ def _scaled(factor, term):
 
 
 def light_vec(P, n, mat: VecMaterial, lights, *, scene_ambient, local_viewer: bool,
-              specular: str | None = "blinn", separate_specular: bool = False, clamp: bool = True):
+              specular: str | None = "blinn", separate_specular: bool = False, clamp: bool = True,
+              param=float):
     """Lit colour of points, GL 2.1 §2.14.1 (and §2.14.6 clamping), on 3-tuples of 1-D arrays.
 
     Parameters
@@ -201,6 +202,9 @@ def light_vec(P, n, mat: VecMaterial, lights, *, scene_ambient, local_viewer: bo
     specular : "blinn" (n·h), "phong" (r·v), or None to skip the specular term (every Ks is 0).
     separate_specular : GL_SEPARATE_SPECULAR_COLOR: the specular sum goes to the secondary colour.
     clamp : clamp both colours to [0, 1] (GL_CLAMP_VERTEX_COLOR).
+    param : turns each scalar light/model parameter into what the arrays combine with: ``float``
+        for numpy; the Dr.Jit path passes opaque scalars, so that its compiled kernels do not
+        depend on the values (a new light colour reuses the cached kernel).
 
     Returns
     -------
@@ -214,32 +218,32 @@ def light_vec(P, n, mat: VecMaterial, lights, *, scene_ambient, local_viewer: bo
     else:
         v = (zero, zero, zero + 1.0)
     spec_fn = {"blinn": _spec_blinn, "phong": _spec_phong, None: None}[specular]
-    sa = [float(c) for c in scene_ambient]
+    sa = [param(c) for c in scene_ambient]
     prim = [mat.emission[i] + mat.ambient[i] * sa[i] for i in range(3)]
     sec = [zero, zero, zero]
     for L in lights:
         pos = [float(c) for c in L.position]
         if pos[3] != 0:
-            VP = tuple(pos[i] / pos[3] - P[i] for i in range(3))
+            VP = tuple(param(pos[i] / pos[3]) - P[i] for i in range(3))
             d = x.sqrt(dot(VP, VP))
             VP = _normalize(VP)
-            att = attenuation(d, L.attenuation)
+            att = attenuation(d, [param(k) for k in L.attenuation])
         else:
             ln = float(np.sqrt(sum(c * c for c in pos[:3])))
-            VP = tuple(zero + (pos[i] / ln if ln > 0 else 0.0) for i in range(3))
+            VP = tuple(zero + param(pos[i] / ln if ln > 0 else 0.0) for i in range(3))
             att = zero + 1.0
         if L.is_spot:
-            sd = [float(c) for c in L.spot_direction]
+            sd = [param(c) for c in L.spot_direction]
             s = -(VP[0] * sd[0] + VP[1] * sd[1] + VP[2] * sd[2])
-            att = att * spot_factor(s, float(L.cos_cutoff), float(L.spot_exponent))
+            att = att * spot_factor(s, param(L.cos_cutoff), param(L.spot_exponent))
         nl = lambert(n, VP)
-        ambdiff = tuple(mat.ambient[i] * float(L.ambient[i]) + nl * (mat.diffuse[i] * float(L.diffuse[i]))
+        ambdiff = tuple(mat.ambient[i] * param(L.ambient[i]) + nl * (mat.diffuse[i] * param(L.diffuse[i]))
                         for i in range(3))
         if spec_fn is None:
             spec = (zero, zero, zero)
         else:
             sf = spec_fn(n, VP, v, mat.shininess)
-            spec = tuple(sf * (mat.specular[i] * float(L.specular[i])) for i in range(3))
+            spec = tuple(sf * (mat.specular[i] * param(L.specular[i])) for i in range(3))
         if separate_specular:
             a, s_ = _scaled(att, ambdiff), _scaled(att, spec)
             prim = [prim[i] + a[i] for i in range(3)]
