@@ -142,9 +142,23 @@ def _rows(dr, tris, heights, zbuf, zread, width, setup):
     bwt = dr.gather(UInt32, bw, t)
     row_pix = (dr.gather(UInt32, y0u, t) + oy) * width + dr.gather(UInt32, x0u, t)
     tid = UInt64(t)
+    # A triangle is convex, so its pixels on a row form one span: bound it per edge from
+    # e + sx·ox > 0 (float64 quotients, widened by one pixel for their rounding; every pixel in
+    # the span is still tested exactly) and walk only that.
+    start = Int64(0)
+    end = Int64(bwt) - 1
+    for k in range(3):
+        q = Float64(e_row[k]) / Float64(sxt[k])
+        start = dr.select(sxt[k] > 0, dr.maximum(start, Int64(dr.floor(-q))), start)
+        end = dr.select(sxt[k] < 0, dr.minimum(end, Int64(dr.ceil(-q))), end)
+        none = (sxt[k] == 0) & (e_row[k] <= 0)
+        end = dr.select(none, -1, end)
+    start = dr.maximum(start, 0)
+    e_row = [e_row[k] + sxt[k] * start for k in range(3)]
+    stop = UInt32(dr.maximum(end + 1, start))
 
     def cond(ox, e0, e1, e2):
-        return ox < bwt
+        return ox < stop
 
     def body(ox, e0, e1, e2):
         e = (e0, e1, e2)
@@ -162,7 +176,7 @@ def _rows(dr, tris, heights, zbuf, zread, width, setup):
         dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, pix, active=ok, mode=dr.ReduceMode.Direct)
         return (ox + 1,) + tuple(e[k] + sxt[k] for k in range(3))
 
-    dr.while_loop((dr.zeros(UInt32, R), *e_row), cond, body)
+    dr.while_loop((UInt32(start), *e_row), cond, body)
     dr.eval(zbuf)
 
 
