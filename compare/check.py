@@ -41,7 +41,8 @@ KIND = "compare-baseline"
 DELTA_E_STATS = {"mean": "mean", "median": "mean", "p95": "p95", "p99": "p95", "max": "p95",
                  "mean_abs_dL": "mean", "mean_abs_dC": "mean", "mean_abs_dH": "mean"}
 #: Fractions of a mask's pixels: one noise floor moves a pixel across a threshold only where it
-#: is within the floor of it; 0.01 (1 % of the mask) is ~10 px of a 32 x 32 image.
+#: is within the floor of it; 0.01 (1 % of the mask) is ~10 px of a 32 x 32 image, and never less
+#: than one pixel of the mask (1/n).
 FRACTION_STATS = ("frac_above_1", "frac_above_2_3")
 FRACTION_ABS = 0.01
 #: Floor of every ΔE tolerance: the ΔE maps are float32 (relative rounding 6e-8) and pooled in
@@ -92,7 +93,7 @@ def default_tolerance(statistic: str, mask_stats: dict[str, Any] | None,
 
     ΔE statistics: the mask's noise floor (``noise_floor_mean`` or ``noise_floor_p95`` in
     ``mask_stats``, else ``noise_floor["mean"/"p95"]`` of the scene's reference), at least
-    :data:`MIN_ABS`. Fractions: :data:`FRACTION_ABS`. Returns ``{"abs", "rel", "source"}``, or
+    :data:`MIN_ABS`. Fractions: :data:`FRACTION_ABS`, at least one pixel (1/``n``). Returns ``{"abs", "rel", "source"}``, or
     None for a value that is not checked (counts, flags, the floors themselves, FLIP).
     """
     if statistic in DELTA_E_STATS:
@@ -103,7 +104,10 @@ def default_tolerance(statistic: str, mask_stats: dict[str, Any] | None,
         floor = float(nf) if _finite_number(nf) else 0.0
         return {"abs": max(floor, MIN_ABS), "rel": 0.0, "source": "noise_floor"}
     if statistic in FRACTION_STATS:
-        return {"abs": FRACTION_ABS, "rel": 0.0, "source": "default"}
+        # at least one pixel of the mask may cross the threshold (small masks: 1/n > 1 %)
+        n = (mask_stats or {}).get("n")
+        one_px = 1.0 / n if _finite_number(n) and n > 0 else 0.0
+        return {"abs": max(FRACTION_ABS, one_px), "rel": 0.0, "source": "default"}
     return None
 
 

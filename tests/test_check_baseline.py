@@ -38,6 +38,8 @@ def test_default_tolerance_is_the_noise_floor():
     assert default_tolerance("mean", {"noise_floor_mean": 0.01}, nf)["abs"] == 0.01
     assert default_tolerance("mean", {}, {"mean": 0.0, "p95": 0.0})["abs"] == MIN_ABS
     assert default_tolerance("resolved", {}, nf) is None            # not a statistic that is checked
+    assert default_tolerance("frac_above_1", {"n": 1024}, nf)["abs"] == 0.01
+    assert default_tolerance("frac_above_1", {"n": 20}, nf)["abs"] == 0.05   # one pixel of 20
     assert allowed(10.0, {"abs": 0.1, "rel": 0.05}) == 0.5          # max(abs, rel·|value|)
 
 
