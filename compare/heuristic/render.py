@@ -1,4 +1,4 @@
-"""``render_heuristic``: the OpenGL 2.1 fixed-function pipeline in numpy (DESIGN.md §4).
+"""``render_heuristic``: the OpenGL 2.1 fixed-function pipeline (DESIGN.md §4).
 
 Pipeline: meshes (world space) -> eye space (modelview = view; lights transformed by the view
 like ``glLight`` under the view matrix) -> per-vertex lighting (flat/Gouraud) -> clip space ->
@@ -7,7 +7,9 @@ near-plane clipping -> window space -> visibility (:mod:`.raster`) -> per-pixel 
 
 The rasterizer resolves visibility first and the colour is computed once per covered pixel
 from the winning triangle ("visibility buffer"); this is the same value OpenGL writes, since
-with GL_LESS and no blending only the nearest fragment survives.
+with GL_LESS and no blending only the nearest fragment survives. The vertex stage and clipping run
+in numpy; the pixel stage runs in numpy (:func:`_shade_frame_numpy`, the reference) or on Dr.Jit
+(:mod:`.fast`), both on the same kernels.
 """
 
 from __future__ import annotations
@@ -172,9 +174,8 @@ def _backend(name: str) -> str:
 
 
 def _has_specular(scene: Scene) -> bool:
-    lit = any(max(L.specular) != 0 for L in scene.lights)
-    return lit and any(max(abs(c) for c in scene.object_material(i).specular) != 0
-                       for i in range(len(scene.objects)))
+    lit = any(c != 0 for L in scene.lights for c in L.specular)
+    return lit and any(c != 0 for i in range(len(scene.objects)) for c in scene.object_material(i).specular)
 
 
 def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear",
@@ -198,7 +199,7 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
         GL_CLAMP_VERTEX_COLOR; False keeps every value.
     meshes : optional pre-built ``TriangleMesh`` tuple (default ``compare.geometry.scene_meshes``).
     backend : "numpy" (reference implementation), "drjit" (the same kernels fused by Dr.Jit LLVM,
-        multi-threaded) or "auto" (Dr.Jit when it imports, else numpy). Both give the same coverage
+        multi-threaded) or "auto" (Dr.Jit when its LLVM backend is usable, else numpy). Both give the same coverage
         and colours to float rounding (tests/test_heuristic_backends.py).
 
     Returns
@@ -210,14 +211,14 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     (:class:`NumericalWarning`), never replaced.
     """
     _check_args(shading, workflow, specular, dtype, tessellation)
-    _backend(backend)
+    backend = _backend(backend)
     t_start = time.perf_counter()
     if meshes is None:
         from compare.geometry import scene_meshes
         meshes = scene_meshes(scene, tessellation)
     fb, oid, extras = _render(scene, concat_meshes(meshes), shading=shading, workflow=workflow,
                               specular=specular or scene.light_model.specular,
-                              dtype=np.dtype(dtype).type, clamp=clamp, backend=_backend(backend))
+                              dtype=np.dtype(dtype).type, clamp=clamp, backend=backend)
     xyz = extras.pop("xyz", None)
     if xyz is None:
         xyz = display_xyz(fb, workflow, clamp)
