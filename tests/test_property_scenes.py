@@ -80,11 +80,7 @@ def scene_doc(draw):
            "materials": [{"name": "m", "ambient": draw(colour), "diffuse": draw(colour), "specular": draw(colour),
                           "emission": draw(st.one_of(st.just([0.0, 0.0, 0.0]), colour)),
                           "shininess": draw(shininess)}],
-           # a backdrop behind everything guarantees covered pixels (the empty-coverage case is
-           # test_nothing_visible below, a known failure)
-           "objects": draw(st.lists(obj(), min_size=1, max_size=3)) + [
-               {"shape": "plane", "material": "m", "center": [0.0, 0.0, -3.0], "rotation_deg": [90.0, 0.0, 0.0],
-                "size": [30.0, 30.0], "tessellation": 2}]}
+           "objects": draw(st.lists(obj(), min_size=1, max_size=3))}
     fog = draw(st.sampled_from(["none", "linear", "exp", "exp2"]))
     if fog != "none":
         start = draw(st.floats(0.0, 5.0))
@@ -162,11 +158,9 @@ tessellation = 8
 """
 
 
-@pytest.mark.xfail(reason="found by the property test: the heuristic's Dr.Jit path raises RuntimeError "
-                          "(jit_var_and: incompatible sizes 0, 1) when no pixel centre is covered; "
-                          "reported to the owner", strict=False)
 @pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
 def test_nothing_visible(tmp_path, shading):
+    """Found by the property test (the Dr.Jit path raised on an empty frame; fixed in b6ae729)."""
     from compare.heuristic import render_heuristic
 
     p = tmp_path / "s.toml"
