@@ -176,3 +176,13 @@ def test_tpdf_dither_is_unbiased(rng):
     assert codes.mean() == pytest.approx(100.3, abs=0.02)
     with pytest.raises(InputError, match="rng"):
         enc.quantize(v)
+
+
+def test_itp_steps_show_dark_banding(dark):
+    """In ΔE_ITP on a 100 cd/m² display the dark 8-bit sRGB steps are 1.7-2.7 JND (BT.2124;
+    research/metrics.md §6.2: 2.7 at k = 10, 1.75 at k = 50), although they are only ~0.31 in
+    ΔE00 relative to white; 10-bit divides them by about 4. (The maximum is the step off
+    black, code 0 -> 1, which the research table leaves out: PQ's log-like curve makes it huge.)"""
+    b8, b10 = dark["srgb8"].banding, dark["srgb10"].banding
+    assert 1.5 < b8.step_itp_p50 < 3.0 and b8.step_itp_max > 9.7
+    assert b10.step_itp_p50 < b8.step_itp_p50 / 3

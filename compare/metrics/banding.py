@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import colour
 import numpy as np
 from scipy import ndimage
 
@@ -55,19 +56,23 @@ class BandingParameters:
     g_smooth: float = 0.5          # ΔE00/px: above this mean gradient it is not a smooth ramp
     g_edge: float = 2.0            # ΔE00/px: a neighbour step this large anywhere in the box is an edge
     thresholds: tuple[float, ...] = BANDING_THRESHOLDS
+    display_cd_m2: float = 100.0   # cd/m²: display white for the ΔE_ITP steps (SDR, BT.2124 §1)
 
     def __post_init__(self):
         if not (isinstance(self.w_min, int) and self.w_min >= 1):
             raise InputError(f"w_min must be an integer >= 1, got {self.w_min!r}")
         if not (isinstance(self.window, int) and self.window >= 1 and self.window % 2 == 1):
             raise InputError(f"window must be an odd integer >= 1, got {self.window!r}")
+        if not (np.isfinite(self.display_cd_m2) and 0 < self.display_cd_m2 <= 10000):
+            raise InputError(f"display_cd_m2 must be in (0, 10000] (PQ's range), got {self.display_cd_m2!r}")
         if not 0 <= self.g_flat < self.g_smooth <= self.g_edge:
             raise InputError("need 0 <= g_flat < g_smooth <= g_edge, got "
                              f"{self.g_flat}, {self.g_smooth}, {self.g_edge}")
 
     def as_dict(self) -> dict:
         return {"w_min": self.w_min, "window": self.window, "g_flat": self.g_flat,
-                "g_smooth": self.g_smooth, "g_edge": self.g_edge, "thresholds": list(self.thresholds)}
+                "g_smooth": self.g_smooth, "g_edge": self.g_edge, "thresholds": list(self.thresholds),
+                "display_cd_m2": self.display_cd_m2}
 
 
 @dataclass(frozen=True)
@@ -81,6 +86,10 @@ class BandingResult:
     step_lightness_p50, step_chromatic_p50
         Median |ΔL'/S_L| and median sqrt((ΔC'/S_C)² + (ΔH'/S_H)²) of the steps: a gray ramp
         has chromatic 0, a coloured ramp whose channels step at different places does not.
+    step_itp_p50, step_itp_max
+        The same steps in ΔE_ITP (ITU-R BT.2124) on a display whose white is
+        ``display_cd_m2``: 1 is about one JND, so this says how visible the steps are in the
+        darks, where ΔE00 relative to white understates them (research/metrics.md §6.2).
     banded_area
         Threshold T (ΔE00) -> fraction of smooth-mask pixels in a plateau bounded by a step > T.
     band_width_px
@@ -103,6 +112,8 @@ class BandingResult:
     step_max: float | None
     step_lightness_p50: float | None
     step_chromatic_p50: float | None
+    step_itp_p50: float | None
+    step_itp_max: float | None
     banded_area: dict[float, float]
     band_width_px: float | None
     n_edges: int
@@ -116,6 +127,7 @@ class BandingResult:
         return {"step_p50": self.step_p50, "step_p95": self.step_p95, "step_max": self.step_max,
                 "step_lightness_p50": self.step_lightness_p50,
                 "step_chromatic_p50": self.step_chromatic_p50,
+                "step_itp_p50": self.step_itp_p50, "step_itp_max": self.step_itp_max,
                 "banded_area": {f"{t:g}": v for t, v in self.banded_area.items()},
                 "band_width_px": self.band_width_px, "n_edges": self.n_edges,
                 "smooth_fraction": self.smooth_fraction, "parameters": self.parameters.as_dict()}
@@ -187,9 +199,19 @@ def _edges_along_rows(same_next: np.ndarray, smooth: np.ndarray, w_min: int):
     return ys, xs, run_id, length
 
 
-def _direction(test_xyz: np.ndarray, same_next: np.ndarray, smooth: np.ndarray, w_min: int):
-    """Band edges along rows: steps (ΔE00 split), per-pixel plateau step and band-edge run lengths."""
+def _delta_E_ITP(xyz_1: np.ndarray, xyz_2: np.ndarray, white_cd_m2: float) -> np.ndarray:
+    """ΔE_ITP (ITU-R BT.2124) between relative XYZ (white Y = 1) shown with a white of
+    ``white_cd_m2``: colour-science's ``XYZ_to_ICtCp`` takes absolute XYZ in cd/m²."""
+    ictcp_1 = colour.XYZ_to_ICtCp(np.asarray(xyz_1, np.float64) * white_cd_m2)
+    ictcp_2 = colour.XYZ_to_ICtCp(np.asarray(xyz_2, np.float64) * white_cd_m2)
+    return np.asarray(colour.delta_E(ictcp_1, ictcp_2, method="ITP"), dtype=np.float64)
+
+
+def _direction(test_xyz: np.ndarray, same_next: np.ndarray, smooth: np.ndarray, w_min: int,
+               white_cd_m2: float):
+    """Band edges along rows: steps (ΔE00 split, ΔE_ITP), per-pixel plateau step, run lengths."""
     ys, xs, run_id, length = _edges_along_rows(same_next, smooth, w_min)
+    itp = _delta_E_ITP(test_xyz[ys, xs - 1], test_xyz[ys, xs], white_cd_m2)
     # Lab only where a step is measured: band edges are sparse, the image is not.
     split = delta_E_CIE2000_split(XYZ_to_Lab_shared(test_xyz[ys, xs - 1]),
                                   XYZ_to_Lab_shared(test_xyz[ys, xs]))
@@ -206,7 +228,7 @@ def _direction(test_xyz: np.ndarray, same_next: np.ndarray, smooth: np.ndarray, 
     edge_map = np.zeros(smooth.shape, dtype=np.float32)
     np.maximum.at(edge_map, (ys, xs), step.astype(np.float32))
     np.maximum.at(edge_map, (ys, xs - 1), step.astype(np.float32))
-    return split, pixel_step, length[touched], edge_map
+    return split, pixel_step, length[touched], edge_map, itp
 
 
 def _same_next(test: np.ndarray, codes: bool) -> np.ndarray:
@@ -251,24 +273,26 @@ def banding_from_lab(Lab_reference: np.ndarray, test_xyz: np.ndarray, test_value
     n_smooth = int(np.count_nonzero(smooth))
     n_valid = int(np.count_nonzero(valid)) if valid is not None else H * W
 
-    rows = _direction(test_xyz, _same_next(test_values, codes), smooth, p.w_min)
+    rows = _direction(test_xyz, _same_next(test_values, codes), smooth, p.w_min, p.display_cd_m2)
     cols = _direction(test_xyz.swapaxes(0, 1), _same_next(test_values.swapaxes(0, 1), codes),
-                      smooth.T, p.w_min)
+                      smooth.T, p.w_min, p.display_cd_m2)
     steps = np.concatenate([rows[0].delta_E, cols[0].delta_E])
     dL = np.abs(np.concatenate([rows[0].dL, cols[0].dL]))
     dCH = np.hypot(np.concatenate([rows[0].dC, cols[0].dC]), np.concatenate([rows[0].dH, cols[0].dH]))
     pixel_step = np.maximum(rows[1], cols[1].T)
     widths = np.concatenate([rows[2], cols[2]])
     edge_map = np.maximum(rows[3], cols[3].T)
+    itp = np.concatenate([rows[4], cols[4]])
 
     area = {t: (float(np.count_nonzero(smooth & (pixel_step > t))) / n_smooth if n_smooth else 0.0)
             for t in p.thresholds}
     if steps.size:
         p50, p95 = np.percentile(steps, [50, 95])
-        figures = (float(p50), float(p95), float(steps.max()), float(np.median(dL)), float(np.median(dCH)))
+        figures = (float(p50), float(p95), float(steps.max()), float(np.median(dL)), float(np.median(dCH)),
+                   float(np.median(itp)), float(itp.max()))
         width = float(np.median(widths))
     else:
-        figures, width = (None,) * 5, None
+        figures, width = (None,) * 7, None
     return BandingResult(*figures, banded_area=area, band_width_px=width, n_edges=int(steps.size),
                          smooth_fraction=n_smooth / n_valid if n_valid else 0.0, map=edge_map,
                          smooth_mask=smooth, parameters=p)
