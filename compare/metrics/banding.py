@@ -10,7 +10,8 @@ Definition (DESIGN.md §6, research/metrics.md §4.4; full-reference):
     of identical pixels. A **band edge** is a boundary between two runs both at least ``w_min``
     = 3 px long, with both pixels of the boundary in the mask.
 3.  **Step.** ΔE00 between the two test pixels either side of a band edge, with its lightness
-    and chroma/hue parts.
+    and chroma/hue parts, and ΔE_ITP (ITU-R BT.2124) on a 100 cd/m² display: ΔE00 relative to
+    white understates how visible dark steps are (research/metrics.md §6.2).
 4.  **Report.** Step p50/p95/max; the banded area, the fraction of mask pixels lying in a
     plateau bounded (on either side) by a step above T, for T ∈ {0.3, 0.5, 1.0}; the median
     band width in px (length of the runs that end at a band edge).
