@@ -82,7 +82,8 @@ def test_dither_removes_plateaus(dark):
     """TPDF dither breaks the plateaus: banded area at 0.3 falls from 0.85 to ~0.005 (§4.4:
     0.006); 0.03 leaves room for the random draw on a 16-row image."""
     d = dark["srgb8_dither"].banding
-    assert d.banded_area[0.3] < 0.03 < 0.8 < dark["srgb8"].banding.banded_area[0.3]
+    assert d.banded_area[0.3] < 0.03
+    assert dark["srgb8"].banding.banded_area[0.3] > 0.8
     assert d.band_width_px == 3                # what little survives is the shortest plateau
     # dither trades banding for noise: its per-pixel ΔE against the float image is larger
     assert dark["srgb8_dither"].delta_e["mean"] > dark["srgb8"].delta_e["mean"]
@@ -125,7 +126,7 @@ def test_vertical_ramp_is_measured_along_columns(dark):
     """Transposed ramp, transposed answer: the column pass mirrors the row pass."""
     rgb = ramp(0.05)
     codes, decoded = ENCODINGS["srgb8"].quantize(rgb)
-    t = lambda a: np.ascontiguousarray(a.swapaxes(0, 1))  # noqa: E731
+    t = lambda a: np.ascontiguousarray(a.swapaxes(0, 1))
     b = banding_index(linear_srgb_to_xyz(t(rgb)), linear_srgb_to_xyz(t(decoded)), test_codes=t(codes))
     ref = dark["srgb8"].banding
     assert b.n_edges == ref.n_edges and b.banded_area == pytest.approx(ref.banded_area)

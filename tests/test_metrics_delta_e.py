@@ -10,8 +10,13 @@ import pytest
 from colour.difference.delta_e import intermediate_attributes_CIE2000
 
 from compare.errors import InputError
-from compare.metrics.delta_e import (DELTA_E_METHODS, delta_E_CIE2000, delta_E_CIE2000_split,
-                                     delta_E_map, validate_method)
+from compare.metrics.delta_e import (
+    DELTA_E_METHODS,
+    delta_E_CIE2000,
+    delta_E_CIE2000_split,
+    delta_E_map,
+    validate_method,
+)
 
 SHARMA = Path(__file__).parent / "data" / "ciede2000_sharma.csv"
 

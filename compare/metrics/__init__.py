@@ -16,6 +16,21 @@ from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz
 from compare.metrics.masks import region_masks
 from compare.metrics.pooling import PooledStats, pool
 
-__all__ = ["compare_images", "Comparison", "banding_index", "BandingResult", "BandingParameters",
-           "DELTA_E_METHODS", "delta_E_map", "delta_E_CIE2000_split", "ENCODINGS", "encoding_study",
-           "flip_ldr", "XYZ_to_Lab_shared", "prepare_xyz", "region_masks", "PooledStats", "pool"]
+__all__ = [
+           "DELTA_E_METHODS",
+           "ENCODINGS",
+           "BandingParameters",
+           "BandingResult",
+           "Comparison",
+           "PooledStats",
+           "XYZ_to_Lab_shared",
+           "banding_index",
+           "compare_images",
+           "delta_E_CIE2000_split",
+           "delta_E_map",
+           "encoding_study",
+           "flip_ldr",
+           "pool",
+           "prepare_xyz",
+           "region_masks",
+]

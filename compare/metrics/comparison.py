@@ -249,8 +249,8 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
                      "extrapolated beyond its design range")
     maps = {"delta_e": dE, "dL": split.dL, "dC": split.dC, "dH": split.dH}
     invalid = ~valid
-    for k in maps:
-        m = np.asarray(maps[k], dtype=np.float32)
+    for k, v in maps.items():
+        m = np.asarray(v, dtype=np.float32)
         m[invalid] = np.nan                                   # undefined there, and visibly so
         maps[k] = m
 

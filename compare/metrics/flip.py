@@ -68,7 +68,7 @@ def flip_ldr(reference_rgb: np.ndarray, test_rgb: np.ndarray, *, ppd: float = DE
     test = _check("test_rgb", test_rgb, ref.shape)
     if not (isinstance(ppd, (int, float)) and math.isfinite(ppd) and ppd > 0):
         raise InputError(f"ppd must be a finite number > 0, got {ppd!r}")
-    import flip_evaluator                                   # heavy native module: import on use
+    import flip_evaluator  # heavy native module: import on use
 
     ref = np.ascontiguousarray(np.clip(ref, 0.0, 1.0), dtype=np.float32)
     test = np.ascontiguousarray(np.clip(test, 0.0, 1.0), dtype=np.float32)

@@ -20,7 +20,9 @@ unless the images disagree over a whole region; such pixels are in ``all`` only.
 from __future__ import annotations
 
 import numpy as np
+
 from compare.errors import InputError
+
 
 def boundary_band(object_id: np.ndarray) -> np.ndarray:
     """Pixels within one pixel (8-neighbourhood) of an ``object_id`` change.
