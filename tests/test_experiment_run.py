@@ -117,3 +117,18 @@ def test_dask_scheduler_gives_the_serial_results(tmp_path, monkeypatch):
         return {v["id"]: v["stats"] for v in s["scenes"][0]["variants"]}
     # timings differ run to run; the images and their errors must not (seeds are explicit)
     assert errors(a) == errors(b)
+
+
+def test_interrupt_wrapped_by_an_extension_is_recognised():
+    from compare.commands.run import interrupted
+
+    def wrapped():
+        try:
+            raise KeyboardInterrupt("signal 15")
+        except KeyboardInterrupt as ki:
+            raise ValueError("buffer format") from ki
+    with pytest.raises(ValueError) as info:
+        wrapped()
+    assert interrupted(info.value)
+    assert not interrupted(ValueError("plain"))
+    assert interrupted(KeyboardInterrupt())

@@ -51,11 +51,32 @@ def sigterm_as_interrupt():
         signal.signal(signal.SIGTERM, previous)
 
 
+def interrupted(exc: BaseException) -> bool:
+    """True when ``exc`` is, or was caused by, a KeyboardInterrupt.
+
+    A signal that lands while Python code runs inside a C extension's callback (e.g. numpy's
+    buffer-format parser called while converting a Dr.Jit array) comes back wrapped in that
+    extension's own exception, with the KeyboardInterrupt as its cause or context.
+    """
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def execute(paths, args, out) -> int:
     from compare.experiment.run import run_scenes
     with sigterm_as_interrupt():
-        summary = run_scenes(paths, quick=args.quick, out_dir=out, cache=args.cache,
-                             scheduler=args.scheduler, progress=args.progress)
+        try:
+            summary = run_scenes(paths, quick=args.quick, out_dir=out, cache=args.cache,
+                                 scheduler=args.scheduler, progress=args.progress)
+        except Exception as exc:
+            if interrupted(exc):       # the runner has already removed its staging directory
+                raise KeyboardInterrupt(str(exc)) from exc
+            raise
     n = sum(len(s["variants"]) for s in summary["scenes"])
     print(f"wrote {out}/index.html: {len(summary['scenes'])} scene(s), {n} variant(s), "
           f"{summary['provenance']['wall_s']:.1f} s", file=sys.stderr)
