@@ -17,6 +17,7 @@ import ctypes
 import numpy as np
 import pytest
 
+from compare.gl.context import FloatContext
 from compare.heuristic.lighting import EyeLight, PointMaterial, light_points, normalize
 
 gl_mod = pytest.importorskip("compare.gl")
@@ -49,11 +50,8 @@ def random_config(rng):
 
 
 def draw_points(P, n, lights, mat, model):
-    GL, arrays, osmesa = gl_mod.render._gl()
-    ctx = osmesa.OSMesaCreateContextExt(osmesa.OSMESA_RGBA, 24, 0, 0, None)
-    buf = arrays.GLfloatArray.zeros((N, N, 4))
-    assert osmesa.OSMesaMakeCurrent(ctx, buf, GL.GL_FLOAT, N, N)
-    try:
+    with FloatContext(N, N) as ctx:
+        GL = ctx.GL
         v4 = lambda c, a=1.0: (ctypes.c_float * 4)(*[float(x) for x in c], a)  # noqa: E731
         GL.glViewport(0, 0, N, N)
         GL.glClearColor(0, 0, 0, 0)
@@ -93,10 +91,7 @@ def draw_points(P, n, lights, mat, model):
         GL.glVertexPointer(3, GL.GL_FLOAT, 0, Pf)
         GL.glNormalPointer(GL.GL_FLOAT, 0, nf)
         GL.glDrawArrays(GL.GL_POINTS, 0, len(Pf))
-        GL.glFinish()
-        return np.array(buf, copy=True)[..., :3].reshape(-1, 3)      # row 0 = y 0.5: same order as P
-    finally:
-        osmesa.OSMesaDestroyContext(ctx)
+        return ctx.read()[::-1, :, :3].reshape(-1, 3)      # bottom row first: the order of P
 
 
 @pytest.mark.parametrize("seed", range(12))

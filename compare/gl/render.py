@@ -1,7 +1,7 @@
 """``render_gl``: OpenGL 2.1 fixed function (flat, Gouraud) or GLSL 1.20 (per-fragment Phong, and
-what fixed function cannot express) through OSMesa into an RGBA float buffer.
+what fixed function cannot express) into an RGBA float buffer (OSMesa, or EGL: see :mod:`.context`).
 
-Each call creates its own OSMesa context and destroys it: no GL state survives a call. The
+Each call creates its own context and destroys it: no GL state survives a call. The
 lights are given with ``glLightfv`` while the modelview holds the view matrix, so GL itself
 moves them into eye space (research/opengl.md §3); the model matrix is baked into the mesh
 positions. Fixed function is used whenever it can express the scene (Blinn specular, exponents
@@ -15,7 +15,6 @@ research/opengl.md §1 per vertex or per fragment; exponents above 128, which ``
 from __future__ import annotations
 
 import ctypes
-import os
 import time
 
 import numpy as np
@@ -24,27 +23,16 @@ from compare.errors import InputError, RenderError
 from compare.result import RenderResult
 from compare.scene.model import Scene
 
+from .context import FloatContext
+
 MAX_LIGHTS = 8
 
 
-def _gl():
-    os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
-    try:
-        from OpenGL import GL, arrays, osmesa
-    except Exception as exc:  # pragma: no cover - depends on the machine
-        raise RenderError(f"PyOpenGL with OSMesa is not available ({exc}); install Debian libosmesa6 "
-                          "and run with PYOPENGL_PLATFORM=osmesa") from exc
-    return GL, arrays, osmesa
-
-
 def gl_available() -> tuple[bool, str]:
-    """(True, "") if an OSMesa float context can be created, else (False, reason)."""
+    """(True, "") if a float GL context can be created on this process's platform, else (False, why)."""
     try:
-        GL, arrays, osmesa = _gl()
-        ctx = osmesa.OSMesaCreateContextExt(osmesa.OSMESA_RGBA, 24, 0, 0, None)
-        if not ctx:
-            return False, "OSMesaCreateContextExt failed"
-        osmesa.OSMesaDestroyContext(ctx)
+        with FloatContext(4, 4):
+            pass
         return True, ""
     except Exception as exc:
         return False, str(exc)
@@ -215,7 +203,6 @@ def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear
     meshes = tuple(meshes)
     reasons = needs_glsl(scene, shading, specular)
     use_glsl = force_glsl or bool(reasons)
-    GL, arrays, osmesa = _gl()
     W, H = scene.image.width, scene.image.height
     enc = workflow_encoder(workflow)
     cam = scene.camera
@@ -223,28 +210,20 @@ def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear
     proj = perspective(cam.fov_y_deg, W / H, cam.near, cam.far)
 
     t0 = time.perf_counter()
-    ctx = osmesa.OSMesaCreateContextExt(osmesa.OSMESA_RGBA, 24, 0, 0, None)
-    if not ctx:
-        raise RenderError("OSMesaCreateContextExt failed")
-    try:
-        buf = arrays.GLfloatArray.zeros((H, W, 4))
-        if not osmesa.OSMesaMakeCurrent(ctx, buf, GL.GL_FLOAT, W, H):
-            raise RenderError("OSMesaMakeCurrent failed")
+    with FloatContext(W, H) as ctx:
+        GL = ctx.GL
         t1 = time.perf_counter()
         vbo = [(np.ascontiguousarray(m.positions, dtype=np.float32),
                 np.ascontiguousarray(m.normals, dtype=np.float32),
                 np.ascontiguousarray(m.faces, dtype=np.uint32), int(m.object_index)) for m in meshes]
         _draw_lit(GL, scene, vbo, view, proj, enc, shading=shading, specular=specular, clamp=clamp,
                   use_glsl=use_glsl, has_spec=_has_specular(scene))
-        GL.glFinish()
-        fb = np.array(buf, copy=True)[::-1, :, :3]
+        fb = ctx.read()[..., :3]
         t2 = time.perf_counter()
         _draw_ids(GL, vbo, view, proj)
-        GL.glFinish()
-        ids = np.array(buf, copy=True)[::-1, :, 0]
+        ids = ctx.read()[..., 0]
         renderer = GL.glGetString(GL.GL_RENDERER)
-    finally:
-        osmesa.OSMesaDestroyContext(ctx)
+        plat = ctx.platform
     oid = np.rint(ids).astype(np.int32) - 1
     fb = np.ascontiguousarray(fb, dtype=np.float32)
     return RenderResult(
@@ -253,7 +232,7 @@ def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear
                       dtype="float32", clamp=clamp),
         renderer="gl",
         extras=dict(path="glsl" if use_glsl else "fixed-function", glsl_reasons=reasons,
-                    context_s=t1 - t0, draw_s=t2 - t1,
+                    context_s=t1 - t0, draw_s=t2 - t1, platform=plat,
                     gl_renderer=renderer.decode() if isinstance(renderer, bytes) else str(renderer)))
 
 
