@@ -1,4 +1,8 @@
-"""The lighting kernels against analytic values of the OpenGL 2.1 equation (§2.14.1)."""
+"""The lighting kernels against analytic values of the OpenGL 2.1 equation (§2.14.1).
+
+Tolerances: the kernels run in float64 here and are compared with closed forms of values <= 1, so
+1e-15..1e-13 (a few float64 ulps after a dozen operations, pow included) is all the rounding there is.
+"""
 
 from __future__ import annotations
 

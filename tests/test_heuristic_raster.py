@@ -3,6 +3,9 @@
 Expected coverages are the llvmpipe measurements of research/opengl.md §6 and the GL 2.1
 definitions (§2.11, §3.5.1); the clipping cases are checked against Mesa in test_gl_oracle.py
 (``near_plane_clipping``) and here against analytic identities.
+
+Tolerances: float64 arithmetic on coordinates of magnitude <= ~30 (1e-12 absolute is a few hundred
+ulps of such values, covering the products and divisions involved); 1e-14/1e-15 for unit-scale values.
 """
 
 from __future__ import annotations

@@ -1,4 +1,8 @@
-"""render_heuristic: the RenderResult contract, workflows, options, bad input and the render CLI."""
+"""render_heuristic: the RenderResult contract, workflows, options, bad input and the render CLI.
+
+Tolerance 1e-6 on colours <= 1: float32 rounding (ulp 6e-8) over the dozen operations between the
+input colour and the output (matrix product, sRGB curve).
+"""
 
 from __future__ import annotations
 
@@ -73,7 +77,7 @@ def test_legacy_and_linear_differ_for_a_lit_object():
     a = render_heuristic(scene(), workflow="legacy")
     b = render_heuristic(scene(), workflow="linear")
     inside = a.object_id >= 0
-    assert np.abs(a.xyz[inside] - b.xyz[inside]).max() > 0.01
+    assert np.abs(a.xyz[inside] - b.xyz[inside]).max() > 0.01      # observed ~0.1: far above rounding
 
 
 def test_unclamped_keeps_overbright_values():
