@@ -32,6 +32,9 @@ class Timing:
         one-off compile or cache-fill cost. ``first_call_s - median_s`` estimates that cost.
     result
         The return value of the last timed call (not part of equality or ``as_dict``).
+    first_result
+        The return value of the first call (it may carry one-off costs such as a renderer's
+        kernel compile time; not part of equality or ``as_dict``).
     """
 
     median_s: float
@@ -41,6 +44,7 @@ class Timing:
     samples: tuple[float, ...]
     first_call_s: float
     result: Any = field(default=None, repr=False, compare=False)
+    first_result: Any = field(default=None, repr=False, compare=False)
 
     @property
     def compile_estimate_s(self) -> float:
@@ -55,7 +59,7 @@ class Timing:
 
 
 def summarise_samples(samples: list[float] | tuple[float, ...], first_call_s: float,
-                      result: Any = None) -> Timing:
+                      result: Any = None, first_result: Any = None) -> Timing:
     """Build a :class:`Timing` from measured round times (seconds, at least one)."""
     if len(samples) < 1:
         raise InputError("summarise_samples: need at least one sample")
@@ -63,7 +67,7 @@ def summarise_samples(samples: list[float] | tuple[float, ...], first_call_s: fl
     q25, q50, q75 = np.percentile(a, [25.0, 50.0, 75.0])
     return Timing(median_s=float(q50), iqr_s=float(q75 - q25), min_s=float(a.min()),
                   max_s=float(a.max()), samples=tuple(float(s) for s in a),
-                  first_call_s=float(first_call_s), result=result)
+                  first_call_s=float(first_call_s), result=result, first_result=first_result)
 
 
 def time_call(fn: Callable[[], Any], warmup: int = 1, repeats: int = 5, *,
@@ -92,18 +96,18 @@ def time_call(fn: Callable[[], Any], warmup: int = 1, repeats: int = 5, *,
     if not isinstance(repeats, int) or repeats < 1:
         raise InputError(f"time_call: repeats must be an integer >= 1, got {repeats!r}")
     first_call_s: float | None = None
-    result = None
+    result = first_result = None
     for _ in range(warmup):
         t0 = clock()
         result = fn()
         dt = clock() - t0
         if first_call_s is None:
-            first_call_s = dt
+            first_call_s, first_result = dt, result
     samples = []
     for _ in range(repeats):
         t0 = clock()
         result = fn()
         samples.append(clock() - t0)
-    if first_call_s is None:               # no warm-up: the first timed round is the first call
-        first_call_s = samples[0]
-    return summarise_samples(samples, first_call_s, result)
+        if first_call_s is None:           # no warm-up: the first timed round is the first call
+            first_call_s, first_result = samples[0], result
+    return summarise_samples(samples, first_call_s, result, first_result)

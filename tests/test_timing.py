@@ -35,6 +35,7 @@ def test_median_iqr_match_textbook_values():
     t = time_call(lambda: calls.append(1) or len(calls), warmup=1, repeats=5, clock=clock)
     assert len(calls) == 6
     assert t.result == 6                      # the last call's return value is kept
+    assert t.first_result == 1                # and the first (warm-up) call's
     assert t.samples == (1.0, 2.0, 3.0, 4.0, 100.0)
     assert t.median_s == statistics.median(t.samples) == 3.0
     q = statistics.quantiles(t.samples, n=4, method="inclusive")   # same type-7 definition

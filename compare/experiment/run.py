@@ -346,7 +346,10 @@ def variant_task(item: dict[str, Any]) -> dict[str, Any]:
                  wall_s=timing.median_s)
     _write_image(vdir / "image.exr", result, meta)
     _write_maps(vdir / "maps.exr", cmp.maps, meta)
-    compile_s = result.extras.get("compile_s") if isinstance(result.extras, dict) else None
+    # the renderer's own compile time is paid by the first call (later calls hit its kernel cache)
+    first = timing.first_result
+    compile_s = first.extras.get("compile_s") if isinstance(getattr(first, "extras", None), dict) else None
+    steady = result.extras.get("compile_s") if isinstance(result.extras, dict) else None
     rec = {"id": v.id, "renderer": v.renderer, "settings": {**v.settings, **{f"effective_{k}": x
                                                                               for k, x in v.label.items()}},
            "wall_s": timing.median_s, "wall_s_iqr": timing.iqr_s, "wall_s_min": timing.min_s,
@@ -354,6 +357,7 @@ def variant_task(item: dict[str, Any]) -> dict[str, Any]:
            "first_call_s": timing.first_call_s,
            "compile_s": float(compile_s) if compile_s is not None else timing.compile_estimate_s,
            "compile_s_source": "renderer" if compile_s is not None else "first_call_minus_median",
+           "compile_s_last_call": float(steady) if steady is not None else None,
            "files": {"image": f"{rel}/image.exr", "delta_e": f"{rel}/maps.exr"},
            "cached": False, "measured_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     rec.update(comparison_record(cmp))
