@@ -77,7 +77,7 @@ def test_legacy_and_linear_differ_for_a_lit_object():
     a = render_heuristic(scene(), workflow="legacy")
     b = render_heuristic(scene(), workflow="linear")
     inside = a.object_id >= 0
-    assert np.abs(a.xyz[inside] - b.xyz[inside]).max() > 0.01      # observed ~0.1: far above rounding
+    assert np.abs(a.xyz[inside] - b.xyz[inside]).max() > 0.01      # observed 0.53: far above rounding
 
 
 def test_unclamped_keeps_overbright_values():
