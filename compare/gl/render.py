@@ -179,11 +179,12 @@ def needs_glsl(scene: Scene, shading: str, specular: str) -> list[str]:
 
 def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear",
               specular: str | None = None, tessellation: int | None = None, clamp: bool = True,
-              force_glsl: bool = False, meshes=None) -> RenderResult:
+              dtype: str = "float32", force_glsl: bool = False, meshes=None) -> RenderResult:
     """Draw ``scene`` through OpenGL (OSMesa llvmpipe) into an RGBA float buffer.
 
-    Parameters are those of :func:`compare.heuristic.render_heuristic` (arithmetic is GL's
-    float32). ``force_glsl`` uses the GLSL program even where fixed function would do.
+    Parameters are those of :func:`compare.heuristic.render_heuristic`; ``dtype`` must be
+    "float32" (GL's arithmetic). ``force_glsl`` uses the GLSL program even where fixed function
+    would do.
 
     Returns
     -------
@@ -193,6 +194,8 @@ def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear
     """
     from compare.heuristic.render import _check_args, _has_specular, display_xyz, workflow_encoder
     from compare.heuristic.transform import look_at, perspective
+    if dtype != "float32":
+        raise InputError(f"dtype={dtype!r}: the GL backend computes in float32 (allowed: float32)")
     _check_args(shading, workflow, specular, "float32", tessellation)
     specular = specular or scene.light_model.specular
     if len(scene.lights) > MAX_LIGHTS:
