@@ -12,8 +12,9 @@ A benchmark, not a test. For each scene, in one run and on the same translated s
 Both are timed warm: ours after one identical warm-up call (``ldsampler`` bakes the sample count
 into the kernel, so each pass size compiles once, 0.3-1 s here, then Dr.Jit's disk cache keeps
 it), the defaults after a 4-spp warm-up (``independent`` does not recompile per spp). "Time to target" sums every pass (what a user waits for without knowing the spp
-beforehand); "last pass" is the pass that reached the target alone (what it costs knowing the
-spp). Samples per second = (2 · spp per half · pixels) / time of the last pass.
+beforehand); "known spp" is what it costs knowing the spp: the last pass alone where passes
+start afresh (ldsampler), all passes where they accumulate (multijitter, and the defaults'
+independent sampler, whose passes double the accumulated total). Samples per second = (2 · spp per half · pixels) / time of the last pass.
 
 Target (issue 3): at least 10x faster on directly lit scenes, and no slower anywhere.
 
@@ -54,10 +55,14 @@ def run_ours(scene, target, cap, selector):
     total = time.perf_counter() - t
     last = r.extras["passes"][-1]
     px = scene.image.width * scene.image.height
-    return {"integrator": r.integrator, "sampler": "ldsampler", "spp": r.spp,
+    # "Knowing the spp": the last pass alone when passes start afresh (ldsampler), every pass
+    # when they accumulate (multijitter).
+    known = last["seconds"] if r.settings["sampler"] == "ldsampler" else sum(r.extras["pass_times_s"])
+    return {"integrator": r.integrator, "sampler": r.settings["sampler"], "spp": r.spp,
             "p95": r.noise_floor.p95, "mean": r.noise_floor.mean, "time_to_target_s": total,
-            "last_pass_s": last["seconds"], "reached": r.noise_floor.p95 <= target,
-            "samples_per_s": 2 * last["spp_per_half"] * px / last["seconds"],
+            "last_pass_s": known, "reached": r.noise_floor.p95 <= target,
+            "samples_per_s": (2 * last["spp_per_half"] * px / last["seconds"]
+                              if r.settings["sampler"] == "ldsampler" else r.spp * px / known),
             "passes": r.extras["passes"]}
 
 
@@ -92,19 +97,25 @@ def run_defaults(scene, target, cap, selector):
         return _composite(out, plan, cov, tr)
 
     render(4, 12345)                                                    # warm-up (compile)
-    total, n, passes = setup, 16, []
+    # Independent samples average without loss: each pass doubles the total per half.
+    total, n, spp, passes, a, b = setup, 16, 0, [], None, None
     while True:
         t = time.perf_counter()
-        a, b = render(n, 2 * n), render(n, 2 * n + 1)
+        na, nb = render(n, 2 * spp + 1), render(n, 2 * spp + 2)
         dt = time.perf_counter() - t
         total += dt
+        a = na if a is None else (spp * a + n * na) / (spp + n)
+        b = nb if b is None else (spp * b + n * nb) / (spp + n)
+        spp += n
         nf, _ = noise_floor(a, b, oid >= 0)
-        passes.append({"spp_per_half": n, "seconds": dt, "p95": nf.p95, "mean": nf.mean})
-        if nf.p95 <= target or 2 * n > cap:
+        passes.append({"spp_per_half": n, "total_spp_per_half": spp, "seconds": dt,
+                       "p95": nf.p95, "mean": nf.mean})
+        if nf.p95 <= target or 2 * spp > cap:
             break
-        n *= 2
-    return {"integrator": integ["type"] + " max_depth=-1", "sampler": "independent", "spp": 2 * n,
-            "p95": nf.p95, "mean": nf.mean, "time_to_target_s": total, "last_pass_s": dt,
+        n = spp
+    return {"integrator": integ["type"] + " max_depth=-1", "sampler": "independent", "spp": 2 * spp,
+            "p95": nf.p95, "mean": nf.mean, "time_to_target_s": total,
+            "last_pass_s": sum(p["seconds"] for p in passes),
             "reached": nf.p95 <= target, "samples_per_s": 2 * n * W * H / dt, "passes": passes}
 
 
@@ -122,8 +133,8 @@ def main(argv=None) -> int:
     rows = []
     print(f"# {platform.processor() or platform.machine()}, variant {sel.choice().variant}, "
           f"target p95 <= {args.target} ΔE00, width {args.size}")
-    print("| scene | ours: integrator, spp, p95, time to target, last pass, Msamples/s | "
-          "defaults: spp, p95, time to target, last pass, Msamples/s | speed-up (to target / last pass) |")
+    print("| scene | ours: integrator, spp, p95, time to target, known spp, Msamples/s | "
+          "defaults: spp, p95, time to target, known spp, Msamples/s | speed-up (to target / known spp, equal noise) |")
     print("|---|---|---|---|")
     for name in args.scenes.split(","):
         scene = _sized(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
@@ -131,7 +142,12 @@ def main(argv=None) -> int:
         dflt = run_defaults(scene, args.target, args.cap, sel)
         r1 = dflt["time_to_target_s"] / ours["time_to_target_s"]
         r2 = dflt["last_pass_s"] / ours["last_pass_s"]
-        flag = "" if dflt["reached"] else " (defaults did not reach the target: ≥)"
+        # Where a run stops at its cap, compare at equal noise: Monte Carlo noise falls as
+        # n^-1/2, so the defaults need (p95_d / p95_ours)² times their samples (QMC falls faster,
+        # so for ldsampler runs this understates our advantage).
+        r3 = dflt["last_pass_s"] * (dflt["p95"] / ours["p95"]) ** 2 / ours["last_pass_s"]
+        flag = f", equal-noise {r3:.1f}x"
+        flag += "" if dflt["reached"] else " (defaults did not reach the target: ≥)"
         flag += "" if ours["reached"] else " (ours did not reach the target)"
         print(f"| {name} {scene.image.width}x{scene.image.height} | {ours['integrator']}, {ours['spp']}, "
               f"{ours['p95']:.3f}, {ours['time_to_target_s']:.2f} s, {ours['last_pass_s']:.2f} s, "
@@ -140,7 +156,7 @@ def main(argv=None) -> int:
               f"{dflt['samples_per_s'] / 1e6:.2f} | {r1:.1f}x / {r2:.1f}x{flag} |", flush=True)
         rows.append({"scene": name, "width": scene.image.width, "height": scene.image.height,
                      "ours": ours, "defaults": dflt, "speedup_to_target": r1,
-                     "speedup_last_pass": r2})
+                     "speedup_known_spp": r2, "speedup_equal_noise": r3})
     if args.json:
         Path(args.json).write_text(json.dumps({"target_p95": args.target, "rows": rows}, indent=1))
     return 0

@@ -116,12 +116,37 @@ def test_stop_rule_on_synthetic_noise(rng):
     r = run_passes(render, mask=None, to_xyz=lambda f: f, seed=0, noise_target_p95=0.5,
                    max_spp=1 << 20, max_time_s=None, progress=False)
     assert r.stop_reason.startswith("noise target")
-    assert r.noise.p95 <= 0.5 and r.passes[-1].spp_per_half == r.spp_per_half
+    assert r.noise.p95 <= 0.5 and r.passes[-1].total_spp_per_half == r.spp_per_half
     assert all(p.p95 > 0.5 for p in r.passes[:-1])
     assert calls == [n for p in r.passes for n in (p.spp_per_half, p.spp_per_half)]
     r = run_passes(render, mask=None, to_xyz=lambda f: f, seed=0, noise_target_p95=1e-9,
                    max_spp=600, max_time_s=None, progress=False)
     assert 2 * r.spp_per_half <= 600 and r.stop_reason == "spp budget reached"
+
+
+def test_accumulating_passes_on_monte_carlo_noise():
+    # Synthetic Monte Carlo renderer (noise ∝ n^-1/2): accumulating passes must combine the
+    # samples by count (the estimate's noise is that of the total), predict the next size from
+    # the measured p95 and reach the target in few passes without exceeding the budget.
+    from compare.reference.passes import run_passes
+    base = np.full((32, 32, 3), 0.4)
+    sizes = []
+
+    def render(n, seed):
+        sizes.append(n)
+        g = np.random.default_rng(seed)
+        return base * (1 + g.normal(0, 0.2 / np.sqrt(n), base.shape))
+
+    r = run_passes(render, mask=None, to_xyz=lambda f: f, seed=3, noise_target_p95=0.5,
+                   max_spp=1 << 22, max_time_s=None, progress=False, accumulate=True)
+    assert r.stop_reason.startswith("noise target") and r.noise.p95 <= 0.5
+    assert r.spp_per_half == sum(sizes) // 2 and len(r.passes) <= 4
+    # The combined halves have the noise of the total count: relative std 0.2/sqrt(total).
+    rel = (r.half_a / base - 1).std()
+    assert rel == pytest.approx(0.2 / np.sqrt(r.spp_per_half), rel=0.1)   # 3072 values: ±~3 %
+    r = run_passes(render, mask=None, to_xyz=lambda f: f, seed=3, noise_target_p95=1e-6,
+                   max_spp=5000, max_time_s=None, progress=False, accumulate=True)
+    assert 2 * r.spp_per_half <= 5000 and r.stop_reason == "spp budget reached"
 
 
 def test_reference_reports_passes_and_noise(selector):
@@ -130,7 +155,7 @@ def test_reference_reports_passes_and_noise(selector):
                          noise_target_p95=0.5, spp=4096)
     assert r.noise_floor.p95 <= 0.5 or r.extras["stop_reason"] == "spp budget reached"
     assert len(r.extras["pass_times_s"]) == len(r.extras["passes"]) >= 1
-    assert r.spp == 2 * r.extras["passes"][-1]["spp_per_half"]
+    assert r.spp == 2 * r.extras["passes"][-1]["total_spp_per_half"]
     # The estimate is the mean of the halves (an identity of the implementation's contract).
     np.testing.assert_allclose(r.xyz, 0.5 * (r.extras["half_a_xyz"] + r.extras["half_b_xyz"]),
                                atol=1e-6)

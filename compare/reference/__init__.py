@@ -165,7 +165,8 @@ def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None =
 
     res = run_passes(render, mask=oid >= 0, to_xyz=lambda f: _composite(f, plan, coverage, miss_tr),
                      seed=seed, noise_target_p95=None if fixed else target, max_spp=budget,
-                     max_time_s=max_time_s, fixed_spp=fixed, progress=progress)
+                     max_time_s=max_time_s, fixed_spp=fixed, progress=progress,
+                     accumulate=plan.settings["sampler"] == "multijitter")
     a = _composite(res.half_a, plan, coverage, miss_tr)
     b = _composite(res.half_b, plan, coverage, miss_tr)
     xyz = (0.5 * (a + b)).astype(np.float32)

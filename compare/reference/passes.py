@@ -6,13 +6,13 @@ The **noise floor** is ΔE00 between A and B over the covered pixels (pixels who
 hits an object), its mean and 95th percentile (DESIGN.md §5). The full estimate's own error
 against the converged image is about half of that (each half has twice its variance).
 
-Stopping rule: start at 16 spp per half and multiply by 4 per pass (``ldsampler`` only takes
-powers of 4) until the p95 noise floor is <= the target, or the next pass would exceed the spp
-budget or the time budget (predicted as 4x the last pass). A pass renders its halves afresh
-rather than adding to the previous ones: a randomised QMC estimate converges faster than
-1/√n (measured ΔE p95 0.13 -> 0.009 from 64 to 256 spp, research/mitsuba.md §5), so one
-4n-sample pass beats averaging independent n-sample passes, at most 4/3 of the last pass's
-cost in total.
+Stopping rule: start at 16 spp per half and stop when the p95 noise floor is <= the target, or
+the next pass would exceed the spp budget or the time budget (predicted from the last pass).
+With ``ldsampler`` (direct lighting) each pass renders its halves afresh at 4x the previous count
+(the sampler only takes powers of 4, and a randomised QMC estimate converges faster than 1/√n:
+ΔE p95 0.13 -> 0.009 from 64 to 256 spp, research/mitsuba.md §5, so one 4n pass beats four n
+passes). With ``multijitter`` (path tracing, 1/√n) passes accumulate and the next size is
+predicted from the measured p95 (:func:`next_accumulated_count`).
 """
 
 from __future__ import annotations
@@ -37,6 +37,8 @@ START_SPP_PER_HALF = 16
 DEFAULT_NOISE_TARGET_P95 = 0.5
 #: Total spp (both halves) when neither the caller nor the scene sets a budget.
 DEFAULT_MAX_SPP = 8192
+#: Accumulating passes above this many spp per half are rendered in calls of this size.
+CHUNK_SPP = 64
 
 
 def power_of_4_at_most(n: float) -> int:
@@ -88,30 +90,75 @@ def noise_floor(a_xyz: np.ndarray, b_xyz: np.ndarray, mask: np.ndarray | None) -
 
 @dataclass
 class PassLog:
-    """One pass: spp per half, seconds (both halves, synchronised), noise floor after it."""
+    """One pass: spp per half rendered in it, spp per half in the estimate after it (equal
+    unless passes accumulate), seconds (both halves, synchronised), noise floor after it."""
 
     index: int
     spp_per_half: int
     seconds: float
     mean: float
     p95: float
+    total_spp_per_half: int = 0
 
 
 @dataclass
 class PassesResult:
     half_a: np.ndarray                  # (H, W, C) float32 film of half A
     half_b: np.ndarray
-    spp_per_half: int
+    spp_per_half: int                   # samples per pixel in each half of the estimate
     noise: NoiseFloor
     passes: list[PassLog] = field(default_factory=list)
     stop_reason: str = ""
     excluded_nonfinite: int = 0
 
 
+def next_accumulated_count(total: int, p95: float, target: float, cap: int) -> int:
+    """Samples per half for the next accumulating pass, or 0 if the cap leaves no room.
+
+    Monte Carlo noise falls as n^-1/2 (ΔE is about proportional to the colour error), so the
+    total needed is total·(p95/target)², with 20 % margin, at least 2x and at most 16x the
+    current total (one noisy p95 must not trigger a huge pass). The new pass's count is a
+    perfect square, which ``multijitter`` renders exactly.
+    """
+    need = total * (p95 / target) ** 2 * 1.2 if target else 4 * total
+    need = min(max(need, 2 * total), 16 * total, cap)
+    extra = need - total
+    if extra < 1:
+        return 0
+    if extra >= CHUNK_SPP:                 # rendered in CHUNK_SPP calls: one kernel, no recompile
+        c = math.ceil(extra / CHUNK_SPP)
+        if total + c * CHUNK_SPP > cap:
+            c = int((cap - total) // CHUNK_SPP)
+        if c >= 1:
+            return c * CHUNK_SPP
+    m = math.ceil(math.sqrt(extra))
+    if total + m * m > cap:
+        m = math.isqrt(int(cap - total))
+    return m * m if m >= 1 else 0
+
+
+def render_chunked(render: Callable[[int, int], np.ndarray], n: int, seed: int) -> np.ndarray:
+    """``render(n, seed)``, as ``n / CHUNK_SPP`` equal calls when n is a multiple of it.
+
+    Mitsuba compiles a new kernel for every distinct sample count (measured 0.6–1.3 s each for
+    ``multijitter`` here); calls of one fixed size reuse one kernel. Seeds ``seed·4096 + j``
+    keep every call independent (pass seeds are < 2^19 for base seeds < 250).
+    """
+    if n <= CHUNK_SPP or n % CHUNK_SPP:
+        return render(n, seed)
+    k = n // CHUNK_SPP
+    acc = None
+    for j in range(k):
+        img = render(CHUNK_SPP, int(seed) * 4096 + j).astype(np.float64)
+        acc = img if acc is None else acc + img
+    return (acc / k).astype(np.float32)
+
+
 def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | None,
                to_xyz: Callable[[np.ndarray], np.ndarray], seed: int,
                noise_target_p95: float | None, max_spp: int, max_time_s: float | None,
-               fixed_spp: int | None = None, progress: bool = True) -> PassesResult:
+               fixed_spp: int | None = None, progress: bool = True,
+               accumulate: bool = False) -> PassesResult:
     """Render passes until the noise target or a budget is reached.
 
     Parameters
@@ -132,26 +179,31 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
         Budget of wall time; a pass predicted to end after it is not started.
     fixed_spp
         Render exactly one pass with this total spp (rounded to 2 x a power of 4).
+    accumulate
+        False (``ldsampler``): each pass renders both halves afresh at 4x the previous count
+        (16, 64, 256 ...): randomised QMC converges faster than n^-1/2, so one big pass beats
+        the average of small ones. True (``multijitter``, path tracing, n^-1/2): each pass adds
+        new samples to the halves (weighted by count), its size predicted from the measured p95
+        by :func:`next_accumulated_count`, so little work is thrown away.
     """
     from tqdm import tqdm
     t0 = time.perf_counter()
+    cap = max(max_spp, 2 * LD_BASE) // 2                       # per half
     if fixed_spp is not None:
-        plan = [nearest_power_of_4(fixed_spp / 2)]
+        first = nearest_power_of_4(fixed_spp / 2)
     else:
-        top = power_of_4_at_most(max(max_spp, 2 * LD_BASE) / 2)
-        n, plan = min(START_SPP_PER_HALF, top), []
-        while n <= top:
-            plan.append(n)
-            n *= LD_BASE
+        first = min(START_SPP_PER_HALF, power_of_4_at_most(cap))
     logs: list[PassLog] = []
-    bar = tqdm(total=len(plan), desc="reference", unit="pass", file=sys.stderr,
-               disable=not progress, leave=False)
+    bar = tqdm(desc="reference", unit="pass", file=sys.stderr, disable=not progress, leave=False)
     a = b = None
     noise = None
     bad = 0
+    total = 0
+    n = first
     reason = "spp budget reached"
     try:
-        for k, n in enumerate(plan):
+        k = 0
+        while n > 0:
             if logs and max_time_s is not None:
                 predicted = logs[-1].seconds * (n / logs[-1].spp_per_half)
                 if time.perf_counter() - t0 + predicted > max_time_s:
@@ -159,27 +211,38 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                     break
             ts = time.perf_counter()
             base = 2 * (int(seed) * 1000 + k)
-            a = render(n, base)
-            b = render(n, base + 1)
+            if accumulate:
+                na, nb = render_chunked(render, n, base), render_chunked(render, n, base + 1)
+            else:
+                na, nb = render(n, base), render(n, base + 1)
             dt = time.perf_counter() - ts
+            if accumulate and a is not None:
+                w = total / (total + n)
+                a, b = w * a + (1 - w) * na, w * b + (1 - w) * nb
+                total += n
+            else:
+                a, b, total = na, nb, n
             noise, bad = noise_floor(to_xyz(a), to_xyz(b), mask)
-            logs.append(PassLog(k, n, dt, noise.mean, noise.p95))
-            elapsed = time.perf_counter() - t0
-            bar.set_postfix_str(f"pass {k + 1}, {2 * n} spp, p95 {noise.p95:.3g}, "
-                                f"{elapsed:.1f} s, next ~{dt * LD_BASE:.1f} s")
-            bar.update(1)
+            logs.append(PassLog(k, n, dt, noise.mean, noise.p95, total))
             if fixed_spp is not None:
                 reason = "fixed spp"
                 break
             if noise_target_p95 is not None and noise.p95 <= noise_target_p95:
                 reason = f"noise target p95 <= {noise_target_p95:g} reached"
                 break
-        else:
-            if fixed_spp is None:
-                reason = "spp budget reached"
+            if accumulate:
+                n = next_accumulated_count(total, noise.p95, noise_target_p95 or 0.0, cap)
+            else:
+                n = total * LD_BASE if total * LD_BASE <= cap else 0
+            elapsed = time.perf_counter() - t0
+            eta = dt * n / logs[-1].spp_per_half
+            bar.set_postfix_str(f"pass {k + 1}, {2 * total} spp, p95 {noise.p95:.3g}, "
+                                f"{elapsed:.1f} s elapsed, next pass ~{eta:.1f} s")
+            bar.update(1)
+            k += 1
     finally:
         bar.close()
     if bad:
         warnings.warn(f"reference: {bad} covered pixels are non-finite in a half (excluded from "
                       "the noise statistics, kept in the image)", NumericalWarning, stacklevel=2)
-    return PassesResult(a, b, logs[-1].spp_per_half, noise, logs, reason, bad)
+    return PassesResult(a.astype(np.float32), b.astype(np.float32), total, noise, logs, reason, bad)
