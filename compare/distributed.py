@@ -18,7 +18,8 @@ and gathered in submission order. Worker processes do not share global state wit
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from typing import Any, TypeVar
 
 from compare.errors import InputError
@@ -90,6 +91,21 @@ def local_cluster(processes: int = DEFAULT_LOCAL_PROCESSES):
     return LocalCluster(n_workers=processes, threads_per_worker=1, processes=True, host="127.0.0.1",
                         dashboard_address=None,
                         scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
+
+
+@contextmanager
+def scheduler_session(scheduler: str | None, processes: int | None = None) -> Iterator[str | None]:
+    """Resolve ``scheduler`` once for several :func:`map_tasks` calls.
+
+    ``"local"`` starts one loopback cluster (:func:`local_cluster`) for the whole ``with`` block
+    and yields its address, so that a run of many scenes does not start a cluster per scene;
+    ``None`` and addresses are yielded unchanged.
+    """
+    if scheduler != "local":
+        yield scheduler
+        return
+    with local_cluster(processes or DEFAULT_LOCAL_PROCESSES) as cluster:
+        yield cluster.scheduler_address
 
 
 def _map_local(fn: Callable[[T], R], tasks: Sequence[T], processes: int) -> list[R]:

@@ -70,6 +70,15 @@ def test_local_cluster_listens_on_loopback_only(cluster):
     assert http is None or all(sock.getsockname()[0] == "127.0.0.1" for sock in http._sockets.values())
 
 
+def test_scheduler_session_passes_addresses_through():
+    from compare.distributed import scheduler_session
+
+    with scheduler_session(None) as s:
+        assert s is None
+    with scheduler_session("tcp://127.0.0.1:8786") as s:
+        assert s == "tcp://127.0.0.1:8786"
+
+
 def test_local_cluster_equals_serial():
     # scheduler="local" starts (and closes) its own 2-process cluster on 127.0.0.1
     items = [0.25 * i for i in range(8)]

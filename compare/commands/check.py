@@ -43,8 +43,11 @@ def _update(args) -> int:
     else:
         from compare.errors import InputError
         raise InputError(f"{path}: no baseline yet; name its scenes with --scenes FILE ...")
-    summary = run_scenes(paths, out_dir=Path(args.out) / "run", cache=not args.no_cache,
-                         scheduler=args.scheduler, progress=args.progress, settings=settings)
+    from compare.distributed import scheduler_session
+
+    with scheduler_session(args.scheduler) as scheduler:
+        summary = run_scenes(paths, out_dir=Path(args.out) / "run", cache=not args.no_cache,
+                             scheduler=scheduler, progress=args.progress, settings=settings)
     doc = write_baseline(summary, path, previous=previous)
     n = sum(len(st) for sc in doc["scenes"] for m in sc["variants"].values() for st in m.values())
     print(f"wrote {path}: {len(doc['scenes'])} scenes, {n} statistics")
@@ -59,8 +62,11 @@ def run(args) -> int:
     if args.scenes or args.quick:
         from compare.errors import InputError
         raise InputError("--scenes/--quick only apply with --update-baseline (a check uses the baseline's)")
-    result = check_against_baseline(args.baseline, out_dir=args.out, scheduler=args.scheduler,
-                                    cache=not args.no_cache, progress=args.progress)
+    from compare.distributed import scheduler_session
+
+    with scheduler_session(args.scheduler) as scheduler:
+        result = check_against_baseline(args.baseline, out_dir=args.out, scheduler=scheduler,
+                                        cache=not args.no_cache, progress=args.progress)
     if result.moved:
         print(moved_table(result.moved), end="")
         print(f"{len(result.moved)} of {result.checked} statistics moved; see {Path(args.out) / 'moved.txt'} "
