@@ -109,11 +109,13 @@ def _banding_text(b: dict | None) -> str:
     """The banding figures that answer "is it visible": step p95/max, banded area > 0.5, width."""
     if not b:
         return "–"
+    if b.get("n_edges") == 0:
+        return "no band edges"
     area = (b.get("banded_area") or {}).get("0.5")
     parts = [f"step p95 {fmt(b.get('step_p95'))}", f"max {fmt(b.get('step_max'))}",
              f"area>0.5 {fmt(area)}", f"width {fmt(b.get('band_width_px'))} px"]
     if all(b.get(k) is None for k in ("step_p95", "step_max")) and area is None:
-        return "no band edges" if b.get("n_edges") == 0 else "–"
+        return "–"
     return ", ".join(parts)
 
 
@@ -131,7 +133,16 @@ def _short(text: str, n: int = 70) -> str:
     return text if len(text) <= n else text[: n - 1].rsplit(" ", 1)[0] + " …"
 
 
-def _scene_section(s: dict, load: _Loader) -> tuple[str, dict]:
+def colour_bars_html() -> str:
+    """The two fixed-scale colour bars (ΔE00 0-10 with the JND, banding 0-2), as HTML."""
+    bar_de = img(_bar_de(), "colour bar of every ΔE00 map: fixed scale 0 to 10, the just-noticeable "
+                 "difference 2.3 marked", "bar", 640, 90)
+    bar_band = img(_bar_banding(), "colour bar of every banding map: step ΔE00 on a fixed scale 0 to 2",
+                   "bar", 640, 90)
+    return f'<div class="bars">{bar_de}{bar_band}</div>'
+
+
+def _scene_section(s: dict, load: _Loader, bars: str) -> tuple[str, dict]:
     name = s["name"]
     ref = s["reference"]
     variants = s["variants"]
@@ -157,11 +168,6 @@ def _scene_section(s: dict, load: _Loader) -> tuple[str, dict]:
 
     # --- images: reference and featured variants ---
     parts.append("<h3>Images, ΔE00 maps and banding maps</h3>")
-    bar_de = img(_bar_de(), "colour bar of every ΔE00 map: fixed scale 0 to 10, the just-noticeable "
-                 "difference 2.3 marked", "bar", 640, 90)
-    bar_band = img(_bar_banding(), "colour bar of every banding map: step ΔE00 on a fixed scale 0 to 2",
-                   "bar", 640, 90)
-    bars = f'<div class="bars">{bar_de}{bar_band}</div>'
     cards = []
     ref_xyz = load.xyz(ref["files"].get("image"))
     if ref_xyz is not None:
@@ -299,8 +305,9 @@ def build_page(summary: dict[str, Any], out_dir: Path) -> str:
             f"{' (dirty)' if git.get('dirty') else ''} · {esc(mach.get('cpu'))}, {esc(mach.get('cpus'))} CPUs · "
             f"{'quick' if settings.get('quick') else 'full'} mode · total {esc(fmt_s(prov.get('wall_s')))}")
     sections, summary_rows, toc = [], [], [("summary", "Summary")]
+    bars = colour_bars_html()           # the same two scales for every scene: drawn once
     for s in summary.get("scenes", []):
-        body, row = _scene_section(s, load)
+        body, row = _scene_section(s, load, bars)
         sections.append(body)
         toc.append((anchor(s["name"]), s["name"]))
         ref = s["reference"]

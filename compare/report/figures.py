@@ -30,6 +30,11 @@ FIGSIZE = (6.4, 4.0)
 DPI = 100
 
 
+#: Fixed plot margins (fractions of the figure): every plot's axes sit in the same place, and
+#: no per-figure layout solve is needed (tight_layout cost ~0.2 s a figure).
+MARGINS = {"left": 0.11, "right": 0.97, "bottom": 0.13, "top": 0.96}
+
+
 def _figure(figsize=FIGSIZE):
     # A Figure with its own Agg canvas: no pyplot state machine, safe in any thread/process.
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -107,6 +112,7 @@ def histogram_png(maps: dict[str, np.ndarray], *, vmax: float = DELTA_E_MAX, bin
     The y axis is the fraction of finite pixels per bin, log scale (errors are long-tailed).
     """
     fig = _figure()
+    fig.subplots_adjust(**MARGINS)
     ax = fig.add_subplot(1, 1, 1)
     edges = np.linspace(0.0, vmax, bins + 1)
     for label, m in maps.items():
@@ -123,7 +129,6 @@ def histogram_png(maps: dict[str, np.ndarray], *, vmax: float = DELTA_E_MAX, bin
     ax.set_xlabel("ΔE00 (values ≥ 10 in the last bin)")
     ax.set_ylabel("fraction of pixels")
     ax.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
     return _png(fig)
 
 
@@ -158,6 +163,7 @@ def error_time_png(points: Sequence[dict], convergence: Sequence[dict], *, noise
         The converged reference's ΔE00 noise floor of this statistic (a horizontal line) or None.
     """
     fig = _figure()
+    fig.subplots_adjust(**MARGINS)
     ax = fig.add_subplot(1, 1, 1)
     groups = sorted({p["group"] for p in points})
     colours = {g: f"C{i}" for i, g in enumerate(groups)}
@@ -187,5 +193,4 @@ def error_time_png(points: Sequence[dict], convergence: Sequence[dict], *, noise
     ax.set_ylim(bottom=0.0)
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(fontsize=7, loc="best")
-    fig.tight_layout()
     return _png(fig)
