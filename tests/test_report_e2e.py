@@ -129,11 +129,13 @@ def e2e(tmp_path_factory):
         p.write_text(text)
         scenes.append(p)
     cache, out = root / "cache", root / "reports" / "latest"
+    from compare.experiment.run import code_fingerprint
+    code = code_fingerprint()
     t0 = time.perf_counter()
     r = subprocess.run(_cmd(scenes, out), env=_env(cache), capture_output=True, text=True, timeout=600)
     cold_s = time.perf_counter() - t0
     assert r.returncode == 0, r.stderr[-3000:]
-    return {"root": root, "scenes": scenes, "cache": cache, "out": out, "cold_s": cold_s,
+    return {"root": root, "scenes": scenes, "cache": cache, "out": out, "cold_s": cold_s, "code": code,
             "summary": json.loads((out / "summary.json").read_text())}
 
 
@@ -223,7 +225,11 @@ def test_warm_run_reuses_cached_references(e2e, tmp_path):
     warm_s = time.perf_counter() - t0
     assert r.returncode == 0, r.stderr[-3000:]
     warm = json.loads((out / "summary.json").read_text())
+    from compare.experiment.run import code_fingerprint
     from compare.imageio import read_exr
+    # the variant cache key includes the package's source: if compare/ changed between the two
+    # runs (someone editing the checkout), the cache must NOT hand back the old measurements
+    code_unchanged = code_fingerprint() == e2e["code"]
     for c, w in zip(e2e["summary"]["scenes"], warm["scenes"]):
         assert w["reference"]["cached"] is True
         # a cache hit hands back the stored render: same pass times, same pixels
@@ -234,10 +240,12 @@ def test_warm_run_reuses_cached_references(e2e, tmp_path):
         # variant records come from the variant cache: the cold run's measurement, marked
         for cv, wv in zip(c["variants"], w["variants"]):
             assert wv["id"] == cv["id"]
-            if wv["renderer"] != "reference":
+            if wv["renderer"] != "reference" and code_unchanged:
                 assert wv["cached"] is True and cv["cached"] is False
                 assert wv["wall_s"] == cv["wall_s"] and wv["stats"] == cv["stats"]
                 assert wv["measured_utc"] == cv["measured_utc"]
+            elif wv["renderer"] != "reference":
+                assert wv["cached"] is False
     print(f"cold {e2e['cold_s']:.1f} s, warm {warm_s:.1f} s")
 
 

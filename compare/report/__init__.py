@@ -128,7 +128,7 @@ def _bar_banding() -> bytes:
     return figures.colorbar_png("banding step ΔE00 (fixed scale)", figures.BANDING_MAX)
 
 
-def _short(text: str, n: int = 70) -> str:
+def _short(text: str, n: int = 60) -> str:
     text = " ".join(str(text).split())
     return text if len(text) <= n else text[: n - 1].rsplit(" ", 1)[0] + " …"
 
@@ -294,6 +294,22 @@ def _scene_section(s: dict, load: _Loader, bars: str) -> tuple[str, dict]:
     return "".join(parts), summary_row
 
 
+HOW_TO_READ = (
+    '<p class="desc">Each scene is drawn by the heuristic OpenGL 2.1 fixed-function model (several '
+    "shading, tessellation, specular and workflow variants, each timed: median of 5 runs after a "
+    "warm-up) and by Mitsuba 3 in a spectral variant (the reference). Errors are CIEDE2000 colour "
+    "differences per pixel (ΔE00; about 2.3 is a just-noticeable difference) of the displayed images "
+    "against the converged reference. The reference's own noise (its <em>noise floor</em>) is given "
+    "beside every statistic: an error below it is not resolved. The Pareto front marks the variants "
+    "that no other variant beats in both time and error.</p>")
+
+
+def _stop(reason: str | None) -> str:
+    r = (reason or "").lower()
+    return ("noise target" if r.startswith("noise") else "time budget" if r.startswith("time")
+            else "spp budget" if r.startswith("spp") else "fixed spp" if r.startswith("fixed") else "–")
+
+
 def build_page(summary: dict[str, Any], out_dir: Path) -> str:
     """The HTML text of ``index.html`` for ``summary`` (EXRs read relative to ``out_dir``)."""
     load = _Loader(Path(out_dir))
@@ -315,15 +331,18 @@ def build_page(summary: dict[str, Any], out_dir: Path) -> str:
         summary_rows.append([Raw(f'<a href="#{esc(anchor(s["name"]))}">{esc(s["name"])}</a>'),
                              Raw(f'<span class="wrap">{esc(_short(s.get("description", "")))}</span>'),
                              f"{s['image']['width']}×{s['image']['height']}", ref.get("spp"),
+                             _stop(ref.get("stop_reason")),
                              (ref.get("noise_floor") or {}).get("p95"), fmt_s(ref.get("wall_s")),
                              sum(1 for v in s["variants"] if v["renderer"] != "reference"),
                              _mean(d) if d else None, Raw(f'<span class="l">{esc(b["id"])}</span>') if b else None, _mean(b) if b else None,
                              fmt_s(f["wall_s"]) if f else None])
-    head = ('<h2 id="summary">Summary</h2>' + table(
-        ["scene", "description", "size", "ref spp", "noise p95", "ref time", "variants",
-         "default ΔE00", "best variant", "best ΔE00", "fastest"], summary_rows, left=2, cls="summary",
-        caption="Mean ΔE00 over all pixels against the converged spectral reference; default = "
-                "Gouraud shading, linear workflow."))
+    head = ('<h2 id="summary">Summary</h2>' + HOW_TO_READ + table(
+        ["scene", "description", "size", "ref spp", "stopped by", "noise p95", "ref time", "n",
+         "default", "best variant", "best", "fastest"], summary_rows, left=2, cls="summary",
+        caption="Mean ΔE00 over all pixels against the converged spectral reference (default = "
+                "Gouraud shading, linear workflow; best = lowest mean); n = heuristic/GL variants; "
+                "noise p95 = p95 ΔE00 between two halves of the reference's samples; fastest = the "
+                "fastest variant's median time."))
     pk = prov.get("packages") or {}
     foot = ("<h2 id=\"provenance\">Provenance</h2>" + table(
         ["package", "version"], [[k, v] for k, v in pk.items()], caption="installed versions")

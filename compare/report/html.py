@@ -32,7 +32,7 @@ table { border-collapse:collapse; margin:6px 0 12px; background:var(--card); fon
 th, td { border:1px solid var(--line); padding:3px 7px; text-align:right; white-space:nowrap; }
 th { background:#eef0f4; font-weight:600; }
 td.l, th.l { text-align:left; }
-td .wrap { white-space:normal; display:inline-block; min-width:180px; max-width:250px; }
+td .wrap { white-space:normal; display:inline-block; min-width:160px; max-width:210px; }
 table.summary { font-size:12px; }
 table.summary th, table.summary td { padding:3px 5px; }
 caption { caption-side:top; text-align:left; color:var(--muted); padding:2px 0 4px; font-size:12px; }
