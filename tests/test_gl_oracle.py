@@ -4,7 +4,9 @@ Each scene is drawn by :func:`compare.heuristic.render_heuristic` and by :func:`
 (fixed function for flat/Gouraud with Blinn specular, a GLSL 1.20 program otherwise) into float
 buffers. Criteria (issue 2 item 5):
 
-* every covered pixel that is not on a silhouette agrees within 1/255 in float;
+* every covered pixel that is not on a silhouette agrees within 1/255 in float (also leaving out
+  the pixels whose centre lies within 1/256 px of a projected edge: their coverage may differ, and
+  with flat shading a pixel on an interior edge then takes the neighbouring triangle's colour);
 * the 8-bit outputs (round-half-even(float32(v)·255), the UNORM8 rule measured in
   research/opengl.md §6) agree within one level, and exactly on >= 99.9 % of those pixels;
 * coverage and object ids agree on every pixel whose centre is farther than 1/256 px from every
@@ -50,22 +52,41 @@ def silhouette(oid: np.ndarray) -> np.ndarray:
 
 
 def edge_distance(win: np.ndarray, W: int, H: int) -> np.ndarray:
-    """(H, W) distance in px from each pixel centre to the nearest projected triangle edge (row 0 top)."""
-    dist = np.full((H, W), np.inf)
+    """(H, W) distance in px from each pixel centre to the nearest projected triangle edge (row 0 top).
+
+    Only centres within a segment's bounding box grown by one pixel are evaluated (farther ones are
+    > 1 px away, which is all the tests need to know); segments are grouped by box size so each
+    group is one array operation.
+    """
+    flat = np.full(H * W, np.inf)
     seg = np.concatenate([win[:, [0, 1], :2], win[:, [1, 2], :2], win[:, [2, 0], :2]]).astype(np.float64)
-    for (ax, ay), (bx, by) in seg:
-        x0, x1 = int(max(0, np.floor(min(ax, bx)) - 1)), int(min(W - 1, np.ceil(max(ax, bx)) + 1))
-        y0, y1 = int(max(0, np.floor(min(ay, by)) - 1)), int(min(H - 1, np.ceil(max(ay, by)) + 1))
-        if x0 > x1 or y0 > y1:
-            continue
-        X, Y = np.meshgrid(np.arange(x0, x1 + 1) + 0.5, np.arange(y0, y1 + 1) + 0.5)
-        dx, dy = bx - ax, by - ay
-        L2 = dx * dx + dy * dy
-        t = np.clip(((X - ax) * dx + (Y - ay) * dy) / L2, 0, 1) if L2 > 0 else np.zeros_like(X)
-        d = np.hypot(X - ax - t * dx, Y - ay - t * dy)
-        sub = dist[y0:y1 + 1, x0:x1 + 1]
-        np.minimum(sub, d, out=sub)
-    return dist[::-1]          # window y up -> image row 0 at the top
+    a, b = seg[:, 0], seg[:, 1]
+    lo = np.floor(np.minimum(a, b)).astype(np.int64) - 1
+    hi = np.ceil(np.maximum(a, b)).astype(np.int64) + 1
+    lo = np.maximum(lo, 0)
+    hi = np.minimum(hi, [W - 1, H - 1])
+    size = hi - lo + 1
+    ok = (size > 0).all(axis=1)
+    a, b, lo, size = a[ok], b[ok], lo[ok], size[ok]
+    g = 1 << np.ceil(np.log2(np.maximum(size, 1))).astype(np.int64)
+    key = g[:, 0] * (1 << 20) + g[:, 1]
+    for k in np.unique(key):
+        gx, gy = int(k >> 20), int(k & ((1 << 20) - 1))
+        idx = np.nonzero(key == k)[0]
+        oy, ox = np.divmod(np.arange(gx * gy), gx)
+        for s0 in range(0, len(idx), max(1, (1 << 20) // (gx * gy))):
+            i = idx[s0:s0 + max(1, (1 << 20) // (gx * gy))]
+            valid = (ox[None] < size[i, 0, None]) & (oy[None] < size[i, 1, None])
+            px = lo[i, 0, None] + ox[None]
+            py = lo[i, 1, None] + oy[None]
+            X, Y = px + 0.5, py + 0.5
+            d = b[i] - a[i]
+            L2 = (d * d).sum(1)[:, None]
+            t = np.clip(((X - a[i, 0, None]) * d[:, 0, None] + (Y - a[i, 1, None]) * d[:, 1, None])
+                        / np.where(L2 > 0, L2, 1), 0, 1)
+            dist = np.hypot(X - a[i, 0, None] - t * d[:, 0, None], Y - a[i, 1, None] - t * d[:, 1, None])
+            np.minimum.at(flat, (py * W + px)[valid], dist[valid])
+    return flat.reshape(H, W)[::-1]          # window y up -> image row 0 at the top
 
 
 def to8(fb: np.ndarray) -> np.ndarray:
@@ -88,7 +109,10 @@ def test_matches_mesa(name, backend):
     far = edge_distance(window_triangles(scene, meshes), *h.shape[::-1]) > 1 / 256
     assert np.array_equal((h.object_id >= 0)[far], (g.object_id >= 0)[far])
     assert np.array_equal(h.object_id[far], g.object_id[far])
-    inner = (h.object_id >= 0) & (g.object_id >= 0) & ~silhouette(h.object_id) & ~silhouette(g.object_id)
+    # colours: also leave out centres within 1/256 px of an edge, where coverage may differ, so that
+    # with flat shading a pixel may belong to either neighbouring triangle (a coverage difference)
+    inner = ((h.object_id >= 0) & (g.object_id >= 0) & ~silhouette(h.object_id) & ~silhouette(g.object_id)
+             & far)
     assert inner.sum() > 0.15 * inner.size, "the scene must cover enough pixels to test something"
     d = np.abs(h.framebuffer - g.framebuffer).max(axis=-1)[inner]
     assert np.isfinite(d).all()

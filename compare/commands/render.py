@@ -52,7 +52,7 @@ def _render(scene, args):
     if args.renderer == "gl":
         from compare.gl import render_gl
         return render_gl(scene, shading=args.shading, workflow=args.workflow, specular=args.specular,
-                         tessellation=args.tessellation, clamp=not args.unclamped)
+                         tessellation=args.tessellation, clamp=not args.unclamped, dtype=args.dtype)
     from compare.errors import ReferenceUnavailableError
     try:
         from compare.reference import render_reference

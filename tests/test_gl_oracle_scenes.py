@@ -1,0 +1,49 @@
+"""Every scene of the project's scene suite (scenes/*.toml) agrees with Mesa, with the criteria of
+tests/test_gl_oracle.py (inner pixels within 1/255, 8-bit exact on >= 99.9 %, coverage identical
+away from edges). These scenes exercise what the feature scenes do not: mesh files, colour
+material, spectra turned into RGB, several objects and lights as users write them.
+
+A scene the GL backend cannot draw (more than GL_MAX_LIGHTS lights) is skipped with the reason.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_gl_oracle import edge_distance, silhouette, to8
+
+from compare.errors import InputError
+from compare.geometry import scene_meshes
+from compare.heuristic import render_heuristic
+from compare.heuristic.render import window_triangles
+from compare.scene.load import load_scene
+
+gl = pytest.importorskip("compare.gl")
+_ok, _why = gl.gl_available()
+pytestmark = [pytest.mark.gl, pytest.mark.skipif(not _ok, reason=f"GL unavailable: {_why}")]
+
+SCENES = sorted((Path(__file__).resolve().parents[1] / "scenes").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
+def test_scene_matches_mesa(path):
+    scene = load_scene(path)
+    meshes = scene_meshes(scene)
+    far = None
+    for shading in ("flat", "gouraud", "phong"):
+        try:
+            g = gl.render_gl(scene, meshes=meshes, shading=shading)
+        except InputError as exc:
+            pytest.skip(str(exc))
+        h = render_heuristic(scene, meshes=meshes, shading=shading)
+        if far is None:          # the same geometry for every shading
+            far = edge_distance(window_triangles(scene, meshes), *h.shape[::-1]) > 1 / 256
+        np.testing.assert_array_equal(h.object_id[far], g.object_id[far])
+        inner = (h.object_id >= 0) & (g.object_id >= 0) & ~silhouette(h.object_id) & ~silhouette(g.object_id) & far
+        assert inner.any(), "no interior pixel to compare"
+        d = np.abs(h.framebuffer - g.framebuffer).max(axis=-1)[inner]
+        assert d.max() <= 1 / 255, f"{shading}: max |heuristic - Mesa| = {d.max():.3g}"
+        d8 = np.abs(to8(h.framebuffer) - to8(g.framebuffer)).max(axis=-1)[inner]
+        assert d8.max() <= 1 and (d8 == 0).mean() >= 0.999, shading
