@@ -132,3 +132,21 @@ def test_interrupt_wrapped_by_an_extension_is_recognised():
     assert interrupted(info.value)
     assert not interrupted(ValueError("plain"))
     assert interrupted(KeyboardInterrupt())
+
+
+@pytest.mark.reference
+def test_cancelled_run_publishes_nothing(tmp_path, repo_root):
+    from compare.experiment.run import run_scenes
+    out = tmp_path / "latest"
+    out.mkdir()
+    (out / "index.html").write_text("previous")
+    calls = []
+
+    def cancel():          # a stop request that arrives after the first two checkpoints
+        calls.append(1)
+        return len(calls) > 2
+    with pytest.raises(KeyboardInterrupt):
+        run_scenes([repo_root / "scenes" / "diffuse_sphere.toml"], quick=True, out_dir=out,
+                   progress=False, cancel=cancel, cache=False)
+    assert _tree(out) == {"index.html": "previous"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["latest"]

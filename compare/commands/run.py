@@ -34,21 +34,41 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
+class StopRequest:
+    """Set by the signal handler; the runner polls it (``cancel``) between steps."""
+
+    def __init__(self):
+        self.signum: int | None = None
+
+    def __call__(self) -> bool:
+        return self.signum is not None
+
+
 @contextlib.contextmanager
 def sigterm_as_interrupt():
-    """Turn SIGTERM into KeyboardInterrupt for the duration (CLI only: libraries never touch
-    signal handlers), so the runner's clean-up runs for ``kill`` as for Ctrl-C."""
+    """Turn SIGTERM (and SIGINT) into KeyboardInterrupt for the duration, and remember it.
+
+    CLI only: libraries never touch signal handlers. The yielded :class:`StopRequest` stays set
+    even if an extension swallows the KeyboardInterrupt, so the runner still stops and publishes
+    nothing.
+    """
+    stop = StopRequest()
+
     def handler(signum, frame):
+        stop.signum = signum
         raise KeyboardInterrupt(f"signal {signum}")
+    previous = {}
     try:
-        previous = signal.signal(signal.SIGTERM, handler)
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            previous[sig] = signal.signal(sig, handler)
     except ValueError:             # not the main thread: leave signals alone
-        yield
+        yield stop
         return
     try:
-        yield
+        yield stop
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, h in previous.items():
+            signal.signal(sig, h)
 
 
 def interrupted(exc: BaseException) -> bool:
@@ -69,12 +89,12 @@ def interrupted(exc: BaseException) -> bool:
 
 def execute(paths, args, out) -> int:
     from compare.experiment.run import run_scenes
-    with sigterm_as_interrupt():
+    with sigterm_as_interrupt() as stop:
         try:
             summary = run_scenes(paths, quick=args.quick, out_dir=out, cache=args.cache,
-                                 scheduler=args.scheduler, progress=args.progress)
+                                 scheduler=args.scheduler, progress=args.progress, cancel=stop)
         except Exception as exc:
-            if interrupted(exc):       # the runner has already removed its staging directory
+            if interrupted(exc) or stop():   # the runner has already removed its staging directory
                 raise KeyboardInterrupt(str(exc)) from exc
             raise
     n = sum(len(s["variants"]) for s in summary["scenes"])

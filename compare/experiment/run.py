@@ -368,6 +368,18 @@ def variant_task(item: dict[str, Any]) -> dict[str, Any]:
 
 # --------------------------------------------------------------------- per-scene run
 
+def checkpoint(cancel) -> None:
+    """Raise KeyboardInterrupt if ``cancel()`` says the run was asked to stop.
+
+    A signal handler's KeyboardInterrupt can be swallowed when it lands inside an extension's
+    callback (the extension wraps it, and a caller's ``except Exception`` treats it as, say, a
+    cache miss); the flag behind ``cancel`` survives that, and is checked between steps and
+    before the report is published.
+    """
+    if cancel is not None and cancel():
+        raise KeyboardInterrupt("run cancelled")
+
+
 def _progress(iterable, total: int, desc: str, enabled: bool, *, unit: str = "variant",
               leave: bool = False):
     """A tqdm bar with ETA on stderr (or ``iterable`` itself when disabled)."""
@@ -385,7 +397,7 @@ def _reference_wall_s(r) -> float:
 
 
 def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: bool,
-               scheduler: str | None, progress: bool) -> dict[str, Any]:
+               scheduler: str | None, progress: bool, cancel=None) -> dict[str, Any]:
     from compare.features import scene_features, sweep_axes
     from compare.metrics import compare_images
     from compare.reference import render_reference
@@ -403,6 +415,7 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     ref_budget_s = exp.reference_time_budget(scene.reference.max_time_s)
     ref = render_reference(scene, seed=seed, max_time_s=ref_budget_s, cache=cache, progress=progress)
     stage["reference_s"] = time.perf_counter() - t0
+    checkpoint(cancel)
     left_out.update({f"reference.{k}": v for k, v in (ref.left_out or {}).items()})
     _write_image(sdir / "reference" / "image.exr", ref,
                  _meta(scene.name, "reference", spp=ref.spp, seed=seed, variant=ref.variant or "",
@@ -427,6 +440,7 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     seen_spp: set[int] = set()
     for i, spp in enumerate(levels):
         lseed = seed + 1 + i
+        checkpoint(cancel)
         r = render_reference(scene, spp=spp, seed=lseed, cache=cache, progress=False)
         # the renderer rounds spp (e.g. to 2 x a power of 4): keep distinct levels below the
         # converged reference only
@@ -458,11 +472,14 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
               "code": code} for v in variants]
     from compare.distributed import map_tasks
     if scheduler is None:
-        records = [map_tasks(variant_task, [it])[0]
-                   for it in _progress(items, len(items), f"{scene.name}: variants", progress)]
+        records = []
+        for it in _progress(items, len(items), f"{scene.name}: variants", progress):
+            checkpoint(cancel)
+            records.append(map_tasks(variant_task, [it])[0])
     else:
         records = map_tasks(variant_task, items, scheduler=scheduler)
     stage["variants_s"] = time.perf_counter() - t0
+    checkpoint(cancel)
     out_variants = []
     for r in records:
         if "unavailable" in r:
@@ -513,7 +530,7 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
 
 def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_dir: str | os.PathLike,
                cache: bool = True, scheduler: str | None = None, progress: bool = True,
-               settings: ExperimentSettings | None = None) -> dict[str, Any]:
+               settings: ExperimentSettings | None = None, cancel=None) -> dict[str, Any]:
     """Run every scene's sweep and write the report directory ``out_dir`` atomically.
 
     Parameters
@@ -533,6 +550,9 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
         Progress bars with ETA on stderr.
     settings
         Full control over sizing (overrides ``quick``).
+    cancel
+        Optional ``() -> bool``; when it returns True the run stops at the next step with
+        KeyboardInterrupt and publishes nothing (the CLI sets it from SIGINT/SIGTERM).
 
     Returns
     -------
@@ -565,8 +585,9 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
         for s, p in zip(scenes, paths):
             if bar is not None:
                 bar.set_postfix_str(s.name)
+            checkpoint(cancel)
             records.append(_run_scene(s, str(p), exp, tmp, cache=cache, scheduler=scheduler,
-                                      progress=progress))
+                                      progress=progress, cancel=cancel))
             if bar is not None:
                 bar.update(1)
         if bar is not None:
@@ -574,8 +595,10 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
         summary = record.build_summary(records, settings={**exp.as_dict(), "cache": cache,
                                                           "scheduler": scheduler},
                                        started=started, wall_s=time.perf_counter() - t0)
+        checkpoint(cancel)
         record.write_summary(tmp, summary)
         write_report(summary, tmp)
+        checkpoint(cancel)                 # last chance: never publish a cancelled run
         publish_dir(tmp, out_dir)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
