@@ -201,10 +201,12 @@ def shade_frame_drjit(fr):
     fb = np.asarray(outs[0]).reshape(fr.H, fr.W, 3)
     oid = np.asarray(outs[1]).reshape(fr.H, fr.W)
     more = {"xyz": np.asarray(outs[2]).reshape(fr.H, fr.W, 3)} if len(outs) == 3 else {}
+    non_finite = stamps.pop("non_finite")
     prev, steps = t0, {}
     for k, v in stamps.items():
         steps[f"{k}_s"] = v - prev
         prev = v
+    steps["non_finite"] = non_finite
     return fb, oid, {"compile_s": compile_s, "kernels": len(hist), **steps, **more}
 
 
@@ -349,13 +351,19 @@ def _outputs(fr, dr, Float, Int32, UInt32, col, obj, dst, stamps):
             dr.scatter(t_, Array3f(*f), all_pix)
             targets.append(t_)
     ids = dr.full(Int32, -1, W * H)
-    dr.eval(targets)
+    # non-finite pixels, counted by the shading kernel itself (an atomic add only where one occurs)
+    bad_count = dr.zeros(UInt32, 1)
+    dr.eval(targets, bad_count)
     if col is not None:
         for t_, v in zip(targets, values):
             dr.scatter(t_, v, dst)
         dr.scatter(ids, Int32(obj), dst)
-    dr.eval(targets, ids)
+        bad = ~(dr.isfinite(c32[0]) & dr.isfinite(c32[1]) & dr.isfinite(c32[2]))
+        dr.scatter_reduce(dr.ReduceOp.Add, bad_count, UInt32(1), UInt32(0), active=bad)
+    dr.eval(targets, ids, bad_count)
     dr.sync_thread()
     stamps["shade"] = time.perf_counter()
+    bg_bad = 0 if np.isfinite(bg).all() else W * H - (0 if col is None else dr.width(dst))
+    stamps["non_finite"] = int(bad_count[0]) + bg_bad
     outs = [targets[0], ids] + targets[1:]
     return outs, stamps

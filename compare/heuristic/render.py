@@ -223,7 +223,9 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     if xyz is None:
         xyz = display_xyz(fb, workflow, clamp)
     wall = time.perf_counter() - t_start
-    non_finite = 0 if np.isfinite(fb).all() else int((~np.isfinite(fb)).any(axis=-1).sum())
+    non_finite = extras.get("non_finite")      # the Dr.Jit shading kernel counts them itself
+    if non_finite is None:
+        non_finite = 0 if np.isfinite(fb).all() else int((~np.isfinite(fb)).any(axis=-1).sum())
     extras["non_finite"] = non_finite
     if non_finite:
         warnings.warn(f"render_heuristic({scene.name}): {non_finite} pixels have non-finite values",
