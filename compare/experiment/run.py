@@ -308,9 +308,11 @@ def variant_task(item: dict[str, Any]) -> dict[str, Any]:
     """Render, time and compare one variant; write its EXRs. Module level: picklable for Dask.
 
     ``item`` holds ``scene``, ``variant`` (:class:`Variant`), ``reference`` (RenderResult),
-    ``warmup``, ``repeats``, ``dir`` (the scene's output directory) and ``rel`` (its path
-    relative to the report root). Returns the variant's ``summary.json`` record, or
-    ``{"id", "renderer", "unavailable": reason}`` when the GL stack is missing.
+    ``warmup``, ``repeats``, ``dir`` (the scene's output directory), ``rel`` (its path
+    relative to the report root), ``cache_dir`` (variant cache root, or None) and ``code``
+    (:func:`code_fingerprint`). Returns the variant's ``summary.json`` record, or
+    ``{"id", "renderer", "unavailable": reason}`` when the GL stack is missing, or
+    ``{"id", "renderer", "failed": message}`` when the renderer refuses the settings.
     """
     from compare.metrics import compare_images
 
