@@ -34,7 +34,7 @@ def add_parser(sub) -> None:
     p.add_argument("--specular", choices=("blinn", "phong"), default=None,
                    help="specular model (default: the scene's light model)")
     p.add_argument("--tessellation", type=int, default=None,
-                   help="override every object's tessellation (>= 3)")
+                   help="override every object's tessellation (planes and boxes >= 1, curved shapes >= 3)")
     p.add_argument("--dtype", choices=("float32", "float64"), default="float32")
     p.add_argument("--unclamped", action="store_true", help="keep colours outside [0, 1] (no vertex clamp)")
     p.add_argument("--spp", type=int, default=None, help="reference: samples per pixel")

@@ -23,7 +23,7 @@ import numpy as np
 from compare.colour import SRGB_TO_XYZ, srgb_decode, srgb_encode
 from compare.errors import InputError, NumericalWarning, RenderError
 from compare.result import RenderResult
-from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS, Scene
+from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, TESSELLATION_RANGE, WORKFLOWS, Scene
 
 from .clip import clip_faces
 from .fog import apply_fog, fog_factor
@@ -123,7 +123,7 @@ def eye_lights(scene: Scene, view: np.ndarray, encode, dtype) -> tuple[EyeLight,
     return tuple(out)
 
 
-def _check_args(shading, workflow, specular, dtype, tessellation):
+def _check_args(shading, workflow, specular, dtype, tessellation, objects=()):
     if shading not in SHADING_MODES:
         raise InputError(f"shading={shading!r}: allowed {', '.join(SHADING_MODES)}")
     if workflow not in WORKFLOWS:
@@ -132,9 +132,15 @@ def _check_args(shading, workflow, specular, dtype, tessellation):
         raise InputError(f"specular={specular!r}: allowed {', '.join(SPECULAR_MODELS)} or None (scene's)")
     if dtype not in DTYPES:
         raise InputError(f"dtype={dtype!r}: allowed {', '.join(DTYPES)}")
-    if tessellation is not None and (not isinstance(tessellation, (int, np.integer)) or tessellation < 3):
-        raise InputError(f"tessellation={tessellation!r}: allowed an integer >= 3 "
-                         "or None (each object's own)")
+    if tessellation is None:
+        return
+    # The override applies to every object, so its lower bound is the strictest shape's (the
+    # loader's TESSELLATION_RANGE: 1 for planes and boxes, 3 for curved shapes).
+    lo = max([TESSELLATION_RANGE[o.shape][0] for o in objects if o.shape in TESSELLATION_RANGE], default=1)
+    hi = TESSELLATION_RANGE["sphere"][1]
+    if not isinstance(tessellation, (int, np.integer)) or not lo <= tessellation <= hi:
+        raise InputError(f"tessellation={tessellation!r}: allowed an integer in [{lo}, {hi}] for this "
+                         "scene's shapes, or None (each object's own)")
 
 
 BACKENDS = ("auto", "numpy", "drjit")
@@ -210,7 +216,7 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     Non-finite framebuffer values are counted in ``extras["non_finite"]`` and warned about
     (:class:`NumericalWarning`), never replaced.
     """
-    _check_args(shading, workflow, specular, dtype, tessellation)
+    _check_args(shading, workflow, specular, dtype, tessellation, scene.objects)
     backend = _backend(backend)
     t_start = time.perf_counter()
     if meshes is None:

@@ -25,7 +25,7 @@ import numpy as np
 from compare.colour import srgb_decode
 from compare.errors import InputError, SceneError
 from compare.scene.model import (
-    SHADING_MODES, SHAPE_KINDS, SPECULAR_MODELS, WORKFLOWS,
+    SHADING_MODES, SHAPE_KINDS, SPECULAR_MODELS, TESSELLATION_RANGE, WORKFLOWS,
     Camera, Fog, ImageSpec, Light, LightModel, Material, ReferenceSettings, Scene, SceneObject,
     SpectrumSpec, Sweep,
 )
@@ -41,8 +41,6 @@ MAX_COLOUR = 1e6                     # over-bright studies use large values; thi
 # Lengths, coordinates and angles: squares and products of such values stay finite in float32
 # (1e15^2 = 1e30 < 3.4e38), while the stability study's scene scales (1e-4 .. 1e4) fit easily.
 MAX_LENGTH = 1e15
-TESSELLATION_RANGE = {"sphere": (3, 4096), "cylinder": (3, 4096), "torus": (3, 4096),
-                      "plane": (1, 4096), "box": (1, 4096)}
 WAVELENGTH_RANGE = (360.0, 830.0)    # the CIE 1931 2° observer tables colour-science ships
 
 SHAPE_KEYS = {

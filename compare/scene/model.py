@@ -38,6 +38,10 @@ SHAPE_KINDS: tuple[str, ...] = ("sphere", "plane", "box", "cylinder", "torus", "
 SHADING_MODES: tuple[str, ...] = ("flat", "gouraud", "phong")
 WORKFLOWS: tuple[str, ...] = ("legacy", "linear")
 SPECULAR_MODELS: tuple[str, ...] = ("blinn", "phong")
+# Allowed ``tessellation`` per shape: curved shapes need >= 3 segments; planes and boxes count
+# subdivisions per side, where 1 is the plain quad.
+TESSELLATION_RANGE: dict[str, tuple[int, int]] = {
+    "sphere": (3, 4096), "cylinder": (3, 4096), "torus": (3, 4096), "plane": (1, 4096), "box": (1, 4096)}
 
 
 @dataclass(frozen=True)
