@@ -79,8 +79,9 @@ def run(args) -> int:
     path = Path(args.scene)
     if not path.is_file():
         raise InputError(f"{path}: scene file not found")
-    if args.tessellation is not None and args.tessellation < 3:
-        raise InputError(f"--tessellation {args.tessellation}: allowed an integer >= 3")
+    if args.tessellation is not None and args.tessellation < 1:
+        # the per-shape bound (3 for curved shapes) is checked by the renderer, before any write
+        raise InputError(f"--tessellation {args.tessellation}: allowed an integer >= 1")
     if args.spp is not None and args.spp < 1:
         raise InputError(f"--spp {args.spp}: allowed an integer >= 1")
     scene = load_scene(path)
