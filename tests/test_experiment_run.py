@@ -150,3 +150,23 @@ def test_cancelled_run_publishes_nothing(tmp_path, repo_root):
                    progress=False, cancel=cancel, cache=False)
     assert _tree(out) == {"index.html": "previous"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["latest"]
+
+
+def test_bad_scene_fails_before_rendering_with_a_named_error(tmp_path, capsys):
+    from compare.cli import main
+    good = tmp_path / "good.toml"
+    good.write_text(SCENE)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SCENE.replace('name = "dask_id"', 'name = "bad"').replace("width = 24", "width = -5"))
+    out = tmp_path / "out"
+    rc = main(["run", str(good), str(bad), "--out", str(out), "--quick", "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "bad.toml" in err and "image.width" in err and "Traceback" not in err
+    assert sorted(tmp_path.iterdir()) == sorted([good, bad])   # nothing written, no staging left
+
+
+def test_rebuild_without_summary_is_an_input_error(tmp_path, capsys):
+    from compare.cli import main
+    rc = main(["report", "--rebuild", "--out", str(tmp_path)])
+    assert rc == 2 and "summary.json" in capsys.readouterr().err
