@@ -119,6 +119,15 @@ def _banding_text(b: dict | None) -> str:
     return ", ".join(parts)
 
 
+def _quartiles(v: dict) -> dict:
+    """``{"q25", "q75"}`` of a variant's timed calls (numpy's linear interpolation), if recorded."""
+    samples = v.get("samples_s")
+    if not samples:
+        return {}
+    q25, q75 = np.percentile(np.asarray(samples, dtype=np.float64), [25.0, 75.0])
+    return {"q25": float(q25), "q75": float(q75)}
+
+
 def _bar_de() -> bytes:
     return figures.colorbar_png("ΔE00 (fixed scale; cyan line: JND 2.3)", figures.DELTA_E_MAX,
                                 [(figures.JND, "JND 2.3")])
@@ -211,7 +220,7 @@ def _scene_section(s: dict, load: _Loader, bars: str) -> tuple[str, dict]:
     if hist_maps:
         plots.append(img(figures.histogram_png(hist_maps), f"{name}: histograms of ΔE00 per pixel for "
                          "the variants shown above, fixed 0-10 axis, log frequency", "", 640, 400))
-    pts = [{"label": v["id"], "wall_s": v["wall_s"], "error": _mean(v), "iqr": v.get("wall_s_iqr"),
+    pts = [{"label": v["id"], "wall_s": v["wall_s"], "error": _mean(v), **_quartiles(v),
             "group": f"{v['renderer']} {v['settings'].get('effective_shading', v['settings'].get('shading', ''))}"}
            for v in variants if v["renderer"] != "reference" and _finite(_mean(v)) and v.get("wall_s")]
     conv = [{"spp": c["spp"], "wall_s": c["wall_s"], "error": _mean(c)} for c in ref.get("convergence", [])

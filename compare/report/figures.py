@@ -155,8 +155,9 @@ def error_time_png(points: Sequence[dict], convergence: Sequence[dict], *, noise
     Parameters
     ----------
     points
-        ``{"label", "wall_s", "error", "group", "iqr"}`` per heuristic/GL variant; ``group``
-        picks the marker colour (e.g. the shading mode).
+        ``{"label", "wall_s", "error", "group", "q25", "q75"}`` per heuristic/GL variant: median
+        time, its quartiles (the horizontal bar spans q25..q75; omitted when absent) and the
+        error; ``group`` picks the marker colour (e.g. the shading mode).
     convergence
         ``{"spp", "wall_s", "error"}`` of the reference at increasing spp.
     noise_floor
@@ -169,8 +170,9 @@ def error_time_png(points: Sequence[dict], convergence: Sequence[dict], *, noise
     colours = {g: f"C{i}" for i, g in enumerate(groups)}
     for g in groups:
         ps = [p for p in points if p["group"] == g]
-        ax.errorbar([p["wall_s"] for p in ps], [p["error"] for p in ps],
-                    xerr=[[p.get("iqr") or 0.0 for p in ps], [p.get("iqr") or 0.0 for p in ps]],
+        lo = [max(0.0, p["wall_s"] - p["q25"]) if p.get("q25") is not None else 0.0 for p in ps]
+        hi = [max(0.0, p["q75"] - p["wall_s"]) if p.get("q75") is not None else 0.0 for p in ps]
+        ax.errorbar([p["wall_s"] for p in ps], [p["error"] for p in ps], xerr=[lo, hi],
                     fmt="o", ms=5, color=colours[g], label=g, alpha=0.85, elinewidth=0.8)
     t = [p["wall_s"] for p in points]
     e = [p["error"] for p in points]
