@@ -104,7 +104,8 @@ def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None =
     """
     from compare.reference import cache as rcache
     from compare.reference.masks import coverage_maps, object_id_map
-    from compare.reference.passes import DEFAULT_MAX_SPP, DEFAULT_NOISE_TARGET_P95, run_passes
+    from compare.reference.passes import (DEFAULT_MAX_SPP, DEFAULT_NOISE_TARGET_P95, chunk_spp_for,
+                                          run_passes)
     from compare.reference.translate import (TRANSLATION_VERSION, build_scene_dict, plan_scene,
                                              plan_fingerprint)
 
@@ -166,7 +167,8 @@ def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None =
     res = run_passes(render, mask=oid >= 0, to_xyz=lambda f: _composite(f, plan, coverage, miss_tr),
                      seed=seed, noise_target_p95=None if fixed else target, max_spp=budget,
                      max_time_s=max_time_s, fixed_spp=fixed, progress=progress,
-                     accumulate=plan.settings["sampler"] == "multijitter")
+                     accumulate=plan.settings["sampler"] == "multijitter",
+                     chunk_spp=chunk_spp_for(W * H))
     a = _composite(res.half_a, plan, coverage, miss_tr)
     b = _composite(res.half_b, plan, coverage, miss_tr)
     xyz = (0.5 * (a + b)).astype(np.float32)

@@ -112,44 +112,60 @@ class PassesResult:
     excluded_nonfinite: int = 0
 
 
-def next_accumulated_count(total: int, p95: float, target: float, cap: int) -> int:
+def chunk_spp_for(pixels: int) -> int:
+    """Samples per pixel of one render call in accumulating passes, for an image of ``pixels``.
+
+    Each ``mi.render`` call re-traces the integrator (tens of ms for ``volpath``) and every
+    distinct sample count compiles a new kernel (0.6–1.3 s), so calls have one fixed size of
+    about 2^23 samples: the largest power of 4 <= 2^23 / pixels, within [64, 4096] (powers of 4
+    are squares, which ``multijitter`` renders exactly; other counts it rounds).
+    """
+    c = power_of_4_at_most((1 << 23) / max(int(pixels), 1))
+    return int(min(max(c, CHUNK_SPP), 4096))
+
+
+def next_accumulated_count(total: int, p95: float, target: float, cap: int,
+                           chunk: int = 0) -> int:
     """Samples per half for the next accumulating pass, or 0 if the cap leaves no room.
 
     Monte Carlo noise falls as n^-1/2 (ΔE is about proportional to the colour error), so the
     total needed is total·(p95/target)², with 20 % margin, at least 2x and at most 16x the
     current total (one noisy p95 must not trigger a huge pass). The new pass's count is a
-    perfect square, which ``multijitter`` renders exactly.
+    perfect square, which ``multijitter`` renders exactly, or a multiple of ``chunk``
+    (default :data:`CHUNK_SPP`) when it is at least that.
     """
+    chunk = chunk or CHUNK_SPP
     need = total * (p95 / target) ** 2 * 1.2 if target else 4 * total
     need = min(max(need, 2 * total), 16 * total, cap)
     extra = need - total
     if extra < 1:
         return 0
-    if extra >= CHUNK_SPP:                 # rendered in CHUNK_SPP calls: one kernel, no recompile
-        c = math.ceil(extra / CHUNK_SPP)
-        if total + c * CHUNK_SPP > cap:
-            c = int((cap - total) // CHUNK_SPP)
+    if extra >= chunk:                     # rendered in calls of `chunk`: one kernel, no recompile
+        c = math.ceil(extra / chunk)
+        if total + c * chunk > cap:
+            c = int((cap - total) // chunk)
         if c >= 1:
-            return c * CHUNK_SPP
+            return c * chunk
     m = math.ceil(math.sqrt(extra))
     if total + m * m > cap:
         m = math.isqrt(int(cap - total))
     return m * m if m >= 1 else 0
 
 
-def render_chunked(render: Callable[[int, int], np.ndarray], n: int, seed: int) -> np.ndarray:
-    """``render(n, seed)``, as ``n / CHUNK_SPP`` equal calls when n is a multiple of it.
+def render_chunked(render: Callable[[int, int], np.ndarray], n: int, seed: int,
+                   chunk: int = CHUNK_SPP) -> np.ndarray:
+    """``render(n, seed)``, as ``n / chunk`` equal calls when n is a multiple of ``chunk``.
 
     Mitsuba compiles a new kernel for every distinct sample count (measured 0.6–1.3 s each for
     ``multijitter`` here); calls of one fixed size reuse one kernel. Seeds ``seed·4096 + j``
     keep every call independent (pass seeds are < 2^19 for base seeds < 250).
     """
-    if n <= CHUNK_SPP or n % CHUNK_SPP:
+    if n <= chunk or n % chunk:
         return render(n, seed)
-    k = n // CHUNK_SPP
+    k = n // chunk
     acc = None
     for j in range(k):
-        img = render(CHUNK_SPP, int(seed) * 4096 + j).astype(np.float64)
+        img = render(chunk, int(seed) * 4096 + j).astype(np.float64)
         acc = img if acc is None else acc + img
     return (acc / k).astype(np.float32)
 
@@ -158,7 +174,7 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                to_xyz: Callable[[np.ndarray], np.ndarray], seed: int,
                noise_target_p95: float | None, max_spp: int, max_time_s: float | None,
                fixed_spp: int | None = None, progress: bool = True,
-               accumulate: bool = False) -> PassesResult:
+               accumulate: bool = False, chunk_spp: int = CHUNK_SPP) -> PassesResult:
     """Render passes until the noise target or a budget is reached.
 
     Parameters
@@ -185,6 +201,8 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
         the average of small ones. True (``multijitter``, path tracing, n^-1/2): each pass adds
         new samples to the halves (weighted by count), its size predicted from the measured p95
         by :func:`next_accumulated_count`, so little work is thrown away.
+    chunk_spp
+        Accumulating passes are rendered in calls of this many spp (:func:`chunk_spp_for`).
     """
     from tqdm import tqdm
     t0 = time.perf_counter()
@@ -212,7 +230,8 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
             ts = time.perf_counter()
             base = 2 * (int(seed) * 1000 + k)
             if accumulate:
-                na, nb = render_chunked(render, n, base), render_chunked(render, n, base + 1)
+                na = render_chunked(render, n, base, chunk_spp)
+                nb = render_chunked(render, n, base + 1, chunk_spp)
             else:
                 na, nb = render(n, base), render(n, base + 1)
             dt = time.perf_counter() - ts
@@ -231,7 +250,7 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                 reason = f"noise target p95 <= {noise_target_p95:g} reached"
                 break
             if accumulate:
-                n = next_accumulated_count(total, noise.p95, noise_target_p95 or 0.0, cap)
+                n = next_accumulated_count(total, noise.p95, noise_target_p95 or 0.0, cap, chunk_spp)
             else:
                 n = total * LD_BASE if total * LD_BASE <= cap else 0
             elapsed = time.perf_counter() - t0
