@@ -46,3 +46,15 @@ def test_png_is_decodable_and_exact(tmp_path, rng):
     decoded = np.rint(mpimg.imread(tmp_path / "p.png")[..., :3] * 255).astype(np.uint8)
     np.testing.assert_array_equal(decoded, rgb8)
     assert zlib.crc32(png_bytes(rgb8)) == zlib.crc32(data)
+
+
+def test_atomic_writes_get_the_ordinary_file_mode(tmp_path):
+    import os
+
+    from compare.imageio import atomic_write_text
+    umask = os.umask(0o022)
+    try:
+        atomic_write_text(tmp_path / "index.html", "<p>x</p>")
+    finally:
+        os.umask(umask)
+    assert (tmp_path / "index.html").stat().st_mode & 0o777 == 0o644   # readable by a web server
