@@ -18,6 +18,17 @@ import numpy as np
 from compare.errors import CacheError, InputError
 
 
+def _umask() -> int:
+    """The process umask, read without setting it (os.umask(x) would race other threads)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except OSError:
+        pass
+    return 0o022
+
+
 @contextlib.contextmanager
 def _atomic_path(path: Path):
     """Yield a temporary path beside ``path``; move it onto ``path`` only if the block succeeds."""
@@ -28,9 +39,7 @@ def _atomic_path(path: Path):
     try:
         yield Path(tmp)
         # mkstemp creates the file 0600; give it the mode an ordinary open() would (0666 & ~umask)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
