@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from compare.colour import SRGB_TO_XYZ, linear_srgb_to_xyz
+from compare.colour import SRGB_TO_XYZ
 from compare.scene.model import (Camera, Fog, ImageSpec, Light, LightModel, Material, Scene,
                                   SceneObject, SpectrumSpec)
 

@@ -6,7 +6,6 @@ import colour
 import numpy as np
 import pytest
 
-from compare.colour import XYZ_TO_SRGB
 from compare.errors import InputError
 from compare.scene.model import SpectrumSpec
 from compare import spectra
@@ -118,3 +117,13 @@ def test_bad_spectra_raise_input_error(spec, role, words):
     with pytest.raises(InputError) as e:
         spectra.validate_spectrum(spec, role)
     assert words in str(e.value)
+
+
+@pytest.mark.parametrize("nm", [360.0, 362.0, 828.0, 830.0])
+def test_monochromatic_band_at_the_domain_edges(nm):
+    # A line at (or near) the ends of 360..830 keeps its peak and stays a valid, increasing
+    # sample set; the part of the band outside the domain is cut (nothing is sampled there).
+    wl, v = spectra.spectrum_samples(mono(nm))
+    assert wl[0] == 360.0 and wl[-1] == 830.0 and np.all(np.diff(wl) > 0)
+    assert np.interp(nm, wl, v) == pytest.approx(1.0)
+    assert v.min() >= 0.0 and v.max() == pytest.approx(1.0)

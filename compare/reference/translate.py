@@ -30,7 +30,7 @@ fog                      ``volpath`` + ``homogeneous`` σt (exp: density; exp2/l
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np

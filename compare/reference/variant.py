@@ -118,7 +118,7 @@ def run_probe(env: dict[str, str] | None = None, timeout_s: float = 120.0) -> Pr
     penv["DRJIT_CACHE_DIR"] = cache          # a cached kernel must not hide a compile crash
     detail: dict[str, str] = {}
     try:
-        r = subprocess.run([sys.executable, "-c", PROBE_SCRIPT], env=penv, capture_output=True,
+        r = subprocess.run([sys.executable, "-c", PROBE_SCRIPT], env=penv, capture_output=True, check=False,
                            text=True, timeout=timeout_s)
         out, rc, err = r.stdout, r.returncode, r.stderr
     except subprocess.TimeoutExpired as exc:
