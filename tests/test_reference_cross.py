@@ -71,3 +71,28 @@ def test_plane_under_spot_and_point_light_agrees_with_heuristic(kind):
     # hence the p95 rather than the max.
     assert float(de.mean()) < 0.5
     assert float(np.percentile(de, 95)) < 0.5
+
+
+def test_object_ids_of_several_shapes_match_the_heuristic():
+    # Mitsuba's shape order is not the dict order: the ids must be mapped back explicitly. Three
+    # objects of three kinds (analytic sphere, box mesh, plane mesh); away from edges every
+    # pixel must name the same object in both renderers (pixel-centre sampling in both).
+    from compare.heuristic import render_heuristic
+    from compare.reference import VariantSelector, render_reference
+    from compare.scene.model import Camera
+    mat = Material(name="c", ambient=(0, 0, 0), diffuse=(0.5, 0.5, 0.5))
+    scene = Scene(name="ids", image=ImageSpec(48, 36), light_model=LightModel(ambient=(0, 0, 0)),
+                  camera=Camera(eye=(0.0, 1.5, 5.0), target=(0.0, 0.0, 0.0)),
+                  lights=(Light(kind="directional", direction=(0.0, -1.0, -1.0), specular=(0, 0, 0)),),
+                  materials=(mat,),
+                  objects=(SceneObject("plane", material="c", center=(0, -1, 0), size=(6, 1, 6)),
+                           SceneObject("box", material="c", center=(1.2, -0.4, 0), size=(1, 1.2, 1),
+                                       rotation_deg=(0, 30, 0)),
+                           SceneObject("sphere", material="c", center=(-1.0, -0.2, 0.3), radius=0.8,
+                                       tessellation=128)))
+    ref = render_reference(scene, selector=VariantSelector(), spp=8, cache=False, progress=False)
+    test = render_heuristic(scene, shading="phong", workflow="linear")
+    assert set(np.unique(ref.object_id)) == {-1, 0, 1, 2}
+    for k in (-1, 0, 1, 2):
+        inside = binary_erosion(test.object_id == k, iterations=1)
+        assert np.all(ref.object_id[inside] == k), k
