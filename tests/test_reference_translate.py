@@ -1,0 +1,107 @@
+"""The translation plan (pure, no rendering): rules of DESIGN.md §5 as identities."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from compare.scene.model import (Camera, Fog, ImageSpec, Light, LightModel, Material, Scene,
+                                  SceneObject)
+
+
+def scene(**kw):
+    base = dict(name="t", image=ImageSpec(16, 16), light_model=LightModel(ambient=(0, 0, 0)),
+                lights=(Light(kind="directional", direction=(0.0, 0.0, -1.0), specular=(0, 0, 0)),),
+                materials=(Material(name="m", ambient=(0, 0, 0), diffuse=(0.5, 0.5, 0.5)),),
+                objects=(SceneObject("sphere", material="m"),))
+    base.update(kw)
+    return Scene(**base)
+
+
+def test_leaves_out_what_the_scene_does_not_use():
+    from compare.reference.translate import plan_scene
+    p = plan_scene(scene())
+    d = p.scene_dict
+    assert p.integrator == "direct" and p.max_depth is None
+    assert "fog" not in d and "fog_boundary" not in d and "ambient_environment" not in d
+    assert d["object_0"]["bsdf"]["type"] == "diffuse"          # Ks = 0: no specular lobe
+    assert d["object_0"]["type"] == "sphere"                     # exact geometry
+    assert p.settings["sampler"] == "ldsampler" and p.compositing == "none"
+    assert {"fog", "specular", "emission", "spot"} <= set(p.left_out)
+
+
+def test_interreflection_and_fog_choose_path_and_volpath():
+    from compare.reference.translate import DEFAULT_MAX_DEPTH, plan_scene
+    two = (SceneObject("sphere", material="m"),
+           SceneObject("plane", material="m", center=(0, -1, 0), size=(4, 1, 4)))
+    p = plan_scene(scene(objects=two))
+    assert p.integrator == "path" and p.max_depth == DEFAULT_MAX_DEPTH
+    assert p.settings["sampler"] == "multijitter"
+    assert p.scene_dict["object_1"]["bsdf"]["type"] == "twosided"   # open surface
+    p = plan_scene(scene(fog=Fog(mode="exp", density=0.2)))
+    assert p.integrator == "volpath" and p.scene_dict["fog"]["sigma_t"] == 0.2
+    assert p.scene_dict["sensor"]["medium"] == {"type": "ref", "id": "fog"}
+
+
+def test_irradiance_and_intensity_calibration():
+    from compare.reference.translate import plan_scene
+    lights = (Light(kind="directional", direction=(0.0, 0.0, -2.0), diffuse=(0.5, 0.25, 1.0)),
+              Light(kind="point", position=(0.0, 0.0, 3.0), attenuation=(0.0, 0.0, 0.5)))
+    d = plan_scene(scene(lights=lights)).scene_dict
+    np.testing.assert_allclose(d["light_0"]["irradiance"]["value"], np.pi * np.array([0.5, 0.25, 1.0]))
+    np.testing.assert_allclose(d["light_0"]["direction"], (0.0, 0.0, -1.0))
+    np.testing.assert_allclose(d["light_1"]["intensity"]["value"], [np.pi / 0.5] * 3)
+
+
+def test_blend_weights_conserve_energy_and_match_blinn():
+    from compare.reference.translate import blinn_alpha, plan_scene
+    m = Material(name="m", ambient=(0, 0, 0), diffuse=(0.6, 0.3, 0.1), specular=(0.3, 0.3, 0.3),
+                 shininess=30.0)
+    p = plan_scene(scene(materials=(m,), lights=(Light(kind="directional", direction=(0, 0, -1)),)))
+    b = p.scene_dict["object_0"]["bsdf"]
+    assert b["type"] == "blendbsdf"
+    w = b["weight"]
+    assert w == pytest.approx(0.3 / 0.9)
+    # (1 - w)·Kd/(1 - w) = Kd and w·Ks/w = Ks: the blend reproduces both lobes' albedos exactly.
+    np.testing.assert_allclose((1 - w) * np.array(b["a"]["reflectance"]["value"]), (0.6, 0.3, 0.1))
+    np.testing.assert_allclose(w * np.array(b["b"]["specular_reflectance"]["value"]), (0.3, 0.3, 0.3))
+    assert b["b"]["alpha"] == pytest.approx(math.sqrt(2 / 32)) == blinn_alpha(30.0)
+    assert blinn_alpha(2 / 0.2 ** 2 - 2) == pytest.approx(0.2)        # q = 2/α² − 2 inverse
+    # Kd + Ks > 1: both scaled by 1/(max Kd + max Ks), recorded.
+    hot = Material(name="m", ambient=(0, 0, 0), diffuse=(0.9, 0.9, 0.9), specular=(0.6, 0.6, 0.6),
+                   shininess=10.0)
+    p = plan_scene(scene(materials=(hot,), lights=(Light(kind="directional", direction=(0, 0, -1)),)))
+    rec = p.settings["bsdfs"]["object_0"]
+    assert rec["energy_scale"] == pytest.approx(1 / 1.5) and "objects[0].material.energy" in p.left_out
+
+
+def test_fog_sigma_matches_opengl_at_the_reference_depth():
+    from compare.reference.translate import fog_sigma_t
+    cam = Camera(eye=(0.0, 0.0, 4.0))
+    z = 4.0                                      # eye to the object centroid (origin)
+    s, _ = fog_sigma_t(scene(camera=cam, fog=Fog(mode="exp2", density=0.2)))
+    assert math.exp(-s * z) == pytest.approx(math.exp(-(0.2 * z) ** 2))
+    s, _ = fog_sigma_t(scene(camera=cam, fog=Fog(mode="linear", start=1.0, end=9.0)))
+    assert math.exp(-s * z) == pytest.approx((9.0 - z) / 8.0)
+
+
+def test_camera_matrix_is_mitsubas_look_at():
+    import mitsuba as mi
+    from compare.reference.translate import look_at_matrix
+    mi.set_variant("scalar_rgb")
+    want = np.array(mi.ScalarTransform4f().look_at([1, 2, 3], [0, 0.5, 0], [0, 1, 0]).matrix)
+    np.testing.assert_allclose(look_at_matrix((1, 2, 3), (0, 0.5, 0), (0, 1, 0)), want, atol=1e-6)
+
+
+def test_ambient_goes_to_a_hidden_environment():
+    from compare.reference.translate import plan_scene
+    m = Material(name="m", ambient=(0.2, 0.2, 0.2), diffuse=(0.5, 0.5, 0.5))
+    lights = (Light(kind="directional", direction=(0, 0, -1), ambient=(0.1, 0.1, 0.1)),
+              Light(kind="point", position=(0, 0, 3), attenuation=(0, 0, 1), ambient=(0.3, 0.3, 0.3)))
+    p = plan_scene(scene(materials=(m,), lights=lights, light_model=LightModel(ambient=(0.2, 0.2, 0.2))))
+    env = p.scene_dict["ambient_environment"]
+    np.testing.assert_allclose(env["radiance"]["value"], (0.3, 0.3, 0.3))   # global + directional's
+    assert "lights[1].ambient" in p.left_out and p.compositing == "film_alpha"
+    assert p.scene_dict["integrator"]["hide_emitters"] is True
