@@ -170,9 +170,6 @@ def test_nothing_visible(tmp_path, shading):
 
 
 @pytest.mark.reference
-@pytest.mark.xfail(reason="found by the property test: a light colour component of 1e-202 (valid to the "
-                          "loader) underflows float32 and Mitsuba refuses the emitter ('no probability mass "
-                          "found'); reported to the owner", strict=False)
 def test_denormal_light_colour(tmp_path):
     try:
         from compare.reference import render_reference
@@ -186,3 +183,5 @@ def test_denormal_light_colour(tmp_path):
     scene = _load(doc)
     ref = render_reference(scene, spp=4, seed=0, noise_target_p95=None, cache=False, progress=False)
     assert np.isfinite(ref.xyz).all()
+    # the underflowing light is left out, and the result says so
+    assert any("float32" in str(v) for v in ref.left_out.values()), ref.left_out

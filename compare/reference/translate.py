@@ -211,6 +211,13 @@ def plan_light(scene: Scene, index: int, notes: dict) -> dict | None:
     if li.spectrum is None and not any(c > 0 for c in li.diffuse):
         notes[key] = "diffuse colour has no positive component: no emitter"
         return None
+    # Mitsuba stores emitter values in float32: a colour whose largest component is below the
+    # smallest normal float32 (1.2e-38) becomes 0 there, and an all-zero emitter is refused
+    # ("no probability mass found"). Such a light adds nothing the film could hold either.
+    if li.spectrum is None and max(li.diffuse) * math.pi < float(np.finfo(np.float32).tiny):
+        notes[key] = (f"diffuse colour {tuple(li.diffuse)} is below the float32 range "
+                      "(< 1.2e-38): no emitter")
+        return None
     if tuple(li.specular) != tuple(li.diffuse) and any(c != 0 for c in li.specular):
         notes[f"{key}.specular"] = (
             f"specular colour {tuple(li.specular)} differs from diffuse {tuple(li.diffuse)}: a "
