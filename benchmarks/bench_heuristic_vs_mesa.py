@@ -27,11 +27,10 @@ from pathlib import Path
 
 os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from compare.geometry import TriangleMesh  # noqa: E402
-from compare.scene.model import (Camera, Fog, ImageSpec, Light, LightModel, Material, Scene,  # noqa: E402
-                                 SceneObject)
+from compare.geometry import TriangleMesh
+from compare.scene.model import Camera, Fog, ImageSpec, Light, LightModel, Material, Scene, SceneObject
 
 
 def latlong_sphere(n_triangles: int, radius: float = 1.0) -> TriangleMesh:
@@ -159,7 +158,7 @@ def main(argv=None) -> int:
         for shading in args.shading:
             th, ch, first = time_heuristic(scene, mesh, shading, args.repeats, args.backend)
             tm, cm = time_mesa(scene, mesh, shading, args.repeats)
-            med = lambda v: 1e3 * statistics.median(v)   # noqa: E731
+            med = lambda v: 1e3 * statistics.median(v)
             row = dict(triangles=n, shading=shading, size=args.size, backend=args.backend,
                        heuristic_ms=med(th), mesa_ms=med(tm), heuristic_cpu_ms=med(ch), mesa_cpu_ms=med(cm),
                        heuristic_first_call_ms=1e3 * first,

@@ -70,6 +70,7 @@ def run_defaults(scene, target, cap, selector):
     """Same translation, Mitsuba defaults: independent sampler, unlimited-depth path."""
     import drjit as dr
     import mitsuba as mi
+
     from compare.reference import _composite
     from compare.reference.masks import coverage_maps, object_id_map
     from compare.reference.passes import noise_floor

@@ -13,8 +13,8 @@ doubt the feature is kept. The rules are listed in ``docs/scene-reference.md`` (
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping
 
 from compare.scene.model import Scene
 

@@ -49,11 +49,10 @@ def _atomic_path(path: Path):
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     """Write ``data`` to ``path`` atomically."""
-    with _atomic_path(Path(path)) as tmp:
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
+    with _atomic_path(Path(path)) as tmp, open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
@@ -97,9 +96,8 @@ def write_exr(path: str | os.PathLike, image, metadata: dict[str, str] | None = 
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     for key, value in (metadata or {}).items():
         header[str(key)] = str(value)
-    with _atomic_path(Path(path)) as tmp:
-        with OpenEXR.File(header, channels) as f:
-            f.write(str(tmp))
+    with _atomic_path(Path(path)) as tmp, OpenEXR.File(header, channels) as f:
+        f.write(str(tmp))
 
 
 def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, str]]:

@@ -8,8 +8,9 @@ kernel compilation, e.g. Dr.Jit's LLVM backend) apart from the steady-state roun
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 

@@ -8,8 +8,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from compare.scene.model import (Camera, Fog, ImageSpec, Light, LightModel, Material, Scene,
-                                 SceneObject)
+from compare.scene.model import Camera, Fog, ImageSpec, Light, LightModel, Material, Scene, SceneObject
 
 SHINY = Material(name="shiny", ambient=(0.3, 0.25, 0.2), diffuse=(0.7, 0.35, 0.2),
                  specular=(0.8, 0.8, 0.8), emission=(0.0, 0.0, 0.0), shininess=24.0)

@@ -5,11 +5,9 @@ from __future__ import annotations
 import itertools
 from dataclasses import replace
 
-from compare.experiment.plan import (ExperimentSettings, plan_scene, quick_scene, reference_levels,
-                                     variant_id)
+from compare.experiment.plan import ExperimentSettings, plan_scene, quick_scene, reference_levels, variant_id
 from compare.features import scene_features, sweep_axes
-from compare.scene.model import (ImageSpec, Light, Material, ReferenceSettings, Scene, SceneObject,
-                                 Sweep)
+from compare.scene.model import ImageSpec, Light, Material, ReferenceSettings, Scene, SceneObject, Sweep
 
 
 def _scene(**kw) -> Scene:

@@ -8,8 +8,15 @@ import os
 import numpy as np
 import pytest
 
-from compare.experiment.run import (OLD_PREFIX, STAGING_PREFIX, jsonable, normalise_stats,
-                                    publish_dir, recover_dir, staging_dir)
+from compare.experiment.run import (
+    OLD_PREFIX,
+    STAGING_PREFIX,
+    jsonable,
+    normalise_stats,
+    publish_dir,
+    recover_dir,
+    staging_dir,
+)
 
 
 def _tree(d):

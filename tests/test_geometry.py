@@ -272,7 +272,8 @@ if __name__ == "__main__":          # regenerate scenes/meshes/bumpy_sphere.ply
 # ------------------------------------------------------------------------------------------------
 # Property: any placement keeps closed meshes outward and normals unit (or exactly zero)
 
-from hypothesis import given, settings, strategies as st  # noqa: E402
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 _angles = st.tuples(*[st.floats(-360, 360)] * 3)
 _scales = st.tuples(*[st.floats(0.01, 100)] * 3)

@@ -52,7 +52,7 @@ def random_config(rng):
 def draw_points(P, n, lights, mat, model):
     with FloatContext(N, N) as ctx:
         GL = ctx.GL
-        v4 = lambda c, a=1.0: (ctypes.c_float * 4)(*[float(x) for x in c], a)  # noqa: E731
+        v4 = lambda c, a=1.0: (ctypes.c_float * 4)(*[float(x) for x in c], a)
         GL.glViewport(0, 0, N, N)
         GL.glClearColor(0, 0, 0, 0)
         GL.glClear(GL.GL_COLOR_BUFFER_BIT)

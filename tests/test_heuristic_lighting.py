@@ -9,12 +9,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from compare.heuristic.lighting import (EyeLight, PointMaterial, attenuation, light_points, normalize,
-                                        spot_factor, specular_blinn, specular_phong)
+from compare.heuristic.lighting import (
+    EyeLight,
+    PointMaterial,
+    attenuation,
+    light_points,
+    normalize,
+    specular_blinn,
+    specular_phong,
+    spot_factor,
+)
 
 
 def mat(n, a=(0.2, 0.2, 0.2), d=(0.8, 0.8, 0.8), s=(0.0, 0.0, 0.0), e=(0.0, 0.0, 0.0), q=0.0, dt=np.float64):
-    f = lambda c: np.tile(np.asarray(c, dtype=dt), (n, 1))  # noqa: E731
+    f = lambda c: np.tile(np.asarray(c, dtype=dt), (n, 1))
     return PointMaterial(f(a), f(d), f(s), f(e), np.full(n, q, dtype=dt))
 
 

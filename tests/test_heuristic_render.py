@@ -15,8 +15,7 @@ from compare.colour import linear_srgb_to_xyz, srgb_decode, srgb_encode
 from compare.errors import InputError, NumericalWarning
 from compare.heuristic import render_heuristic
 from compare.heuristic.render import drjit_llvm_usable
-from compare.scene.model import (Camera, Fog, ImageSpec, Light, LightModel, Material, Scene,
-                                 SceneObject)
+from compare.scene.model import Camera, Fog, ImageSpec, Light, LightModel, Material, Scene, SceneObject
 
 MAT = Material(name="m", ambient=(0.2, 0.1, 0.1), diffuse=(0.6, 0.3, 0.2), specular=(0.5, 0.5, 0.5),
                shininess=16.0)

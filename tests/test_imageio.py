@@ -42,7 +42,7 @@ def test_png_is_decodable_and_exact(tmp_path, rng):
     write_png(tmp_path / "p.png", rgb8)
     data = (tmp_path / "p.png").read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
-    import matplotlib.image as mpimg   # an independent decoder
+    import matplotlib.image as mpimg  # an independent decoder
     decoded = np.rint(mpimg.imread(tmp_path / "p.png")[..., :3] * 255).astype(np.uint8)
     np.testing.assert_array_equal(decoded, rgb8)
     assert zlib.crc32(png_bytes(rgb8)) == zlib.crc32(data)

@@ -13,8 +13,17 @@ import numpy as np
 import pytest
 
 from compare.colour import SRGB_TO_XYZ
-from compare.scene.model import (Camera, Fog, ImageSpec, Light, LightModel, Material, Scene,
-                                  SceneObject, SpectrumSpec)
+from compare.scene.model import (
+    Camera,
+    Fog,
+    ImageSpec,
+    Light,
+    LightModel,
+    Material,
+    Scene,
+    SceneObject,
+    SpectrumSpec,
+)
 
 pytestmark = pytest.mark.reference
 

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 from scipy.ndimage import binary_erosion
 
-from compare.scene.model import (Fog, ImageSpec, Light, LightModel, Material, Scene, SceneObject,
-                                  SpectrumSpec)
+from compare.scene.model import Fog, ImageSpec, Light, LightModel, Material, Scene, SceneObject, SpectrumSpec
 
 pytestmark = pytest.mark.reference
 
@@ -32,9 +31,10 @@ def scene_with_everything():
 
 def test_export_loads_in_mitsuba(tmp_path):
     import mitsuba as mi
+
+    from compare.reference import VariantSelector
     from compare.reference.export import export_mitsuba_xml
     from compare.reference.spot import register_glspot
-    from compare.reference import VariantSelector
     mi.set_variant(VariantSelector().choice().variant)
     for exact in (False, True):
         path = export_mitsuba_xml(scene_with_everything(), tmp_path / str(exact), spp=16, exact_spot=exact)
@@ -52,6 +52,7 @@ def test_export_renders_like_the_reference(tmp_path):
     # statistically: the mean difference over interior pixels must be within the noise of the
     # two renders (each at 64 spp, measured noise floor reported by the reference).
     import mitsuba as mi
+
     from compare.reference import render_reference
     from compare.reference.export import export_mitsuba_xml
     mat = Material(name="m", ambient=(0, 0, 0), diffuse=(0.6, 0.5, 0.3), specular=(0.2, 0.2, 0.2),

@@ -202,6 +202,7 @@ def test_no_cache_writes_nothing(selector, tmp_path):
 
 def test_cache_key_changes_with_scene():
     from dataclasses import replace
+
     from compare.reference.cache import cache_key
     s = small_scene()
     assert cache_key({"scene": s}) == cache_key({"scene": replace(s)})

@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from compare.scene.model import (Camera, Fog, ImageSpec, Light, LightModel, Material, Scene,
-                                  SceneObject)
+from compare.scene.model import Camera, Fog, ImageSpec, Light, LightModel, Material, Scene, SceneObject
 
 
 def scene(**kw):
@@ -89,6 +88,7 @@ def test_fog_sigma_matches_opengl_at_the_reference_depth():
 
 def test_camera_matrix_is_mitsubas_look_at():
     import mitsuba as mi
+
     from compare.reference.translate import look_at_matrix
     mi.set_variant("scalar_rgb")
     want = np.array(mi.ScalarTransform4f().look_at([1, 2, 3], [0, 0.5, 0], [0, 1, 0]).matrix)

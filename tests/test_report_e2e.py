@@ -22,10 +22,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _report_cdp import CHROMIUM, Browser
 
 from compare.errors import ReferenceUnavailableError
-
-from _report_cdp import CHROMIUM, Browser
 
 pytestmark = pytest.mark.reference
 

@@ -56,7 +56,7 @@ def test_srgb_file_is_decoded_with_the_srgb_eotf():
     text = BASE.replace('name = "t"', 'name = "t"\ncolors = "srgb"\nbackground = [0.2, 0.5, 0.04]')
     text = text.replace("[camera]", "[light_model]\nambient = [0.1, 0.1, 0.1]\n[camera]")
     s = loads_scene(text)
-    dec = lambda v: colour.cctf_decoding(np.asarray(v), function="sRGB")  # noqa: E731
+    dec = lambda v: colour.cctf_decoding(np.asarray(v), function="sRGB")
     # 1e-12: both are the same closed-form curve in float64; only rounding differs.
     np.testing.assert_allclose(s.object_material(0).diffuse, dec([0.5, 0.4, 0.3]), rtol=1e-12)
     np.testing.assert_allclose(s.background, dec([0.2, 0.5, 0.04]), rtol=1e-12)

@@ -6,9 +6,9 @@ import colour
 import numpy as np
 import pytest
 
+from compare import spectra
 from compare.errors import InputError
 from compare.scene.model import SpectrumSpec
-from compare import spectra
 
 
 def named(name):

@@ -18,16 +18,16 @@ import shutil
 import sys
 import time
 import uuid
+from collections.abc import Iterable
 from dataclasses import asdict, is_dataclass, replace
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 
 from compare.errors import CompareError, InputError
 from compare.experiment import record
-from compare.experiment.plan import (ExperimentSettings, Variant, plan_scene, quick_scene,
-                                     reference_levels)
+from compare.experiment.plan import ExperimentSettings, plan_scene, quick_scene, reference_levels
 from compare.timing import time_call
 
 #: Prefixes of the sibling directories used by :func:`publish_dir` (hidden, never a report).
@@ -329,13 +329,13 @@ def variant_task(item: dict[str, Any]) -> dict[str, Any]:
     if v.renderer == "gl":
         try:
             from compare.gl import render_gl
-            fn = lambda: render_gl(scene, **v.settings)           # noqa: E731
+            fn = lambda: render_gl(scene, **v.settings)
             timing = time_call(fn, warmup=item["warmup"], repeats=item["repeats"])
         except (ImportError, CompareError, OSError) as exc:
             return {"id": v.id, "renderer": v.renderer, "unavailable": f"{type(exc).__name__}: {exc}"}
     else:
         from compare.heuristic import render_heuristic
-        fn = lambda: render_heuristic(scene, **v.settings)         # noqa: E731
+        fn = lambda: render_heuristic(scene, **v.settings)
         try:
             timing = time_call(fn, warmup=item["warmup"], repeats=item["repeats"])
         except CompareError as exc:

@@ -7,4 +7,4 @@ heuristic renderer's tests (one implementation).
 
 from .render import gl_available, render_gl
 
-__all__ = ["render_gl", "gl_available"]
+__all__ = ["gl_available", "render_gl"]

@@ -58,7 +58,7 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
     (pixel index = y·width + x, window y up); front : (T,) Bool, counter-clockwise on the snapped grid.
     """
     import drjit as dr
-    from drjit.llvm import Bool, Float, Float64, Int64, UInt32, UInt64
+    from drjit.llvm import Bool, Float64, Int64, UInt32, UInt64
 
     T = tri.shape[0]
     zbuf = dr.full(UInt64, int(_EMPTY), width * height)
@@ -132,7 +132,7 @@ def _rows(dr, tris, heights, zbuf, zread, width, setup):
     row_y = np.arange(R, dtype=np.int64) - np.repeat(np.cumsum(heights) - heights, heights)
     t = UInt32(_np(row_tri, np.uint32))
     oy = UInt32(_np(row_y, np.uint32))
-    g64 = lambda a: dr.gather(Int64, a, t)               # noqa: E731
+    g64 = lambda a: dr.gather(Int64, a, t)
     oyl = Int64(oy)
     e_row = [g64(base[k]) + g64(sy[k]) * oyl for k in range(3)]
     sxt = [g64(sx[k]) for k in range(3)]

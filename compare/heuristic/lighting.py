@@ -64,11 +64,11 @@ class PointMaterial:
     emission: np.ndarray
     shininess: np.ndarray
 
-    def take(self, idx: np.ndarray) -> "PointMaterial":
+    def take(self, idx: np.ndarray) -> PointMaterial:
         return PointMaterial(*(a[idx] for a in (self.ambient, self.diffuse, self.specular,
                                                 self.emission, self.shininess)))
 
-    def vec(self) -> "VecMaterial":
+    def vec(self) -> VecMaterial:
         return VecMaterial(*(_cols(a) for a in (self.ambient, self.diffuse, self.specular, self.emission)),
                            self.shininess)
 

@@ -379,7 +379,7 @@ def build_frame(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dt
 
 def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype, clamp, backend):
     W, H = scene.image.width, scene.image.height
-    extras: dict = {"n_triangles": int(len(soup.faces)), "backend": backend}
+    extras: dict = {"n_triangles": len(soup.faces), "backend": backend}
     if len(soup.faces) == 0:
         fb = np.empty((H, W, 3), dtype=np.float32)
         fb[:] = workflow_encoder(workflow)(scene.background).astype(np.float32)
@@ -387,7 +387,7 @@ def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype,
     t0 = time.perf_counter()
     fr = build_frame(scene, soup, shading=shading, workflow=workflow, specular=specular, dtype=dtype,
                      clamp=clamp)
-    extras["n_triangles_clipped"] = int(len(fr.parent))
+    extras["n_triangles_clipped"] = len(fr.parent)
     t1 = time.perf_counter()
     if backend == "drjit":
         from .fast import shade_frame_drjit

@@ -26,7 +26,7 @@ from compare.scene.model import Scene
 
 from .variant import VariantSelector
 
-__all__ = ["render_reference", "default_selector", "VariantSelector"]
+__all__ = ["VariantSelector", "default_selector", "render_reference"]
 
 _SELECTOR_HOLDER: dict[str, VariantSelector] = {}
 
@@ -104,10 +104,13 @@ def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None =
     """
     from compare.reference import cache as rcache
     from compare.reference.masks import coverage_maps, object_id_map
-    from compare.reference.passes import (DEFAULT_MAX_SPP, DEFAULT_NOISE_TARGET_P95, chunk_spp_for,
-                                          run_passes)
-    from compare.reference.translate import (TRANSLATION_VERSION, build_scene_dict, plan_scene,
-                                             plan_fingerprint)
+    from compare.reference.passes import DEFAULT_MAX_SPP, DEFAULT_NOISE_TARGET_P95, chunk_spp_for, run_passes
+    from compare.reference.translate import (
+        TRANSLATION_VERSION,
+        build_scene_dict,
+        plan_fingerprint,
+        plan_scene,
+    )
 
     if not isinstance(scene, Scene):
         raise InputError(f"render_reference: expected a Scene, got {type(scene).__name__}")

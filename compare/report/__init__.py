@@ -17,7 +17,7 @@ import numpy as np
 from compare.report import figures
 from compare.report.html import Raw, anchor, esc, fmt, fmt_s, img, page, table
 
-__all__ = ["write_report", "build_page", "featured_variants"]
+__all__ = ["build_page", "featured_variants", "write_report"]
 
 #: At most this many heuristic variants get image cards (the table lists all of them).
 MAX_FEATURED = 8

@@ -9,7 +9,7 @@ banding maps use their own fixed 0-2 ΔE00 scale (banding steps are small: resea
 from __future__ import annotations
 
 import io
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -17,17 +17,31 @@ from __future__ import annotations
 import math
 import re
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from compare.colour import srgb_decode
 from compare.errors import InputError, SceneError
 from compare.scene.model import (
-    SHADING_MODES, SHAPE_KINDS, SPECULAR_MODELS, TESSELLATION_RANGE, WORKFLOWS,
-    Camera, Fog, ImageSpec, Light, LightModel, Material, ReferenceSettings, Scene, SceneObject,
-    SpectrumSpec, Sweep,
+    SHADING_MODES,
+    SHAPE_KINDS,
+    SPECULAR_MODELS,
+    TESSELLATION_RANGE,
+    WORKFLOWS,
+    Camera,
+    Fog,
+    ImageSpec,
+    Light,
+    LightModel,
+    Material,
+    ReferenceSettings,
+    Scene,
+    SceneObject,
+    SpectrumSpec,
+    Sweep,
 )
 
 NAME_RE = re.compile(r"[a-z0-9_-]+")
@@ -221,7 +235,7 @@ def _spectrum(c: _Ctx, key: str, v: Any, role: str) -> SpectrumSpec:
         spec = SpectrumSpec(kind="sampled", wavelengths_nm=wl_f, values=vals_f)
     else:
         raise c.fail(key, v, "a spectrum name, 'mono:<nm>' or a table {wavelengths_nm, values}")
-    from compare import spectra     # lazy: colour-science datasets load on first use
+    from compare import spectra  # lazy: colour-science datasets load on first use
     try:
         spectra.validate_spectrum(spec, role)
     except InputError as exc:
@@ -295,7 +309,7 @@ def _light(c: _Ctx, i: int, d: Any) -> tuple[Light, set[str]]:
     kind = _choice(c, f"{key}.kind", d.get("kind", "directional"), tuple(LIGHT_KEYS))
     _table(c, key, d, LIGHT_KEYS[kind], what=f"not used by a {kind} light")
     df = Light()
-    k = lambda name: f"{key}.{name}"  # noqa: E731
+    k = lambda name: f"{key}.{name}"
     kw: dict[str, Any] = {"kind": kind}
     colour_keys = set()
     for name in ("ambient", "diffuse", "specular"):
@@ -375,7 +389,7 @@ def _object(c: _Ctx, i: int, d: Any, materials: set[str]) -> SceneObject:
                          key=f"{key}.shape")
     shape = _choice(c, f"{key}.shape", d["shape"], SHAPE_KINDS)
     _table(c, key, d, OBJECT_COMMON + SHAPE_KEYS[shape], what=f"not a parameter of a {shape}")
-    k = lambda name: f"{key}.{name}"  # noqa: E731
+    k = lambda name: f"{key}.{name}"
     df = SceneObject(shape=shape)
     kw: dict[str, Any] = {"shape": shape}
     kw["name"] = _get(d, "name", f"{shape}{i}", lambda v: _name(c, k("name"), v))
@@ -396,7 +410,7 @@ def _object(c: _Ctx, i: int, d: Any, materials: set[str]) -> SceneObject:
         lo, hi = TESSELLATION_RANGE[shape]
         kw["tessellation"] = _get(d, "tessellation", df.tessellation,
                                   lambda v: _integer(c, k("tessellation"), v, lo, hi))
-    pos = lambda name: _get(d, name, getattr(df, name),  # noqa: E731
+    pos = lambda name: _get(d, name, getattr(df, name),
                             lambda v: _number(c, k(name), v, 0.0, lo_open=True))
     if shape in ("sphere", "cylinder"):
         kw["radius"] = pos("radius")
@@ -491,7 +505,7 @@ def _reference(c: _Ctx, d: Any) -> ReferenceSettings:
     d = _table(c, "reference", d, ("spp", "max_time_s", "noise_target_p95", "integrator", "max_depth", "seed",
                                    "point_reference_distance"))
     df = ReferenceSettings()
-    pos = lambda name: _get(d, name, getattr(df, name),  # noqa: E731
+    pos = lambda name: _get(d, name, getattr(df, name),
                             lambda v: _number(c, f"reference.{name}", v, 0.0, lo_open=True))
     return ReferenceSettings(
         spp=_get(d, "spp", df.spp, lambda v: _integer(c, "reference.spp", v, 1, 1 << 20)),
