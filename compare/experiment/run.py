@@ -433,17 +433,17 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     t0 = time.perf_counter()
     convergence = []
     levels = [s for s in reference_levels(scene) if ref.spp is None or s < ref.spp]
-    ref_cached = bool((ref.extras.get("cache") or {}).get("hit")) if isinstance(ref.extras, dict) else False
-    if levels and ref_cached:
-        # The converged reference came from the cache, so Mitsuba's kernels are not compiled in
-        # this process yet: one untimed, uncached render of the smallest level first, so that
-        # no level's pass times include JIT compilation.
-        render_reference(scene, spp=levels[0], seed=seed + 1, cache=False, progress=False)
     seen_spp: set[int] = set()
     for i, spp in enumerate(levels):
         lseed = seed + 1 + i
         checkpoint(cancel)
         r = render_reference(scene, spp=spp, seed=lseed, cache=cache, progress=False)
+        # Each distinct sample count compiles its own Mitsuba kernel (0.2-1.3 s here), and a
+        # cached result carries the pass times of its first, compiling, render. So the level is
+        # timed on a second, uncached render with the same seed (the same image), whose kernel
+        # the first call has compiled in this process.
+        checkpoint(cancel)
+        timed = render_reference(scene, spp=spp, seed=lseed, cache=False, progress=False)
         # the renderer rounds spp (e.g. to 2 x a power of 4): keep distinct levels below the
         # converged reference only
         if (ref.spp is not None and r.spp is not None and r.spp >= ref.spp) or r.spp in seen_spp:
@@ -456,8 +456,8 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         _write_image(sdir / "reference" / f"spp{spp}" / "image.exr", r, meta)
         _write_maps(sdir / "reference" / f"spp{spp}" / "maps.exr", cmp.maps, meta)
         rec = comparison_record(cmp)
-        convergence.append({"spp": spp, "seed": lseed, "wall_s": _reference_wall_s(r),
-                            "wall_s_total": float(r.wall_s), "stats": rec["stats"], "split": rec["split"],
+        convergence.append({"spp": spp, "seed": lseed, "wall_s": _reference_wall_s(timed),
+                            "wall_s_total": float(timed.wall_s), "stats": rec["stats"], "split": rec["split"],
                             "files": {"image": f"{lrel}/image.exr", "delta_e": f"{lrel}/maps.exr"}})
     stage["convergence_s"] = time.perf_counter() - t0
 
