@@ -243,13 +243,8 @@ def code_fingerprint() -> str:
     Part of the variant cache key: any change to the renderers, metrics or this runner
     invalidates every cached variant result.
     """
-    import hashlib
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    for f in sorted(root.rglob("*.py")):
-        h.update(f.relative_to(root).as_posix().encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()
+    from compare.fingerprint import source_fingerprint
+    return source_fingerprint()
 
 
 def variant_cache_key(item: dict[str, Any]) -> str:

@@ -21,6 +21,7 @@ import numpy as np
 
 from compare.colour import linear_srgb_to_xyz, xyz_to_linear_srgb
 from compare.errors import CacheError, InputError, NumericalWarning, RenderError
+from compare.fingerprint import source_fingerprint
 from compare.result import RenderResult
 from compare.scene.model import Scene
 
@@ -37,6 +38,10 @@ def default_selector() -> VariantSelector:
     if "default" not in _SELECTOR_HOLDER:
         _SELECTOR_HOLDER["default"] = VariantSelector()
     return _SELECTOR_HOLDER["default"]
+
+
+# Modules whose code determines a reference image (part of the cache key).
+REFERENCE_SOURCES = ("reference", "spectra.py", "geometry.py", "colour.py", "scene", "result.py")
 
 
 def _versions() -> dict[str, str]:
@@ -136,6 +141,9 @@ def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None =
                "seed": seed}
     key = rcache.cache_key({"scene": scene, "plan": plan_fingerprint(plan),
                             "translation_version": TRANSLATION_VERSION,
+                            # the code that makes the image: a change that forgets to bump
+                            # TRANSLATION_VERSION must still miss the cache
+                            "code": source_fingerprint(REFERENCE_SOURCES),
                             "variant": choice.variant, "request": request, **_versions()})
     cdir = Path(cache_dir) if cache_dir is not None else rcache.default_cache_dir()
     cache_note = {"hit": False, "key": key, "enabled": bool(cache)}
