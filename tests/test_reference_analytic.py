@@ -101,7 +101,7 @@ def test_lambert_plane_directional(selector):
 
 
 def test_white_light_on_white_surface_is_neutral(selector):
-    from compare.reference.passes import delta_e00_map
+    from compare.metrics import delta_E_CIE2000_XYZ as delta_e00_map
     light = Light(kind="directional", direction=(0.0, -1.0, 0.0), specular=(0, 0, 0))
     mat = Material(name="m", ambient=(0, 0, 0), diffuse=(1.0, 1.0, 1.0))
     r = render(top_down_scene([light], mat, px=24), selector, spp=128)

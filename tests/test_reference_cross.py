@@ -19,8 +19,8 @@ pytestmark = pytest.mark.reference
 
 def test_diffuse_sphere_agrees_with_heuristic():
     from compare.heuristic import render_heuristic
+    from compare.metrics import delta_E_CIE2000_XYZ as delta_e00_map
     from compare.reference import VariantSelector, render_reference
-    from compare.reference.passes import delta_e00_map
     mat = Material(name="c", ambient=(0, 0, 0), diffuse=(0.7, 0.45, 0.2))
     scene = Scene(name="x", image=ImageSpec(64, 64), light_model=LightModel(ambient=(0, 0, 0)),
                   lights=(Light(kind="directional", direction=(-0.5, -0.6, -1.0), specular=(0, 0, 0)),),
@@ -51,8 +51,8 @@ def test_plane_under_spot_and_point_light_agrees_with_heuristic(kind):
     # exactly flat surface): OpenGL's Kd·Ld·(n·l)·spot/(k2 d²) is the physical radiance, so the
     # spot profile, its direction convention and the inverse square are checked end to end.
     from compare.heuristic import render_heuristic
+    from compare.metrics import delta_E_CIE2000_XYZ as delta_e00_map
     from compare.reference import VariantSelector, render_reference
-    from compare.reference.passes import delta_e00_map
     from compare.scene.model import Camera
     mat = Material(name="c", ambient=(0, 0, 0), diffuse=(0.7, 0.6, 0.5))
     spot = dict(spot_direction=(-0.2, -1.0, 0.1), spot_exponent=6.0, spot_cutoff_deg=40.0) if kind == "spot" else {}

@@ -9,7 +9,7 @@ Definitions, parameters and thresholds with their sources: docs/metrics.md.
 
 from compare.metrics.banding import BandingParameters, BandingResult, banding_index
 from compare.metrics.comparison import Comparison, compare_images
-from compare.metrics.delta_e import DELTA_E_METHODS, delta_E_CIE2000_split, delta_E_map
+from compare.metrics.delta_e import DELTA_E_METHODS, delta_E_CIE2000_split, delta_E_CIE2000_XYZ, delta_E_map
 from compare.metrics.encoding import ENCODINGS, encoding_study
 from compare.metrics.flip import flip_ldr
 from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz
@@ -26,6 +26,7 @@ __all__ = [
     "XYZ_to_Lab_shared",
     "banding_index",
     "compare_images",
+    "delta_E_CIE2000_XYZ",
     "delta_E_CIE2000_split",
     "delta_E_map",
     "encoding_study",

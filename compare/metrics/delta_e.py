@@ -184,6 +184,28 @@ def delta_E_CIE2000(Lab_1: np.ndarray, Lab_2: np.ndarray) -> np.ndarray:
     return delta_E_CIE2000_split(Lab_1, Lab_2).delta_E
 
 
+def delta_E_CIE2000_XYZ(xyz_reference: np.ndarray, xyz_test: np.ndarray, referred: str = "display") -> np.ndarray:
+    """Per-pixel ΔE00 between two XYZ images through the colour seam that every comparison uses.
+
+    Parameters
+    ----------
+    xyz_reference, xyz_test
+        (..., 3) CIE 1931 XYZ, display white Y = 1.
+    referred
+        ``"display"`` (linear sRGB clipped to [0, 1], the report's default) or ``"scene"``;
+        see :func:`compare.metrics.lab.prepare_xyz`.
+
+    Returns
+    -------
+    numpy.ndarray
+        (...) float64 ΔE00 (Sharma et al. 2005), NaN where an input pixel is non-finite.
+    """
+    from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz
+    Lab_1 = XYZ_to_Lab_shared(prepare_xyz(xyz_reference, referred)[0])
+    Lab_2 = XYZ_to_Lab_shared(prepare_xyz(xyz_test, referred)[0])
+    return np.asarray(delta_E_CIE2000(Lab_1, Lab_2), dtype=np.float64)
+
+
 def delta_E_CIE1976(Lab_1: np.ndarray, Lab_2: np.ndarray) -> np.ndarray:
     """ΔE*ab, the Euclidean distance in CIELAB (CIE 15:2004 §8.2.4), via colour-science."""
     return np.asarray(colour.delta_E(Lab_1, Lab_2, method="CIE 1976"))

@@ -26,8 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from compare.colour import D65_XYZ
 from compare.errors import NumericalWarning
+from compare.metrics.delta_e import delta_E_CIE2000_XYZ
 from compare.result import NoiseFloor
 
 #: ``ldsampler`` rounds every sample count up to a power of 4 (measured, Mitsuba 3.9.1); the
@@ -55,29 +55,13 @@ def nearest_power_of_4(n: float) -> int:
     return max(LD_BASE, LD_BASE ** int(math.floor(math.log(max(n, 1), LD_BASE) + 0.5 + 1e-9)))
 
 
-def xyz_to_lab(xyz: np.ndarray) -> np.ndarray:
-    """CIE XYZ (..., 3), display white Y = 1 -> CIELAB (..., 3) with the project's D65 white.
-
-    One white for every image (DESIGN.md §6): :data:`compare.colour.D65_XYZ`.
-    """
-    import colour
-    white_xy = np.asarray(colour.XYZ_to_xy(D65_XYZ))
-    return colour.XYZ_to_Lab(np.asarray(xyz, dtype=np.float64), illuminant=white_xy)
-
-
-def delta_e00_map(a_xyz: np.ndarray, b_xyz: np.ndarray) -> np.ndarray:
-    """(H, W) float64 CIEDE2000 between two XYZ images (Sharma et al. 2005 via colour-science)."""
-    import colour
-    return np.asarray(colour.delta_E(xyz_to_lab(a_xyz), xyz_to_lab(b_xyz), method="CIE 2000"))
-
-
 def noise_floor(a_xyz: np.ndarray, b_xyz: np.ndarray, mask: np.ndarray | None) -> tuple[NoiseFloor, int]:
     """ΔE00 between two independent halves over ``mask`` (all pixels if empty or None).
 
     Returns the :class:`NoiseFloor` (mean, p95, (H, W) float32 map) and the number of pixels
     excluded from the statistics because a half is non-finite there (counted, never repaired).
     """
-    de = delta_e00_map(a_xyz, b_xyz)
+    de = delta_E_CIE2000_XYZ(a_xyz, b_xyz)       # display-referred, as the comparisons it sits beside
     finite = np.isfinite(de)
     m = np.ones(de.shape, bool) if mask is None or not mask.any() else mask.astype(bool)
     sel = m & finite

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from compare.errors import CompareError, ReferenceUnavailableError, SceneError
+from compare.metrics.delta_e import delta_E_CIE2000_XYZ
 from compare.stability.cases import CASES, StabilityCase, get_case, perturb_document, write_case
 
 SCHEMA_VERSION = 1
@@ -73,26 +74,6 @@ def nonfinite_pixels(result) -> int:
     return int(bad.sum())
 
 
-def delta_e00_map(xyz_a: np.ndarray, xyz_b: np.ndarray) -> np.ndarray:
-    """(H, W) float64 ΔE00 between two (H, W, 3) XYZ images (display white Y = 1).
-
-    Display-referred, as the report's default: both images go through
-    :func:`compare.metrics.lab.prepare_xyz` (linear sRGB clipped to [0, 1]), the shared-white Lab
-    of the colour seam and CIEDE2000 (Sharma et al. 2005) from :mod:`compare.metrics.delta_e`,
-    kept in float64 because the study resolves differences of 1e-5. The caller passes finite
-    images only (see :func:`pair_stats`).
-    """
-    from compare.metrics.delta_e import delta_E_CIE2000
-    from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz
-
-    with warnings.catch_warnings():
-        # Over-bright cases give L* > 100 (a DomainWarning by design); it is the case's point.
-        warnings.simplefilter("ignore")
-        lab_a = XYZ_to_Lab_shared(prepare_xyz(xyz_a, "display")[0])
-        lab_b = XYZ_to_Lab_shared(prepare_xyz(xyz_b, "display")[0])
-        return np.asarray(delta_E_CIE2000(lab_a, lab_b), dtype=np.float64)
-
-
 def pair_stats(a, b) -> dict[str, Any]:
     """ΔE00 statistics between two renders of the same case, coverage flips and non-finites excluded.
 
@@ -105,7 +86,7 @@ def pair_stats(a, b) -> dict[str, Any]:
     use = finite & same
     # The excluded pixels are zeroed in these private copies only so that the metric is
     # computable; they are masked out of every statistic below and counted.
-    de = delta_e00_map(np.where(use[..., None], xa, 0.0), np.where(use[..., None], xb, 0.0))
+    de = delta_E_CIE2000_XYZ(np.where(use[..., None], xa, 0.0), np.where(use[..., None], xb, 0.0))
     v = de[use]
     if v.size == 0:
         return {"max": None, "p99": None, "mean": None, "pixels": 0,
