@@ -292,11 +292,9 @@ def _num(v: float | None) -> str:
 
 def _write_moved_maps(moved: list[MovedRow], run_dir: Path, out_dir: Path) -> None:
     """A PNG of the ΔE00 map (fixed scale 0-10, magma; DESIGN.md §8) of every variant that moved."""
-    import numpy as np
-    from matplotlib import colormaps
-
     from compare.errors import CacheError
     from compare.imageio import read_exr, write_png
+    from compare.report.figures import map_rgb8
 
     done = set()
     for m in moved:
@@ -310,11 +308,8 @@ def _write_moved_maps(moved: list[MovedRow], run_dir: Path, out_dir: Path) -> No
         de = channels.get("delta_e")
         if de is None:
             continue
-        finite = np.isfinite(de)
-        rgb = colormaps["magma"](np.clip(np.where(finite, de, 0.0) / 10.0, 0.0, 1.0))[..., :3]
-        rgb[~finite] = (0.0, 1.0, 1.0)          # non-finite ΔE shown in cyan, outside the colour map
-        write_png(out_dir / "moved" / f"{m.scene}__{m.variant}__delta_e.png",
-                  (rgb * 255 + 0.5).astype(np.uint8))
+        # the report's fixed 0-10 magma scale, non-finite ΔE in cyan
+        write_png(out_dir / "moved" / f"{m.scene}__{m.variant}__delta_e.png", map_rgb8(de))
 
 
 def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | os.PathLike,

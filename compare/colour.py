@@ -49,3 +49,21 @@ def srgb_decode(encoded: np.ndarray) -> np.ndarray:
     a = np.abs(v)
     out = np.where(a <= 0.04045, a / 12.92, np.power((a + 0.055) / 1.055, 2.4))
     return (np.sign(v) * out).astype(v.dtype if v.dtype.kind == "f" else np.float64)
+
+
+# Shown where a pixel is NaN/Inf: a colour outside every false-colour map and unlike any render.
+NONFINITE_RGB = (0, 255, 255)
+
+
+def display_rgb8(xyz: np.ndarray) -> np.ndarray:
+    """(H, W, 3) CIE XYZ (white Y = 1) -> (H, W, 3) uint8 sRGB as a monitor shows it.
+
+    Linear sRGB is clipped to [0, 1] (display-referred, DESIGN.md §6), encoded with the sRGB
+    curve and rounded half to even; non-finite pixels are shown in :data:`NONFINITE_RGB`.
+    """
+    lin = xyz_to_linear_srgb(np.asarray(xyz, dtype=np.float64))
+    bad = ~np.isfinite(lin).all(axis=-1)
+    enc = srgb_encode(np.clip(np.where(np.isfinite(lin), lin, 0.0), 0.0, 1.0))
+    out = np.rint(enc * 255.0).astype(np.uint8)
+    out[bad] = NONFINITE_RGB
+    return out

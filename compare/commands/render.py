@@ -62,12 +62,15 @@ def _render(scene, args):
 
 
 def display_8bit(result) -> np.ndarray:
-    """(H, W, 3) uint8 sRGB of a RenderResult as a display shows it."""
-    from compare.colour import srgb_encode, xyz_to_linear_srgb
+    """(H, W, 3) uint8 sRGB of a RenderResult as a display shows it.
+
+    The legacy workflow's framebuffer already holds display-encoded values: its 8-bit image is
+    exactly what OpenGL writes. Otherwise the XYZ is encoded once (compare.colour.display_rgb8).
+    """
+    from compare.colour import display_rgb8
     if result.settings.get("workflow") == "legacy":
         return result.framebuffer_8bit()
-    lin = np.clip(xyz_to_linear_srgb(result.xyz.astype(np.float32)), 0, 1)
-    return np.rint(np.clip(srgb_encode(lin).astype(np.float32), 0, 1) * np.float32(255)).astype(np.uint8)
+    return display_rgb8(result.xyz)
 
 
 def run(args) -> int:

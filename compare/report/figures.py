@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from compare.colour import srgb_encode, xyz_to_linear_srgb
+from compare.colour import NONFINITE_RGB, display_rgb8
 from compare.imageio import png_bytes
 
 #: Fixed ΔE00 scale of every error map and histogram.
@@ -25,7 +25,6 @@ BANDING_MAX = 2.0
 #: Colour map of error maps: perceptually uniform, readable in grey scale.
 CMAP = "magma"
 #: Colour of non-finite map pixels (they are counted in the alt text, never painted as 0).
-NONFINITE_RGB = (0, 255, 255)
 FIGSIZE = (6.4, 4.0)
 DPI = 100
 
@@ -48,20 +47,6 @@ def _png(fig) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI)
     return buf.getvalue()
-
-
-def display_rgb8(xyz: np.ndarray) -> np.ndarray:
-    """(H, W, 3) CIE XYZ (white Y = 1) -> (H, W, 3) uint8 sRGB as a monitor shows it.
-
-    Linear sRGB is clipped to [0, 1] (display-referred, DESIGN.md §6), encoded with the sRGB
-    curve and rounded half to even; non-finite pixels are shown in :data:`NONFINITE_RGB`.
-    """
-    lin = xyz_to_linear_srgb(np.asarray(xyz, dtype=np.float64))
-    bad = ~np.isfinite(lin).all(axis=-1)
-    enc = srgb_encode(np.clip(np.where(np.isfinite(lin), lin, 0.0), 0.0, 1.0))
-    out = np.rint(enc * 255.0).astype(np.uint8)
-    out[bad] = NONFINITE_RGB
-    return out
 
 
 def image_png(xyz: np.ndarray) -> bytes:
