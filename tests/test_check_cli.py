@@ -1,17 +1,13 @@
 """`python -m compare check` end to end: unchanged code holds, a deliberate change is caught.
 
-The reference is the real one (Mitsuba) when ``compare.reference`` provides it; otherwise a
-stand-in (a diffuse-only float64 heuristic render with a zero noise floor) keeps the check's own
-plumbing tested. Either way the deliberate change (the shininess of the scene's material, in a
-temporary copy of the scene) moves the heuristic's ΔE against the reference.
+The reference is the real one (Mitsuba). The deliberate change (the shininess of the scene's
+material, in a temporary copy of the scene) moves the heuristic's ΔE against the reference.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 
-import numpy as np
 import pytest
 
 from compare.check import check_against_baseline, read_baseline, write_baseline
@@ -49,29 +45,11 @@ workflow = ["linear"]
 """
 
 
-def _fake_reference(scene, *, spp=None, seed=None, cache=True, cache_dir=None, progress=True, **_):
-    from compare.heuristic import render_heuristic
-    from compare.result import NoiseFloor, RenderResult
-
-    mats = tuple(replace(m, specular=(0.0, 0.0, 0.0)) for m in scene.materials)
-    r = render_heuristic(replace(scene, materials=mats), shading="phong", dtype="float64", tessellation=64)
-    n = int(spp or 16)
-    return RenderResult(framebuffer=r.framebuffer, object_id=r.object_id, xyz=r.xyz, wall_s=r.wall_s,
-                        settings={"stand_in": "diffuse-only heuristic", "spp": n}, renderer="reference",
-                        spp=n, noise_floor=NoiseFloor(0.0, 0.0, np.zeros(r.object_id.shape, np.float32)),
-                        variant="stand-in", integrator="none", extras={"pass_times_s": [r.wall_s]})
-
-
 @pytest.fixture
 def reference(monkeypatch, tmp_path):
+    """A private reference cache, so the test never trusts renders cached by other runs."""
     monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))
-    try:
-        from compare.reference import render_reference  # noqa: F401
-        return "mitsuba"
-    except ImportError:
-        import compare.reference as cr
-        monkeypatch.setattr(cr, "render_reference", _fake_reference, raising=False)
-        return "stand-in"
+    return "mitsuba"
 
 
 @pytest.fixture

@@ -49,10 +49,7 @@ def user_suite(tmp_path, monkeypatch):
     from compare.experiment.run import run_scenes
 
     monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))
-    try:
-        from compare.reference import render_reference  # noqa: F401
-    except ImportError as exc:
-        pytest.skip(f"needs the reference renderer: {exc}")
+    from compare.reference import render_reference  # noqa: F401
     suite = tmp_path / "suite"
     (suite / "scenes").mkdir(parents=True)
     (suite / "scenes" / "user_sphere.toml").write_text(SCENE)

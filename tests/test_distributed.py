@@ -87,13 +87,9 @@ def test_local_cluster_equals_serial():
 
 def test_run_scenes_under_dask_equals_serial(tmp_path, repo_root, monkeypatch, cluster):
     """The main job: every pooled statistic of a Dask run equals the serial run's."""
-    pytest.importorskip("compare.experiment.run")
-    try:
-        from compare.reference import render_reference  # noqa: F401
-    except ImportError as exc:
-        pytest.skip(f"needs the reference renderer: {exc}")
     from compare.experiment.plan import ExperimentSettings
     from compare.experiment.run import run_scenes
+    from compare.reference import render_reference  # noqa: F401
 
     monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))
     scene = repo_root / "scenes" / "diffuse_sphere.toml"

@@ -109,10 +109,10 @@ spp = 32
 def test_dask_scheduler_gives_the_serial_results(tmp_path, monkeypatch):
     from compare.errors import ReferenceUnavailableError
     from compare.experiment.run import run_scenes
+    from compare.reference import default_selector
     try:
-        from compare.reference import default_selector
         default_selector().choice()
-    except (ImportError, ReferenceUnavailableError) as exc:
+    except ReferenceUnavailableError as exc:   # no Mitsuba spectral variant on this machine
         pytest.skip(f"reference renderer unavailable: {exc}")
     monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))
     p = tmp_path / "s.toml"

@@ -30,12 +30,12 @@ import numpy as np
 import pytest
 from heuristic_cases import CASES, base_scene
 
+import compare.gl as gl
 from compare.geometry import scene_meshes
 from compare.heuristic import render_heuristic
 from compare.heuristic.render import drjit_llvm_usable, window_triangles
 from compare.scene.model import Fog
 
-gl = pytest.importorskip("compare.gl")
 _ok, _why = gl.gl_available()
 pytestmark = [pytest.mark.gl, pytest.mark.skipif(not _ok, reason=f"OSMesa unavailable: {_why}; "
                                                 "install Debian libosmesa6")]

@@ -17,10 +17,10 @@ import ctypes
 import numpy as np
 import pytest
 
+import compare.gl as gl_mod
 from compare.gl.context import FloatContext
 from compare.heuristic.lighting import EyeLight, PointMaterial, light_points, normalize
 
-gl_mod = pytest.importorskip("compare.gl")
 _ok, _why = gl_mod.gl_available()
 pytestmark = [pytest.mark.gl, pytest.mark.skipif(not _ok, reason=f"OSMesa unavailable: {_why}")]
 

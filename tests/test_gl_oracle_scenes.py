@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 from test_gl_oracle import edge_distance, silhouette, to8
 
+import compare.gl as gl
 from compare.errors import InputError
 from compare.geometry import scene_meshes
 from compare.heuristic import render_heuristic
 from compare.heuristic.render import window_triangles
 from compare.scene.load import load_scene
 
-gl = pytest.importorskip("compare.gl")
 _ok, _why = gl.gl_available()
 pytestmark = [pytest.mark.gl, pytest.mark.skipif(not _ok, reason=f"GL unavailable: {_why}")]
 

@@ -120,10 +120,7 @@ def test_random_scenes_give_finite_reference_images_and_delta_e(doc):
     from compare.errors import ReferenceUnavailableError
     from compare.heuristic import render_heuristic
     from compare.metrics import compare_images
-    try:
-        from compare.reference import render_reference
-    except ImportError as exc:
-        pytest.skip(f"reference renderer not available: {exc}")
+    from compare.reference import render_reference
 
     scene = _load(doc)
     with tempfile.TemporaryDirectory() as cache:
@@ -171,10 +168,7 @@ def test_nothing_visible(tmp_path, shading):
 
 @pytest.mark.reference
 def test_denormal_light_colour(tmp_path):
-    try:
-        from compare.reference import render_reference
-    except ImportError as exc:
-        pytest.skip(f"reference renderer not available: {exc}")
+    from compare.reference import render_reference
     doc = {"name": "tiny_light", "image": {"width": 16, "height": 16},
            "lights": [{"kind": "directional", "direction": [0.0, 0.0, -1.0]},
                       {"kind": "directional", "direction": [0.0, 0.0, 1.0], "diffuse": [0.0, 0.0, 1e-202],

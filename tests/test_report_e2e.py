@@ -115,10 +115,10 @@ def _cmd(scenes: list[Path], out: Path, *extra: str) -> list[str]:
 
 @pytest.fixture(scope="module")
 def e2e(tmp_path_factory):
+    from compare.reference import default_selector
     try:
-        from compare.reference import default_selector
         default_selector().choice()
-    except (ImportError, ReferenceUnavailableError) as exc:
+    except ReferenceUnavailableError as exc:   # no Mitsuba spectral variant on this machine
         pytest.skip(f"reference renderer unavailable: {exc}")
     root = tmp_path_factory.mktemp("e2e")
     scenes = []

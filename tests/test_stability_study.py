@@ -122,7 +122,6 @@ def test_command_rejects_bad_arguments(tmp_path, capsys):
 
 @pytest.mark.reference
 def test_reference_converges_on_the_control_case(tmp_path):
-    pytest.importorskip("compare.reference")
     from compare.errors import ReferenceUnavailableError
     try:
         rec = run_case({"name": "baseline", "spp": (4, 16, 64), "seed": 0, "shadings": ("gouraud",),
@@ -144,7 +143,6 @@ MESA_KNIFE_EDGES = {"point_light_on_surface", "spot_cutoff_0", "degenerate_mesh"
 
 @pytest.mark.gl
 def test_mesa_agrees_with_the_heuristic_on_stiff_cases():
-    pytest.importorskip("OpenGL")
     from compare.stability.study import MESA_DE
     names = [c.name for c in CASES if c.expect_valid is not False and c.name not in MESA_KNIFE_EDGES]
     study = run_stability(names, spp=(), shadings=("gouraud",))
