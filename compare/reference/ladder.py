@@ -1,0 +1,56 @@
+"""The effect ladder: the reference as a sequence of renders, each adding one physical effect.
+
+``model``   the heuristic's own equation (OpenGL lights, attenuation, spot factor, unnormalised
+            lobe, Ka·ambient, emission, no visibility, OpenGL's fog blend), evaluated spectrally;
+``brdf``    energy-conserving microfacet lobe instead of the unnormalised one;
+``lights``  physical emitters: inverse-square falloff, ambient as an environment, emission as
+            area lights that light their neighbours;
+``fog``     a homogeneous participating medium on every path (scenes with fog);
+``shadows`` visibility of lights and environment;
+``global``  interreflection: full light transport (the headline reference).
+
+A step whose effect a scene cannot show is not rendered: it equals the step before, and its
+``reason`` says why.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from compare.result import RenderResult
+
+#: The steps in order; each adds one effect to the one before.
+STEP_NAMES: tuple[str, ...] = ("model", "brdf", "lights", "fog", "shadows", "global")
+
+
+@dataclass(frozen=True)
+class LadderStep:
+    """One rung of the effect ladder.
+
+    Attributes
+    ----------
+    name
+        One of :data:`STEP_NAMES`.
+    rendered
+        False when the scene cannot show this step's effect; ``result`` is then the previous
+        step's result (the same object) and ``reason`` says why.
+    result
+        The step's image (``renderer="reference"``), with its own noise floor and passes.
+    reason
+        Why the step was not rendered ("" when it was).
+    path_traced
+        True when the step's estimator traces paths (Monte Carlo noise at 1/√n): the steps
+        without it converge to p95 ≤ 0.5 ΔE00 cheaply and are the converged images that
+        smooth-gradient masks may use.
+    """
+
+    name: str
+    rendered: bool
+    result: RenderResult
+    reason: str = ""
+    path_traced: bool = False
+
+
+def reference_ladder(scene, **kwargs) -> tuple[LadderStep, ...]:
+    """Every step of ``scene``'s ladder, in order (keyword arguments as ``render_reference``)."""
+    raise NotImplementedError("the effect ladder is being built")
