@@ -3,7 +3,7 @@
 A **baseline** is a JSON file::
 
     {"schema_version": 1, "kind": "compare-baseline",
-     "provenance": {...},                      # who/what/where made it (compare.experiment.record)
+     "provenance": {...},                      # who/what/where made it (compare.provenance)
      "settings": {"quick": true, ...},         # the run settings the check re-uses
      "scenes": [{"name": "diffuse_sphere",
                  "file": "../scenes/diffuse_sphere.toml",     # relative to the baseline file
@@ -133,7 +133,7 @@ def build_baseline(summary: dict[str, Any], baseline_dir: Path, *,
 
     Tolerances marked ``"source": "user"`` in ``previous`` are carried over.
     """
-    from compare.experiment.record import provenance
+    from compare.provenance import provenance
 
     user: dict[tuple[str, str, str, str], dict[str, Any]] = {}
     for sc in (previous or {}).get("scenes", []):

@@ -1,4 +1,4 @@
-"""compare.experiment.run: the directory swap, JSON conversion, and serial == Dask results."""
+"""The runner: the directory swap (publish), JSON conversion (jsonutil), record shaping, serial == Dask."""
 
 from __future__ import annotations
 
@@ -8,15 +8,9 @@ import os
 import numpy as np
 import pytest
 
-from compare.experiment.run import (
-    OLD_PREFIX,
-    STAGING_PREFIX,
-    jsonable,
-    normalise_stats,
-    publish_dir,
-    recover_dir,
-    staging_dir,
-)
+from compare.experiment.publish import OLD_PREFIX, STAGING_PREFIX, publish_dir, recover_dir, staging_dir
+from compare.experiment.records import normalise_stats
+from compare.jsonutil import jsonable
 
 
 def _tree(d):

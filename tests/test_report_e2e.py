@@ -128,7 +128,7 @@ def e2e(tmp_path_factory):
         p.write_text(text)
         scenes.append(p)
     cache, out = root / "cache", root / "reports" / "latest"
-    from compare.experiment.run import code_fingerprint
+    from compare.experiment.variant_cache import code_fingerprint
     code = code_fingerprint()
     t0 = time.perf_counter()
     r = subprocess.run(_cmd(scenes, out), env=_env(cache), capture_output=True, text=True, timeout=600)
@@ -224,7 +224,7 @@ def test_warm_run_reuses_cached_references(e2e, tmp_path):
     warm_s = time.perf_counter() - t0
     assert r.returncode == 0, r.stderr[-3000:]
     warm = json.loads((out / "summary.json").read_text())
-    from compare.experiment.run import code_fingerprint
+    from compare.experiment.variant_cache import code_fingerprint
     from compare.imageio import read_exr
     # the variant cache key includes the package's source: if compare/ changed between the two
     # runs (someone editing the checkout), the cache must NOT hand back the old measurements

@@ -40,8 +40,8 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from compare.experiment.run import jsonable
     from compare.imageio import atomic_write_text
+    from compare.jsonutil import jsonable
     from compare.stability.cases import get_case
     from compare.stability.section import stability_html, stability_markdown
     from compare.stability.study import DEFAULT_SHADINGS, run_stability

@@ -1,8 +1,17 @@
-"""The experiment runner: plan a scene's sweep, run it, record it (DESIGN.md §7-§8).
+"""The experiment runner: plan a scene's sweep, run it, record it (docs/report.md).
 
 -   :mod:`compare.experiment.plan`: scene x sweep -> the list of variants to run.
 -   :mod:`compare.experiment.run`: :func:`run_scenes`, the only orchestrator.
--   :mod:`compare.experiment.record`: the ``summary.json`` schema, provenance, CSV.
+-   :mod:`compare.experiment.tasks`: the units of work (one variant; a scene's encoding study).
+-   :mod:`compare.experiment.variant_cache`: the on-disk cache of measured variants.
+-   :mod:`compare.experiment.records`: metric objects to the summary's record form.
+-   :mod:`compare.experiment.images`: the run's EXR files and their metadata.
+-   :mod:`compare.experiment.publish`: the atomic stage/swap/recover of the report directory.
+-   :mod:`compare.experiment.record`: the ``summary.json`` file: schema, validation, CSV.
+
+Layers, lowest first: :mod:`compare.jsonutil` and :mod:`compare.provenance` (imported by every
+record writer) < ``records``, ``images``, ``publish``, ``variant_cache`` < ``tasks`` < ``run``.
+No module imports from a layer above it.
 """
 
 from compare.experiment.plan import ExperimentSettings, Variant, plan_scene

@@ -15,7 +15,6 @@ recorded hash, or with an unreadable EXR is **corrupt**: :func:`load` raises
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import os
@@ -25,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from compare.errors import CacheError
+from compare.jsonutil import content_hash, jsonable
 from compare.result import NoiseFloor, RenderResult
 
 CACHE_FORMAT = 1
@@ -36,26 +36,9 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "compare-shading"
 
 
-def _jsonable(v: Any) -> Any:
-    if dataclasses.is_dataclass(v) and not isinstance(v, type):
-        return {f.name: _jsonable(getattr(v, f.name)) for f in dataclasses.fields(v)}
-    if isinstance(v, dict):
-        return {str(k): _jsonable(x) for k, x in sorted(v.items(), key=lambda kv: str(kv[0]))}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, Path):
-        return str(v)
-    if isinstance(v, (np.floating, np.integer)):
-        return v.item()
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    return v
-
-
 def cache_key(parts: dict[str, Any]) -> str:
     """SHA-256 hex of the canonical JSON of ``parts`` (dataclasses, paths, arrays allowed)."""
-    blob = json.dumps(_jsonable(parts), sort_keys=True, separators=(",", ":"), allow_nan=True)
-    return hashlib.sha256(blob.encode()).hexdigest()
+    return content_hash(parts)
 
 
 def _paths(cache_dir: Path, key: str) -> tuple[Path, Path]:
@@ -80,9 +63,9 @@ def store(cache_dir: Path, key: str, result: RenderResult) -> None:
     extras = {k: v for k, v in result.extras.items() if k not in ("half_a_xyz", "half_b_xyz")}
     meta = {
         "format": CACHE_FORMAT, "key": key, "exr_sha256": digest,
-        "wall_s": result.wall_s, "settings": _jsonable(result.settings), "spp": result.spp,
+        "wall_s": result.wall_s, "settings": jsonable(result.settings, arrays="list", nonfinite="keep"), "spp": result.spp,
         "variant": result.variant, "integrator": result.integrator,
-        "left_out": result.left_out, "extras": _jsonable(extras),
+        "left_out": result.left_out, "extras": jsonable(extras, arrays="list", nonfinite="keep"),
         "noise_floor": None if result.noise_floor is None else
         {"mean": result.noise_floor.mean, "p95": result.noise_floor.p95},
     }

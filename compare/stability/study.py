@@ -375,7 +375,7 @@ def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tupl
         raise InputError(f"--spp levels must be strictly increasing integers >= 2, got {list(spp)}")
     items = [{"name": n, "spp": spp, "seed": seed, "shadings": tuple(shadings), "cache": cache,
               "cache_dir": cache_dir, "gl": gl} for n in selected]
-    from compare.experiment.record import provenance
+    from compare.provenance import provenance
 
     started = time.time()
     t0 = time.perf_counter()
