@@ -181,3 +181,96 @@ def error_time_png(points: Sequence[dict], convergence: Sequence[dict], *, noise
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(fontsize=7, loc="best")
     return _png(fig)
+
+
+#: Fixed colour of each error-budget effect (in ladder order), the same on every page: tab10's
+#: first six, distinct in hue and lightness. Keys are :data:`compare.metrics.budget.EFFECTS`.
+BUDGET_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
+
+
+def budget_segments(rows: Sequence[dict], effects: Sequence[str]) -> list[list[tuple[float, float]]]:
+    """(left, width) of each effect's segment in each row's stacked bar.
+
+    Parameters
+    ----------
+    rows
+        ``{"terms": {effect: ΔE00 or None}}`` per bar; a missing or None term (a step the scene
+        does not render, a non-finite statistic) has width 0.
+    effects
+        The effects in stacking order.
+
+    Returns
+    -------
+    list (one per row) of list (one per effect) of ``(left, width)``, ΔE00 units; each segment
+    starts where the previous one ends.
+    """
+    out = []
+    for r in rows:
+        left, segs = 0.0, []
+        for e in effects:
+            v = (r.get("terms") or {}).get(e)
+            w = float(v) if v is not None and np.isfinite(v) and v > 0 else 0.0
+            segs.append((left, w))
+            left += w
+        out.append(segs)
+    return out
+
+
+def budget_png(rows: Sequence[dict], effects: Sequence[str], *, statistic: str = "mean") -> bytes:
+    """The error budget of a scene as stacked horizontal bars, one per heuristic variant.
+
+    Each bar stacks the ΔE00 ``statistic`` of the chain's terms (heuristic→model, model→brdf,
+    ...), one colour per effect (:data:`BUDGET_COLOURS`, fixed across pages); a hatched segment
+    is not resolved (within the noise floor of its two images). A black diamond marks the
+    headline ΔE00 (heuristic against the full reference): ΔE is a distance, not additive, so the
+    bar's length bounds the diamond's position (triangle inequality) instead of equalling it.
+
+    Parameters
+    ----------
+    rows
+        ``{"label", "terms": {effect: value or None}, "resolved": {effect: bool or None},
+        "total": headline value or None}`` per variant, top to bottom.
+    effects
+        The effects in stacking order (at most ``len(BUDGET_COLOURS)``); only those with a
+        non-zero segment get a legend entry.
+    statistic
+        Name of the pooled statistic, for the axis label.
+    """
+    if len(effects) > len(BUDGET_COLOURS):
+        raise ValueError(f"at most {len(BUDGET_COLOURS)} effects, got {len(effects)}")
+    n = max(1, len(rows))
+    # one bar per variant: the figure grows with the rows (0.25 in each) so labels stay legible;
+    # a fixed band of 1.3 in below the axes holds the x label and the legend (two columns)
+    height = max(FIGSIZE[1], 1.9 + 0.25 * n)
+    fig = _figure((FIGSIZE[0], height))
+    fig.subplots_adjust(left=0.3, right=0.97, bottom=1.3 / height, top=1.0 - 0.15 / height)
+    ax = fig.add_subplot(1, 1, 1)
+    segs = budget_segments(rows, effects)
+    y = np.arange(len(rows))
+    shown = set()
+    for k, e in enumerate(effects):
+        widths = [s[k][1] for s in segs]
+        if not any(widths):
+            continue
+        shown.add(e)
+        lefts = [s[k][0] for s in segs]
+        hatch = ["//" if (r.get("resolved") or {}).get(e) is False else "" for r in rows]
+        bars = ax.barh(y, widths, left=lefts, height=0.7, color=BUDGET_COLOURS[k], label=e,
+                       edgecolor="white", linewidth=0.5)
+        for b, h in zip(bars, hatch):
+            b.set_hatch(h)
+    totals = [(i, r.get("total")) for i, r in enumerate(rows)]
+    totals = [(i, t) for i, t in totals if t is not None and np.isfinite(t)]
+    if totals:
+        ax.plot([t for _, t in totals], [i for i, _ in totals], "D", color="black", ms=4,
+                label="heuristic vs full reference")
+    ax.set_yticks(y, [str(r.get("label", "")) for r in rows], fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlim(left=0.0)
+    ax.set_xlabel(f"ΔE00 {statistic} per effect, all pixels (hatched: within the noise floor)",
+                  fontsize=8)
+    ax.grid(True, axis="x", alpha=0.25)
+    if shown or totals:
+        fig.legend(fontsize=7, loc="lower center", ncol=2, frameon=False,
+                   bbox_to_anchor=(0.5, 0.02))
+    return _png(fig)
