@@ -81,7 +81,8 @@ def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None =
     spp
         Total samples per pixel (both halves). Given alone: exactly one pass of ``spp`` rounded
         to 2 x a power of 4 (``ldsampler``). Given with ``noise_target_p95``: the budget.
-        Default budget: ``scene.reference.spp`` or :data:`.passes.DEFAULT_MAX_SPP`.
+        Default budget: ``scene.reference.spp``; else none when there is a time budget, else
+        :data:`.passes.DEFAULT_MAX_SPP`.
     seed
         Base seed (default ``scene.reference.seed``).
     noise_target_p95
@@ -128,8 +129,11 @@ def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None =
     rs = scene.reference
     fixed = spp if (spp is not None and noise_target_p95 is None) else None
     target = noise_target_p95 if noise_target_p95 is not None else (rs.noise_target_p95 or DEFAULT_NOISE_TARGET_P95)
-    budget = int(spp if spp is not None else (rs.spp or DEFAULT_MAX_SPP))
     max_time_s = max_time_s if max_time_s is not None else rs.max_time_s
+    # A cap the caller or the scene sets ends the render; the default cap only bounds a render
+    # that has no time budget (with one, the time ends it).
+    user_cap = spp if spp is not None else rs.spp
+    budget = int(user_cap) if user_cap is not None else (DEFAULT_MAX_SPP if max_time_s is None else None)
     seed = int(seed if seed is not None else rs.seed)
 
     choice = (selector or default_selector()).choice()

@@ -3,16 +3,18 @@
 Each pass renders **two independent halves** A and B (different seeds of the randomised
 low-discrepancy sampler) at ``n`` samples per pixel each; the estimate is (A + B)/2 at 2n spp.
 The **noise floor** is ΔE00 between A and B over the covered pixels (pixels whose centre ray
-hits an object), its mean and 95th percentile (DESIGN.md §5). The full estimate's own error
+hits an object), its mean and 95th percentile. The full estimate's own error
 against the converged image is about half of that (each half has twice its variance).
 
 Stopping rule: start at 16 spp per half and stop when the p95 noise floor is <= the target, or
-the next pass would exceed the spp budget or the time budget (predicted from the last pass).
-With ``ldsampler`` (direct lighting) each pass renders its halves afresh at 4x the previous count
-(the sampler only takes powers of 4, and a randomised QMC estimate converges faster than 1/√n:
-ΔE p95 0.13 -> 0.009 from 64 to 256 spp, research/mitsuba.md §5, so one 4n pass beats four n
-passes). With ``multijitter`` (path tracing, 1/√n) passes accumulate and the next size is
-predicted from the measured p95 (:func:`next_accumulated_count`).
+no pass fits what is left of the time budget, or a cap on spp is reached. With ``ldsampler``
+(direct lighting) each pass renders its halves afresh at 4x the previous count (the sampler only
+takes powers of 4, and a randomised QMC estimate converges faster than 1/√n: ΔE p95 0.13 ->
+0.009 from 64 to 256 spp, measured on a flat plate, docs/reference.md §4, so one 4n pass beats
+four n passes). With ``multijitter`` (path tracing, 1/√n) passes accumulate and the next size is
+predicted from the measured p95 (:func:`next_accumulated_count`). When the wanted pass does not
+fit the time left, the largest pass that does is rendered (:func:`fill_pass_size`) and added
+to the estimate, weighted by sample count, half A to half A and half B to half B.
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ CHUNK_SPP = 64
 
 def power_of_4_at_most(n: float) -> int:
     """Largest power of 4 <= n, at least 4."""
-    return max(LD_BASE, LD_BASE ** int(math.floor(math.log(max(n, 1), LD_BASE) + 1e-9)))
+    return max(LD_BASE, LD_BASE ** math.floor(math.log(max(n, 1), LD_BASE) + 1e-9))
 
 
 def nearest_power_of_4(n: float) -> int:
@@ -52,7 +54,7 @@ def nearest_power_of_4(n: float) -> int:
     So requests of 4, 16, 64 total spp give halves of 4, 16, 64 (8, 32, 128 in total): distinct
     and increasing, as a sweep needs.
     """
-    return max(LD_BASE, LD_BASE ** int(math.floor(math.log(max(n, 1), LD_BASE) + 0.5 + 1e-9)))
+    return max(LD_BASE, LD_BASE ** math.floor(math.log(max(n, 1), LD_BASE) + 0.5 + 1e-9))
 
 
 def noise_floor(a_xyz: np.ndarray, b_xyz: np.ndarray, mask: np.ndarray | None) -> tuple[NoiseFloor, int]:
@@ -83,6 +85,8 @@ class PassLog:
     mean: float
     p95: float
     total_spp_per_half: int = 0
+    call_spp: int = 0                   # spp of each render call of the pass (its kernel)
+    new_kernel: bool = False            # the pass compiled a kernel (a call size not seen before)
 
 
 @dataclass
@@ -136,30 +140,125 @@ def next_accumulated_count(total: int, p95: float, target: float, cap: int,
     return m * m if m >= 1 else 0
 
 
+def pass_calls(n: int, seed: int, chunk: int) -> list[tuple[int, int]]:
+    """The ``(spp, seed)`` render calls of one half of a pass of ``n`` spp.
+
+    One call of ``n`` unless ``n`` is a multiple of ``chunk`` larger than it: then ``n / chunk``
+    calls of ``chunk`` with seeds ``seed·4096 + j`` (one compiled kernel for all of them; pass
+    seeds are < 2^19 for base seeds < 250, so the call seeds stay below 2^31).
+    """
+    if n <= chunk or n % chunk:
+        return [(int(n), int(seed))]
+    return [(int(chunk), int(seed) * 4096 + j) for j in range(n // chunk)]
+
+
+def mean_of_calls(images: list[np.ndarray]) -> np.ndarray:
+    """Average of equal-size render calls, summed in call order in float64 (so a distributed
+    run that gathers the calls in order gets the serial result bit for bit)."""
+    if len(images) == 1:
+        return images[0]
+    acc = None
+    for img in images:
+        img = np.asarray(img, dtype=np.float64)
+        acc = img if acc is None else acc + img
+    return (acc / len(images)).astype(np.float32)
+
+
 def render_chunked(render: Callable[[int, int], np.ndarray], n: int, seed: int,
                    chunk: int = CHUNK_SPP) -> np.ndarray:
     """``render(n, seed)``, as ``n / chunk`` equal calls when n is a multiple of ``chunk``.
 
     Mitsuba compiles a new kernel for every distinct sample count (measured 0.6–1.3 s each for
-    ``multijitter`` here); calls of one fixed size reuse one kernel. Seeds ``seed·4096 + j``
-    keep every call independent (pass seeds are < 2^19 for base seeds < 250).
+    ``multijitter`` here); calls of one fixed size reuse one kernel (:func:`pass_calls`).
     """
-    if n <= chunk or n % chunk:
-        return render(n, seed)
-    k = n // chunk
-    acc = None
-    for j in range(k):
-        img = render(chunk, int(seed) * 4096 + j).astype(np.float64)
-        acc = img if acc is None else acc + img
-    return (acc / k).astype(np.float32)
+    return mean_of_calls([render(c, s) for c, s in pass_calls(n, seed, chunk)])
+
+
+#: Samples (pixels x spp) of one render call above which a pass is split: ``ldsampler`` passes
+#: of 4096 spp at 160x120 px (2^26.2 samples) are measured to run in one call; 2^28 leaves
+#: headroom below Dr.Jit's 32-bit launch sizes.
+MAX_CALL_SAMPLES = 1 << 28
+#: Compile time assumed for a sample count not rendered yet, before any has been measured (s).
+DEFAULT_COMPILE_S = 1.0
+
+
+@dataclass(frozen=True)
+class PassCostModel:
+    """Seconds of a pass of ``n`` spp per half: ``rate·n`` plus ``compile_s`` when the pass
+    needs a kernel not compiled yet, plus ``overhead_s`` (the noise statistic between passes).
+
+    Fitted to the passes rendered so far by :func:`fit_pass_cost`.
+    """
+
+    rate: float
+    compile_s: float
+    overhead_s: float
+
+    def predict(self, n: int, new_kernel: bool) -> float:
+        return self.rate * n + (self.compile_s if new_kernel else 0.0) + self.overhead_s
+
+
+def fit_pass_cost(logs: list[PassLog], overhead_s: float = 0.0) -> PassCostModel:
+    """Fit :class:`PassCostModel` to the passes so far (at least one).
+
+    A pass that reused compiled kernels gives the rate directly (its seconds / its spp). With
+    only compiling passes, two of different sizes give the rate as the slope and the compile
+    time as the intercept; a single one gives rate = seconds / spp (compile included: an
+    over-estimate, so the next pass is never predicted shorter than it will be).
+    """
+    warm = [p for p in logs if not p.new_kernel and p.spp_per_half > 0]
+    cold = [p for p in logs if p.new_kernel and p.spp_per_half > 0]
+    if warm:
+        rate = warm[-1].seconds / warm[-1].spp_per_half
+        compile_s = max(0.0, cold[-1].seconds - rate * cold[-1].spp_per_half) if cold else DEFAULT_COMPILE_S
+        return PassCostModel(rate, compile_s, overhead_s)
+    if len(cold) >= 2 and cold[-1].spp_per_half != cold[-2].spp_per_half:
+        p, q = cold[-2], cold[-1]
+        slope = (q.seconds - p.seconds) / (q.spp_per_half - p.spp_per_half)
+        if slope > 0:
+            return PassCostModel(slope, max(0.0, q.seconds - slope * q.spp_per_half), overhead_s)
+    last = logs[-1]
+    return PassCostModel(last.seconds / max(last.spp_per_half, 1), DEFAULT_COMPILE_S, overhead_s)
+
+
+def fill_pass_size(remaining_s: float, model: PassCostModel, *, accumulate: bool, chunk: int,
+                   compiled: set[int], largest: int, room: int | None) -> int:
+    """Spp per half of the largest pass that fits ``remaining_s``, or 0 if none does.
+
+    Candidates: for accumulating passes, whole multiples of ``chunk`` (rendered as calls of
+    ``chunk``), then the call sizes already compiled; for fresh ``ldsampler`` passes, the powers
+    of 4 already rendered (<= ``largest``: the next power of 4 was the pass that did not fit).
+    ``room`` is what a user's spp cap leaves (None: no cap).
+    """
+    cands: list[tuple[int, bool]] = []
+    if accumulate:
+        per_chunk = model.rate * chunk
+        c = int((remaining_s - model.overhead_s) // per_chunk) if per_chunk > 0 else 0
+        for k in range(max(c, 0), 0, -1):
+            cands.append((k * chunk, chunk not in compiled))
+            if len(cands) > 4:
+                break
+    cands += [(s, False) for s in sorted(compiled, reverse=True) if s <= largest]
+    for n, new in cands:
+        if room is not None and n > room:
+            continue
+        if model.predict(n, new) <= remaining_s:
+            return n
+    return 0
+
+
+def _serial_calls(render: Callable[[int, int], np.ndarray]):
+    return lambda calls: [render(n, s) for n, s in calls]
 
 
 def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | None,
                to_xyz: Callable[[np.ndarray], np.ndarray], seed: int,
-               noise_target_p95: float | None, max_spp: int, max_time_s: float | None,
+               noise_target_p95: float | None, max_spp: int | None, max_time_s: float | None,
                fixed_spp: int | None = None, progress: bool = True,
-               accumulate: bool = False, chunk_spp: int = CHUNK_SPP) -> PassesResult:
-    """Render passes until the noise target or a budget is reached.
+               accumulate: bool = False, chunk_spp: int = CHUNK_SPP,
+               render_calls: Callable[[list[tuple[int, int]]], list[np.ndarray]] | None = None,
+               clock: Callable[[], float] = time.perf_counter) -> PassesResult:
+    """Render passes until the noise target or a budget is reached, using the time budget.
 
     Parameters
     ----------
@@ -174,27 +273,42 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
     noise_target_p95
         Stop when the p95 noise floor is <= this (ΔE00). None: no target (budget only).
     max_spp
-        Budget of total spp (both halves).
+        Cap on total spp (both halves), or None for none (then ``max_time_s`` ends the render;
+        with neither, :data:`DEFAULT_MAX_SPP` applies).
     max_time_s
-        Budget of wall time; a pass predicted to end after it is not started.
+        Budget of wall time. A pass predicted (:func:`fit_pass_cost`) to end after it is not
+        started; the largest pass that still fits is rendered instead (:func:`fill_pass_size`),
+        so the render stops only when no pass fits what is left.
     fixed_spp
         Render exactly one pass with this total spp (rounded to 2 x a power of 4).
     accumulate
         False (``ldsampler``): each pass renders both halves afresh at 4x the previous count
         (16, 64, 256 ...): randomised QMC converges faster than n^-1/2, so one big pass beats
-        the average of small ones. True (``multijitter``, path tracing, n^-1/2): each pass adds
-        new samples to the halves (weighted by count), its size predicted from the measured p95
-        by :func:`next_accumulated_count`, so little work is thrown away.
+        the average of small ones. When the next 4x pass does not fit the time (or one call's
+        size), passes of the sizes already rendered are **added** to the estimate, weighted by
+        sample count. True (``multijitter``, path tracing, n^-1/2): each pass adds new samples
+        to the halves (weighted by count), its size predicted from the measured p95 by
+        :func:`next_accumulated_count`, so little work is thrown away.
     chunk_spp
         Accumulating passes are rendered in calls of this many spp (:func:`chunk_spp_for`).
+    render_calls
+        ``render_calls([(spp, seed), ...]) -> [film, ...]`` in the same order: renders a
+        pass's independent calls at once (e.g. on a Dask cluster). Default: ``render`` in turn.
+        The halves are accumulated in call order, so the image does not depend on where the
+        calls ran.
+    clock
+        Seconds now (a test can drive the time budget with a simulated clock).
     """
     from tqdm import tqdm
-    t0 = time.perf_counter()
-    cap = max(max_spp, 2 * LD_BASE) // 2                       # per half
+    t0 = clock()
+    calls_fn = render_calls or _serial_calls(render)
+    if max_spp is None and max_time_s is None:
+        max_spp = DEFAULT_MAX_SPP
+    cap = None if max_spp is None else max(max_spp, 2 * LD_BASE) // 2         # per half
     if fixed_spp is not None:
         first = nearest_power_of_4(fixed_spp / 2)
     else:
-        first = min(START_SPP_PER_HALF, power_of_4_at_most(cap))
+        first = START_SPP_PER_HALF if cap is None else min(START_SPP_PER_HALF, power_of_4_at_most(cap))
     logs: list[PassLog] = []
     bar = tqdm(desc="reference", unit="pass", file=sys.stderr, disable=not progress, leave=False)
     a = b = None
@@ -202,45 +316,73 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
     bad = 0
     total = 0
     n = first
+    filling = False                   # ldsampler: adding passes of rendered sizes to the estimate
+    compiled: set[int] = set()        # call sizes whose kernel this render has compiled
+    pixels = 0
+    overhead = 0.0
     reason = "spp budget reached"
     try:
         k = 0
-        while n > 0:
-            if logs and max_time_s is not None:
-                predicted = logs[-1].seconds * (n / logs[-1].spp_per_half)
-                if time.perf_counter() - t0 + predicted > max_time_s:
-                    reason = f"time budget {max_time_s:g} s: the next pass would take ~{predicted:.3g} s"
+        while True:
+            if k > 0:
+                if noise_target_p95 is not None and noise.p95 <= noise_target_p95:
+                    reason = f"noise target p95 <= {noise_target_p95:g} reached"
                     break
-            ts = time.perf_counter()
+                room = None if cap is None else cap - total       # spp per half a cap leaves
+                if accumulate:
+                    want = next_accumulated_count(total, noise.p95, noise_target_p95 or 0.0,
+                                                  cap if cap is not None else 1 << 40, chunk_spp)
+                elif (not filling and 4 * total * pixels <= MAX_CALL_SAMPLES
+                      and (cap is None or 4 * total <= cap)):
+                    want = 4 * total                                   # a fresh pass replaces the estimate
+                else:
+                    filling = True
+                    want = max((s for s in compiled if room is None or s <= room), default=0)
+                if want <= 0:
+                    reason = "spp budget reached"
+                    break
+                if max_time_s is not None:
+                    model = fit_pass_cost(logs, overhead)
+                    remaining = max_time_s - (clock() - t0)
+                    new = _call_size(want, accumulate and not filling, chunk_spp) not in compiled
+                    if model.predict(want, new) > remaining:
+                        fill = fill_pass_size(remaining, model, accumulate=accumulate, chunk=chunk_spp,
+                                              compiled=compiled, largest=max(compiled), room=room)
+                        if fill <= 0:
+                            reason = (f"time budget {max_time_s:g} s: no pass fits the remaining "
+                                      f"{max(remaining, 0):.3g} s")
+                            break
+                        if not accumulate:
+                            filling = True
+                        want = fill
+                n = want
+            ts = clock()
             base = 2 * (int(seed) * 1000 + k)
-            if accumulate:
-                na = render_chunked(render, n, base, chunk_spp)
-                nb = render_chunked(render, n, base + 1, chunk_spp)
-            else:
-                na, nb = render(n, base), render(n, base + 1)
-            dt = time.perf_counter() - ts
-            if accumulate and a is not None:
+            chunk = chunk_spp if accumulate else n        # fresh/filling ldsampler passes: one call
+            ca, cb = pass_calls(n, base, chunk), pass_calls(n, base + 1, chunk)
+            films = calls_fn(ca + cb)
+            na, nb = mean_of_calls(films[:len(ca)]), mean_of_calls(films[len(ca):])
+            dt = clock() - ts
+            size = ca[0][0]
+            new_kernel = size not in compiled
+            compiled.add(size)
+            pixels = int(np.prod(np.shape(na)[:2]))
+            if (accumulate or filling) and a is not None:
                 w = total / (total + n)
                 a, b = w * a + (1 - w) * na, w * b + (1 - w) * nb
                 total += n
             else:
                 a, b, total = na, nb, n
+            tn = clock()
             noise, bad = noise_floor(to_xyz(a), to_xyz(b), mask)
-            logs.append(PassLog(k, n, dt, noise.mean, noise.p95, total))
+            overhead = clock() - tn
+            logs.append(PassLog(k, n, dt, noise.mean, noise.p95, total, size, new_kernel))
             if fixed_spp is not None:
                 reason = "fixed spp"
                 break
-            if noise_target_p95 is not None and noise.p95 <= noise_target_p95:
-                reason = f"noise target p95 <= {noise_target_p95:g} reached"
-                break
-            if accumulate:
-                n = next_accumulated_count(total, noise.p95, noise_target_p95 or 0.0, cap, chunk_spp)
-            else:
-                n = total * LD_BASE if total * LD_BASE <= cap else 0
-            elapsed = time.perf_counter() - t0
-            eta = dt * n / logs[-1].spp_per_half
+            elapsed = clock() - t0
             bar.set_postfix_str(f"pass {k + 1}, {2 * total} spp, p95 {noise.p95:.3g}, "
-                                f"{elapsed:.1f} s elapsed, next pass ~{eta:.1f} s")
+                                f"{elapsed:.1f} s elapsed")
             bar.update(1)
             k += 1
     finally:
@@ -248,4 +390,10 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
     if bad:
         warnings.warn(f"reference: {bad} covered pixels are non-finite in a half (excluded from "
                       "the noise statistics, kept in the image)", NumericalWarning, stacklevel=2)
-    return PassesResult(a.astype(np.float32), b.astype(np.float32), total, noise, logs, reason, bad)
+    return PassesResult(np.asarray(a, np.float32), np.asarray(b, np.float32), total, noise, logs,
+                        reason, bad)
+
+
+def _call_size(n: int, chunked: bool, chunk: int) -> int:
+    """The sample count of the render calls of a pass of ``n`` (its kernel)."""
+    return pass_calls(n, 0, chunk if chunked else n)[0][0]

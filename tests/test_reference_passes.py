@@ -1,0 +1,116 @@
+"""The stopping rule's use of the time budget, on simulated renders with a simulated clock.
+
+A simulated renderer advances a simulated clock by ``compile_s`` the first time it sees a sample
+count (Mitsuba compiles one kernel per count) plus ``rate`` seconds per spp: the budget logic is
+then tested deterministically, whatever the machine's load.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from compare.reference.passes import (
+    DEFAULT_MAX_SPP,
+    PassCostModel,
+    PassLog,
+    fit_pass_cost,
+    run_passes,
+)
+
+
+class SimulatedRenderer:
+    """Film = base·(1 + noise), relative noise ``sigma·n^-exponent`` (0.5: Monte Carlo; 0.75:
+    a randomised QMC rate); time: ``compile_s`` per new count + ``rate`` s per spp."""
+
+    def __init__(self, sigma: float, exponent: float, rate: float, compile_s: float, shape=(16, 16)):
+        self.now = 0.0
+        self.sigma, self.exponent, self.rate, self.compile_s = sigma, exponent, rate, compile_s
+        self.base = np.full((*shape, 3), 0.4)
+        self.seen: set[int] = set()
+        self.calls: list[tuple[int, int]] = []
+
+    def clock(self) -> float:
+        return self.now
+
+    def __call__(self, n: int, seed: int) -> np.ndarray:
+        self.calls.append((n, seed))
+        if n not in self.seen:
+            self.seen.add(n)
+            self.now += self.compile_s
+        self.now += self.rate * n
+        g = np.random.default_rng(seed)
+        return (self.base * (1 + g.normal(0, self.sigma * n ** -self.exponent, self.base.shape))).astype(np.float32)
+
+
+def _run(r: SimulatedRenderer, **kw):
+    args = {"mask": None, "to_xyz": lambda f: f, "seed": 1, "noise_target_p95": 0.5, "max_spp": None,
+                "max_time_s": 20.0, "progress": False, "clock": r.clock}
+    args.update(kw)
+    return run_passes(r, **args)
+
+
+@pytest.mark.parametrize("accumulate", [False, True])
+def test_time_budget_is_used_when_the_target_is_out_of_reach(accumulate):
+    # Target unreachable in 20 s: the render must not stop with more than a quarter of the budget
+    # unused, and must not overrun it (each pass is predicted from the fitted cost model, which
+    # is exact for this renderer once two sizes are known).
+    r = SimulatedRenderer(sigma=50.0, exponent=0.5 if accumulate else 0.75, rate=2e-3, compile_s=1.0)
+    res = _run(r, accumulate=accumulate, chunk_spp=64)
+    assert res.stop_reason.startswith("time budget")
+    assert r.now >= 0.75 * 20.0, (r.now, [(p.spp_per_half, p.seconds) for p in res.passes])
+    assert r.now <= 20.0 + 1e-9
+
+
+def test_ldsampler_fills_with_compiled_sizes_after_the_last_fresh_pass():
+    # rate 4e-3 s/spp, compile 1 s: fresh passes 16, 64, 256, 1024 (~4 s each pass of both halves
+    # at 1024); 4096 would take ~34 s: instead passes of already-compiled sizes are added.
+    r = SimulatedRenderer(sigma=50.0, exponent=0.75, rate=4e-3, compile_s=1.0)
+    res = _run(r)
+    sizes = [p.spp_per_half for p in res.passes]
+    fresh = sizes[:sizes.index(max(sizes)) + 1]
+    assert fresh == [16, 64, 256, 1024]
+    assert len(sizes) > len(fresh) and all(s in fresh for s in sizes)
+    assert not any(p.new_kernel for p in res.passes[len(fresh):])        # no compile while filling
+    assert res.spp_per_half == 1024 + sum(sizes[len(fresh):])
+
+
+def test_filled_passes_are_weighted_by_sample_count():
+    # Monte Carlo noise (exponent 0.5) with fresh passes then fills: weighting by count makes the
+    # halves' noise that of the total count, sigma/sqrt(total); 256 values per half, so the
+    # sample std is within ±15 % at ~4 standard errors.
+    r = SimulatedRenderer(sigma=0.2, exponent=0.5, rate=4e-3, compile_s=1.0)
+    res = _run(r, noise_target_p95=1e-6)
+    assert res.spp_per_half > max(p.spp_per_half for p in res.passes)     # it did fill
+    rel = np.concatenate([(res.half_a / r.base - 1).ravel(), (res.half_b / r.base - 1).ravel()])
+    assert rel.std() == pytest.approx(0.2 / np.sqrt(res.spp_per_half), rel=0.15)
+
+
+def test_default_cap_does_not_end_a_render_with_time_but_a_user_cap_does():
+    r = SimulatedRenderer(sigma=500.0, exponent=0.5, rate=1e-5, compile_s=0.1)
+    res = _run(r, accumulate=True, chunk_spp=64)
+    assert 2 * res.spp_per_half > DEFAULT_MAX_SPP and res.stop_reason.startswith("time budget")
+    r = SimulatedRenderer(sigma=500.0, exponent=0.5, rate=1e-5, compile_s=0.1)
+    res = _run(r, accumulate=True, chunk_spp=64, max_spp=2000)
+    assert 2 * res.spp_per_half <= 2000 and res.stop_reason == "spp budget reached"
+    # Without any budget the default cap bounds the render.
+    r = SimulatedRenderer(sigma=500.0, exponent=0.5, rate=1e-5, compile_s=0.1)
+    res = _run(r, accumulate=True, chunk_spp=64, max_time_s=None)
+    assert 2 * res.spp_per_half <= DEFAULT_MAX_SPP and res.stop_reason == "spp budget reached"
+
+
+def test_target_still_stops_first():
+    r = SimulatedRenderer(sigma=0.5, exponent=0.75, rate=1e-4, compile_s=0.5)
+    res = _run(r)
+    assert res.stop_reason.startswith("noise target") and res.noise.p95 <= 0.5
+
+
+def test_cost_model_separates_compile_from_rate():
+    # Two compiling passes of different sizes: slope = rate, intercept = compile time.
+    logs = [PassLog(0, 16, 1.0 + 16e-3, 0, 0, 16, 16, True), PassLog(1, 64, 1.0 + 64e-3, 0, 0, 64, 64, True)]
+    m = fit_pass_cost(logs)
+    assert m.rate == pytest.approx(1e-3) and m.compile_s == pytest.approx(1.0)
+    # A warm pass gives the rate directly.
+    logs.append(PassLog(2, 64, 64e-3, 0, 0, 128, 64, False))
+    m = fit_pass_cost(logs, overhead_s=0.01)
+    assert m == PassCostModel(pytest.approx(1e-3), pytest.approx(1.0), 0.01)
