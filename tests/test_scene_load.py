@@ -149,7 +149,33 @@ BAD = [
      "lights[0].attenuation", "not all zero"),
     ("negative attenuation", _mut("position = [1, 2, 3]", "position = [1, 2, 3]\nattenuation = [1, -1, 0]"),
      "lights[0].attenuation[1]", "[0, 1e+15]"),
-    ("fov 180", _mut("[camera]", "[camera]\nfov_y_deg = 180"), "camera.fov_y_deg", "(0, 180)"),
+    ("fov 180", _mut("[camera]", "[camera]\nfov_y_deg = 180"), "camera.fov_y_deg", "[1e-06, 180)"),
+    # 1e-320 degrees was accepted and made an empty image with overflow warnings
+    ("fov denormal", _mut("[camera]", "[camera]\nfov_y_deg = 1e-320"), "camera.fov_y_deg", "[1e-06, 180)"),
+    ("far/near beyond float32 depth", _mut("[camera]", "[camera]\nnear = 1e-3\nfar = 1e5"), "camera.far",
+     "2^24 * near"),
+    # integers beyond float64 (310 digits): float() raises OverflowError; each is an out-of-range value
+    ("310-digit background", _mut('name = "t"', 'name = "t"\nbackground = [1' + "0" * 309 + ", 0, 0]"),
+     "background[0]", "[0, 1e+06]"),
+    ("310-digit fov", _mut("[camera]", "[camera]\nfov_y_deg = 1" + "0" * 309), "camera.fov_y_deg", "180)"),
+    ("310-digit cutoff", _mut('kind = "point"', 'kind = "spot"\nspot_cutoff_deg = 1' + "0" * 309),
+     "lights[0].spot_cutoff_deg", "exactly 180"),
+    ("4301-digit width", _mut("[camera]", "[image]\nwidth = 1" + "0" * 4300 + "\n[camera]"), None,
+     "line 4: a number literal of 4301 digits, expected at most 4300"),
+    ("500 nested arrays", _mut('name = "t"', 'name = "t"\nbackground = ' + "[" * 500 + "]" * 500), None,
+     "nested too deeply"),
+    ("inline tables 340 deep", _mut('name = "t"', 'name = "t"\nbackground = ' + "{a=" * 340 + "1" + "}" * 340),
+     None, "nested too deeply"),
+    ("arrays 50 deep", _mut('name = "t"', 'name = "t"\nbackground = ' + "[" * 50 + "]" * 50), "background"
+     + "[0]" * 5, "nested more than 6 levels"),
+    ("mesh name too long", _mut('shape = "sphere"', 'shape = "mesh"\nfile = "' + "a" * 300 + '.ply"'),
+     "objects[0].file", "at most 255 bytes"),
+    ("mesh path too long", _mut('shape = "sphere"', 'shape = "mesh"\nfile = "' + ("a" * 200 + "/") * 21 + 'x.ply"'),
+     "objects[0].file", "at most 4095 bytes"),
+    ("mesh path with NUL", _mut('shape = "sphere"', 'shape = "mesh"\nfile = "a\\u0000.ply"'),
+     "objects[0].file", "NUL byte"),
+    ("mesh is a directory", _mut('shape = "sphere"', 'shape = "mesh"\nfile = "dir.ply"'), "objects[0].file",
+     "is a directory"),
     ("far < near", _mut("[camera]", "[camera]\nnear = 2\nfar = 1"), "camera.far", "> near"),
     ("eye = target", _mut("eye = [0, 0, 4]", "eye = [0, 0, 0]"), "camera.target", "different"),
     ("up parallel", _mut("eye = [0, 0, 4]", "eye = [0, 5, 0]"), "camera.up", "not parallel"),
@@ -195,7 +221,9 @@ BAD = [
 
 
 @pytest.mark.parametrize("case,text,key,fragment", BAD, ids=[b[0] for b in BAD])
-def test_bad_input_gives_one_scene_error_naming_the_key(case, text, key, fragment):
+def test_bad_input_gives_one_scene_error_naming_the_key(case, text, key, fragment, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "dir.ply").mkdir()
     with pytest.raises(SceneError) as info:
         loads_scene(text, "bad.toml")
     msg = str(info.value)
@@ -204,6 +232,7 @@ def test_bad_input_gives_one_scene_error_naming_the_key(case, text, key, fragmen
         assert info.value.key == key and f": {key}: " in msg
     assert fragment in msg
     assert "\n" not in msg.strip() or case == "malformed"
+    assert len(msg) <= 800          # bounded, whatever the file holds (SceneError shortens each part)
 
 
 def test_value_and_range_are_in_the_message():

@@ -33,8 +33,6 @@ def run(args) -> int:
     from compare.reference.export import export_mitsuba_xml
     from compare.scene.load import load_scene
     path = Path(args.scene)
-    if not path.is_file():
-        raise InputError(f"{path}: scene file not found")
     if args.spp < 1:
         raise InputError(f"--spp {args.spp}: must be >= 1")
     scene = load_scene(path)

@@ -80,8 +80,6 @@ def run(args) -> int:
     from compare.scene.load import load_scene
 
     path = Path(args.scene)
-    if not path.is_file():
-        raise InputError(f"{path}: scene file not found")
     if args.tessellation is not None and args.tessellation < 1:
         # the per-shape bound (3 for curved shapes) is checked by the renderer, before any write
         raise InputError(f"--tessellation {args.tessellation}: allowed an integer >= 1")

@@ -14,8 +14,10 @@ Colours derived from spectra (:mod:`compare.spectra`) are linear already and are
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
+import reprlib
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
@@ -25,6 +27,7 @@ import numpy as np
 
 from compare.colour import srgb_decode
 from compare.errors import InputError, SceneError
+from compare.scene import files
 from compare.scene.model import (
     SHADING_MODES,
     SHAPE_KINDS,
@@ -56,6 +59,17 @@ MAX_COLOUR = 1e6                     # over-bright studies use large values; thi
 # (1e15^2 = 1e30 < 3.4e38), while the stability study's scene scales (1e-4 .. 1e4) fit easily.
 MAX_LENGTH = 1e15
 WAVELENGTH_RANGE = (360.0, 830.0)    # the CIE 1931 2° observer tables colour-science ships
+# Below 1e-6 degrees 1 / tan(fov / 2) exceeds 1e8 and the projected coordinates of a unit scene
+# overflow float32 at the 1e15 lengths allowed above; no lens is that narrow.
+MIN_FOV_DEG = 1e-6
+# Window depth is (1 - near / d) * far / (far - near): in float32 (a 24-bit significand, like
+# GL's 24-bit depth buffer) every point farther than 2^24 * near gets the same depth, so the
+# depth test cannot order anything beyond. far / near above 2^24 leaves part of the frustum unsorted.
+MAX_FAR_OVER_NEAR = float(1 << 24)
+MIN_NEAR = 1.0 / MAX_LENGTH          # 1 / near stays below 1e15, like every other length
+# Deepest nesting a scene uses: top level > [[lights]] > a light > spectrum table > its list.
+# A value nested deeper is refused before any validator (or repr) walks it.
+MAX_DEPTH = 6
 
 SHAPE_KEYS = {
     "sphere": ("radius", "tessellation"),
@@ -87,8 +101,21 @@ class _Ctx:
         return SceneError(f"got {_show(value)}, expected {expected}", file=self.file, key=key)
 
 
+def _make_repr() -> reprlib.Repr:
+    r = reprlib.Repr()
+    r.maxlevel, r.maxlist, r.maxdict, r.maxstring, r.maxlong, r.maxother = 3, 6, 4, 60, 40, 60
+    return r
+
+
+_REPR = _make_repr()
+
+
 def _show(value: Any) -> str:
-    s = repr(value)
+    """A bounded repr of a value from the file (reprlib: nested, long or huge values abbreviated)."""
+    try:
+        s = _REPR.repr(value)
+    except (RecursionError, ValueError):        # ValueError: an int beyond the str-conversion limit
+        s = f"<{type(value).__name__}>"
     return s if len(s) <= 80 else s[:77] + "..."
 
 
@@ -103,14 +130,26 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def _finite_float(v: Any) -> float | None:
+    """``float(v)`` of a TOML number; None for a non-number, NaN, ±inf, or an integer beyond
+    float64's range (a 310-digit TOML integer: ``float`` raises OverflowError)."""
+    if not _is_number(v):
+        return None
+    try:
+        x = float(v)
+    except OverflowError:
+        return None
+    return x if math.isfinite(x) else None
+
+
 def _number(c: _Ctx, key: str, v: Any, lo: float = -MAX_LENGTH, hi: float = MAX_LENGTH, *,
             lo_open: bool = False, hi_open: bool = False, expected: str | None = None) -> float:
     lb = "(" if lo_open else "["
     rb = ")" if hi_open else "]"
     exp = expected or f"a finite number in {lb}{_fmt(lo)}, {_fmt(hi)}{rb}"
-    if not _is_number(v) or not math.isfinite(float(v)):
+    x = _finite_float(v)
+    if x is None:
         raise c.fail(key, v, exp)
-    x = float(v)
     if x < lo or x > hi or (lo_open and x == lo) or (hi_open and x == hi):
         raise c.fail(key, v, exp)
     return x
@@ -153,9 +192,10 @@ def _vec(c: _Ctx, key: str, v: Any, n: int = 3, *, lo: float = -MAX_LENGTH, hi: 
         raise c.fail(key, v, exp)
     out = []
     for i, x in enumerate(v):
-        if not _is_number(x) or not math.isfinite(float(x)) or not lo <= float(x) <= hi:
+        f = _finite_float(x)
+        if f is None or not lo <= f <= hi:
             raise c.fail(f"{key}[{i}]", x, exp)
-        out.append(float(x))
+        out.append(f)
     return tuple(out)
 
 
@@ -230,14 +270,15 @@ def _spectrum(c: _Ctx, key: str, v: Any, role: str) -> SpectrumSpec:
         vals_f = tuple(_number(c, f"{key}.values[{i}]", x, 0.0, MAX_COLOUR) for i, x in enumerate(vals))
         if len(wl_f) != len(vals_f) or len(wl_f) < 2:
             raise c.fail(f"{key}.values", vals, f"{len(wl_f)} values (one per wavelength, at least 2)")
-        if any(b <= a for a, b in zip(wl_f, wl_f[1:])):
+        if any(b <= a for a, b in itertools.pairwise(wl_f)):
             raise c.fail(f"{key}.wavelengths_nm", wl, "strictly increasing wavelengths")
         spec = SpectrumSpec(kind="sampled", wavelengths_nm=wl_f, values=vals_f)
     else:
         raise c.fail(key, v, "a spectrum name, 'mono:<nm>' or a table {wavelengths_nm, values}")
     from compare import spectra  # lazy: colour-science datasets load on first use
     try:
-        spectra.validate_spectrum(spec, role)
+        with np.errstate(all="ignore"):    # a non-finite result is refused below, with its key
+            spectra.validate_spectrum(spec, role)
     except InputError as exc:
         raise SceneError(f"got {_show(v)}: {exc}", file=c.file, key=key) from None
     return spec
@@ -245,11 +286,15 @@ def _spectrum(c: _Ctx, key: str, v: Any, role: str) -> SpectrumSpec:
 
 def _spectral_rgb(c: _Ctx, key: str, v: Any, fn: Callable[[], tuple]) -> tuple[float, float, float]:
     try:
-        rgb = tuple(float(x) for x in fn())
+        # Over/underflow in the normalisation (values near 1e-320 or 1e300) gives NaN or Inf,
+        # refused below with the key: numpy's own warning would only repeat it without the key.
+        with np.errstate(all="ignore"):
+            rgb = tuple(float(x) for x in fn())
     except InputError as exc:
         raise SceneError(f"got {_show(v)}: {exc}", file=c.file, key=key) from None
     if len(rgb) != 3 or not all(math.isfinite(x) for x in rgb):
-        raise SceneError(f"got {_show(v)}: its linear sRGB {rgb!r} is not finite", file=c.file, key=key)
+        raise SceneError(f"got {_show(v)}: its linear sRGB is not finite (the spectrum's values are too "
+                         "small or too large to normalise in float64)", file=c.file, key=key)
     return rgb  # type: ignore[return-value]
 
 
@@ -273,11 +318,14 @@ def _camera(c: _Ctx, d: Any) -> Camera:
     target = _get(d, "target", df.target, lambda v: _point(c, "camera.target", v))
     up = _get(d, "up", df.up, lambda v: _direction(c, "camera.up", v))
     fov = _get(d, "fov_y_deg", df.fov_y_deg,
-               lambda v: _number(c, "camera.fov_y_deg", v, 0.0, 180.0, lo_open=True, hi_open=True))
-    near = _get(d, "near", df.near, lambda v: _number(c, "camera.near", v, 0.0, lo_open=True))
+               lambda v: _number(c, "camera.fov_y_deg", v, MIN_FOV_DEG, 180.0, hi_open=True))
+    near = _get(d, "near", df.near, lambda v: _number(c, "camera.near", v, MIN_NEAR))
     far = _get(d, "far", df.far, lambda v: _number(c, "camera.far", v))
     if not far > near:
         raise c.fail("camera.far", far, f"a number > near ({_fmt(near)})")
+    if far > MAX_FAR_OVER_NEAR * near:
+        raise c.fail("camera.far", far, f"a number in (near, 2^24 * near] = ({_fmt(near)}, "
+                     f"{_fmt(MAX_FAR_OVER_NEAR * near)}] (float32 depth cannot order a deeper frustum)")
     view = np.subtract(target, eye)
     if float(np.linalg.norm(view)) == 0.0:
         raise c.fail("camera.target", list(target), "a point different from camera.eye")
@@ -334,9 +382,10 @@ def _light(c: _Ctx, i: int, d: Any) -> tuple[Light, set[str]]:
         if "spot_cutoff_deg" in d:
             v = d["spot_cutoff_deg"]
             exp = "a number in [0, 90] or exactly 180"
-            if not _is_number(v) or not math.isfinite(float(v)) or not (0 <= v <= 90 or v == 180):
+            x = _finite_float(v)
+            if x is None or not (0 <= x <= 90 or x == 180):
                 raise c.fail(k("spot_cutoff_deg"), v, exp)
-            kw["spot_cutoff_deg"] = float(v)
+            kw["spot_cutoff_deg"] = x
     if "luminance" in d and "spectrum" not in d:
         raise c.fail(k("luminance"), d["luminance"], "no luminance without a spectrum (it scales the spectrum)")
     if "spectrum" in d:
@@ -442,6 +491,7 @@ def _object(c: _Ctx, i: int, d: Any, materials: set[str]) -> SceneObject:
         if "file" not in d:
             raise SceneError("missing key: a mesh needs file = \"<path>.ply|.obj\"", file=c.file, key=k("file"))
         rel = _string(c, k("file"), d["file"])
+        files.check_path_length(Path(rel), what="mesh file", file=c.file, key=k("file"))
         path = (c.base_dir / rel)
         kw["file"] = path
         kw["normals"] = _get(d, "normals", df.normals,
@@ -449,8 +499,16 @@ def _object(c: _Ctx, i: int, d: Any, materials: set[str]) -> SceneObject:
         kw["normals_fallback"] = _get(d, "normals_fallback", df.normals_fallback,
                                       lambda v: _choice(c, k("normals_fallback"), v, ("average", "angle")))
         from compare.geometry import read_mesh_file
-        # Parse now so a missing or corrupt file fails at load, before any output is written.
-        read_mesh_file(path, file=c.file, key=k("file"))
+        # Parse now so a missing or corrupt file fails at load, before any output is written. The
+        # path is checked first (length, kind, size; a PLY's header): the reader must never open
+        # a FIFO, a device or a directory, nor allocate what a lying header claims.
+        if path.suffix.lower() in (".ply", ".obj"):
+            files.regular_file(path, what="mesh file", max_bytes=files.MAX_MESH_BYTES, file=c.file,
+                               key=k("file"))
+            if path.suffix.lower() == ".ply":
+                files.check_ply_header(path, file=c.file, key=k("file"))
+        with np.errstate(all="ignore"):    # non-finite coordinates are refused by the reader itself
+            read_mesh_file(path, file=c.file, key=k("file"))
     return SceneObject(**kw)
 
 
@@ -557,6 +615,23 @@ def _decode_fields(obj: Any, names: set[str] | tuple[str, ...]) -> Any:
 # ------------------------------------------------------------------------------------------------
 # Entry points
 
+def _check_depth(c: _Ctx, data: dict) -> None:
+    """Refuse values nested deeper than :data:`MAX_DEPTH` (iteratively: no recursion to exhaust)."""
+    stack: list[tuple[Any, str, int]] = [(data, "", 0)]
+    while stack:
+        v, key, depth = stack.pop()
+        if isinstance(v, dict):
+            items = [(f"{key}.{k}" if key else str(k), x) for k, x in v.items()]
+        elif isinstance(v, list):
+            items = [(f"{key}[{i}]", x) for i, x in enumerate(v)]
+        else:
+            continue
+        if depth >= MAX_DEPTH:
+            raise SceneError(f"nested more than {MAX_DEPTH} levels deep; no scene field nests deeper",
+                             file=c.file, key=key)
+        stack.extend((x, k, depth + 1) for k, x in items)
+
+
 def _build(data: dict, c: _Ctx, default_name: str | None) -> Scene:
     _table(c, "", data, TOP_KEYS)
     if "name" in data:
@@ -649,6 +724,20 @@ def loads_scene(text: str, source: str | Path | None = None, *, base_dir: str | 
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"malformed TOML: {exc}", file=file) from None
+    except ValueError as exc:
+        # tomllib converts integer literals with int(): one over 4300 digits hits CPython's limit
+        # on int/str conversion (CVE-2020-10735) and raises a plain ValueError without a position
+        long = re.search(r"[0-9_]{4301,}", text)
+        if long is None:
+            raise SceneError(f"malformed TOML: {exc}", file=file) from None
+        line = text.count("\n", 0, long.start()) + 1
+        raise SceneError(f"malformed TOML: line {line}: a number literal of {len(long.group())} digits, "
+                         "expected at most 4300 digits (Python's limit on integer conversion)",
+                         file=file) from None
+    except RecursionError:
+        raise SceneError(f"malformed TOML: arrays or tables nested too deeply to parse; a scene nests at "
+                         f"most {MAX_DEPTH} levels", file=file) from None
+    _check_depth(c, data)
     default_name = Path(source).stem if source is not None else None
     return _build(data, c, default_name)
 
@@ -663,14 +752,7 @@ def load_scene(path: str | Path) -> Scene:
         message names the file, the key path, the value and the allowed range.
     """
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise SceneError("scene file not found", file=p) from None
-    except IsADirectoryError:
-        raise SceneError("is a directory, expected a .toml scene file", file=p) from None
-    except OSError as exc:
-        raise SceneError(f"cannot read the scene file: {exc.strerror}", file=p) from None
+    raw = files.read_bytes(p, what="scene file", max_bytes=files.MAX_SCENE_BYTES)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
