@@ -193,49 +193,79 @@ def write_baseline(summary: dict[str, Any], path: str | os.PathLike, *,
     return doc
 
 
-def read_baseline(path: str | os.PathLike) -> dict[str, Any]:
-    """Read and validate a baseline; :class:`InputError` names the file and the problem."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: baseline file not found (create one with --update-baseline --scenes ...)")
+BASELINE_SCHEMA = Path(__file__).resolve().parent / "report" / "schema" / "baseline.schema.json"
+#: A baseline of the 19-scene suite is about 2 MB; 256 MiB refuses a runaway file before reading it.
+MAX_BASELINE_BYTES = 256 << 20
+
+
+def _refuse_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a number a baseline may hold (statistics are finite)")
+
+
+def _parse_baseline(path: Path) -> Any:
+    """The JSON document of ``path``; InputError for anything that is not a regular file of JSON."""
+    from compare.errors import SceneError, shorten
+    from compare.scene import files
+
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"{path}: not a JSON baseline ({exc})") from None
+        raw = files.read_bytes(path, what="baseline file", max_bytes=MAX_BASELINE_BYTES)
+    except SceneError as exc:
+        raise InputError(str(exc)) from None
+    try:
+        return json.loads(raw.decode("utf-8"), parse_constant=_refuse_constant)
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not a JSON baseline (not UTF-8 text, byte {exc.start})") from None
+    except RecursionError:
+        raise InputError(f"{path}: not a JSON baseline (arrays or objects nested too deeply to parse)") from None
+    except ValueError as exc:
+        # JSONDecodeError, NaN/Infinity, and an integer literal over Python's 4300-digit limit
+        raise InputError(f"{path}: not a JSON baseline ({shorten(str(exc), 200)})") from None
+
+
+def validate_baseline(doc: Any, path: str | os.PathLike = "baseline") -> None:
+    """Raise :class:`InputError` naming the first violation of ``baseline.schema.json``.
+
+    The message is ``<file>: <JSON path>: <what is wrong>`` (e.g. ``b.json: $.scenes[0]: 1 is
+    not of type 'object'``), bounded in length whatever the document holds.
+    """
+    import jsonschema
+    from jsonschema.exceptions import best_match
+
+    from compare.errors import shorten
+
+    validator = jsonschema.Draft202012Validator(json.loads(BASELINE_SCHEMA.read_text()))
+    error = best_match(validator.iter_errors(doc))
+    if error is not None:
+        raise InputError(f"{path}: {shorten(error.json_path, 160)}: {shorten(error.message, 300)} "
+                         f"(baseline schema version {SCHEMA_VERSION})")
+
+
+def read_baseline(path: str | os.PathLike) -> dict[str, Any]:
+    """Read and validate a baseline; :class:`InputError` names the file, the JSON path and the problem."""
+    path = Path(path)
+    if not path.exists() and not path.is_symlink():
+        raise InputError(f"{path}: baseline file not found (create one with --update-baseline --scenes ...)")
+    doc = _parse_baseline(path)
     if not isinstance(doc, dict) or doc.get("kind") != KIND:
         raise InputError(f'{path}: not a compare baseline (expected "kind": "{KIND}")')
     if doc.get("schema_version") != SCHEMA_VERSION:
-        raise InputError(f"{path}: schema_version {doc.get('schema_version')!r} is not supported "
-                         f"(expected {SCHEMA_VERSION})")
-    scenes = doc.get("scenes")
-    if not isinstance(scenes, list) or not scenes:
-        raise InputError(f"{path}: scenes: expected a non-empty list")
-    for i, sc in enumerate(scenes):
-        for key in ("name", "file", "variants"):
-            if key not in sc:
-                raise InputError(f"{path}: scenes[{i}].{key}: missing")
-        for vid, masks in sc["variants"].items():
-            for mask, stats in masks.items():
-                for st, entry in stats.items():
-                    where = f"{path}: scenes[{i}].variants.{vid}.{mask}.{st}"
-                    value, tol = entry.get("value"), entry.get("tolerance")
-                    if not isinstance(value, (int, float)) or not math.isfinite(value):
-                        raise InputError(f"{where}.value: expected a finite number, got {value!r}")
-                    if not isinstance(tol, dict):
-                        raise InputError(f"{where}.tolerance: expected {{abs, rel}}, got {tol!r}")
-                    for k in ("abs", "rel"):
-                        t = tol.get(k, 0.0)
-                        if not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
-                            raise InputError(f"{where}.tolerance.{k}: expected a finite number >= 0, got {t!r}")
+        from compare.errors import shorten
+        raise InputError(f"{path}: schema_version {shorten(repr(doc.get('schema_version')), 40)} is not "
+                         f"supported (expected {SCHEMA_VERSION})")
+    validate_baseline(doc, path)
     return doc
 
 
 def scene_paths(baseline: dict[str, Any], baseline_path: Path) -> list[Path]:
     """The scene files a baseline names, resolved against the baseline's folder."""
     out = []
-    for sc in baseline["scenes"]:
-        p = (baseline_path.parent / sc["file"]).resolve()
-        if not p.is_file():
+    for i, sc in enumerate(baseline["scenes"]):
+        try:
+            p = (baseline_path.parent / sc["file"]).resolve()
+            found = p.is_file()
+        except (OSError, ValueError) as exc:       # a name too long for the file system, a NUL byte
+            raise InputError(f"{baseline_path}: $.scenes[{i}].file: cannot be opened ({exc})") from None
+        if not found:
             raise InputError(f"{baseline_path}: scene {sc['name']!r}: file {sc['file']} not found ({p})")
         out.append(p)
     return out
