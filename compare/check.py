@@ -400,9 +400,5 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
 
 def experiment_settings(settings: dict[str, Any], cls):
     """The :class:`compare.experiment.plan.ExperimentSettings` a baseline was made with."""
-    import dataclasses
-
-    names = {f.name for f in dataclasses.fields(cls)}
     # Timing rounds do not change any image or statistic: a check renders each variant once.
-    kept = {k: v for k, v in settings.items() if k in names and k not in ("warmup", "repeats")}
-    return cls(**kept, **({"warmup": 0, "repeats": 1} if {"warmup", "repeats"} <= names else {}))
+    return cls.from_dict(settings, warmup=0, repeats=1)

@@ -71,7 +71,7 @@ def test_pool_textbook_percentiles():
     s = pool(v, np.ones(v.shape, bool))
     assert s["mean"] == 50.5 and s["median"] == 50.5 and s["max"] == 100
     assert s["p95"] == pytest.approx(95.05) and s["p99"] == pytest.approx(99.01)
-    assert s["frac_above_1"] == 0.99 and s["frac_above_2.3"] == 0.98
+    assert s["frac_above_1"] == 0.99 and s["frac_above_2_3"] == 0.98
     assert s.floor == {} and all(r is None for r in s.resolved.values())
 
 

@@ -142,13 +142,13 @@ def test_summary_matches_schema_and_plan(e2e):
     import jsonschema
 
     from compare.experiment.plan import ExperimentSettings, plan_scene, quick_scene
-    from compare.experiment.record import load_schema
+    from compare.experiment.record import SCHEMA_VERSION, load_schema
     from compare.features import sweep_axes
     from compare.scene.load import load_scene
 
     s = e2e["summary"]
     jsonschema.Draft202012Validator(load_schema()).validate(s)
-    assert s["schema_version"] == 1 and s["settings"]["quick"] is True
+    assert s["schema_version"] == SCHEMA_VERSION and s["settings"]["quick"] is True
     assert s["provenance"]["packages"]["mitsuba"] == "3.9.1"
     assert [x["name"] for x in s["scenes"]] == ["e2e_spec_sphere", "e2e_box"]
     for path, rec in zip(e2e["scenes"], s["scenes"]):

@@ -9,7 +9,7 @@ are in ``scene_features(scene).left_out``), so no time is spent rendering identi
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from compare.scene.model import ImageSpec, Scene
@@ -64,10 +64,16 @@ class ExperimentSettings:
         return min(budgets) if budgets else None
 
     def as_dict(self) -> dict[str, Any]:
-        return {"quick": self.quick, "quick_width": self.quick_width, "quick_spp": self.quick_spp,
-                "warmup": self.warmup, "repeats": self.repeats, "seed": self.seed,
-                "include_gl": self.include_gl, "reference_max_time_s": self.reference_max_time_s,
-                "quick_reference_max_time_s": self.quick_reference_max_time_s}
+        """Every field by name (``summary.json["settings"]``); :meth:`from_dict` reads it back."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, settings: dict[str, Any], **overrides: Any) -> ExperimentSettings:
+        """The settings recorded by :meth:`as_dict` (keys that are not fields, such as the run's
+        ``cache`` and ``scheduler``, are ignored; a missing field takes its default), with
+        ``overrides`` applied."""
+        names = {f.name for f in fields(cls)}
+        return cls(**{**{k: v for k, v in settings.items() if k in names}, **overrides})
 
 
 @dataclass(frozen=True)

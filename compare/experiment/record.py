@@ -15,8 +15,11 @@ from typing import Any
 
 from compare.errors import InputError
 from compare.provenance import provenance
+from compare.records import SceneRecord, Summary
 
-SCHEMA_VERSION = 1
+#: 2: every record field is always written (``null`` when it does not apply), the pooled
+#: fraction above 2.3 is ``frac_above_2_3`` at its source, records are :mod:`compare.records`.
+SCHEMA_VERSION = 2
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "report" / "schema" / "summary.schema.json"
 
 #: Statistics of each mask copied into ``summary.csv`` (mask "all"), in column order.
@@ -26,16 +29,15 @@ CSV_STATS = ("mean", "median", "p95", "p99", "max", "frac_above_1", "frac_above_
 CSV_MASKS = ("interior", "silhouette", "background")
 
 
-def build_summary(scenes: list[dict[str, Any]], *, settings: dict[str, Any], started: float,
-                  wall_s: float) -> dict[str, Any]:
+def build_summary(scenes: list[SceneRecord], *, settings: dict[str, Any], started: float,
+                  wall_s: float) -> Summary:
     """Assemble the summary of a run (``scenes`` are the per-scene records of the runner)."""
     prov = provenance(started)
     prov["wall_s"] = wall_s
-    prov["seeds"] = {s["name"]: {"reference": s["reference"]["seed"],
-                                 "convergence": [c["seed"] for c in s["reference"]["convergence"]],
-                                 "encoding_dither": s["encoding_study"].get("seed")} for s in scenes}
-    return {"schema_version": SCHEMA_VERSION, "provenance": prov, "settings": settings,
-            "scenes": scenes}
+    prov["seeds"] = {s.name: {"reference": s.reference.seed,
+                              "convergence": [c.seed for c in s.reference.convergence],
+                              "encoding_dither": s.encoding_study.seed} for s in scenes}
+    return Summary(schema_version=SCHEMA_VERSION, provenance=prov, settings=settings, scenes=scenes)
 
 
 def load_schema() -> dict[str, Any]:

@@ -28,6 +28,15 @@ from compare.experiment.publish import publish_dir, recover_dir, staging_dir
 from compare.experiment.records import comparison_record
 from compare.experiment.tasks import encoding_study_record, variant_task
 from compare.jsonutil import jsonable
+from compare.records import (
+    ConvergenceLevel,
+    ImageSize,
+    NoiseFloorRecord,
+    ReferenceRecord,
+    SceneRecord,
+    VariantRecord,
+    to_json,
+)
 
 
 def checkpoint(cancel) -> None:
@@ -52,14 +61,14 @@ def _progress(iterable, total: int, desc: str, enabled: bool, *, unit: str = "va
 
 
 def _reference_wall_s(r) -> float:
-    passes = r.extras.get("pass_times_s") if isinstance(r.extras, dict) else None
+    passes = r.extras.get("pass_times_s")
     if passes:
         return float(sum(passes))
     return float(r.wall_s)
 
 
 def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: bool,
-               scheduler: str | None, progress: bool, cancel=None) -> dict[str, Any]:
+               scheduler: str | None, progress: bool, cancel=None) -> SceneRecord:
     from compare.features import scene_features, sweep_axes
     from compare.metrics import compare_images
     from compare.reference import render_reference
@@ -80,18 +89,18 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     checkpoint(cancel)
     left_out.update({f"reference.{k}": v for k, v in (ref.left_out or {}).items()})
     write_image(sdir / "reference" / "image.exr", ref,
-                 image_meta(scene.name, "reference", spp=ref.spp, seed=seed, variant=ref.variant or "",
-                       integrator=ref.integrator or ""), with_id=True)
+                image_meta(scene.name, "reference", spp=ref.spp, seed=seed, variant=ref.variant or "",
+                           integrator=ref.integrator or ""), with_id=True)
     ref_files = {"image": f"{rel}/reference/image.exr"}
     nf = ref.noise_floor
     if nf is not None and nf.map is not None:
         write_maps(sdir / "reference" / "noise_floor.exr", {"noise_floor": nf.map},
-                    image_meta(scene.name, "noise_floor", spp=ref.spp))
+                   image_meta(scene.name, "noise_floor", spp=ref.spp))
         ref_files["noise_floor"] = f"{rel}/reference/noise_floor.exr"
 
     # --- reference convergence: independent renders at increasing spp ---
     t0 = time.perf_counter()
-    convergence = []
+    convergence: list[ConvergenceLevel] = []
     levels = [s for s in reference_levels(scene) if ref.spp is None or s < ref.spp]
     seen_spp: set[int] = set()
     for i, spp in enumerate(levels):
@@ -116,9 +125,10 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         write_image(sdir / "reference" / f"spp{spp}" / "image.exr", r, meta)
         write_maps(sdir / "reference" / f"spp{spp}" / "maps.exr", cmp.maps, meta)
         rec = comparison_record(cmp)
-        convergence.append({"spp": spp, "seed": lseed, "wall_s": _reference_wall_s(timed),
-                            "wall_s_total": float(timed.wall_s), "stats": rec["stats"], "split": rec["split"],
-                            "files": {"image": f"{lrel}/image.exr", "delta_e": f"{lrel}/maps.exr"}})
+        convergence.append(ConvergenceLevel(
+            spp=spp, seed=lseed, wall_s=_reference_wall_s(timed), wall_s_total=float(timed.wall_s),
+            stats=rec["stats"], split=rec["split"],
+            files={"image": f"{lrel}/image.exr", "delta_e": f"{lrel}/maps.exr"}))
     stage["convergence_s"] = time.perf_counter() - t0
 
     # --- heuristic (and GL) variants ---
@@ -134,58 +144,54 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
               "code": code} for v in variants]
     from compare.distributed import map_tasks
     if scheduler is None:
-        records = []
+        outcomes = []
         for it in _progress(items, len(items), f"{scene.name}: variants", progress):
             checkpoint(cancel)
-            records.append(map_tasks(variant_task, [it])[0])
+            outcomes.append(map_tasks(variant_task, [it])[0])
     else:
-        records = map_tasks(variant_task, items, scheduler=scheduler)
+        outcomes = map_tasks(variant_task, items, scheduler=scheduler)
     stage["variants_s"] = time.perf_counter() - t0
     checkpoint(cancel)
-    out_variants = []
-    for r in records:
-        if "unavailable" in r:
-            left_out[f"variant.{r['id']}"] = f"{r['renderer']} renderer unavailable: {r['unavailable']}"
-        elif "failed" in r:
-            left_out[f"variant.{r['id']}"] = f"{r['renderer']} renderer refused these settings: {r['failed']}"
+    out_variants: list[VariantRecord] = []
+    for o in outcomes:
+        if o.outcome == "ok":
+            out_variants.append(o.record)
         else:
-            out_variants.append(r)
+            what = {"unavailable": "unavailable", "refused": "refused these settings"}[o.outcome]
+            left_out[f"variant.{o.id}"] = f"{o.renderer} renderer {what}: {o.reason}"
     for c in convergence:
-        out_variants.append({"id": f"reference-spp{c['spp']}", "renderer": "reference",
-                             "settings": {"spp": c["spp"], "seed": c["seed"]},
-                             "wall_s": c["wall_s"], "wall_s_iqr": None, "compile_s": None,
-                             "stats": c["stats"], "split": c["split"], "flip_mean": None,
-                             "banding": None, "files": c["files"]})
+        out_variants.append(VariantRecord(id=f"reference-spp{c.spp}", renderer="reference",
+                                          settings={"spp": c.spp, "seed": c.seed}, wall_s=c.wall_s,
+                                          stats=c.stats, split=c.split, files=c.files))
 
     # --- encoding study ---
     t0 = time.perf_counter()
     enc = encoding_study_record(ref, seed=seed, left_out=left_out)
     stage["encoding_s"] = time.perf_counter() - t0
 
-    stop = str((ref.extras or {}).get("stop_reason") or "")
+    stop = str(ref.extras.get("stop_reason") or "")
     if stop.startswith("time budget"):
         left_out["reference.converged"] = (f"the reference stopped at {ref.spp} spp before its noise "
                                            f"target ({stop}); its noise floor is in every table")
-    return {
-        "name": scene.name, "file": file, "description": scene.description,
-        "image": {"width": scene.image.width, "height": scene.image.height},
-        "objects": [o.name or f"{o.shape}{i}" for i, o in enumerate(scene.objects)],
-        "features": {k: v for k, v in feats.as_dict().items() if k != "left_out"},
-        "sweep_axes": {k: list(v) for k, v in axes.items()},
-        "left_out": left_out,
-        "reference": {"spp": ref.spp, "seed": seed, "max_time_s": ref_budget_s,
-                      "stop_reason": (ref.extras or {}).get("stop_reason"), "variant": ref.variant, "integrator": ref.integrator,
-                      "wall_s": _reference_wall_s(ref), "wall_s_total": float(ref.wall_s),
-                      "noise_floor": {"mean": jsonable(nf.mean) if nf else None,
-                                      "p95": jsonable(nf.p95) if nf else None},
-                      "settings": jsonable(ref.settings), "cached": bool((ref.extras.get("cache") or {}).get("hit", False))
-                      if isinstance(ref.extras, dict) else False,
-                      "pass_times_s": jsonable(ref.extras.get("pass_times_s")) if isinstance(ref.extras, dict) else None,
-                      "convergence": convergence, "files": ref_files},
-        "variants": out_variants,
-        "encoding_study": enc,
-        "stage_s": stage,
-    }
+    extras = ref.extras
+    return SceneRecord(
+        name=scene.name, file=file, description=scene.description,
+        image=ImageSize(width=scene.image.width, height=scene.image.height),
+        objects=[o.name or f"{o.shape}{i}" for i, o in enumerate(scene.objects)],
+        features={k: v for k, v in feats.as_dict().items() if k != "left_out"},
+        sweep_axes={k: list(v) for k, v in axes.items()},
+        left_out=left_out,
+        reference=ReferenceRecord(
+            spp=ref.spp, seed=seed, max_time_s=ref_budget_s, stop_reason=extras.get("stop_reason"),
+            variant=ref.variant, integrator=ref.integrator, wall_s=_reference_wall_s(ref),
+            wall_s_total=float(ref.wall_s),
+            noise_floor=NoiseFloorRecord(mean=nf.mean if nf else None, p95=nf.p95 if nf else None),
+            settings=jsonable(ref.settings), cached=bool((extras.get("cache") or {}).get("hit", False)),
+            pass_times_s=jsonable(extras.get("pass_times_s")), convergence=convergence, files=ref_files),
+        variants=out_variants,
+        encoding_study=enc,
+        stage_s=stage,
+    )
 
 
 def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_dir: str | os.PathLike,
@@ -252,9 +258,9 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
                 bar.update(1)
         if bar is not None:
             bar.close()
-        summary = record.build_summary(records, settings={**exp.as_dict(), "cache": cache,
-                                                          "scheduler": scheduler},
-                                       started=started, wall_s=time.perf_counter() - t0)
+        summary = to_json(record.build_summary(records, settings={**exp.as_dict(), "cache": cache,
+                                                                  "scheduler": scheduler},
+                                               started=started, wall_s=time.perf_counter() - t0))
         checkpoint(cancel)
         record.write_summary(tmp, summary)
         write_report(summary, tmp)

@@ -7,6 +7,7 @@ it serially or hand it to Dask (:mod:`compare.distributed`).
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -17,38 +18,40 @@ from compare.experiment import variant_cache
 from compare.experiment.images import image_meta, write_image, write_maps
 from compare.experiment.records import comparison_record, normalise_stats
 from compare.jsonutil import jsonable
+from compare.records import EncodingRecord, EncodingStudyRecord, VariantOutcome, VariantRecord
 from compare.timing import time_call
 
 
-def variant_task(item: dict[str, Any]) -> dict[str, Any]:
+def variant_task(item: dict[str, Any]) -> VariantOutcome:
     """Render, time and compare one variant; write its EXRs. Module level: picklable for Dask.
 
     ``item`` holds ``scene``, ``variant`` (:class:`Variant`), ``reference`` (RenderResult),
     ``warmup``, ``repeats``, ``dir`` (the scene's output directory), ``rel`` (its path
     relative to the report root), ``cache_dir`` (variant cache root, or None) and ``code``
-    (:func:`code_fingerprint`). Returns the variant's ``summary.json`` record, or
-    ``{"id", "renderer", "unavailable": reason}`` when the GL stack is missing, or
-    ``{"id", "renderer", "failed": message}`` when the renderer refuses the settings.
+    (:func:`compare.experiment.variant_cache.code_fingerprint`). Returns the outcome: ``ok``
+    with the variant's record, ``unavailable`` when the GL stack is missing, ``refused`` when
+    the renderer rejects the settings (with the renderer's message as ``reason``).
     """
     from compare.metrics import compare_images
 
     scene, v, reference = item["scene"], item["variant"], item["reference"]
     vdir, rel = Path(item["dir"]) / v.id, f"{item['rel']}/{v.id}"
+    files = {"image": f"{rel}/image.exr", "delta_e": f"{rel}/maps.exr"}
     cdir = None
     if item.get("cache_dir"):
         cdir = Path(item["cache_dir"]) / variant_cache.variant_cache_key(item)
-        rec = variant_cache.load(cdir, vdir)
-        if rec is not None:
-            rec["cached"] = True
-            rec["files"] = {"image": f"{rel}/image.exr", "delta_e": f"{rel}/maps.exr"}
-            return rec
+        cached = variant_cache.load(cdir, vdir)
+        if cached is not None:
+            return VariantOutcome(id=v.id, renderer=v.renderer, outcome="ok",
+                                  record=replace(cached, cached=True, files=files))
     if v.renderer == "gl":
         try:
             from compare.gl import render_gl
             fn = lambda: render_gl(scene, **v.settings)
             timing = time_call(fn, warmup=item["warmup"], repeats=item["repeats"])
         except (ImportError, CompareError, OSError) as exc:
-            return {"id": v.id, "renderer": v.renderer, "unavailable": f"{type(exc).__name__}: {exc}"}
+            return VariantOutcome(id=v.id, renderer=v.renderer, outcome="unavailable",
+                                  reason=f"{type(exc).__name__}: {exc}")
     else:
         from compare.heuristic import render_heuristic
         fn = lambda: render_heuristic(scene, **v.settings)
@@ -56,35 +59,34 @@ def variant_task(item: dict[str, Any]) -> dict[str, Any]:
             timing = time_call(fn, warmup=item["warmup"], repeats=item["repeats"])
         except CompareError as exc:
             # a setting the renderer rejects (e.g. a sweep value outside its range): the
-            # variant is reported as failed with the renderer's message; the run goes on
-            return {"id": v.id, "renderer": v.renderer, "failed": f"{type(exc).__name__}: {exc}"}
+            # variant is reported as refused with the renderer's message; the run goes on
+            return VariantOutcome(id=v.id, renderer=v.renderer, outcome="refused",
+                                  reason=f"{type(exc).__name__}: {exc}")
     result = timing.result
     cmp = compare_images(reference, result, noise_floor=reference.noise_floor)
     meta = image_meta(scene.name, "variant", variant=v.id, renderer=v.renderer, settings=v.settings,
-                 wall_s=timing.median_s)
+                      wall_s=timing.median_s)
     write_image(vdir / "image.exr", result, meta)
     write_maps(vdir / "maps.exr", cmp.maps, meta)
     # the renderer's own compile time is paid by the first call (later calls hit its kernel cache)
-    first = timing.first_result
-    compile_s = first.extras.get("compile_s") if isinstance(getattr(first, "extras", None), dict) else None
-    steady = result.extras.get("compile_s") if isinstance(result.extras, dict) else None
-    rec = {"id": v.id, "renderer": v.renderer, "settings": {**v.settings, **{f"effective_{k}": x
-                                                                              for k, x in v.label.items()}},
-           "wall_s": timing.median_s, "wall_s_iqr": timing.iqr_s, "wall_s_min": timing.min_s,
-           "wall_s_max": timing.max_s, "samples_s": list(timing.samples),
-           "first_call_s": timing.first_call_s,
-           "compile_s": float(compile_s) if compile_s is not None else timing.compile_estimate_s,
-           "compile_s_source": "renderer" if compile_s is not None else "first_call_minus_median",
-           "compile_s_last_call": float(steady) if steady is not None else None,
-           "files": {"image": f"{rel}/image.exr", "delta_e": f"{rel}/maps.exr"},
-           "cached": False, "measured_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
-    rec.update(comparison_record(cmp))
+    compile_s = timing.first_result.extras.get("compile_s")
+    steady = result.extras.get("compile_s")
+    rec = VariantRecord(
+        id=v.id, renderer=v.renderer,
+        settings={**v.settings, **{f"effective_{k}": x for k, x in v.label.items()}},
+        wall_s=timing.median_s, wall_s_iqr=timing.iqr_s, wall_s_min=timing.min_s,
+        wall_s_max=timing.max_s, samples_s=list(timing.samples), first_call_s=timing.first_call_s,
+        compile_s=float(compile_s) if compile_s is not None else timing.compile_estimate_s,
+        compile_s_source="renderer" if compile_s is not None else "first_call_minus_median",
+        compile_s_last_call=float(steady) if steady is not None else None,
+        files=files, cached=False, measured_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        **comparison_record(cmp))
     if cdir is not None:
         variant_cache.store(cdir, vdir, rec)
-    return rec
+    return VariantOutcome(id=v.id, renderer=v.renderer, outcome="ok", record=rec)
 
 
-def encoding_study_record(ref, *, seed: int, left_out: dict[str, str]) -> dict[str, Any]:
+def encoding_study_record(ref, *, seed: int, left_out: dict[str, str]) -> EncodingStudyRecord:
     """:func:`compare.metrics.encoding_study` of the converged reference, in the summary's form.
 
     The reference's linear sRGB is quantized by each framebuffer encoding and compared with
@@ -95,10 +97,11 @@ def encoding_study_record(ref, *, seed: int, left_out: dict[str, str]) -> dict[s
         figs = encoding_study(np.asarray(ref.framebuffer, dtype=np.float64), seed=seed)
     except InputError as exc:          # e.g. a non-finite reference: recorded, not repaired
         left_out["encoding_study"] = str(exc)
-        return {"encodings": {}, "seed": seed}
+        return EncodingStudyRecord(encodings={}, seed=seed)
     enc = {}
     for name, f in figs.items():
         d = f.as_dict()
-        enc[name] = {"bits": d["bits"], "curve": d["curve"], "dither": d["dither"],
-                     "stats": normalise_stats({"all": d["delta_e"]}), "banding": jsonable(d["banding"])}
-    return {"encodings": enc, "seed": seed}
+        enc[name] = EncodingRecord(bits=d["bits"], curve=d["curve"], dither=d["dither"],
+                                   stats=normalise_stats({"all": d["delta_e"]}),
+                                   banding=jsonable(d["banding"]))
+    return EncodingStudyRecord(encodings=enc, seed=seed)

@@ -21,6 +21,7 @@ import numpy as np
 
 from compare.jsonutil import canonical_json
 from compare.provenance import machine, package_versions
+from compare.records import VariantRecord, to_json
 
 
 def code_fingerprint() -> str:
@@ -50,16 +51,17 @@ def variant_cache_key(item: dict[str, Any]) -> str:
     return h.hexdigest()[:32]
 
 
-def load(cdir: Path, vdir: Path) -> dict[str, Any] | None:
+def load(cdir: Path, vdir: Path) -> VariantRecord | None:
     """Copy a cached variant's files into ``vdir`` and return its record, or None if absent or
     damaged (a damaged entry is re-measured and overwritten, never trusted)."""
     from compare.errors import CacheError
     from compare.imageio import read_exr
     try:
-        rec = json.loads((cdir / "record.json").read_text())
+        rec = VariantRecord(**json.loads((cdir / "record.json").read_text()))
         for name in ("image.exr", "maps.exr"):
             read_exr(cdir / name)               # raises CacheError when truncated or corrupt
-    except (OSError, ValueError, CacheError):
+    except (OSError, ValueError, TypeError, CacheError):
+        # TypeError: a record.json whose keys are not VariantRecord's fields
         return None
     vdir.mkdir(parents=True, exist_ok=True)
     for name in ("image.exr", "maps.exr"):
@@ -67,14 +69,14 @@ def load(cdir: Path, vdir: Path) -> dict[str, Any] | None:
     return rec
 
 
-def store(cdir: Path, vdir: Path, rec: dict[str, Any]) -> None:
+def store(cdir: Path, vdir: Path, rec: VariantRecord) -> None:
     """Store a variant's record and files under ``cdir`` atomically (a complete entry or none)."""
     tmp = cdir.parent / f".tmp-{cdir.name}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
     try:
         tmp.mkdir(parents=True)
         for name in ("image.exr", "maps.exr"):
             shutil.copyfile(vdir / name, tmp / name)
-        (tmp / "record.json").write_text(json.dumps(rec, allow_nan=False))
+        (tmp / "record.json").write_text(json.dumps(to_json(rec), allow_nan=False))
         if cdir.exists():
             shutil.rmtree(cdir, ignore_errors=True)
         os.rename(tmp, cdir)

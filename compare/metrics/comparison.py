@@ -47,7 +47,7 @@ class Comparison:
         nowhere else; ``banding`` is 0 there (no band edge), ``flip`` is then absent.
     stats
         mask name -> pooled statistics of ``delta_e`` over that mask:
-        ``{"n", "mean", "median", "p95", "p99", "max", "frac_above_1", "frac_above_2.3",
+        ``{"n", "mean", "median", "p95", "p99", "max", "frac_above_1", "frac_above_2_3",
         "noise_floor": {same keys}, "resolved": {same keys -> bool | None}, "floor_source",
         "mean_abs_dL", "mean_abs_dC", "mean_abs_dH", "flip_mean"}``.
     banding

@@ -29,7 +29,9 @@ THRESHOLDS = (1.0, 2.3)
 
 
 def _frac_key(t: float) -> str:
-    return f"frac_above_{t:g}"
+    """``frac_above_1``, ``frac_above_2_3``: the one name of each fraction, used by every record
+    (an underscore, not a dot: a dot in a key breaks JSON-path tools)."""
+    return f"frac_above_{t:g}".replace(".", "_")
 
 
 def _pool_values(v: np.ndarray, thresholds: tuple[float, ...]) -> dict[str, float | None]:
@@ -54,7 +56,7 @@ class PooledStats:
         Pixels in the mask.
     values
         Statistic name -> value (None for an empty mask): mean, median, p95, p99, max,
-        ``frac_above_1``, ``frac_above_2.3``.
+        ``frac_above_1``, ``frac_above_2_3``.
     floor
         Same names -> the reference noise floor of that statistic (ΔE of the reference
         against its converged value), or None when no floor is known.

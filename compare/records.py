@@ -1,0 +1,247 @@
+"""The records the package writes, each defined once: run summary, scene, reference, variant, stability.
+
+Every record is a keyword-only dataclass; :func:`to_json` is the one serialiser (it is
+:func:`compare.jsonutil.jsonable`: non-finite floats become ``null``, numpy scalars plain
+numbers). The JSON Schema of ``summary.json`` (``compare/report/schema/summary.schema.json``)
+is checked against these classes by ``tests/test_records.py``: each class's fields are exactly
+the properties of its schema definition (:data:`SCHEMA_DEFS`), all of them required, so a field
+added here and not there (or the other way round) fails a test instead of a baseline.
+
+Adding a field: add it to the class (with a default if older writers do not know it), to the
+schema definition named in :data:`SCHEMA_DEFS`, and to docs/report.md; the field's value is
+made where the quantity is computed, and named only there.
+
+Outcomes are explicit: a step that could not run says so in an ``outcome`` field
+(:data:`Outcome`) with a ``reason``, never by the presence of a marker key.
+
+Pooled statistics (``stats[mask]``) stay plain dicts: their keys are made by
+:mod:`compare.metrics.pooling` (the source of the statistics), and the schema's ``poolstats``
+describes them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Any, Literal
+
+from compare.jsonutil import jsonable
+
+#: What happened to a step that may not run. ``ok``: it ran and its figures are in the record;
+#: ``unavailable``: a component is missing on this machine (e.g. no OSMesa); ``refused``: the
+#: renderer rejected the settings (an input error, reported with its message); ``error``: it
+#: raised while running; ``not_run``: not asked for.
+Outcome = Literal["ok", "unavailable", "refused", "error", "not_run"]
+
+#: Mask -> pooled statistics (keys from :mod:`compare.metrics.pooling`, flattened by
+#: :func:`compare.experiment.records.normalise_stats`).
+Stats = dict[str, dict[str, Any]]
+
+
+def to_json(record: Any) -> Any:
+    """The plain-JSON form of a record (or any nesting of records, dicts and lists)."""
+    return jsonable(record)
+
+
+def field_names(cls: type) -> tuple[str, ...]:
+    """Field names of a record class, in declaration order."""
+    return tuple(f.name for f in fields(cls))
+
+
+# ------------------------------------------------------------------ summary.json
+
+
+@dataclass(frozen=True, kw_only=True)
+class ComparisonFields:
+    """The JSON part of a :class:`compare.metrics.Comparison`, shared by every variant record.
+
+    Attributes
+    ----------
+    stats
+        Mask -> pooled ΔE00 statistics.
+    split
+        ``{"dL", "dC", "dH"}``: mean absolute CIEDE2000 lightness, chroma and hue terms over mask
+        ``all`` (None where not computable).
+    flip_mean
+        Mean LDR-FLIP over the image, or None when not computed.
+    banding
+        :meth:`compare.metrics.BandingResult.as_dict`, or None when not computed.
+    gamut, non_finite, notes, method, referred
+        As in :meth:`compare.metrics.Comparison.as_dict` (None for reference levels).
+    """
+
+    stats: Stats
+    split: dict[str, float | None]
+    flip_mean: float | None = None
+    banding: dict[str, Any] | None = None
+    gamut: dict[str, Any] | None = None
+    non_finite: dict[str, int] | None = None
+    notes: list[str] | None = None
+    method: str | None = None
+    referred: str | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class VariantRecord(ComparisonFields):
+    """One measured variant: a heuristic or GL render setting, or a reference convergence level.
+
+    Times are seconds of wall-clock time on the recording machine (docs/report.md gives each
+    field's definition). Fields that only timed variants have are None for reference levels.
+    """
+
+    id: str
+    renderer: Literal["heuristic", "gl", "reference"]
+    settings: dict[str, Any]
+    wall_s: float
+    wall_s_iqr: float | None = None
+    wall_s_min: float | None = None
+    wall_s_max: float | None = None
+    samples_s: list[float] | None = None
+    first_call_s: float | None = None
+    compile_s: float | None = None
+    compile_s_source: Literal["renderer", "first_call_minus_median"] | None = None
+    compile_s_last_call: float | None = None
+    files: dict[str, str]
+    cached: bool = False
+    measured_utc: str | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class VariantOutcome:
+    """What :func:`compare.experiment.tasks.variant_task` returns: the record, or why there is none.
+
+    ``outcome`` is ``ok`` (``record`` set), ``unavailable`` (the renderer is missing here) or
+    ``refused`` (the renderer rejected the settings); ``reason`` is the message then.
+    """
+
+    id: str
+    renderer: str
+    outcome: Outcome
+    reason: str | None = None
+    record: VariantRecord | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class ConvergenceLevel:
+    """The reference at one lower sample count, compared with the converged reference."""
+
+    spp: int
+    seed: int
+    wall_s: float
+    wall_s_total: float
+    stats: Stats
+    split: dict[str, float | None]
+    files: dict[str, str]
+
+
+@dataclass(frozen=True, kw_only=True)
+class NoiseFloorRecord:
+    """Mean and p95 ΔE00 between the two independent halves of the reference's samples."""
+
+    mean: float | None
+    p95: float | None
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReferenceRecord:
+    """The converged spectral reference of a scene and its convergence curve."""
+
+    spp: int | None
+    seed: int
+    max_time_s: float | None
+    stop_reason: str | None
+    variant: str | None
+    integrator: str | None
+    wall_s: float
+    wall_s_total: float
+    noise_floor: NoiseFloorRecord
+    settings: dict[str, Any]
+    cached: bool
+    pass_times_s: list[float] | None
+    convergence: list[ConvergenceLevel]
+    files: dict[str, str]
+
+
+@dataclass(frozen=True, kw_only=True)
+class EncodingRecord:
+    """One framebuffer encoding applied to the converged reference (its error against itself)."""
+
+    bits: int
+    curve: Literal["srgb", "linear"]
+    dither: bool
+    stats: Stats
+    banding: dict[str, Any] | None
+
+
+@dataclass(frozen=True, kw_only=True)
+class EncodingStudyRecord:
+    """Encoding name -> :class:`EncodingRecord`, and the dither's seed."""
+
+    encodings: dict[str, EncodingRecord]
+    seed: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class ImageSize:
+    width: int
+    height: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class SceneRecord:
+    """Everything a run measured for one scene."""
+
+    name: str
+    file: str
+    description: str
+    image: ImageSize
+    objects: list[str]
+    features: dict[str, bool]
+    sweep_axes: dict[str, list[Any]]
+    left_out: dict[str, str]
+    reference: ReferenceRecord
+    variants: list[VariantRecord]
+    encoding_study: EncodingStudyRecord
+    stage_s: dict[str, float]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Summary:
+    """``summary.json``: the record of a run (docs/report.md)."""
+
+    schema_version: int
+    provenance: dict[str, Any]
+    settings: dict[str, Any]
+    scenes: list[SceneRecord] = field(default_factory=list)
+
+
+#: Record class -> JSON pointer of its definition in ``summary.schema.json``.
+SCHEMA_DEFS: dict[type, str] = {
+    Summary: "",
+    SceneRecord: "/$defs/scene",
+    ReferenceRecord: "/$defs/scene/properties/reference",
+    NoiseFloorRecord: "/$defs/scene/properties/reference/properties/noise_floor",
+    ConvergenceLevel: "/$defs/scene/properties/reference/properties/convergence/items",
+    VariantRecord: "/$defs/variant",
+    EncodingStudyRecord: "/$defs/scene/properties/encoding_study",
+    EncodingRecord: "/$defs/scene/properties/encoding_study/properties/encodings/additionalProperties",
+    ImageSize: "/$defs/scene/properties/image",
+}
+
+
+# ------------------------------------------------------------------ stability.json
+
+
+@dataclass(frozen=True, kw_only=True)
+class StepOutcome:
+    """A step of the stability study that may not run: its outcome, and why.
+
+    ``outcome`` is ``ok`` when the step's figures follow in the same record, else ``reason``
+    says what stopped it (the exception's type and message, or what is missing).
+    """
+
+    outcome: Outcome = "ok"
+    reason: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.outcome == "ok"
