@@ -3,7 +3,7 @@
 Every shape is tessellated in its local frame, then placed with the object's transform
 ``M = T(center) · R(rotation_deg) · S(scale)``, ``R = Rz · Ry · Rx`` (degrees). Positions map by
 ``M``; normals by the inverse transpose of the linear part, ``(R S)^{-T} = R S^{-1}``, then are
-renormalised (OpenGL 2.1 §2.11.3; research/opengl.md §3). Faces are counter-clockwise seen from
+renormalised (OpenGL 2.1 §2.11.3). Faces are counter-clockwise seen from
 outside (``GL_CCW`` front faces).
 
 Local frames (Y is "up" for every shape):
@@ -19,7 +19,7 @@ Local frames (Y is "up" for every shape):
 -   torus: axis Y, ``major_radius`` R in the XZ plane, ``minor_radius`` r; ``tessellation``
     segments around the major circle, ``max(3, tessellation // 2)`` around the minor one;
     exact torus normals.
--   mesh: PLY (read with ``plyfile``) or OBJ; polygons are fan-triangulated. Vertex normals are
+-   mesh: PLY or OBJ (:mod:`compare.meshfile`); polygons are fan-triangulated. Vertex normals are
     the file's when ``normals = "file"`` and the file has them, else recomputed by plain
     (``"average"``: mean of unit face normals) or angle-weighted (``"angle"``: Thürmer &
     Wüthrich 1998, the weighting Mitsuba uses) averaging. Zero-area triangles contribute
@@ -32,11 +32,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from compare import meshfile
 from compare.errors import SceneError
 from compare.scene.model import Scene, SceneObject
+
+if TYPE_CHECKING:
+    from compare.geometry_cache import GeometryCache
 
 
 @dataclass(frozen=True)
@@ -166,7 +171,8 @@ def object_matrix(obj: SceneObject) -> np.ndarray:
     return m
 
 
-def _place(obj: SceneObject, p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def place(obj: SceneObject, p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Local (V, 3) positions and normals -> world space by ``obj``'s transform (normals renormalised)."""
     r = rotation_matrix(obj.rotation_deg)
     s = np.asarray(obj.scale, dtype=np.float64)
     pw = (p * s) @ r.T + np.asarray(obj.center, dtype=np.float64)
@@ -286,96 +292,8 @@ def torus_local(major: float, minor: float, tessellation: int):
 # ------------------------------------------------------------------------------------------------
 # Mesh files
 
-def _fail(file, key, message: str) -> SceneError:
-    return SceneError(message, file=file, key=key)
-
-
-def _read_ply(path: Path, file, key):
-    from plyfile import PlyData
-    try:
-        ply = PlyData.read(str(path))
-        v = ply["vertex"].data
-        names = v.dtype.names or ()
-        pos = np.stack([np.asarray(v[c], dtype=np.float64) for c in ("x", "y", "z")], 1)
-        nrm = None
-        if all(c in names for c in ("nx", "ny", "nz")):
-            nrm = np.stack([np.asarray(v[c], dtype=np.float64) for c in ("nx", "ny", "nz")], 1)
-        fe = ply["face"].data
-        fname = next((c for c in ("vertex_indices", "vertex_index") if c in (fe.dtype.names or ())), None)
-        if fname is None:
-            raise ValueError("face element has no vertex_indices property")
-        polys = [np.asarray(f, dtype=np.int64) for f in fe[fname]]
-    except (ValueError, KeyError, IndexError, TypeError, EOFError, OSError, UnicodeDecodeError) as exc:
-        # plyfile raises PlyParseError (a ValueError subclass) or struct/numpy errors on bad data.
-        raise _fail(file, key, f"got {str(path)!r}: corrupt or unsupported PLY file ({exc})") from None
-    except Exception as exc:       # noqa: BLE001 - any parser failure is a bad input, not a bug here
-        raise _fail(file, key, f"got {str(path)!r}: corrupt PLY file ({type(exc).__name__}: {exc})") from None
-    return pos, nrm, polys
-
-
-def _read_obj(path: Path, file, key):
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise _fail(file, key, f"got {str(path)!r}: corrupt OBJ file (not UTF-8 text)") from None
-    vs, vns, corners = [], [], []
-    for lineno, line in enumerate(text.splitlines(), 1):
-        parts = line.split("#", 1)[0].split()
-        if not parts:
-            continue
-        try:
-            if parts[0] == "v":
-                vs.append([float(x) for x in parts[1:4]])
-                if len(vs[-1]) != 3:
-                    raise ValueError("a vertex needs 3 coordinates")
-            elif parts[0] == "vn":
-                vns.append([float(x) for x in parts[1:4]])
-                if len(vns[-1]) != 3:
-                    raise ValueError("a normal needs 3 components")
-            elif parts[0] == "f":
-                poly = []
-                for tok in parts[1:]:
-                    fields = tok.split("/")
-                    vi = int(fields[0])
-                    ni = int(fields[2]) if len(fields) >= 3 and fields[2] else None
-                    # OBJ indices are 1-based; negative ones count back from the latest entry.
-                    vi = vi - 1 if vi > 0 else len(vs) + vi
-                    if ni is not None:
-                        ni = ni - 1 if ni > 0 else len(vns) + ni
-                    poly.append((vi, ni))
-                if len(poly) < 3:
-                    raise ValueError("a face needs at least 3 vertices")
-                corners.append(poly)
-        except ValueError as exc:
-            raise _fail(file, key, f"got {str(path)!r}: corrupt OBJ file, line {lineno}: {exc}") from None
-    if not vs:
-        raise _fail(file, key, f"got {str(path)!r}: corrupt OBJ file (no vertices)")
-    pos = np.asarray(vs, dtype=np.float64)
-    for poly in corners:
-        for vi, ni in poly:
-            if not 0 <= vi < len(vs) or (ni is not None and not 0 <= ni < len(vns)):
-                raise _fail(file, key, f"got {str(path)!r}: corrupt OBJ file (index out of range)")
-    has_n = bool(corners) and all(ni is not None for poly in corners for _, ni in poly)
-    if not has_n:
-        return pos, None, [np.array([vi for vi, _ in poly]) for poly in corners]
-    # OBJ normals belong to face corners: split vertices on distinct (position, normal) pairs.
-    index: dict[tuple[int, int], int] = {}
-    polys = []
-    for poly in corners:
-        polys.append(np.array([index.setdefault(c, len(index)) for c in poly]))
-    keys = np.array(list(index), dtype=np.int64)
-    return pos[keys[:, 0]], np.asarray(vns, dtype=np.float64)[keys[:, 1]], polys
-
-
 def read_mesh_file(path: str | Path, *, file: object = None, key: str | None = None):
-    """Read a PLY or OBJ triangle/polygon mesh.
-
-    Parameters
-    ----------
-    path
-        The mesh file (``.ply`` or ``.obj``).
-    file, key
-        The scene file and key path (``objects[3].file``) for error messages.
+    """Read a PLY or OBJ mesh, uncached (:func:`compare.meshfile.read_mesh_file`).
 
     Returns
     -------
@@ -391,38 +309,21 @@ def read_mesh_file(path: str | Path, *, file: object = None, key: str | None = N
     SceneError
         Missing, unreadable or corrupt file, non-finite coordinates, indices out of range, no faces.
     """
-    p = Path(path)
-    suffix = p.suffix.lower()
-    if suffix not in (".ply", ".obj"):
-        raise _fail(file, key, f"got {str(p)!r}, expected a .ply or .obj file")
-    if not p.is_file():
-        raise _fail(file, key, f"got {str(p)!r}: mesh file not found")
-    pos, nrm, polys = (_read_ply if suffix == ".ply" else _read_obj)(p, file, key)
-    tris = []
-    for poly in polys:
-        if len(poly) < 3:
-            raise _fail(file, key, f"got {str(p)!r}: corrupt mesh (a face with {len(poly)} vertices)")
-        for k in range(1, len(poly) - 1):
-            tris.append((poly[0], poly[k], poly[k + 1]))
-    if not tris:
-        raise _fail(file, key, f"got {str(p)!r}: the mesh has no faces")
-    faces = np.asarray(tris, dtype=np.int64)
-    if faces.min() < 0 or faces.max() >= pos.shape[0]:
-        raise _fail(file, key, f"got {str(p)!r}: corrupt mesh (face index out of range 0..{pos.shape[0] - 1})")
-    if not np.isfinite(pos).all() or (nrm is not None and not np.isfinite(nrm).all()):
-        raise _fail(file, key, f"got {str(p)!r}: the mesh has non-finite (NaN/Inf) coordinates")
-    if nrm is not None:
-        nrm = _normalise_rows(nrm)
-    return pos, nrm, faces.astype(np.int32)
+    md = meshfile.read_mesh_file(path, file=file, key=key)
+    return md.positions, md.normals, md.faces
+
+
+def mesh_local_from(obj: SceneObject, md: meshfile.MeshData):
+    """A mesh object's local positions, normals (chosen by ``obj.normals``) and faces, from its file's data."""
+    if obj.normals == "file" and md.normals is not None:
+        return md.positions, md.normals, md.faces
+    weighting = obj.normals if obj.normals != "file" else obj.normals_fallback
+    return md.positions, vertex_normals(md.positions, md.faces, weighting), md.faces
 
 
 def mesh_local(obj: SceneObject, *, file: object = None, key: str | None = None):
-    """A mesh object's local positions, normals (chosen by ``obj.normals``) and faces."""
-    pos, nrm, faces = read_mesh_file(obj.file, file=file, key=key)
-    if obj.normals == "file" and nrm is not None:
-        return pos, nrm, faces
-    weighting = obj.normals if obj.normals != "file" else obj.normals_fallback
-    return pos, vertex_normals(pos, faces, weighting), faces
+    """A mesh object's local positions, normals (chosen by ``obj.normals``) and faces (file read, uncached)."""
+    return mesh_local_from(obj, meshfile.read_mesh_file(obj.file, file=file, key=key))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -467,8 +368,9 @@ def local_mesh(obj: SceneObject, tessellation: int | None = None, *, file: objec
                      file=file, key=key and key.rsplit(".", 1)[0] + ".shape")
 
 
-def object_mesh(scene: Scene, index: int, tessellation: int | None = None) -> TriangleMesh:
-    """World-space triangle mesh of ``scene.objects[index]``.
+def object_mesh(scene: Scene, index: int, tessellation: int | None = None, *,
+                cache: GeometryCache | None = None) -> TriangleMesh:
+    """World-space triangle mesh of ``scene.objects[index]``, built once and then served from ``cache``.
 
     Parameters
     ----------
@@ -478,19 +380,24 @@ def object_mesh(scene: Scene, index: int, tessellation: int | None = None) -> Tr
         Object index.
     tessellation
         Overrides the object's ``tessellation`` (ignored by mesh objects).
+    cache
+        Where built meshes are kept (:class:`compare.geometry_cache.GeometryCache`); None: the
+        process-wide :func:`compare.geometry_cache.default_cache`.
 
     Returns
     -------
     TriangleMesh
-        Positions/normals (V, 3) float64 in world space, faces (F, 3) int32 CCW from outside.
+        Positions/normals (V, 3) float64 in world space, faces (F, 3) int32 CCW from outside; the
+        arrays are read-only (shared through the cache).
     """
+    from compare.geometry_cache import default_cache
+    cache = default_cache() if cache is None else cache
     obj = scene.objects[index]
-    p, n, f = local_mesh(obj, tessellation, file=scene.source, key=f"objects[{index}].file")
-    pw, nw = _place(obj, np.asarray(p, dtype=np.float64), np.asarray(n, dtype=np.float64))
-    return TriangleMesh(positions=pw, normals=nw, faces=np.ascontiguousarray(f, dtype=np.int32),
-                        object_index=index)
+    pw, nw, f = cache.world_mesh(obj, tessellation, file=scene.source, key=f"objects[{index}].file")
+    return TriangleMesh(positions=pw, normals=nw, faces=f, object_index=index)
 
 
-def scene_meshes(scene: Scene, tessellation: int | None = None) -> tuple[TriangleMesh, ...]:
+def scene_meshes(scene: Scene, tessellation: int | None = None, *,
+                 cache: GeometryCache | None = None) -> tuple[TriangleMesh, ...]:
     """World-space meshes of every object of ``scene``, in order (see :func:`object_mesh`)."""
-    return tuple(object_mesh(scene, i, tessellation) for i in range(len(scene.objects)))
+    return tuple(object_mesh(scene, i, tessellation, cache=cache) for i in range(len(scene.objects)))

@@ -1,4 +1,4 @@
-"""``render_heuristic``: the OpenGL 2.1 fixed-function pipeline (DESIGN.md §4).
+"""``render_heuristic``: the OpenGL 2.1 fixed-function pipeline.
 
 Pipeline: meshes (world space) -> eye space (modelview = view; lights transformed by the view
 like ``glLight`` under the view matrix) -> per-vertex lighting (flat/Gouraud) -> clip space ->
@@ -150,7 +150,7 @@ def drjit_llvm_usable() -> tuple[bool, str]:
     """(True, "") if Dr.Jit's LLVM backend can run our kernels here, else (False, why).
 
     Checked in process without launching a kernel: drjit 1.5 with LLVM 15 aborts the process on
-    its first ``minimum`` (research/mitsuba.md §7), so the version is tested before any use.
+    its first ``minimum`` (a JIT code-generation bug of that LLVM), so the version is tested before any use.
     """
     try:
         import drjit as dr
@@ -187,8 +187,8 @@ def _has_specular(scene: Scene) -> bool:
 def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear",
                      specular: str | None = None, tessellation: int | None = None,
                      dtype: str = "float32", clamp: bool = True, meshes=None,
-                     backend: str = "auto") -> RenderResult:
-    """Render ``scene`` as OpenGL 2.1 fixed function would (research/opengl.md §1-§6).
+                     backend: str = "auto", geometry_cache=None) -> RenderResult:
+    """Render ``scene`` as OpenGL 2.1 fixed function would (GL 2.1 spec §2.11-§3.10; docs/heuristic.md).
 
     Parameters
     ----------
@@ -204,6 +204,9 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     clamp : clamp colours per vertex (per fragment for Phong shading) to [0, 1], as
         GL_CLAMP_VERTEX_COLOR; False keeps every value.
     meshes : optional pre-built ``TriangleMesh`` tuple (default ``compare.geometry.scene_meshes``).
+    geometry_cache : the :class:`compare.geometry_cache.GeometryCache` the meshes are built in and
+        served from when ``meshes`` is None; None: the process-wide default cache. A mesh file is
+        parsed and an object tessellated once, not on every call.
     backend : "numpy" (reference implementation), "drjit" (the same kernels fused by Dr.Jit LLVM,
         multi-threaded) or "auto" (Dr.Jit when its LLVM backend is usable, else numpy). Both give the same coverage
         and colours to float rounding (tests/test_heuristic_backends.py).
@@ -212,17 +215,22 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     -------
     RenderResult with ``framebuffer`` (H, W, 3) float32 (row 0 at the top; the values a float
     framebuffer receives, display-encoded in the legacy workflow), ``object_id`` (H, W) int32 (-1
-    background), ``xyz`` (H, W, 3) float32 with display white Y = 1, ``wall_s``, ``settings``.
+    background), ``xyz`` (H, W, 3) float32 with display white Y = 1, ``wall_s`` (the render alone:
+    vertex stage to framebuffer and XYZ, the work a GL driver does for a draw), ``settings``, and
+    ``extras["prepare_s"]``: the time spent getting the triangles (mesh files, tessellation,
+    normals, transforms, concatenation; a cache look-up once they are built), not in ``wall_s``.
     Non-finite framebuffer values are counted in ``extras["non_finite"]`` and warned about
     (:class:`NumericalWarning`), never replaced.
     """
     _check_args(shading, workflow, specular, dtype, tessellation, scene.objects)
     backend = _backend(backend)
-    t_start = time.perf_counter()
+    t_prepare = time.perf_counter()
     if meshes is None:
         from compare.geometry import scene_meshes
-        meshes = scene_meshes(scene, tessellation)
-    fb, oid, extras = _render(scene, concat_meshes(meshes), shading=shading, workflow=workflow,
+        meshes = scene_meshes(scene, tessellation, cache=geometry_cache)
+    soup = concat_meshes(meshes)
+    t_start = time.perf_counter()
+    fb, oid, extras = _render(scene, soup, shading=shading, workflow=workflow,
                               specular=specular or scene.light_model.specular,
                               dtype=np.dtype(dtype).type, clamp=clamp, backend=backend)
     xyz = extras.pop("xyz", None)
@@ -233,6 +241,7 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     if non_finite is None:
         non_finite = 0 if np.isfinite(fb).all() else int((~np.isfinite(fb)).any(axis=-1).sum())
     extras["non_finite"] = non_finite
+    extras["prepare_s"] = t_start - t_prepare
     if non_finite:
         warnings.warn(f"render_heuristic({scene.name}): {non_finite} pixels have non-finite values",
                       NumericalWarning, stacklevel=2)

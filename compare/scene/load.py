@@ -498,17 +498,18 @@ def _object(c: _Ctx, i: int, d: Any, materials: set[str]) -> SceneObject:
                              lambda v: _choice(c, k("normals"), v, ("file", "average", "angle")))
         kw["normals_fallback"] = _get(d, "normals_fallback", df.normals_fallback,
                                       lambda v: _choice(c, k("normals_fallback"), v, ("average", "angle")))
-        from compare.geometry import read_mesh_file
+        from compare.geometry_cache import default_cache
         # Parse now so a missing or corrupt file fails at load, before any output is written. The
         # path is checked first (length, kind, size; a PLY's header): the reader must never open
-        # a FIFO, a device or a directory, nor allocate what a lying header claims.
+        # a FIFO, a device or a directory, nor allocate what a lying header claims. The parsed
+        # mesh stays in the process-wide geometry cache for the renders that follow.
         if path.suffix.lower() in (".ply", ".obj"):
             files.regular_file(path, what="mesh file", max_bytes=files.MAX_MESH_BYTES, file=c.file,
                                key=k("file"))
             if path.suffix.lower() == ".ply":
                 files.check_ply_header(path, file=c.file, key=k("file"))
         with np.errstate(all="ignore"):    # non-finite coordinates are refused by the reader itself
-            read_mesh_file(path, file=c.file, key=k("file"))
+            default_cache().mesh_file(path, file=c.file, key=k("file"))
     return SceneObject(**kw)
 
 
@@ -579,13 +580,14 @@ def _reference(c: _Ctx, d: Any) -> ReferenceSettings:
 
 def _check_triangles(c: _Ctx, objects: list[SceneObject], sweep: Sweep) -> None:
     """Refuse scenes whose tessellated meshes would exhaust memory (like a 10^5 x 10^5 image)."""
-    from compare.geometry import read_mesh_file, triangle_count
+    from compare.geometry import triangle_count
+    from compare.geometry_cache import default_cache
 
     def total(t: int | None) -> tuple[int, int]:
         n = 0
         for i, o in enumerate(objects):
             if o.shape == "mesh":
-                n += read_mesh_file(o.file)[2].shape[0]
+                n += default_cache().mesh_file(o.file).faces.shape[0]      # parsed once, at _object
             else:
                 n += triangle_count(o.shape, o.tessellation if t is None else t)
             if n > MAX_TRIANGLES:
