@@ -202,7 +202,7 @@ def sphere_local(radius: float, tessellation: int):
     faces = _grid_faces(rings, seg)[:, ::-1]
     # Drop the degenerate half of each pole cell: at the top, (i=0,j)-(i=0,j+1) coincide.
     p = n * radius
-    fn, area = face_normals(p, faces)
+    _, area = face_normals(p, faces)
     faces = faces[area > 0.0]
     return p, n, faces
 
