@@ -168,11 +168,11 @@ def test_reference_reports_passes_and_noise(selector):
 def test_cache_hit_and_corruption(selector, tmp_path):
     from compare.reference import render_reference
     scene = small_scene()
-    kw = dict(selector=selector, progress=False, spp=32, cache_dir=tmp_path)
+    kw = {"selector": selector, "progress": False, "spp": 32, "cache_dir": tmp_path}
     r1 = render_reference(scene, **kw)
     assert r1.extras["cache"]["hit"] is False
-    exrs = list(tmp_path.glob("*.exr"))
-    assert len(exrs) == 1 and exrs[0].with_suffix(".json").exists()
+    exrs = list(tmp_path.glob("*/image.exr"))
+    assert len(exrs) == 1 and (exrs[0].parent / "entry.json").exists()
     r2 = render_reference(scene, **kw)
     assert r2.extras["cache"]["hit"] is True
     np.testing.assert_array_equal(r1.xyz, r2.xyz)
@@ -180,7 +180,7 @@ def test_cache_hit_and_corruption(selector, tmp_path):
     assert r2.noise_floor.p95 == pytest.approx(r1.noise_floor.p95)
     # A different seed is a different key.
     r3 = render_reference(scene, seed=7, **kw)
-    assert r3.extras["cache"]["hit"] is False and len(list(tmp_path.glob("*.exr"))) == 2
+    assert r3.extras["cache"]["hit"] is False and len(list(tmp_path.glob("*/image.exr"))) == 2
     # Truncate the first entry: detected, re-rendered, never trusted.
     data = exrs[0].read_bytes()
     exrs[0].write_bytes(data[: len(data) // 2])
@@ -188,9 +188,14 @@ def test_cache_hit_and_corruption(selector, tmp_path):
     assert r4.extras["cache"]["hit"] is False and "corrupt" in r4.extras["cache"]
     np.testing.assert_array_equal(r4.xyz, r1.xyz)        # same seed: bitwise identical render
     assert render_reference(scene, **kw).extras["cache"]["hit"] is True   # repaired
-    # A sidecar that does not parse is corrupt too.
-    exrs[0].with_suffix(".json").write_text("{not json")
+    # A sidecar that does not parse is corrupt too, and so is one that parses but is wrong.
+    (exrs[0].parent / "entry.json").write_text("{not json")
     assert "corrupt" in render_reference(scene, **kw).extras["cache"]
+    doc = json.loads((exrs[0].parent / "entry.json").read_text())
+    (exrs[0].parent / "entry.json").write_text(json.dumps({**doc, "record": {}}))
+    note = render_reference(scene, **kw).extras["cache"]
+    assert "'wall_s' is a required property" in note["corrupt"]
+    assert render_reference(scene, **kw).extras["cache"]["hit"] is True   # replaced
 
 
 def test_no_cache_writes_nothing(selector, tmp_path):

@@ -37,10 +37,10 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
     scene, v, reference = item["scene"], item["variant"], item["reference"]
     vdir, rel = Path(item["dir"]) / v.id, f"{item['rel']}/{v.id}"
     files = {"image": f"{rel}/image.exr", "delta_e": f"{rel}/maps.exr"}
-    cdir = None
+    key = cache_note = None
     if item.get("cache_dir"):
-        cdir = Path(item["cache_dir"]) / variant_cache.variant_cache_key(item)
-        cached = variant_cache.load(cdir, vdir)
+        key = variant_cache.variant_cache_key(item)
+        cached, cache_note = variant_cache.load(Path(item["cache_dir"]), key, vdir)
         if cached is not None:
             return VariantOutcome(id=v.id, renderer=v.renderer, outcome="ok",
                                   record=replace(cached, cached=True, files=files))
@@ -81,8 +81,11 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
         compile_s_last_call=float(steady) if steady is not None else None,
         files=files, cached=False, measured_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         **comparison_record(cmp))
-    if cdir is not None:
-        variant_cache.store(cdir, vdir, rec)
+    if key is not None:
+        variant_cache.store(Path(item["cache_dir"]), key, vdir, rec)
+    if cache_note is not None:
+        # after the store: the cached record is the measurement, the note is this run's
+        rec = replace(rec, notes=[*(rec.notes or []), f"invalid cache entry re-measured and replaced: {cache_note}"])
     return VariantOutcome(id=v.id, renderer=v.renderer, outcome="ok", record=rec)
 
 

@@ -1,27 +1,28 @@
-"""On-disk cache of measured variants: a variant's record and its two EXRs, keyed by content.
+"""The measured variants' entries in the shared cache (:mod:`compare.cache`).
 
 A variant whose scene, settings, reference pixels, code, packages and machine are unchanged
 gives the same record, so a warm run copies it instead of re-rendering and re-timing it. An
-entry is a directory ``<key>/`` holding ``record.json``, ``image.exr`` and ``maps.exr``, written
-into a temporary sibling and renamed, so an entry is complete or absent.
+entry holds ``image.exr``, ``maps.exr`` and the variant's ``summary.json`` record, which must
+match the summary schema's ``variant`` definition (``compare/report/schema/summary.schema.json``)
+to be trusted: a record that parses but is wrong (``{}``, a missing statistic) is re-measured
+and replaced, and the new record says so in its ``notes``.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-import os
 import shutil
-import uuid
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from compare.jsonutil import canonical_json
+from compare import cache as store_
+from compare.errors import CacheError
 from compare.provenance import machine, package_versions
 from compare.records import VariantRecord, to_json
+
+FILES = ("image.exr", "maps.exr")
 
 
 def code_fingerprint() -> str:
@@ -39,46 +40,48 @@ def variant_cache_key(item: dict[str, Any]) -> str:
     settings, the timing rounds, the reference's pixels and noise floor, the source code, the
     package versions and the machine (timings are only valid on the machine that measured them)."""
     ref = item["reference"]
-    h = hashlib.sha256()
     parts = {"scene": repr(replace(item["scene"], source=None)), "variant": item["variant"].id,
              "settings": item["variant"].settings, "renderer": item["variant"].renderer,
              "warmup": item["warmup"], "repeats": item["repeats"], "code": item["code"],
              "packages": package_versions(), "machine": machine()}
-    h.update(canonical_json(parts).encode())
-    h.update(np.ascontiguousarray(ref.xyz, dtype=np.float32).tobytes())
+    arrays = [np.asarray(ref.xyz, dtype=np.float32)]
     if ref.noise_floor is not None and ref.noise_floor.map is not None:
-        h.update(np.ascontiguousarray(ref.noise_floor.map, dtype=np.float32).tobytes())
-    return h.hexdigest()[:32]
+        arrays.append(np.asarray(ref.noise_floor.map, dtype=np.float32))
+    return store_.cache_key(parts, *arrays)
 
 
-def load(cdir: Path, vdir: Path) -> VariantRecord | None:
-    """Copy a cached variant's files into ``vdir`` and return its record, or None if absent or
-    damaged (a damaged entry is re-measured and overwritten, never trusted)."""
-    from compare.errors import CacheError
+def record_schema() -> dict[str, Any]:
+    """The summary schema's ``variant`` definition, as a schema of its own."""
+    from compare.experiment.record import load_schema
+    summary = load_schema()
+    return {"$schema": summary.get("$schema"), "$defs": summary["$defs"], "$ref": "#/$defs/variant"}
+
+
+def load(root: Path, key: str, vdir: Path) -> tuple[VariantRecord | None, str | None]:
+    """Copy a cached variant's files into ``vdir`` and return ``(record, None)``.
+
+    ``(None, None)`` when there is no entry; ``(None, why)`` when the entry cannot be trusted
+    (:func:`compare.cache.read_entry`'s checks, or an EXR that does not read back): the caller
+    re-measures and the new entry replaces it.
+    """
     from compare.imageio import read_exr
     try:
-        rec = VariantRecord(**json.loads((cdir / "record.json").read_text()))
-        for name in ("image.exr", "maps.exr"):
-            read_exr(cdir / name)               # raises CacheError when truncated or corrupt
-    except (OSError, ValueError, TypeError, CacheError):
-        # TypeError: a record.json whose keys are not VariantRecord's fields
-        return None
+        entry = store_.read_entry(Path(root), key, record_schema(), required_files=FILES)
+        if entry is None:
+            return None, None
+        for name in FILES:
+            read_exr(entry.files[name])           # raises CacheError when truncated or corrupt
+        rec = VariantRecord(**entry.record)
+    except CacheError as exc:
+        return None, str(exc)
+    except TypeError as exc:                      # the schema and the dataclass disagree: not trusted
+        return None, f"{root}/{key}: record does not build a VariantRecord ({exc})"
     vdir.mkdir(parents=True, exist_ok=True)
-    for name in ("image.exr", "maps.exr"):
-        shutil.copyfile(cdir / name, vdir / name)
-    return rec
+    for name in FILES:
+        shutil.copyfile(entry.files[name], vdir / name)
+    return rec, None
 
 
-def store(cdir: Path, vdir: Path, rec: VariantRecord) -> None:
-    """Store a variant's record and files under ``cdir`` atomically (a complete entry or none)."""
-    tmp = cdir.parent / f".tmp-{cdir.name}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
-    try:
-        tmp.mkdir(parents=True)
-        for name in ("image.exr", "maps.exr"):
-            shutil.copyfile(vdir / name, tmp / name)
-        (tmp / "record.json").write_text(json.dumps(to_json(rec), allow_nan=False))
-        if cdir.exists():
-            shutil.rmtree(cdir, ignore_errors=True)
-        os.rename(tmp, cdir)
-    except OSError:
-        shutil.rmtree(tmp, ignore_errors=True)   # the cache is an optimisation: never fatal
+def store(root: Path, key: str, vdir: Path, rec: VariantRecord) -> bool:
+    """Store a variant's record and files as entry ``key`` (a complete entry or none)."""
+    return store_.write_entry(Path(root), key, {name: vdir / name for name in FILES}, to_json(rec))
