@@ -229,19 +229,106 @@ SCHEMA_DEFS: dict[type, str] = {
 
 
 # ------------------------------------------------------------------ stability.json
+# (docs/stability.md). A step that could not run has ``outcome`` != "ok" and its ``reason``;
+# its figures are then None.
 
 
 @dataclass(frozen=True, kw_only=True)
-class StepOutcome:
-    """A step of the stability study that may not run: its outcome, and why.
+class PairStats:
+    """ΔE00 between two renders of one case, coverage flips and non-finite pixels excluded.
 
-    ``outcome`` is ``ok`` when the step's figures follow in the same record, else ``reason``
-    says what stopped it (the exception's type and message, or what is missing).
+    ``max``, ``p99``, ``mean`` in ΔE00 (None when no pixel is comparable, or the step failed);
+    ``pixels`` compared, ``coverage_changed`` and ``nonfinite_excluded`` pixel counts.
     """
 
     outcome: Outcome = "ok"
     reason: str | None = None
+    max: float | None = None
+    p99: float | None = None
+    mean: float | None = None
+    pixels: int = 0
+    coverage_changed: int = 0
+    nonfinite_excluded: int = 0
 
-    @property
-    def ok(self) -> bool:
-        return self.outcome == "ok"
+
+@dataclass(frozen=True, kw_only=True)
+class HeuristicCheck:
+    """One shading mode of the heuristic renderer on one case."""
+
+    outcome: Outcome = "ok"
+    reason: str | None = None
+    nonfinite_f32: int = 0
+    nonfinite_f64: int = 0
+    nonfinite_perturbed: int | None = None
+    f32_vs_f64: PairStats | None = None
+    perturbation: PairStats | None = None
+    vs_control: PairStats | None = None
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True, kw_only=True)
+class GLCheck:
+    """Mesa (OSMesa) on one case: its non-finite count and its ΔE00 against the heuristic renderer."""
+
+    outcome: Outcome = "ok"
+    reason: str | None = None
+    nonfinite: int | None = None
+    vs_heuristic: PairStats | None = None
+    path: str | None = None
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReferenceLevel:
+    """The reference at one sample count: non-finite pixels and its half-vs-half noise floor."""
+
+    spp: int
+    seed: int
+    nonfinite: int
+    noise_floor_mean: float | None
+    noise_floor_p95: float | None
+    variant: str | None
+    integrator: str | None
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReferenceCheck:
+    """The reference at increasing spp on one case, and the slope of its noise against spp."""
+
+    outcome: Outcome = "ok"
+    reason: str | None = None
+    levels: list[ReferenceLevel] = field(default_factory=list)
+    slope: float | None = None
+    nonfinite: int = 0
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True, kw_only=True)
+class StabilityCaseRecord:
+    """One case of the stability study: what each renderer did, the verdict and its reason."""
+
+    name: str
+    description: str
+    expect_valid: bool | None
+    loaded: bool
+    load_error: str | None = None
+    perturbation_load_error: str | None = None
+    heuristic: dict[str, HeuristicCheck] = field(default_factory=dict)
+    gl: GLCheck | None = None
+    reference: ReferenceCheck | None = None
+    verdict: str
+    reason: str
+    wall_s: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class StabilityStudyRecord:
+    """``stability.json``: settings, thresholds, every case, verdict counts, provenance."""
+
+    schema_version: int
+    provenance: dict[str, Any]
+    settings: dict[str, Any]
+    thresholds: dict[str, float]
+    cases: list[dict[str, Any]]
+    counts: dict[str, int]
+    wall_s: float

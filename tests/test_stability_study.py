@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from compare.cli import main
+from compare.records import GLCheck, HeuristicCheck, PairStats, ReferenceCheck, to_json
 from compare.stability.cases import CASES, get_case
 from compare.stability.study import (
     F32_DE,
@@ -19,6 +20,13 @@ from compare.stability.study import (
     run_stability,
     verdict,
 )
+
+
+def _case(**fields):
+    """A loaded case's record in its JSON form, as ``verdict`` reads it from ``stability.json``."""
+    rec = {"loaded": True, "load_error": None, "perturbation_load_error": None, "heuristic": {},
+           "gl": GLCheck(outcome="not_run"), "reference": ReferenceCheck(outcome="not_run"), **fields}
+    return to_json(rec)
 
 
 def _result(xyz, oid=None):
@@ -37,7 +45,7 @@ def test_pair_stats_identity_and_coverage(rng):
     xyz = rng.uniform(0.05, 0.9, (8, 8, 3))
     a = _result(xyz)
     s = pair_stats(a, a)
-    assert s["max"] == 0.0 and s["coverage_changed"] == 0                # ΔE(x, x) = 0
+    assert s.max == 0.0 and s.coverage_changed == 0                # ΔE(x, x) = 0
     oid = np.zeros((8, 8), np.int32)
     oid[0, 0] = -1
     xyz2 = xyz.copy()
@@ -45,27 +53,25 @@ def test_pair_stats_identity_and_coverage(rng):
     xyz2[1, 1, 0] = np.nan
     s = pair_stats(a, _result(xyz2, oid))
     # the coverage flip and the NaN pixel are excluded and counted, nothing else differs
-    assert s["coverage_changed"] == 1 and s["nonfinite_excluded"] == 1 and s["max"] == 0.0
+    assert s.coverage_changed == 1 and s.nonfinite_excluded == 1 and s.max == 0.0
     assert nonfinite_pixels(_result(xyz2)) == 1
 
 
 def test_nonfinite_pixels_make_a_case_unstable():
     case = get_case("baseline")
-    h = {"nonfinite_f32": 3, "nonfinite_f64": 0, "f32_vs_f64": {"max": 0.0},
-         "perturbation": {"max": 0.0}}
-    v, reason = verdict(case, {"loaded": True, "heuristic": {"gouraud": h}, "reference": {"unavailable": "x"}})
+    h = HeuristicCheck(nonfinite_f32=3, f32_vs_f64=PairStats(max=0.0), perturbation=PairStats(max=0.0))
+    v, reason = verdict(case, _case(heuristic={"gouraud": h}, reference=ReferenceCheck(outcome="unavailable", reason="x")))
     assert v == "unstable" and reason.startswith("3 non-finite pixels")
 
 
 def test_invalid_input_accepted_is_flagged():
-    v, reason = verdict(get_case("invalid_nan_colour"), {"loaded": True, "heuristic": {}, "reference": {}})
+    v, reason = verdict(get_case("invalid_nan_colour"), _case())
     assert v == "unstable" and "accepted" in reason
 
 
 def test_slow_reference_convergence_is_flagged():
-    h = {"nonfinite_f32": 0, "nonfinite_f64": 0, "f32_vs_f64": {"max": 0.0}, "perturbation": {"max": 0.0}}
-    ref = {"levels": [], "slope": -0.1, "nonfinite": 0}
-    v, reason = verdict(get_case("baseline"), {"loaded": True, "heuristic": {"phong": h}, "reference": ref})
+    h = HeuristicCheck(f32_vs_f64=PairStats(max=0.0), perturbation=PairStats(max=0.0))
+    v, reason = verdict(get_case("baseline"), _case(heuristic={"phong": h}, reference=ReferenceCheck(slope=-0.1)))
     assert v == "unstable" and "spp^-0.10" in reason
 
 
@@ -77,7 +83,7 @@ def test_every_valid_case_renders_finite_heuristic_images():
             assert get_case(c["name"]).expect_valid is not True, c["reason"]
             continue
         for shading, h in c["heuristic"].items():
-            assert "error" not in h, (c["name"], shading, h)
+            assert h["outcome"] == "ok", (c["name"], shading, h)
             assert h["nonfinite_f32"] == 0 and h["nonfinite_f64"] == 0, (c["name"], shading)
 
 
@@ -122,15 +128,10 @@ def test_command_rejects_bad_arguments(tmp_path, capsys):
 
 @pytest.mark.reference
 def test_reference_converges_on_the_control_case(tmp_path):
-    from compare.errors import ReferenceUnavailableError
-    try:
-        rec = run_case({"name": "baseline", "spp": (4, 16, 64), "seed": 0, "shadings": ("gouraud",),
-                        "cache": False, "cache_dir": str(tmp_path)})
-    except ReferenceUnavailableError as exc:
-        pytest.skip(str(exc))
+    rec = run_case({"name": "baseline", "spp": (4, 16, 64), "seed": 0, "shadings": ("gouraud",),
+                    "cache": False, "cache_dir": str(tmp_path)})
     ref = rec["reference"]
-    if "unavailable" in ref:
-        pytest.skip(ref["unavailable"])
+    assert ref["outcome"] == "ok", ref["reason"]        # Mitsuba is a hard dependency
     assert ref["nonfinite"] == 0
     # Monte Carlo: -1/2; a stratified/low-discrepancy sampler converges faster, never slower
     assert ref["slope"] is None or ref["slope"] < -0.35
@@ -148,8 +149,8 @@ def test_mesa_agrees_with_the_heuristic_on_stiff_cases():
     study = run_stability(names, spp=(), shadings=("gouraud",))
     for c in study["cases"]:
         gl = c["gl"]
-        if "unavailable" in gl:
-            pytest.skip(gl["unavailable"])
+        if gl["outcome"] == "unavailable":
+            pytest.skip(gl["reason"])
         assert gl["nonfinite"] == 0, c["name"]
         # the oracle tolerance of an 8-bit step (~0.4 ΔE00) is met with a wide margin on these
         assert gl["vs_heuristic"]["max"] < MESA_DE, (c["name"], gl["vs_heuristic"])

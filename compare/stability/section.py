@@ -21,20 +21,20 @@ def _fmt(v: Any) -> str:
 def _rows(study: dict[str, Any]) -> list[list[str]]:
     rows = []
     for c in study["cases"]:
-        ref = c.get("reference", {}) or {}
-        slope = ref.get("slope") if "levels" in ref else None
+        ref = c["reference"]
+        slope = ref["slope"] if ref["outcome"] == "ok" else None
         f32 = pert = None
         nonfinite = 0
-        for h in (c.get("heuristic") or {}).values():
-            if "error" in h:
+        for h in c["heuristic"].values():
+            if h["outcome"] != "ok":
                 continue
             nonfinite += h["nonfinite_f32"] + h["nonfinite_f64"]
             m = h["f32_vs_f64"]["max"]
             f32 = m if f32 is None or (m is not None and m > f32) else f32
-            p = h.get("perturbation", {}).get("max")
+            p = (h["perturbation"] or {}).get("max")
             pert = p if pert is None or (p is not None and p > pert) else pert
-        nonfinite += int(ref.get("nonfinite", 0) or 0)
-        mesa = ((c.get("gl") or {}).get("vs_heuristic") or {}).get("max")
+        nonfinite += ref["nonfinite"]
+        mesa = (c["gl"]["vs_heuristic"] or {}).get("max")
         rows.append([c["name"], c["verdict"], _fmt(nonfinite if c.get("loaded") else None), _fmt(f32),
                      _fmt(pert), _fmt(slope), _fmt(mesa), c["reason"]])
     return rows

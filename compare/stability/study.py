@@ -33,9 +33,20 @@ import numpy as np
 
 from compare.errors import CompareError, ReferenceUnavailableError, SceneError
 from compare.metrics.delta_e import delta_E_CIE2000_XYZ
+from compare.records import (
+    GLCheck,
+    HeuristicCheck,
+    PairStats,
+    ReferenceCheck,
+    ReferenceLevel,
+    StabilityCaseRecord,
+    StabilityStudyRecord,
+    to_json,
+)
 from compare.stability.cases import CASES, StabilityCase, get_case, perturb_document, write_case
 
-SCHEMA_VERSION = 1
+#: 2: explicit ``outcome``/``reason`` fields instead of marker keys (compare.records).
+SCHEMA_VERSION = 2
 
 #: Relative size of the input perturbation (issue 6): 16x float32's epsilon (6e-8), so the
 #: perturbation is not lost in the float32 rounding of the inputs, yet far below any change a
@@ -74,11 +85,14 @@ def nonfinite_pixels(result) -> int:
     return int(bad.sum())
 
 
-def pair_stats(a, b) -> dict[str, Any]:
+def pair_stats(a, b) -> PairStats:
     """ΔE00 statistics between two renders of the same case, coverage flips and non-finites excluded.
 
-    Returns ``{"max", "p99", "mean", "pixels", "coverage_changed", "nonfinite_excluded"}``
-    (ΔE00 units; counts in pixels).
+    Returns
+    -------
+    PairStats
+        ``max``, ``p99``, ``mean`` (ΔE00 units); ``pixels``, ``coverage_changed``,
+        ``nonfinite_excluded`` (counts in pixels).
     """
     xa, xb = np.asarray(a.xyz, np.float64), np.asarray(b.xyz, np.float64)
     finite = np.isfinite(xa).all(-1) & np.isfinite(xb).all(-1)
@@ -89,11 +103,15 @@ def pair_stats(a, b) -> dict[str, Any]:
     de = delta_E_CIE2000_XYZ(np.where(use[..., None], xa, 0.0), np.where(use[..., None], xb, 0.0))
     v = de[use]
     if v.size == 0:
-        return {"max": None, "p99": None, "mean": None, "pixels": 0,
-                "coverage_changed": int((~same).sum()), "nonfinite_excluded": int((~finite).sum())}
-    return {"max": float(v.max()), "p99": float(np.percentile(v, 99)), "mean": float(v.mean()),
-            "pixels": int(v.size), "coverage_changed": int((~same).sum()),
-            "nonfinite_excluded": int((~finite).sum())}
+        return PairStats(pixels=0, coverage_changed=int((~same).sum()),
+                         nonfinite_excluded=int((~finite).sum()))
+    return PairStats(max=float(v.max()), p99=float(np.percentile(v, 99)), mean=float(v.mean()),
+                     pixels=int(v.size), coverage_changed=int((~same).sum()),
+                     nonfinite_excluded=int((~finite).sum()))
+
+
+def _raised(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}"
 
 
 def convergence_slope(spp: list[int], noise: list[float]) -> float | None:
@@ -128,70 +146,65 @@ def _load(path: Path):
 # ----------------------------------------------------------------------------- one case
 
 
-def _heuristic(scene, perturbed, control, shadings: tuple[str, ...]) -> dict[str, Any]:
+def _heuristic(scene, perturbed, control, shadings: tuple[str, ...]) -> dict[str, HeuristicCheck]:
     from compare.heuristic import render_heuristic
 
-    out: dict[str, Any] = {}
+    out: dict[str, HeuristicCheck] = {}
     for shading in shadings:
-        rec: dict[str, Any] = {}
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
                 r32 = render_heuristic(scene, shading=shading, dtype="float32")
                 r64 = render_heuristic(scene, shading=shading, dtype="float64")
             except CompareError as exc:
-                out[shading] = {"error": f"{type(exc).__name__}: {exc}"}
+                out[shading] = HeuristicCheck(outcome="error", reason=_raised(exc))
                 continue
-            rec["nonfinite_f32"] = nonfinite_pixels(r32)
-            rec["nonfinite_f64"] = nonfinite_pixels(r64)
-            rec["f32_vs_f64"] = pair_stats(r64, r32)
+            rec: dict[str, Any] = {"nonfinite_f32": nonfinite_pixels(r32), "nonfinite_f64": nonfinite_pixels(r64),
+                                   "f32_vs_f64": pair_stats(r64, r32)}
             if perturbed is not None:
                 try:
                     rp = render_heuristic(perturbed, shading=shading, dtype="float64")
                     rec["nonfinite_perturbed"] = nonfinite_pixels(rp)
                     rec["perturbation"] = pair_stats(r64, rp)
                 except CompareError as exc:
-                    rec["perturbation"] = {"error": f"{type(exc).__name__}: {exc}"}
+                    rec["perturbation"] = PairStats(outcome="error", reason=_raised(exc))
             if control is not None:
                 try:
                     rc = render_heuristic(control, shading=shading, dtype="float64")
                     rec["vs_control"] = pair_stats(rc, r64)
                 except CompareError as exc:
-                    rec["vs_control"] = {"error": f"{type(exc).__name__}: {exc}"}
-        rec["warnings"] = _record_warnings(caught)
-        out[shading] = rec
+                    rec["vs_control"] = PairStats(outcome="error", reason=_raised(exc))
+        out[shading] = HeuristicCheck(**rec, warnings=_record_warnings(caught))
     return out
 
 
-def _gl(scene) -> dict[str, Any]:
+def _gl(scene) -> GLCheck:
     """Mesa's own answer (OSMesa llvmpipe, Gouraud, float32): its non-finite count and its ΔE00
     against the heuristic renderer, which is meant to compute exactly what Mesa computes."""
     try:
         from compare.gl import render_gl
         from compare.heuristic import render_heuristic
     except ImportError as exc:
-        return {"unavailable": f"ImportError: {exc}"}
+        return GLCheck(outcome="unavailable", reason=_raised(exc))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             g = render_gl(scene, shading="gouraud")
         except (CompareError, OSError) as exc:
-            return {"unavailable": f"{type(exc).__name__}: {exc}"}
+            return GLCheck(outcome="unavailable", reason=_raised(exc))
         try:
             h = render_heuristic(scene, shading="gouraud", dtype="float32")
         except CompareError as exc:
-            return {"nonfinite": nonfinite_pixels(g), "vs_heuristic": {"error": f"{type(exc).__name__}: {exc}"}}
-    return {"nonfinite": nonfinite_pixels(g), "vs_heuristic": pair_stats(g, h),
-            "path": (g.extras or {}).get("path"), "warnings": _record_warnings(caught)}
+            return GLCheck(nonfinite=nonfinite_pixels(g), vs_heuristic=PairStats(outcome="error", reason=_raised(exc)))
+    return GLCheck(nonfinite=nonfinite_pixels(g), vs_heuristic=pair_stats(g, h),
+                   path=(g.extras or {}).get("path"), warnings=_record_warnings(caught))
 
 
 def _reference(scene, spp_levels: tuple[int, ...], seed: int, cache: bool,
-               cache_dir: str | None) -> dict[str, Any]:
-    try:
-        from compare.reference import render_reference
-    except ImportError as exc:
-        return {"unavailable": f"ImportError: {exc}"}
-    levels = []
+               cache_dir: str | None) -> ReferenceCheck:
+    from compare.reference import render_reference
+
+    levels: list[ReferenceLevel] = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         for i, spp in enumerate(spp_levels):
@@ -199,21 +212,25 @@ def _reference(scene, spp_levels: tuple[int, ...], seed: int, cache: bool,
                 r = render_reference(scene, spp=spp, seed=seed + i, noise_target_p95=None, cache=cache,
                                      cache_dir=cache_dir, progress=False)
             except ReferenceUnavailableError as exc:
-                return {"unavailable": str(exc)}
+                return ReferenceCheck(outcome="unavailable", reason=str(exc))
             except CompareError as exc:
-                return {"error": f"{type(exc).__name__}: {exc}", "levels": levels}
+                return ReferenceCheck(outcome="error", reason=_raised(exc), levels=levels)
             nf = r.noise_floor
-            levels.append({"spp": int(r.spp or spp), "seed": seed + i, "nonfinite": nonfinite_pixels(r),
-                           "noise_floor_mean": None if nf is None else float(nf.mean),
-                           "noise_floor_p95": None if nf is None else float(nf.p95),
-                           "variant": r.variant, "integrator": r.integrator})
-    slope = convergence_slope([lv["spp"] for lv in levels], [lv["noise_floor_mean"] for lv in levels])
-    return {"levels": levels, "slope": slope, "nonfinite": sum(lv["nonfinite"] for lv in levels),
-            "warnings": _record_warnings(caught)}
+            levels.append(ReferenceLevel(spp=int(r.spp or spp), seed=seed + i, nonfinite=nonfinite_pixels(r),
+                                         noise_floor_mean=None if nf is None else float(nf.mean),
+                                         noise_floor_p95=None if nf is None else float(nf.p95),
+                                         variant=r.variant, integrator=r.integrator))
+    slope = convergence_slope([lv.spp for lv in levels], [lv.noise_floor_mean for lv in levels])
+    return ReferenceCheck(levels=levels, slope=slope, nonfinite=sum(lv.nonfinite for lv in levels),
+                          warnings=_record_warnings(caught))
 
 
 def verdict(case: StabilityCase, rec: dict[str, Any]) -> tuple[str, str]:
-    """The case's verdict (``"stable"``, ``"unstable"``, ``"rejected (invalid input)"``) and reason."""
+    """The case's verdict (``"stable"``, ``"unstable"``, ``"rejected (invalid input)"``) and reason.
+
+    ``rec`` is the case's record in its JSON form (:class:`compare.records.StabilityCaseRecord`
+    through :func:`compare.records.to_json`), as in ``stability.json``.
+    """
     if not rec["loaded"]:
         if case.expect_valid is True:
             return "rejected (invalid input)", f"UNEXPECTED: a valid case was rejected: {rec['load_error']}"
@@ -227,53 +244,54 @@ def verdict(case: StabilityCase, rec: dict[str, Any]) -> tuple[str, str]:
     pert_max = 0.0
     control_max: float | None = None
     for shading, h in rec["heuristic"].items():
-        if "error" in h:
-            problems.append(f"heuristic {shading} raised {h['error']}")
+        if h["outcome"] != "ok":
+            problems.append(f"heuristic {shading} raised {h['reason']}")
             continue
-        nonfinite += h["nonfinite_f32"] + h["nonfinite_f64"] + h.get("nonfinite_perturbed", 0)
+        nonfinite += h["nonfinite_f32"] + h["nonfinite_f64"] + (h["nonfinite_perturbed"] or 0)
         m = h["f32_vs_f64"]["max"]
         if m is not None:
             f32_max = max(f32_max, m)
             if m > F32_DE:
                 problems.append(f"{shading}: f32 vs f64 ΔE00 max {m:.3g} > {F32_DE}")
-        p = h.get("perturbation", {})
-        if "error" in p:
-            problems.append(f"{shading}: perturbed input failed: {p['error']}")
+        p = h["perturbation"] or {}
+        if p and p["outcome"] != "ok":
+            problems.append(f"{shading}: perturbed input failed: {p['reason']}")
         elif p.get("max") is not None:
             pert_max = max(pert_max, p["max"])
             if p["max"] > JUMP_DE:
                 problems.append(f"{shading}: 1e-6 perturbation moves ΔE00 by {p['max']:.3g} (jump)")
-        c = h.get("vs_control", {})
+        c = h["vs_control"] or {}
         if c.get("max") is not None:
             control_max = max(control_max or 0.0, c["max"])
             if c["max"] > F32_DE:
                 problems.append(f"{shading}: ΔE00 max {c['max']:.3g} against the control case {case.control}")
     ref = rec["reference"]
-    if "levels" in ref and "error" not in ref:
+    if ref["outcome"] == "ok":
         nonfinite += ref["nonfinite"]
     if nonfinite:
         problems.insert(0, f"{nonfinite} non-finite pixels")
     facts.append(f"{nonfinite} non-finite")
     facts.append(f"f32 vs f64 ΔE00 max {f32_max:.3g}")
     facts.append(f"perturbation response {pert_max:.3g} ({'jump' if pert_max > JUMP_DE else 'smooth'})")
-    gl = rec.get("gl") or {}
-    if "nonfinite" in gl:
-        vs = gl.get("vs_heuristic", {})
+    gl = rec["gl"]
+    if gl["nonfinite"] is not None:
+        vs = gl["vs_heuristic"] or {}
         if vs.get("max") is not None:
             facts.append(f"Mesa: {gl['nonfinite']} non-finite, vs heuristic ΔE00 max {vs['max']:.3g}"
                          + (" (differs from the oracle)" if vs["max"] > MESA_DE else ""))
         else:
             facts.append(f"Mesa: {gl['nonfinite']} non-finite")
-    if rec.get("perturbation_load_error"):
+    if rec["perturbation_load_error"]:
         facts.append(f"perturbed file rejected by the loader, no perturbation response "
                      f"({rec['perturbation_load_error']})")
     if control_max is not None:
         facts.append(f"vs {case.control} ΔE00 max {control_max:.3g}")
-    if "unavailable" in ref:
-        facts.append("reference not run" if ref["unavailable"] == "not run"
-                     else f"reference unavailable ({ref['unavailable']})")
-    elif "error" in ref:
-        problems.append(f"reference raised {ref['error']}")
+    if ref["outcome"] == "not_run":
+        facts.append("reference not run")
+    elif ref["outcome"] == "unavailable":
+        facts.append(f"reference unavailable ({ref['reason']})")
+    elif ref["outcome"] != "ok":
+        problems.append(f"reference raised {ref['reason']}")
     else:
         slope = ref["slope"]
         if slope is None:
@@ -325,14 +343,17 @@ def run_case(item: dict[str, Any]) -> dict[str, Any]:
             if case.control:
                 control = _load(write_case(get_case(case.control), tmp_path / "control"))
             rec["heuristic"] = _heuristic(scene, perturbed, control, tuple(item["shadings"]))
-            rec["gl"] = _gl(scene) if item.get("gl", True) else {"unavailable": "not run"}
+            rec["gl"] = _gl(scene) if item.get("gl", True) else GLCheck(outcome="not_run")
             spp = tuple(item.get("spp", ()))
             rec["reference"] = (_reference(scene, spp, int(item.get("seed", 0)), bool(item.get("cache", True)),
                                            item.get("cache_dir"))
-                                if spp else {"unavailable": "not run"})
-    rec["verdict"], rec["reason"] = verdict(case, rec)
-    rec["wall_s"] = time.perf_counter() - t0
-    return rec
+                                if spp else ReferenceCheck(outcome="not_run"))
+    rec.setdefault("perturbation_load_error", None)
+    rec.setdefault("heuristic", {})
+    rec.setdefault("gl", GLCheck(outcome="not_run"))
+    rec.setdefault("reference", ReferenceCheck(outcome="not_run"))
+    verdict_, reason = verdict(case, to_json(rec))
+    return to_json(StabilityCaseRecord(**rec, verdict=verdict_, reason=reason, wall_s=time.perf_counter() - t0))
 
 
 # ----------------------------------------------------------------------------- the study
@@ -383,10 +404,11 @@ def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tupl
     counts: dict[str, int] = {}
     for c in cases:
         counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
-    return {"schema_version": SCHEMA_VERSION, "provenance": provenance(started),
-            "settings": {"cases": selected, "spp": list(spp), "seed": seed, "shadings": list(shadings),
-                         "perturbation_rel": PERTURBATION_REL, "scheduler": scheduler, "gl": gl},
-            "thresholds": {"jump_de": JUMP_DE, "f32_de": F32_DE, "min_slope": MIN_SLOPE, "mesa_de": MESA_DE,
-                           "noise_free_de": NOISE_FREE_DE},
-            "cases": cases, "counts": counts, "wall_s": time.perf_counter() - t0}
+    return to_json(StabilityStudyRecord(
+        schema_version=SCHEMA_VERSION, provenance=provenance(started),
+        settings={"cases": selected, "spp": list(spp), "seed": seed, "shadings": list(shadings),
+                  "perturbation_rel": PERTURBATION_REL, "scheduler": scheduler, "gl": gl},
+        thresholds={"jump_de": JUMP_DE, "f32_de": F32_DE, "min_slope": MIN_SLOPE, "mesa_de": MESA_DE,
+                    "noise_free_de": NOISE_FREE_DE},
+        cases=cases, counts=counts, wall_s=time.perf_counter() - t0))
 
