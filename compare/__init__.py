@@ -19,6 +19,7 @@ _EXPORTS = {
     "load_scene": "compare.scene.load",
     "render_heuristic": "compare.heuristic",
     "render_reference": "compare.reference",
+    "reference_ladder": "compare.reference",
     "compare_images": "compare.metrics",
     "write_report": "compare.report",
 }

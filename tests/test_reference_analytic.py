@@ -37,10 +37,12 @@ def selector():
 
 
 def render(scene, selector, **kw):
-    from compare.reference import render_reference
+    # These tests calibrate the headline translation (the ladder's ``global`` step) itself, so
+    # they render that step even where a lower step would stand for it.
+    from compare.reference import render_plan
     kw.setdefault("cache", False)
     kw.setdefault("progress", False)
-    return render_reference(scene, selector=selector, **kw)
+    return render_plan(scene, "global", selector=selector, **kw)
 
 
 def top_down_scene(lights, material, *, size=4.0, height=3.0, px=32, fog=Fog(), fov=60.0,

@@ -40,6 +40,9 @@ def add_parser(sub) -> None:
     p.add_argument("--spp", type=int, default=None, help="reference: samples per pixel")
     p.add_argument("--seed", type=int, default=None, help="reference: sampler seed")
     p.add_argument("--no-cache", action="store_true", help="reference: do not use the render cache")
+    p.add_argument("--up-to", default="global", metavar="STEP",
+                   help="reference: the effect-ladder step to render, one of "
+                        "model, brdf, lights, fog, shadows, global (default: global)")
     p.add_argument("--out", default="renders", help="output folder (default: renders)")
     p.set_defaults(func=run)
 
@@ -58,7 +61,7 @@ def _render(scene, args):
         from compare.reference import render_reference
     except ImportError as exc:
         raise ReferenceUnavailableError(f"the reference renderer is not available ({exc})") from exc
-    return render_reference(scene, spp=args.spp, seed=args.seed, cache=not args.no_cache)
+    return render_reference(scene, up_to=args.up_to, spp=args.spp, seed=args.seed, cache=not args.no_cache)
 
 
 def display_8bit(result) -> np.ndarray:
@@ -85,9 +88,16 @@ def run(args) -> int:
         raise InputError(f"--tessellation {args.tessellation}: allowed an integer >= 1")
     if args.spp is not None and args.spp < 1:
         raise InputError(f"--spp {args.spp}: allowed an integer >= 1")
+    if args.renderer == "reference":
+        from compare.reference.ladder import check_step
+        check_step(args.up_to)
+    elif args.up_to != "global":
+        raise InputError(f"--up-to {args.up_to}: only the reference renderer has ladder steps")
     scene = load_scene(path)
     result = _render(scene, args)
     stem = f"{scene.name}-{args.renderer}"
+    if args.renderer == "reference" and args.up_to != "global":
+        stem += f"-{args.up_to}"
     if args.renderer != "reference":
         stem += f"-{args.shading}-{args.workflow}"
     meta = {"scene": str(path), "scene_name": scene.name, "renderer": result.renderer,

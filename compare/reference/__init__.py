@@ -1,6 +1,7 @@
-"""The Mitsuba 3 spectral reference renderer (DESIGN.md §5).
+"""The Mitsuba 3 spectral reference renderer and its effect ladder (docs/reference.md).
 
-``render_reference(scene)`` translates the scene (:mod:`.translate`), picks the variant
+``render_reference(scene, up_to=step)`` translates the scene for one step of the effect ladder
+(:mod:`.steps`, :mod:`.translate`; :mod:`.ladder` the steps), picks the variant
 (:mod:`.variant`), renders progressive passes of two independent halves until the noise target
 or a budget is reached (:mod:`.passes`), casts pixel-centre rays for the object ids
 (:mod:`.masks`) and caches the result (:mod:`.cache`). Only this package imports mitsuba and
@@ -27,9 +28,15 @@ from compare.scene.model import Scene
 
 from .variant import VariantSelector
 
-__all__ = ["VariantSelector", "default_selector", "render_reference"]
+__all__ = ["VariantSelector", "default_selector", "reference_ladder", "render_reference"]
 
 _SELECTOR_HOLDER: dict[str, VariantSelector] = {}
+
+
+def reference_ladder(scene: Scene, **kwargs):
+    """Every step of ``scene``'s effect ladder in order (see :func:`.ladder.reference_ladder`)."""
+    from compare.reference.ladder import reference_ladder as ladder
+    return ladder(scene, **kwargs)
 
 
 def default_selector() -> VariantSelector:
@@ -67,17 +74,33 @@ def _composite(film: np.ndarray, plan, coverage, miss_tr) -> np.ndarray:
     return xyz.astype(np.float32)
 
 
-def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None = None,
-                     noise_target_p95: float | None = None, max_time_s: float | None = None,
-                     cache: bool = True, cache_dir: str | Path | None = None,
-                     progress: bool = True, tessellation: int | None = None,
+def _check_request(spp, max_time_s, noise_target_p95) -> None:
+    if spp is not None and (not isinstance(spp, (int, np.integer)) or spp < 2):
+        raise InputError(f"render_reference: spp = {spp!r} must be an integer >= 2")
+    if max_time_s is not None and not max_time_s > 0:
+        raise InputError(f"render_reference: max_time_s = {max_time_s!r} must be > 0")
+    if noise_target_p95 is not None and not noise_target_p95 > 0:
+        raise InputError(f"render_reference: noise_target_p95 = {noise_target_p95!r} must be > 0")
+
+
+def render_reference(scene: Scene, *, up_to: str = "global", spp: int | None = None,
+                     seed: int | None = None, noise_target_p95: float | None = None,
+                     max_time_s: float | None = None, cache: bool = True,
+                     cache_dir: str | Path | None = None, progress: bool = True,
+                     tessellation: int | None = None,
                      selector: VariantSelector | None = None) -> RenderResult:
-    """Render ``scene`` with Mitsuba 3 in a spectral variant.
+    """Render ``scene`` with Mitsuba 3 in a spectral variant, up to one step of the effect ladder.
 
     Parameters
     ----------
     scene
         A validated scene (colours linear sRGB).
+    up_to
+        The ladder step (:data:`.ladder.STEP_NAMES`) whose image is returned: ``"global"`` (the
+        default) is the full-transport reference; lower steps take effects away
+        (docs/reference.md). A step the scene cannot show returns the step below it; only the
+        step whose image is returned is rendered (each step is an independent render, see
+        :func:`.ladder.reference_ladder` for all of them).
     spp
         Total samples per pixel (both halves). Given alone: exactly one pass of ``spp`` rounded
         to 2 x a power of 4 (``ldsampler``). Given with ``noise_target_p95``: the budget.
@@ -89,7 +112,7 @@ def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None =
         Stop when the p95 ΔE00 between the halves is <= this (default
         ``scene.reference.noise_target_p95``, 0.5).
     max_time_s
-        Time budget (default ``scene.reference.max_time_s``, none).
+        Time budget of the rendered step (default ``scene.reference.max_time_s``, none).
     cache, cache_dir
         Use the on-disk cache (default dir ``$COMPARE_CACHE_DIR`` or ``~/.cache/compare-shading``).
     progress
@@ -105,27 +128,34 @@ def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None =
         ``renderer="reference"``; ``xyz`` (H, W, 3) float32 CIE XYZ, display white Y = 1;
         ``framebuffer`` its linear sRGB (may be negative: out of gamut); ``object_id`` at pixel
         centres; ``spp``, ``noise_floor``, ``variant``, ``integrator``, ``left_out``;
-        ``extras``: ``pass_times_s``, ``passes``, ``stop_reason``, ``half_a_xyz``,
-        ``half_b_xyz``, ``nonfinite``, ``cache``.
+        ``settings["ladder_step"]`` the step rendered; ``extras``: ``pass_times_s``,
+        ``passes``, ``stop_reason``, ``half_a_xyz``, ``half_b_xyz``, ``nonfinite``, ``cache``,
+        ``ladder_step``.
+    """
+    from compare.reference.ladder import render_step
+    return render_step(scene, up_to, spp=spp, seed=seed, noise_target_p95=noise_target_p95,
+                       max_time_s=max_time_s, cache=cache, cache_dir=cache_dir, progress=progress,
+                       tessellation=tessellation, selector=selector)
+
+
+def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | None = None,
+                noise_target_p95: float | None = None, max_time_s: float | None = None,
+                cache: bool = True, cache_dir: str | Path | None = None, progress: bool = True,
+                tessellation: int | None = None,
+                selector: VariantSelector | None = None) -> RenderResult:
+    """Render ladder step ``step`` of ``scene`` (it must be one the scene can show).
+
+    Parameters as :func:`render_reference`; this is its engine: translate, passes, cache.
     """
     from compare.reference import cache as rcache
     from compare.reference.masks import coverage_maps, object_id_map
     from compare.reference.passes import DEFAULT_MAX_SPP, DEFAULT_NOISE_TARGET_P95, chunk_spp_for, run_passes
-    from compare.reference.translate import (
-        TRANSLATION_VERSION,
-        build_scene_dict,
-        plan_fingerprint,
-        plan_scene,
-    )
+    from compare.reference.steps import plan_step
+    from compare.reference.translate import TRANSLATION_VERSION, build_scene_dict, plan_fingerprint
 
     if not isinstance(scene, Scene):
         raise InputError(f"render_reference: expected a Scene, got {type(scene).__name__}")
-    if spp is not None and (not isinstance(spp, (int, np.integer)) or spp < 2):
-        raise InputError(f"render_reference: spp = {spp!r} must be an integer >= 2")
-    if max_time_s is not None and not max_time_s > 0:
-        raise InputError(f"render_reference: max_time_s = {max_time_s!r} must be > 0")
-    if noise_target_p95 is not None and not noise_target_p95 > 0:
-        raise InputError(f"render_reference: noise_target_p95 = {noise_target_p95!r} must be > 0")
+    _check_request(spp, max_time_s, noise_target_p95)
     rs = scene.reference
     fixed = spp if (spp is not None and noise_target_p95 is None) else None
     target = noise_target_p95 if noise_target_p95 is not None else (rs.noise_target_p95 or DEFAULT_NOISE_TARGET_P95)
@@ -139,11 +169,11 @@ def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None =
     choice = (selector or default_selector()).choice()
     import mitsuba as mi
     mi.set_variant(choice.variant)
-    plan = plan_scene(scene, tessellation=tessellation)
+    plan = plan_step(scene, step, tessellation=tessellation)
     request = {"fixed_spp": fixed, "target_p95": None if fixed else target,
                "max_spp": None if fixed else budget, "max_time_s": None if fixed else max_time_s,
                "seed": seed}
-    key = rcache.cache_key({"scene": scene, "plan": plan_fingerprint(plan),
+    key = rcache.cache_key({"scene": scene, "plan": plan_fingerprint(plan), "ladder_step": step,
                             "translation_version": TRANSLATION_VERSION,
                             # the code that makes the image: a change that forgets to bump
                             # TRANSLATION_VERSION must still miss the cache
@@ -165,7 +195,8 @@ def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None =
     try:
         mscene = mi.load_dict(build_scene_dict(mi, plan, 16))
     except Exception as exc:   # Mitsuba raises plain RuntimeError on a bad description
-        raise RenderError(f"Mitsuba could not build the scene {scene.name!r}: {exc}") from exc
+        raise RenderError(f"Mitsuba could not build the scene {scene.name!r} "
+                          f"(ladder step {step!r}): {exc}") from exc
     W, H = scene.image.width, scene.image.height
     oid = object_id_map(mi, mscene, plan.shape_ids, W, H)
     coverage = miss_tr = None
@@ -190,8 +221,8 @@ def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None =
     wall = time.perf_counter() - t0
     nonfinite = int((~np.isfinite(xyz)).any(axis=-1).sum())
     if nonfinite:
-        warnings.warn(f"reference {scene.name!r}: {nonfinite} pixels are NaN/Inf (kept, not repaired)",
-                      NumericalWarning, stacklevel=2)
+        warnings.warn(f"reference {scene.name!r} ({step}): {nonfinite} pixels are NaN/Inf (kept, "
+                      "not repaired)", NumericalWarning, stacklevel=2)
     settings = dict(plan.settings)
     settings.update(variant=choice.variant, variant_reason=choice.reason, seed=seed,
                     request=request, **_versions())
@@ -205,7 +236,8 @@ def render_reference(scene: Scene, *, spp: int | None = None, seed: int | None =
         extras={"pass_times_s": [p.seconds for p in res.passes],
                 "passes": [vars(p) for p in res.passes], "stop_reason": res.stop_reason,
                 "half_a_xyz": a, "half_b_xyz": b, "nonfinite": nonfinite,
-                "noise_excluded_nonfinite": res.excluded_nonfinite, "cache": cache_note})
+                "noise_excluded_nonfinite": res.excluded_nonfinite, "cache": cache_note,
+                "ladder_step": step})
     if cache:
         rcache.store(cdir, key, result)
     return result

@@ -51,6 +51,50 @@ class LadderStep:
     path_traced: bool = False
 
 
-def reference_ladder(scene, **kwargs) -> tuple[LadderStep, ...]:
-    """Every step of ``scene``'s ladder, in order (keyword arguments as ``render_reference``)."""
-    raise NotImplementedError("the effect ladder is being built")
+def check_step(name: str) -> str:
+    """``name`` if it is a ladder step, else :class:`~compare.errors.InputError` listing them."""
+    from compare.errors import InputError
+    if name not in STEP_NAMES:
+        raise InputError(f"up_to = {name!r} is not a step of the effect ladder; allowed: "
+                         f"{', '.join(STEP_NAMES)}")
+    return name
+
+
+def rendered_step(scene, name: str) -> str:
+    """The step whose image stands for ``name``: itself, or the nearest step below it that the
+    scene can show (``model`` always can)."""
+    from compare.reference.steps import step_skip_reasons
+    skip = step_skip_reasons(scene)
+    i = STEP_NAMES.index(check_step(name))
+    while i > 0 and skip[STEP_NAMES[i]]:
+        i -= 1
+    return STEP_NAMES[i]
+
+
+def render_step(scene, name: str, **kwargs) -> RenderResult:
+    """The image of step ``name`` (rendered, or the step below it that stands for it)."""
+    from compare.reference import render_plan
+    return render_plan(scene, rendered_step(scene, name), **kwargs)
+
+
+def reference_ladder(scene, *, up_to: str = "global", **kwargs) -> tuple[LadderStep, ...]:
+    """Every step of ``scene``'s ladder up to ``up_to``, in order.
+
+    Keyword arguments as :func:`compare.render_reference` (``max_time_s`` is each rendered
+    step's own budget). A step the scene cannot show is not rendered: its ``result`` is the
+    previous step's (the same object) and ``reason`` says why; each rendered step has its own
+    passes, noise floor and cache entry.
+    """
+    from compare.reference import render_plan
+    from compare.reference.steps import PATH_TRACED_STEPS, step_skip_reasons
+    skip = step_skip_reasons(scene)
+    steps: list[LadderStep] = []
+    for name in STEP_NAMES[: STEP_NAMES.index(check_step(up_to)) + 1]:
+        if steps and skip[name]:
+            prev = steps[-1]
+            steps.append(LadderStep(name, False, prev.result, skip[name], prev.path_traced))
+            continue
+        result = render_plan(scene, name, **kwargs)
+        steps.append(LadderStep(name, True, result, "",
+                                name in PATH_TRACED_STEPS and result.integrator != "direct"))
+    return tuple(steps)

@@ -7,6 +7,10 @@ intensity profile is physical, so the reference reproduces it exactly:
 
     radiance arriving at x = I(λ) · spot(θ) / |p - x|²,  spot(θ) = cos^e θ if cos θ >= cos(cutoff) else 0
 
+The effect ladder's lower steps also need OpenGL's own distance attenuation: the optional
+``attenuation = [k0, k1, k2]`` replaces 1/d² by 1/(k0 + k1·d + k2·d²), and ``cutoff_deg = 180``
+turns the spot factor off (an OpenGL point light).
+
 with θ the angle between the spot axis and the direction from the light to x. The plugin is a
 delta-position emitter implementing the methods the ``direct``/``path``/``volpath`` integrators
 call (``sample_direction``, ``pdf_direction``, ``eval``, ``sample_wavelengths``,
@@ -42,9 +46,18 @@ def register_glspot(mi) -> None:
             self.axis = (ax / np.linalg.norm(ax)).tolist()
             self.exponent = float(props["exponent"])
             cutoff = float(props["cutoff_deg"])
+            # cutoff 180 is OpenGL's "not a spot": no spot factor at all
+            self.is_spot = cutoff < 180.0
             self.cos_cutoff = math.cos(math.radians(cutoff))
+            # OpenGL's distance attenuation 1/(k0 + k1 d + k2 d²) (GL 2.1 eq. 2.4); the physical
+            # default (0, 0, 1) is the inverse square law.
+            k = [float(c) for c in props["attenuation"]] if "attenuation" in props \
+                else [0.0, 0.0, 1.0]
+            self.k = k
 
         def _spot(self, cos_theta):
+            if not self.is_spot:
+                return 1.0 + 0.0 * cos_theta
             inside = cos_theta >= self.cos_cutoff
             c = dr.maximum(cos_theta, 0.0)
             # 0^0 = 1 as in OpenGL (exponent 0: uniform cone); pow(c, 0) is 1 in drjit too.
@@ -75,7 +88,12 @@ def register_glspot(mi) -> None:
             si.t = mi.Float(0.0)
             si.time = it.time
             si.uv = mi.Point2f(0.0)
-            value = self.intensity.eval(si, active) * (falloff * inv * inv)
+            k0, k1, k2 = self.k
+            if k0 == 0.0 and k1 == 0.0:
+                att = inv * inv * (1.0 / k2)
+            else:
+                att = dr.rcp(k0 + k1 * dist + k2 * dist * dist)
+            value = self.intensity.eval(si, active) * (falloff * att)
             return ds, dr.select(active & (falloff > 0), value, 0.0)
 
         def pdf_direction(self, it, ds, active=True):
@@ -109,6 +127,6 @@ def register_glspot(mi) -> None:
 
         def to_string(self):
             return (f"GLSpot[position={self.pos}, axis={self.axis}, exponent={self.exponent}, "
-                    f"cos_cutoff={self.cos_cutoff}]")
+                    f"cos_cutoff={self.cos_cutoff}, attenuation={self.k}]")
 
     mi.register_emitter("glspot", lambda props: GLSpot(props))

@@ -557,8 +557,12 @@ def build_value(mi, value, name: str = ""):
 
 def build_scene_dict(mi, plan: Plan, spp: int) -> dict:
     """The ``mi.load_dict`` input for ``plan`` with the sampler set to ``spp`` per pixel."""
+    from compare.reference.direct_light import register_ladder_direct
+    from compare.reference.gl_material import register_gl_material
     from compare.reference.spot import register_glspot
     register_glspot(mi)
+    register_gl_material(mi)
+    register_ladder_direct(mi)
     d = build_value(mi, plan.scene_dict)
     d["sensor"]["sampler"]["sample_count"] = int(spp)
     return d

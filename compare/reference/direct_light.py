@@ -1,0 +1,207 @@
+"""``ladder_direct``: direct light at the visible surface, one effect at a time (a Mitsuba 3 Python integrator).
+
+The lower steps of the effect ladder need estimators that stock Mitsuba does not have: direct
+light **without** a visibility test, OpenGL's fog blend on the camera ray, and a homogeneous
+medium whose transmittance is evaluated in closed form instead of by free-flight sampling. One
+integrator does all of them, chosen by properties:
+
+``lighting = "gl"`` (steps ``model``, ``brdf``)
+    OpenGL's sum (GL 2.1 §2.14.1): ``Ke + Ka·A_global + Σ_lights att·spot·(Ka·A_i + f·L_i)``.
+    ``Ka``/``Ke`` are the BSDF's attributes (:mod:`.gl_material`); each light is one or more
+    emitters whose id ends in a role: ``__gl_ds`` (diffuse and specular colour equal), ``__gl_d``
+    / ``__gl_s`` (only the diffuse / specular component of the BSDF), ``__gl_a`` (a light's
+    ambient colour, weight π·A_i·att·spot), ``__gl_env`` (a ``constant`` emitter of radiance
+    A_global). Every light is summed exactly (delta lights need one sample each).
+``lighting = "physical"`` (steps ``lights``, ``fog``, ``shadows``)
+    Emission seen directly, every delta or area emitter sampled once
+    (``Emitter.sample_direction``), and the environment by one BSDF sample (a Lambertian
+    surface under a constant environment is then estimated without variance).
+``visibility``
+    Shadow rays (``Scene.ray_test``) to lights, area emitters and the environment.
+``gl_fog_mode`` (``linear``/``exp``/``exp2``), ``gl_fog_density``, ``gl_fog_start``,
+``gl_fog_end``, ``gl_fog_distance`` (``eye_z``/``radial``), ``fog_color``
+    OpenGL's blend C = f·C + (1 − f)·C_fog (GL 2.1 §3.10) on the camera ray, the distance
+    measured **from the eye** (``eye``, ``view_axis``): Mitsuba's camera rays start at the near
+    plane, so ``si.t`` is not the eye distance.
+``sigma_t``, ``box_min``, ``box_max``, ``fog_color``
+    A homogeneous medium in an axis-aligned box on every segment: along a segment of length s
+    inside the box radiance L becomes T·L + (1 − T)·C_fog with T = exp(−σt·s) (closed form: the
+    medium's in-scattered source radiance is C_fog, so an infinitely long ray sees the fog
+    colour). The camera segment runs from the eye; light segments end at the light or at the
+    box; the BSDF-sampled segment brings the medium's own radiance (and the environment's
+    through it) to the surface.
+
+A miss returns 0 with ``valid = False``: the film's alpha is the coverage and the background
+colour is composited afterwards, as for the stock integrators.
+"""
+
+from __future__ import annotations
+
+ROLE_SEP = "__gl_"
+ROLES = ("ds", "d", "s", "a", "env")
+
+
+def role_of(emitter_id: str) -> str | None:
+    """The OpenGL role of an emitter from its id suffix (None: a physical emitter)."""
+    if ROLE_SEP not in emitter_id:
+        return None
+    role = emitter_id.rsplit(ROLE_SEP, 1)[1]
+    return role if role in ROLES else None
+
+
+def register_ladder_direct(mi) -> None:
+    """Register ``ladder_direct`` for the current variant."""
+    import drjit as dr
+
+    from compare.reference.gl_material import AMBIENT, EMISSION
+
+    def vec(props, name, default):
+        return [float(c) for c in props[name]] if name in props else list(default)
+
+    class LadderDirect(mi.SamplingIntegrator):
+        def __init__(self, props):
+            mi.SamplingIntegrator.__init__(self, props)
+            self.lighting = str(props.get("lighting", "physical"))
+            self.visibility = bool(props.get("visibility", False))
+            self.gl_fog = str(props.get("gl_fog_mode", "none"))
+            self.fog_density = float(props.get("gl_fog_density", 1.0))
+            self.fog_start = float(props.get("gl_fog_start", 0.0))
+            self.fog_end = float(props.get("gl_fog_end", 1.0))
+            self.fog_distance = str(props.get("gl_fog_distance", "eye_z"))
+            self.sigma_t = float(props.get("sigma_t", 0.0))
+            self.box_min = vec(props, "box_min", (0, 0, 0))
+            self.box_max = vec(props, "box_max", (0, 0, 0))
+            self.eye = vec(props, "eye", (0, 0, 0))
+            self.view_axis = vec(props, "view_axis", (0, 0, -1))
+            self.fog_color = props.get_emissive_texture("fog_color") \
+                if "fog_color" in props else None
+
+        # -- pieces ---------------------------------------------------------------------
+
+        def _exit_distance(self, p, d):
+            """Distance from p (inside the box) along unit d to the medium box's boundary."""
+            t = mi.Float(dr.inf)
+            for k in range(3):
+                dk = d[k]
+                far = dr.select(dk > 0, self.box_max[k], self.box_min[k])
+                tk = dr.select(dr.abs(dk) > 1e-12, (far - p[k]) / dk, dr.inf)
+                t = dr.minimum(t, dr.maximum(tk, 0.0))
+            return t
+
+        def _through_medium(self, L, s, si, active):
+            """Radiance L after a segment of length s in the medium: T·L + (1 − T)·C_fog."""
+            if self.sigma_t <= 0.0:
+                return L
+            T = dr.exp(-self.sigma_t * dr.minimum(s, 1e30))
+            return L * T + self.fog_color.eval(si, active) * (1.0 - T)
+
+        def _transmittance(self, s):
+            if self.sigma_t <= 0.0:
+                return 1.0
+            return dr.exp(-self.sigma_t * dr.minimum(s, 1e30))
+
+        def _gl_fog_factor(self, c):
+            """OpenGL's fog factor f(c), GL 2.1 eqs. 3.24-3.26, clamped to [0, 1]."""
+            if self.gl_fog == "linear":
+                if self.fog_end == self.fog_start:
+                    f = dr.select(c < self.fog_end, 1.0, 0.0)
+                else:
+                    f = (self.fog_end - c) / (self.fog_end - self.fog_start)
+            elif self.gl_fog == "exp":
+                f = dr.exp(-self.fog_density * c)
+            else:
+                f = dr.exp(-dr.square(self.fog_density * c))
+            return dr.clip(f, 0.0, 1.0)
+
+        def _gl_terms(self, scene, sampler, si, bsdf, active):
+            ctx = mi.BSDFContext()
+            ka = bsdf.eval_attribute(AMBIENT, si, active)
+            L = bsdf.eval_attribute(EMISSION, si, active)
+            for emitter in scene.emitters():
+                role = role_of(emitter.id())
+                if role is None:
+                    continue
+                if role == "env":
+                    L += ka * emitter.eval(si, active)
+                    continue
+                ds, weight = emitter.sample_direction(si, sampler.next_2d(active), active)
+                ok = active & (ds.pdf > 0)
+                if role == "a":
+                    L += dr.select(ok, ka * weight * dr.inv_pi, 0.0)
+                    continue
+                c = mi.BSDFContext()
+                c.component = {"ds": ctx.component, "d": 0, "s": 1}[role]
+                f = bsdf.eval(c, si, si.to_local(ds.d), ok)
+                L += dr.select(ok, f * weight, 0.0)
+            return L
+
+        def _physical_terms(self, scene, sampler, si, bsdf, active):
+            ctx = mi.BSDFContext()
+            L = si.emitter(scene).eval(si, active)
+            env = [e for e in scene.emitters() if e.is_environment()]
+            for emitter in scene.emitters():
+                if emitter.is_environment():
+                    continue
+                ds, weight = emitter.sample_direction(si, sampler.next_2d(active), active)
+                ok = active & (ds.pdf > 0)
+                if self.visibility:
+                    ok &= ~scene.ray_test(si.spawn_ray_to(ds.p), ok)
+                f = bsdf.eval(ctx, si, si.to_local(ds.d), ok)
+                contrib = f * weight
+                if self.sigma_t > 0.0:
+                    contrib *= self._transmittance(dr.minimum(ds.dist, self._exit_distance(si.p, ds.d)))
+                L += dr.select(ok, contrib, 0.0)
+            if env or self.sigma_t > 0.0:
+                bs, bw = bsdf.sample(ctx, si, sampler.next_1d(active), sampler.next_2d(active), active)
+                d = si.to_world(bs.wo)
+                ok = active & (bs.pdf > 0) & ~mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta)
+                incoming = mi.Spectrum(0.0)
+                seen = mi.Bool(True)
+                s = self._exit_distance(si.p, d) if self.sigma_t > 0.0 else mi.Float(dr.inf)
+                if self.visibility:
+                    hit = scene.ray_intersect(si.spawn_ray(d), ok)
+                    seen = ~hit.is_valid()
+                    s = dr.select(seen, s, dr.minimum(hit.t, s))
+                if env:
+                    esi = dr.zeros(mi.SurfaceInteraction3f)
+                    esi.wi = -d
+                    esi.wavelengths = si.wavelengths
+                    for e in env:
+                        incoming += dr.select(seen, e.eval(esi, ok), 0.0)
+                incoming = self._through_medium(incoming, s, si, ok)
+                L += dr.select(ok, bw * incoming, 0.0)
+            return L
+
+        # -- the estimator --------------------------------------------------------------
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            si = scene.ray_intersect(ray, active)
+            valid = mi.Bool(active) & si.is_valid()
+            bsdf = si.bsdf(ray)
+            if self.lighting == "gl":
+                L = self._gl_terms(scene, sampler, si, bsdf, valid)
+            else:
+                L = self._physical_terms(scene, sampler, si, bsdf, valid)
+            to_p = si.p - mi.Point3f(*self.eye)
+            if self.gl_fog != "none":
+                if self.gl_fog_distance_is_radial():
+                    c = dr.norm(to_p)
+                else:
+                    c = dr.abs(dr.dot(to_p, mi.Vector3f(*self.view_axis)))
+                f = self._gl_fog_factor(c)
+                L = L * f + self.fog_color.eval(si, valid) * (1.0 - f)
+            if self.sigma_t > 0.0:
+                L = self._through_medium(L, dr.norm(to_p), si, valid)
+            return dr.select(valid, L, 0.0), valid, []
+
+        def gl_fog_distance_is_radial(self) -> bool:
+            return self.fog_distance == "radial"
+
+        def aov_names(self):
+            return []
+
+        def to_string(self):
+            return (f"LadderDirect[lighting={self.lighting}, visibility={self.visibility}, "
+                    f"gl_fog={self.gl_fog}, sigma_t={self.sigma_t}]")
+
+    mi.register_integrator("ladder_direct", lambda props: LadderDirect(props))

@@ -1,0 +1,164 @@
+"""OpenGL's material as Mitsuba 3 Python BSDFs, for the lower steps of the effect ladder.
+
+``gl_blinn``
+    OpenGL's own reflection at a surface point (GL 2.1 §2.14.1): the diffuse term
+    ``Kd·max(n·l, 0)`` and the **unnormalised** specular term ``Ks·(n·h)^q`` (Blinn, OpenGL's
+    lobe) or ``Ks·(r·v)^q`` (Phong, ``light_model.specular = "phong"``), gated by n·l > 0 and a
+    non-zero half vector, as the heuristic renderer evaluates them. ``eval`` returns
+    ``(Kd·max(n·l, 0) + Ks·spec)/π``: an emitter whose weight is π·L (irradiance π·Ld of a
+    directional light, intensity π·Ld·att of a point light) then gives OpenGL's ``Kd·Ld·(n·l) +
+    Ks·Ls·spec``. Component 0 is the diffuse term, 1 the specular one, so an integrator can
+    weight them by different light colours (OpenGL's per-light diffuse and specular colours).
+    The viewer is local (``si.wi``, the true direction to the camera) or infinite (the camera's
+    backward axis, OpenGL's (0, 0, 1) in eye space). Two-sided lighting flips the normal on back
+    faces (facing from the geometric normal, as OpenGL's window-space winding); one-sided
+    lighting keeps the front normal on back faces, as OpenGL does.
+``gl_attributes``
+    A stock BSDF (``bsdf``) unchanged, plus OpenGL's ambient reflectance and emission.
+
+Both carry ``Ka`` and ``Ke`` as attributes (``eval_attribute("ambient")``,
+``eval_attribute("emission")``) that :mod:`.direct_light` reads: OpenGL's ambient and emission
+terms are not reflection of incident light, so they are not part of ``eval``.
+
+Pitfall (measured): an ``rgb`` property reaches a Python plugin as a colour, not a texture;
+``Properties.get_texture`` gives the reflectance upsampling and ``get_emissive_texture`` the
+illuminant one (D65-based, as stock emitters use), so ``Ke`` matches an ``area`` emitter's.
+"""
+
+from __future__ import annotations
+
+#: Attribute names the integrator reads.
+AMBIENT, EMISSION = "ambient", "emission"
+
+
+def _texture(props, name: str, emissive: bool = False):
+    if name not in props:
+        return None
+    return props.get_emissive_texture(name) if emissive else props.get_texture(name)
+
+
+def register_gl_material(mi) -> None:
+    """Register ``gl_blinn`` and ``gl_attributes`` for the current variant."""
+    import drjit as dr
+
+    flags = mi.BSDFFlags
+    sides = flags.FrontSide | flags.BackSide
+
+    def attributes(self, props) -> None:
+        self.ka = _texture(props, "ka")
+        self.ke = _texture(props, "ke", emissive=True)
+
+    def gl_eval_attribute(self, name, si, active=True):
+        tex = {AMBIENT: self.ka, EMISSION: self.ke}.get(name)
+        if tex is None:
+            return mi.Spectrum(0.0)
+        return tex.eval(si, active)
+
+    class GLBlinn(mi.BSDF):
+        def __init__(self, props):
+            mi.BSDF.__init__(self, props)
+            self.kd = _texture(props, "kd")
+            self.ks = _texture(props, "ks")
+            self.q = float(props.get("q", 0.0))
+            self.phong = str(props.get("specular", "blinn")) == "phong"
+            self.two_sided = bool(props.get("two_sided", False))
+            self.view = [float(c) for c in props["view"]] if "view" in props else None
+            attributes(self, props)
+            self.m_components = [flags.DiffuseReflection | sides, flags.GlossyReflection | sides]
+            self.m_flags = self.m_components[0] | self.m_components[1]
+
+        eval_attribute = gl_eval_attribute
+
+        def has_attribute(self, name, active=True):
+            return name in (AMBIENT, EMISSION)
+
+        def _lobe(self, n_z, wo, v):
+            """OpenGL's specular factor with the local normal (0, 0, n_z), n_z = ±1."""
+            nl = n_z * wo.z
+            if self.phong:
+                # r = 2(n·l)n - l, r·v = 2(n·l)(n·v) - l·v
+                base = 2.0 * nl * (n_z * v.z) - dr.dot(wo, v)
+                ok = nl > 0
+            else:
+                hv = wo + v
+                base = n_z * dr.normalize(hv).z
+                ok = (nl > 0) & (dr.squared_norm(hv) > 0)
+            base = dr.maximum(base, 0.0)
+            spec = dr.power(base, self.q) if self.q != 0 else 1.0 + 0.0 * base   # 0^0 = 1 (GL)
+            return dr.select(ok, spec, 0.0)
+
+        def eval(self, ctx, si, wo, active=True):
+            if self.view is None:
+                v = si.wi
+            else:
+                v = si.to_local(mi.Vector3f(*self.view))
+            n_z = mi.Float(1.0)
+            if self.two_sided:
+                back = dr.dot(si.n, si.to_world(si.wi)) < 0
+                n_z = dr.select(back, -1.0, 1.0)
+            want_d = ctx.component in (0, 0xFFFFFFFF)
+            want_s = ctx.component in (1, 0xFFFFFFFF) and self.ks is not None
+            val = mi.Spectrum(0.0)
+            if want_d and self.kd is not None:
+                val += self.kd.eval(si, active) * dr.maximum(n_z * wo.z, 0.0)
+            if want_s:
+                val += self.ks.eval(si, active) * self._lobe(n_z, wo, v)
+            return dr.select(active, val * dr.inv_pi, 0.0)
+
+        def sample(self, ctx, si, sample1, sample2, active=True):
+            # Cosine sampling of the side the normal faces; only stock integrators sample it.
+            bs = mi.BSDFSample3f()
+            wo = mi.warp.square_to_cosine_hemisphere(sample2)
+            wo.z = dr.select(mi.Frame3f.cos_theta(si.wi) < 0, -wo.z, wo.z)
+            bs.wo = wo
+            bs.pdf = mi.warp.square_to_cosine_hemisphere_pdf(mi.Vector3f(wo.x, wo.y, dr.abs(wo.z)))
+            bs.eta, bs.sampled_component = 1.0, 0
+            bs.sampled_type = mi.UInt32(+flags.DiffuseReflection)
+            value = self.eval(ctx, si, bs.wo, active) / dr.maximum(bs.pdf, 1e-8)
+            return bs, dr.select(active & (bs.pdf > 0), value, 0.0)
+
+        def pdf(self, ctx, si, wo, active=True):
+            return mi.warp.square_to_cosine_hemisphere_pdf(mi.Vector3f(wo.x, wo.y, dr.abs(wo.z)))
+
+        def eval_pdf(self, ctx, si, wo, active=True):
+            return self.eval(ctx, si, wo, active), self.pdf(ctx, si, wo, active)
+
+        def traverse(self, callback):
+            pass
+
+        def to_string(self):
+            return f"GLBlinn[q={self.q}, phong={self.phong}, two_sided={self.two_sided}]"
+
+    class GLAttributes(mi.BSDF):
+        def __init__(self, props):
+            mi.BSDF.__init__(self, props)
+            self.nested = props["bsdf"]
+            attributes(self, props)
+            self.m_components = [self.nested.flags(i) for i in range(self.nested.component_count())]
+            self.m_flags = self.nested.flags()
+
+        eval_attribute = gl_eval_attribute
+
+        def has_attribute(self, name, active=True):
+            return name in (AMBIENT, EMISSION)
+
+        def eval(self, ctx, si, wo, active=True):
+            return self.nested.eval(ctx, si, wo, active)
+
+        def sample(self, ctx, si, sample1, sample2, active=True):
+            return self.nested.sample(ctx, si, sample1, sample2, active)
+
+        def pdf(self, ctx, si, wo, active=True):
+            return self.nested.pdf(ctx, si, wo, active)
+
+        def eval_pdf(self, ctx, si, wo, active=True):
+            return self.nested.eval_pdf(ctx, si, wo, active)
+
+        def traverse(self, callback):
+            pass
+
+        def to_string(self):
+            return f"GLAttributes[{self.nested}]"
+
+    mi.register_bsdf("gl_blinn", lambda props: GLBlinn(props))
+    mi.register_bsdf("gl_attributes", lambda props: GLAttributes(props))

@@ -1,0 +1,346 @@
+"""The effect ladder's translation: one Mitsuba plan per step (pure; no Mitsuba import).
+
+Every step starts from the headline translation (:func:`.translate.plan_scene`, the ``global``
+step) and takes back the effects above it:
+
+=========  =================================================================================
+step       what the plan holds
+=========  =================================================================================
+model      ``gl_blinn`` BSDFs (OpenGL's Kd, Ks·lobe, Ka, Ke), OpenGL's lights (``glspot`` with
+           k0/k1/k2 and the spot factor, ``directional``), global and per-light ambient as
+           tagged emitters, ``ladder_direct`` with ``lighting = "gl"``, no visibility, OpenGL's
+           fog blend on the camera ray
+brdf       as model, the BSDFs the headline translation's (Lambert + energy-conserving Beckmann
+           lobe) wrapped in ``gl_attributes`` to keep OpenGL's Ka and Ke
+lights     the headline translation's emitters and BSDFs (inverse square, ambient environment,
+           area emitters), ``ladder_direct`` with ``lighting = "physical"``, no visibility, no fog
+fog        lights + a homogeneous medium in closed form (σt, the box, source radiance C_fog)
+shadows    fog scenes: fog + visibility; others: the headline plan with Mitsuba's ``direct``
+global     the headline plan (``path``/``volpath``/``direct``)
+=========  =================================================================================
+
+:func:`step_skip_reasons` says which steps a scene cannot show (they are not rendered).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from compare.features import scene_features
+from compare.scene.model import Scene
+
+from .direct_light import ROLE_SEP
+from .ladder import STEP_NAMES
+from .translate import Plan, _clip01, _emitter_value, _rgb, _scene_bounds, _spectrum, fog_sigma_t, plan_scene
+
+#: Steps whose estimator traces paths (Monte Carlo noise ~ n^-1/2); the others converge fast.
+PATH_TRACED_STEPS = ("global",)
+
+
+def _tiny(values) -> bool:
+    return max(values) * math.pi < float(np.finfo(np.float32).tiny)
+
+
+def step_skip_reasons(scene: Scene) -> dict[str, str]:
+    """Step name -> why the scene cannot show that step's effect ("" when it can)."""
+    f = scene_features(scene)
+    out = {name: "" for name in STEP_NAMES}
+    if not f.has_specular:
+        out["brdf"] = ("no specular term (every Ks is 0 or no light has a specular colour): the "
+                       "lobe's normalisation cannot show")
+    why = []
+    for i, li in enumerate(scene.lights):
+        k0, k1, _ = (float(k) for k in li.attenuation)
+        if li.is_positional and (k0 != 0.0 or k1 != 0.0):
+            why.append(f"lights[{i}] has k0/k1 attenuation")
+        if f.has_specular and li.spectrum is None and tuple(li.specular) != tuple(li.diffuse) \
+                and any(c != 0 for c in li.specular):
+            why.append(f"lights[{i}] has a specular colour of its own")
+    if f.has_ambient:
+        why.append("ambient light")
+    if f.has_emission:
+        why.append("emission")
+    if not why:
+        out["lights"] = ("every positional light already falls off as 1/(k2·d²), one colour per "
+                         "light, no ambient, no emission: physical emitters give the same light")
+    if not f.has_fog:
+        out["fog"] = f.left_out.get("fog", "scene has no fog")
+    if not f.needs_interreflection:
+        reason = f.left_out.get("interreflection", "no object can see another")
+        out["shadows"] = f"no occluder: {reason}"
+        out["global"] = f"nothing can see anything else: {reason}"
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Shared pieces
+
+def _without_fog(d: dict) -> dict:
+    d = {k: v for k, v in d.items() if k not in ("fog", "fog_boundary")}
+    d["sensor"] = {k: v for k, v in d["sensor"].items() if k != "medium"}
+    return d
+
+
+def _ldsampler(d: dict) -> None:
+    d["sensor"] = dict(d["sensor"])
+    d["sensor"]["sampler"] = dict(d["sensor"]["sampler"], type="ldsampler")
+
+
+def _compositing(scene: Scene) -> str:
+    return "film_alpha" if any(c != 0 for c in scene.background) else "none"
+
+
+def _direct_plan(scene: Scene, base: Plan, d: dict, integrator: dict, step: str,
+                 notes: dict[str, str], extra: dict[str, Any] | None = None) -> Plan:
+    """A plan rendered by ``ladder_direct`` (ldsampler, film alpha = coverage)."""
+    _ldsampler(d)
+    d["integrator"] = integrator
+    compositing = _compositing(scene)
+    settings = dict(base.settings)
+    settings.update(integrator="ladder_direct", integrator_reason=f"effect ladder step {step!r}",
+                    max_depth=None, sampler="ldsampler", compositing=compositing,
+                    ladder_integrator={k: v for k, v in integrator.items()
+                                       if not isinstance(v, dict)}, **(extra or {}))
+    features = scene_features(scene)
+    left = {k: v for k, v in features.left_out.items() if not k.startswith("sweep.")}
+    left.update(notes)
+    return Plan(scene_dict=d, integrator="ladder_direct", max_depth=None, shape_ids=base.shape_ids,
+                compositing=compositing, environment_rgb=(0.0, 0.0, 0.0),
+                background_rgb=base.background_rgb, settings=settings, left_out=left)
+
+
+def _gl_fog_props(scene: Scene) -> dict:
+    fog = scene.fog
+    if not scene_features(scene).has_fog:
+        return {}
+    return {"gl_fog_mode": fog.mode, "gl_fog_density": float(fog.density),
+            "gl_fog_start": float(fog.start), "gl_fog_end": float(fog.end),
+            "gl_fog_distance": fog.distance, "fog_color": _rgb(max(c, 0.0) for c in fog.color)}
+
+
+def _eye_props(scene: Scene) -> dict:
+    cam = scene.camera
+    eye, target = np.asarray(cam.eye, float), np.asarray(cam.target, float)
+    axis = (target - eye) / np.linalg.norm(target - eye)
+    return {"eye": [float(c) for c in eye], "view_axis": [float(c) for c in axis]}
+
+
+# --------------------------------------------------------------------------------------------
+# OpenGL's lights and material (model, brdf)
+
+def gl_light_emitters(scene: Scene, index: int, has_specular: bool,
+                      notes: dict[str, str]) -> dict[str, dict]:
+    """Emitters for OpenGL light ``index`` with their roles (see :mod:`.direct_light`).
+
+    Intensities are π·colour, attenuation and spot factor OpenGL's own, so that a ``gl_blinn``
+    surface receives exactly OpenGL's per-light terms.
+    """
+    li = scene.lights[index]
+    key = f"lights[{index}]"
+    if li.kind == "directional":
+        dvec = np.asarray(li.direction, dtype=np.float64)
+        geo = {"type": "directional", "direction": (dvec / np.linalg.norm(dvec)).tolist()}
+        value_key = "irradiance"
+    else:
+        axis = np.asarray(li.spot_direction, dtype=np.float64)
+        geo = {"type": "glspot", "position": [float(c) for c in li.position],
+               "axis": (axis / np.linalg.norm(axis)).tolist(),
+               "exponent": float(li.spot_exponent),
+               "cutoff_deg": float(li.spot_cutoff_deg) if li.is_spot else 180.0,
+               "attenuation": [float(k) for k in li.attenuation]}
+        value_key = "intensity"
+
+    def colour(rgb, what: str):
+        rgb = tuple(float(c) for c in rgb)
+        if min(rgb) < 0:
+            notes[f"{key}.{what}.negative"] = (
+                f"{what} colour {rgb} has negative components; no emitter emits negative power: "
+                "clipped to 0")
+            rgb = tuple(max(c, 0.0) for c in rgb)
+        return None if _tiny(rgb) else _rgb([math.pi * c for c in rgb])
+
+    out: dict[str, dict] = {}
+    spec_rgb = tuple(li.specular) if has_specular else (0.0, 0.0, 0.0)
+    if li.spectrum is not None:
+        out["ds"] = _emitter_value(li, 1.0, notes, key)
+    elif spec_rgb == tuple(li.diffuse):
+        v = colour(li.diffuse, "diffuse")
+        if v is not None:
+            out["ds"] = v
+    else:
+        for role, rgb, what in (("d", li.diffuse, "diffuse"), ("s", spec_rgb, "specular")):
+            v = colour(rgb, what)
+            if v is not None:
+                out[role] = v
+    if any(c != 0 for c in li.ambient):
+        v = colour(li.ambient, "ambient")
+        if v is not None:
+            out["a"] = v
+    return {f"light_{index}{ROLE_SEP}{role}": dict(geo, **{value_key: v}) for role, v in out.items()}
+
+
+def gl_material_props(scene: Scene, index: int, has_specular: bool) -> dict:
+    """Ka (reflectance), Ke (radiance) of object ``index``'s effective material."""
+    m = scene.object_material(index)
+    props: dict[str, Any] = {}
+    if any(c > 0 for c in m.ambient):
+        props["ka"] = _rgb(_clip01(m.ambient))
+    if any(c > 0 for c in m.emission):
+        props["ke"] = _rgb(max(float(c), 0.0) for c in m.emission)
+    return props
+
+
+def gl_blinn_bsdf(scene: Scene, index: int, has_specular: bool) -> dict:
+    """The ``gl_blinn`` description of object ``index`` (OpenGL's own terms)."""
+    from compare import spectra
+    m = scene.object_material(index)
+    lm = scene.light_model
+    if m.reflectance_spectrum is not None:
+        wl, kd_v = spectra.spectrum_samples(m.reflectance_spectrum)
+        kd = _spectrum(wl, kd_v)
+    else:
+        kd = _rgb(_clip01(m.diffuse))
+    b: dict[str, Any] = {"type": "gl_blinn", "kd": kd, "q": float(m.shininess),
+                         "specular": lm.specular, "two_sided": bool(lm.two_sided)}
+    if has_specular and any(c > 0 for c in m.specular):
+        b["ks"] = _rgb(_clip01(m.specular))
+    if not lm.local_viewer:
+        cam = scene.camera
+        v = np.asarray(cam.eye, float) - np.asarray(cam.target, float)
+        b["view"] = (v / np.linalg.norm(v)).tolist()
+    b.update(gl_material_props(scene, index, has_specular))
+    return b
+
+
+def _gl_scene(scene: Scene, base: Plan, bsdf_for, notes: dict[str, str]) -> dict:
+    features = scene_features(scene)
+    d = _without_fog(copy.copy(base.scene_dict))
+    d = {k: v for k, v in d.items() if not k.startswith("light_") and k != "ambient_environment"}
+    for sid, i in base.shape_ids.items():
+        sh = {k: v for k, v in base.scene_dict[sid].items() if k != "emitter"}
+        sh["bsdf"] = bsdf_for(i, base.scene_dict[sid]["bsdf"])
+        d[sid] = sh
+    for i in range(len(scene.lights)):
+        d.update(gl_light_emitters(scene, i, features.has_specular, notes))
+    amb = tuple(max(float(c), 0.0) for c in scene.light_model.ambient)
+    if features.has_ambient and not _tiny(amb):
+        d[f"ambient{ROLE_SEP}env"] = {"type": "constant", "radiance": _rgb(amb)}
+    return d
+
+
+def _gl_notes(scene: Scene) -> dict[str, str]:
+    notes = {
+        "model.clamp": ("OpenGL clamps each colour to [0, 1] (GL 2.1 §2.14.6); a radiance is not "
+                        "clamped, so where the heuristic saturates the model step is brighter"),
+        "model.spectral": ("OpenGL's products (Kd·Ld, Ka·A, ...) are per RGB channel; here they "
+                           "are products of spectra (reflectance upsampling × D65-based "
+                           "illuminants): equal for neutral colours, measured otherwise"),
+    }
+    if scene.light_model.separate_specular:
+        notes["model.separate_specular"] = (
+            "GL_SEPARATE_SPECULAR_COLOR only changes where OpenGL clamps (no textures here); "
+            "without clamping the sum is the same")
+    return notes
+
+
+def plan_model(scene: Scene, base: Plan) -> Plan:
+    """``model``: OpenGL's equation at the visible surface, evaluated spectrally."""
+    f = scene_features(scene)
+    notes = _gl_notes(scene)
+    d = _gl_scene(scene, base, lambda i, _b: gl_blinn_bsdf(scene, i, f.has_specular), notes)
+    integ = {"type": "ladder_direct", "lighting": "gl", **_eye_props(scene), **_gl_fog_props(scene)}
+    return _direct_plan(scene, base, d, integ, "model", notes)
+
+
+def plan_brdf(scene: Scene, base: Plan) -> Plan:
+    """``brdf``: the model step with the energy-conserving microfacet lobe."""
+    f = scene_features(scene)
+    notes = _gl_notes(scene)
+    for k, v in base.left_out.items():
+        if ".material." in k or k.endswith(".specular_lobe"):
+            notes[k] = v
+
+    def wrap(i: int, physical: dict) -> dict:
+        return {"type": "gl_attributes", "bsdf": physical, **gl_material_props(scene, i, f.has_specular)}
+    d = _gl_scene(scene, base, wrap, notes)
+    integ = {"type": "ladder_direct", "lighting": "gl", **_eye_props(scene), **_gl_fog_props(scene)}
+    return _direct_plan(scene, base, d, integ, "brdf", notes)
+
+
+# --------------------------------------------------------------------------------------------
+# Physical emitters, fog, shadows
+
+def _physical_notes(base: Plan) -> dict[str, str]:
+    return {k: v for k, v in base.left_out.items() if not k.startswith("fog.")}
+
+
+def plan_lights(scene: Scene, base: Plan) -> Plan:
+    """``lights``: the headline translation's emitters and BSDFs, unshadowed, no fog."""
+    d = _without_fog(copy.copy(base.scene_dict))
+    notes = _physical_notes(base)
+    notes["visibility"] = "not tested in this step (no shadows)"
+    integ = {"type": "ladder_direct", "lighting": "physical", **_eye_props(scene)}
+    return _direct_plan(scene, base, d, integ, "lights", notes)
+
+
+def fog_medium(scene: Scene, base: Plan) -> dict:
+    """The closed-form medium: σt, the box (camera, objects and positional lights, ×1.05)."""
+    sigma, rule = fog_sigma_t(scene)
+    shapes = {sid: base.scene_dict[sid] for sid in base.shape_ids}
+    lo, hi = _scene_bounds(scene, shapes)
+    centre = (lo + hi) / 2
+    half = (hi - lo) / 2 * 1.05 + 1e-3 * max(float(np.max(hi - lo)), 1.0)
+    return {"sigma_t": sigma, "rule": rule, "box_min": (centre - half).tolist(),
+            "box_max": (centre + half).tolist()}
+
+
+def plan_fog(scene: Scene, base: Plan, *, visibility: bool = False) -> Plan:
+    """``fog`` (and ``shadows`` of a fog scene): a homogeneous medium in closed form."""
+    d = _without_fog(copy.copy(base.scene_dict))
+    med = fog_medium(scene, base)
+    notes = _physical_notes(base)
+    notes["fog.distance"] = (f"the medium measures the true (radial) distance from the eye; "
+                             f"OpenGL here uses {scene.fog.distance}")
+    notes["fog.light_paths"] = ("light reaching a surface is attenuated by the medium too, and the "
+                                "medium's own radiance lights surfaces; OpenGL fogs the camera "
+                                "ray only")
+    if scene.fog.mode != "exp":
+        notes["fog.mode"] = med["rule"]
+    if not visibility:
+        notes["visibility"] = "not tested in this step (no shadows)"
+    integ = {"type": "ladder_direct", "lighting": "physical", "visibility": bool(visibility),
+             "sigma_t": float(med["sigma_t"]), "box_min": med["box_min"], "box_max": med["box_max"],
+             "fog_color": _rgb(max(c, 0.0) for c in scene.fog.color), **_eye_props(scene)}
+    return _direct_plan(scene, base, d, integ, "shadows" if visibility else "fog", notes,
+                        {"fog": {**med, "source_rgb": [float(c) for c in scene.fog.color]}})
+
+
+def plan_shadows(scene: Scene, base: Plan) -> Plan:
+    """``shadows``: direct light with visibility (Mitsuba's ``direct``; fog scenes: ours)."""
+    if scene_features(scene).has_fog:
+        return plan_fog(scene, base, visibility=True)
+    d = dict(base.scene_dict)
+    _ldsampler(d)
+    integ: dict[str, Any] = {"type": "direct"}
+    if base.compositing == "film_alpha":
+        integ["hide_emitters"] = True
+    d["integrator"] = integ
+    settings = dict(base.settings, integrator="direct", max_depth=None, sampler="ldsampler",
+                    integrator_reason="effect ladder step 'shadows': direct light with shadow rays")
+    return replace(base, scene_dict=d, integrator="direct", max_depth=None, settings=settings)
+
+
+def plan_step(scene: Scene, step: str, *, tessellation: int | None = None) -> Plan:
+    """The plan of ladder step ``step`` (one of :data:`.ladder.STEP_NAMES`)."""
+    base = plan_scene(scene, tessellation=tessellation)
+    if step == "global":
+        plan = base
+    else:
+        plan = {"model": plan_model, "brdf": plan_brdf, "lights": plan_lights, "fog": plan_fog,
+                "shadows": plan_shadows}[step](scene, base)
+    return replace(plan, settings=dict(plan.settings, ladder_step=step))
