@@ -93,7 +93,11 @@ def register_ladder_direct(mi) -> None:
             if self.sigma_t <= 0.0:
                 return L
             T = dr.exp(-self.sigma_t * dr.minimum(s, 1e30))
-            return L * T + self.fog_color.eval(si, active) * (1.0 - T)
+            return L * T + self._fog_colour(si, active) * (1.0 - T)
+
+        def _fog_colour(self, si, active):
+            # A black fog colour has no emissive texture (Mitsuba refuses an all-zero one).
+            return mi.Spectrum(0.0) if self.fog_color is None else self.fog_color.eval(si, active)
 
         def _transmittance(self, s):
             if self.sigma_t <= 0.0:
@@ -189,7 +193,7 @@ def register_ladder_direct(mi) -> None:
                 else:
                     c = dr.abs(dr.dot(to_p, mi.Vector3f(*self.view_axis)))
                 f = self._gl_fog_factor(c)
-                L = L * f + self.fog_color.eval(si, valid) * (1.0 - f)
+                L = L * f + self._fog_colour(si, valid) * (1.0 - f)
             if self.sigma_t > 0.0:
                 L = self._through_medium(L, dr.norm(to_p), si, valid)
             return dr.select(valid, L, 0.0), valid, []

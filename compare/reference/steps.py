@@ -120,7 +120,13 @@ def _gl_fog_props(scene: Scene) -> dict:
         return {}
     return {"gl_fog_mode": fog.mode, "gl_fog_density": float(fog.density),
             "gl_fog_start": float(fog.start), "gl_fog_end": float(fog.end),
-            "gl_fog_distance": fog.distance, "fog_color": _rgb(max(c, 0.0) for c in fog.color)}
+            "gl_fog_distance": fog.distance, **_fog_colour(scene)}
+
+
+def _fog_colour(scene: Scene) -> dict:
+    """``fog_color`` (an emissive RGB), absent when black (Mitsuba refuses an all-zero one)."""
+    rgb = [max(float(c), 0.0) for c in scene.fog.color]
+    return {"fog_color": _rgb(rgb)} if not _tiny(rgb) else {}
 
 
 def _eye_props(scene: Scene) -> dict:
@@ -315,7 +321,7 @@ def plan_fog(scene: Scene, base: Plan, *, visibility: bool = False) -> Plan:
         notes["visibility"] = "not tested in this step (no shadows)"
     integ = {"type": "ladder_direct", "lighting": "physical", "visibility": bool(visibility),
              "sigma_t": float(med["sigma_t"]), "box_min": med["box_min"], "box_max": med["box_max"],
-             "fog_color": _rgb(max(c, 0.0) for c in scene.fog.color), **_eye_props(scene)}
+             **_fog_colour(scene), **_eye_props(scene)}
     return _direct_plan(scene, base, d, integ, "shadows" if visibility else "fog", notes,
                         {"fog": {**med, "source_rgb": [float(c) for c in scene.fog.color]}})
 

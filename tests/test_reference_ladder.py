@@ -1,0 +1,289 @@
+"""The reference's effect ladder: API, step choice, and calibrations that render.
+
+Each calibration renders a small image at low spp and checks it against an analytic value
+(OpenGL's equation, the Beckmann lobe's peak, the fog blend) or against a stock Mitsuba plugin
+(agreement within 4 standard errors estimated from independent seeds).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from compare.colour import SRGB_TO_XYZ
+from compare.errors import InputError
+from compare.scene.model import Camera, Fog, ImageSpec, Light, LightModel, Material, Scene, SceneObject
+
+pytestmark = pytest.mark.reference
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Y of linear sRGB white (the film's display white), to turn an RGB formula into Y.
+WHITE_Y = float(SRGB_TO_XYZ[1].sum())
+
+
+@pytest.fixture(scope="module")
+def selector():
+    from compare.reference import VariantSelector
+    return VariantSelector()
+
+
+def step(scene, name, selector, **kw):
+    from compare.reference import render_plan
+    kw.setdefault("cache", False)
+    kw.setdefault("progress", False)
+    return render_plan(scene, name, selector=selector, **kw)
+
+
+def plane_scene(lights, material, *, eye=(0.0, 3.0, 0.0), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, -1.0),
+                px=16, fov=60.0, size=4.0, light_model=None, fog=Fog(), near=0.1):
+    return Scene(
+        name="p", image=ImageSpec(px, px),
+        camera=Camera(eye=eye, target=target, up=up, fov_y_deg=fov, near=near, far=1e4),
+        light_model=light_model or LightModel(ambient=(0.0, 0.0, 0.0)), lights=tuple(lights),
+        materials=(material,),
+        objects=(SceneObject("plane", material=material.name, size=(size, 1.0, size), tessellation=1),),
+        fog=fog)
+
+
+def sphere_scene(lights, material, *, px=24, ambient=(0.0, 0.0, 0.0), objects=None):
+    return Scene(name="s", image=ImageSpec(px, px), camera=Camera(eye=(0.0, 0.0, 4.0)),
+                 light_model=LightModel(ambient=ambient), lights=tuple(lights), materials=(material,),
+                 objects=objects or (SceneObject("sphere", material=material.name),))
+
+
+def interior(mask):
+    from scipy.ndimage import binary_erosion
+    return binary_erosion(mask, iterations=1)
+
+
+# ------------------------------------------------------------------------------------ the API
+
+def test_ladder_has_every_step_in_order_and_skips_with_reasons(selector):
+    from compare.reference import reference_ladder
+    from compare.reference.ladder import STEP_NAMES
+    mat = Material(name="g", ambient=(0, 0, 0), diffuse=(0.5, 0.5, 0.5))
+    scene = sphere_scene([Light(kind="directional", direction=(-1.0, -1.0, -1.0), specular=(0, 0, 0))],
+                         mat, px=12)
+    ladder = reference_ladder(scene, selector=selector, spp=8, cache=False, progress=False)
+    assert tuple(s.name for s in ladder) == STEP_NAMES
+    assert ladder[0].rendered and ladder[0].result.settings["ladder_step"] == "model"
+    # one diffuse convex sphere under a directional light: nothing above the model can show
+    for prev, s in zip(ladder, ladder[1:]):
+        assert not s.rendered and s.result is prev.result and s.reason
+    assert "specular" in ladder[1].reason and "fog" in ladder[3].reason
+    assert not any(s.path_traced for s in ladder)
+
+
+def test_render_reference_up_to_renders_that_step_and_caches_it_apart(selector, tmp_path):
+    from compare import render_reference
+    mat = Material(name="g", ambient=(0.2, 0.2, 0.2), diffuse=(0.5, 0.5, 0.5), specular=(0.3, 0.3, 0.3),
+                   shininess=20.0)
+    scene = sphere_scene([Light(kind="point", position=(2.0, 2.0, 3.0))], mat, px=12, ambient=(0.2, 0.2, 0.2))
+    kw = {"selector": selector, "spp": 8, "cache_dir": tmp_path, "progress": False}
+    model = render_reference(scene, up_to="model", **kw)
+    brdf = render_reference(scene, up_to="brdf", **kw)
+    lights = render_reference(scene, up_to="lights", **kw)
+    assert [r.settings["ladder_step"] for r in (model, brdf, lights)] == ["model", "brdf", "lights"]
+    keys = {r.extras["cache"]["key"] for r in (model, brdf, lights)}
+    assert len(keys) == 3
+    again = render_reference(scene, up_to="brdf", **kw)
+    assert again.extras["cache"]["hit"] and np.array_equal(again.xyz, brdf.xyz)
+    # the default is the headline reference; one sphere cannot shadow itself, so the lights
+    # step stands for shadows and global
+    assert render_reference(scene, **kw).settings["ladder_step"] == "lights"
+    with pytest.raises(InputError, match="model, brdf, lights, fog, shadows, global"):
+        render_reference(scene, up_to="colour", **kw)
+
+
+def test_render_cli_refuses_an_unknown_step(tmp_path, capsys):
+    from compare.cli import main
+    rc = main(["render", str(ROOT / "scenes" / "diffuse_sphere.toml"), "--renderer", "reference",
+               "--up-to", "nope", "--out", str(tmp_path)])
+    assert rc == 2
+    assert "model, brdf, lights, fog, shadows, global" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+# ------------------------------------------------------------------------- lobe calibration
+
+@pytest.mark.parametrize("specular,q,theta_deg", [("blinn", 30.0, 20.0), ("blinn", 128.0, 8.0),
+                                                  ("phong", 12.0, 25.0)])
+def test_model_lobe_is_opengls_unnormalised_lobe(selector, specular, q, theta_deg):
+    # Infinite viewer looking straight down, directional light at θ from the normal: n·h = cos(θ/2)
+    # (Blinn) or r·v = cos θ (Phong) is the same on the whole plate, so every pixel is
+    # Ks·Ld·lobe (Kd = 0). 1 %: spectral round trip of a neutral colour is ~2e-4 (measured).
+    th = math.radians(theta_deg)
+    light = Light(kind="directional", direction=(math.sin(th), -math.cos(th), 0.0), diffuse=(0.8, 0.8, 0.8),
+                  specular=(0.8, 0.8, 0.8))
+    mat = Material(name="m", ambient=(0, 0, 0), diffuse=(0, 0, 0), specular=(0.6, 0.6, 0.6), shininess=q)
+    scene = plane_scene([light], mat, light_model=LightModel(ambient=(0, 0, 0), specular=specular))
+    r = step(scene, "model", selector, spp=32)
+    lobe = math.cos(th / 2) ** q if specular == "blinn" else math.cos(th) ** q
+    expected = 0.6 * 0.8 * lobe * WHITE_Y
+    y = r.xyz[..., 1][r.object_id == 0]
+    assert abs(float(y.mean()) / expected - 1.0) < 0.01
+    assert float(np.abs(y / expected - 1.0).max()) < 0.02    # per pixel: wavelength noise only
+
+
+@pytest.mark.parametrize("q,theta_deg", [(30.0, 0.0), (30.0, 40.0), (128.0, 25.0)])
+def test_brdf_lobe_exceeds_opengls_by_the_normalisation(selector, q, theta_deg):
+    # Camera on the mirror direction of a directional light, narrow field of view: every pixel
+    # sees n·h ≈ 1. OpenGL gives Ks·Ld there; the Beckmann lobe of α = √(2/(q+2)) gives
+    # Ks·Ld·D·G/(4 cos θ)·π = Ks·Ld·(q+2)/(8 cos θ) (G = 1 at these angles for Smith-Beckmann).
+    th = math.radians(theta_deg)
+    light = Light(kind="directional", direction=(math.sin(th), -math.cos(th), 0.0), diffuse=(0.8, 0.8, 0.8),
+                  specular=(0.8, 0.8, 0.8))
+    mat = Material(name="m", ambient=(0, 0, 0), diffuse=(0, 0, 0), specular=(0.4, 0.4, 0.4), shininess=q)
+    eye = (3.0 * math.sin(th), 3.0 * math.cos(th), 0.0)
+    up = (0.0, 0.0, -1.0) if theta_deg == 0 else (0.0, 1.0, 0.0)
+    scene = plane_scene([light], mat, eye=eye, up=up, fov=0.5, px=8,
+                        light_model=LightModel(ambient=(0, 0, 0), local_viewer=True))
+    model = step(scene, "model", selector, spp=32).xyz[..., 1]
+    brdf = step(scene, "brdf", selector, spp=32).xyz[..., 1]
+    assert abs(float(model.mean()) / (0.4 * 0.8 * WHITE_Y) - 1.0) < 0.01
+    ratio = float(brdf.mean() / model.mean())
+    assert abs(ratio / ((q + 2) / (8 * math.cos(th))) - 1.0) < 0.03
+
+
+# ---------------------------------------------------------------------------------------- fog
+
+def _emitting_plane_scene(mode_distance, *, eye_height=1.0, px=24):
+    # An emitting plate (Kd = 0: no light paths) seen along its length: only the camera ray's
+    # fog remains, L = f·Ke + (1 − f)·C_fog.
+    mat = Material(name="e", ambient=(0, 0, 0), diffuse=(0, 0, 0), emission=(0.9, 0.9, 0.9))
+    fog = Fog(mode="exp", density=0.3, color=(0.3, 0.3, 0.3), distance=mode_distance)
+    return plane_scene([], mat, eye=(0.0, eye_height, 0.0), target=(0.0, eye_height - 0.1, -1.0),
+                       up=(0.0, 1.0, 0.0), fov=40.0, px=px, size=400.0, fog=fog, near=0.01)
+
+
+def _plane_distances(scene):
+    """Per pixel: eye-to-plane distance (radial) and |z_eye| for rays through pixel centres."""
+    cam, W, H = scene.camera, scene.image.width, scene.image.height
+    eye, tgt, up = (np.asarray(v, float) for v in (cam.eye, cam.target, cam.up))
+    f = (tgt - eye) / np.linalg.norm(tgt - eye)
+    s = np.cross(f, up)
+    s /= np.linalg.norm(s)
+    u = np.cross(s, f)
+    t = math.tan(math.radians(cam.fov_y_deg) / 2)
+    x = (2 * (np.arange(W) + 0.5) / W - 1) * t * W / H
+    y = (1 - 2 * (np.arange(H) + 0.5) / H) * t
+    d = x[None, :, None] * s + y[:, None, None] * u + f
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    with np.errstate(divide="ignore"):
+        r = np.where(d[..., 1] < 0, -eye[1] / d[..., 1], np.inf)
+    return r, r * (d @ f)
+
+
+def test_fog_step_is_opengls_blend_with_radial_distance_and_reaches_the_fog_colour(selector):
+    scene = _emitting_plane_scene("radial")
+    fog = step(scene, "fog", selector, spp=32)
+    model = step(scene, "model", selector, spp=32)
+    radial, eye_z = _plane_distances(scene)
+    hit = interior(fog.object_id == 0)
+    # exp fog, radial distance: the medium's closed form is OpenGL's blend exactly (2 %: the
+    # distance varies across a pixel near the horizon; spectral noise ~1e-3)
+    for r in (fog, model):
+        f = np.exp(-0.3 * radial)
+        expected = (f * 0.9 + (1 - f) * 0.3) * WHITE_Y
+        assert np.abs(r.xyz[..., 1][hit] / expected[hit] - 1).max() < 0.02
+    # far away the fog step sees the fog colour itself
+    # (f < 0.005 puts the blend within 1 % above the fog colour; 1 % more for spectral noise)
+    far = hit & (radial > 18)
+    assert far.any()
+    assert np.abs(fog.xyz[..., 1][far] / (0.3 * WHITE_Y) - 1).max() < 0.02
+    # eye-z fog in the model step agrees with the radial fog step only where the modes agree:
+    # on the view axis (|z_eye| = radial), not towards the image corners
+    eyez = step(_emitting_plane_scene("eye_z"), "model", selector, spp=32).xyz[..., 1]
+    with np.errstate(invalid="ignore"):            # inf - inf where the rays miss
+        centre = hit & (np.abs(radial - eye_z) < 1e-3 * radial)
+        corner = hit & (np.abs(radial - eye_z) > 0.05 * radial) & (radial < 8)
+    assert centre.any() and corner.any()
+    y = fog.xyz[..., 1]
+    assert np.abs(eyez[centre] / y[centre] - 1).max() < 0.01
+    assert np.abs(eyez[corner] / y[corner] - 1).min() > 0.01
+
+
+# ----------------------------------------------------------- agreement with stock plugins
+
+def _seed_means(scene, name, selector, seeds, spp):
+    """Mean Y over the interior of the object, one value per independent seed."""
+    out = []
+    for s in seeds:
+        r = step(scene, name, selector, spp=spp, seed=s)
+        m = interior(r.object_id >= 0)
+        out.append(float(r.xyz[..., 1][m].mean()))
+    return np.array(out)
+
+
+def _agree(a, b):
+    se = math.sqrt(a.var(ddof=1) / len(a) + b.var(ddof=1) / len(b))
+    return abs(a.mean() - b.mean()) <= 4 * se + 1e-6 * abs(b.mean())
+
+
+def test_unshadowed_integrator_and_gl_plugins_agree_with_stock_direct_on_a_convex_object(selector):
+    # One sphere (convex: visibility cannot matter), Lambertian, a directional and a k2-only
+    # point light, no ambient: model (gl_blinn, glspot as a point, ladder_direct "gl"), lights
+    # (stock BSDF and emitters, ladder_direct "physical") and Mitsuba's direct (render_plan's
+    # 'shadows' plan) estimate the same image.
+    mat = Material(name="g", ambient=(0, 0, 0), diffuse=(0.6, 0.6, 0.6))
+    lights = [Light(kind="directional", direction=(-1.0, -0.5, -1.0), diffuse=(0.5, 0.5, 0.5), specular=(0, 0, 0)),
+              Light(kind="point", position=(2.0, 1.0, 2.5), attenuation=(0.0, 0.0, 0.5), specular=(0, 0, 0))]
+    scene = sphere_scene(lights, mat, px=16)
+    seeds = range(6)
+    stock = _seed_means(scene, "shadows", selector, seeds, 8)
+    for name in ("model", "lights"):
+        assert _agree(_seed_means(scene, name, selector, seeds, 8), stock), name
+
+
+def test_environment_and_glossy_lobe_agree_with_stock_direct(selector):
+    # Glossy blend BSDF under a constant ambient environment and a point light, one sphere:
+    # the unshadowed integrator samples the environment through the BSDF, Mitsuba's direct
+    # by MIS; the estimates agree within 4 standard errors.
+    mat = Material(name="g", ambient=(0.5, 0.5, 0.5), diffuse=(0.5, 0.5, 0.5), specular=(0.3, 0.3, 0.3),
+                   shininess=20.0)
+    scene = sphere_scene([Light(kind="point", position=(2.0, 1.0, 3.0))], mat, px=16, ambient=(0.3, 0.3, 0.3))
+    seeds = range(6)
+    assert _agree(_seed_means(scene, "lights", selector, seeds, 8),
+                  _seed_means(scene, "shadows", selector, seeds, 8))
+
+
+def test_shadow_rays_agree_with_stock_direct(selector):
+    # Two spheres, one shadowing the other, an ambient environment: the integrator with
+    # visibility (used for fog scenes; here with a medium of negligible density, σt = 1e-7,
+    # colour 0) against Mitsuba's direct on the same scene without fog.
+    mat = Material(name="g", ambient=(0.5, 0.5, 0.5), diffuse=(0.5, 0.5, 0.5))
+    objs = (SceneObject("sphere", material="g", radius=0.7, center=(0.0, 0.0, 0.0)),
+            SceneObject("sphere", material="g", radius=0.4, center=(0.9, 0.9, 0.6)))
+    scene = sphere_scene([Light(kind="point", position=(3.0, 3.0, 2.0), specular=(0, 0, 0))], mat, px=16,
+                         ambient=(0.3, 0.3, 0.3), objects=objs)
+    foggy = dataclasses.replace(scene, fog=Fog(mode="exp", density=1e-7, color=(0.0, 0.0, 0.0)))
+    seeds = range(6)
+    ours = _seed_means(foggy, "shadows", selector, seeds, 8)
+    stock = _seed_means(scene, "shadows", selector, seeds, 8)
+    unshadowed = _seed_means(scene, "lights", selector, seeds, 8)
+    assert _agree(ours, stock)
+    assert unshadowed.mean() > stock.mean() * 1.01     # the shadow is there to be missed
+
+
+# ------------------------------------------------------------ end to end: model vs heuristic
+
+@pytest.mark.parametrize("name", ["diffuse_sphere", "point_attenuation"])
+def test_model_matches_heuristic_phong_on_neutral_scenes(selector, name):
+    # The model step is OpenGL's own equation; for neutral colours spectral and RGB products
+    # agree, so heuristic Phong (fine tessellation, linear workflow) matches it. 0.3 ΔE00 mean
+    # over interior pixels is the target; measured ~0.05 at the suite sizes.
+    from compare import load_scene, render_heuristic
+    from compare.metrics.delta_e import delta_E_CIE2000_XYZ
+    from compare.metrics.masks import region_masks
+    scene = load_scene(ROOT / "scenes" / f"{name}.toml")
+    scene = dataclasses.replace(scene, image=ImageSpec(64, 48))
+    ref = step(scene, "model", selector, spp=64)
+    heu = render_heuristic(scene, shading="phong", workflow="linear", tessellation=256)
+    valid = np.isfinite(ref.xyz).all(-1) & np.isfinite(heu.xyz).all(-1)
+    m = region_masks(ref.object_id, heu.object_id, valid)["interior"]
+    assert m.sum() > 100
+    assert float(delta_E_CIE2000_XYZ(ref.xyz, heu.xyz)[m].mean()) <= 0.3
