@@ -8,6 +8,7 @@ Each calibration renders a small image at low spp and checks it against an analy
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from pathlib import Path
 
@@ -39,14 +40,14 @@ def step(scene, name, selector, **kw):
 
 
 def plane_scene(lights, material, *, eye=(0.0, 3.0, 0.0), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, -1.0),
-                px=16, fov=60.0, size=4.0, light_model=None, fog=Fog(), near=0.1):
+                px=16, fov=60.0, size=4.0, light_model=None, fog=None, near=0.1):
     return Scene(
         name="p", image=ImageSpec(px, px),
         camera=Camera(eye=eye, target=target, up=up, fov_y_deg=fov, near=near, far=1e4),
         light_model=light_model or LightModel(ambient=(0.0, 0.0, 0.0)), lights=tuple(lights),
         materials=(material,),
         objects=(SceneObject("plane", material=material.name, size=(size, 1.0, size), tessellation=1),),
-        fog=fog)
+        fog=fog or Fog())
 
 
 def sphere_scene(lights, material, *, px=24, ambient=(0.0, 0.0, 0.0), objects=None):
@@ -72,7 +73,7 @@ def test_ladder_has_every_step_in_order_and_skips_with_reasons(selector):
     assert tuple(s.name for s in ladder) == STEP_NAMES
     assert ladder[0].rendered and ladder[0].result.settings["ladder_step"] == "model"
     # one diffuse convex sphere under a directional light: nothing above the model can show
-    for prev, s in zip(ladder, ladder[1:]):
+    for prev, s in itertools.pairwise(ladder):
         assert not s.rendered and s.result is prev.result and s.reason
     assert "specular" in ladder[1].reason and "fog" in ladder[3].reason
     assert not any(s.path_traced for s in ladder)
