@@ -100,6 +100,8 @@ class VariantRecord(ComparisonFields):
     compile_s: float | None = None
     compile_s_source: Literal["renderer", "first_call_minus_median"] | None = None
     compile_s_last_call: float | None = None
+    prepare_s: float | None = None
+    prepare_s_last_call: float | None = None
     files: dict[str, str]
     cached: bool = False
     measured_utc: str | None = None

@@ -72,7 +72,8 @@ def summarise_samples(samples: list[float] | tuple[float, ...], first_call_s: fl
 
 
 def time_call(fn: Callable[[], Any], warmup: int = 1, repeats: int = 5, *,
-              clock: Callable[[], float] = time.perf_counter) -> Timing:
+              clock: Callable[[], float] = time.perf_counter,
+              duration: Callable[[Any], float] | None = None) -> Timing:
     """Time ``fn()``: ``warmup`` untimed rounds, then ``repeats`` timed rounds.
 
     Parameters
@@ -87,6 +88,11 @@ def time_call(fn: Callable[[], Any], warmup: int = 1, repeats: int = 5, *,
         Timed rounds, >= 1 (the report uses 5: DESIGN.md §7).
     clock
         A monotonic clock in seconds (``time.perf_counter``); injectable for tests.
+    duration
+        None: each round's sample is the clock time around ``fn()``. Else a function of the
+        round's return value giving the seconds to record instead: a renderer's own
+        ``RenderResult.wall_s`` (``lambda r: r.wall_s``) times the render alone, without the
+        geometry preparation the call may also do.
 
     Returns
     -------
@@ -98,17 +104,20 @@ def time_call(fn: Callable[[], Any], warmup: int = 1, repeats: int = 5, *,
         raise InputError(f"time_call: repeats must be an integer >= 1, got {repeats!r}")
     first_call_s: float | None = None
     result = first_result = None
-    for _ in range(warmup):
+    def one_round():
         t0 = clock()
-        result = fn()
+        out = fn()
         dt = clock() - t0
+        return out, (dt if duration is None else float(duration(out)))
+
+    for _ in range(warmup):
+        result, dt = one_round()
         if first_call_s is None:
             first_call_s, first_result = dt, result
     samples = []
     for _ in range(repeats):
-        t0 = clock()
-        result = fn()
-        samples.append(clock() - t0)
+        result, dt = one_round()
+        samples.append(dt)
         if first_call_s is None:           # no warm-up: the first timed round is the first call
             first_call_s, first_result = samples[0], result
     return summarise_samples(samples, first_call_s, result, first_result)

@@ -62,3 +62,45 @@ def test_real_clock_measures_sleep():
 def test_bad_arguments_raise_input_error(kw):
     with pytest.raises(InputError):
         time_call(lambda: None, **kw)
+
+
+def test_duration_records_the_callee_s_own_time_not_the_call_s():
+    """A renderer that prepares geometry (1 s, first call only) then renders (its own wall_s):
+    the samples are the renders alone, the clock time around the call is not used."""
+    from types import SimpleNamespace
+    renders = iter([0.5, 0.1, 0.2, 0.3])
+    clock = _ScriptedClock([1.5, 0.1, 0.2, 0.3])          # call times: preparation + render
+    t = time_call(lambda: SimpleNamespace(wall_s=next(renders)), warmup=1, repeats=3, clock=clock,
+                  duration=lambda r: r.wall_s)
+    assert t.samples == (0.1, 0.2, 0.3) and t.first_call_s == 0.5 and t.result.wall_s == 0.3
+
+
+def test_experiment_variants_are_timed_by_their_render_time_with_preparation_apart(tmp_path, monkeypatch):
+    """The runner's variant task records each call's own ``RenderResult.wall_s`` (the render alone)
+    and the first call's geometry preparation as ``prepare_s`` beside it."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    import compare.heuristic
+    from compare.experiment.plan import Variant
+    from compare.experiment.tasks import variant_task
+    from compare.scene.load import load_scene
+    from compare.scene.model import ImageSpec
+
+    real = compare.heuristic.render_heuristic
+    scripted = iter([0.5, 0.125, 0.25, 0.375])
+
+    def render(scene, **kw):          # the real render, with a known render time
+        return replace(real(scene, **kw), wall_s=next(scripted))
+
+    monkeypatch.setattr(compare.heuristic, "render_heuristic", render)
+    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "ply_mesh.toml")
+    scene = replace(scene, image=ImageSpec(32, 24))
+    ref = real(scene, backend="numpy", dtype="float64")
+    v = Variant(id="gouraud", renderer="heuristic", settings={"shading": "gouraud", "backend": "numpy"})
+    out = variant_task({"scene": scene, "variant": v, "reference": ref, "warmup": 1, "repeats": 3,
+                        "dir": str(tmp_path), "rel": "s", "cache_dir": None, "code": "x"})
+    rec = out.record
+    assert out.outcome == "ok"
+    assert rec.samples_s == [0.125, 0.25, 0.375] and rec.wall_s == 0.25 and rec.first_call_s == 0.5
+    assert rec.prepare_s is not None and rec.prepare_s > 0 and rec.prepare_s_last_call is not None

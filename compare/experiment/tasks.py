@@ -22,6 +22,12 @@ from compare.records import EncodingRecord, EncodingStudyRecord, VariantOutcome,
 from compare.timing import time_call
 
 
+def _render_s(result) -> float:
+    """The render alone (vertex stage to framebuffer), as the renderer measured it: the time axis
+    of the report compares renders, not the geometry preparation or I/O around them."""
+    return float(result.wall_s)
+
+
 def variant_task(item: dict[str, Any]) -> VariantOutcome:
     """Render, time and compare one variant; write its EXRs. Module level: picklable for Dask.
 
@@ -48,7 +54,7 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
         try:
             from compare.gl import render_gl
             fn = lambda: render_gl(scene, **v.settings)
-            timing = time_call(fn, warmup=item["warmup"], repeats=item["repeats"])
+            timing = time_call(fn, warmup=item["warmup"], repeats=item["repeats"], duration=_render_s)
         except (ImportError, CompareError, OSError) as exc:
             return VariantOutcome(id=v.id, renderer=v.renderer, outcome="unavailable",
                                   reason=f"{type(exc).__name__}: {exc}")
@@ -56,7 +62,7 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
         from compare.heuristic import render_heuristic
         fn = lambda: render_heuristic(scene, **v.settings)
         try:
-            timing = time_call(fn, warmup=item["warmup"], repeats=item["repeats"])
+            timing = time_call(fn, warmup=item["warmup"], repeats=item["repeats"], duration=_render_s)
         except CompareError as exc:
             # a setting the renderer rejects (e.g. a sweep value outside its range): the
             # variant is reported as refused with the renderer's message; the run goes on
@@ -71,6 +77,10 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
     # the renderer's own compile time is paid by the first call (later calls hit its kernel cache)
     compile_s = timing.first_result.extras.get("compile_s")
     steady = result.extras.get("compile_s")
+    # geometry preparation (mesh files, tessellation, normals): paid by the first call, a cache
+    # look-up after; reported apart from the render times above
+    prepare_s = timing.first_result.extras.get("prepare_s")
+    prepare_last = result.extras.get("prepare_s")
     rec = VariantRecord(
         id=v.id, renderer=v.renderer,
         settings={**v.settings, **{f"effective_{k}": x for k, x in v.label.items()}},
@@ -79,6 +89,8 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
         compile_s=float(compile_s) if compile_s is not None else timing.compile_estimate_s,
         compile_s_source="renderer" if compile_s is not None else "first_call_minus_median",
         compile_s_last_call=float(steady) if steady is not None else None,
+        prepare_s=float(prepare_s) if prepare_s is not None else None,
+        prepare_s_last_call=float(prepare_last) if prepare_last is not None else None,
         files=files, cached=False, measured_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         **comparison_record(cmp))
     if key is not None:

@@ -200,10 +200,12 @@ def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear
     specular = specular or scene.light_model.specular
     if len(scene.lights) > MAX_LIGHTS:
         raise InputError(f"{len(scene.lights)} lights: OpenGL has at most {MAX_LIGHTS} (GL_MAX_LIGHTS)")
+    t_prepare = time.perf_counter()
     if meshes is None:
         from compare.geometry import scene_meshes
         meshes = scene_meshes(scene, tessellation)
     meshes = tuple(meshes)
+    prepare_s = time.perf_counter() - t_prepare          # geometry: not part of wall_s
     reasons = needs_glsl(scene, shading, specular)
     use_glsl = force_glsl or bool(reasons)
     W, H = scene.image.width, scene.image.height
@@ -235,7 +237,7 @@ def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear
                       dtype="float32", clamp=clamp),
         renderer="gl",
         extras=dict(path="glsl" if use_glsl else "fixed-function", glsl_reasons=reasons,
-                    context_s=t1 - t0, draw_s=t2 - t1, platform=plat,
+                    context_s=t1 - t0, draw_s=t2 - t1, prepare_s=prepare_s, platform=plat,
                     gl_renderer=renderer.decode() if isinstance(renderer, bytes) else str(renderer)))
 
 
