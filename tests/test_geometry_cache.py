@@ -29,7 +29,8 @@ def _mesh_scene(path: Path, n: int = 1, **kw) -> Scene:
 
 def test_a_shared_mesh_file_is_parsed_once_by_load_scene(tmp_path: Path):
     """Many objects on one file: one parse at load, none when the meshes are built and rebuilt."""
-    (tmp_path / "m.ply").write_bytes(BLOB.read_bytes())
+    # content of its own (a comment naming this run), so no earlier test's parse is reused
+    (tmp_path / "m.ply").write_bytes(BLOB.read_bytes().replace(b"\ncomment ", f"\ncomment {tmp_path} ".encode(), 1))
     n = 60
     (tmp_path / "s.toml").write_text("".join(f'[[objects]]\nshape = "mesh"\nfile = "m.ply"\ncenter = [{i}, 0, 0]\n'
                                              for i in range(n)))
