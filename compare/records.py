@@ -81,6 +81,52 @@ class ComparisonFields:
 
 
 @dataclass(frozen=True, kw_only=True)
+class TriangleRecord:
+    """Where a variant's headline ΔE00 exceeds the sum of its budget chain's links (per pixel).
+
+    ``n`` finite pixels, ``frac_over`` the fraction of them over by more than 1e-3 ΔE00,
+    ``max_over`` the largest excess (0 when none): :func:`compare.metrics.budget.triangle_excess`.
+    """
+
+    n: int
+    frac_over: float
+    max_over: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class BudgetTermRecord:
+    """One link of the error budget: ΔE00 of ``source``'s image against ``target``'s.
+
+    ``key`` is ``<source>-<target>``; ``effect`` names what the pair isolates; ``skipped`` the
+    ladder steps between them that the scene does not render; ``stats`` and ``split`` as in a
+    variant, with the floor of both images' noise; ``triangle`` only on a variant's first link.
+    """
+
+    key: str
+    source: str
+    target: str
+    effect: str
+    skipped: list[str]
+    stats: Stats
+    split: dict[str, float | None]
+    non_finite: dict[str, int]
+    triangle: TriangleRecord | None = None
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> BudgetTermRecord:
+        """The record of its JSON form (e.g. a cached variant's)."""
+        tri = d.get("triangle")
+        return cls(**{**d, "triangle": TriangleRecord(**tri) if isinstance(tri, dict) else tri})
+
+
+@dataclass(frozen=True, kw_only=True)
+class BudgetRecord:
+    """The links of a scene's error budget between its rendered ladder steps (every variant's)."""
+
+    terms: list[BudgetTermRecord]
+
+
+@dataclass(frozen=True, kw_only=True)
 class VariantRecord(ComparisonFields):
     """One measured variant: a heuristic or GL render setting, or a reference convergence level.
 
@@ -105,6 +151,7 @@ class VariantRecord(ComparisonFields):
     files: dict[str, str]
     cached: bool = False
     measured_utc: str | None = None
+    budget: BudgetTermRecord | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -141,6 +188,28 @@ class NoiseFloorRecord:
 
     mean: float | None
     p95: float | None
+
+
+@dataclass(frozen=True, kw_only=True)
+class LadderStepRecord:
+    """One step of a scene's effect ladder (docs/report.md, ``scenes[].ladder``).
+
+    A step that is not rendered has ``same_as`` (the step whose image it is) and ``reason``;
+    its render fields (``spp`` to ``files``) are None.
+    """
+
+    name: str
+    rendered: bool
+    reason: str
+    path_traced: bool
+    same_as: str | None
+    spp: int | None
+    integrator: str | None
+    noise_floor: NoiseFloorRecord | None
+    stop_reason: str | None
+    wall_s: float | None
+    cached: bool | None
+    files: dict[str, str] | None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -204,6 +273,8 @@ class SceneRecord:
     variants: list[VariantRecord]
     encoding_study: EncodingStudyRecord
     stage_s: dict[str, float]
+    ladder: list[LadderStepRecord] | None = None
+    budget: BudgetRecord | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -227,6 +298,10 @@ SCHEMA_DEFS: dict[type, str] = {
     EncodingStudyRecord: "/$defs/scene/properties/encoding_study",
     EncodingRecord: "/$defs/scene/properties/encoding_study/properties/encodings/additionalProperties",
     ImageSize: "/$defs/scene/properties/image",
+    LadderStepRecord: "/$defs/ladder_step",
+    BudgetRecord: "/$defs/scene/properties/budget",
+    BudgetTermRecord: "/$defs/budget_term",
+    TriangleRecord: "/$defs/budget_term/properties/triangle",
 }
 
 

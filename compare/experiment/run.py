@@ -1,7 +1,9 @@
 """``run_scenes``: the only orchestrator of a report run (docs/report.md).
 
 For each scene: load and validate (all scenes first, so a bad file fails before any render), the
-converged reference (cached on disk by :mod:`compare.reference`), the reference at increasing spp
+effect ladder whose ``global`` step is the converged reference (cached on disk by
+:mod:`compare.reference`; its images and error budget: :mod:`compare.experiment.ladder`), the
+reference at increasing spp
 (its convergence curve, each level with its own seed), every heuristic variant of the sweep
 timed with warm-up and repeats and compared with the converged reference, the optional OpenGL
 variant, and the encoding study. Everything is written into a staging directory next to
@@ -21,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from compare.errors import InputError
-from compare.experiment import record, variant_cache
+from compare.experiment import ladder, record, variant_cache
 from compare.experiment.images import image_meta, write_image, write_maps
 from compare.experiment.plan import ExperimentSettings, plan_scene, quick_scene, reference_levels
 from compare.experiment.publish import publish_dir, recover_dir, staging_dir
@@ -80,11 +82,17 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     sdir, rel = root / scene.name, scene.name
     left_out = dict(feats.left_out)
 
-    # --- converged reference ---
+    # --- the effect ladder, rendered once (cached); its global step is the converged reference ---
     t0 = time.perf_counter()
     seed = int(scene.reference.seed) + int(exp.seed)
     ref_budget_s = exp.reference_time_budget(scene.reference.max_time_s)
-    ref = render_reference(scene, seed=seed, max_time_s=ref_budget_s, cache=cache, progress=progress)
+    steps, no_ladder = ladder.render_ladder(scene, seed=seed, max_time_s=ref_budget_s, cache=cache,
+                                            progress=progress)
+    if steps is None:
+        left_out["reference.ladder"] = no_ladder
+        ref = render_reference(scene, seed=seed, max_time_s=ref_budget_s, cache=cache, progress=progress)
+    else:
+        ref = ladder.headline_result(steps)
     stage["reference_s"] = time.perf_counter() - t0
     checkpoint(cancel)
     left_out.update({f"reference.{k}": v for k, v in (ref.left_out or {}).items()})
@@ -97,6 +105,16 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         write_maps(sdir / "reference" / "noise_floor.exr", {"noise_floor": nf.map},
                    image_meta(scene.name, "noise_floor", spp=ref.spp))
         ref_files["noise_floor"] = f"{rel}/reference/noise_floor.exr"
+
+    # --- the ladder's images and the error budget between its steps ---
+    ladder_rec = budget_rec = step_sum = model = None
+    if steps is not None:
+        t0 = time.perf_counter()
+        ladder_rec = ladder.step_records(steps, sdir, rel, scene.name, headline_files=ref_files)
+        budget_rec, step_sum = ladder.scene_budget(steps)
+        model = ladder.slim(steps[0].result)
+        left_out.update({f"ladder.{s.name}": s.reason for s in steps if not s.rendered})
+        stage["ladder_s"] = time.perf_counter() - t0
 
     # --- reference convergence: independent renders at increasing spp ---
     t0 = time.perf_counter()
@@ -141,7 +159,7 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     code = variant_cache.code_fingerprint()
     items = [{"scene": scene, "variant": v, "reference": ref, "warmup": exp.warmup,
               "repeats": exp.repeats, "dir": str(sdir), "rel": rel, "cache_dir": vcache,
-              "code": code} for v in variants]
+              "code": code, "model": model, "step_delta_e_sum": step_sum} for v in variants]
     from compare.distributed import map_tasks
     if scheduler is None:
         outcomes = []
@@ -191,6 +209,8 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         variants=out_variants,
         encoding_study=enc,
         stage_s=stage,
+        ladder=ladder_rec,
+        budget=budget_rec,
     )
 
 

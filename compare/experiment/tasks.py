@@ -16,6 +16,7 @@ import numpy as np
 from compare.errors import CompareError, InputError
 from compare.experiment import variant_cache
 from compare.experiment.images import image_meta, write_image, write_maps
+from compare.experiment.ladder import variant_budget
 from compare.experiment.records import comparison_record, normalise_stats
 from compare.jsonutil import jsonable
 from compare.records import EncodingRecord, EncodingStudyRecord, VariantOutcome, VariantRecord
@@ -34,7 +35,9 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
     ``item`` holds ``scene``, ``variant`` (:class:`Variant`), ``reference`` (RenderResult),
     ``warmup``, ``repeats``, ``dir`` (the scene's output directory), ``rel`` (its path
     relative to the report root), ``cache_dir`` (variant cache root, or None) and ``code``
-    (:func:`compare.experiment.variant_cache.code_fingerprint`). Returns the outcome: ``ok``
+    (:func:`compare.experiment.variant_cache.code_fingerprint`), and for the error budget
+    ``model`` (the ladder's ``model`` step, or None without a ladder) and ``step_delta_e_sum``
+    (the scene's links' summed ΔE00 map, or None; :mod:`compare.experiment.ladder`). Returns the outcome: ``ok``
     with the variant's record, ``unavailable`` when the GL stack is missing, ``refused`` when
     the renderer rejects the settings (with the renderer's message as ``reason``).
     """
@@ -70,10 +73,15 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
                                   reason=f"{type(exc).__name__}: {exc}")
     result = timing.result
     cmp = compare_images(reference, result, noise_floor=reference.noise_floor)
+    budget, maps = None, cmp.maps
+    if item.get("model") is not None:
+        budget, model_de = variant_budget(item["model"], result, cmp.maps["delta_e"],
+                                          item.get("step_delta_e_sum"))
+        maps = {**cmp.maps, "budget_model_delta_e": model_de}
     meta = image_meta(scene.name, "variant", variant=v.id, renderer=v.renderer, settings=v.settings,
                       wall_s=timing.median_s)
     write_image(vdir / "image.exr", result, meta)
-    write_maps(vdir / "maps.exr", cmp.maps, meta)
+    write_maps(vdir / "maps.exr", maps, meta)
     # the renderer's own compile time is paid by the first call (later calls hit its kernel cache)
     compile_s = timing.first_result.extras.get("compile_s")
     steady = result.extras.get("compile_s")
@@ -92,7 +100,7 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
         prepare_s=float(prepare_s) if prepare_s is not None else None,
         prepare_s_last_call=float(prepare_last) if prepare_last is not None else None,
         files=files, cached=False, measured_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        **comparison_record(cmp))
+        budget=budget, **comparison_record(cmp))
     if key is not None:
         variant_cache.store(Path(item["cache_dir"]), key, vdir, rec)
     if cache_note is not None:

@@ -20,7 +20,7 @@ import numpy as np
 from compare import cache as store_
 from compare.errors import CacheError
 from compare.provenance import machine, package_versions
-from compare.records import VariantRecord, to_json
+from compare.records import BudgetTermRecord, VariantRecord, to_json
 
 FILES = ("image.exr", "maps.exr")
 
@@ -37,7 +37,8 @@ def code_fingerprint() -> str:
 
 def variant_cache_key(item: dict[str, Any]) -> str:
     """Content hash of everything that determines a variant's record: the scene, the variant's
-    settings, the timing rounds, the reference's pixels and noise floor, the source code, the
+    settings, the timing rounds, the reference's pixels and noise floor, the error budget's
+    inputs (the ladder's ``model`` step and the scene's step terms), the source code, the
     package versions and the machine (timings are only valid on the machine that measured them)."""
     ref = item["reference"]
     parts = {"scene": repr(replace(item["scene"], source=None)), "variant": item["variant"].id,
@@ -47,6 +48,18 @@ def variant_cache_key(item: dict[str, Any]) -> str:
     arrays = [np.asarray(ref.xyz, dtype=np.float32)]
     if ref.noise_floor is not None and ref.noise_floor.map is not None:
         arrays.append(np.asarray(ref.noise_floor.map, dtype=np.float32))
+    # the error budget's inputs: the ladder's model step and the scene's links between steps
+    model = item.get("model")
+    parts["budget_inputs"] = {"model": model is not None,
+                              "model_floor": model is not None and model.noise_floor is not None
+                              and model.noise_floor.map is not None,
+                              "step_sum": item.get("step_delta_e_sum") is not None}
+    if model is not None:
+        arrays.append(np.asarray(model.xyz, dtype=np.float32))
+        if parts["budget_inputs"]["model_floor"]:
+            arrays.append(np.asarray(model.noise_floor.map, dtype=np.float32))
+    if item.get("step_delta_e_sum") is not None:
+        arrays.append(np.asarray(item["step_delta_e_sum"], dtype=np.float32))
     return store_.cache_key(parts, *arrays)
 
 
@@ -72,6 +85,8 @@ def load(root: Path, key: str, vdir: Path) -> tuple[VariantRecord | None, str | 
         for name in FILES:
             read_exr(entry.files[name])           # raises CacheError when truncated or corrupt
         rec = VariantRecord(**entry.record)
+        if isinstance(rec.budget, dict):
+            rec = replace(rec, budget=BudgetTermRecord.from_json(rec.budget))
     except CacheError as exc:
         return None, str(exc)
     except TypeError as exc:                      # the schema and the dataclass disagree: not trusted

@@ -1,0 +1,152 @@
+"""The effect ladder in a run: render it once per scene, write its images, record the budget.
+
+The runner asks :func:`compare.reference.ladder.reference_ladder` for a scene's steps (cached on
+disk like every reference render); the ``global`` step is the headline reference of every other
+figure. Each rendered step's image is written as EXR, and the error budget
+(:mod:`compare.metrics.budget`) is recorded in two parts: the terms between steps, a property of
+the scene (``scenes[].budget``), and the heuristic → ``model`` term of each variant
+(``variants[].budget``, computed in :func:`compare.experiment.tasks.variant_task`). Field
+meanings: docs/report.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from compare.experiment.images import image_meta, write_image, write_maps
+from compare.experiment.records import normalise_stats
+from compare.jsonutil import jsonable
+from compare.records import (
+    BudgetRecord,
+    BudgetTermRecord,
+    LadderStepRecord,
+    NoiseFloorRecord,
+    TriangleRecord,
+)
+
+#: The step whose image is the headline reference.
+HEADLINE_STEP = "global"
+
+
+def render_ladder(scene, **kwargs) -> tuple[tuple | None, str]:
+    """``(steps, "")`` from :func:`compare.reference.ladder.reference_ladder`, or ``(None, why)``
+    when this build of the reference cannot render a ladder yet (the run then goes on with the
+    single full reference, and ``left_out`` says so)."""
+    from compare.reference.ladder import reference_ladder
+    try:
+        return tuple(reference_ladder(scene, **kwargs)), ""
+    except NotImplementedError as exc:
+        return None, f"the effect ladder is not available in this build ({exc})"
+
+
+def headline_result(steps) -> Any:
+    """The ``global`` step's result: the reference of the headline comparisons."""
+    for s in steps:
+        if s.name == HEADLINE_STEP:
+            return s.result
+    raise ValueError(f"the ladder has no {HEADLINE_STEP!r} step: {[s.name for s in steps]}")
+
+
+def slim(result):
+    """``result`` without its renderer extras (half images, pass logs): what a variant task needs
+    of a ladder step (pixels, object ids, noise floor), small enough to ship to a Dask worker."""
+    return None if result is None else replace(result, extras={}, settings={})
+
+
+def _wall_s(r) -> float:
+    passes = r.extras.get("pass_times_s") if isinstance(r.extras, dict) else None
+    return float(sum(passes)) if passes else float(r.wall_s)
+
+
+def step_records(steps, sdir: Path, rel: str, scene_name: str, *,
+                 headline_files: dict[str, str]) -> list[LadderStepRecord]:
+    """Write each rendered step's image (and noise floor) as EXR; the steps' summary records.
+
+    The ``global`` step's files are the reference's (``headline_files``), not written twice. A
+    step that is not rendered has no files and ``same_as`` names the step whose image it is.
+    """
+    out, last_rendered = [], None
+    for s in steps:
+        if not s.rendered:
+            out.append(LadderStepRecord(name=s.name, rendered=False, reason=s.reason,
+                                        path_traced=bool(s.path_traced), same_as=last_rendered,
+                                        spp=None, integrator=None, noise_floor=None, stop_reason=None,
+                                        wall_s=None, cached=None, files=None))
+            continue
+        last_rendered = s.name
+        r, nf = s.result, s.result.noise_floor
+        extras = r.extras if isinstance(r.extras, dict) else {}
+        if s.name == HEADLINE_STEP:
+            files = dict(headline_files)
+        else:
+            base = sdir / "ladder" / s.name
+            meta = image_meta(scene_name, "ladder_step", step=s.name, spp=r.spp,
+                              integrator=r.integrator or "")
+            write_image(base / "image.exr", r, meta, with_id=True)
+            files = {"image": f"{rel}/ladder/{s.name}/image.exr"}
+            if nf is not None and nf.map is not None:
+                write_maps(base / "noise_floor.exr", {"noise_floor": nf.map},
+                           image_meta(scene_name, "noise_floor", step=s.name, spp=r.spp))
+                files["noise_floor"] = f"{rel}/ladder/{s.name}/noise_floor.exr"
+        out.append(LadderStepRecord(
+            name=s.name, rendered=True, reason=s.reason, path_traced=bool(s.path_traced),
+            same_as=None, spp=r.spp, integrator=r.integrator,
+            noise_floor=NoiseFloorRecord(mean=nf.mean if nf else None, p95=nf.p95 if nf else None),
+            stop_reason=extras.get("stop_reason"), wall_s=_wall_s(r),
+            cached=bool((extras.get("cache") or {}).get("hit", False)), files=files))
+    return out
+
+
+def term_record(term, triangle: TriangleRecord | None = None) -> BudgetTermRecord:
+    """The record of a :class:`compare.metrics.budget.BudgetTerm`: pair, effect, statistics."""
+    cmp = term.comparison
+    st = normalise_stats(cmp.stats)
+    split = {k: (st.get("all") or {}).get(f"mean_abs_{k}") for k in ("dL", "dC", "dH")}
+    return BudgetTermRecord(key=term.key, source=term.source, target=term.target, effect=term.effect,
+                            skipped=list(term.skipped), stats=st, split=jsonable(split),
+                            non_finite=dict(cmp.non_finite), triangle=triangle)
+
+
+def scene_budget(steps) -> tuple[BudgetRecord, np.ndarray | None]:
+    """The scene's links between steps, and the per-pixel sum of their ΔE00 maps ((H, W)
+    float32, for each variant's triangle check; None when the ladder has one rendered step)."""
+    from compare.metrics.budget import step_terms
+    terms = step_terms(steps)
+    total = None
+    for t in terms:
+        m = np.asarray(t.comparison.maps["delta_e"], dtype=np.float32)
+        total = m.copy() if total is None else total + m
+    return BudgetRecord(terms=[term_record(t) for t in terms]), total
+
+
+def variant_budget(model, heuristic, headline_delta_e: np.ndarray,
+                   step_sum: np.ndarray | None) -> tuple[BudgetTermRecord, np.ndarray]:
+    """A variant's heuristic → ``model`` link, with the triangle check of its whole chain.
+
+    Parameters
+    ----------
+    model
+        The ``model`` step's RenderResult (its ``noise_floor`` is the link's floor).
+    heuristic
+        The variant's RenderResult.
+    headline_delta_e
+        (H, W) ΔE00 of the variant against the headline reference.
+    step_sum
+        (H, W) sum of the scene's links' ΔE00 maps (:func:`scene_budget`), or None.
+
+    Returns
+    -------
+    (record, delta_e)
+        The link's record with its ``triangle`` (:func:`compare.metrics.budget.triangle_excess`)
+        and its (H, W) ΔE00 map (written beside the variant's other maps).
+    """
+    from compare.metrics.budget import model_term, triangle_excess
+    from compare.reference.ladder import LadderStep
+    term = model_term((LadderStep("model", True, model),), heuristic)
+    de = term.comparison.maps["delta_e"]
+    chain = [de] if step_sum is None else [de, step_sum]
+    return term_record(term, TriangleRecord(**triangle_excess(headline_delta_e, chain))), de

@@ -1,0 +1,170 @@
+"""The runner's ladder integration, end to end with a stand-in ladder (this test's own, never the
+product's): the steps' images and records, the budget terms and each variant's first link, all
+checked against the EXR files the run wrote, and the run without a ladder."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from compare.reference.ladder import STEP_NAMES, LadderStep
+
+pytestmark = pytest.mark.reference
+
+SCENE = """
+name = "ladder_run"
+colors = "linear"
+[image]
+width = 24
+height = 18
+[[lights]]
+kind = "directional"
+direction = [-1, -1, -1]
+[[materials]]
+name = "m"
+diffuse = [0.6, 0.5, 0.4]
+specular = [0.4, 0.4, 0.4]
+shininess = 20
+[[objects]]
+shape = "sphere"
+material = "m"
+tessellation = 12
+[sweep]
+shading = ["flat", "gouraud"]
+workflow = ["linear"]
+reference_spp = [8]
+[reference]
+spp = 32
+"""
+
+#: The stand-in's steps: XYZ scale of the real full reference (None: not rendered).
+STAND_IN = {"model": 0.8, "brdf": None, "lights": 0.9, "fog": None, "shadows": None, "global": 1.0}
+
+
+def _stand_in_ladder(scene, **kwargs):
+    """model and lights as scaled copies of the real full reference; brdf, fog, shadows skipped."""
+    from compare.reference import render_reference
+    full = render_reference(scene, **kwargs)
+    steps, prev = [], None
+    for name in STEP_NAMES:
+        k = STAND_IN[name]
+        if k is None:
+            steps.append(LadderStep(name, False, prev.result, reason=f"stand-in skips {name}"))
+        else:
+            r = full if k == 1.0 else replace(full, xyz=(full.xyz * np.float32(k)).astype(np.float32))
+            steps.append(LadderStep(name, True, r, path_traced=name == "global"))
+        prev = steps[-1]
+    return tuple(steps)
+
+
+def _xyz(path):
+    from compare.imageio import read_exr
+    ch = read_exr(path)[0]
+    return np.stack([ch["X"], ch["Y"], ch["Z"]], axis=-1), ch
+
+
+@pytest.fixture
+def reference_available():
+    from compare.errors import ReferenceUnavailableError
+    from compare.reference import default_selector
+    try:
+        default_selector().choice()
+    except ReferenceUnavailableError as exc:
+        pytest.skip(f"reference renderer unavailable: {exc}")
+
+
+def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch, reference_available):
+    import jsonschema
+
+    import compare.reference.ladder as ladder_mod
+    from compare.experiment.record import load_schema
+    from compare.experiment.run import run_scenes
+    from compare.imageio import read_exr
+    from compare.metrics import compare_images
+    from compare.metrics.budget import triangle_excess
+
+    monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(ladder_mod, "reference_ladder", _stand_in_ladder)
+    p = tmp_path / "s.toml"
+    p.write_text(SCENE)
+    out = tmp_path / "out"
+    s = run_scenes([p], quick=True, out_dir=out, progress=False)
+    jsonschema.Draft202012Validator(load_schema()).validate(json.loads((out / "summary.json").read_text()))
+    sc = s["scenes"][0]
+
+    # the steps, in order, with the skipped ones pointing at the image they equal
+    lad = {st["name"]: st for st in sc["ladder"]}
+    assert [st["name"] for st in sc["ladder"]] == list(STEP_NAMES)
+    assert [n for n, st in lad.items() if st["rendered"]] == ["model", "lights", "global"]
+    assert {n: st["same_as"] for n, st in lad.items() if not st["rendered"]} == {
+        "brdf": "model", "fog": "lights", "shadows": "lights"}
+    assert sc["left_out"]["ladder.fog"] == "stand-in skips fog"
+    assert lad["global"]["files"] == sc["reference"]["files"]          # the headline reference
+    ref_xyz, _ = _xyz(out / sc["reference"]["files"]["image"])
+    model_xyz, model_ch = _xyz(out / lad["model"]["files"]["image"])
+    lights_xyz, _ = _xyz(out / lad["lights"]["files"]["image"])
+    np.testing.assert_array_equal(model_xyz, (ref_xyz * np.float32(0.8)).astype(np.float32))
+    np.testing.assert_array_equal(lights_xyz, (ref_xyz * np.float32(0.9)).astype(np.float32))
+    assert "object_id" in model_ch
+
+    # the terms between steps, named by the effect of their upper step
+    terms = sc["budget"]["terms"]
+    assert [(t["key"], t["effect"], t["skipped"]) for t in terms] == [
+        ("model-lights", "light falloff / ambient / emitters", ["brdf"]),
+        ("lights-global", "interreflection", ["fog", "shadows"])]
+    step_maps = []
+    for t, (a, b) in zip(terms, [(model_xyz, lights_xyz), (lights_xyz, ref_xyz)], strict=True):
+        cmp = compare_images(b, a, banding=False, flip=False)       # recomputed from the files
+        assert t["stats"]["all"]["mean"] == pytest.approx(cmp.stats["all"]["mean"], rel=1e-6)
+        step_maps.append(cmp.maps["delta_e"])
+
+    # each heuristic variant's first link, against the model image and its own written maps
+    heur = [v for v in sc["variants"] if v["renderer"] == "heuristic"]
+    assert heur and all(v["budget"]["key"] == "heuristic-model" for v in heur)
+    for v in heur:
+        v_xyz, _ = _xyz(out / v["files"]["image"])
+        maps = read_exr(out / v["files"]["delta_e"])[0]
+        direct = compare_images(model_xyz, v_xyz, banding=False, flip=False)
+        b = v["budget"]
+        assert b["stats"]["all"]["mean"] == pytest.approx(direct.stats["all"]["mean"], rel=1e-6)
+        np.testing.assert_allclose(maps["budget_model_delta_e"], direct.maps["delta_e"], atol=1e-6)
+        chain = [maps["budget_model_delta_e"], *step_maps]
+        assert b["triangle"] == pytest.approx(triangle_excess(maps["delta_e"], chain))
+        assert b["triangle"]["n"] == 24 * 18
+    assert all(v["budget"] is None for v in sc["variants"] if v["renderer"] == "reference")
+
+
+def test_run_without_a_ladder_says_so_and_keeps_the_headline(tmp_path, monkeypatch, reference_available):
+    import compare.reference.ladder as ladder_mod
+    from compare.experiment.run import run_scenes
+
+    def not_built(scene, **kwargs):
+        raise NotImplementedError("not built")
+
+    monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(ladder_mod, "reference_ladder", not_built)
+    p = tmp_path / "s.toml"
+    p.write_text(SCENE)
+    sc = run_scenes([p], quick=True, out_dir=tmp_path / "out", progress=False)["scenes"][0]
+    assert sc["ladder"] is None and sc["budget"] is None
+    assert "not built" in sc["left_out"]["reference.ladder"]
+    assert all(v["budget"] is None for v in sc["variants"] if v["renderer"] == "heuristic")
+    assert sc["reference"]["spp"] is not None
+
+
+def test_a_cached_variant_keeps_its_budget(tmp_path, monkeypatch, reference_available):
+    import compare.reference.ladder as ladder_mod
+    from compare.experiment.run import run_scenes
+
+    monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(ladder_mod, "reference_ladder", _stand_in_ladder)
+    p = tmp_path / "s.toml"
+    p.write_text(SCENE)
+    cold = run_scenes([p], quick=True, out_dir=tmp_path / "a", progress=False)["scenes"][0]
+    warm = run_scenes([p], quick=True, out_dir=tmp_path / "b", progress=False)["scenes"][0]
+    heur = [(c, w) for c, w in zip(cold["variants"], warm["variants"], strict=True)
+            if c["renderer"] == "heuristic"]
+    assert heur and all(w["cached"] and w["budget"] == c["budget"] for c, w in heur)
