@@ -65,10 +65,13 @@ def test_normalise_stats_flattens_pooled_stats():
     v = np.array([[0.0, 1.0], [2.0, 3.0]])
     st = pool(v, np.ones((2, 2), bool), floor_scalar=(1.0, 2.0))
     out = normalise_stats({"all": st})["all"]
-    # mean 1.5 > floor mean 0.5 (half of the half-vs-half mean: compare.metrics.pooling)
+    # floor mean 0.5: half of the half-vs-half mean (compare.metrics.pooling)
     assert out["mean"] == 1.5 and out["noise_floor_mean"] == 0.5 and out["noise_floor_p95"] == 1.0
-    assert out["resolved"] is True
     assert out["frac_above_2_3"] == 0.25 and "frac_above_2.3" not in out
+    # four pixels cannot tell a mean of 1.5 from a floor of 0.5 at 95 %; 400 of them can
+    assert out["resolved"] is False
+    st = pool(np.tile(v, (10, 10)), np.ones((20, 20), bool), floor_scalar=(1.0, 2.0))
+    assert normalise_stats({"all": st})["all"]["resolved"] is True
 
 
 SCENE = """

@@ -1,11 +1,11 @@
 """``compare_images``: the per-pixel comparison of a test image against a reference.
 
-Pipeline (DESIGN.md §6), reference first everywhere::
+Pipeline (docs/metrics.md), reference first everywhere::
 
     XYZ (white Y = 1) ─prepare (display: clip linear sRGB to [0,1] | scene)─▶ Lab (one D65 white)
         ─▶ ΔE map (CIE 2000 default) + CIEDE2000 split ΔL'/ΔC'/ΔH'
         ─▶ pooled statistics per mask (all, background, interior, silhouette, object_<k>),
-           each with the reference noise floor beside it
+           each with the reference noise floor, a noise-corrected value and a 95 % interval
         ─▶ banding of the test's 8-bit display encoding over the reference's smooth gradients
         ─▶ FLIP (LDR) as a second opinion
 """
@@ -49,6 +49,7 @@ class Comparison:
         mask name -> pooled statistics of ``delta_e`` over that mask:
         ``{"n", "mean", "median", "p95", "p99", "max", "frac_above_1", "frac_above_2_3",
         "noise_floor": {same keys}, "resolved": {same keys -> bool | None}, "floor_source",
+        "corrected": {same keys}, "ci95": {same keys -> [lo, hi]}, "noise_floor_ci95",
         "mean_abs_dL", "mean_abs_dC", "mean_abs_dH", "flip_mean"}``.
     banding
         :class:`BandingResult` of the test's quantized display encoding, or None.
@@ -105,6 +106,28 @@ def _unpack(name: str, x, object_id) -> tuple[np.ndarray, np.ndarray | None, Noi
     return np.asarray(x), (None if object_id is None else np.asarray(object_id)), None
 
 
+def _halves(reference, given) -> tuple[np.ndarray, np.ndarray] | None:
+    """The reference's two independent halves (XYZ), from ``given`` or the RenderResult's extras."""
+    if given is not None:
+        try:
+            a, b = given
+        except (TypeError, ValueError):
+            raise InputError("reference_halves must be a pair (half_a_xyz, half_b_xyz) of "
+                             "(H, W, 3) XYZ arrays") from None
+        return np.asarray(a), np.asarray(b)
+    extras = getattr(reference, "extras", None)
+    if isinstance(extras, dict) and extras.get("half_a_xyz") is not None and extras.get("half_b_xyz") is not None:
+        return np.asarray(extras["half_a_xyz"]), np.asarray(extras["half_b_xyz"])
+    return None
+
+
+def _delta_e(Lab_ref: np.ndarray, Lab_test: np.ndarray, method: str) -> np.ndarray:
+    """ΔE map of ``method`` computed as the main map is (CIEDE2000 in float32)."""
+    if method == "CIE 2000":
+        return delta_E_CIE2000_split(Lab_ref.astype(np.float32), Lab_test.astype(np.float32)).delta_E
+    return delta_E_map(Lab_ref, Lab_test, method)
+
+
 def _check_image(name: str, xyz: np.ndarray, shape=None) -> None:
     if xyz.ndim != 3 or xyz.shape[-1] != 3:
         raise InputError(f"{name} must be an (H, W, 3) CIE XYZ image, got shape {xyz.shape}")
@@ -156,7 +179,8 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
                    test_object_id: np.ndarray | None = None,
                    banding_encoding: str | None = "srgb8",
                    banding_parameters: BandingParameters | None = None,
-                   banding_seed: int = 0, ppd: float = DEFAULT_PPD) -> Comparison:
+                   banding_seed: int = 0, ppd: float = DEFAULT_PPD,
+                   reference_halves: tuple[np.ndarray, np.ndarray] | None = None) -> Comparison:
     """Compare a test image with a reference: ΔE maps, pooled statistics per mask, banding, FLIP.
 
     Parameters
@@ -190,6 +214,13 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
         Seed for a dithered ``banding_encoding``.
     ppd
         FLIP's pixels per degree.
+    reference_halves
+        ``(half_a_xyz, half_b_xyz)``: the reference's two independent halves (the reference is
+        their mean), for raw-array references; a RenderResult reference brings its own
+        (``extras["half_a_xyz"]``, ``["half_b_xyz"]``). With them every statistic gets its
+        noise-corrected value and 95 % interval from the test's ΔE against each half, and the
+        floor is the ΔE between the halves in this comparison's method and referral
+        (:mod:`compare.metrics.pooling`).
 
     Returns
     -------
@@ -215,7 +246,11 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
     _check_image("test", test_xyz, ref_xyz.shape)
     shape = ref_xyz.shape[:2]
     floor_map, floor_scalar = _floor(noise_floor if noise_floor is not None else ref_floor, shape)
+    halves = _halves(reference, reference_halves)
     notes: list[str] = []
+    if halves is not None:
+        for h, hname in zip(halves, ("half A", "half B")):
+            _check_image(f"reference_halves ({hname})", h, ref_xyz.shape)
 
     # --- non-finite pixels: counted, excluded, never replaced ---
     ref_ok = _finite_pixels(ref_xyz)
@@ -229,6 +264,15 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
                       f"{non_finite['test']} in the test; {non_finite['excluded']} pixels excluded "
                       "from every statistic (not replaced)", NumericalWarning, stacklevel=2)
         notes.append(f"{non_finite['excluded']} pixels with non-finite values excluded; maps are NaN there")
+    if halves is not None and noise_floor is None:
+        halves_ok = _finite_pixels(halves[0]) & _finite_pixels(halves[1])
+        if not halves_ok[valid].all():
+            notes.append(f"{int(np.count_nonzero(valid & ~halves_ok))} pixels are non-finite in a "
+                         "reference half: intervals from the noise floor only")
+            halves = None
+    elif halves is not None:
+        notes.append("noise_floor given: it replaces the reference's halves for the floor and intervals")
+        halves = None
     masks = region_masks(ref_id, test_id, valid)
 
     # --- colour seam: one white for both images ---
@@ -243,6 +287,13 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
         Lab_ref32 = Lab_ref.astype(np.float32)
         split = delta_E_CIE2000_split(Lab_ref32, Lab_test.astype(np.float32))
         dE = (split.delta_E if method == "CIE 2000" else delta_E_map(Lab_ref, Lab_test, method))
+        half_maps = halves_map = None
+        if halves is not None and noise_floor is None:
+            # ΔE of the test against each half and between the halves, prepared exactly as the
+            # reference (so a scene-referred comparison gets a scene-referred floor)
+            Lab_h = [XYZ_to_Lab_shared(prepare_xyz(h, referred)[0]) for h in halves]
+            half_maps = tuple(_delta_e(Lh, Lab_test, method) for Lh in Lab_h)
+            halves_map = _delta_e(Lab_h[0], Lab_h[1], method)
     if referred == "scene" and (ref_gamut.l_star_over_100 or test_gamut.l_star_over_100):
         notes.append(f"scene-referred: {ref_gamut.l_star_over_100} reference and "
                      f"{test_gamut.l_star_over_100} test pixels have L* > 100, where CIELAB is "
@@ -290,7 +341,9 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
     # --- pooling per mask, each figure with the noise floor beside it ---
     stats = {}
     for name, mask in masks.items():
-        s = pool(maps["delta_e"], mask, floor_map=floor_map, floor_scalar=floor_scalar).as_dict()
+        s = pool(maps["delta_e"], mask, floor_map=floor_map, floor_scalar=floor_scalar,
+                 half_values=half_maps if halves is not None else None,
+                 halves_map=halves_map if halves is not None else None).as_dict()
         n = s["n"]
         for k in ("dL", "dC", "dH"):
             s[f"mean_abs_{k}"] = float(np.abs(maps[k][mask]).mean()) if n else None
@@ -301,9 +354,13 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
               "banding_encoding": banding_encoding if banding else None,
               "banding": (banding_parameters or BandingParameters()).as_dict() if banding else None,
               "flip_ppd": float(ppd) if flip else None,
-              "noise_floor": ("map" if floor_map is not None
+              "noise_floor": ("halves" if halves is not None else "map" if floor_map is not None
                               else "scalar" if floor_scalar is not None else None),
-              "noise_floor_rule": "floor of a statistic = that statistic of (half-vs-half ΔE00) / 2"}
+              "noise_floor_rule": "floor of a statistic = that statistic of (half-vs-half ΔE) / 2",
+              "interval_rule": ("95 % pixel-sampling interval of the statistic, extrapolated to a "
+                                "noise-free reference from the test's ΔE against each half (SIMEX) "
+                                "and widened by the spread between the halves"),
+              "resolved_rule": "interval of the statistic wholly above the interval of its noise floor"}
     return Comparison(maps=maps, stats=stats, banding=band, masks=masks, flip_mean=flip_mean,
                       method=method, referred=referred,
                       gamut={"reference": ref_gamut.as_dict(), "test": test_gamut.as_dict()},
