@@ -1,4 +1,4 @@
-"""Banding on synthetic ramps with known answers (research/metrics.md §4.4)."""
+"""Banding on synthetic ramps with known answers (an independent prototype's table, gray-step identities)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from compare.errors import InputError
 from compare.metrics.banding import BandingParameters, banding_index
 from compare.metrics.encoding import ENCODINGS, encoding_study
 
-# research/metrics.md §4.4 used 960x270 ramps. Every row of a horizontal ramp is the same, so
+# An independent prototype of the measure (a per-row Python loop) used 960x270 ramps. Every row of a horizontal ramp is the same, so
 # 16 rows give the same figures (the 7x7 smoothness box is clipped at the border by
 # repetition) at 1/17 of the cost; only the dithered ramp, which is random, differs.
 W, H = 960, 16
@@ -33,7 +33,7 @@ def full():
 
 
 # (study, encoding): step p50, p95, max, band width px, banded area at 0.3, 0.5, 1.0, from the
-# §4.4 table. Steps are printed there to 2 decimals: tolerance 0.01 (rounding 0.005 plus
+# prototype's table (docs/metrics.md §4 shows both). Steps are printed there to 2 decimals: tolerance 0.01 (rounding 0.005 plus
 # the prototype's unknown ramp end points, which move a step by a few 1e-3). Areas: 0.02
 # absolute (one band of 14 px is 1.5 % of a 960 px row). Band widths: 10 % (the median run
 # length moves with where the ramp's end codes fall).
@@ -68,8 +68,8 @@ def test_float_ramp_has_no_banding():
 
 
 def test_banding_orders_encodings(dark):
-    """8-bit linear bands more than 8-bit sRGB, which bands more than 10-bit sRGB (§6.2:
-    max steps 2.13, 0.40, 0.10 ΔE00 for gray levels)."""
+    """8-bit linear bands more than 8-bit sRGB, which bands more than 10-bit sRGB (the
+    largest one-code gray steps are 2.13, 0.40, 0.10 ΔE00 for gray levels)."""
     s8, l8, s10 = dark["srgb8"].banding, dark["linear8"].banding, dark["srgb10"].banding
     assert l8.step_max > s8.step_max > s10.step_max
     assert l8.banded_area[0.3] > s8.banded_area[0.3] > s10.banded_area[0.3]
@@ -79,8 +79,8 @@ def test_banding_orders_encodings(dark):
 
 
 def test_dither_removes_plateaus(dark):
-    """TPDF dither breaks the plateaus: banded area at 0.3 falls from 0.85 to ~0.005 (§4.4:
-    0.006); 0.03 leaves room for the random draw on a 16-row image."""
+    """TPDF dither breaks the plateaus: banded area at 0.3 falls from 0.85 to ~0.005 (the
+    prototype: 0.006); 0.03 leaves room for the random draw on a 16-row image."""
     d = dark["srgb8_dither"].banding
     assert d.banded_area[0.3] < 0.03
     assert dark["srgb8"].banding.banded_area[0.3] > 0.8
@@ -91,8 +91,8 @@ def test_dither_removes_plateaus(dark):
 
 def test_coloured_ramp_gives_chromatic_steps(full):
     """Gray ramps step all channels together (neutral steps); an orange ramp's channels step at
-    different places, so its steps carry chroma/hue (§4.4: 'coloured gradients produce larger and
-    chromatic steps'). 1e-6: neutral Lab has a* = b* = 0 up to rounding."""
+    different places, so its steps carry chroma/hue (coloured gradients give larger
+    and chromatic steps). 1e-6: neutral Lab has a* = b* = 0 up to rounding."""
     orange = encoding_study(ramp(1.0, (1.0, 0.45, 0.1)), ["srgb8"])["srgb8"].banding
     assert full["srgb8"].banding.step_chromatic_p50 < 1e-6
     assert orange.step_chromatic_p50 > 0.1
@@ -156,7 +156,7 @@ def test_banding_input_errors():
         encoding_study(np.full((4, 4, 3), np.nan))
 
 
-@pytest.mark.parametrize("name", ["srgb8", "linear8", "srgb10"])
+@pytest.mark.parametrize("name", ["srgb8", "linear8", "srgb10", "lstar8", "srgb6", "srgb5"])
 def test_quantizer_round_trips_every_code(name):
     """Decoding code k and quantizing it again gives k back, for every code (exact identity)."""
     enc = ENCODINGS[name]
@@ -181,9 +181,19 @@ def test_tpdf_dither_is_unbiased(rng):
 
 def test_itp_steps_show_dark_banding(dark):
     """In ΔE_ITP on a 100 cd/m² display the dark 8-bit sRGB steps are 1.7-2.7 JND (BT.2124;
-    research/metrics.md §6.2: 2.7 at k = 10, 1.75 at k = 50), although they are only ~0.31 in
+    computed gray step by gray step: 2.7 at k = 10, 1.75 at k = 50), although they are only ~0.31 in
     ΔE00 relative to white; 10-bit divides them by about 4. (The maximum is the step off
-    black, code 0 -> 1, which the research table leaves out: PQ's log-like curve makes it huge.)"""
+    black, code 0 -> 1, which that gray-step table leaves out: PQ's log-like curve makes it huge.)"""
     b8, b10 = dark["srgb8"].banding, dark["srgb10"].banding
     assert 1.5 < b8.step_itp_p50 < 3.0 and b8.step_itp_max > 9.7
     assert b10.step_itp_p50 < b8.step_itp_p50 / 3
+
+
+def test_lstar_curve_is_cie_lightness():
+    """The ``lstar`` curve is CIE L*/100 (CIE 15:2004): 18 % grey is L* 49.496, the toe meets the
+    cube root at Y = 216/24389 (L* = 8 exactly), and decoding inverts encoding."""
+    from compare.metrics.encoding import lstar_decode, lstar_encode
+    assert lstar_encode(0.18) * 100 == pytest.approx(49.496, abs=1e-3)
+    assert lstar_encode(216 / 24389) == pytest.approx(0.08, abs=1e-12)
+    y = np.linspace(0, 1, 1001)
+    np.testing.assert_allclose(lstar_decode(lstar_encode(y)), y, atol=1e-12)

@@ -6,7 +6,8 @@ Pipeline (docs/metrics.md), reference first everywhere::
         ─▶ ΔE map (CIE 2000 default) + CIEDE2000 split ΔL'/ΔC'/ΔH'
         ─▶ pooled statistics per mask (all, background, interior, silhouette, object_<k>),
            each with the reference noise floor, a noise-corrected value and a 95 % interval
-        ─▶ banding of the test's 8-bit display encoding over the reference's smooth gradients
+        ─▶ banding of the test's 8-bit display encoding over the smooth gradients of a
+           converged image (the test's own float image unless one is given)
         ─▶ FLIP (LDR) as a second opinion
 """
 
@@ -179,7 +180,8 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
                    test_object_id: np.ndarray | None = None,
                    banding_encoding: str | None = "srgb8",
                    banding_parameters: BandingParameters | None = None,
-                   banding_seed: int = 0, ppd: float = DEFAULT_PPD,
+                   banding_seed: int = 0, banding_gradient_xyz: np.ndarray | None = None,
+                   ppd: float = DEFAULT_PPD,
                    reference_halves: tuple[np.ndarray, np.ndarray] | None = None) -> Comparison:
     """Compare a test image with a reference: ΔE maps, pooled statistics per mask, banding, FLIP.
 
@@ -212,6 +214,12 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
         :class:`BandingParameters`.
     banding_seed
         Seed for a dithered ``banding_encoding``.
+    banding_gradient_xyz
+        (H, W, 3) CIE XYZ of the **converged** image whose smooth gradients the banding measure
+        examines (e.g. a reference rendered without path tracing). Default: the test's own
+        float image before ``banding_encoding`` (a rasterizer's output is converged); with
+        ``banding_encoding=None`` the reference, which must then be converged. Never a
+        Monte Carlo image: its noise is not a gradient and leaves banding not measurable.
     ppd
         FLIP's pixels per degree.
     reference_halves
@@ -316,9 +324,20 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
         if referred == "scene":
             notes.append("FLIP is LDR: computed on the display-clipped images")
 
-    # --- banding of the test's quantized encoding over the reference's smooth gradients ---
+    # --- banding of the test's quantized encoding over a converged image's smooth gradients ---
     band = None
     if banding and min(shape) >= 2:
+        band_params = banding_parameters or BandingParameters()
+        if banding_gradient_xyz is not None:
+            grad = np.asarray(banding_gradient_xyz, dtype=np.float64)
+            _check_image("banding_gradient_xyz", grad, ref_xyz.shape)
+            with np.errstate(invalid="ignore", over="ignore"):
+                Lab_grad = XYZ_to_Lab_shared(prepare_xyz(grad, referred)[0]).astype(np.float32)
+            grad_valid = valid & _finite_pixels(grad)
+        elif enc is not None:
+            Lab_grad, grad_valid = Lab_test.astype(np.float32), valid    # the test before quantization
+        else:
+            Lab_grad, grad_valid = Lab_ref32, valid
         if enc is not None:
             with np.errstate(invalid="ignore"):
                 test_rgb = np.clip(xyz_to_linear_srgb(test_xyz.astype(np.float64)), 0.0, 1.0)
@@ -329,12 +348,14 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
             rng = np.random.default_rng(banding_seed) if enc.dither else None
             codes, decoded = enc.quantize(test_rgb, rng)
             codes[invalid] = np.iinfo(np.uint16).max
-            band = banding_from_lab(Lab_ref32, linear_srgb_to_xyz(decoded), codes, codes=True,
-                                    parameters=banding_parameters or BandingParameters(), valid=valid)
+            band = banding_from_lab(Lab_grad, linear_srgb_to_xyz(decoded), codes, codes=True,
+                                    parameters=band_params, valid=grad_valid)
         else:
-            band = banding_from_lab(Lab_ref32, test_prep, test_xyz, codes=False,
-                                    parameters=banding_parameters or BandingParameters(), valid=valid)
+            band = banding_from_lab(Lab_grad, test_prep, test_xyz, codes=False,
+                                    parameters=band_params, valid=grad_valid)
         maps["banding"] = band.map
+        if not band.measurable:
+            notes.append(f"banding {band.not_measurable}")
     elif banding:
         notes.append("banding skipped: the image is narrower than 2 px")
 
@@ -352,6 +373,8 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
 
     params = {"method": method, "referred": referred, "white_XYZ": [float(v) for v in D65_XYZ],
               "banding_encoding": banding_encoding if banding else None,
+              "banding_gradient_source": (None if not banding else "given" if banding_gradient_xyz is not None
+                                          else "test_float" if enc is not None else "reference"),
               "banding": (banding_parameters or BandingParameters()).as_dict() if banding else None,
               "flip_ppd": float(ppd) if flip else None,
               "noise_floor": ("halves" if halves is not None else "map" if floor_map is not None

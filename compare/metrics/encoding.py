@@ -1,4 +1,4 @@
-"""Framebuffer encodings and the encoding study: "more bits or a variable gamma?" (seed, DESIGN.md §6).
+"""Framebuffer encodings and the encoding study: "more bits or another gamma?".
 
 An encoding turns a float linear-sRGB image into integer codes and back. The study quantizes
 one float image with each encoding and reports, against the float image, its banding
@@ -9,10 +9,16 @@ one float image with each encoding and reports, against the float image, its ban
 ``linear8``               8-bit codes of the linear values (no transfer curve)
 ``srgb10``                10-bit codes of the sRGB curve
 ``srgb8_dither``          8-bit sRGB with TPDF dither of ±1 code before rounding
+``lstar8``                8-bit codes of CIE L*/100 (CIE 15:2004 eq. 8.1): a tone curve uniform in
+                          lightness, the "other gamma" the study sets against more bits
+``srgb6``, ``srgb5``      6- and 5-bit codes of the sRGB curve (coarse posterisation; the ramp set)
+``linear8_dither``        8-bit linear codes with the same TPDF dither (the ramp set)
 ========================  =====================================================================
 
-Rounding is round-half-even of ``v · (2^bits − 1)`` (numpy ``rint``, as OpenGL's 8-bit output,
-research/opengl.md §6). Values are clipped to [0, 1] first: the study is display-referred.
+:data:`STUDY_ENCODINGS` are the ones the encoding study runs by default.
+
+Rounding is round-half-even of ``v · (2^bits − 1)`` (numpy ``rint``; the OpenGL 2.1
+specification, §2.14.9, converts each colour component to fixed point by rounding to nearest). Values are clipped to [0, 1] first: the study is display-referred.
 """
 
 from __future__ import annotations
@@ -22,6 +28,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from compare.colour import linear_srgb_to_xyz, srgb_decode, srgb_encode
+
+CURVES = ("srgb", "linear", "lstar")
+
+
+def lstar_encode(linear: np.ndarray) -> np.ndarray:
+    """CIE 1976 lightness L*/100 of a luminance in [0, 1] (CIE 15:2004 eq. 8.1, with the exact
+    CIE constants 216/24389 and 24389/27 for the linear toe). Same shape, float64."""
+    y = np.asarray(linear, dtype=np.float64)
+    return np.where(y > 216 / 24389, 1.16 * np.cbrt(y) - 0.16, y * (24389 / 27) / 100)
+
+
+def lstar_decode(encoded: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`lstar_encode`: L*/100 in [0, 1] -> luminance."""
+    v = np.asarray(encoded, dtype=np.float64)
+    return np.where(v > 0.08, ((v + 0.16) / 1.16) ** 3, v * 100 / (24389 / 27))
 from compare.errors import InputError
 from compare.metrics.banding import BandingParameters, BandingResult, banding_from_lab
 from compare.metrics.delta_e import delta_E_CIE2000
@@ -35,8 +56,14 @@ class Encoding:
 
     name: str
     bits: int
-    curve: str                 # "srgb" | "linear"
+    curve: str                 # one of CURVES
     dither: bool = False
+
+    def __post_init__(self):
+        if self.curve not in CURVES:
+            raise InputError(f"encoding {self.name!r}: curve must be one of {list(CURVES)}, got {self.curve!r}")
+        if not (isinstance(self.bits, int) and 1 <= self.bits <= 16):
+            raise InputError(f"encoding {self.name!r}: bits must be an integer in [1, 16], got {self.bits!r}")
 
     def quantize(self, linear_rgb: np.ndarray, rng: np.random.Generator | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
@@ -63,6 +90,8 @@ class Encoding:
                              "non-finite values cannot be quantized")
         if self.curve == "srgb":
             v = srgb_encode(v)
+        elif self.curve == "lstar":
+            v = lstar_encode(v)
         scaled = v * top
         if self.dither:
             if rng is None:
@@ -78,7 +107,9 @@ class Encoding:
         """(2^bits,) float64 linear value of every code: decoding is a table look-up, the
         transfer curve is evaluated 2^bits times instead of once per pixel."""
         table = np.arange(2 ** self.bits, dtype=np.float64) / (2 ** self.bits - 1)
-        return srgb_decode(table) if self.curve == "srgb" else table
+        if self.curve == "srgb":
+            return srgb_decode(table)
+        return lstar_decode(table) if self.curve == "lstar" else table
 
 
 ENCODINGS = {
@@ -86,7 +117,15 @@ ENCODINGS = {
     "linear8": Encoding("linear8", 8, "linear"),
     "srgb10": Encoding("srgb10", 10, "srgb"),
     "srgb8_dither": Encoding("srgb8_dither", 8, "srgb", dither=True),
+    "lstar8": Encoding("lstar8", 8, "lstar"),
+    "srgb6": Encoding("srgb6", 6, "srgb"),
+    "srgb5": Encoding("srgb5", 5, "srgb"),
+    "linear8_dither": Encoding("linear8_dither", 8, "linear", dither=True),
 }
+#: The encoding study's default set: the display's encoding, the two answers to the seed's
+#: question (more bits: ``srgb10``; another curve: ``lstar8``), the linear-framebuffer mistake
+#: and dither.
+STUDY_ENCODINGS = ("srgb8", "linear8", "srgb10", "lstar8", "srgb8_dither")
 
 
 def get_encoding(name: str) -> Encoding:
@@ -110,7 +149,7 @@ class EncodingFigures:
                 "banding": self.banding.as_dict(), "delta_e": self.delta_e.as_dict()}
 
 
-def encoding_study(linear_rgb: np.ndarray, encodings=tuple(ENCODINGS), *, seed: int = 0,
+def encoding_study(linear_rgb: np.ndarray, encodings=STUDY_ENCODINGS, *, seed: int = 0,
                    parameters: BandingParameters | None = None) -> dict[str, EncodingFigures]:
     """Quantize a float image with each encoding; banding and ΔE00 against the float image.
 
