@@ -1,4 +1,4 @@
-"""Regression check of pooled ΔE statistics against a stored baseline (issue 7, docs/check.md).
+"""Regression check of pooled ΔE statistics against a stored baseline (docs/check.md).
 
 A **baseline** is a JSON file::
 
@@ -16,6 +16,11 @@ A **baseline** is a JSON file::
 A statistic *holds* when ``|new - value| <= max(abs, rel * |value|)``. Default tolerances come
 from the scene's reference noise floor (:func:`default_tolerance`); a tolerance whose
 ``source`` is ``"user"`` was written by hand and is kept by ``--update-baseline``.
+
+Besides the variants, ``variants`` holds the error budget's links (:func:`comparisons`):
+``budget:<source>-<target>`` for a scene's links between ladder steps and
+``budget:heuristic-model:<variant id>`` for a variant's first link. Their statistics carry the
+noise floor of both images of the pair, so the same default tolerances apply.
 """
 
 from __future__ import annotations
@@ -127,6 +132,29 @@ def _rel_file(file: str, baseline_dir: Path) -> str:
     return os.path.relpath(Path(file).resolve(), baseline_dir.resolve())
 
 
+BUDGET_PREFIX = "budget:"
+
+
+def comparisons(scene: dict[str, Any]) -> list[tuple[str, dict[str, Any], str | None]]:
+    """``(id, stats, maps file)`` of every comparison of a summary scene a baseline can hold.
+
+    The variants (their ``id``, ΔE maps EXR), the scene's error-budget links between ladder
+    steps (``budget:<key>``, no maps file) and each variant's first budget link
+    (``budget:heuristic-model:<variant id>``; its map is a channel of the variant's maps EXR,
+    not the ``delta_e`` a moved-row picture shows, so none is named).
+    """
+    out = []
+    for v in scene.get("variants", []):
+        out.append((v["id"], v.get("stats") or {}, (v.get("files") or {}).get("delta_e")))
+    for t in (scene.get("budget") or {}).get("terms", []):
+        out.append((f"{BUDGET_PREFIX}{t['key']}", t.get("stats") or {}, None))
+    for v in scene.get("variants", []):
+        b = v.get("budget")
+        if b:
+            out.append((f"{BUDGET_PREFIX}{b['key']}:{v['id']}", b.get("stats") or {}, None))
+    return out
+
+
 def build_baseline(summary: dict[str, Any], baseline_dir: Path, *,
                    previous: dict[str, Any] | None = None) -> dict[str, Any]:
     """The baseline document of a run ``summary`` (see the module docstring).
@@ -147,12 +175,12 @@ def build_baseline(summary: dict[str, Any], baseline_dir: Path, *,
     for sc in summary["scenes"]:
         nf = (sc.get("reference") or {}).get("noise_floor") or {}
         variants: dict[str, Any] = {}
-        for v in sc.get("variants", []):
+        for cid, cstats, _ in comparisons(sc):
             masks: dict[str, Any] = {}
-            for mask, stats in (v.get("stats") or {}).items():
+            for mask, stats in cstats.items():
                 entries = {}
                 for st, value in stats.items():
-                    tol = user.get((sc["name"], v["id"], mask, st)) or default_tolerance(st, stats, nf)
+                    tol = user.get((sc["name"], cid, mask, st)) or default_tolerance(st, stats, nf)
                     if tol is None or not _finite_number(value):
                         continue
                     # 7 significant digits: the maps are float32 (6e-8 relative), far below MIN_ABS
@@ -160,7 +188,7 @@ def build_baseline(summary: dict[str, Any], baseline_dir: Path, *,
                                    "tolerance": {**tol, "abs": float(f"{tol['abs']:.4g}")}}
                 if entries:
                     masks[mask] = entries
-            variants[v["id"]] = masks
+            variants[cid] = masks
         scenes.append({"name": sc["name"], "file": _rel_file(sc["file"], baseline_dir),
                        "noise_floor": {"mean": nf.get("mean"), "p95": nf.get("p95")},
                        "variants": variants})
@@ -281,14 +309,11 @@ def compare_summary(baseline: dict[str, Any], summary: dict[str, Any]) -> tuple[
     new_scenes = {s["name"]: s for s in summary.get("scenes", [])}
     for sc in baseline["scenes"]:
         new_sc = new_scenes.get(sc["name"])
-        new_vars = {v["id"]: v for v in (new_sc or {}).get("variants", [])}
+        new_vars = {cid: (cstats, cmaps) for cid, cstats, cmaps in comparisons(new_sc or {})}
         for vid, masks in sc["variants"].items():
-            nv = new_vars.get(vid)
-            maps = None
-            if nv is not None:
-                maps = (nv.get("files") or {}).get("delta_e")
+            nstats, maps = new_vars.get(vid, ({}, None))
             for mask, stats in masks.items():
-                new_stats = ((nv or {}).get("stats") or {}).get(mask) or {}
+                new_stats = nstats.get(mask) or {}
                 for st, entry in stats.items():
                     checked += 1
                     value, tol = float(entry["value"]), entry["tolerance"]
@@ -385,9 +410,10 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
     notes = []
     known = {(sc["name"], vid) for sc in baseline["scenes"] for vid in sc["variants"]}
     for sc in summary["scenes"]:
-        for v in sc.get("variants", []):
-            if (sc["name"], v["id"]) not in known:
-                notes.append(f"{sc['name']}/{v['id']}: new variant, not in the baseline (not checked)")
+        for cid, _, _ in comparisons(sc):
+            if (sc["name"], cid) not in known:
+                what = "budget link" if cid.startswith(BUDGET_PREFIX) else "variant"
+                notes.append(f"{sc['name']}/{cid}: new {what}, not in the baseline (not checked)")
     report = {"baseline": str(baseline_path), "checked": checked, "moved": [m.as_dict() for m in moved],
               "notes": notes, "run": str(run_dir)}
     atomic_write_text(out_dir / "check.json", json.dumps(report, indent=1, allow_nan=False) + "\n")

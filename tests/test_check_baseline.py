@@ -117,3 +117,30 @@ def test_committed_baseline_is_valid(repo_root):
     doc = read_baseline(path)
     assert doc["settings"]["quick"] is True
     assert len(scene_paths(doc, path)) == len(doc["scenes"])
+
+
+def _with_budget(s, link_mean=2.0, step_mean=5.0, floor=0.1):
+    """The summary with a ladder budget: one link between steps and the variant's first link,
+    each with its pair's noise floor in its statistics."""
+    sc = s["scenes"][0]
+    sc["budget"] = {"terms": [{"key": "model-brdf", "stats": {"all": {
+        "mean": step_mean, "noise_floor_mean": floor, "n": 1024}}}]}
+    sc["variants"][0]["budget"] = {"key": "heuristic-model", "stats": {"all": {
+        "mean": link_mean, "noise_floor_mean": floor, "n": 1024}}}
+    return s
+
+
+def test_budget_links_are_checked_with_their_pair_floor(tmp_path):
+    base = read_baseline_from(tmp_path, _with_budget(_summary(tmp_path)))
+    v = base["scenes"][0]["variants"]
+    link, step = v["budget:heuristic-model:gouraud-linear-blinn-t32"]["all"]["mean"], v["budget:model-brdf"]["all"]["mean"]
+    assert (link["value"], step["value"]) == (2.0, 5.0)
+    assert link["tolerance"]["abs"] == step["tolerance"]["abs"] == 0.1      # the pair's floor
+    assert compare_summary(base, _with_budget(_summary(tmp_path), 2.09, 4.91))[0] == []
+    moved, checked = compare_summary(base, _with_budget(_summary(tmp_path), 2.0, 5.2))
+    assert checked == 3 + 2
+    assert [(m.variant, m.statistic, m.maps) for m in moved] == [("budget:model-brdf", "mean", None)]
+    # a run whose scene lost its ladder: both links are missing, reported as moved
+    moved, _ = compare_summary(base, _summary(tmp_path))
+    assert sorted(m.variant for m in moved) == ["budget:heuristic-model:gouraud-linear-blinn-t32",
+                                                "budget:model-brdf"]
