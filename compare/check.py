@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from compare.errors import InputError
+from compare.textfmt import fmt
 
 SCHEMA_VERSION = 1
 KIND = "compare-baseline"
@@ -334,15 +335,11 @@ def moved_table(moved: list[MovedRow] | tuple[MovedRow, ...]) -> str:
     head = ("scene", "variant", "mask", "statistic", "baseline", "new", "change", "allowed", "maps")
     rows = [head]
     for m in moved:
-        rows.append((m.scene, m.variant, m.mask, m.statistic, _num(m.baseline), _num(m.new),
+        rows.append((m.scene, m.variant, m.mask, m.statistic, fmt(m.baseline, 4), fmt(m.new, 4),
                      "missing" if m.difference is None else f"{m.difference:+.4g}", f"{m.allowed:.3g}",
                      m.maps or "–"))
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
     return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows) + "\n"
-
-
-def _num(v: float | None) -> str:
-    return "–" if v is None else f"{v:.4g}"
 
 
 def _write_moved_maps(moved: list[MovedRow], run_dir: Path, out_dir: Path) -> None:
@@ -377,8 +374,9 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
     baseline_path
         The baseline JSON (see the module docstring).
     out_dir
-        Where the new run's report goes (``out_dir/run``) and, when something moved,
-        ``moved.txt``, ``moved.json`` and ``moved/<scene>__<variant>__delta_e.png``.
+        Where the new run's report goes (``out_dir/run``), ``check.json``, the check's page
+        ``index.html`` and, when something moved, ``moved.txt`` and
+        ``moved/<scene>__<variant>__delta_e.png``.
     scheduler, cache, progress
         Passed to :func:`compare.experiment.run.run_scenes`.
     scenes
@@ -420,6 +418,8 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
     if moved:
         atomic_write_text(out_dir / "moved.txt", moved_table(moved))
         _write_moved_maps(moved, run_dir, out_dir)
+    from compare.check_page import check_html
+    atomic_write_text(out_dir / "index.html", check_html(report, out_dir))
     return CheckResult(exit_code=1 if moved else 0, moved=tuple(moved), checked=checked, summary=summary,
                        out_dir=out_dir, notes=tuple(notes))
 

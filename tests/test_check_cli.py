@@ -90,6 +90,11 @@ def test_a_changed_shininess_is_caught(baseline, tmp_path, capsys):
     assert ("check_sphere", "gouraud-linear-blinn-t16", "all", "mean") in rows
     assert "check_sphere" in out and "mean" in out and "statistics moved" in out
     assert list((tmp_path / "out" / "moved").glob("check_sphere__*__delta_e.png"))
+    # the check's page lists the same moved statistics, and inlines each moved variant's map
+    page = (tmp_path / "out" / "index.html").read_text()
+    assert f"{len(report['moved'])} of {report['checked']} statistics moved" in page
+    assert page.count("<tr>") == len(report["moved"]) + 1
+    assert 'src="data:image/png;base64,' in page
 
 
 def test_update_baseline_keeps_settings_and_then_holds(baseline, tmp_path):

@@ -1,11 +1,11 @@
-"""compare.report.html and build_page: escaping, self-containment, tables."""
+"""The Jinja2 page shell (compare.report.html) and build_page: escaping, self-containment, tables."""
 
 from __future__ import annotations
 
 import re
 
 from compare.report import build_page
-from compare.report.html import esc, fmt, table
+from compare.report.html import environment, esc, fmt
 
 
 def _summary(description: str) -> dict:
@@ -28,7 +28,8 @@ def _summary(description: str) -> dict:
 def test_script_in_description_is_text(tmp_path):
     page = build_page(_summary('<script>alert("x")</script> & more'), tmp_path)
     assert "<script>" not in page
-    assert "&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt; &amp; more" in page
+    # markupsafe's escaping (Jinja2 autoescape): & < > " ' as entities
+    assert "&lt;script&gt;alert(&#34;x&#34;)&lt;/script&gt; &amp; more" in page
     assert "<b>no fog</b>" not in page and "&lt;b&gt;no fog&lt;/b&gt;" in page
 
 
@@ -44,11 +45,31 @@ def test_page_is_self_contained(tmp_path):
 
 
 def test_table_escapes_cells_and_formats_numbers():
-    t = table(["a", "b"], [["<x>", 0.123456], ["y", None]])
+    table = environment().get_template("macros.html.j2").module.table
+    t = str(table(["a", "b"], [["<x>", 0.123456], ["y", None]]))
     assert "&lt;x&gt;" in t and "<x>" not in t
     assert ">0.123<" in t and ">–<" in t
 
 
 def test_fmt_and_esc():
     assert fmt(True) == "yes" and fmt(3) == "3" and fmt(12345.6) == "12346"
-    assert esc('"') == "&quot;" and esc(None) == ""
+    assert esc('"') == "&#34;" and esc(None) == ""
+
+
+def test_stability_and_check_pages_escape_record_text(tmp_path):
+    from compare.check_page import check_html
+    from compare.stability.section import stability_html
+
+    evil = '<script>alert("x")</script>'
+    study = {"cases": [{"name": evil, "verdict": "unstable", "loaded": False, "reason": evil,
+                        "heuristic": {}, "gl": {"vs_heuristic": None},
+                        "reference": {"outcome": "not_run", "slope": None, "nonfinite": 0}}],
+             "settings": {"shadings": ["gouraud"], "spp": [], "perturbation_rel": 1e-6},
+             "thresholds": {"f32_de": 0.1, "jump_de": 0.05, "min_slope": -0.35}, "counts": {"unstable": 1},
+             "provenance": {"git": {"commit": evil}}}
+    report = {"baseline": evil, "checked": 1, "run": "run", "notes": [evil],
+              "moved": [{"scene": evil, "variant": "v", "mask": "all", "statistic": "mean", "baseline": 1.0,
+                         "new": 2.0, "difference": 1.0, "allowed": 0.1, "maps": None}]}
+    for page in (stability_html(study), check_html(report, tmp_path)):
+        assert "<script>" not in page and "&lt;script&gt;" in page
+        assert page.count("<style>") == 1           # the one style sheet of the page shell

@@ -1,4 +1,4 @@
-"""The stability study as a report section: Markdown and a small self-contained HTML page.
+"""The stability study as a report section: Markdown, and an HTML page in the report's page shell.
 
 Both are built from the study's JSON record (:func:`compare.stability.study.run_stability`) alone,
 so a section can be rebuilt without rendering again.
@@ -6,16 +6,10 @@ so a section can be rebuilt without rendering again.
 
 from __future__ import annotations
 
-import html
 from typing import Any
 
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return "–"
-    if isinstance(v, float):
-        return f"{v:.3g}"
-    return str(v)
+from compare.report.html import render
+from compare.textfmt import fmt
 
 
 def _rows(study: dict[str, Any]) -> list[list[str]]:
@@ -35,8 +29,8 @@ def _rows(study: dict[str, Any]) -> list[list[str]]:
             pert = p if pert is None or (p is not None and p > pert) else pert
         nonfinite += ref["nonfinite"]
         mesa = (c["gl"]["vs_heuristic"] or {}).get("max")
-        rows.append([c["name"], c["verdict"], _fmt(nonfinite if c.get("loaded") else None), _fmt(f32),
-                     _fmt(pert), _fmt(slope), _fmt(mesa), c["reason"]])
+        rows.append([c["name"], c["verdict"], fmt(nonfinite if c.get("loaded") else None), fmt(f32),
+                     fmt(pert), fmt(slope), fmt(mesa), c["reason"]])
     return rows
 
 
@@ -66,20 +60,8 @@ def stability_markdown(study: dict[str, Any]) -> str:
 
 
 def stability_html(study: dict[str, Any]) -> str:
-    """The section as a self-contained HTML page (no external resources)."""
-    colour = {"stable": "#1a7f37", "unstable": "#cf222e"}
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in HEADER)
-    body = []
-    for r in _rows(study):
-        cells = [f"<td>{html.escape(x)}</td>" for x in r]
-        cells[1] = f'<td style="color:{colour.get(r[1], "#57606a")};font-weight:600">{html.escape(r[1])}</td>'
-        body.append("<tr>" + "".join(cells) + "</tr>")
+    """The section as a self-contained HTML page (the package's page shell, no external resources)."""
     prov = study.get("provenance", {})
-    return ("<!doctype html><html><head><meta charset='utf-8'><title>Numerical stability</title>"
-            "<style>body{font:14px system-ui,sans-serif;margin:2em;max-width:90em}"
-            "table{border-collapse:collapse}td,th{border:1px solid #d0d7de;padding:3px 6px;"
-            "vertical-align:top;text-align:left}th{background:#f6f8fa}</style></head><body>"
-            f"<h2>Numerical stability</h2><p>{html.escape(_intro(study))}</p>"
-            f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
-            f"<p><small>commit {html.escape(str((prov.get('git') or {}).get('commit')))}, "
-            f"{html.escape(str(prov.get('started_utc')))}</small></p></body></html>\n")
+    return render("stability.html.j2", title="Numerical stability",
+                  meta=f"commit {(prov.get('git') or {}).get('commit')}, {prov.get('started_utc')}",
+                  toc=[("cases", "Cases")], intro=_intro(study), header=HEADER, rows=_rows(study))

@@ -1,0 +1,305 @@
+"""The report page: context builders for the ``report.html.j2`` and ``scene.html.j2`` templates.
+
+:func:`build_page` reads nothing but the summary (a dict, as loaded from ``summary.json``) and
+the EXR files it names (paths relative to ``out_dir``), draws the figures
+(:mod:`compare.report.figures`) and renders the templates (:mod:`compare.report.html`); the
+templates lay the page out, the functions here decide what is on it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from compare.report import figures
+from compare.report.html import Markup, anchor, image, render
+from compare.textfmt import fmt, fmt_s
+
+#: At most this many heuristic variants get image cards (the table lists all of them).
+MAX_FEATURED = 8
+DEFAULT_VARIANT_PREFIX = "gouraud-linear-"
+MASK_ORDER = ("all", "interior", "silhouette", "background")
+
+
+def _mean(v: dict, mask: str = "all") -> float | None:
+    return ((v.get("stats") or {}).get(mask) or {}).get("mean")
+
+
+def _finite(x) -> bool:
+    return x is not None and np.isfinite(x)
+
+
+def featured_variants(variants: list[dict]) -> list[dict]:
+    """The variants shown as images: Pareto front (time vs mean ΔE00), the default
+    (Gouraud, linear), the best and the worst, and the GL one; at most :data:`MAX_FEATURED`."""
+    hv = [v for v in variants if v["renderer"] in ("heuristic", "gl") and _finite(_mean(v))]
+    if not hv:
+        return []
+    front = figures.pareto_front([v["wall_s"] for v in hv], [_mean(v) for v in hv])
+    chosen: list[dict] = []
+
+    def add(v):
+        if v not in chosen:
+            chosen.append(v)
+    for v in hv:
+        if v["id"].startswith(DEFAULT_VARIANT_PREFIX) and v["renderer"] == "heuristic":
+            add(v)
+            break
+    add(min(hv, key=_mean))
+    for v in hv:
+        if v["renderer"] == "gl":
+            add(v)
+    for i in front:
+        add(hv[i])
+    add(max(hv, key=_mean))
+    return chosen[:MAX_FEATURED]
+
+
+class _Loader:
+    """Reads EXRs relative to the report directory, once each."""
+
+    def __init__(self, root: Path):
+        self.root = root
+        self.cache: dict[str, dict[str, np.ndarray]] = {}
+
+    def channels(self, rel: str | None) -> dict[str, np.ndarray] | None:
+        from compare.errors import CacheError
+        from compare.imageio import read_exr
+        if not rel:
+            return None
+        if rel not in self.cache:
+            try:
+                self.cache[rel] = read_exr(self.root / rel)[0]
+            except CacheError:
+                self.cache[rel] = None        # a missing image becomes a note, not a crash
+        return self.cache[rel]
+
+    def xyz(self, rel: str | None) -> np.ndarray | None:
+        ch = self.channels(rel)
+        if ch is None or not all(c in ch for c in "XYZ"):
+            return None
+        return np.stack([ch["X"], ch["Y"], ch["Z"]], axis=-1)
+
+
+def _nonfinite_note(a: np.ndarray) -> str:
+    n = int(np.count_nonzero(~np.isfinite(a)))
+    return f"; {n} non-finite pixels shown in cyan" if n else ""
+
+
+def _nonfinite_note(a: np.ndarray) -> str:
+    n = int(np.count_nonzero(~np.isfinite(a)))
+    return f"; {n} non-finite pixels shown in cyan" if n else ""
+
+
+def _stats_cells(st: dict | None) -> list:
+    st = st or {}
+    return [st.get("mean"), st.get("median"), st.get("p95"), st.get("p99"), st.get("max"),
+            st.get("frac_above_1"), st.get("frac_above_2_3")]
+
+
+STAT_HEAD = ["mean", "median", "p95", "p99", "max", ">1", ">2.3"]
+
+
+def _banding_text(b: dict | None) -> str:
+    """The banding figures that answer "is it visible": step p95/max, banded area > 0.5, width."""
+    if not b:
+        return "–"
+    if b.get("n_edges") == 0:
+        return "no band edges"
+    area = (b.get("banded_area") or {}).get("0.5")
+    parts = [f"step p95 {fmt(b.get('step_p95'))}", f"max {fmt(b.get('step_max'))}",
+             f"area>0.5 {fmt(area)}", f"width {fmt(b.get('band_width_px'))} px"]
+    if all(b.get(k) is None for k in ("step_p95", "step_max")) and area is None:
+        return "–"
+    return ", ".join(parts)
+
+
+def _quartiles(v: dict) -> dict:
+    """``{"q25", "q75"}`` of a variant's timed calls (numpy's linear interpolation), if recorded."""
+    samples = v.get("samples_s")
+    if not samples:
+        return {}
+    q25, q75 = np.percentile(np.asarray(samples, dtype=np.float64), [25.0, 75.0])
+    return {"q25": float(q25), "q75": float(q75)}
+
+
+def _bar_de() -> bytes:
+    return figures.colorbar_png("ΔE00 (fixed scale; cyan line: JND 2.3)", figures.DELTA_E_MAX,
+                                [(figures.JND, "JND 2.3")])
+
+
+def _bar_banding() -> bytes:
+    return figures.colorbar_png("banding step ΔE00 (fixed scale)", figures.BANDING_MAX)
+
+
+def _short(text: str, n: int = 60) -> str:
+    """``text`` on one line, cut at a word boundary to at most ``n`` characters."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= n else text[: n - 1].rsplit(" ", 1)[0] + " …"
+
+
+def colour_bars() -> list[dict[str, Any]]:
+    """The two fixed-scale colour bars (ΔE00 0-10 with the JND, banding 0-2), drawn once a page."""
+    return [image(_bar_de(), "colour bar of every ΔE00 map: fixed scale 0 to 10, the just-noticeable "
+                  "difference 2.3 marked", "bar", 640, 90),
+            image(_bar_banding(), "colour bar of every banding map: step ΔE00 on a fixed scale 0 to 2",
+                  "bar", 640, 90)]
+
+
+def _cards(s: dict, load: _Loader, feats: list[dict]) -> tuple[list[dict], dict[str, np.ndarray]]:
+    """Image cards (reference, then each featured variant) and the featured ΔE00 maps by id."""
+    name, ref = s["name"], s["reference"]
+    w, h = s["image"]["width"], s["image"]["height"]
+    cards = []
+    ref_xyz = load.xyz(ref["files"].get("image"))
+    if ref_xyz is not None:
+        nf = load.channels(ref["files"].get("noise_floor"))
+        rp = [("image", image(figures.image_png(ref_xyz), f"{name}: converged reference render", "px", w, h))]
+        if nf is not None and "noise_floor" in nf:
+            rp.append(("noise floor ΔE00 (half vs half)",
+                       image(figures.map_png(nf["noise_floor"]), f"{name}: reference noise floor map, "
+                             f"ΔE00 on a fixed 0-10 scale{_nonfinite_note(nf['noise_floor'])}", "px", w, h)))
+        cards.append({"title": "reference", "subtitle": f"{fmt(ref.get('spp'))} spp · {fmt_s(ref.get('wall_s'))}",
+                      "parts": rp})
+    hist_maps: dict[str, np.ndarray] = {}
+    for v in feats:
+        xyz = load.xyz(v["files"].get("image"))
+        maps = load.channels(v["files"].get("delta_e")) or {}
+        vp = []
+        if xyz is not None:
+            vp.append(("image", image(figures.image_png(xyz), f"{name}: {v['id']} render", "px", w, h)))
+        if "delta_e" in maps:
+            de = maps["delta_e"]
+            hist_maps[v["id"]] = de
+            vp.append(("ΔE00 (0–10)", image(figures.map_png(de), f"{name}: {v['id']} ΔE00 map against the "
+                                            f"reference, fixed 0-10 scale, mean {fmt(_mean(v))}"
+                                            f"{_nonfinite_note(de)}", "px", w, h)))
+        if "banding" in maps:
+            vp.append(("banding step ΔE00 (0–2)",
+                       image(figures.map_png(maps["banding"], figures.BANDING_MAX),
+                             f"{name}: {v['id']} banding map, step ΔE00 on a fixed 0-2 scale", "px", w, h)))
+        cards.append({"title": v["id"], "parts": vp,
+                      "subtitle": f"{v['renderer']} · {fmt_s(v.get('wall_s'))} · mean ΔE00 {fmt(_mean(v))}"})
+    return cards, hist_maps
+
+
+def _plots(s: dict, hist_maps: dict[str, np.ndarray]) -> list[dict[str, Any]]:
+    """The histogram of the featured ΔE00 maps and the error-against-time plot."""
+    name, ref, variants = s["name"], s["reference"], s["variants"]
+    plots = []
+    if hist_maps:
+        plots.append(image(figures.histogram_png(hist_maps), f"{name}: histograms of ΔE00 per pixel for "
+                           "the variants shown above, fixed 0-10 axis, log frequency", "", 640, 400))
+    pts = [{"label": v["id"], "wall_s": v["wall_s"], "error": _mean(v), **_quartiles(v),
+            "group": f"{v['renderer']} {v['settings'].get('effective_shading', v['settings'].get('shading', ''))}"}
+           for v in variants if v["renderer"] != "reference" and _finite(_mean(v)) and v.get("wall_s")]
+    conv = [{"spp": c["spp"], "wall_s": c["wall_s"], "error": _mean(c)} for c in ref.get("convergence", [])
+            if _finite(_mean(c)) and c.get("wall_s")]
+    floor = next((f for v in variants
+                  if (f := ((v.get("stats") or {}).get("all") or {}).get("noise_floor_mean")) is not None), None)
+    if pts or conv:
+        plots.append(image(figures.error_time_png(pts, conv, noise_floor=floor),
+                           f"{name}: mean ΔE00 against median wall time (log axis) for {len(pts)} heuristic "
+                           f"variants with their Pareto front, and the reference at {len(conv)} spp levels",
+                           "", 640, 400))
+    return plots
+
+
+def scene_context(s: dict, load: _Loader) -> dict[str, Any]:
+    """Everything ``scene.html.j2`` shows for one scene record of the summary."""
+    ref, variants = s["reference"], s["variants"]
+    feats = featured_variants(variants)
+    cards, hist_maps = _cards(s, load, feats)
+    fl = s.get("features") or {}
+    hv = [v for v in variants if v["renderer"] != "reference" and _finite(_mean(v))]
+    front_ids = {hv[i]["id"] for i in figures.pareto_front([v["wall_s"] for v in hv], [_mean(v) for v in hv])}
+    rows = []
+    for v in sorted(variants, key=lambda v: (v["renderer"] == "reference", _mean(v) if _finite(_mean(v)) else 1e9)):
+        sp = v.get("split") or {}
+        rows.append([v["id"] + (" ★" if v["id"] in front_ids else ""), v["renderer"],
+                     fmt_s(v.get("wall_s")) + (" †" if v.get("cached") else ""), fmt_s(v.get("wall_s_iqr")),
+                     fmt_s(v.get("compile_s")), *_stats_cells((v.get("stats") or {}).get("all")),
+                     sp.get("dL"), sp.get("dC"), sp.get("dH"), v.get("flip_mean"), _banding_text(v.get("banding"))])
+    objs = s.get("objects") or []
+
+    def mask_label(m: str) -> str:
+        if m.startswith("object_") and m[7:].isdigit() and int(m[7:]) < len(objs):
+            return f"{m} ({objs[int(m[7:])]})"
+        return m
+    per_mask = []
+    for v in feats:
+        st = v.get("stats") or {}
+        masks = [m for m in MASK_ORDER if m in st] + sorted(m for m in st if m not in MASK_ORDER)
+        per_mask.append({"id": v["id"], "open": v is feats[0], "rows": [
+            [mask_label(m), (st[m] or {}).get("n"), *_stats_cells(st[m]), (st[m] or {}).get("noise_floor_mean"),
+             (st[m] or {}).get("noise_floor_p95"), (st[m] or {}).get("resolved")] for m in masks]})
+    convergence = [[f"{c['spp']} spp", fmt_s(c.get("wall_s")), *_stats_cells((c.get("stats") or {}).get("all"))]
+                   for c in ref.get("convergence") or []]
+    enc = (s.get("encoding_study") or {}).get("encodings") or {}
+    encodings = [[k, e.get("bits"), e.get("curve"), e.get("dither"),
+                  *_stats_cells((e.get("stats") or {}).get("all"))[:5], _banding_text(e.get("banding"))]
+                 for k, e in enc.items()]
+    n_all = sum(1 for v in variants if v["renderer"] != "reference")
+    return {"s": s, "ref": ref, "noise_floor": ref.get("noise_floor") or {},
+            "features_on": [k.replace("has_", "").replace("_", " ") for k, v in fl.items() if v],
+            "features_off": [k.replace("has_", "").replace("_", " ") for k, v in fl.items() if not v],
+            "left_out": s.get("left_out") or {}, "cards": cards, "n_shown": len(feats), "n_all": n_all,
+            "plots": _plots(s, hist_maps), "variant_rows": rows, "per_mask": per_mask,
+            "convergence": convergence, "encodings": encodings, "stat_head": STAT_HEAD}
+
+
+def _stop(reason: str | None) -> str:
+    r = (reason or "").lower()
+    return ("noise target" if r.startswith("noise") else "time budget" if r.startswith("time")
+            else "spp budget" if r.startswith("spp") else "fixed spp" if r.startswith("fixed") else "–")
+
+
+def _summary_row(s: dict) -> list:
+    """One row of the page's summary table: the scene, its reference, default/best/fastest variant."""
+    ref = s["reference"]
+    hv = [v for v in s["variants"] if v["renderer"] != "reference" and _finite(_mean(v))]
+    best = min(hv, key=_mean) if hv else None
+    dflt = next((v for v in hv if v["id"].startswith(DEFAULT_VARIANT_PREFIX)), None)
+    fastest = min(hv, key=lambda v: v["wall_s"]) if hv else None
+    return [Markup('<a href="#{}">{}</a>').format(anchor(s["name"]), s["name"]),
+            Markup('<span class="wrap">{}</span>').format(_short(s.get("description", ""))),
+            f"{s['image']['width']}×{s['image']['height']}", ref.get("spp"), _stop(ref.get("stop_reason")),
+            (ref.get("noise_floor") or {}).get("p95"), fmt_s(ref.get("wall_s")),
+            sum(1 for v in s["variants"] if v["renderer"] != "reference"),
+            _mean(dflt) if dflt else None, Markup('<span class="l">{}</span>').format(best["id"]) if best else None,
+            _mean(best) if best else None, fmt_s(fastest["wall_s"]) if fastest else None]
+
+
+def build_page(summary: dict[str, Any], out_dir: Path) -> str:
+    """The HTML text of ``index.html`` for ``summary`` (EXRs read relative to ``out_dir``)."""
+    load = _Loader(Path(out_dir))
+    prov = summary.get("provenance") or {}
+    git = prov.get("git") or {}
+    mach = prov.get("machine") or {}
+    settings = summary.get("settings") or {}
+    def text(x: Any) -> str:                  # a missing provenance field reads as nothing
+        return "" if x is None else str(x)
+    meta = (f"run {text(prov.get('started_utc'))} · commit {(git.get('commit') or '?')[:10]}"
+            f"{' (dirty)' if git.get('dirty') else ''} · {text(mach.get('cpu'))}, {text(mach.get('cpus'))} CPUs · "
+            f"{'quick' if settings.get('quick') else 'full'} mode · total {fmt_s(prov.get('wall_s'))}")
+    scenes = summary.get("scenes", [])
+    toc = [("summary", "Summary"), *((anchor(s["name"]), s["name"]) for s in scenes), ("provenance", "Provenance")]
+    return render("report.html.j2", title="Heuristic shading vs spectral reference", meta=meta, toc=toc,
+                  summary_rows=[_summary_row(s) for s in scenes],
+                  scenes=[scene_context(s, load) for s in scenes], bars=colour_bars(),
+                  packages=list((prov.get("packages") or {}).items()), machine=mach,
+                  seeds=text(prov.get("seeds")), settings=settings)
+
+
+def write_report(summary: dict[str, Any], out_dir: str | Path) -> Path:
+    """(Re)build ``out_dir/index.html`` from ``summary`` and the EXR files under ``out_dir``.
+
+    Returns the path of the page. The file is written atomically (a reader never sees half a page).
+    """
+    from compare.imageio import atomic_write_text
+    out_dir = Path(out_dir)
+    path = out_dir / "index.html"
+    atomic_write_text(path, build_page(summary, out_dir))
+    return path
