@@ -252,9 +252,9 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     paths = [Path(p) for p in paths]
     if not paths:
         raise InputError("run: no scene files given")
-    for p in paths:
-        if not p.is_file():
-            raise InputError(f"{p}: scene file not found")
+    from compare.scene import files
+    for p in paths:              # every path before any scene is parsed: says what a bad one is
+        files.regular_file(p, what="scene file", max_bytes=files.MAX_SCENE_BYTES)
     scenes = [load_scene(p) for p in paths]
     names = [s.name for s in scenes]
     dup = sorted({n for n in names if names.count(n) > 1})
