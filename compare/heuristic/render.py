@@ -23,7 +23,8 @@ import numpy as np
 from compare.colour import SRGB_TO_XYZ, srgb_decode, srgb_encode
 from compare.errors import InputError, NumericalWarning, RenderError
 from compare.result import RenderResult
-from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, TESSELLATION_RANGE, WORKFLOWS, Scene
+from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS, Scene
+from compare.scene.schema import tessellation_range
 
 from .clip import clip_faces
 from .fog import apply_fog, fog_factor
@@ -134,10 +135,9 @@ def _check_args(shading, workflow, specular, dtype, tessellation, objects=()):
         raise InputError(f"dtype={dtype!r}: allowed {', '.join(DTYPES)}")
     if tessellation is None:
         return
-    # The override applies to every object, so its lower bound is the strictest shape's (the
-    # loader's TESSELLATION_RANGE: 1 for planes and boxes, 3 for curved shapes).
-    lo = max([TESSELLATION_RANGE[o.shape][0] for o in objects if o.shape in TESSELLATION_RANGE], default=1)
-    hi = TESSELLATION_RANGE["sphere"][1]
+    # The override applies to every object: the scene schema's bound for a swept tessellation
+    # (the strictest shape's lower bound: 1 for planes and boxes, 3 for curved shapes).
+    lo, hi = tessellation_range([o.shape for o in objects])
     if not isinstance(tessellation, (int, np.integer)) or not lo <= tessellation <= hi:
         raise InputError(f"tessellation={tessellation!r}: allowed an integer in [{lo}, {hi}] for this "
                          "scene's shapes, or None (each object's own)")

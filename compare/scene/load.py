@@ -1,11 +1,14 @@
-"""Load and validate a scene file (TOML, DESIGN.md §3) into a :class:`~compare.scene.model.Scene`.
+"""Load and validate a scene file (TOML) into a :class:`~compare.scene.model.Scene`.
 
-Every field is typed, ranged and defaulted (OpenGL's defaults where OpenGL has one,
-research/opengl.md §2); unknown keys are rejected. The first problem found raises
+Every key's type, default and range comes from the scene schema (:mod:`compare.scene.schema`),
+which also generates the tables of ``docs/scene-reference.md``; this module applies it and adds
+the rules that tie keys together (``far > near``, a torus's radii, a spectrum replacing a
+colour). Unknown keys are rejected. The first problem found raises
 :class:`~compare.errors.SceneError` with the message ``"<file>: <keypath>: got <value!r>,
 expected <range/type>"``, e.g. ``scenes/x.toml: lights[1].spot_cutoff_deg: got 120, expected a
 number in [0, 90] or exactly 180``. NaN and infinities (TOML's ``nan``/``inf`` literals) are
-rejected everywhere. ``docs/scene-reference.md`` lists every field with its default and range.
+rejected everywhere; so are integers beyond float64, nesting deeper than any key uses, and
+files that are not regular files (:mod:`compare.scene.files`). Messages are bounded in length.
 
 With ``colors = "srgb"`` every colour triple of the file is decoded once with
 :func:`compare.colour.srgb_decode` (sign-symmetric); the model always holds linear values.
@@ -20,6 +23,7 @@ import re
 import reprlib
 import tomllib
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -28,12 +32,8 @@ import numpy as np
 from compare.colour import srgb_decode
 from compare.errors import InputError, SceneError
 from compare.scene import files
+from compare.scene import schema as S
 from compare.scene.model import (
-    SHADING_MODES,
-    SHAPE_KINDS,
-    SPECULAR_MODELS,
-    TESSELLATION_RANGE,
-    WORKFLOWS,
     Camera,
     Fog,
     ImageSpec,
@@ -46,49 +46,28 @@ from compare.scene.model import (
     SpectrumSpec,
     Sweep,
 )
+from compare.scene.schema import (  # noqa: F401 - the bounds, importable from the loader as before
+    MAX_COLOUR,
+    MAX_FAR_OVER_NEAR,
+    MAX_IMAGE_PIXELS,
+    MAX_IMAGE_SIDE,
+    MAX_LENGTH,
+    MAX_LIGHTS,
+    MAX_SHININESS,
+    MAX_SPOT_EXPONENT,
+    MAX_TRIANGLES,
+    MIN_FOV_DEG,
+    MIN_NEAR,
+    REQUIRED,
+    SHAPE_KINDS,
+    WAVELENGTH_RANGE,
+    Field,
+)
 
-NAME_RE = re.compile(r"[a-z0-9_-]+")
-MAX_LIGHTS = 8                       # GL_MAX_LIGHTS (research/opengl.md §2)
-MAX_IMAGE_SIDE = 8192
-MAX_IMAGE_PIXELS = 1 << 24           # 16.7 M pixels: a 4096 x 4096 float32 RGB image is 192 MiB
-MAX_TRIANGLES = 1 << 24              # per scene: positions + normals of 3x that many vertices ~ 2 GiB
-MAX_SHININESS = 1e6                  # OpenGL stops at 128; beyond is the documented extension
-MAX_SPOT_EXPONENT = 1e4              # OpenGL stops at 128; beyond is the documented extension
-MAX_COLOUR = 1e6                     # over-bright studies use large values; this only catches typos
-# Lengths, coordinates and angles: squares and products of such values stay finite in float32
-# (1e15^2 = 1e30 < 3.4e38), while the stability study's scene scales (1e-4 .. 1e4) fit easily.
-MAX_LENGTH = 1e15
-WAVELENGTH_RANGE = (360.0, 830.0)    # the CIE 1931 2° observer tables colour-science ships
-# Below 1e-6 degrees 1 / tan(fov / 2) exceeds 1e8 and the projected coordinates of a unit scene
-# overflow float32 at the 1e15 lengths allowed above; no lens is that narrow.
-MIN_FOV_DEG = 1e-6
-# Window depth is (1 - near / d) * far / (far - near): in float32 (a 24-bit significand, like
-# GL's 24-bit depth buffer) every point farther than 2^24 * near gets the same depth, so the
-# depth test cannot order anything beyond. far / near above 2^24 leaves part of the frustum unsorted.
-MAX_FAR_OVER_NEAR = float(1 << 24)
-MIN_NEAR = 1.0 / MAX_LENGTH          # 1 / near stays below 1e15, like every other length
+NAME_RE = re.compile(S.NAME_PATTERN)
 # Deepest nesting a scene uses: top level > [[lights]] > a light > spectrum table > its list.
 # A value nested deeper is refused before any validator (or repr) walks it.
 MAX_DEPTH = 6
-
-SHAPE_KEYS = {
-    "sphere": ("radius", "tessellation"),
-    "plane": ("size", "tessellation"),
-    "box": ("size", "tessellation"),
-    "cylinder": ("radius", "height", "tessellation"),
-    "torus": ("major_radius", "minor_radius", "tessellation"),
-    "mesh": ("file", "normals", "normals_fallback"),
-}
-OBJECT_COMMON = ("shape", "name", "material", "center", "rotation_deg", "scale", "color")
-LIGHT_KEYS = {
-    "directional": ("kind", "direction", "ambient", "diffuse", "specular", "spectrum", "luminance"),
-    "point": ("kind", "position", "ambient", "diffuse", "specular", "attenuation", "spectrum", "luminance"),
-    "spot": ("kind", "position", "ambient", "diffuse", "specular", "attenuation", "spot_direction",
-             "spot_exponent", "spot_cutoff_deg", "spectrum", "luminance"),
-}
-TOP_KEYS = ("name", "description", "colors", "background", "image", "camera", "light_model", "lights",
-            "materials", "objects", "fog", "sweep", "reference")
-
 
 class _Ctx:
     """The file being read, for error messages."""
@@ -216,7 +195,8 @@ def _reflectance(c: _Ctx, key: str, v: Any) -> tuple[float, float, float]:
 
 
 def _light_colour(c: _Ctx, key: str, v: Any) -> tuple[float, float, float]:
-    # Negative light colours are allowed: out-of-gamut lights are a stability case (DESIGN.md §7).
+    # Negative light colours are allowed: out-of-gamut lights (a spectral line's linear sRGB) are
+    # a stability case.
     return _vec(c, key, v, lo=-MAX_COLOUR, hi=MAX_COLOUR,  # type: ignore[return-value]
                 what=f"finite numbers in [-{_fmt(MAX_COLOUR)}, {_fmt(MAX_COLOUR)}]")
 
@@ -237,10 +217,6 @@ def _list(c: _Ctx, key: str, v: Any, *, nonempty: bool = False) -> list:
     if not isinstance(v, list) or (nonempty and not v):
         raise c.fail(key, v, "a non-empty list" if nonempty else "a list")
     return v
-
-
-def _get(d: dict, k: str, default: Any, convert: Callable[[Any], Any]) -> Any:
-    return convert(d[k]) if k in d else default
 
 
 # ------------------------------------------------------------------------------------------------
@@ -301,31 +277,85 @@ def _spectral_rgb(c: _Ctx, key: str, v: Any, fn: Callable[[], tuple]) -> tuple[f
 # ------------------------------------------------------------------------------------------------
 # Sections
 
+def _check(c: _Ctx, key: str, f: Field, v: Any) -> Any:
+    """The value ``v`` of key path ``key`` checked as the schema row ``f`` says."""
+    k = f.kind
+    if k == "number":
+        return _number(c, key, v, f.lo, f.hi, lo_open=f.lo_open, hi_open=f.hi_open)  # type: ignore[arg-type]
+    if k == "integer":
+        return _integer(c, key, v, int(f.lo), int(f.hi))  # type: ignore[arg-type]
+    if k == "bool":
+        return _bool(c, key, v)
+    if k == "choice":
+        return _choice(c, key, v, f.choices)
+    if k == "string":
+        return _string(c, key, v)
+    if k == "name":
+        return _name(c, key, v)
+    if k == "point":
+        return _point(c, key, v)
+    if k == "direction":
+        return _direction(c, key, v)
+    if k == "reflectance":
+        return _reflectance(c, key, v)
+    if k == "light_colour":
+        return _light_colour(c, key, v)
+    if k == "vector":
+        return _vec(c, key, v, f.n, lo=f.lo, hi=f.hi,  # type: ignore[arg-type]
+                    what=f"finite numbers in [{_fmt(f.lo)}, {_fmt(f.hi)}]")  # type: ignore[arg-type]
+    if k == "positive_vector":
+        out = _vec(c, key, v, f.n, lo=0.0, what=f"finite numbers in (0, {MAX_LENGTH:g}]")
+        if min(out) <= 0.0:
+            raise c.fail(key, v, f"a list of {f.n} finite numbers > 0")
+        return out
+    if k == "cutoff":
+        x = _finite_float(v)
+        if x is None or not (0 <= x <= 90 or x == 180):
+            raise c.fail(key, v, "a number in [0, 90] or exactly 180")
+        return x
+    if k == "list":
+        return _values(c, key, v, lambda kk, x: _check(c, kk, f.item, x))  # type: ignore[arg-type]
+    raise AssertionError(f"schema kind {k!r} of {key} has no check")
+
+
+def _fields(c: _Ctx, prefix: str, d: dict, fields: tuple[Field, ...], *, applies: str | None = None,
+            skip: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Every schema row of ``fields`` (that ``applies`` takes): the file's checked value or the default.
+
+    Spectra and the keys in ``skip`` are the caller's: they depend on other keys.
+    """
+    out: dict[str, Any] = {}
+    for f in fields:
+        if f.kind == "spectrum" or f.key in skip or f.key in out or (f.applies and applies not in f.applies):
+            continue
+        key = f"{prefix}.{f.key}" if prefix else f.key
+        if f.key in d:
+            out[f.key] = _check(c, key, f, d[f.key])
+        elif f.default is REQUIRED:
+            raise SceneError("missing key", file=c.file, key=key)
+        else:
+            out[f.key] = f.default
+    return out
+
+
 def _image(c: _Ctx, d: Any) -> ImageSpec:
-    d = _table(c, "image", d, ("width", "height"))
-    dflt = ImageSpec()
-    w = _get(d, "width", dflt.width, lambda v: _integer(c, "image.width", v, 1, MAX_IMAGE_SIDE))
-    h = _get(d, "height", dflt.height, lambda v: _integer(c, "image.height", v, 1, MAX_IMAGE_SIDE))
-    if w * h > MAX_IMAGE_PIXELS:
-        raise c.fail("image", {"width": w, "height": h}, f"width*height <= {MAX_IMAGE_PIXELS}")
-    return ImageSpec(width=w, height=h)
+    d = _table(c, "image", d, S.keys_for("image"))
+    v = _fields(c, "image", d, S.IMAGE)
+    if v["width"] * v["height"] > MAX_IMAGE_PIXELS:
+        raise c.fail("image", v, f"width*height <= {MAX_IMAGE_PIXELS}")
+    return ImageSpec(**v)
 
 
 def _camera(c: _Ctx, d: Any) -> Camera:
-    d = _table(c, "camera", d, ("eye", "target", "up", "fov_y_deg", "near", "far"))
-    df = Camera()
-    eye = _get(d, "eye", df.eye, lambda v: _point(c, "camera.eye", v))
-    target = _get(d, "target", df.target, lambda v: _point(c, "camera.target", v))
-    up = _get(d, "up", df.up, lambda v: _direction(c, "camera.up", v))
-    fov = _get(d, "fov_y_deg", df.fov_y_deg,
-               lambda v: _number(c, "camera.fov_y_deg", v, MIN_FOV_DEG, 180.0, hi_open=True))
-    near = _get(d, "near", df.near, lambda v: _number(c, "camera.near", v, MIN_NEAR))
-    far = _get(d, "far", df.far, lambda v: _number(c, "camera.far", v))
+    d = _table(c, "camera", d, S.keys_for("camera"))
+    v = _fields(c, "camera", d, S.CAMERA)
+    near, far = v["near"], v["far"]
     if not far > near:
         raise c.fail("camera.far", far, f"a number > near ({_fmt(near)})")
     if far > MAX_FAR_OVER_NEAR * near:
         raise c.fail("camera.far", far, f"a number in (near, 2^24 * near] = ({_fmt(near)}, "
                      f"{_fmt(MAX_FAR_OVER_NEAR * near)}] (float32 depth cannot order a deeper frustum)")
+    eye, target, up = v["eye"], v["target"], v["up"]
     view = np.subtract(target, eye)
     if float(np.linalg.norm(view)) == 0.0:
         raise c.fail("camera.target", list(target), "a point different from camera.eye")
@@ -334,58 +364,25 @@ def _camera(c: _Ctx, d: Any) -> Camera:
     # lengths the side vector is rounding noise and the camera's roll is undefined.
     if cross <= 1e-9 * float(np.linalg.norm(view)) * float(np.linalg.norm(up)):
         raise c.fail("camera.up", list(up), "a direction not parallel to target - eye")
-    return Camera(eye=eye, target=target, up=up, fov_y_deg=fov, near=near, far=far)
+    return Camera(**v)
 
 
 def _light_model(c: _Ctx, d: Any) -> LightModel:
-    d = _table(c, "light_model", d, ("ambient", "local_viewer", "two_sided", "specular", "separate_specular"))
-    df = LightModel()
-    return LightModel(
-        ambient=_get(d, "ambient", df.ambient, lambda v: _light_colour(c, "light_model.ambient", v)),
-        local_viewer=_get(d, "local_viewer", df.local_viewer, lambda v: _bool(c, "light_model.local_viewer", v)),
-        two_sided=_get(d, "two_sided", df.two_sided, lambda v: _bool(c, "light_model.two_sided", v)),
-        specular=_get(d, "specular", df.specular, lambda v: _choice(c, "light_model.specular", v, SPECULAR_MODELS)),
-        separate_specular=_get(d, "separate_specular", df.separate_specular,
-                               lambda v: _bool(c, "light_model.separate_specular", v)),
-    )
+    d = _table(c, "light_model", d, S.keys_for("light_model"))
+    return LightModel(**_fields(c, "light_model", d, S.LIGHT_MODEL))
 
 
 def _light(c: _Ctx, i: int, d: Any) -> tuple[Light, set[str]]:
     key = f"lights[{i}]"
     if not isinstance(d, dict):
         raise c.fail(key, d, "a table")
-    kind = _choice(c, f"{key}.kind", d.get("kind", "directional"), tuple(LIGHT_KEYS))
-    _table(c, key, d, LIGHT_KEYS[kind], what=f"not used by a {kind} light")
-    df = Light()
+    kind = _check(c, f"{key}.kind", S.field("lights", "kind"), d.get("kind", S.default("lights", "kind")))
+    _table(c, key, d, S.keys_for("lights", kind), what=f"not used by a {kind} light")
     k = lambda name: f"{key}.{name}"
-    kw: dict[str, Any] = {"kind": kind}
-    colour_keys = set()
-    for name in ("ambient", "diffuse", "specular"):
-        if name in d:
-            kw[name] = _light_colour(c, k(name), d[name])
-            colour_keys.add(name)
-    if kind == "directional":
-        kw["direction"] = _get(d, "direction", df.direction, lambda v: _direction(c, k("direction"), v))
-    else:
-        kw["position"] = _get(d, "position", df.position, lambda v: _point(c, k("position"), v))
-        att = _get(d, "attenuation", df.attenuation,
-                   lambda v: _vec(c, k("attenuation"), v, lo=0.0,
-                                  what=f"finite numbers in [0, {MAX_LENGTH:g}] (k0, k1, k2)"))
-        if max(att) <= 0.0:
-            raise c.fail(k("attenuation"), list(att), "k0, k1, k2 >= 0, not all zero")
-        kw["attenuation"] = att
-    if kind == "spot":
-        kw["spot_direction"] = _get(d, "spot_direction", df.spot_direction,
-                                    lambda v: _direction(c, k("spot_direction"), v))
-        kw["spot_exponent"] = _get(d, "spot_exponent", df.spot_exponent,
-                                   lambda v: _number(c, k("spot_exponent"), v, 0.0, MAX_SPOT_EXPONENT))
-        if "spot_cutoff_deg" in d:
-            v = d["spot_cutoff_deg"]
-            exp = "a number in [0, 90] or exactly 180"
-            x = _finite_float(v)
-            if x is None or not (0 <= x <= 90 or x == 180):
-                raise c.fail(k("spot_cutoff_deg"), v, exp)
-            kw["spot_cutoff_deg"] = x
+    kw = _fields(c, key, d, S.LIGHT, applies=kind, skip=("luminance",))
+    colour_keys = {n for n in ("ambient", "diffuse", "specular") if n in d}
+    if kind != "directional" and max(kw["attenuation"]) <= 0.0:
+        raise c.fail(k("attenuation"), list(kw["attenuation"]), "k0, k1, k2 >= 0, not all zero")
     if "luminance" in d and "spectrum" not in d:
         raise c.fail(k("luminance"), d["luminance"], "no luminance without a spectrum (it scales the spectrum)")
     if "spectrum" in d:
@@ -394,7 +391,7 @@ def _light(c: _Ctx, i: int, d: Any) -> tuple[Light, set[str]]:
                 raise c.fail(k(name), d[name], "no diffuse/specular colour on a light with a spectrum "
                              "(they are derived from the spectrum)")
         spec = _spectrum(c, k("spectrum"), d["spectrum"], "emission")
-        lum = _get(d, "luminance", df.luminance, lambda v: _number(c, k("luminance"), v, 0.0, MAX_COLOUR))
+        lum = _fields(c, key, d, S.LIGHT, applies=kind)["luminance"]
         from compare import spectra
         rgb = _spectral_rgb(c, k("spectrum"), d["spectrum"], lambda: spectra.emission_linear_srgb(spec, lum))
         kw.update(spectrum=spec, luminance=lum, diffuse=rgb, specular=rgb)
@@ -403,19 +400,11 @@ def _light(c: _Ctx, i: int, d: Any) -> tuple[Light, set[str]]:
 
 def _material(c: _Ctx, i: int, d: Any) -> tuple[Material, set[str]]:
     key = f"materials[{i}]"
-    d = _table(c, key, d, ("name", "ambient", "diffuse", "specular", "emission", "shininess",
-                           "reflectance_spectrum"))
+    d = _table(c, key, d, S.keys_for("materials"))
     if "name" not in d:
         raise SceneError("missing key: every material needs a name", file=c.file, key=f"{key}.name")
-    df = Material()
-    kw: dict[str, Any] = {"name": _name(c, f"{key}.name", d["name"])}
-    colour_keys = set()
-    for name in ("ambient", "diffuse", "specular", "emission"):
-        if name in d:
-            kw[name] = _reflectance(c, f"{key}.{name}", d[name])
-            colour_keys.add(name)
-    kw["shininess"] = _get(d, "shininess", df.shininess,
-                           lambda v: _number(c, f"{key}.shininess", v, 0.0, MAX_SHININESS))
+    kw = _fields(c, key, d, S.MATERIAL)
+    colour_keys = {n for n in ("ambient", "diffuse", "specular", "emission") if n in d}
     if "reflectance_spectrum" in d:
         for name in ("ambient", "diffuse"):
             if name in d:
@@ -436,98 +425,53 @@ def _object(c: _Ctx, i: int, d: Any, materials: set[str]) -> SceneObject:
     if "shape" not in d:
         raise SceneError("missing key; allowed shapes: " + ", ".join(SHAPE_KINDS), file=c.file,
                          key=f"{key}.shape")
-    shape = _choice(c, f"{key}.shape", d["shape"], SHAPE_KINDS)
-    _table(c, key, d, OBJECT_COMMON + SHAPE_KEYS[shape], what=f"not a parameter of a {shape}")
+    shape = _check(c, f"{key}.shape", S.field("objects", "shape"), d["shape"])
+    _table(c, key, d, S.keys_for("objects") + S.keys_for("shapes", shape), what=f"not a parameter of a {shape}")
     k = lambda name: f"{key}.{name}"
-    df = SceneObject(shape=shape)
-    kw: dict[str, Any] = {"shape": shape}
-    kw["name"] = _get(d, "name", f"{shape}{i}", lambda v: _name(c, k("name"), v))
-    kw["material"] = _get(d, "material", "default", lambda v: _name(c, k("material"), v))
+    kw = _fields(c, key, d, S.OBJECT, skip=("name",))
+    kw["name"] = _name(c, k("name"), d["name"]) if "name" in d else f"{shape}{i}"
     if kw["material"] not in materials:
         raise c.fail(k("material"), kw["material"], "the name of a [[materials]] entry or 'default' "
                      f"(defined: {', '.join(sorted(materials))})")
-    kw["center"] = _get(d, "center", df.center, lambda v: _point(c, k("center"), v))
-    kw["rotation_deg"] = _get(d, "rotation_deg", df.rotation_deg, lambda v: _point(c, k("rotation_deg"), v))
-    # Mirroring scales would flip the winding (front faces); they are not supported.
-    kw["scale"] = _get(d, "scale", df.scale,
-                       lambda v: _vec(c, k("scale"), v, lo=0.0, what=f"finite numbers in (0, {MAX_LENGTH:g}]"))
-    if min(kw["scale"]) <= 0.0:
-        raise c.fail(k("scale"), d["scale"], "a list of 3 finite numbers > 0")
-    if "color" in d:
-        kw["color"] = _reflectance(c, k("color"), d["color"])
-    if shape in TESSELLATION_RANGE:
-        lo, hi = TESSELLATION_RANGE[shape]
-        kw["tessellation"] = _get(d, "tessellation", df.tessellation,
-                                  lambda v: _integer(c, k("tessellation"), v, lo, hi))
-    pos = lambda name: _get(d, name, getattr(df, name),
-                            lambda v: _number(c, k(name), v, 0.0, lo_open=True))
-    if shape in ("sphere", "cylinder"):
-        kw["radius"] = pos("radius")
-    if shape == "cylinder":
-        kw["height"] = pos("height")
-    if shape == "box":
-        size = _get(d, "size", df.size,
-                    lambda v: _vec(c, k("size"), v, lo=0.0, what=f"finite numbers in (0, {MAX_LENGTH:g}]"))
-        if min(size) <= 0.0:
-            raise c.fail(k("size"), d["size"], "a list of 3 finite numbers > 0")
-        kw["size"] = size
+    if shape == "mesh" and "file" not in d:
+        raise SceneError("missing key: a mesh needs file = \"<path>.ply|.obj\"", file=c.file, key=k("file"))
+    kw.update(_fields(c, key, d, S.SHAPE, applies=shape, skip=("file",)))
     if shape == "plane":
         # A plane is a square in its local XZ plane: size = [sx, sz], stored as (sx, 0, sz).
-        if "size" in d:
-            sx, sz = _vec(c, k("size"), d["size"], 2, lo=0.0,
-                          what=f"finite numbers in (0, {MAX_LENGTH:g}] ([sx, sz])")
-            if min(sx, sz) <= 0.0:
-                raise c.fail(k("size"), d["size"], "a list of 2 finite numbers > 0 ([sx, sz])")
-            kw["size"] = (sx, 0.0, sz)
-        else:
-            kw["size"] = (df.size[0], 0.0, df.size[2])
-    if shape == "torus":
-        kw["major_radius"] = pos("major_radius")
-        kw["minor_radius"] = pos("minor_radius")
-        if not kw["minor_radius"] < kw["major_radius"]:
-            raise c.fail(k("minor_radius"), kw["minor_radius"],
-                         f"a number in (0, major_radius = {_fmt(kw['major_radius'])}) (a ring torus)")
+        sx, sz = kw["size"]
+        kw["size"] = (sx, 0.0, sz)
+    if shape == "torus" and not kw["minor_radius"] < kw["major_radius"]:
+        raise c.fail(k("minor_radius"), kw["minor_radius"],
+                     f"a number in (0, major_radius = {_fmt(kw['major_radius'])}) (a ring torus)")
     if shape == "mesh":
-        if "file" not in d:
-            raise SceneError("missing key: a mesh needs file = \"<path>.ply|.obj\"", file=c.file, key=k("file"))
-        rel = _string(c, k("file"), d["file"])
-        files.check_path_length(Path(rel), what="mesh file", file=c.file, key=k("file"))
-        path = (c.base_dir / rel)
-        kw["file"] = path
-        kw["normals"] = _get(d, "normals", df.normals,
-                             lambda v: _choice(c, k("normals"), v, ("file", "average", "angle")))
-        kw["normals_fallback"] = _get(d, "normals_fallback", df.normals_fallback,
-                                      lambda v: _choice(c, k("normals_fallback"), v, ("average", "angle")))
-        from compare.geometry_cache import default_cache
-        # Parse now so a missing or corrupt file fails at load, before any output is written. The
-        # path is checked first (length, kind, size; a PLY's header): the reader must never open
-        # a FIFO, a device or a directory, nor allocate what a lying header claims. The parsed
-        # mesh stays in the process-wide geometry cache for the renders that follow.
-        if path.suffix.lower() in (".ply", ".obj"):
-            files.regular_file(path, what="mesh file", max_bytes=files.MAX_MESH_BYTES, file=c.file,
-                               key=k("file"))
-            if path.suffix.lower() == ".ply":
-                files.check_ply_header(path, file=c.file, key=k("file"))
-        with np.errstate(all="ignore"):    # non-finite coordinates are refused by the reader itself
-            default_cache().mesh_file(path, file=c.file, key=k("file"))
+        kw["file"] = _mesh_file(c, k("file"), d["file"])
     return SceneObject(**kw)
 
 
+def _mesh_file(c: _Ctx, key: str, v: Any) -> Path:
+    """The mesh path, checked before the reader opens it, then parsed (a bad mesh fails at load)."""
+    rel = _string(c, key, v)
+    files.check_path_length(Path(rel), what="mesh file", file=c.file, key=key)
+    path = c.base_dir / rel
+    from compare.geometry import read_mesh_file
+    # Parse now so a missing or corrupt file fails at load, before any output is written. The
+    # path is checked first (length, kind, size; a PLY's header): the reader must never open
+    # a FIFO, a device or a directory, nor allocate what a lying header claims.
+    if path.suffix.lower() in (".ply", ".obj"):
+        files.regular_file(path, what="mesh file", max_bytes=files.MAX_MESH_BYTES, file=c.file, key=key)
+        if path.suffix.lower() == ".ply":
+            files.check_ply_header(path, file=c.file, key=key)
+    with np.errstate(all="ignore"):    # non-finite coordinates are refused by the reader itself
+        read_mesh_file(path, file=c.file, key=key)
+    return path
+
+
 def _fog(c: _Ctx, d: Any) -> Fog:
-    d = _table(c, "fog", d, ("mode", "color", "density", "start", "end", "distance", "albedo"))
+    d = _table(c, "fog", d, S.keys_for("fog"))
     if "mode" not in d:
         raise SceneError("missing key: a [fog] table needs mode = 'none' | 'linear' | 'exp' | 'exp2'",
                          file=c.file, key="fog.mode")
-    df = Fog()
-    fog = Fog(
-        mode=_choice(c, "fog.mode", d["mode"], ("none", "linear", "exp", "exp2")),
-        color=_get(d, "color", df.color, lambda v: _reflectance(c, "fog.color", v)),
-        density=_get(d, "density", df.density, lambda v: _number(c, "fog.density", v, 0.0, MAX_COLOUR)),
-        start=_get(d, "start", df.start, lambda v: _number(c, "fog.start", v)),
-        end=_get(d, "end", df.end, lambda v: _number(c, "fog.end", v)),
-        distance=_get(d, "distance", df.distance, lambda v: _choice(c, "fog.distance", v, ("eye_z", "radial"))),
-        albedo=_get(d, "albedo", df.albedo, lambda v: _number(c, "fog.albedo", v, 0.0, 1.0)),
-    )
+    fog = Fog(**_fields(c, "fog", d, S.FOG))
     if fog.end < fog.start:
         raise c.fail("fog.end", d.get("end", fog.end), f"a number >= start ({_fmt(fog.start)}); equal is allowed")
     return fog
@@ -542,40 +486,17 @@ def _values(c: _Ctx, key: str, v: Any, convert: Callable[[str, Any], Any]) -> tu
 
 
 def _sweep(c: _Ctx, d: Any, objects: list[SceneObject]) -> Sweep:
-    d = _table(c, "sweep", d, ("shading", "tessellation", "specular", "workflow", "reference_spp"))
-    df = Sweep()
+    d = _table(c, "sweep", d, S.keys_for("sweep"))
     # A swept tessellation applies to every object: its lower bound is the strictest object's.
-    t_lo = max([TESSELLATION_RANGE[o.shape][0] for o in objects if o.shape in TESSELLATION_RANGE], default=1)
-    return Sweep(
-        shading=_get(d, "shading", df.shading, lambda v: _values(
-            c, "sweep.shading", v, lambda k, x: _choice(c, k, x, SHADING_MODES))),
-        tessellation=_get(d, "tessellation", df.tessellation, lambda v: _values(
-            c, "sweep.tessellation", v, lambda k, x: _integer(c, k, x, t_lo, 4096))),
-        specular=_get(d, "specular", df.specular, lambda v: _values(
-            c, "sweep.specular", v, lambda k, x: _choice(c, k, x, SPECULAR_MODELS))),
-        workflow=_get(d, "workflow", df.workflow, lambda v: _values(
-            c, "sweep.workflow", v, lambda k, x: _choice(c, k, x, WORKFLOWS))),
-        reference_spp=_get(d, "reference_spp", df.reference_spp, lambda v: _values(
-            c, "sweep.reference_spp", v, lambda k, x: _integer(c, k, x, 1, 1 << 20))),
-    )
+    lo, hi = S.tessellation_range([o.shape for o in objects])
+    rows = tuple(replace(f, item=replace(f.item, lo=lo, hi=hi)) if f.key == "tessellation" and f.item else f
+                 for f in S.SWEEP)
+    return Sweep(**_fields(c, "sweep", d, rows))
 
 
 def _reference(c: _Ctx, d: Any) -> ReferenceSettings:
-    d = _table(c, "reference", d, ("spp", "max_time_s", "noise_target_p95", "integrator", "max_depth", "seed",
-                                   "point_reference_distance"))
-    df = ReferenceSettings()
-    pos = lambda name: _get(d, name, getattr(df, name),
-                            lambda v: _number(c, f"reference.{name}", v, 0.0, lo_open=True))
-    return ReferenceSettings(
-        spp=_get(d, "spp", df.spp, lambda v: _integer(c, "reference.spp", v, 1, 1 << 20)),
-        max_time_s=pos("max_time_s"),
-        noise_target_p95=pos("noise_target_p95"),
-        integrator=_get(d, "integrator", df.integrator, lambda v: _choice(
-            c, "reference.integrator", v, ("auto", "direct", "path", "volpath"))),
-        max_depth=_get(d, "max_depth", df.max_depth, lambda v: _integer(c, "reference.max_depth", v, 1, 1024)),
-        seed=_get(d, "seed", df.seed, lambda v: _integer(c, "reference.seed", v, 0, 2**31 - 1)),
-        point_reference_distance=pos("point_reference_distance"),
-    )
+    d = _table(c, "reference", d, S.keys_for("reference"))
+    return ReferenceSettings(**_fields(c, "reference", d, S.REFERENCE))
 
 
 def _check_triangles(c: _Ctx, objects: list[SceneObject], sweep: Sweep) -> None:
@@ -635,19 +556,17 @@ def _check_depth(c: _Ctx, data: dict) -> None:
 
 
 def _build(data: dict, c: _Ctx, default_name: str | None) -> Scene:
-    _table(c, "", data, TOP_KEYS)
+    _table(c, "", data, S.TOP_KEYS)
     if "name" in data:
         name = _name(c, "name", data["name"])
     elif default_name is not None and NAME_RE.fullmatch(default_name):
         name = default_name
     else:
-        raise SceneError(f"missing key (the file name {default_name!r} is not a valid default); "
-                         "expected a name matching [a-z0-9_-]+", file=c.file, key="name")
-    description = _get(data, "description", "", lambda v: _string(c, "description", v))
-    colors = _get(data, "colors", "linear", lambda v: _choice(c, "colors", v, ("linear", "srgb")))
-    srgb = colors == "srgb"
-    background = _get(data, "background", Scene.__dataclass_fields__["background"].default,
-                      lambda v: _reflectance(c, "background", v))
+        raise SceneError(f"missing key (the file name {_show(default_name)} is not a valid default); "
+                         f"expected a name matching {S.NAME_PATTERN}", file=c.file, key="name")
+    top = _fields(c, "", data, S.TOP, skip=("name",))
+    srgb = top["colors"] == "srgb"
+    background = top["background"]
     image = _image(c, data.get("image", {}))
     camera = _camera(c, data.get("camera", {}))
     light_model = _light_model(c, data.get("light_model", {}))
@@ -691,9 +610,9 @@ def _build(data: dict, c: _Ctx, default_name: str | None) -> Scene:
         light_model = _decode_fields(light_model, ("ambient",))
         fog = _decode_fields(fog, ("color",))
 
-    return Scene(name=name, description=description, colors=colors, background=background, image=image,
-                 camera=camera, light_model=light_model, lights=tuple(lights), materials=tuple(materials),
-                 objects=tuple(objects), fog=fog, sweep=sweep, reference=reference,
+    return Scene(name=name, description=top["description"], colors=top["colors"], background=background,
+                 image=image, camera=camera, light_model=light_model, lights=tuple(lights),
+                 materials=tuple(materials), objects=tuple(objects), fog=fog, sweep=sweep, reference=reference,
                  source=c.file if isinstance(c.file, Path) else None)
 
 
@@ -745,7 +664,7 @@ def loads_scene(text: str, source: str | Path | None = None, *, base_dir: str | 
 
 
 def load_scene(path: str | Path) -> Scene:
-    """Load, validate and return the scene in the TOML file ``path`` (DESIGN.md §3).
+    """Load, validate and return the scene in the TOML file ``path``.
 
     Raises
     ------

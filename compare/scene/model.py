@@ -1,8 +1,9 @@
 """The scene model: frozen dataclasses that describe one scene in OpenGL terms.
 
-This is the in-memory form of a scene file (DESIGN.md §3). :func:`compare.scene.load.load_scene`
-builds it from TOML and validates every field; code that builds a :class:`Scene` by hand is
-trusted to respect the ranges documented in ``docs/scene-reference.md``.
+This is the in-memory form of a scene file. :func:`compare.scene.load.load_scene` builds it from
+TOML and validates every field; code that builds a :class:`Scene` by hand is trusted to respect
+the ranges documented in ``docs/scene-reference.md``. Every default is read from the scene
+schema (:mod:`compare.scene.schema`), the one place a key's type, default and range are written.
 
 Conventions
 -----------
@@ -17,11 +18,21 @@ Conventions
 -   Angles are in degrees where the name says ``_deg``.
 """
 
+# ruff: noqa: RUF009 - every default is read once from the schema; all are immutable (tuples, numbers, str)
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
+
+from compare.scene import schema as S
+from compare.scene.schema import (  # noqa: F401 - re-exported: the model's vocabulary
+    SHADING_MODES,
+    SHAPE_KINDS,
+    SPECULAR_MODELS,
+    TESSELLATION_RANGE,
+    WORKFLOWS,
+)
 
 Vec3 = tuple[float, float, float]
 
@@ -34,14 +45,6 @@ ShadingMode = Literal["flat", "gouraud", "phong"]
 Workflow = Literal["legacy", "linear"]
 NormalsMode = Literal["file", "average", "angle"]
 
-SHAPE_KINDS: tuple[str, ...] = ("sphere", "plane", "box", "cylinder", "torus", "mesh")
-SHADING_MODES: tuple[str, ...] = ("flat", "gouraud", "phong")
-WORKFLOWS: tuple[str, ...] = ("legacy", "linear")
-SPECULAR_MODELS: tuple[str, ...] = ("blinn", "phong")
-# Allowed ``tessellation`` per shape: curved shapes need >= 3 segments; planes and boxes count
-# subdivisions per side, where 1 is the plain quad.
-TESSELLATION_RANGE: dict[str, tuple[int, int]] = {
-    "sphere": (3, 4096), "cylinder": (3, 4096), "torus": (3, 4096), "plane": (1, 4096), "box": (1, 4096)}
 
 
 @dataclass(frozen=True)
@@ -68,36 +71,36 @@ class SpectrumSpec:
 class ImageSpec:
     """Output image size in pixels."""
 
-    width: int = 320
-    height: int = 240
+    width: int = S.default("image", "width")
+    height: int = S.default("image", "height")
 
 
 @dataclass(frozen=True)
 class Camera:
     """A ``gluLookAt`` + ``gluPerspective`` camera (vertical field of view, square pixels)."""
 
-    eye: Vec3 = (0.0, 0.0, 4.0)
-    target: Vec3 = (0.0, 0.0, 0.0)
-    up: Vec3 = (0.0, 1.0, 0.0)
-    fov_y_deg: float = 40.0
-    near: float = 0.1
-    far: float = 100.0
+    eye: Vec3 = S.default("camera", "eye")
+    target: Vec3 = S.default("camera", "target")
+    up: Vec3 = S.default("camera", "up")
+    fov_y_deg: float = S.default("camera", "fov_y_deg")
+    near: float = S.default("camera", "near")
+    far: float = S.default("camera", "far")
 
 
 @dataclass(frozen=True)
 class LightModel:
     """``glLightModel`` state plus the specular model (an option beyond OpenGL)."""
 
-    ambient: Vec3 = (0.2, 0.2, 0.2)          # GL_LIGHT_MODEL_AMBIENT
-    local_viewer: bool = False               # GL_LIGHT_MODEL_LOCAL_VIEWER
-    two_sided: bool = False                  # GL_LIGHT_MODEL_TWO_SIDE
-    specular: SpecularModel = "blinn"        # "blinn" (n·h, OpenGL) or "phong" (r·v)
-    separate_specular: bool = False          # GL_SEPARATE_SPECULAR_COLOR
+    ambient: Vec3 = S.default("light_model", "ambient")                      # GL_LIGHT_MODEL_AMBIENT
+    local_viewer: bool = S.default("light_model", "local_viewer")            # GL_LIGHT_MODEL_LOCAL_VIEWER
+    two_sided: bool = S.default("light_model", "two_sided")                  # GL_LIGHT_MODEL_TWO_SIDE
+    specular: SpecularModel = S.default("light_model", "specular")           # "blinn" (n·h) or "phong" (r·v)
+    separate_specular: bool = S.default("light_model", "separate_specular")  # GL_SEPARATE_SPECULAR_COLOR
 
 
 @dataclass(frozen=True)
 class Light:
-    """One OpenGL light, defaults of ``GL_LIGHT0`` (research/opengl.md §2).
+    """One OpenGL light, defaults of ``GL_LIGHT0`` (the GL 2.1 specification, tables 6.9-6.11).
 
     ``direction`` is the direction the light *travels* (directional lights); OpenGL's
     ``GL_POSITION`` for such a light is ``(-direction, 0)``. ``attenuation`` = (k0, k1, k2)
@@ -108,18 +111,18 @@ class Light:
     heuristic side.
     """
 
-    kind: LightKind = "directional"
-    position: Vec3 = (0.0, 0.0, 1.0)
-    direction: Vec3 = (0.0, 0.0, -1.0)
-    ambient: Vec3 = (0.0, 0.0, 0.0)
-    diffuse: Vec3 = (1.0, 1.0, 1.0)
-    specular: Vec3 = (1.0, 1.0, 1.0)
-    attenuation: Vec3 = (1.0, 0.0, 0.0)
-    spot_direction: Vec3 = (0.0, 0.0, -1.0)
-    spot_exponent: float = 0.0
-    spot_cutoff_deg: float = 180.0
+    kind: LightKind = S.default("lights", "kind")
+    position: Vec3 = S.default("lights", "position")
+    direction: Vec3 = S.default("lights", "direction")
+    ambient: Vec3 = S.default("lights", "ambient")
+    diffuse: Vec3 = S.default("lights", "diffuse")
+    specular: Vec3 = S.default("lights", "specular")
+    attenuation: Vec3 = S.default("lights", "attenuation")
+    spot_direction: Vec3 = S.default("lights", "spot_direction")
+    spot_exponent: float = S.default("lights", "spot_exponent")
+    spot_cutoff_deg: float = S.default("lights", "spot_cutoff_deg")
     spectrum: SpectrumSpec | None = None
-    luminance: float = 1.0
+    luminance: float = S.default("lights", "luminance")
 
     @property
     def is_positional(self) -> bool:
@@ -136,7 +139,7 @@ class Light:
 
 @dataclass(frozen=True)
 class Material:
-    """An OpenGL material, defaults of OpenGL's default material (research/opengl.md §2).
+    """An OpenGL material, defaults of OpenGL's default material (the GL 2.1 specification, tables 6.9-6.11).
 
     The same material applies to front and back faces (``GL_FRONT_AND_BACK``).
     ``shininess`` >= 0 (OpenGL allows up to 128; larger values are an option).
@@ -144,12 +147,12 @@ class Material:
     ``ambient`` and ``diffuse`` hold its linear sRGB under D65 for the heuristic side.
     """
 
-    name: str = "default"
-    ambient: Vec3 = (0.2, 0.2, 0.2)
-    diffuse: Vec3 = (0.8, 0.8, 0.8)
-    specular: Vec3 = (0.0, 0.0, 0.0)
-    emission: Vec3 = (0.0, 0.0, 0.0)
-    shininess: float = 0.0
+    name: str = "default"                   # the material objects without one use
+    ambient: Vec3 = S.default("materials", "ambient")
+    diffuse: Vec3 = S.default("materials", "diffuse")
+    specular: Vec3 = S.default("materials", "specular")
+    emission: Vec3 = S.default("materials", "emission")
+    shininess: float = S.default("materials", "shininess")
     reflectance_spectrum: SpectrumSpec | None = None
 
     @property
@@ -187,19 +190,19 @@ class SceneObject:
     """
 
     shape: ShapeKind
-    material: str = "default"
-    center: Vec3 = (0.0, 0.0, 0.0)
-    rotation_deg: Vec3 = (0.0, 0.0, 0.0)
-    scale: Vec3 = (1.0, 1.0, 1.0)
-    radius: float = 1.0
-    size: Vec3 = (1.0, 1.0, 1.0)
-    height: float = 1.0
-    major_radius: float = 1.0
-    minor_radius: float = 0.25
-    tessellation: int = 32
+    material: str = S.default("objects", "material")
+    center: Vec3 = S.default("objects", "center")
+    rotation_deg: Vec3 = S.default("objects", "rotation_deg")
+    scale: Vec3 = S.default("objects", "scale")
+    radius: float = S.default("shapes", "radius")
+    size: Vec3 = S.default("shapes", "size", "box")
+    height: float = S.default("shapes", "height")
+    major_radius: float = S.default("shapes", "major_radius")
+    minor_radius: float = S.default("shapes", "minor_radius")
+    tessellation: int = S.default("shapes", "tessellation", "sphere")
     file: Path | None = None
-    normals: NormalsMode = "file"
-    normals_fallback: Literal["average", "angle"] = "angle"
+    normals: NormalsMode = S.default("shapes", "normals")
+    normals_fallback: Literal["average", "angle"] = S.default("shapes", "normals_fallback")
     color: Vec3 | None = None
     name: str = ""
 
@@ -213,13 +216,13 @@ class Fog:
     of the reference's homogeneous medium (0 = absorbing only); the heuristic ignores it.
     """
 
-    mode: FogMode = "none"
-    color: Vec3 = (0.0, 0.0, 0.0)
-    density: float = 1.0
-    start: float = 0.0
-    end: float = 1.0
-    distance: FogDistance = "eye_z"
-    albedo: float = 0.0
+    mode: FogMode = S.default("fog", "mode")
+    color: Vec3 = S.default("fog", "color")
+    density: float = S.default("fog", "density")
+    start: float = S.default("fog", "start")
+    end: float = S.default("fog", "end")
+    distance: FogDistance = S.default("fog", "distance")
+    albedo: float = S.default("fog", "albedo")
 
     @property
     def enabled(self) -> bool:
@@ -230,24 +233,24 @@ class Fog:
 class Sweep:
     """Heuristic variants the report runs (each axis a tuple of values)."""
 
-    shading: tuple[str, ...] = ("flat", "gouraud", "phong")
-    tessellation: tuple[int, ...] = ()      # empty: each object's own tessellation only
-    specular: tuple[str, ...] = ()          # empty: the light model's specular only
-    workflow: tuple[str, ...] = ("legacy", "linear")
-    reference_spp: tuple[int, ...] = (4, 16, 64)
+    shading: tuple[str, ...] = S.default("sweep", "shading")
+    tessellation: tuple[int, ...] = S.default("sweep", "tessellation")    # empty: each object's own
+    specular: tuple[str, ...] = S.default("sweep", "specular")            # empty: the light model's
+    workflow: tuple[str, ...] = S.default("sweep", "workflow")
+    reference_spp: tuple[int, ...] = S.default("sweep", "reference_spp")
 
 
 @dataclass(frozen=True)
 class ReferenceSettings:
     """Optional overrides for the reference renderer; unset fields are derived from the scene."""
 
-    spp: int | None = None                  # spp budget (total over both halves)
-    max_time_s: float | None = None
-    noise_target_p95: float = 0.5           # stop when the p95 noise floor (ΔE00) is below this
-    integrator: Literal["auto", "direct", "path", "volpath"] = "auto"
-    max_depth: int | None = None
-    seed: int = 0
-    point_reference_distance: float | None = None   # where k0/k1 point lights are matched
+    spp: int | None = S.default("reference", "spp")                  # total over both halves
+    max_time_s: float | None = S.default("reference", "max_time_s")
+    noise_target_p95: float = S.default("reference", "noise_target_p95")
+    integrator: Literal["auto", "direct", "path", "volpath"] = S.default("reference", "integrator")
+    max_depth: int | None = S.default("reference", "max_depth")
+    seed: int = S.default("reference", "seed")
+    point_reference_distance: float | None = S.default("reference", "point_reference_distance")
 
 
 @dataclass(frozen=True)
@@ -255,9 +258,9 @@ class Scene:
     """One scene: everything both renderers need."""
 
     name: str
-    description: str = ""
-    colors: Literal["srgb", "linear"] = "linear"
-    background: Vec3 = (0.0, 0.0, 0.0)      # glClearColor (linear); the reference sees the same colour
+    description: str = S.default("", "description")
+    colors: Literal["srgb", "linear"] = S.default("", "colors")
+    background: Vec3 = S.default("", "background")      # glClearColor (linear)
     image: ImageSpec = field(default_factory=ImageSpec)
     camera: Camera = field(default_factory=Camera)
     light_model: LightModel = field(default_factory=LightModel)
