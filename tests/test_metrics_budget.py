@@ -8,13 +8,14 @@ S_L = 1 + 0.015 (L̄ − 50)² / √(20 + (L̄ − 50)²) (CIE 142-2001; Sharma,
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from compare.colour import D65_XYZ, xyz_to_linear_srgb
 from compare.errors import InputError
-from compare.metrics import budget
+from compare.metrics import budget, compare_images
 from compare.reference.ladder import STEP_NAMES, LadderStep
 from compare.result import NoiseFloor, RenderResult
 
@@ -168,3 +169,19 @@ def test_an_unrendered_model_or_mismatched_sizes_are_input_errors():
 
 def test_every_step_has_an_effect_name():
     assert tuple(budget.EFFECTS) == STEP_NAMES
+
+
+def test_a_heuristic_against_model_uses_the_model_halves_like_any_comparison():
+    # a model step carrying its two halves: the link is compare_images' own comparison of the
+    # heuristic with it (noise-corrected from the halves), not a floor-only one
+    half_a, half_b = grey(49.0).xyz, grey(51.0).xyz
+    model = replace(grey(50.0, floor=NoiseFloor(2.0, 2.0)), extras={"half_a_xyz": half_a, "half_b_xyz": half_b})
+    test = grey(55.0, renderer="heuristic")
+    term = budget.model_term((LadderStep("model", True, model),), test)
+    direct = compare_images(model, test, banding=False, flip=False)
+    assert term.comparison.parameters["noise_floor"] == "halves"
+    assert term.comparison.stats["all"] == direct.stats["all"]
+    # two noisy steps: the floor is the quadrature of both, whatever halves the later one has
+    pair = budget.compare_pair(model, grey(45.0, floor=NoiseFloor(1.5, 1.5)))
+    assert pair.parameters["noise_floor"] == "scalar"
+    assert pair.stats["all"]["noise_floor"]["mean"] == pytest.approx(np.hypot(2.0, 1.5) / 2)

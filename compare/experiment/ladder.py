@@ -51,10 +51,18 @@ def headline_result(steps) -> Any:
     raise ValueError(f"the ladder has no {HEADLINE_STEP!r} step: {[s.name for s in steps]}")
 
 
+#: The extras of a ladder step that a variant's budget link uses (the two halves of its samples:
+#: :func:`compare.metrics.compare_images` corrects for the step's noise with them).
+KEPT_EXTRAS = ("half_a_xyz", "half_b_xyz")
+
+
 def slim(result):
-    """``result`` without its renderer extras (half images, pass logs): what a variant task needs
-    of a ladder step (pixels, object ids, noise floor), small enough to ship to a Dask worker."""
-    return None if result is None else replace(result, extras={}, settings={})
+    """``result`` without the renderer extras a variant task does not need (pass logs, cache
+    records): its pixels, object ids, noise floor and halves, to ship to a Dask worker."""
+    if result is None:
+        return None
+    extras = result.extras if isinstance(result.extras, dict) else {}
+    return replace(result, extras={k: extras[k] for k in KEPT_EXTRAS if k in extras}, settings={})
 
 
 def _wall_s(r) -> float:

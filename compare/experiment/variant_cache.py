@@ -58,6 +58,10 @@ def variant_cache_key(item: dict[str, Any]) -> str:
         arrays.append(np.asarray(model.xyz, dtype=np.float32))
         if parts["budget_inputs"]["model_floor"]:
             arrays.append(np.asarray(model.noise_floor.map, dtype=np.float32))
+        halves = [model.extras.get(k) for k in ("half_a_xyz", "half_b_xyz")]
+        parts["budget_inputs"]["model_halves"] = all(h is not None for h in halves)
+        if parts["budget_inputs"]["model_halves"]:
+            arrays.extend(np.asarray(h, dtype=np.float32) for h in halves)
     if item.get("step_delta_e_sum") is not None:
         arrays.append(np.asarray(item["step_delta_e_sum"], dtype=np.float32))
     return store_.cache_key(parts, *arrays)

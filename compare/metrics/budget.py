@@ -24,6 +24,8 @@ Noise. Each step carries its own noise floor (half-vs-half ΔE00 of its samples)
 two noisy steps has the noise of both; :func:`pair_noise_floor` adds them in quadrature, which
 is right for independent samples and an over-estimate when the steps share sample sequences
 (correlated noise partly cancels in the difference), so a term reported as resolved is resolved.
+A noiseless heuristic image against ``model`` is compared as any test against a reference
+(:func:`compare_pair`).
 """
 
 from __future__ import annotations
@@ -163,11 +165,16 @@ def pair_noise_floor(a: NoiseFloor | None, b: NoiseFloor | None) -> NoiseFloor |
 def compare_pair(reference: RenderResult, test: RenderResult) -> Comparison:
     """ΔE00 statistics of ``test`` against ``reference`` with both images' noise as the floor.
 
-    Banding and FLIP are left out: the budget reads the pooled ΔE00 only, and leaving them out
-    keeps the extra cost of a budget term to one ΔE map.
+    A noiseless test (``noise_floor`` None: a rasterised heuristic image) is compared exactly as
+    :func:`compare.metrics.compare_images` compares any test with a reference: with the
+    reference's two halves when it carries them (noise-corrected values and intervals), else its
+    noise floor. Two noisy images get :func:`pair_noise_floor` as the floor (the halves'
+    correction models the reference's noise only, not the test's). Banding and FLIP are left
+    out: the budget reads the pooled ΔE00 only, which keeps a link's cost to a few ΔE maps.
     """
-    return compare_images(reference, test, banding=False, flip=False,
-                          noise_floor=pair_noise_floor(reference.noise_floor, test.noise_floor))
+    floor = None if test.noise_floor is None else pair_noise_floor(reference.noise_floor,
+                                                                   test.noise_floor)
+    return compare_images(reference, test, banding=False, flip=False, noise_floor=floor)
 
 
 def step_terms(ladder: Sequence[LadderStep]) -> tuple[BudgetTerm, ...]:
