@@ -1,19 +1,26 @@
-"""Time ``render_heuristic`` against Mesa llvmpipe drawing the same scene (issue 2, speed).
+"""Time ``render_heuristic`` against Mesa llvmpipe drawing the same scene.
 
 1024×1024, a lat-long sphere of 4,096 and of 262,144 triangles, two lights (a directional light
-and an attenuated point light), Blinn specular, exp fog; Gouraud and Phong shading. Each case:
-one warm-up call, then the median of ``--repeats`` (>= 5) calls.
+and an attenuated point light), Blinn specular, exp fog; Gouraud and Phong shading; plus the
+262,144-triangle sphere read from a binary PLY file through ``load_scene`` and rendered with no
+mesh given (the geometry comes from the geometry cache, as in the experiment runner).
 
-Reported per case: median wall time (the target's statistic), median process CPU time (less
-sensitive to other jobs on a shared machine), the ratio of the fastest runs, and the load average.
+Each case: one warm-up call of each renderer, then ``--repeats`` (>= 7) rounds, each timing one
+heuristic call and then one Mesa draw, so both see the same machine load (the machine this runs
+on may be shared). Reported per case: the median of each side, the ratio of the medians, the
+median of the per-round ratios, the process CPU time of each, and the load average.
 
-* heuristic: the whole ``render_heuristic`` call with the mesh given (geometry generation is not
-  timed, as Mesa gets ready-made vertex arrays), including XYZ conversion.
+* heuristic: the whole ``render_heuristic`` call (vertex stage, clipping, visibility, shading,
+  XYZ; for the PLY case also the geometry-cache look-up), its ``extras`` step times, and the
+  first call.
 * Mesa: one OSMesa context with all state set once (and the GLSL program compiled once for Phong);
   each timed call is ``glClear`` + the draw calls + ``glFinish`` (which also copies the float
   buffer out, osmesa.c ``flush_front``).
 
-Usage: ``python benchmarks/bench_heuristic_vs_mesa.py [--size 1024] [--repeats 5] [--json out.json]``
+Also: the PLY loads through ``load_scene`` (ASCII and binary, a cold cache and a warm one) and the
+peak RSS at 2048×2048 in a fresh process.
+
+Usage: ``python benchmarks/bench_heuristic_vs_mesa.py [--size 1024] [--repeats 7] [--json out.json]``
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ import argparse
 import json
 import os
 import statistics
+import tempfile
 import time
 from pathlib import Path
 
@@ -36,7 +44,7 @@ from compare.scene.model import Camera, Fog, ImageSpec, Light, LightModel, Mater
 def latlong_sphere(n_triangles: int, radius: float = 1.0) -> TriangleMesh:
     """Lat-long sphere with exactly ``n_triangles`` = 2·rings·segments (segments = 2·rings); the pole
     triangles are kept (zero area: rasterizers drop them), so the count is exact."""
-    rings = int(round(np.sqrt(n_triangles / 4)))
+    rings = round(np.sqrt(n_triangles / 4))
     seg = 2 * rings
     if 2 * rings * seg != n_triangles:
         raise ValueError(f"{n_triangles} is not 4·k²")
@@ -64,56 +72,159 @@ def bench_scene(size: int = 1024) -> Scene:
         fog=Fog(mode="exp", color=(0.5, 0.5, 0.6), density=0.1))
 
 
-def time_heuristic(scene, mesh, shading, repeats, backend="auto"):
-    """Wall and process-CPU seconds of each timed call, and the warm-up (first) call's wall time."""
+class MesaDraw:
+    """An OSMesa float context with the benchmark's state set once; ``draw()`` is one timed frame."""
+
+    def __init__(self, scene, mesh, shading):
+        from OpenGL import GL, arrays, osmesa
+
+        from compare.gl.render import _draw_meshes, _setup_lit
+        from compare.heuristic.render import _has_specular, workflow_encoder
+        from compare.heuristic.transform import look_at, perspective
+        self.GL, self.osmesa, self._draw_meshes = GL, osmesa, _draw_meshes
+        W, H = scene.image.width, scene.image.height
+        cam = scene.camera
+        view = look_at(cam.eye, cam.target, cam.up)
+        proj = perspective(cam.fov_y_deg, W / H, cam.near, cam.far)
+        self.ctx = osmesa.OSMesaCreateContextExt(osmesa.OSMESA_RGBA, 24, 0, 0, None)
+        self.buf = arrays.GLfloatArray.zeros((H, W, 4))
+        assert osmesa.OSMesaMakeCurrent(self.ctx, self.buf, GL.GL_FLOAT, W, H)
+        self.vbo = [(np.ascontiguousarray(mesh.positions, dtype=np.float32),
+                     np.ascontiguousarray(mesh.normals, dtype=np.float32),
+                     np.ascontiguousarray(mesh.faces, dtype=np.uint32), 0)]
+        self.set_material = _setup_lit(GL, scene, view, proj, workflow_encoder("linear"), shading=shading,
+                                       specular="blinn", clamp=True, use_glsl=shading == "phong",
+                                       has_spec=_has_specular(scene))
+
+    def draw(self):
+        GL = self.GL
+        GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
+        self._draw_meshes(GL, self.vbo, self.set_material)
+        GL.glFinish()
+
+    def close(self):
+        self.osmesa.OSMesaDestroyContext(self.ctx)
+
+
+def _timed(fn):
+    t, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return time.perf_counter() - t, time.process_time() - c, out
+
+
+def run_case(scene, mesh, shading, repeats, backend="auto", given_mesh=True):
+    """Interleaved rounds of ``render_heuristic`` and Mesa on one scene; a dict of the timings.
+
+    ``given_mesh``: pass ``mesh`` to the renderer (as Mesa gets ready vertex arrays), else let it
+    build (first call) and then look up its meshes in the geometry cache."""
     from compare.heuristic import render_heuristic
-    t = time.perf_counter()
-    render_heuristic(scene, meshes=(mesh,), shading=shading, backend=backend)
-    first = time.perf_counter() - t
-    ts, cs = [], []
-    for _ in range(repeats):
-        t, c = time.perf_counter(), time.process_time()
-        render_heuristic(scene, meshes=(mesh,), shading=shading, backend=backend)
-        ts.append(time.perf_counter() - t)
-        cs.append(time.process_time() - c)
-    return ts, cs, first
-
-
-def time_mesa(scene, mesh, shading, repeats):
-    from OpenGL import GL, arrays, osmesa
-
-    from compare.gl.render import _draw_meshes, _setup_lit
-    from compare.heuristic.render import _has_specular, workflow_encoder
-    from compare.heuristic.transform import look_at, perspective
-    W, H = scene.image.width, scene.image.height
-    cam = scene.camera
-    view = look_at(cam.eye, cam.target, cam.up)
-    proj = perspective(cam.fov_y_deg, W / H, cam.near, cam.far)
-    ctx = osmesa.OSMesaCreateContextExt(osmesa.OSMESA_RGBA, 24, 0, 0, None)
-    buf = arrays.GLfloatArray.zeros((H, W, 4))
-    assert osmesa.OSMesaMakeCurrent(ctx, buf, GL.GL_FLOAT, W, H)
+    kw = {"meshes": (mesh,)} if given_mesh else {}
+    ours = lambda: render_heuristic(scene, shading=shading, backend=backend, **kw)
+    first, _, r = _timed(ours)
+    mesa = MesaDraw(scene, mesh, shading)
     try:
-        vbo = [(np.ascontiguousarray(mesh.positions, dtype=np.float32),
-                np.ascontiguousarray(mesh.normals, dtype=np.float32),
-                np.ascontiguousarray(mesh.faces, dtype=np.uint32), 0)]
-        set_material = _setup_lit(GL, scene, view, proj, workflow_encoder("linear"), shading=shading,
-                                  specular="blinn", clamp=True, use_glsl=shading == "phong",
-                                  has_spec=_has_specular(scene))
-
-        def draw():
-            GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
-            _draw_meshes(GL, vbo, set_material)
-            GL.glFinish()
-        draw()
-        ts, cs = [], []
+        mesa.draw()                                           # warm-up
+        th, ch, tm, cm, steps = [], [], [], [], []
         for _ in range(repeats):
-            t, c = time.perf_counter(), time.process_time()
-            draw()
-            ts.append(time.perf_counter() - t)
-            cs.append(time.process_time() - c)
-        return ts, cs
+            t, c, r = _timed(ours)
+            th.append(t)
+            ch.append(c)
+            steps.append({k: v for k, v in r.extras.items() if k.endswith("_s")})
+            t, c, _ = _timed(mesa.draw)
+            tm.append(t)
+            cm.append(c)
     finally:
-        osmesa.OSMesaDestroyContext(ctx)
+        mesa.close()
+    med = lambda v: 1e3 * statistics.median(v)
+    row = {"shading": shading, "size": scene.image.width, "backend": r.extras.get("backend", backend),
+           "heuristic_ms": med(th), "mesa_ms": med(tm), "heuristic_cpu_ms": med(ch), "mesa_cpu_ms": med(cm),
+           "heuristic_first_call_ms": 1e3 * first,
+           "heuristic_samples_ms": [1e3 * t for t in th], "mesa_samples_ms": [1e3 * t for t in tm],
+           "heuristic_steps_ms": {k: med([s[k] for s in steps]) for k in steps[0]},
+           "load_average": os.getloadavg()[0]}
+    row["ratio"] = row["heuristic_ms"] / row["mesa_ms"]
+    row["paired_ratio"] = statistics.median(a / b for a, b in zip(th, tm))
+    row["cpu_ratio"] = row["heuristic_cpu_ms"] / row["mesa_cpu_ms"]
+    return row
+
+
+def write_ply(path: Path, mesh: TriangleMesh, text: bool) -> Path:
+    """``mesh`` (positions, normals, triangles) as a PLY file (float32 vertices, int32 indices)."""
+    from plyfile import PlyData, PlyElement
+    v = np.empty(len(mesh.positions), dtype=[(c, "f4") for c in ("x", "y", "z", "nx", "ny", "nz")])
+    for i, c in enumerate("xyz"):
+        v[c] = mesh.positions[:, i]
+        v["n" + c] = mesh.normals[:, i]
+    f = np.empty(len(mesh.faces), dtype=[("vertex_indices", "i4", (3,))])
+    f["vertex_indices"] = mesh.faces
+    PlyData([PlyElement.describe(v, "vertex"), PlyElement.describe(f, "face")], text=text).write(str(path))
+    return path
+
+
+def ply_scene_file(directory: Path, mesh: TriangleMesh, text: bool, size: int) -> Path:
+    """A scene file with the benchmark's camera, lights and material, and ``mesh`` as a PLY object."""
+    name = "sphere_ascii.ply" if text else "sphere_binary.ply"
+    write_ply(directory / name, mesh, text)
+    toml = f"""name = "bench_ply"
+[image]
+width = {size}
+height = {size}
+[camera]
+eye = [0, 0, 3.2]
+target = [0, 0, 0]
+fov_y_deg = 45
+near = 0.5
+far = 20
+[light_model]
+ambient = [0.1, 0.1, 0.1]
+[[lights]]
+kind = "directional"
+direction = [-0.5, -0.6, -1.0]
+diffuse = [0.7, 0.7, 0.7]
+[[lights]]
+kind = "point"
+position = [2.0, 2.0, 3.0]
+diffuse = [0.8, 0.7, 0.6]
+attenuation = [0.5, 0.1, 0.02]
+[[materials]]
+name = "m"
+ambient = [0.3, 0.2, 0.2]
+diffuse = [0.7, 0.3, 0.2]
+specular = [0.8, 0.8, 0.8]
+shininess = 32
+[[objects]]
+shape = "mesh"
+material = "m"
+file = "{name}"
+normals = "file"
+[fog]
+mode = "exp"
+color = [0.5, 0.5, 0.6]
+density = 0.1
+"""
+    path = directory / ("ascii.toml" if text else "binary.toml")
+    path.write_text(toml)
+    return path
+
+
+def ply_load_times(directory: Path, mesh: TriangleMesh, size: int, repeats: int = 3) -> dict:
+    """Seconds of ``load_scene`` on the PLY scene, ASCII and binary: cold (cache emptied, the file
+    parsed; best of ``repeats``) and warm (the cache holds the file: a stat and a look-up)."""
+    from compare.geometry_cache import default_cache
+    from compare.scene.load import load_scene
+    out = {}
+    for text in (True, False):
+        path = ply_scene_file(directory, mesh, text, size)
+        load = lambda path=path: load_scene(path)
+        cold = []
+        for _ in range(repeats):
+            default_cache().clear()
+            cold.append(_timed(load)[0])
+        warm = min(_timed(load)[0] for _ in range(repeats))
+        ply = directory / ("sphere_ascii.ply" if text else "sphere_binary.ply")
+        out["ascii" if text else "binary"] = {"cold_s": min(cold), "warm_s": warm,
+                                              "file_mib": ply.stat().st_size / 2**20}
+    return out
 
 
 def peak_memory_mb(size: int, triangles: int, shading: str, backend: str = "auto") -> float:
@@ -139,50 +250,77 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, base)
     return peak / 1024, base / 1024
 
 
+def _table(rows) -> str:
+    head = ("| case | heuristic ms (median / CPU) | Mesa ms (median / CPU) | ratio of medians | "
+            "median of per-round ratios | ratio CPU |\n|---|---|---|---|---|---|")
+    lines = [head]
+    for r in rows:
+        lines.append(f"| {r['case']} | {r['heuristic_ms']:.1f} / {r['heuristic_cpu_ms']:.1f} | "
+                     f"{r['mesa_ms']:.1f} / {r['mesa_cpu_ms']:.1f} | **{r['ratio']:.2f}** | "
+                     f"{r['paired_ratio']:.2f} | {r['cpu_ratio']:.2f} |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=1024)
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--triangles", type=int, nargs="+", default=[4096, 262144])
     ap.add_argument("--shading", nargs="+", default=["gouraud", "phong"])
-    ap.add_argument("--memory-size", type=int, default=2048, help="image size for the peak-memory check")
+    ap.add_argument("--no-ply", action="store_true", help="leave out the PLY-through-load_scene case")
+    ap.add_argument("--memory-size", type=int, default=2048, help="image size for the peak-memory check (0: skip)")
     ap.add_argument("--json", default=None)
     ap.add_argument("--backend", default="auto", choices=("auto", "numpy", "drjit"))
     args = ap.parse_args(argv)
-    if args.repeats < 5:
-        ap.error("--repeats must be >= 5")
+    if args.repeats < 7:
+        ap.error("--repeats must be >= 7")
+    print(f"uptime: {os.popen('uptime').read().strip()}", flush=True)
     scene = bench_scene(args.size)
     rows = []
+
+    def report(row):
+        rows.append(row)
+        print(f"{row['case']:32s} heuristic {row['heuristic_ms']:7.1f} ms (cpu {row['heuristic_cpu_ms']:6.1f}, "
+              f"first {row['heuristic_first_call_ms']:6.0f})  Mesa {row['mesa_ms']:6.1f} ms "
+              f"(cpu {row['mesa_cpu_ms']:6.1f})  ratio {row['ratio']:4.2f} (per round {row['paired_ratio']:4.2f}, "
+              f"cpu {row['cpu_ratio']:4.2f})  load {row['load_average']:.1f}", flush=True)
+
     for n in args.triangles:
         mesh = latlong_sphere(n)
         for shading in args.shading:
-            th, ch, first = time_heuristic(scene, mesh, shading, args.repeats, args.backend)
-            tm, cm = time_mesa(scene, mesh, shading, args.repeats)
-            med = lambda v: 1e3 * statistics.median(v)
-            row = dict(triangles=n, shading=shading, size=args.size, backend=args.backend,
-                       heuristic_ms=med(th), mesa_ms=med(tm), heuristic_cpu_ms=med(ch), mesa_cpu_ms=med(cm),
-                       heuristic_first_call_ms=1e3 * first,
-                       heuristic_range_ms=[1e3 * min(th), 1e3 * max(th)], mesa_range_ms=[1e3 * min(tm), 1e3 * max(tm)],
-                       load_average=os.getloadavg()[0])
-            row["ratio"] = row["heuristic_ms"] / row["mesa_ms"]
-            row["cpu_ratio"] = row["heuristic_cpu_ms"] / row["mesa_cpu_ms"]
-            row["min_ratio"] = min(th) / min(tm)
-            rows.append(row)
-            print(f"{n:7d} tris {shading:8s} heuristic {row['heuristic_ms']:7.1f} ms (cpu {row['heuristic_cpu_ms']:6.1f}, "
-                  f"first {row['heuristic_first_call_ms']:6.0f})  Mesa {row['mesa_ms']:6.1f} ms (cpu {row['mesa_cpu_ms']:6.1f})"
-                  f"  ratio {row['ratio']:4.2f} (cpu {row['cpu_ratio']:4.2f}, min {row['min_ratio']:4.2f})"
-                  f"  load {row['load_average']:.1f}", flush=True)
+            row = run_case(scene, mesh, shading, args.repeats, args.backend)
+            row.update(triangles=n, case=f"{n:,} tris, {shading.capitalize()}")
+            report(row)
+    ply = None
+    if not args.no_ply:
+        from compare.geometry import object_mesh
+        from compare.scene.load import load_scene
+        n = max(args.triangles)
+        with tempfile.TemporaryDirectory() as tmp:
+            ply = ply_load_times(Path(tmp), latlong_sphere(n), args.size)
+            ply_scene = load_scene(Path(tmp) / "binary.toml")
+            mesh = object_mesh(ply_scene, 0)
+            for shading in args.shading:
+                row = run_case(ply_scene, mesh, shading, args.repeats, args.backend, given_mesh=False)
+                row.update(triangles=n, case=f"{n:,} tris from PLY via load_scene, {shading.capitalize()}")
+                report(row)
+        for k, v in ply.items():
+            print(f"load_scene of the {n:,}-triangle {k} PLY ({v['file_mib']:.1f} MiB): cold {v['cold_s']:.3f} s, "
+                  f"cached {1e3 * v['warm_s']:.1f} ms")
     mem = None
     if args.memory_size:
         mem = {}
         for backend in ("drjit", "numpy"):
             peak, base = peak_memory_mb(args.memory_size, max(args.triangles), "phong", backend)
-            mem[backend] = dict(peak_rss_mib=peak, after_imports_mib=base)
+            mem[backend] = {"peak_rss_mib": peak, "after_imports_mib": base}
             print(f"peak RSS, {args.memory_size}² phong, {max(args.triangles)} tris, {backend}: {peak:.0f} MiB "
                   f"(after imports {base:.0f} MiB)")
+    print()
+    print(_table(rows))
+    print(f"\nuptime: {os.popen('uptime').read().strip()}")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump(dict(rows=rows, memory=mem), f, indent=1)
+            json.dump({"rows": rows, "ply_load": ply, "memory": mem}, f, indent=1)
     return 0
 
 

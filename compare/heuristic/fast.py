@@ -248,122 +248,150 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     dr.eval(zbuf)
     dr.sync_thread()
     stamps["raster"] = time.perf_counter()
-    covered = zbuf != int(_EMPTY)
-    pix = dr.compress(covered)
-    if dr.width(pix) == 0:               # nothing visible: the background alone
-        return _outputs(fr, dr, Float, Int32, UInt32, None, None, None, stamps)
-    t = UInt32(dr.gather(UInt64, zbuf, pix) & ((1 << _TRI_BITS) - 1))
-    py = pix // W
-    px = pix - py * W
-    PX, PY = Float64(px) + 0.5, Float64(py) + 0.5
+    inputs = _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, param,
+                           front_tri, None if fr.shading == "phong" else (front, back))
+    return _outputs(fr, dr, Float, Int32, UInt32, UInt64, zbuf, inputs, stamps)
+
+
+def _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, param, front_tri, vertex_colours):
+    """The per-frame arrays the pixel kernel gathers from (made once, outside the kernel), and the
+    function that shades one covered pixel from its depth-buffer key (None: no triangle left
+    after clipping, nothing to gather from)."""
+    if fr.tri.shape[0] == 0:
+        return None
+    FT = _types(fr.dtype)
     tv = UInt32(_np(fr.tri, np.uint32))
-    corner = [dr.gather(UInt32, tv, t * 3 + k) for k in range(3)]
     wx = Float64(_np(fr.win_v[:, 0], np.float64))
     wy = Float64(_np(fr.win_v[:, 1], np.float64))
-    X = [dr.gather(Float64, wx, corner[k]) for k in range(3)]
-    Y = [dr.gather(Float64, wy, corner[k]) for k in range(3)]
-    # two divisions per pixel (float64 division is slow): 1/area here, 1/w per vertex in numpy
-    inv_area = 1.0 / ((X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]))
-    lam = []
-    for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):
-        lam.append(((X[j] - X[i]) * (PY - Y[i]) - (Y[j] - Y[i]) * (PX - X[i])) * inv_area)
     inv_w = Float64(_np(1.0 / fr.w_v.astype(np.float64), np.float64))
-    q = [lam[k] * dr.gather(Float64, inv_w, corner[k]) for k in range(3)]
-    inv_qs = 1.0 / (q[0] + q[1] + q[2])
-    wts = [qk * inv_qs for qk in q]
-    if fr.bary is not None:
-        Bf = Float64(_np(fr.bary, np.float64))
-        wts = [sum(wts[k] * dr.gather(Float64, Bf, t * 9 + 3 * k + j) for k in range(3)) for j in range(3)]
-    pw = [FT(wk) for wk in wts]
-    if fr.bary is None:                  # nothing clipped: the corners are the mesh's vertices
-        vid = corner
-    else:
-        parent = dr.gather(UInt32, UInt32(_np(fr.parent, np.uint32)), t)
-        faces = UInt32(_np(fr.faces, np.uint32))
-        vid = [dr.gather(UInt32, faces, parent * 3 + j) for j in range(3)]
-    is_front = dr.gather(Bool, front_tri, t)
+    Bf = None if fr.bary is None else Float64(_np(fr.bary, np.float64))
+    parents = None if fr.bary is None else UInt32(_np(fr.parent, np.uint32))
+    faces = None if fr.bary is None else UInt32(_np(fr.faces, np.uint32))
+    if vertex_colours is not None:
+        front, back = vertex_colours
 
-    def interp(a):
-        return tuple(sum(pw[j] * dr.gather(FT, a[i], vid[j]) for j in range(3)) for i in range(3))
-
-    def interp1(a):
-        return sum(pw[j] * dr.gather(FT, a, vid[j]) for j in range(3))
-
-    # eye position: all of it for per-fragment lighting or radial fog, only z for eye-z fog
-    if fr.shading == "phong" or (fr.fog.enabled and fr.fog.distance == "radial"):
-        P_px = interp(Pe)
-    else:
-        P_px = (None, None, interp1(Pe[2]) if fr.fog.enabled else None)
-    obj = dr.gather(UInt32, vobj, vid[0])
-    if fr.shading == "phong":
-        n_px = interp(Ne)
-        if fr.two_sided:
-            n_px = tuple(dr.select(is_front, c, -c) for c in n_px)
-        prim, sec = light_vec(P_px, n_px, material(obj), fr.lights, **lkw)
-    else:
-        def pick(fc, bc):
-            return tuple(dr.select(is_front, f, b) for f, b in zip(fc, bc)) if fr.two_sided else fc
-        if fr.shading == "flat":          # provoking vertex: the last (GL_LAST_VERTEX_CONVENTION)
-            prim = pick(tuple(dr.gather(FT, c, vid[2]) for c in front[0]),
-                        tuple(dr.gather(FT, c, vid[2]) for c in back[0]))
-            sec = pick(tuple(dr.gather(FT, c, vid[2]) for c in front[1]),
-                       tuple(dr.gather(FT, c, vid[2]) for c in back[1]))
+    def shade(key, px, py):
+        """Colour (3-tuple of FT) and object id of covered pixels (px, py: window pixel, y up)."""
+        t = UInt32(key & ((1 << _TRI_BITS) - 1))
+        PX, PY = Float64(px) + 0.5, Float64(py) + 0.5
+        corner = [dr.gather(UInt32, tv, t * 3 + k) for k in range(3)]
+        X = [dr.gather(Float64, wx, corner[k]) for k in range(3)]
+        Y = [dr.gather(Float64, wy, corner[k]) for k in range(3)]
+        # two divisions per pixel (float64 division is slow): 1/area here, 1/w per vertex in numpy
+        inv_area = 1.0 / ((X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]))
+        lam = []
+        for i, j in ((1, 2), (2, 0), (0, 1)):
+            lam.append(((X[j] - X[i]) * (PY - Y[i]) - (Y[j] - Y[i]) * (PX - X[i])) * inv_area)
+        q = [lam[k] * dr.gather(Float64, inv_w, corner[k]) for k in range(3)]
+        inv_qs = 1.0 / (q[0] + q[1] + q[2])
+        wts = [qk * inv_qs for qk in q]
+        if Bf is not None:
+            wts = [sum(wts[k] * dr.gather(Float64, Bf, t * 9 + 3 * k + j) for k in range(3)) for j in range(3)]
+        pw = [FT(wk) for wk in wts]
+        if Bf is None:                   # nothing clipped: the corners are the mesh's vertices
+            vid = corner
         else:
-            prim = pick(interp(front[0]), interp(back[0]))
-            sec = pick(interp(front[1]), interp(back[1]))
-    col = tuple(p + s for p, s in zip(prim, sec)) if fr.separate_specular else prim
-    fog = fr.fog
-    if fog.enabled:
-        if fog.distance == "eye_z":
-            c = dr.abs(P_px[2])
+            parent = dr.gather(UInt32, parents, t)
+            vid = [dr.gather(UInt32, faces, parent * 3 + j) for j in range(3)]
+        is_front = dr.gather(Bool, front_tri, t)
+
+        def interp(a):
+            return tuple(sum(pw[j] * dr.gather(FT, a[i], vid[j]) for j in range(3)) for i in range(3))
+
+        def interp1(a):
+            return sum(pw[j] * dr.gather(FT, a, vid[j]) for j in range(3))
+
+        # eye position: all of it for per-fragment lighting or radial fog, only z for eye-z fog
+        if fr.shading == "phong" or (fr.fog.enabled and fr.fog.distance == "radial"):
+            P_px = interp(Pe)
         else:
-            c = dr.sqrt(P_px[0] * P_px[0] + P_px[1] * P_px[1] + P_px[2] * P_px[2])
-        f = fog_factor(c, fog.mode, fog.density, fog.start, fog.end, param=param)
-        col = apply_fog(col, f, fr.fog_color, param=param)
-    dst = (H - 1 - py) * W + px
-    return _outputs(fr, dr, Float, Int32, UInt32, col, obj, dst, stamps)
+            P_px = (None, None, interp1(Pe[2]) if fr.fog.enabled else None)
+        obj = dr.gather(UInt32, vobj, vid[0])
+        if fr.shading == "phong":
+            n_px = interp(Ne)
+            if fr.two_sided:
+                n_px = tuple(dr.select(is_front, c, -c) for c in n_px)
+            prim, sec = light_vec(P_px, n_px, material(obj), fr.lights, **lkw)
+        else:
+            def pick(fc, bc):
+                return tuple(dr.select(is_front, f, b) for f, b in zip(fc, bc)) if fr.two_sided else fc
+            if fr.shading == "flat":      # provoking vertex: the last (GL_LAST_VERTEX_CONVENTION)
+                prim = pick(tuple(dr.gather(FT, c, vid[2]) for c in front[0]),
+                            tuple(dr.gather(FT, c, vid[2]) for c in back[0]))
+                sec = pick(tuple(dr.gather(FT, c, vid[2]) for c in front[1]),
+                           tuple(dr.gather(FT, c, vid[2]) for c in back[1]))
+            else:
+                prim = pick(interp(front[0]), interp(back[0]))
+                sec = pick(interp(front[1]), interp(back[1]))
+        col = tuple(p + s for p, s in zip(prim, sec)) if fr.separate_specular else prim
+        fog = fr.fog
+        if fog.enabled:
+            if fog.distance == "eye_z":
+                c = dr.abs(P_px[2])
+            else:
+                c = dr.sqrt(P_px[0] * P_px[0] + P_px[1] * P_px[1] + P_px[2] * P_px[2])
+            f = fog_factor(c, fog.mode, fog.density, fog.start, fog.end, param=param)
+            col = apply_fog(col, f, fr.fog_color, param=param)
+        return col, obj
+
+    return shade
 
 
+def _outputs(fr, dr, Float, Int32, UInt32, UInt64, zbuf, shade, stamps):
+    """Framebuffer, ids and XYZ arrays in one kernel over every image pixel (row 0 at the top).
 
-def _outputs(fr, dr, Float, Int32, UInt32, col, obj, dst, stamps):
-    """Framebuffer, ids and XYZ arrays: background everywhere, then ``col``/``obj`` at the covered
-    pixels ``dst`` (image index, row 0 at the top); ``col`` None: background only."""
+    Each pixel reads its depth-buffer key; covered pixels are shaded (``shade``) inside a symbolic
+    conditional, which the LLVM backend compiles to a branch, so a SIMD packet with no covered
+    pixel skips the shading; the others take the background. The outputs are written in image
+    order into uninitialised buffers (every element is written), interleaved (H, W, 3): no
+    compaction of the covered pixels, no background fills, no scatter to scattered pixels.
+    """
     W, H = fr.W, fr.H
-    # Image row 0 at the top (window y is up). Outputs are interleaved (H, W, 3) arrays written by
-    # one 3-vector scatter per target (several scatters into one target would each get a kernel
-    # of their own): a background fill first, then one kernel for the covered pixels.
     from drjit.llvm import Array3f
     bg = [float(c) for c in fr.background]
     M = None if fr.xyz_matrix is None else np.asarray(fr.xyz_matrix, dtype=np.float64)
-    c32 = None if col is None else Array3f(*(Float(c) for c in col))
-    targets, values, fills = [], [c32], [bg]
+    bg_xyz = None if M is None else [float(M[r] @ np.asarray(bg)) for r in range(3)]
+    N = W * H
+    i = dr.arange(UInt32, N)
+    row = i // W
+    x = i - row * W
+    y = (H - 1) - row                                  # window y is up
+    key = dr.gather(UInt64, zbuf, y * W + x)
+    covered = key != int(_EMPTY)
+
+    def covered_fn(key, x, y):
+        col, obj = shade(key, x, y)
+        c32 = tuple(Float(c) for c in col)
+        xyz = () if M is None else tuple(c32[0] * float(M[r, 0]) + c32[1] * float(M[r, 1])
+                                         + c32[2] * float(M[r, 2]) for r in range(3))
+        return (*c32, *xyz, Int32(obj))
+
+    def background_fn(key, x, y):
+        vals = bg + ([] if bg_xyz is None else bg_xyz)
+        return (*(dr.full(Float, v, dr.width(key)) for v in vals), dr.full(Int32, -1, dr.width(key)))
+
+    if shade is None:
+        out = background_fn(key, x, y)
+    else:
+        out = dr.if_stmt((key, x, y), covered, covered_fn, background_fn,
+                         rv_labels=tuple(f"o{k}" for k in range(7 if M is not None else 4)))
+    fb = dr.empty(Float, 3 * N)
+    dr.scatter(fb, Array3f(out[0], out[1], out[2]), i)
+    targets = [fb]
     if M is not None:
-        if col is not None:
-            values.append(Array3f(*(c32[0] * float(M[r, 0]) + c32[1] * float(M[r, 1])
-                                    + c32[2] * float(M[r, 2]) for r in range(3))))
-        fills.append([float(M[r] @ np.asarray(bg)) for r in range(3)])
-    all_pix = dr.arange(UInt32, W * H)
-    for f in fills:
-        if f[0] == f[1] == f[2]:
-            targets.append(dr.full(Float, f[0], 3 * W * H))       # a memset
-        else:
-            t_ = dr.zeros(Float, 3 * W * H)
-            dr.scatter(t_, Array3f(*f), all_pix)
-            targets.append(t_)
-    ids = dr.full(Int32, -1, W * H)
-    # non-finite pixels, counted by the shading kernel itself (an atomic add only where one occurs)
+        xyz_t = dr.empty(Float, 3 * N)
+        dr.scatter(xyz_t, Array3f(out[3], out[4], out[5]), i)
+        targets.append(xyz_t)
+    ids = out[-1]
+    # non-finite pixels, counted in the same kernel (an atomic add only where one occurs)
     bad_count = dr.zeros(UInt32, 1)
-    dr.eval(targets, bad_count)
-    if col is not None:
-        for t_, v in zip(targets, values):
-            dr.scatter(t_, v, dst)
-        dr.scatter(ids, Int32(obj), dst)
-        bad = ~(dr.isfinite(c32[0]) & dr.isfinite(c32[1]) & dr.isfinite(c32[2]))
-        dr.scatter_reduce(dr.ReduceOp.Add, bad_count, UInt32(1), UInt32(0), active=bad)
+    bad = covered & ~(dr.isfinite(out[0]) & dr.isfinite(out[1]) & dr.isfinite(out[2]))
+    dr.scatter_reduce(dr.ReduceOp.Add, bad_count, UInt32(1), UInt32(0), active=bad)
     dr.eval(targets, ids, bad_count)
     dr.sync_thread()
     stamps["shade"] = time.perf_counter()
-    bg_bad = 0 if np.isfinite(bg).all() else W * H - (0 if col is None else dr.width(dst))
+    bg_bad = 0
+    if not np.isfinite(bg).all():
+        bg_bad = N - int(np.count_nonzero(np.asarray(covered)))
     stamps["non_finite"] = int(bad_count[0]) + bg_bad
-    outs = [targets[0], ids] + targets[1:]
-    return outs, stamps
+    return [targets[0], ids] + targets[1:], stamps
