@@ -49,7 +49,7 @@ DELTA_E_STATS = {"mean": "mean", "median": "mean", "p95": "p95", "p99": "p95", "
 #: Fractions of a mask's pixels: one noise floor moves a pixel across a threshold only where it
 #: is within the floor of it; 0.01 (1 % of the mask) is ~10 px of a 32 x 32 image, and never less
 #: than one pixel of the mask (1/n).
-FRACTION_STATS = ("frac_above_1", "frac_above_2_3")
+FRACTION_STATS = ("frac_above_1", "frac_above_2", "frac_above_2_3")
 FRACTION_ABS = 0.01
 #: Floor of every ΔE tolerance: the ΔE maps are float32 (relative rounding 6e-8) and pooled in
 #: a different order by another numpy build; 1e-3 ΔE00 is 1000x below the JND and far above that.

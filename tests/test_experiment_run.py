@@ -67,7 +67,7 @@ def test_normalise_stats_flattens_pooled_stats():
     out = normalise_stats({"all": st})["all"]
     # floor mean 0.5: half of the half-vs-half mean (compare.metrics.pooling)
     assert out["mean"] == 1.5 and out["noise_floor_mean"] == 0.5 and out["noise_floor_p95"] == 1.0
-    assert out["frac_above_2_3"] == 0.25 and "frac_above_2.3" not in out
+    assert out["frac_above_2"] == 0.25 and out["frac_above_1"] == 0.5
     # four pixels cannot tell a mean of 1.5 from a floor of 0.5 at 95 %; 400 of them can
     assert out["resolved"] is False
     st = pool(np.tile(v, (10, 10)), np.ones((20, 20), bool), floor_scalar=(1.0, 2.0))

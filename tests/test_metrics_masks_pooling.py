@@ -66,12 +66,12 @@ def test_region_masks_exclude_invalid_and_check_shapes():
 
 def test_pool_textbook_percentiles():
     """1..100: mean 50.5, median 50.5; numpy linear (Hyndman & Fan type 7) p95 = 95.05,
-    p99 = 99.01; 98 of 100 values above 2.3 and 99 above 1."""
+    p99 = 99.01; 98 of 100 values above 2 and 99 above 1."""
     v = np.arange(1, 101, dtype=float).reshape(10, 10)
     s = pool(v, np.ones(v.shape, bool))
     assert s["mean"] == 50.5 and s["median"] == 50.5 and s["max"] == 100
     assert s["p95"] == pytest.approx(95.05) and s["p99"] == pytest.approx(99.01)
-    assert s["frac_above_1"] == 0.99 and s["frac_above_2_3"] == 0.98
+    assert s["frac_above_1"] == 0.99 and s["frac_above_2"] == 0.98
     assert s.floor == {} and all(r is None for r in s.resolved.values())
 
 
@@ -93,3 +93,18 @@ def test_pool_noise_floor_is_half_the_half_vs_half_map():
 def test_pool_empty_mask():
     s = pool(np.ones((2, 2)), np.zeros((2, 2), bool))
     assert s.n == 0 and s["mean"] is None and s.resolved["mean"] is None
+
+
+def test_jnd_fractions_follow_the_formula():
+    """ΔE00 maps are pooled above 1 and 2 (one and two ΔE00 JNDs); 2.3, the ΔE*ab JND, is a
+    threshold only of a CIE 1976 comparison. Two uniform patches 1.5 ΔE*ab apart: 0 above 2.3."""
+    from compare.colour import linear_srgb_to_xyz
+    from compare.metrics import compare_images
+    ref = linear_srgb_to_xyz(np.full((8, 8, 3), 0.2))
+    test = ref * 1.1
+    c00 = compare_images(ref, test, flip=False, banding=False)
+    c76 = compare_images(ref, test, flip=False, banding=False, method="CIE 1976")
+    assert {"frac_above_1", "frac_above_2"} <= set(c00.stats["all"]) and "frac_above_2_3" not in c00.stats["all"]
+    assert "frac_above_2_3" in c76.stats["all"]
+    d76 = float(c76.maps["delta_e"][0, 0])
+    assert c76.stats["all"]["frac_above_2_3"] == (1.0 if d76 > 2.3 else 0.0)

@@ -105,3 +105,18 @@ def test_budget_chart_draws_each_effect_in_its_fixed_colour_and_only_those_prese
     assert not _has_colour(png, figures.BUDGET_COLOURS[2])          # no falloff term: not drawn
     tall = figures.budget_png(rows * 20, effects)                   # 40 variants: the figure grows
     assert _decode(tall).shape[0] > _decode(png).shape[0]
+
+
+def test_jnd_mark_has_a_colour_of_its_own():
+    """The JND is ΔE00 = 1 and is drawn in a colour that no magma value and not the non-finite
+    colour (cyan) takes: its distance to every one of magma's 256 colours is > 30 in 8-bit RGB."""
+    from matplotlib import colormaps
+    from matplotlib.colors import to_rgb
+
+    from compare.colour import NONFINITE_RGB
+    assert figures.JND == 1.0
+    jnd = np.array(to_rgb(figures.JND_COLOUR)) * 255
+    lut = colormaps[figures.CMAP](np.linspace(0, 1, 256))[:, :3] * 255
+    assert np.linalg.norm(lut - jnd, axis=1).min() > 30
+    assert np.linalg.norm(np.array(NONFINITE_RGB) - jnd) > 30
+    assert figures.delta_e_colorbar_png()[:8] == b"\x89PNG\r\n\x1a\n"

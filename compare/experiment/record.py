@@ -23,7 +23,7 @@ SCHEMA_VERSION = 2
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "report" / "schema" / "summary.schema.json"
 
 #: Statistics of each mask copied into ``summary.csv`` (mask "all"), in column order.
-CSV_STATS = ("mean", "median", "p95", "p99", "max", "frac_above_1", "frac_above_2_3",
+CSV_STATS = ("mean", "median", "p95", "p99", "max", "frac_above_1", "frac_above_2",
              "noise_floor_p95", "resolved")
 #: Masks whose mean and p95 also get CSV columns.
 CSV_MASKS = ("interior", "silhouette", "background")

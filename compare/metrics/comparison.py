@@ -28,7 +28,7 @@ from compare.metrics.encoding import get_encoding
 from compare.metrics.flip import DEFAULT_PPD, flip_ldr
 from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz, validate_referred
 from compare.metrics.masks import region_masks
-from compare.metrics.pooling import pool
+from compare.metrics.pooling import JND_CIE1976, THRESHOLDS, pool
 from compare.result import NoiseFloor, RenderResult
 
 SCHEMA = "compare.metrics/1"
@@ -48,7 +48,7 @@ class Comparison:
         nowhere else; ``banding`` is 0 there (no band edge), ``flip`` is then absent.
     stats
         mask name -> pooled statistics of ``delta_e`` over that mask:
-        ``{"n", "mean", "median", "p95", "p99", "max", "frac_above_1", "frac_above_2_3",
+        ``{"n", "mean", "median", "p95", "p99", "max", "frac_above_1", "frac_above_2",
         "noise_floor": {same keys}, "resolved": {same keys -> bool | None}, "floor_source",
         "corrected": {same keys}, "ci95": {same keys -> [lo, hi]}, "noise_floor_ci95",
         "mean_abs_dL", "mean_abs_dC", "mean_abs_dH", "flip_mean"}``.
@@ -360,9 +360,11 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
         notes.append("banding skipped: the image is narrower than 2 px")
 
     # --- pooling per mask, each figure with the noise floor beside it ---
+    # 1 and 2 ΔE: one and two JNDs of ΔE00 (and about so of ΔE94); ΔE*ab's JND is 2.3.
+    fractions = THRESHOLDS + ((JND_CIE1976,) if method == "CIE 1976" else ())
     stats = {}
     for name, mask in masks.items():
-        s = pool(maps["delta_e"], mask, floor_map=floor_map, floor_scalar=floor_scalar,
+        s = pool(maps["delta_e"], mask, floor_map=floor_map, floor_scalar=floor_scalar, thresholds=fractions,
                  half_values=half_maps if halves is not None else None,
                  halves_map=halves_map if halves is not None else None).as_dict()
         n = s["n"]

@@ -1,9 +1,12 @@
 """Pooled statistics of a per-pixel error map over a mask: raw, noise-corrected, with 95 %
 intervals and the reference's noise floor beside them (docs/metrics.md §3).
 
-Statistics: mean, median, p95, p99, max, and the fractions of pixels above 1 ΔE (the
-conventional CIEDE2000 JND for hairline-separated patches) and above 2.3 (colour-science's
-``JND_CIE1976``, Mahy et al. 1994). Percentiles are numpy's default linear interpolation
+Statistics: mean, median, p95, p99, max, and the fractions of pixels above 1 and 2 ΔE
+(``frac_above_1``, ``frac_above_2``): one and two just-noticeable differences of CIEDE2000, whose
+JND is about 1 for hairline-separated patches (Sharma, Wu & Dalal 2005; CIE 142-2001). 2.3 is
+the JND of ΔE*ab (CIE 1976; Sharma & Trussell 1997, after Mahy et al. 1994), not of ΔE00: a
+CIE 1976 comparison adds ``frac_above_2_3`` (:data:`JND_CIE1976`). Percentiles are numpy's
+default linear interpolation
 (Hyndman & Fan 1996, definition 7).
 
 The noise floor
@@ -31,11 +34,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 STATISTICS = ("mean", "median", "p95", "p99", "max")
-THRESHOLDS = (1.0, 2.3)
+THRESHOLDS = (1.0, 2.0)
+#: The ΔE*ab (CIE 1976) JND: a threshold only for CIE 1976 maps.
+JND_CIE1976 = 2.3
 
 
 def _frac_key(t: float) -> str:
-    """``frac_above_1``, ``frac_above_2_3``: the one name of each fraction, used by every record
+    """``frac_above_1``, ``frac_above_2``, ``frac_above_2_3``: the one name of each fraction, used
+    by every record
     (an underscore, not a dot: a dot in a key breaks JSON-path tools)."""
     return f"frac_above_{t:g}".replace(".", "_")
 
@@ -152,7 +158,7 @@ class PooledStats:
         Pixels in the mask.
     values
         Statistic name -> value (None for an empty mask): mean, median, p95, p99, max,
-        ``frac_above_1``, ``frac_above_2_3``: the raw statistic against the (noisy) reference.
+        ``frac_above_1``, ``frac_above_2``: the raw statistic against the (noisy) reference.
     floor
         Same names -> the reference noise floor of that statistic (ΔE of the reference
         against its converged value), or None when no floor is known.

@@ -1,9 +1,9 @@
 """Figures of the report, as PNG bytes (matplotlib's Agg back end; no window, no global state).
 
-Every ΔE00 map uses the same fixed scale (0-10, the JND 2.3 marked on the colour bar) so that
-maps can be compared by eye across variants, scenes and runs (research/aesthetics.md §6.6);
-banding maps use their own fixed 0-2 ΔE00 scale (banding steps are small: research/metrics.md
-§4.4). Plots share one size (:data:`FIGSIZE`) so the page lays out evenly.
+Every ΔE00 map uses the same fixed scale (0-10, the ΔE00 JND of 1 marked on the colour bar) so
+that maps can be compared by eye across variants, scenes and runs; banding maps use their own
+fixed 0-2 ΔE00 scale (banding steps are small: one 8-bit sRGB grey step is at most 0.40 ΔE00).
+Plots share one size (:data:`FIGSIZE`) so the page lays out evenly.
 """
 
 from __future__ import annotations
@@ -18,8 +18,13 @@ from compare.imageio import png_bytes
 
 #: Fixed ΔE00 scale of every error map and histogram.
 DELTA_E_MAX = 10.0
-#: Just-noticeable difference marked on the scale (Sharma 2003, "Digital Color Imaging Handbook").
-JND = 2.3
+#: Just-noticeable difference of ΔE00 marked on the scale: about 1 for hairline-separated
+#: patches (Sharma, Wu & Dalal 2005; CIE 142-2001). 2.3 is ΔE*ab's (CIE 1976) JND (Sharma &
+#: Trussell 1997), not ΔE00's.
+JND = 1.0
+#: Colour of the JND mark on bars and histograms: a green that neither the magma map nor the
+#: non-finite colour (cyan, :data:`compare.colour.NONFINITE_RGB`) uses.
+JND_COLOUR = "#22b33a"
 #: Fixed scale of banding-step maps, ΔE00.
 BANDING_MAX = 2.0
 #: Colour map of error maps: perceptually uniform, readable in grey scale.
@@ -85,10 +90,16 @@ def colorbar_png(label: str, vmax: float, marks: Sequence[tuple[float, str]] = (
                       extend="max")
     cb.set_label(label, fontsize=9)
     for x, text in marks:
-        ax.axvline(x, color="cyan", lw=2)
+        ax.axvline(x, color=JND_COLOUR, lw=2)
         ax.text(x, 1.15, text, transform=ax.get_xaxis_transform(), ha="center", va="bottom",
                 fontsize=8)
     return _png(fig)
+
+
+def delta_e_colorbar_png() -> bytes:
+    """The ΔE00 maps' colour bar (0-10) with the ΔE00 JND of 1 marked in :data:`JND_COLOUR`."""
+    return colorbar_png("ΔE00 (fixed scale; green line: JND, ΔE00 = 1)", DELTA_E_MAX,
+                        [(JND, "JND ΔE00 = 1")])
 
 
 def histogram_png(maps: dict[str, np.ndarray], *, vmax: float = DELTA_E_MAX, bins: int = 50) -> bytes:
@@ -107,8 +118,9 @@ def histogram_png(maps: dict[str, np.ndarray], *, vmax: float = DELTA_E_MAX, bin
             continue
         h, _ = np.histogram(np.minimum(v, vmax), bins=edges)
         ax.stairs(h / v.size, edges, label=label, lw=1.4)
-    ax.axvline(JND, color="grey", ls="--", lw=1)
-    ax.text(JND, 0.98, " JND 2.3", transform=ax.get_xaxis_transform(), va="top", fontsize=8, color="grey")
+    ax.axvline(JND, color=JND_COLOUR, ls="--", lw=1.2)
+    ax.text(JND, 0.98, " JND (ΔE00 = 1)", transform=ax.get_xaxis_transform(), va="top", fontsize=8,
+            color=JND_COLOUR)
     ax.set_yscale("log")
     ax.set_xlim(0.0, vmax)
     ax.set_xlabel("ΔE00 (values ≥ 10 in the last bin)")

@@ -96,24 +96,32 @@ def _nonfinite_note(a: np.ndarray) -> str:
 def _stats_cells(st: dict | None) -> list:
     st = st or {}
     return [st.get("mean"), st.get("median"), st.get("p95"), st.get("p99"), st.get("max"),
-            st.get("frac_above_1"), st.get("frac_above_2_3")]
+            st.get("frac_above_1"), st.get("frac_above_2")]
 
 
-STAT_HEAD = ["mean", "median", "p95", "p99", "max", ">1", ">2.3"]
+#: ">1 JND", ">2 JND": fractions of pixels above ΔE00 = 1 and 2, one and two JNDs of ΔE00.
+STAT_HEAD = ["mean", "median", "p95", "p99", "max", ">1 JND", ">2 JND"]
 
 
 def _banding_text(b: dict | None) -> str:
-    """The banding figures that answer "is it visible": step p95/max, banded area > 0.5, width."""
+    """The banding figures that answer "is it visible": the score (JNDs) and its flag, the share
+    of the gradient in visible plateaus, the largest step, and how much of the image is a smooth
+    gradient at all; or why it could not be measured."""
     if not b:
         return "–"
-    if b.get("n_edges") == 0:
-        return "no band edges"
-    area = (b.get("banded_area") or {}).get("0.5")
-    parts = [f"step p95 {fmt(b.get('step_p95'))}", f"max {fmt(b.get('step_max'))}",
-             f"area>0.5 {fmt(area)}", f"width {fmt(b.get('band_width_px'))} px"]
-    if all(b.get(k) is None for k in ("step_p95", "step_max")) and area is None:
+    sf = f"smooth gradient {fmt(b.get('smooth_fraction'))} of the image"
+    if b.get("measurable") is False:
+        return f"{b.get('not_measurable') or 'not measurable'} ({sf})"
+    if b.get("banding_score") is None:          # a record from before the banding score
         return "–"
-    return ", ".join(parts)
+    verdict = "banded" if b.get("banded") else "not banded"
+    parts = [f"score {fmt(b.get('banding_score'))} JND ({verdict})",
+             f"visible area {fmt(b.get('visible_area'))}"]
+    if b.get("n_edges"):
+        parts.append(f"step max {fmt(b.get('step_max'))} ΔE00 / {fmt(b.get('step_itp_max'))} ΔE_ITP")
+    else:
+        parts.append("no band edges")
+    return ", ".join([*parts, sf])
 
 
 def _quartiles(v: dict) -> dict:
@@ -126,8 +134,7 @@ def _quartiles(v: dict) -> dict:
 
 
 def _bar_de() -> bytes:
-    return figures.colorbar_png("ΔE00 (fixed scale; cyan line: JND 2.3)", figures.DELTA_E_MAX,
-                                [(figures.JND, "JND 2.3")])
+    return figures.delta_e_colorbar_png()
 
 
 def _bar_banding() -> bytes:
@@ -143,7 +150,7 @@ def _short(text: str, n: int = 60) -> str:
 def colour_bars() -> list[dict[str, Any]]:
     """The two fixed-scale colour bars (ΔE00 0-10 with the JND, banding 0-2), drawn once a page."""
     return [image(_bar_de(), "colour bar of every ΔE00 map: fixed scale 0 to 10, the just-noticeable "
-                  "difference 2.3 marked", "bar", 640, 90),
+                  "difference ΔE00 = 1 marked in green", "bar", 640, 90),
             image(_bar_banding(), "colour bar of every banding map: step ΔE00 on a fixed scale 0 to 2",
                   "bar", 640, 90)]
 
