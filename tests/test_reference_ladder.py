@@ -220,6 +220,22 @@ def _seed_means(scene, name, selector, seeds, spp):
     return np.array(out)
 
 
+def _stock_direct_means(scene, selector, seeds, spp):
+    """As :func:`_seed_means`, rendered by Mitsuba's own ``direct`` integrator (no fog)."""
+    import mitsuba as mi
+
+    from compare.reference.masks import object_id_map
+    from compare.reference.steps import plan_shadows_stock
+    from compare.reference.translate import build_scene_dict, plan_scene
+    mi.set_variant(selector.choice().variant)
+    plan = plan_shadows_stock(scene, plan_scene(scene))
+    mscene = mi.load_dict(build_scene_dict(mi, plan, spp))
+    W, H = scene.image.width, scene.image.height
+    m = interior(object_id_map(mi, mscene, plan.shape_ids, W, H) >= 0)
+    return np.array([float(np.array(mi.render(mscene, spp=spp, seed=1000 + s))[..., 1][m].mean())
+                     for s in seeds])
+
+
 def _agree(a, b):
     se = math.sqrt(a.var(ddof=1) / len(a) + b.var(ddof=1) / len(b))
     return abs(a.mean() - b.mean()) <= 4 * se + 1e-6 * abs(b.mean())
@@ -228,15 +244,15 @@ def _agree(a, b):
 def test_unshadowed_integrator_and_gl_plugins_agree_with_stock_direct_on_a_convex_object(selector):
     # One sphere (convex: visibility cannot matter), Lambertian, a directional and a k2-only
     # point light, no ambient: model (gl_blinn, glspot as a point, ladder_direct "gl"), lights
-    # (stock BSDF and emitters, ladder_direct "physical") and Mitsuba's direct (render_plan's
-    # 'shadows' plan) estimate the same image.
+    # and shadows (stock BSDF and emitters, ladder_direct "physical" without and with shadow
+    # rays) and Mitsuba's direct estimate the same image.
     mat = Material(name="g", ambient=(0, 0, 0), diffuse=(0.6, 0.6, 0.6))
     lights = [Light(kind="directional", direction=(-1.0, -0.5, -1.0), diffuse=(0.5, 0.5, 0.5), specular=(0, 0, 0)),
               Light(kind="point", position=(2.0, 1.0, 2.5), attenuation=(0.0, 0.0, 0.5), specular=(0, 0, 0))]
     scene = sphere_scene(lights, mat, px=16)
     seeds = range(6)
-    stock = _seed_means(scene, "shadows", selector, seeds, 8)
-    for name in ("model", "lights"):
+    stock = _stock_direct_means(scene, selector, seeds, 16)
+    for name in ("model", "lights", "shadows"):
         assert _agree(_seed_means(scene, name, selector, seeds, 8), stock), name
 
 
@@ -249,13 +265,13 @@ def test_environment_and_glossy_lobe_agree_with_stock_direct(selector):
     scene = sphere_scene([Light(kind="point", position=(2.0, 1.0, 3.0))], mat, px=16, ambient=(0.3, 0.3, 0.3))
     seeds = range(6)
     assert _agree(_seed_means(scene, "lights", selector, seeds, 8),
-                  _seed_means(scene, "shadows", selector, seeds, 8))
+                  _stock_direct_means(scene, selector, seeds, 16))
 
 
 def test_shadow_rays_agree_with_stock_direct(selector):
-    # Two spheres, one shadowing the other, an ambient environment: the integrator with
-    # visibility (used for fog scenes; here with a medium of negligible density, σt = 1e-7,
-    # colour 0) against Mitsuba's direct on the same scene without fog.
+    # Two spheres, one shadowing the other, an ambient environment: the shadows step, without
+    # fog and with a medium of negligible density (σt = 1e-7, colour 0: the fog scenes' code
+    # path), against Mitsuba's direct on the same scene without fog.
     mat = Material(name="g", ambient=(0.5, 0.5, 0.5), diffuse=(0.5, 0.5, 0.5))
     objs = (SceneObject("sphere", material="g", radius=0.7, center=(0.0, 0.0, 0.0)),
             SceneObject("sphere", material="g", radius=0.4, center=(0.9, 0.9, 0.6)))
@@ -263,10 +279,10 @@ def test_shadow_rays_agree_with_stock_direct(selector):
                          ambient=(0.3, 0.3, 0.3), objects=objs)
     foggy = dataclasses.replace(scene, fog=Fog(mode="exp", density=1e-7, color=(0.0, 0.0, 0.0)))
     seeds = range(6)
-    ours = _seed_means(foggy, "shadows", selector, seeds, 8)
-    stock = _seed_means(scene, "shadows", selector, seeds, 8)
+    stock = _stock_direct_means(scene, selector, seeds, 16)
     unshadowed = _seed_means(scene, "lights", selector, seeds, 8)
-    assert _agree(ours, stock)
+    assert _agree(_seed_means(scene, "shadows", selector, seeds, 8), stock)
+    assert _agree(_seed_means(foggy, "shadows", selector, seeds, 8), stock)
     assert unshadowed.mean() > stock.mean() * 1.01     # the shadow is there to be missed
 
 

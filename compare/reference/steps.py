@@ -327,9 +327,17 @@ def plan_fog(scene: Scene, base: Plan, *, visibility: bool = False) -> Plan:
 
 
 def plan_shadows(scene: Scene, base: Plan) -> Plan:
-    """``shadows``: direct light with visibility (Mitsuba's ``direct``; fog scenes: ours)."""
+    """``shadows``: direct light with shadow rays to lights, area emitters and the environment."""
     if scene_features(scene).has_fog:
         return plan_fog(scene, base, visibility=True)
+    d = _without_fog(copy.copy(base.scene_dict))
+    integ = {"type": "ladder_direct", "lighting": "physical", "visibility": True, **_eye_props(scene)}
+    return _direct_plan(scene, base, d, integ, "shadows", _physical_notes(base))
+
+
+def plan_shadows_stock(scene: Scene, base: Plan) -> Plan:
+    """Direct light with visibility by Mitsuba's own ``direct`` (no fog): the stock estimator
+    the ``shadows`` step is checked against."""
     d = dict(base.scene_dict)
     _ldsampler(d)
     integ: dict[str, Any] = {"type": "direct"}
@@ -337,7 +345,7 @@ def plan_shadows(scene: Scene, base: Plan) -> Plan:
         integ["hide_emitters"] = True
     d["integrator"] = integ
     settings = dict(base.settings, integrator="direct", max_depth=None, sampler="ldsampler",
-                    integrator_reason="effect ladder step 'shadows': direct light with shadow rays")
+                    integrator_reason="Mitsuba's direct: direct light with shadow rays")
     return replace(base, scene_dict=d, integrator="direct", max_depth=None, settings=settings)
 
 
