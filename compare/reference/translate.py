@@ -40,8 +40,9 @@ from compare.scene.model import Light, Scene
 
 #: Bump whenever a rule changes what the reference renders (it is part of the cache key).
 TRANSLATION_VERSION = "1"
-#: path/volpath depth when the scene does not set ``reference.max_depth``. Eight bounces leave
-#: less than 0.5^8 ≈ 0.4 % of the light of a 0.5-albedo scene unaccounted for.
+#: path/volpath depth when the scene does not set ``reference.max_depth``. Mitsuba counts path
+#: segments (2 is direct light only), so 8 allows 7 bounces: a 0.5-albedo scene loses the
+#: 0.5^7 ≈ 0.8 % of its light that needs more.
 DEFAULT_MAX_DEPTH = 8
 #: Tessellation of curved shapes with no analytic Mitsuba counterpart (cylinder, torus,
 #: non-uniformly scaled sphere): fine enough that the silhouette error is below 1/40 px at
