@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from compare.report import figures
+from compare.report.budget import ladder_context
 from compare.report.html import Markup, anchor, image, render
 from compare.textfmt import fmt, fmt_s
 
@@ -253,7 +254,8 @@ def scene_context(s: dict, load: _Loader) -> dict[str, Any]:
             "features_on": [k.replace("has_", "").replace("_", " ") for k, v in fl.items() if v],
             "features_off": [k.replace("has_", "").replace("_", " ") for k, v in fl.items() if not v],
             "left_out": s.get("left_out") or {}, "cards": cards, "n_shown": len(feats), "n_all": n_all,
-            "plots": _plots(s, hist_maps), "variant_rows": rows, "per_mask": per_mask,
+            "plots": _plots(s, hist_maps), "ladder": ladder_context(s, load),
+            "variant_rows": rows, "per_mask": per_mask,
             "convergence": convergence, "encodings": encodings, "stat_head": STAT_HEAD}
 
 
