@@ -1,6 +1,6 @@
 """The runner's ladder integration, end to end with a stand-in ladder (this test's own, never the
 product's): the steps' images and records, the budget terms and each variant's first link, all
-checked against the EXR files the run wrote, and the run without a ladder."""
+checked against the EXR files the run wrote, and a cached variant's budget."""
 
 from __future__ import annotations
 
@@ -135,24 +135,6 @@ def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch, reference_a
         assert b["triangle"] == pytest.approx(triangle_excess(maps["delta_e"], chain))
         assert b["triangle"]["n"] == 24 * 18
     assert all(v["budget"] is None for v in sc["variants"] if v["renderer"] == "reference")
-
-
-def test_run_without_a_ladder_says_so_and_keeps_the_headline(tmp_path, monkeypatch, reference_available):
-    import compare.reference.ladder as ladder_mod
-    from compare.experiment.run import run_scenes
-
-    def not_built(scene, **kwargs):
-        raise NotImplementedError("not built")
-
-    monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))
-    monkeypatch.setattr(ladder_mod, "reference_ladder", not_built)
-    p = tmp_path / "s.toml"
-    p.write_text(SCENE)
-    sc = run_scenes([p], quick=True, out_dir=tmp_path / "out", progress=False)["scenes"][0]
-    assert sc["ladder"] is None and sc["budget"] is None
-    assert "not built" in sc["left_out"]["reference.ladder"]
-    assert all(v["budget"] is None for v in sc["variants"] if v["renderer"] == "heuristic")
-    assert sc["reference"]["spp"] is not None
 
 
 def test_a_cached_variant_keeps_its_budget(tmp_path, monkeypatch, reference_available):

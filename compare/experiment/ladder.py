@@ -32,15 +32,11 @@ from compare.records import (
 HEADLINE_STEP = "global"
 
 
-def render_ladder(scene, **kwargs) -> tuple[tuple | None, str]:
-    """``(steps, "")`` from :func:`compare.reference.ladder.reference_ladder`, or ``(None, why)``
-    when this build of the reference cannot render a ladder yet (the run then goes on with the
-    single full reference, and ``left_out`` says so)."""
+def render_ladder(scene, **kwargs) -> tuple:
+    """Every step of ``scene``'s ladder (:func:`compare.reference.ladder.reference_ladder`,
+    keyword arguments as :func:`compare.render_reference`), each rendered step cached on disk."""
     from compare.reference.ladder import reference_ladder
-    try:
-        return tuple(reference_ladder(scene, **kwargs)), ""
-    except NotImplementedError as exc:
-        return None, f"the effect ladder is not available in this build ({exc})"
+    return tuple(reference_ladder(scene, **kwargs))
 
 
 def headline_result(steps) -> Any:

@@ -86,13 +86,8 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     t0 = time.perf_counter()
     seed = int(scene.reference.seed) + int(exp.seed)
     ref_budget_s = exp.reference_time_budget(scene.reference.max_time_s)
-    steps, no_ladder = ladder.render_ladder(scene, seed=seed, max_time_s=ref_budget_s, cache=cache,
-                                            progress=progress)
-    if steps is None:
-        left_out["reference.ladder"] = no_ladder
-        ref = render_reference(scene, seed=seed, max_time_s=ref_budget_s, cache=cache, progress=progress)
-    else:
-        ref = ladder.headline_result(steps)
+    steps = ladder.render_ladder(scene, seed=seed, max_time_s=ref_budget_s, cache=cache, progress=progress)
+    ref = ladder.headline_result(steps)
     stage["reference_s"] = time.perf_counter() - t0
     checkpoint(cancel)
     left_out.update({f"reference.{k}": v for k, v in (ref.left_out or {}).items()})
@@ -107,14 +102,12 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         ref_files["noise_floor"] = f"{rel}/reference/noise_floor.exr"
 
     # --- the ladder's images and the error budget between its steps ---
-    ladder_rec = budget_rec = step_sum = model = None
-    if steps is not None:
-        t0 = time.perf_counter()
-        ladder_rec = ladder.step_records(steps, sdir, rel, scene.name, headline_files=ref_files)
-        budget_rec, step_sum = ladder.scene_budget(steps)
-        model = ladder.slim(steps[0].result)
-        left_out.update({f"ladder.{s.name}": s.reason for s in steps if not s.rendered})
-        stage["ladder_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ladder_rec = ladder.step_records(steps, sdir, rel, scene.name, headline_files=ref_files)
+    budget_rec, step_sum = ladder.scene_budget(steps)
+    model = ladder.slim(steps[0].result)
+    left_out.update({f"ladder.{s.name}": s.reason for s in steps if not s.rendered})
+    stage["ladder_s"] = time.perf_counter() - t0
 
     # --- reference convergence: independent renders at increasing spp ---
     t0 = time.perf_counter()

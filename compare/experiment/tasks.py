@@ -36,7 +36,7 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
     ``warmup``, ``repeats``, ``dir`` (the scene's output directory), ``rel`` (its path
     relative to the report root), ``cache_dir`` (variant cache root, or None) and ``code``
     (:func:`compare.experiment.variant_cache.code_fingerprint`), and for the error budget
-    ``model`` (the ladder's ``model`` step, or None without a ladder) and ``step_delta_e_sum``
+    ``model`` (the ladder's ``model`` step; None: no budget link) and ``step_delta_e_sum``
     (the scene's links' summed ΔE00 map, or None; :mod:`compare.experiment.ladder`). Returns the outcome: ``ok``
     with the variant's record, ``unavailable`` when the GL stack is missing, ``refused`` when
     the renderer rejects the settings (with the renderer's message as ``reason``).
