@@ -366,7 +366,8 @@ def _write_moved_maps(moved: list[MovedRow], run_dir: Path, out_dir: Path) -> No
 
 def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | os.PathLike,
                            scheduler: str | None = None, cache: bool = True,
-                           progress: bool = False, scenes: list[str] | None = None) -> CheckResult:
+                           progress: bool = False, scenes: list[str] | None = None,
+                           seed: int | None = None) -> CheckResult:
     """Re-run the baseline's scenes at its settings and compare every stored statistic.
 
     Parameters
@@ -381,6 +382,10 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
         Passed to :func:`compare.experiment.run.run_scenes`.
     scenes
         Names of the baseline's scenes to check (default: all of them).
+    seed
+        Base seed of the references instead of the baseline's (None: the baseline's); the
+        tolerances come from the noise floors, so a new seed tests that the baseline holds beyond
+        one particular noise pattern.
 
     Returns
     -------
@@ -403,7 +408,8 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
     out_dir = Path(out_dir)
     run_dir = out_dir / "run"
     summary = run_scenes(paths, out_dir=run_dir, cache=cache, scheduler=scheduler, progress=progress,
-                         settings=experiment_settings(baseline.get("settings", {}), ExperimentSettings))
+                         settings=experiment_settings(baseline.get("settings", {}), ExperimentSettings,
+                                                      seed=seed))
     moved, checked = compare_summary(baseline, summary)
     notes = []
     known = {(sc["name"], vid) for sc in baseline["scenes"] for vid in sc["variants"]}
@@ -424,7 +430,8 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
                        out_dir=out_dir, notes=tuple(notes))
 
 
-def experiment_settings(settings: dict[str, Any], cls):
-    """The :class:`compare.experiment.plan.ExperimentSettings` a baseline was made with."""
+def experiment_settings(settings: dict[str, Any], cls, *, seed: int | None = None):
+    """The :class:`compare.experiment.plan.ExperimentSettings` a baseline was made with (its
+    ``seed`` replaced when one is given)."""
     # Timing rounds do not change any image or statistic: a check renders each variant once.
-    return cls.from_dict(settings, warmup=0, repeats=1)
+    return cls.from_dict(settings, warmup=0, repeats=1, **({} if seed is None else {"seed": seed}))

@@ -9,21 +9,27 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from compare.commands.options import add_scenes, add_shared, apply_cache_dir, progress_enabled, scene_files
+
+DESCRIPTION = ("Re-run the scenes of a baseline at its settings and compare each pooled statistic with "
+               "the stored one: exit 0 when every statistic holds, 1 when something moved (a table of what "
+               "moved on stdout; moved.txt, index.html and ΔE maps in --out), 2 on bad input. With "
+               "--update-baseline, re-run and write a new baseline instead.")
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("check", help="regression check against a baseline of ΔE statistics",
-                       description="Re-run the scenes of a baseline at its settings and compare each "
-                                   "pooled statistic with the stored one (exit 0 holds, 1 moved, 2 bad input).")
+                       description=DESCRIPTION)
     p.add_argument("--baseline", required=True, metavar="FILE", help="the baseline JSON")
     p.add_argument("--update-baseline", action="store_true",
                    help="re-run and (over)write FILE with the new values and provenance; user tolerances are kept")
-    p.add_argument("--scenes", nargs="+", metavar="SCENE",
-                   help="with --update-baseline: the scene files of a new baseline (default: the baseline's)")
-    p.add_argument("--quick", action="store_true", help="with --scenes: small images and spp (CI settings)")
+    add_scenes(p, default=None,
+               help="scene files or folders of them (*.toml): the scenes to check (default: all of the "
+                    "baseline's); with --update-baseline, the scenes of the new baseline")
+    p.add_argument("--quick", action="store_true",
+                   help="with --update-baseline and --scenes: small images and few samples (CI settings)")
     p.add_argument("--out", default="reports/check", help="output folder (default: reports/check)")
-    p.add_argument("--scheduler", default=None, help="'local' (Dask on loopback) or a Dask scheduler address")
-    p.add_argument("--no-cache", action="store_true", help="do not reuse or fill the reference cache")
-    p.add_argument("--progress", action="store_true", help="progress bars on stderr")
+    add_shared(p, seed_help="added to each scene's reference seed (default: the baseline's; a new baseline: 0)")
     p.set_defaults(func=run)
 
 
@@ -34,39 +40,60 @@ def _update(args) -> int:
 
     path = Path(args.baseline)
     previous = read_baseline(path) if path.exists() else None
+    seed = {} if args.seed is None else {"seed": args.seed}
     if args.scenes:
-        paths = [Path(s) for s in args.scenes]
-        settings = ExperimentSettings(quick=args.quick)
+        paths = scene_files(args.scenes)
+        settings = ExperimentSettings(quick=args.quick, **seed)
     elif previous is not None:
         paths = scene_paths(previous, path)
-        settings = experiment_settings(previous.get("settings", {}), ExperimentSettings)
+        settings = experiment_settings(previous.get("settings", {}), ExperimentSettings, seed=args.seed)
     else:
         from compare.errors import InputError
         raise InputError(f"{path}: no baseline yet; name its scenes with --scenes FILE ...")
     from compare.distributed import scheduler_session
 
     with scheduler_session(args.scheduler) as scheduler:
-        summary = run_scenes(paths, out_dir=Path(args.out) / "run", cache=not args.no_cache,
-                             scheduler=scheduler, progress=args.progress, settings=settings)
+        summary = run_scenes(paths, out_dir=Path(args.out) / "run", cache=args.cache,
+                             scheduler=scheduler, progress=progress_enabled(args), settings=settings)
     doc = write_baseline(summary, path, previous=previous)
     n = sum(len(st) for sc in doc["scenes"] for m in sc["variants"].values() for st in m.values())
     print(f"wrote {path}: {len(doc['scenes'])} scenes, {n} statistics")
     return 0
 
 
+def _scene_names(args) -> list[str] | None:
+    """The baseline's scene names whose files ``--scenes`` names (None: all of them)."""
+    if not args.scenes:
+        return None
+    from compare.check import read_baseline, scene_paths
+    from compare.errors import InputError
+
+    baseline = read_baseline(args.baseline)
+    by_file = {p.resolve(): sc["name"] for p, sc in zip(scene_paths(baseline, Path(args.baseline)),
+                                                         baseline["scenes"])}
+    names = []
+    for f in scene_files(args.scenes):
+        if f.resolve() not in by_file:
+            raise InputError(f"{f}: not a scene of the baseline {args.baseline}")
+        names.append(by_file[f.resolve()])
+    return names
+
+
 def run(args) -> int:
     from compare.check import check_against_baseline, moved_table
 
+    apply_cache_dir(args)
     if args.update_baseline:
         return _update(args)
-    if args.scenes or args.quick:
+    if args.quick:
         from compare.errors import InputError
-        raise InputError("--scenes/--quick only apply with --update-baseline (a check uses the baseline's)")
+        raise InputError("--quick only applies with --update-baseline (a check uses the baseline's settings)")
     from compare.distributed import scheduler_session
 
     with scheduler_session(args.scheduler) as scheduler:
         result = check_against_baseline(args.baseline, out_dir=args.out, scheduler=scheduler,
-                                        cache=not args.no_cache, progress=args.progress)
+                                        cache=args.cache, progress=progress_enabled(args),
+                                        scenes=_scene_names(args), seed=args.seed)
     if result.moved:
         print(moved_table(result.moved), end="")
         print(f"{len(result.moved)} of {result.checked} statistics moved; see {Path(args.out) / 'moved.txt'} "

@@ -18,7 +18,15 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
+from compare.commands.options import (
+    SPP,
+    TESSELLATION,
+    add_cache,
+    add_progress,
+    add_seed,
+    apply_cache_dir,
+    progress_enabled,
+)
 
 RENDERERS = ("heuristic", "gl", "reference")
 
@@ -26,20 +34,24 @@ RENDERERS = ("heuristic", "gl", "reference")
 def add_parser(sub) -> None:
     p = sub.add_parser("render", help="render one scene with one renderer (EXR + PNG)",
                        description="Render SCENE with the heuristic (numpy OpenGL 2.1), gl (OSMesa) or "
-                                   "reference (Mitsuba 3 spectral) renderer.")
+                                   "reference (Mitsuba 3 spectral) renderer, and write a float32 EXR "
+                                   "(framebuffer, CIE XYZ, object ids) and the 8-bit sRGB PNG a display "
+                                   "shows into --out. A bad scene or argument exits with code 2 and "
+                                   "leaves no file.")
     p.add_argument("scene", help="scene file (TOML)")
     p.add_argument("--renderer", choices=RENDERERS, default="heuristic")
     p.add_argument("--shading", choices=("flat", "gouraud", "phong"), default="gouraud")
     p.add_argument("--workflow", choices=("legacy", "linear"), default="linear")
     p.add_argument("--specular", choices=("blinn", "phong"), default=None,
                    help="specular model (default: the scene's light model)")
-    p.add_argument("--tessellation", type=int, default=None,
+    p.add_argument("--tessellation", type=TESSELLATION, default=None,
                    help="override every object's tessellation (planes and boxes >= 1, curved shapes >= 3)")
     p.add_argument("--dtype", choices=("float32", "float64"), default="float32")
     p.add_argument("--unclamped", action="store_true", help="keep colours outside [0, 1] (no vertex clamp)")
-    p.add_argument("--spp", type=int, default=None, help="reference: samples per pixel")
-    p.add_argument("--seed", type=int, default=None, help="reference: sampler seed")
-    p.add_argument("--no-cache", action="store_true", help="reference: do not use the render cache")
+    p.add_argument("--spp", type=SPP, default=None, help="reference: samples per pixel (both halves, >= 2)")
+    add_seed(p, "reference: sampler seed (default: the scene's)")
+    add_cache(p)
+    add_progress(p)
     p.add_argument("--up-to", default="global", metavar="STEP",
                    help="reference: the effect-ladder step to render, one of "
                         "model, brdf, lights, fog, shadows, global (default: global)")
@@ -56,15 +68,12 @@ def _render(scene, args):
         from compare.gl import render_gl
         return render_gl(scene, shading=args.shading, workflow=args.workflow, specular=args.specular,
                          tessellation=args.tessellation, clamp=not args.unclamped, dtype=args.dtype)
-    from compare.errors import ReferenceUnavailableError
-    try:
-        from compare.reference import render_reference
-    except ImportError as exc:
-        raise ReferenceUnavailableError(f"the reference renderer is not available ({exc})") from exc
-    return render_reference(scene, up_to=args.up_to, spp=args.spp, seed=args.seed, cache=not args.no_cache)
+    from compare.reference import render_reference
+    return render_reference(scene, up_to=args.up_to, spp=args.spp, seed=args.seed, cache=args.cache,
+                            progress=progress_enabled(args))
 
 
-def display_8bit(result) -> np.ndarray:
+def display_8bit(result):
     """(H, W, 3) uint8 sRGB of a RenderResult as a display shows it.
 
     The legacy workflow's framebuffer already holds display-encoded values: its 8-bit image is
@@ -77,17 +86,17 @@ def display_8bit(result) -> np.ndarray:
 
 
 def run(args) -> int:
+    import numpy as np
+
     import compare
     from compare.errors import InputError
     from compare.imageio import write_exr, write_png
     from compare.scene.load import load_scene
 
     path = Path(args.scene)
-    if args.tessellation is not None and args.tessellation < 1:
-        # the per-shape bound (3 for curved shapes) is checked by the renderer, before any write
-        raise InputError(f"--tessellation {args.tessellation}: allowed an integer >= 1")
-    if args.spp is not None and args.spp < 1:
-        raise InputError(f"--spp {args.spp}: allowed an integer >= 1")
+    apply_cache_dir(args)
+    # --spp and --tessellation ranges are argparse's (compare.commands.options); the per-shape
+    # tessellation bound (3 for curved shapes) is checked by the renderer, before any write
     if args.renderer == "reference":
         from compare.reference.ladder import check_step
         check_step(args.up_to)

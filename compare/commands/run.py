@@ -1,5 +1,7 @@
 """``python -m compare run SCENE... --out DIR``: run scenes' sweeps and write a report directory.
 
+Shared with ``report`` (:func:`add_common`, :func:`execute`).
+
 The directory (``index.html``, ``summary.json``, ``summary.csv``, EXR files) is built in a hidden
 sibling and swapped in only when the run succeeds; Ctrl-C or SIGTERM leaves the previous report
 untouched (exit code 130).
@@ -9,25 +11,27 @@ from __future__ import annotations
 
 import contextlib
 import signal
-import sys
+
+from compare.commands.options import add_shared, apply_cache_dir, progress_enabled
+
+#: ``--help`` text of ``run`` (plain prose; the module docstring is for the code's readers).
+DESCRIPTION = ("Run the sweep of each scene file (every heuristic variant, timed, and the reference at "
+               "increasing sample counts) and write a report directory: index.html, summary.json, "
+               "summary.csv and the EXR images. The directory is built beside --out and swapped in "
+               "only when the run succeeds; Ctrl-C or SIGTERM leaves the previous report untouched "
+               "(exit code 130).")
+SEED_HELP = "added to each scene's reference seed (default 0)"
 
 
 def add_common(p) -> None:
     """Options shared by ``run`` and ``report``."""
     p.add_argument("--quick", action="store_true",
-                   help="small images (<= 64 px wide) and low spp (<= 64): demos and CI")
-    p.add_argument("--no-cache", dest="cache", action="store_false",
-                   help="render references again instead of reusing the on-disk cache")
-    p.add_argument("--scheduler", default=None,
-                   help="per-variant work: omit for serial, 'local' for a loopback Dask cluster, or a "
-                        "scheduler address tcp://host:port (timings then include contention)")
-    p.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bars")
+                   help="small images (at most 64 px wide) and few samples (at most 64): demos and CI")
+    add_shared(p, seed_help=SEED_HELP)
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("run", help="run scenes' sweeps (heuristic variants, reference convergence) "
-                                   "and write a report directory",
-                       description=__doc__)
+    p = sub.add_parser("run", help="run scenes' sweeps and write a report directory", description=DESCRIPTION)
     p.add_argument("scenes", nargs="+", metavar="SCENE", help="scene files (TOML)")
     p.add_argument("--out", required=True, help="report directory (replaced atomically when done)")
     add_common(p)
@@ -88,18 +92,23 @@ def interrupted(exc: BaseException) -> bool:
 
 
 def execute(paths, args, out) -> int:
+    """Run ``paths`` into ``out`` with the shared options of ``args``; the summary line on stdout."""
+    from compare.experiment.plan import ExperimentSettings
     from compare.experiment.run import run_scenes
+
+    apply_cache_dir(args)
+    settings = ExperimentSettings(quick=args.quick, seed=0 if args.seed is None else args.seed)
     with sigterm_as_interrupt() as stop:
         try:
-            summary = run_scenes(paths, quick=args.quick, out_dir=out, cache=args.cache,
-                                 scheduler=args.scheduler, progress=args.progress, cancel=stop)
+            summary = run_scenes(paths, out_dir=out, cache=args.cache, settings=settings,
+                                 scheduler=args.scheduler, progress=progress_enabled(args), cancel=stop)
         except Exception as exc:
             if interrupted(exc) or stop():   # the runner has already removed its staging directory
                 raise KeyboardInterrupt(str(exc)) from exc
             raise
     n = sum(len(s["variants"]) for s in summary["scenes"])
     print(f"wrote {out}/index.html: {len(summary['scenes'])} scene(s), {n} variant(s), "
-          f"{summary['provenance']['wall_s']:.1f} s", file=sys.stderr)
+          f"{summary['provenance']['wall_s']:.1f} s")
     return 0
 
 

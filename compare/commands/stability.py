@@ -1,4 +1,4 @@
-"""``python -m compare stability``: the stiff and extreme cases, a verdict per case (DESIGN.md §7).
+"""``python -m compare stability``: the stiff and extreme cases, a verdict per case (docs/stability.md).
 
 Writes ``stability.json`` (the record), ``stability.md`` (the report section) and ``index.html``
 into ``--out`` (default ``reports/stability/``), each atomically. Exit 0 when the study ran
@@ -11,29 +11,26 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from compare.bounds import STABILITY_SHADINGS, STABILITY_SPP
+from compare.commands.options import SPP, add_shared, apply_cache_dir, progress_enabled
+
 
 def add_parser(sub) -> None:
-    from compare.stability.cases import case_names
-    from compare.stability.study import DEFAULT_SHADINGS, DEFAULT_SPP
-
     p = sub.add_parser("stability", help="numerical stability on stiff and extreme cases",
                        description="Render each stiff case with both renderers and report non-finite "
                                    "pixels, float32 vs float64 ΔE00, the response to a 1e-6 input "
-                                   "perturbation and the reference's convergence slope.")
+                                   "perturbation and the reference's convergence slope. Writes "
+                                   "stability.json, stability.md and index.html into --out.")
     p.add_argument("--case", action="append", dest="cases", metavar="NAME",
-                   help=f"run only this case (repeatable); cases: {', '.join(case_names())}")
+                   help="run only this case (repeatable; an unknown name lists the valid ones)")
     p.add_argument("--out", default="reports/stability", help="output folder (default: reports/stability)")
-    p.add_argument("--spp", type=int, nargs="+", default=list(DEFAULT_SPP),
-                   help=f"reference spp levels for the convergence slope (default: {list(DEFAULT_SPP)})")
+    p.add_argument("--spp", type=SPP, nargs="+", default=list(STABILITY_SPP),
+                   help=f"reference spp levels for the convergence slope (default: {' '.join(map(str, STABILITY_SPP))})")
     p.add_argument("--no-reference", action="store_true", help="no reference renders")
     p.add_argument("--no-gl", action="store_true", help="do not draw the cases through Mesa (OSMesa)")
     p.add_argument("--shading", action="append", dest="shadings", choices=("flat", "gouraud", "phong"),
-                   help=f"heuristic shading modes (repeatable; default: {', '.join(DEFAULT_SHADINGS)})")
-    p.add_argument("--seed", type=int, default=0, help="base seed (reference levels, perturbation signs)")
-    p.add_argument("--no-cache", action="store_true", help="do not reuse or fill the reference cache")
-    p.add_argument("--cache-dir", default=None, help="reference cache folder (default: $COMPARE_CACHE_DIR "
-                                                       "or ~/.cache/compare-shading)")
-    p.add_argument("--scheduler", default=None, help="'local' (Dask on loopback) or a Dask scheduler address")
+                   help=f"heuristic shading modes (repeatable; default: {', '.join(STABILITY_SHADINGS)})")
+    add_shared(p, seed_help="base seed of the reference levels and the perturbation signs (default 0)")
     p.add_argument("--fail-on-unstable", action="store_true",
                    help="exit 1 when a case is unstable or its load outcome is unexpected")
     p.set_defaults(func=run)
@@ -44,11 +41,14 @@ def run(args) -> int:
     from compare.jsonutil import jsonable
     from compare.stability.cases import get_case
     from compare.stability.section import stability_html, stability_markdown
-    from compare.stability.study import DEFAULT_SHADINGS, run_stability
+    from compare.stability.study import run_stability
 
-    study = run_stability(args.cases, spp=() if args.no_reference else tuple(args.spp), seed=args.seed,
-                          shadings=tuple(args.shadings or DEFAULT_SHADINGS), cache=not args.no_cache,
-                          cache_dir=args.cache_dir, scheduler=args.scheduler, gl=not args.no_gl)
+    apply_cache_dir(args)
+    study = run_stability(args.cases, spp=() if args.no_reference else tuple(args.spp),
+                          seed=0 if args.seed is None else args.seed,
+                          shadings=tuple(args.shadings or STABILITY_SHADINGS), cache=args.cache,
+                          cache_dir=args.cache_dir, scheduler=args.scheduler, gl=not args.no_gl,
+                          progress=progress_enabled(args))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     # jsonable: a non-finite statistic becomes null (JSON has no NaN); counts say where they were

@@ -208,7 +208,7 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
 
 
 def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_dir: str | os.PathLike,
-               cache: bool = True, scheduler: str | None = None, progress: bool = True,
+               cache: bool = True, scheduler: str | None = None, progress: bool = False,
                settings: ExperimentSettings | None = None, cancel=None) -> dict[str, Any]:
     """Run every scene's sweep and write the report directory ``out_dir`` atomically.
 
@@ -226,7 +226,7 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
         Passed to :func:`compare.distributed.map_tasks` for the per-variant work (None: serial).
         Timings under a parallel scheduler include contention between workers.
     progress
-        Progress bars with ETA on stderr.
+        Progress bars with ETA on stderr (default off; the CLI turns them on for a terminal).
     settings
         Full control over sizing (overrides ``quick``).
     cancel

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.bounds import MIN_REFERENCE_SPP
 from compare.colour import linear_srgb_to_xyz, xyz_to_linear_srgb
 from compare.errors import CacheError, InputError, NumericalWarning, RenderError
 from compare.fingerprint import source_fingerprint
@@ -75,8 +76,9 @@ def _composite(film: np.ndarray, plan, coverage, miss_tr) -> np.ndarray:
 
 
 def _check_request(spp, max_time_s, noise_target_p95) -> None:
-    if spp is not None and (not isinstance(spp, (int, np.integer)) or spp < 2):
-        raise InputError(f"render_reference: spp = {spp!r} must be an integer >= 2")
+    if spp is not None and (not isinstance(spp, (int, np.integer)) or spp < MIN_REFERENCE_SPP):
+        raise InputError(f"render_reference: spp = {spp!r} must be an integer >= {MIN_REFERENCE_SPP} "
+                         "(two independent halves)")
     if max_time_s is not None and not max_time_s > 0:
         raise InputError(f"render_reference: max_time_s = {max_time_s!r} must be > 0")
     if noise_target_p95 is not None and not noise_target_p95 > 0:
@@ -86,7 +88,7 @@ def _check_request(spp, max_time_s, noise_target_p95) -> None:
 def render_reference(scene: Scene, *, up_to: str = "global", spp: int | None = None,
                      seed: int | None = None, noise_target_p95: float | None = None,
                      max_time_s: float | None = None, cache: bool = True,
-                     cache_dir: str | Path | None = None, progress: bool = True,
+                     cache_dir: str | Path | None = None, progress: bool = False,
                      tessellation: int | None = None,
                      selector: VariantSelector | None = None) -> RenderResult:
     """Render ``scene`` with Mitsuba 3 in a spectral variant, up to one step of the effect ladder.
@@ -116,7 +118,7 @@ def render_reference(scene: Scene, *, up_to: str = "global", spp: int | None = N
     cache, cache_dir
         Use the on-disk cache (default dir ``$COMPARE_CACHE_DIR`` or ``~/.cache/compare-shading``).
     progress
-        Show a tqdm progress bar on stderr.
+        Show a tqdm progress bar on stderr (default off: a library call draws nothing unless asked).
     tessellation
         Replace exact geometry by meshes of this tessellation (a study option).
     selector
@@ -140,7 +142,7 @@ def render_reference(scene: Scene, *, up_to: str = "global", spp: int | None = N
 
 def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | None = None,
                 noise_target_p95: float | None = None, max_time_s: float | None = None,
-                cache: bool = True, cache_dir: str | Path | None = None, progress: bool = True,
+                cache: bool = True, cache_dir: str | Path | None = None, progress: bool = False,
                 tessellation: int | None = None,
                 selector: VariantSelector | None = None) -> RenderResult:
     """Render ladder step ``step`` of ``scene`` (it must be one the scene can show).

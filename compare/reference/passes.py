@@ -254,7 +254,7 @@ def _serial_calls(render: Callable[[int, int], np.ndarray]):
 def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | None,
                to_xyz: Callable[[np.ndarray], np.ndarray], seed: int,
                noise_target_p95: float | None, max_spp: int | None, max_time_s: float | None,
-               fixed_spp: int | None = None, progress: bool = True,
+               fixed_spp: int | None = None, progress: bool = False,
                accumulate: bool = False, chunk_spp: int = CHUNK_SPP,
                render_calls: Callable[[list[tuple[int, int]]], list[np.ndarray]] | None = None,
                clock: Callable[[], float] = time.perf_counter) -> PassesResult:

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from compare.bounds import STABILITY_SHADINGS, STABILITY_SPP
 from compare.errors import CompareError, ReferenceUnavailableError, SceneError
 from compare.metrics.delta_e import delta_E_CIE2000_XYZ
 from compare.records import (
@@ -71,8 +72,8 @@ MESA_DE = 1.0
 #: Noise floors below this (mean ΔE00) count as noise-free: no slope is fitted.
 NOISE_FREE_DE = 1e-4
 
-DEFAULT_SPP = (4, 16, 64)
-DEFAULT_SHADINGS = ("gouraud", "phong")
+DEFAULT_SPP = STABILITY_SPP
+DEFAULT_SHADINGS = STABILITY_SHADINGS
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -361,7 +362,8 @@ def run_case(item: dict[str, Any]) -> dict[str, Any]:
 
 def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tuple[int, ...] = DEFAULT_SPP,
                   seed: int = 0, shadings: tuple[str, ...] = DEFAULT_SHADINGS, cache: bool = True,
-                  cache_dir: str | None = None, scheduler: str | None = None, gl: bool = True) -> dict[str, Any]:
+                  cache_dir: str | None = None, scheduler: str | None = None, gl: bool = True,
+                  progress: bool = False) -> dict[str, Any]:
     """Run the stability study.
 
     Parameters
@@ -380,6 +382,8 @@ def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tupl
         :func:`compare.distributed.map_tasks` scheduler (None: serial). Results do not depend on it.
     gl
         Also draw each case through Mesa (OSMesa llvmpipe) when it is available.
+    progress
+        A progress bar over the cases on stderr (serial runs only; default off).
 
     Returns
     -------
@@ -400,7 +404,13 @@ def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tupl
 
     started = time.time()
     t0 = time.perf_counter()
-    cases = map_tasks(run_case, items, scheduler=scheduler)
+    if progress and scheduler is None:
+        import sys
+
+        from tqdm import tqdm
+        cases = [run_case(it) for it in tqdm(items, desc="stability", unit="case", file=sys.stderr, leave=False)]
+    else:
+        cases = map_tasks(run_case, items, scheduler=scheduler)
     counts: dict[str, int] = {}
     for c in cases:
         counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
