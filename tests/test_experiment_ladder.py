@@ -136,6 +136,16 @@ def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch, reference_a
         assert b["triangle"]["n"] == 24 * 18
     assert all(v["budget"] is None for v in sc["variants"] if v["renderer"] == "reference")
 
+    # summary.csv: one column per link, by the step it ends at
+    import csv
+    rows = {r["variant"]: r for r in csv.DictReader((out / "summary.csv").open())}
+    for v in heur:
+        r = rows[v["id"]]
+        assert float(r["budget_model_mean"]) == pytest.approx(v["budget"]["stats"]["all"]["mean"], rel=1e-9)
+        assert float(r["budget_lights_mean"]) == pytest.approx(terms[0]["stats"]["all"]["mean"], rel=1e-9)
+        assert float(r["budget_global_mean"]) == pytest.approx(terms[1]["stats"]["all"]["mean"], rel=1e-9)
+        assert r["budget_brdf_mean"] == r["budget_fog_mean"] == r["budget_shadows_mean"] == ""
+
 
 def test_a_cached_variant_keeps_its_budget(tmp_path, monkeypatch, reference_available):
     import compare.reference.ladder as ladder_mod

@@ -16,6 +16,7 @@ from typing import Any
 from compare.errors import InputError
 from compare.provenance import provenance
 from compare.records import SceneRecord, Summary
+from compare.reference.ladder import STEP_NAMES
 
 #: 2: every record field is always written (``null`` when it does not apply), the pooled
 #: fraction above 2.3 is ``frac_above_2_3`` at its source, records are :mod:`compare.records`.
@@ -64,6 +65,8 @@ def summary_csv(summary: dict[str, Any]) -> str:
     cols += [f"all_{k}" for k in CSV_STATS]
     cols += [f"{m}_{k}" for m in CSV_MASKS for k in ("mean", "p95")]
     cols += ["dL", "dC", "dH", "flip_mean"]
+    # the error budget: mean ΔE00 (all pixels) of the link ending at each ladder step
+    cols += [f"budget_{t}_mean" for t in STEP_NAMES] + ["budget_frac_over_sum"]
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
     w.writeheader()
@@ -85,6 +88,10 @@ def summary_csv(summary: dict[str, Any]) -> str:
                     row[f"{m}_{k}"] = (stats.get(m) or {}).get(k)
             for k in ("dL", "dC", "dH"):
                 row[k] = (v.get("split") or {}).get(k)
+            if v.get("budget"):
+                for t in [v["budget"], *((s.get("budget") or {}).get("terms") or [])]:
+                    row[f"budget_{t['target']}_mean"] = ((t.get("stats") or {}).get("all") or {}).get("mean")
+                row["budget_frac_over_sum"] = (v["budget"].get("triangle") or {}).get("frac_over")
             w.writerow(row)
     return buf.getvalue()
 
