@@ -1,7 +1,8 @@
 """Run independent tasks serially or through Dask distributed, results in input order.
 
-The renders of a sweep are independent of each other, so ``run``/``report``/``stability`` map a
-picklable, module-level function over a list of task descriptions. Three back ends:
+The renders of a sweep are independent of each other, and so are the render calls of one
+reference pass (given their seeds), so ``run``/``report``/``stability`` and the reference's
+passes map a picklable, module-level function over a list of task descriptions. Three back ends:
 
 -   ``scheduler=None``: serial, in this process (the default of the library; no Dask import).
 -   ``scheduler="local"``: a :class:`dask.distributed.LocalCluster` on the loopback interface
@@ -108,6 +109,37 @@ def scheduler_session(scheduler: str | None, processes: int | None = None) -> It
         yield cluster.scheduler_address
 
 
+@contextmanager
+def task_mapper(scheduler: str | None, processes: int | None = None
+                ) -> Iterator[Callable[[Callable[[T], R], Sequence[T]], list[R]]]:
+    """A ``map(fn, items) -> [fn(item), ...]`` that keeps one Dask client for a ``with`` block.
+
+    For many small maps in a row (the passes of one reference render): connecting a client
+    per map would cost a round trip each. ``None``: serial, in process; ``"local"``: a loopback
+    cluster for the block (:func:`scheduler_session`); an address: that scheduler. Results come
+    back in the order of ``items``, as :func:`map_tasks`.
+    """
+    if scheduler is None or scheduler == "serial":
+        yield lambda fn, items: [fn(item) for item in items]
+        return
+    if not isinstance(scheduler, str) or not scheduler.strip():
+        raise InputError(f"scheduler must be None, 'local' or a Dask scheduler address "
+                         f"(tcp://host:port), got {scheduler!r}")
+    with scheduler_session(scheduler, processes) as address, _connect(address) as client:
+        yield lambda fn, items: _gather(client, fn, list(items))
+
+
+def _connect(address: str):
+    from dask.distributed import Client
+
+    try:
+        return Client(address, timeout=f"{CONNECT_TIMEOUT_S}s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise InputError(f"--scheduler {address!r}: cannot connect to a Dask scheduler within "
+                         f"{CONNECT_TIMEOUT_S} s ({exc}); give tcp://host:port of a running "
+                         f"`dask scheduler`, or 'local'") from None
+
+
 def _map_local(fn: Callable[[T], R], tasks: Sequence[T], processes: int) -> list[R]:
     from dask.distributed import Client
 
@@ -116,13 +148,5 @@ def _map_local(fn: Callable[[T], R], tasks: Sequence[T], processes: int) -> list
 
 
 def _map_remote(fn: Callable[[T], R], tasks: Sequence[T], address: str) -> list[R]:
-    from dask.distributed import Client
-
-    try:
-        client = Client(address, timeout=f"{CONNECT_TIMEOUT_S}s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise InputError(f"--scheduler {address!r}: cannot connect to a Dask scheduler within "
-                         f"{CONNECT_TIMEOUT_S} s ({exc}); give tcp://host:port of a running "
-                         f"`dask scheduler`, or 'local'") from None
-    with client:
+    with _connect(address) as client:
         return _gather(client, fn, tasks)

@@ -86,7 +86,9 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     t0 = time.perf_counter()
     seed = int(scene.reference.seed) + int(exp.seed)
     ref_budget_s = exp.reference_time_budget(scene.reference.max_time_s)
-    steps = ladder.render_ladder(scene, seed=seed, max_time_s=ref_budget_s, cache=cache, progress=progress)
+    # the reference passes go to the scheduler too (the same image bit for bit)
+    steps = ladder.render_ladder(scene, seed=seed, max_time_s=ref_budget_s, cache=cache, progress=progress,
+                                 scheduler=scheduler)
     ref = ladder.headline_result(steps)
     stage["reference_s"] = time.perf_counter() - t0
     checkpoint(cancel)
@@ -207,6 +209,22 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     )
 
 
+def _run_all(scenes, paths, exp, tmp, *, cache, scheduler, progress, cancel) -> list:
+    records = []
+    bar = _progress(None, len(scenes), "scenes", progress, unit="scene", leave=True)
+    for s, p in zip(scenes, paths):
+        if bar is not None:
+            bar.set_postfix_str(s.name)
+        checkpoint(cancel)
+        records.append(_run_scene(s, str(p), exp, tmp, cache=cache, scheduler=scheduler,
+                                  progress=progress, cancel=cancel))
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    return records
+
+
 def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_dir: str | os.PathLike,
                cache: bool = True, scheduler: str | None = None, progress: bool = False,
                settings: ExperimentSettings | None = None, cancel=None) -> dict[str, Any]:
@@ -223,8 +241,9 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     cache
         Reuse (and fill) the reference cache (``$COMPARE_CACHE_DIR`` or ``~/.cache/compare-shading``).
     scheduler
-        Passed to :func:`compare.distributed.map_tasks` for the per-variant work (None: serial).
-        Timings under a parallel scheduler include contention between workers.
+        None (serial), ``"local"`` (one loopback Dask cluster for the whole run, not one per
+        scene) or a Dask scheduler address: the per-variant work and the reference passes run
+        there. Timings under a parallel scheduler include contention between workers.
     progress
         Progress bars with ETA on stderr (default off; the CLI turns them on for a terminal).
     settings
@@ -238,6 +257,7 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     dict
         The summary (the content of ``summary.json``, see docs/report.md).
     """
+    from compare.distributed import scheduler_session
     from compare.report import write_report
     from compare.scene.load import load_scene
 
@@ -259,18 +279,9 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     t0 = time.perf_counter()
     tmp = staging_dir(out_dir)
     try:
-        records = []
-        bar = _progress(None, len(scenes), "scenes", progress, unit="scene", leave=True)
-        for s, p in zip(scenes, paths):
-            if bar is not None:
-                bar.set_postfix_str(s.name)
-            checkpoint(cancel)
-            records.append(_run_scene(s, str(p), exp, tmp, cache=cache, scheduler=scheduler,
-                                      progress=progress, cancel=cancel))
-            if bar is not None:
-                bar.update(1)
-        if bar is not None:
-            bar.close()
+        with scheduler_session(scheduler) as address:
+            records = _run_all(scenes, paths, exp, tmp, cache=cache, scheduler=address,
+                               progress=progress, cancel=cancel)
         summary = to_json(record.build_summary(records, settings={**exp.as_dict(), "cache": cache,
                                                                   "scheduler": scheduler},
                                                started=started, wall_s=time.perf_counter() - t0))

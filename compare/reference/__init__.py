@@ -90,7 +90,8 @@ def render_reference(scene: Scene, *, up_to: str = "global", spp: int | None = N
                      max_time_s: float | None = None, cache: bool = True,
                      cache_dir: str | Path | None = None, progress: bool = False,
                      tessellation: int | None = None,
-                     selector: VariantSelector | None = None) -> RenderResult:
+                     selector: VariantSelector | None = None,
+                     scheduler: str | None = None) -> RenderResult:
     """Render ``scene`` with Mitsuba 3 in a spectral variant, up to one step of the effect ladder.
 
     Parameters
@@ -123,6 +124,10 @@ def render_reference(scene: Scene, *, up_to: str = "global", spp: int | None = N
         Replace exact geometry by meshes of this tessellation (a study option).
     selector
         Variant selector (default: one probe per process).
+    scheduler
+        Render the passes' calls on Dask: ``"local"`` (a loopback cluster for this render) or
+        a scheduler address ``tcp://host:port``; None renders in this process. The image is
+        the same bit for bit (same seeds, calls accumulated in order).
 
     Returns
     -------
@@ -137,14 +142,15 @@ def render_reference(scene: Scene, *, up_to: str = "global", spp: int | None = N
     from compare.reference.ladder import render_step
     return render_step(scene, up_to, spp=spp, seed=seed, noise_target_p95=noise_target_p95,
                        max_time_s=max_time_s, cache=cache, cache_dir=cache_dir, progress=progress,
-                       tessellation=tessellation, selector=selector)
+                       tessellation=tessellation, selector=selector, scheduler=scheduler)
 
 
 def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | None = None,
                 noise_target_p95: float | None = None, max_time_s: float | None = None,
                 cache: bool = True, cache_dir: str | Path | None = None, progress: bool = False,
                 tessellation: int | None = None,
-                selector: VariantSelector | None = None) -> RenderResult:
+                selector: VariantSelector | None = None,
+                scheduler: str | None = None) -> RenderResult:
     """Render ladder step ``step`` of ``scene`` (it must be one the scene can show).
 
     Parameters as :func:`render_reference`; this is its engine: translate, passes, cache.
@@ -212,11 +218,16 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
         dr.sync_thread()
         return out
 
-    res = run_passes(render, mask=oid >= 0, to_xyz=lambda f: _composite(f, plan, coverage, miss_tr),
-                     seed=seed, noise_target_p95=None if fixed else target, max_spp=budget,
-                     max_time_s=max_time_s, fixed_spp=fixed, progress=progress,
-                     accumulate=plan.settings["sampler"] == "multijitter",
-                     chunk_spp=chunk_spp_for(W * H))
+    from compare.distributed import task_mapper
+    from compare.reference.pass_tasks import SceneJob, remote_render_calls
+    with task_mapper(scheduler) as mapper:
+        calls = (None if scheduler is None else
+                 remote_render_calls(mapper, SceneJob(scene, step, tessellation, choice.variant)))
+        res = run_passes(render, mask=oid >= 0, to_xyz=lambda f: _composite(f, plan, coverage, miss_tr),
+                         seed=seed, noise_target_p95=None if fixed else target, max_spp=budget,
+                         max_time_s=max_time_s, fixed_spp=fixed, progress=progress,
+                         accumulate=plan.settings["sampler"] == "multijitter",
+                         chunk_spp=chunk_spp_for(W * H), render_calls=calls)
     a = _composite(res.half_a, plan, coverage, miss_tr)
     b = _composite(res.half_b, plan, coverage, miss_tr)
     xyz = (0.5 * (a + b)).astype(np.float32)

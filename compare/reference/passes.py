@@ -119,8 +119,8 @@ def next_accumulated_count(total: int, p95: float, target: float, cap: int,
     Monte Carlo noise falls as n^-1/2 (ΔE is about proportional to the colour error), so the
     total needed is total·(p95/target)², with 20 % margin, at least 2x and at most 16x the
     current total (one noisy p95 must not trigger a huge pass). The new pass's count is a
-    perfect square, which ``multijitter`` renders exactly, or a multiple of ``chunk``
-    (default :data:`CHUNK_SPP`) when it is at least that.
+    power of 4 (a square, which ``multijitter`` renders exactly), or a multiple of ``chunk``
+    (default :data:`CHUNK_SPP`, itself a power of 4) when it is at least that.
     """
     chunk = chunk or CHUNK_SPP
     need = total * (p95 / target) ** 2 * 1.2 if target else 4 * total
@@ -134,10 +134,13 @@ def next_accumulated_count(total: int, p95: float, target: float, cap: int,
             c = int((cap - total) // chunk)
         if c >= 1:
             return c * chunk
-    m = math.ceil(math.sqrt(extra))
-    if total + m * m > cap:
-        m = math.isqrt(int(cap - total))
-    return m * m if m >= 1 else 0
+    # a power of 4: a square (multijitter renders it exactly) that divides Dr.Jit's block of
+    # lanes, so no pixel's samples straddle two threads and the image is the same bit for bit
+    # from run to run (a count like 225 makes the film's atomic sums order-dependent)
+    n = LD_BASE ** math.ceil(math.log(extra, LD_BASE) - 1e-9) if extra > 1 else LD_BASE
+    while n > LD_BASE and total + n > cap:
+        n //= LD_BASE
+    return n if total + n <= cap else 0
 
 
 def pass_calls(n: int, seed: int, chunk: int) -> list[tuple[int, int]]:
