@@ -234,21 +234,24 @@ class ReferenceRecord:
 
 @dataclass(frozen=True, kw_only=True)
 class EncodingRecord:
-    """One framebuffer encoding applied to the converged reference (its error against itself)."""
+    """One framebuffer encoding applied to a converged image (its error against itself), with
+    CAMBI of the decoded image (``{"score", "unavailable", "settings"}``; None when not run)."""
 
     bits: int
-    curve: Literal["srgb", "linear"]
+    curve: Literal["srgb", "linear", "lstar"]
     dither: bool
     stats: Stats
     banding: dict[str, Any] | None
+    cambi: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
 class EncodingStudyRecord:
-    """Encoding name -> :class:`EncodingRecord`, and the dither's seed."""
+    """Encoding name -> :class:`EncodingRecord`, the dither's seed, and what image was encoded."""
 
     encodings: dict[str, EncodingRecord]
     seed: int
+    source: str | None = None
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -22,7 +22,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from compare.errors import InputError
+from compare.errors import CompareError, InputError
 from compare.experiment import ladder, record, variant_cache
 from compare.experiment.images import image_meta, write_image, write_maps
 from compare.experiment.plan import ExperimentSettings, plan_scene, quick_scene, reference_levels
@@ -32,6 +32,7 @@ from compare.experiment.tasks import encoding_study_record, variant_task
 from compare.jsonutil import jsonable
 from compare.records import (
     ConvergenceLevel,
+    EncodingStudyRecord,
     ImageSize,
     NoiseFloorRecord,
     ReferenceRecord,
@@ -67,6 +68,21 @@ def _reference_wall_s(r) -> float:
     if passes:
         return float(sum(passes))
     return float(r.wall_s)
+
+
+def _encoding_study(scene, axes, *, seed: int, left_out: dict[str, str]):
+    """The encoding study of the scene's default heuristic variant (float32 framebuffer)."""
+    from compare.experiment.plan import DEFAULT_SHADING, DEFAULT_WORKFLOW
+    from compare.heuristic.render import render_heuristic
+    shadings = tuple(axes.get("shading") or (DEFAULT_SHADING,))
+    shading = DEFAULT_SHADING if DEFAULT_SHADING in shadings else shadings[0]
+    source = f"heuristic {shading}/linear float framebuffer"
+    try:
+        img = render_heuristic(scene, shading=shading, workflow=DEFAULT_WORKFLOW)
+    except CompareError as exc:
+        left_out["encoding_study"] = f"the heuristic image could not be rendered: {exc}"
+        return EncodingStudyRecord(encodings={}, seed=seed, source=source)
+    return encoding_study_record(img.framebuffer, seed=seed, left_out=left_out, source=source)
 
 
 def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: bool,
@@ -177,9 +193,10 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
                                           settings={"spp": c.spp, "seed": c.seed}, wall_s=c.wall_s,
                                           stats=c.stats, split=c.split, files=c.files))
 
-    # --- encoding study ---
+    # --- encoding study, on a converged image: the heuristic's own float framebuffer (a Monte
+    # Carlo reference's noise would dither away the very plateaus the study looks for) ---
     t0 = time.perf_counter()
-    enc = encoding_study_record(ref, seed=seed, left_out=left_out)
+    enc = _encoding_study(scene, axes, seed=seed, left_out=left_out)
     stage["encoding_s"] = time.perf_counter() - t0
 
     stop = str(ref.extras.get("stop_reason") or "")

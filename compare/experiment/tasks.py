@@ -109,22 +109,51 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
     return VariantOutcome(id=v.id, renderer=v.renderer, outcome="ok", record=rec)
 
 
-def encoding_study_record(ref, *, seed: int, left_out: dict[str, str]) -> EncodingStudyRecord:
-    """:func:`compare.metrics.encoding_study` of the converged reference, in the summary's form.
+#: CAMBI's max_log_contrast in the study: 5 also sees coarse (6-bit, linear 8-bit) steps, which
+#: libvmaf's default 2 counts as edges; the banding measure is calibrated against it
+#: (docs/metrics.md §4).
+STUDY_CAMBI_MLC = 5
 
-    The reference's linear sRGB is quantized by each framebuffer encoding and compared with
-    itself: the error and banding the encoding alone causes (docs/report.md, `encoding_study`).
+
+def encoding_study_record(linear_rgb, *, seed: int, left_out: dict[str, str], source: str,
+                          with_cambi: bool = True) -> EncodingStudyRecord:
+    """:func:`compare.metrics.encoding_study` of a converged float image, in the summary's form.
+
+    The image's linear sRGB is quantized by each framebuffer encoding and compared with itself:
+    the error and banding the encoding alone causes (docs/report.md, `encoding_study`), with
+    CAMBI of each decoded image beside the ΔE banding measure.
+
+    Parameters
+    ----------
+    linear_rgb
+        (H, W, 3) linear sRGB of a **converged** image (the heuristic's float framebuffer): a
+        Monte Carlo image's noise would dither away the plateaus the study looks for.
+    source
+        What the image is, for the record (e.g. ``"heuristic gouraud/linear"``).
+    with_cambi
+        Score each encoding with CAMBI (:mod:`compare.metrics.cambi`); when ffmpeg's libvmaf is
+        missing the score is null and the reason is kept.
     """
     from compare.metrics import encoding_study
+    from compare.metrics.cambi import cambi
+    from compare.metrics.encoding import get_encoding
+    rgb = np.asarray(linear_rgb, dtype=np.float64)
     try:
-        figs = encoding_study(np.asarray(ref.framebuffer, dtype=np.float64), seed=seed)
-    except InputError as exc:          # e.g. a non-finite reference: recorded, not repaired
+        figs = encoding_study(rgb, seed=seed)
+    except InputError as exc:          # e.g. a non-finite image: recorded, not repaired
         left_out["encoding_study"] = str(exc)
-        return EncodingStudyRecord(encodings={}, seed=seed)
+        return EncodingStudyRecord(encodings={}, seed=seed, source=source)
     enc = {}
     for name, f in figs.items():
         d = f.as_dict()
+        score = None
+        if with_cambi:
+            e = get_encoding(name)
+            _, decoded = e.quantize(np.clip(rgb, 0.0, 1.0), np.random.default_rng(seed) if e.dither else None)
+            score = cambi(decoded, enc_bitdepth=e.bits, max_log_contrast=STUDY_CAMBI_MLC).as_dict()
+            if score["unavailable"]:
+                left_out["encoding_study.cambi"] = score["unavailable"]
         enc[name] = EncodingRecord(bits=d["bits"], curve=d["curve"], dither=d["dither"],
                                    stats=normalise_stats({"all": d["delta_e"]}),
-                                   banding=jsonable(d["banding"]))
-    return EncodingStudyRecord(encodings=enc, seed=seed)
+                                   banding=jsonable(d["banding"]), cambi=jsonable(score))
+    return EncodingStudyRecord(encodings=enc, seed=seed, source=source)

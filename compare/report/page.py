@@ -125,6 +125,69 @@ def _banding_text(b: dict | None) -> str:
     return ", ".join([*parts, sf])
 
 
+def _cambi_text(c: dict | None) -> str:
+    if not c:
+        return "–"
+    return fmt(c.get("score")) if c.get("score") is not None else "n/a"
+
+
+def _cambi_missing(enc: dict) -> str | None:
+    """Why CAMBI has no score (the first reason recorded), or None."""
+    return next((e["cambi"]["unavailable"] for e in enc.values()
+                 if (e.get("cambi") or {}).get("unavailable")), None)
+
+
+#: CAMBI's "banding starts to become slightly annoying" level (libvmaf resource/doc/cambi.md).
+CAMBI_ANNOYING = 5.0
+
+
+def encoding_answer(enc: dict) -> str | None:
+    """The encoding study's answer to "more bits or another gamma?", with both measures.
+
+    Compares what two more bits (``srgb10``) and a curve uniform in lightness (``lstar8``) do to
+    the 8-bit sRGB encoding's banding score (ΔE_ITP, JNDs) and CAMBI. None when the study lacks
+    those encodings or the banding was not measurable."""
+    need = ("srgb8", "srgb10", "lstar8")
+    if any(k not in enc for k in need):
+        return None
+    band = {k: (enc[k].get("banding") or {}) for k in need}
+    if any(b.get("measurable") is False for b in band.values()):
+        return ("More bits or another gamma? Not measurable on this image: "
+                + str(band["srgb8"].get("not_measurable") or "the smooth-gradient mask is too small"))
+    score = {k: band[k].get("banding_score") for k in need}
+    if any(v is None for v in score.values()):
+        return None
+    cam = {k: (enc[k].get("cambi") or {}).get("score") for k in need}
+    have_cambi = all(v is not None for v in cam.values())
+
+    def both(k: str) -> str:
+        return f"{fmt(score[k])} JND" + (f", CAMBI {fmt(cam[k])}" if have_cambi else "")
+
+    text = (f"More bits or another gamma? 8-bit sRGB: banding score {both('srgb8')}; two more bits "
+            f"(10-bit sRGB): {both('srgb10')}; another curve (8-bit, uniform in L*): {both('lstar8')}. ")
+    banded8 = bool(band["srgb8"].get("banded")) or (have_cambi and cam["srgb8"] >= CAMBI_ANNOYING)
+    if not banded8:
+        return text + ("8-bit sRGB does not band visibly here (score below 1 JND"
+                       + (f", CAMBI below {CAMBI_ANNOYING:g}" if have_cambi else "") + "): neither is needed.")
+    bits_ours = score["srgb10"] < score["lstar8"]
+    bits_cambi = cam["srgb10"] < cam["lstar8"] if have_cambi else bits_ours
+
+    def cut(k: str) -> str:
+        return f"{100 * (1 - score[k] / score['srgb8']):.0f} %" if score["srgb8"] else "–"
+
+    if bits_ours and bits_cambi:
+        verdict = ("more bits: " + ("both measures agree" if have_cambi else "the ΔE measure says so")
+                   + f" (two more bits lower the score by {cut('srgb10')}, another 8-bit curve by "
+                   + f"{cut('lstar8')}).")
+    elif not bits_ours and not bits_cambi:
+        verdict = "another curve: " + ("both measures agree." if have_cambi else "the ΔE measure says so.")
+    else:
+        verdict = ("the measures disagree (the ΔE measure prefers "
+                   + ("more bits" if bits_ours else "the curve") + ", CAMBI "
+                   + ("more bits" if bits_cambi else "the curve") + ").")
+    return text + "Answer: " + verdict
+
+
 def _quartiles(v: dict) -> dict:
     """``{"q25", "q75"}`` of a variant's timed calls (numpy's linear interpolation), if recorded."""
     samples = v.get("samples_s")
@@ -245,9 +308,11 @@ def scene_context(s: dict, load: _Loader) -> dict[str, Any]:
              (st[m] or {}).get("noise_floor_p95"), (st[m] or {}).get("resolved")] for m in masks]})
     convergence = [[f"{c['spp']} spp", fmt_s(c.get("wall_s")), *_stats_cells((c.get("stats") or {}).get("all"))]
                    for c in ref.get("convergence") or []]
-    enc = (s.get("encoding_study") or {}).get("encodings") or {}
+    study = s.get("encoding_study") or {}
+    enc = study.get("encodings") or {}
     encodings = [[k, e.get("bits"), e.get("curve"), e.get("dither"),
-                  *_stats_cells((e.get("stats") or {}).get("all"))[:5], _banding_text(e.get("banding"))]
+                  *_stats_cells((e.get("stats") or {}).get("all"))[:5], _banding_text(e.get("banding")),
+                  _cambi_text(e.get("cambi"))]
                  for k, e in enc.items()]
     n_all = sum(1 for v in variants if v["renderer"] != "reference")
     return {"s": s, "ref": ref, "noise_floor": ref.get("noise_floor") or {},
@@ -256,7 +321,9 @@ def scene_context(s: dict, load: _Loader) -> dict[str, Any]:
             "left_out": s.get("left_out") or {}, "cards": cards, "n_shown": len(feats), "n_all": n_all,
             "plots": _plots(s, hist_maps), "ladder": ladder_context(s, load),
             "variant_rows": rows, "per_mask": per_mask,
-            "convergence": convergence, "encodings": encodings, "stat_head": STAT_HEAD}
+            "convergence": convergence, "encodings": encodings, "stat_head": STAT_HEAD,
+            "encoding_source": study.get("source") or "converged image",
+            "encoding_answer": encoding_answer(enc), "cambi_missing": _cambi_missing(enc)}
 
 
 def _stop(reason: str | None) -> str:
