@@ -294,6 +294,14 @@ def scene_paths(baseline: dict[str, Any], baseline_path: Path) -> list[Path]:
             found = p.is_file()
         except (OSError, ValueError) as exc:       # a name too long for the file system, a NUL byte
             raise InputError(f"{baseline_path}: $.scenes[{i}].file: cannot be opened ({exc})") from None
+        if not found and (p.exists() or p.is_symlink()):
+            # there, but a directory, a FIFO or a device: say which (the loader would refuse it too)
+            from compare.errors import SceneError
+            from compare.scene import files
+            try:
+                files.regular_file(p, what="scene file", max_bytes=files.MAX_SCENE_BYTES)
+            except SceneError as exc:
+                raise InputError(f"{baseline_path}: $.scenes[{i}].file: {exc}") from None
         if not found:
             raise InputError(f"{baseline_path}: scene {sc['name']!r}: file {sc['file']} not found ({p})")
         out.append(p)

@@ -79,3 +79,10 @@ def test_cli_exits_2_with_one_line(tmp_path: Path, capsys, case):
 def test_a_directory_as_baseline(tmp_path: Path):
     with pytest.raises(InputError, match="is a directory"):
         read_baseline(tmp_path)
+
+
+def test_a_scene_file_that_is_a_directory(tmp_path: Path):
+    from compare.check import scene_paths
+    (tmp_path / "s.toml").mkdir()
+    with pytest.raises(InputError, match=r"\$\.scenes\[0\]\.file: .*is a directory"):
+        scene_paths(_doc(), tmp_path / "b.json")
