@@ -37,3 +37,16 @@ def test_flat_image_is_not_measurable_on_the_page():
     assert cell.startswith("not measurable") and "smooth gradient 0 of the image" in cell
     assert "no band edges" not in cell
     assert "Not measurable" in encoding_answer(enc)
+
+
+def test_variant_cambi_of_the_display_encoding():
+    """A variant's 8-bit display encoding is scored by CAMBI: the dark gradient bands (> 5, the
+    'slightly annoying' level), a NaN pixel gives no score and says why."""
+    from compare.colour import linear_srgb_to_xyz
+    from compare.experiment.tasks import display_cambi
+    t = np.linspace(0.007, 0.04, 192)
+    xyz = linear_srgb_to_xyz(np.repeat(np.repeat(t[None, :, None], 144, 0), 3, 2))
+    assert display_cambi(xyz)["score"] > 5
+    xyz[0, 0] = np.nan
+    r = display_cambi(xyz)
+    assert r["score"] is None and "non-finite" in r["unavailable"]

@@ -78,6 +78,9 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
         budget, model_de = variant_budget(item["model"], result, cmp.maps["delta_e"],
                                           item.get("step_delta_e_sum"))
         maps = {**cmp.maps, "budget_model_delta_e": model_de}
+    fields = comparison_record(cmp)
+    if fields["banding"] is not None and fields["banding"].get("measurable"):
+        fields["banding"]["cambi"] = display_cambi(result.xyz)
     meta = image_meta(scene.name, "variant", variant=v.id, renderer=v.renderer, settings=v.settings,
                       wall_s=timing.median_s)
     write_image(vdir / "image.exr", result, meta)
@@ -100,7 +103,7 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
         prepare_s=float(prepare_s) if prepare_s is not None else None,
         prepare_s_last_call=float(prepare_last) if prepare_last is not None else None,
         files=files, cached=False, measured_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        budget=budget, **comparison_record(cmp))
+        budget=budget, **fields)
     if key is not None:
         variant_cache.store(Path(item["cache_dir"]), key, vdir, rec)
     if cache_note is not None:
@@ -113,6 +116,19 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
 #: libvmaf's default 2 counts as edges; the banding measure is calibrated against it
 #: (docs/metrics.md §4).
 STUDY_CAMBI_MLC = 5
+
+
+def display_cambi(xyz) -> dict[str, Any]:
+    """CAMBI (max_log_contrast :data:`STUDY_CAMBI_MLC`) of an image's 8-bit sRGB display
+    encoding, as ``{"score", "unavailable", "settings"}``; no score for non-finite pixels."""
+    from compare.colour import xyz_to_linear_srgb
+    from compare.metrics.cambi import cambi
+    from compare.metrics.encoding import get_encoding
+    lin = xyz_to_linear_srgb(np.asarray(xyz, dtype=np.float64))
+    if not np.isfinite(lin).all():
+        return {"score": None, "unavailable": "the image has non-finite pixels", "settings": {}}
+    _, decoded = get_encoding("srgb8").quantize(np.clip(lin, 0.0, 1.0))
+    return jsonable(cambi(decoded, enc_bitdepth=8, max_log_contrast=STUDY_CAMBI_MLC).as_dict())
 
 
 def encoding_study_record(linear_rgb, *, seed: int, left_out: dict[str, str], source: str,

@@ -122,6 +122,8 @@ def _banding_text(b: dict | None) -> str:
         parts.append(f"step max {fmt(b.get('step_max'))} ΔE00 / {fmt(b.get('step_itp_max'))} ΔE_ITP")
     else:
         parts.append("no band edges")
+    if (b.get("cambi") or {}).get("score") is not None:
+        parts.append(f"CAMBI {fmt(b['cambi']['score'])}")
     return ", ".join([*parts, sf])
 
 
