@@ -66,17 +66,7 @@ def _xyz(path):
     return np.stack([ch["X"], ch["Y"], ch["Z"]], axis=-1), ch
 
 
-@pytest.fixture
-def reference_available():
-    from compare.errors import ReferenceUnavailableError
-    from compare.reference import default_selector
-    try:
-        default_selector().choice()
-    except ReferenceUnavailableError as exc:
-        pytest.skip(f"reference renderer unavailable: {exc}")
-
-
-def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch, reference_available):
+def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch):
     import jsonschema
 
     import compare.reference.ladder as ladder_mod
@@ -147,7 +137,7 @@ def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch, reference_a
         assert r["budget_brdf_mean"] == r["budget_fog_mean"] == r["budget_shadows_mean"] == ""
 
 
-def test_a_cached_variant_keeps_its_budget(tmp_path, monkeypatch, reference_available):
+def test_a_cached_variant_keeps_its_budget(tmp_path, monkeypatch):
     import compare.reference.ladder as ladder_mod
     from compare.experiment.run import run_scenes
 

@@ -104,13 +104,7 @@ spp = 32
 @pytest.mark.reference
 @pytest.mark.slow
 def test_dask_scheduler_gives_the_serial_results(tmp_path, monkeypatch):
-    from compare.errors import ReferenceUnavailableError
     from compare.experiment.run import run_scenes
-    from compare.reference import default_selector
-    try:
-        default_selector().choice()
-    except ReferenceUnavailableError as exc:   # no Mitsuba spectral variant on this machine
-        pytest.skip(f"reference renderer unavailable: {exc}")
     monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))
     p = tmp_path / "s.toml"
     p.write_text(SCENE)

@@ -33,12 +33,10 @@ from heuristic_cases import CASES, base_scene
 import compare.gl as gl
 from compare.geometry import scene_meshes
 from compare.heuristic import render_heuristic
-from compare.heuristic.render import drjit_llvm_usable, window_triangles
+from compare.heuristic.render import window_triangles
 from compare.scene.model import Fog
 
-_ok, _why = gl.gl_available()
-pytestmark = [pytest.mark.gl, pytest.mark.skipif(not _ok, reason=f"OSMesa unavailable: {_why}; "
-                                                "install Debian libosmesa6")]
+pytestmark = pytest.mark.gl
 
 def silhouette(oid: np.ndarray) -> np.ndarray:
     """(H, W) True where any 8-neighbour has a different object id (background = -1)."""
@@ -93,8 +91,7 @@ def to8(fb: np.ndarray) -> np.ndarray:
     return np.rint(np.clip(fb.astype(np.float32), 0, 1) * np.float32(255)).astype(np.int16)
 
 
-_DRJIT = pytest.param("drjit", marks=pytest.mark.skipif(not drjit_llvm_usable()[0],
-                                                        reason="Dr.Jit LLVM backend unusable"))
+_DRJIT = pytest.param("drjit", marks=pytest.mark.drjit)
 
 
 @pytest.mark.parametrize("backend", ["numpy", _DRJIT])

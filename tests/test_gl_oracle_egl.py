@@ -49,7 +49,7 @@ def _silhouette(oid):
     return np.any([p[1 + dy:1 + dy + H, 1 + dx:1 + dx + W] != oid for dy in (-1, 0, 1) for dx in (-1, 0, 1)], axis=0)
 
 
-def test_egl_backend_matches(tmp_path, repo_root):
+def test_egl_backend_matches(tmp_path, repo_root, parts):
     env = dict(os.environ, PYOPENGL_PLATFORM="egl")
     env.setdefault("EGL_PLATFORM", "surfaceless")
     prefix = str(tmp_path / "egl")
@@ -58,7 +58,7 @@ def test_egl_backend_matches(tmp_path, repo_root):
     if proc.returncode != 0:
         err = proc.stderr.lower()
         if "eglinitialize failed" in err or "not available" in err or "eglchooseconfig" in err:
-            pytest.skip(f"no EGL display here: {proc.stderr.strip().splitlines()[-1]}")
+            parts.missing("gl", f"no EGL display here: {proc.stderr.strip().splitlines()[-1]}")
         raise AssertionError(proc.stderr[-2000:])
     info = json.loads(proc.stdout.strip().splitlines()[-1])
     for name in NAMES:

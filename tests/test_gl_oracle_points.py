@@ -17,12 +17,10 @@ import ctypes
 import numpy as np
 import pytest
 
-import compare.gl as gl_mod
 from compare.gl.context import FloatContext
 from compare.heuristic.lighting import EyeLight, PointMaterial, light_points, normalize
 
-_ok, _why = gl_mod.gl_available()
-pytestmark = [pytest.mark.gl, pytest.mark.skipif(not _ok, reason=f"OSMesa unavailable: {_why}")]
+pytestmark = pytest.mark.gl
 
 N = 64                       # N×N points per draw
 

@@ -3,7 +3,8 @@ tests/test_gl_oracle.py (inner pixels within 1/255, 8-bit exact on >= 99.9 %, co
 away from edges). These scenes exercise what the feature scenes do not: mesh files, colour
 material, spectra turned into RGB, several objects and lights as users write them.
 
-A scene the GL backend cannot draw (more than GL_MAX_LIGHTS lights) is skipped with the reason.
+Every scene of the suite must be drawable by the GL backend (at most GL_MAX_LIGHTS lights,
+checked below): an error from the GL backend is a failure, never a skip.
 """
 
 from __future__ import annotations
@@ -15,14 +16,12 @@ import pytest
 from test_gl_oracle import edge_distance, silhouette, to8
 
 import compare.gl as gl
-from compare.errors import InputError
 from compare.geometry import scene_meshes
 from compare.heuristic import render_heuristic
 from compare.heuristic.render import window_triangles
 from compare.scene.load import load_scene
 
-_ok, _why = gl.gl_available()
-pytestmark = [pytest.mark.gl, pytest.mark.skipif(not _ok, reason=f"GL unavailable: {_why}")]
+pytestmark = pytest.mark.gl
 
 SCENES = sorted((Path(__file__).resolve().parents[1] / "scenes").glob("*.toml"))
 
@@ -30,13 +29,12 @@ SCENES = sorted((Path(__file__).resolve().parents[1] / "scenes").glob("*.toml"))
 @pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
 def test_scene_matches_mesa(path):
     scene = load_scene(path)
+    # the suite stays within what OpenGL 2.1 can draw, so Mesa can check every scene
+    assert len(scene.lights) <= gl.MAX_LIGHTS, f"{path.name}: more lights than GL_MAX_LIGHTS"
     meshes = scene_meshes(scene)
     far = None
     for shading in ("flat", "gouraud", "phong"):
-        try:
-            g = gl.render_gl(scene, meshes=meshes, shading=shading)
-        except InputError as exc:
-            pytest.skip(str(exc))
+        g = gl.render_gl(scene, meshes=meshes, shading=shading)
         h = render_heuristic(scene, meshes=meshes, shading=shading)
         if far is None:          # the same geometry for every shading
             far = edge_distance(window_triangles(scene, meshes), *h.shape[::-1]) > 1 / 256

@@ -22,11 +22,9 @@ from heuristic_cases import CASES
 from compare.errors import NumericalWarning
 from compare.geometry import scene_meshes
 from compare.heuristic import render_heuristic
-from compare.heuristic.render import drjit_llvm_usable
 from compare.scene.model import Light, SceneObject
 
-_ok, _why = drjit_llvm_usable()
-pytestmark = pytest.mark.skipif(not _ok, reason=f"Dr.Jit LLVM backend unusable: {_why}")
+pytestmark = pytest.mark.drjit
 
 
 @pytest.mark.parametrize("name", list(CASES))

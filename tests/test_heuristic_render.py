@@ -14,7 +14,6 @@ import pytest
 from compare.colour import linear_srgb_to_xyz, srgb_decode, srgb_encode
 from compare.errors import InputError, NumericalWarning
 from compare.heuristic import render_heuristic
-from compare.heuristic.render import drjit_llvm_usable
 from compare.scene.model import Camera, Fog, ImageSpec, Light, LightModel, Material, Scene, SceneObject
 
 MAT = Material(name="m", ambient=(0.2, 0.1, 0.1), diffuse=(0.6, 0.3, 0.2), specular=(0.5, 0.5, 0.5),
@@ -190,8 +189,7 @@ def test_render_cli_bad_scene_exit_2(tmp_path):
     assert not out.exists()
 
 
-_DRJIT = pytest.param("drjit", marks=pytest.mark.skipif(not drjit_llvm_usable()[0],
-                                                        reason="Dr.Jit LLVM backend unusable"))
+_DRJIT = pytest.param("drjit", marks=pytest.mark.drjit)
 
 
 @pytest.mark.parametrize("backend", ["numpy", _DRJIT])

@@ -117,18 +117,14 @@ def test_random_scenes_give_finite_heuristic_images_and_delta_e(doc, shading, dt
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(doc=scene_doc())
 def test_random_scenes_give_finite_reference_images_and_delta_e(doc):
-    from compare.errors import ReferenceUnavailableError
     from compare.heuristic import render_heuristic
     from compare.metrics import compare_images
     from compare.reference import render_reference
 
     scene = _load(doc)
     with tempfile.TemporaryDirectory() as cache:
-        try:
-            ref = render_reference(scene, spp=8, seed=0, noise_target_p95=None, cache=False, cache_dir=cache,
-                                   progress=False)
-        except ReferenceUnavailableError as exc:
-            pytest.skip(str(exc))
+        ref = render_reference(scene, spp=8, seed=0, noise_target_p95=None, cache=False, cache_dir=cache,
+                               progress=False)
     assert np.isfinite(ref.xyz).all()
     cmp = compare_images(ref, render_heuristic(scene), banding=False, flip=False)
     assert np.isfinite(cmp.maps["delta_e"]).all()

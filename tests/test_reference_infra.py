@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from compare.errors import VariantWarning
+from compare.llvm import MIN_LLVM_MAJOR
 from compare.scene.model import ImageSpec, Light, LightModel, Material, Scene, SceneObject
 
 pytestmark = pytest.mark.reference
@@ -31,15 +32,15 @@ def selector():
 
 # ---------------------------------------------------------------------------------------- probe
 
-def test_probe_finds_llvm_here():
+def test_probe_finds_llvm_here(parts):
     from compare.reference.variant import choose_variant, run_probe
     p = run_probe()
     assert p.mitsuba_version == "3.9.1"
     if not p.llvm:
-        pytest.skip(f"no usable LLVM on this machine: {p.detail.get('llvm')}")
+        parts.missing("reference", f"no usable LLVM on this machine: {p.detail.get('llvm')}")
     c = choose_variant(p)
     assert c.variant in ("llvm_ad_spectral", "cuda_ad_spectral") and c.warning is None
-    assert p.llvm_version[0] >= 16
+    assert p.llvm_version[0] >= MIN_LLVM_MAJOR
 
 
 def test_probe_falls_back_without_llvm():

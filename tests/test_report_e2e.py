@@ -22,9 +22,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _report_cdp import CHROMIUM, Browser
+from _report_cdp import Browser
 
-from compare.errors import ReferenceUnavailableError
 
 pytestmark = pytest.mark.reference
 
@@ -115,11 +114,6 @@ def _cmd(scenes: list[Path], out: Path, *extra: str) -> list[str]:
 
 @pytest.fixture(scope="module")
 def e2e(tmp_path_factory):
-    from compare.reference import default_selector
-    try:
-        default_selector().choice()
-    except ReferenceUnavailableError as exc:   # no Mitsuba spectral variant on this machine
-        pytest.skip(f"reference renderer unavailable: {exc}")
     root = tmp_path_factory.mktemp("e2e")
     scenes = []
     for text in (SCENE_A, SCENE_B):
@@ -275,8 +269,7 @@ def test_interrupt_leaves_previous_report(e2e, tmp_path, sig):
 
 @pytest.fixture
 def browser(tmp_path):
-    if not os.access(CHROMIUM, os.X_OK):
-        pytest.skip(f"{CHROMIUM} not installed (Debian package `chromium`)")
+    # the browser marker of the test has checked that chromium is installed (tests/conftest.py)
     b = Browser(tmp_path / "profile")
     yield b
     b.close()

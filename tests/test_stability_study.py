@@ -149,8 +149,7 @@ def test_mesa_agrees_with_the_heuristic_on_stiff_cases():
     study = run_stability(names, spp=(), shadings=("gouraud",))
     for c in study["cases"]:
         gl = c["gl"]
-        if gl["outcome"] == "unavailable":
-            pytest.skip(gl["reason"])
+        assert gl["outcome"] == "ok", gl["reason"]          # the gl marker checked OSMesa works
         assert gl["nonfinite"] == 0, c["name"]
         # the oracle tolerance of an 8-bit step (~0.4 ΔE00) is met with a wide margin on these
         assert gl["vs_heuristic"]["max"] < MESA_DE, (c["name"], gl["vs_heuristic"])

@@ -5,6 +5,6 @@
 heuristic renderer's tests (one implementation).
 """
 
-from .render import gl_available, render_gl
+from .render import MAX_LIGHTS, gl_available, render_gl
 
-__all__ = ["gl_available", "render_gl"]
+__all__ = ["MAX_LIGHTS", "gl_available", "render_gl"]

@@ -22,6 +22,7 @@ import numpy as np
 
 from compare.colour import SRGB_TO_XYZ, srgb_decode, srgb_encode
 from compare.errors import InputError, NumericalWarning, RenderError
+from compare.llvm import FIX_HINT, drjit_llvm_usable
 from compare.result import RenderResult
 from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS, Scene
 from compare.scene.schema import tessellation_range
@@ -146,25 +147,6 @@ def _check_args(shading, workflow, specular, dtype, tessellation, objects=()):
 BACKENDS = ("auto", "numpy", "drjit")
 
 
-def drjit_llvm_usable() -> tuple[bool, str]:
-    """(True, "") if Dr.Jit's LLVM backend can run our kernels here, else (False, why).
-
-    Checked in process without launching a kernel: drjit 1.5 with LLVM 15 aborts the process on
-    its first ``minimum`` (a JIT code-generation bug of that LLVM), so the version is tested before any use.
-    """
-    try:
-        import drjit as dr
-        if not dr.has_backend(dr.JitBackend.LLVM):
-            return False, "Dr.Jit found no usable LLVM"
-        ver = tuple(dr.detail.llvm_version())
-        if ver[0] < 16:
-            return False, f"LLVM {ver[0]} is too old for drjit 1.5 (needs >= 16)"
-        import drjit.llvm  # noqa: F401
-    except Exception as exc:          # no Dr.Jit at all: the numpy path computes the same image
-        return False, f"Dr.Jit unavailable ({exc})"
-    return True, ""
-
-
 def _backend(name: str) -> str:
     if name not in BACKENDS:
         raise InputError(f"backend={name!r}: allowed {', '.join(BACKENDS)}")
@@ -174,8 +156,7 @@ def _backend(name: str) -> str:
     if name == "auto":
         return "drjit" if ok else "numpy"
     if not ok:
-        raise RenderError(f"backend='drjit': {why}; install LLVM >= 16 (apt-get install libllvm19) "
-                          "or use backend='numpy'")
+        raise RenderError(f"backend='drjit': {why}; {FIX_HINT}, or use backend='numpy'")
     return name
 
 

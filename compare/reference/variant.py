@@ -14,6 +14,7 @@ passes around (no module-level state); :func:`default_selector` returns the one 
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
 import subprocess
@@ -23,11 +24,12 @@ import warnings
 from dataclasses import dataclass, field
 
 from compare.errors import ReferenceUnavailableError, VariantWarning
+from compare.llvm import FIX_HINT, MIN_LLVM_MAJOR, too_old
 
 SPECTRAL_VARIANTS = ("cuda_ad_spectral", "llvm_ad_spectral", "scalar_spectral")
 
 #: The probe script: each backend's verdict is printed (and flushed) before the next is tried.
-PROBE_SCRIPT = r"""
+PROBE_SCRIPT = f"MIN_LLVM_MAJOR = {MIN_LLVM_MAJOR}\n" + inspect.getsource(too_old) + r"""
 import json, sys
 import drjit as dr
 def say(**kw):
@@ -53,17 +55,15 @@ if not dr.has_backend(dr.JitBackend.LLVM):
     raise SystemExit(0)
 ver = tuple(dr.detail.llvm_version())
 say(backend="llvm_loaded", version=list(ver))
-if ver[0] < 16:
-    say(backend="llvm", ok=False, version=list(ver),
-        error="LLVM %d is too old for drjit 1.5 (LLVM 15 aborts on llvm.minimum)" % ver[0])
+why = too_old(ver)
+if why:
+    say(backend="llvm", ok=False, version=list(ver), error=why)
     raise SystemExit(0)
 from drjit.llvm import Float
 x = dr.minimum(Float(1, 2, 3), Float(3, 2, 1)); dr.eval(x)
 say(backend="llvm", ok=[float(v) for v in x] == [1.0, 2.0, 1.0], version=list(ver))
 """
 
-FIX_HINT = ("install LLVM >= 16 (Debian/Ubuntu: `apt-get install libllvm19`) or point "
-            "DRJIT_LIBLLVM_PATH at a libLLVM.so of version >= 16")
 
 
 @dataclass(frozen=True)
