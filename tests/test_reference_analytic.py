@@ -198,27 +198,23 @@ def test_emitter_seen_directly(selector):
     np.testing.assert_allclose(rgb.mean(axis=0), (0.6, 0.3, 0.1), atol=3e-3)
 
 
-def test_fog_with_zero_albedo_is_beer_lambert(selector):
-    # An emitting plane seen through an absorbing medium: L = Ke·exp(-σ·t), with t the ray
-    # length inside the medium (Mitsuba's rays start on the near plane).
+def test_fog_with_a_black_fog_colour_is_beer_lambert(selector):
+    # An emitting plane seen through the closed-form medium with fog colour 0 (no source
+    # radiance): L = Ke·exp(-σ·t), t the distance from the eye (not from the near plane where
+    # Mitsuba's rays start). Closed form (no free-flight sampling): the mean over the plate is
+    # within pixel-area averaging (< 1e-3) plus the D65 round trip (2e-4) of it, every pixel
+    # within 5 standard deviations of the wavelength-sampling noise (≈ 2e-3 per pixel at 32 spp).
     sigma = 0.3
     mat = Material(name="e", ambient=(0, 0, 0), diffuse=(0, 0, 0), emission=(0.8, 0.8, 0.8))
     scene = top_down_scene([], mat, px=24, height=3.0, near=0.01,
-                           fog=Fog(mode="exp", density=sigma, albedo=0.0, color=(0.5, 0.5, 0.5)))
+                           fog=Fog(mode="exp", density=sigma, albedo=0.0, color=(0.0, 0.0, 0.0)))
     r = render(scene, selector, spp=32)
-    assert r.integrator == "volpath"
+    assert r.integrator == "ladder_path"
     _, t = plane_points(scene)
-    cos = -pixel_rays(scene)[..., 1]
-    t_medium = t - scene.camera.near / cos
-    model = 0.8 * np.exp(-sigma * t_medium)
-    y = r.xyz[..., 1]
-    ratio = (y / model)[interior(r.object_id == 0)]
-    # volpath estimates the transmittance by free-flight sampling (each sample reaches the plate
-    # or not), so pixels are noisy (~10 % at 32 spp); the mean ratio over N pixels must be 1
-    # within 4 standard errors, plus the D65 round trip (2e-4) and pixel-area averaging (< 1e-3).
-    tol = 4 * ratio.std(ddof=1) / math.sqrt(ratio.size) + 1.2e-3
-    assert abs(float(ratio.mean()) - 1.0) < tol
-    assert tol < 0.02                                 # the test has teeth
+    model = 0.8 * np.exp(-sigma * t)
+    ratio = (r.xyz[..., 1] / model)[interior(r.object_id == 0)]
+    assert abs(float(ratio.mean()) - 1.0) < 2e-3
+    assert float(np.abs(ratio - 1.0).max()) < 1e-2
 
 
 def test_named_spectrum_light_has_requested_luminance(selector):

@@ -304,3 +304,34 @@ def test_model_matches_heuristic_phong_on_neutral_scenes(selector, name):
     m = region_masks(ref.object_id, heu.object_id, valid)["interior"]
     assert m.sum() > 100
     assert float(delta_E_CIE2000_XYZ(ref.xyz, heu.xyz)[m].mean()) <= 0.3
+
+
+def test_fog_scene_global_path_tracer_agrees_with_stock_path(selector):
+    # The global step of a fog scene is our path tracer (closed-form medium on every segment).
+    # With a medium of negligible density (σt = 1e-7, colour 0) it must estimate what Mitsuba's
+    # path estimates: two spheres that see each other, a point light and an ambient environment.
+    mat = Material(name="g", ambient=(0.5, 0.5, 0.5), diffuse=(0.7, 0.7, 0.7), specular=(0.2, 0.2, 0.2),
+                   shininess=10.0)
+    objs = (SceneObject("sphere", material="g", radius=0.7, center=(-0.4, 0.0, 0.0)),
+            SceneObject("sphere", material="g", radius=0.5, center=(0.8, 0.3, 0.2)))
+    scene = sphere_scene([Light(kind="point", position=(1.0, 3.0, 3.0))], mat, px=16, ambient=(0.2, 0.2, 0.2),
+                         objects=objs)
+    foggy = dataclasses.replace(scene, fog=Fog(mode="exp", density=1e-7, color=(0.0, 0.0, 0.0)))
+    seeds = range(6)
+    ours = _seed_means(foggy, "global", selector, seeds, 16)
+    stock = _seed_means(scene, "global", selector, seeds, 16)
+    direct = _seed_means(scene, "shadows", selector, seeds, 16)
+    assert step(foggy, "global", selector, spp=4).integrator == "ladder_path"
+    assert _agree(ours, stock)
+    assert stock.mean() > direct.mean() * 1.01      # interreflection is there to be found
+
+
+def test_fog_scene_global_reaches_the_fog_colour_far_away(selector):
+    # Full transport keeps the fog step's medium: far along an emitting plate the image is the
+    # fog colour, not black (an absorbing medium would fade it to black).
+    scene = _emitting_plane_scene("radial")
+    r = step(scene, "global", selector, spp=16)
+    radial, _ = _plane_distances(scene)
+    far = interior(r.object_id == 0) & (radial > 18)
+    assert far.any()
+    assert np.abs(r.xyz[..., 1][far] / (0.3 * WHITE_Y) - 1).max() < 0.02

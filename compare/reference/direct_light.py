@@ -31,6 +31,10 @@ integrator does all of them, chosen by properties:
     box; the BSDF-sampled segment brings the medium's own radiance (and the environment's
     through it) to the surface.
 
+``ladder_path`` extends it to full transport (next-event estimation with shadow rays at every
+bounce, BSDF sampling to continue, the same closed-form medium on every segment): the ``global``
+step of a fog scene, whose ``fog`` and ``shadows`` steps use that medium.
+
 A miss returns 0 with ``valid = False``: the film's alpha is the coverage and the background
 colour is composited afterwards, as for the stock integrators.
 """
@@ -50,7 +54,7 @@ def role_of(emitter_id: str) -> str | None:
 
 
 def register_ladder_direct(mi) -> None:
-    """Register ``ladder_direct`` for the current variant."""
+    """Register ``ladder_direct`` and ``ladder_path`` for the current variant."""
     import drjit as dr
 
     from compare.reference.gl_material import AMBIENT, EMISSION
@@ -208,4 +212,70 @@ def register_ladder_direct(mi) -> None:
             return (f"LadderDirect[lighting={self.lighting}, visibility={self.visibility}, "
                     f"gl_fog={self.gl_fog}, sigma_t={self.sigma_t}]")
 
+    class LadderPath(LadderDirect):
+        """Full transport with the closed-form medium (the ``global`` step of a fog scene).
+
+        A path tracer with ``max_depth`` counted as Mitsuba does (path segments: 2 is direct
+        light only). At every surface interaction every non-environment emitter is sampled with
+        a shadow ray (next-event estimation) and the BSDF is sampled to continue; an emitter
+        hit by a continued path adds nothing (next-event estimation already counted it), the
+        environment is seen only by continued paths that escape. Every segment passes through
+        the medium in closed form (T·L + (1 − T)·C_fog), the camera segment from the eye.
+        """
+
+        def __init__(self, props):
+            LadderDirect.__init__(self, props)
+            self.max_depth = int(props.get("max_depth", 8))
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            ctx = mi.BSDFContext()
+            env = [e for e in scene.emitters() if e.is_environment()]
+            others = [e for e in scene.emitters() if not e.is_environment()]
+            si = scene.ray_intersect(ray, active)
+            valid = mi.Bool(active) & si.is_valid()
+            hit = mi.Bool(valid)
+            # camera segment, from the eye (rays start on the near plane)
+            T = self._transmittance(dr.norm(si.p - mi.Point3f(*self.eye)))
+            L = dr.select(hit, self._fog_colour(si, hit) * (1.0 - T), 0.0)
+            beta = mi.Spectrum(T)
+            L += dr.select(hit, beta * si.emitter(scene).eval(si, hit), 0.0)
+            for _ in range(max(self.max_depth - 1, 0)):
+                bsdf = si.bsdf(ray)
+                for emitter in others:
+                    ds, weight = emitter.sample_direction(si, sampler.next_2d(hit), hit)
+                    ok = hit & (ds.pdf > 0)
+                    ok &= ~scene.ray_test(si.spawn_ray_to(ds.p), ok)
+                    f = bsdf.eval(ctx, si, si.to_local(ds.d), ok)
+                    tl = self._transmittance(dr.minimum(ds.dist, self._exit_distance(si.p, ds.d)))
+                    L += dr.select(ok, beta * f * weight * tl, 0.0)
+                bs, bw = bsdf.sample(ctx, si, sampler.next_1d(hit), sampler.next_2d(hit), hit)
+                alive = hit & (bs.pdf > 0) & dr.any(bw != 0)
+                beta = dr.select(alive, beta * bw, 0.0)
+                d = si.to_world(bs.wo)
+                p = mi.Point3f(si.p)
+                ray = si.spawn_ray(d)
+                si = scene.ray_intersect(ray, alive)
+                hit = alive & si.is_valid()
+                escaped = alive & ~si.is_valid()
+                s = dr.select(hit, dr.norm(si.p - p), self._exit_distance(p, d)) \
+                    if self.sigma_t > 0.0 else mi.Float(0.0)
+                incoming = mi.Spectrum(0.0)
+                if env:
+                    esi = dr.zeros(mi.SurfaceInteraction3f)
+                    esi.wi = -d
+                    esi.wavelengths = si.wavelengths
+                    for e in env:
+                        incoming += dr.select(escaped, e.eval(esi, escaped), 0.0)
+                if self.sigma_t > 0.0:
+                    T = self._transmittance(s)
+                    L += dr.select(alive, beta * (self._fog_colour(si, alive) * (1.0 - T) + incoming * T), 0.0)
+                    beta *= T
+                else:
+                    L += dr.select(alive, beta * incoming, 0.0)
+            return dr.select(valid, L, 0.0), valid, []
+
+        def to_string(self):
+            return f"LadderPath[max_depth={self.max_depth}, sigma_t={self.sigma_t}]"
+
     mi.register_integrator("ladder_direct", lambda props: LadderDirect(props))
+    mi.register_integrator("ladder_path", lambda props: LadderPath(props))

@@ -349,12 +349,40 @@ def plan_shadows_stock(scene: Scene, base: Plan) -> Plan:
     return replace(base, scene_dict=d, integrator="direct", max_depth=None, settings=settings)
 
 
+def plan_global(scene: Scene, base: Plan) -> Plan:
+    """``global``: the headline translation; for a fog scene the fog step's closed-form medium
+    (with its fog-colour source) under full transport (``ladder_path``), so that the ladder's
+    last step adds interreflection only."""
+    if not scene_features(scene).has_fog:
+        return base
+    d = _without_fog(copy.copy(base.scene_dict))
+    med = fog_medium(scene, base)
+    notes = _physical_notes(base)
+    notes["fog.distance"] = (f"the medium measures the true (radial) distance from the eye; "
+                             f"OpenGL here uses {scene.fog.distance}")
+    notes["fog.light_paths"] = ("every path segment passes through the medium (attenuated, plus "
+                                "the medium's fog-colour radiance); OpenGL fogs the camera ray only")
+    if scene.fog.mode != "exp":
+        notes["fog.mode"] = med["rule"]
+    integ = {"type": "ladder_path", "max_depth": int(base.max_depth or 8),
+             "sigma_t": float(med["sigma_t"]), "box_min": med["box_min"], "box_max": med["box_max"],
+             **_fog_colour(scene), **_eye_props(scene)}
+    d["integrator"] = integ
+    compositing = _compositing(scene)
+    settings = dict(base.settings)
+    settings.update(integrator="ladder_path", compositing=compositing,
+                    integrator_reason="fog scene: full transport through the closed-form medium",
+                    ladder_integrator={k: v for k, v in integ.items() if not isinstance(v, dict)},
+                    fog={**med, "source_rgb": [float(c) for c in scene.fog.color]})
+    left = {k: v for k, v in base.left_out.items() if not k.startswith("fog.")}
+    left.update(notes)
+    return replace(base, scene_dict=d, integrator="ladder_path", compositing=compositing,
+                   environment_rgb=(0.0, 0.0, 0.0), settings=settings, left_out=left)
+
+
 def plan_step(scene: Scene, step: str, *, tessellation: int | None = None) -> Plan:
     """The plan of ladder step ``step`` (one of :data:`.ladder.STEP_NAMES`)."""
     base = plan_scene(scene, tessellation=tessellation)
-    if step == "global":
-        plan = base
-    else:
-        plan = {"model": plan_model, "brdf": plan_brdf, "lights": plan_lights, "fog": plan_fog,
-                "shadows": plan_shadows}[step](scene, base)
+    plan = {"model": plan_model, "brdf": plan_brdf, "lights": plan_lights, "fog": plan_fog,
+            "shadows": plan_shadows, "global": plan_global}[step](scene, base)
     return replace(plan, settings=dict(plan.settings, ladder_step=step))
