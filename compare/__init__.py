@@ -24,7 +24,8 @@ _EXPORTS = {
     "write_report": "compare.report",
 }
 
-__all__ = [*_EXPORTS, "__version__"]
+__all__ = ["__version__", "compare_images", "load_scene", "reference_ladder", "render_heuristic",
+           "render_reference", "write_report"]
 
 
 def __getattr__(name: str):

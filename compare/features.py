@@ -159,9 +159,7 @@ def _lighting_uniform_on_flat_faces(scene: Scene, has_specular: bool) -> bool:
     if any(li.is_positional for li in scene.lights if _nonzero(li.diffuse) or _nonzero(li.specular)
            or _nonzero(li.ambient)):
         return False
-    if scene.light_model.local_viewer and has_specular:
-        return False
-    return True
+    return not (scene.light_model.local_viewer and has_specular)
 
 
 def _sweep(scene: Scene, f: dict) -> tuple[dict[str, tuple], dict[str, str]]:
@@ -253,9 +251,9 @@ def _analyse(scene: Scene) -> tuple[dict, dict[str, str], dict[str, tuple]]:
     if not lit:
         left["lights"] = "no light has a non-zero diffuse or specular colour: ambient and emission only"
 
-    f = dict(has_fog=has_fog, has_specular=has_specular, has_emission=has_emission,
-             has_attenuation=has_attenuation, has_spot=has_spot, has_ambient=has_ambient,
-             needs_interreflection=needs_path, uses_spectra=uses_spectra, has_positional=has_positional)
+    f = {"has_fog": has_fog, "has_specular": has_specular, "has_emission": has_emission,
+             "has_attenuation": has_attenuation, "has_spot": has_spot, "has_ambient": has_ambient,
+             "needs_interreflection": needs_path, "uses_spectra": uses_spectra, "has_positional": has_positional}
     axes, sweep_why = _sweep(scene, f)
     left.update(sweep_why)
     return f, left, axes

@@ -40,6 +40,6 @@ def drjit_llvm_usable() -> tuple[bool, str]:
         if why:
             return False, why
         import drjit.llvm  # noqa: F401
-    except Exception as exc:          # no Dr.Jit at all: the numpy path computes the same image
+    except Exception as exc:  # noqa: BLE001 - any failure means no usable backend; the numpy path computes the same image
         return False, f"Dr.Jit unavailable ({exc})"
     return True, ""

@@ -7,6 +7,7 @@ fd 4 (Chromium's ``--remote-debugging-pipe`` switch). Used by the report's brows
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import os
 import select
@@ -33,7 +34,7 @@ class Browser:
         self.proc = subprocess.Popen(
             [CHROMIUM, *FLAGS, f"--user-data-dir={user_data_dir}", f"--window-size={width},{height}"],
             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-            pass_fds=(3, 4, cmd_r, res_w), preexec_fn=child_fds)
+            pass_fds=(3, 4, cmd_r, res_w), preexec_fn=child_fds)  # noqa: PLW1509 - the test starts no threads before this
         os.close(cmd_r)
         os.close(res_w)
         self.w, self.r = cmd_w, res_r
@@ -130,10 +131,9 @@ class Browser:
         return out
 
     def close(self) -> None:
-        try:
+        # a browser that already exited cannot answer; the process is reaped below either way
+        with contextlib.suppress(OSError, TimeoutError, RuntimeError, ValueError):
             self.call("Browser.close", session=False, timeout=10)
-        except Exception:
-            pass
         try:
             self.proc.wait(timeout=10)
         except subprocess.TimeoutExpired:

@@ -53,7 +53,7 @@ def pytest_configure(config):
 def available(part: str) -> tuple[bool, str]:
     """(True, "") when ``part`` works on this machine, else (False, why). Probed once a session."""
     if part == "gl":
-        import compare.gl as gl
+        from compare import gl
         return gl.gl_available()
     if part == "drjit":
         from compare.llvm import drjit_llvm_usable

@@ -16,7 +16,10 @@ MATS = (Material(), SHINY)
 FULL_SWEEP = Sweep(shading=("flat", "gouraud", "phong"), tessellation=(4, 16), specular=("blinn", "phong"))
 
 
-def _s(*objs, lights=(Light(),), **kw) -> Scene:
+DEFAULT_LIGHTS = (Light(),)
+
+
+def _s(*objs, lights=DEFAULT_LIGHTS, **kw) -> Scene:
     return Scene(name="t", lights=lights, materials=MATS, objects=objs, sweep=kw.pop("sweep", FULL_SWEEP), **kw)
 
 

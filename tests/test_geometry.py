@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -61,7 +62,7 @@ def test_nonuniform_scale_gives_ellipsoid_normals():
 def test_area_converges_at_second_order(obj, exact):
     """A polygon inscribed in a circle loses area ∝ 1/n²: doubling n divides the error by ~4."""
     errs = [abs(_area(g.object_mesh(_scene(obj), 0, tessellation=n)) - exact) / exact for n in (16, 32, 64, 128)]
-    ratios = [a / b for a, b in zip(errs, errs[1:])]
+    ratios = [a / b for a, b in itertools.pairwise(errs)]
     # The leading term gives 4 exactly; the next order (1/n⁴) moves the ratio by < 10 % from n = 16 on.
     assert all(3.6 < r < 4.4 for r in ratios), ratios
     assert errs[-1] < 1e-3
@@ -231,7 +232,7 @@ def icosphere(level: int) -> tuple[np.ndarray, np.ndarray]:
     for _ in range(level):
         cache: dict[tuple[int, int], int] = {}
 
-        def mid(a, b):
+        def mid(a, b, cache=cache):
             k = (min(a, b), max(a, b))
             if k not in cache:
                 m = verts[a] + verts[b]

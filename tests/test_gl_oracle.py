@@ -30,7 +30,7 @@ import numpy as np
 import pytest
 from heuristic_cases import CASES, base_scene
 
-import compare.gl as gl
+from compare import gl
 from compare.geometry import scene_meshes
 from compare.heuristic import render_heuristic
 from compare.heuristic.render import window_triangles

@@ -54,7 +54,7 @@ def test_egl_backend_matches(tmp_path, repo_root, parts):
     env.setdefault("EGL_PLATFORM", "surfaceless")
     prefix = str(tmp_path / "egl")
     proc = subprocess.run([sys.executable, "-c", SCRIPT.replace("sys.argv[0]", repr(prefix))] + NAMES,
-                          cwd=repo_root, env=env, capture_output=True, text=True, timeout=300)
+                          cwd=repo_root, env=env, capture_output=True, text=True, timeout=300, check=False)
     if proc.returncode != 0:
         err = proc.stderr.lower()
         if "eglinitialize failed" in err or "not available" in err or "eglchooseconfig" in err:

@@ -38,12 +38,12 @@ def random_config(rng):
         spot = kind == "spot"
         target = np.array([32.0, 32.0, -10.0]) + rng.normal(scale=10, size=3)
         sd = (target - pos[:3]) if spot else np.array([0.0, 0.0, -1.0])
-        lights.append(dict(pos=pos, amb=rng.uniform(0, 0.3, 3), dif=rng.uniform(0, 1.2, 3), spe=rng.uniform(0, 1, 3),
-                           k=np.array(k), sd=sd, se=float(rng.uniform(0, 40)) if spot else 0.0,
-                           cut=float(rng.uniform(10, 90)) if spot else 180.0))
-    mat = dict(amb=rng.uniform(0, 1, 3), dif=rng.uniform(0, 1, 3), spe=rng.uniform(0, 1, 3),
-               emi=rng.uniform(0, 0.2, 3), shin=float(rng.uniform(0.5, 128)))
-    model = dict(amb=rng.uniform(0, 0.3, 3), local=bool(rng.integers(0, 2)), separate=bool(rng.integers(0, 2)))
+        lights.append({"pos": pos, "amb": rng.uniform(0, 0.3, 3), "dif": rng.uniform(0, 1.2, 3), "spe": rng.uniform(0, 1, 3),
+                           "k": np.array(k), "sd": sd, "se": float(rng.uniform(0, 40)) if spot else 0.0,
+                           "cut": float(rng.uniform(10, 90)) if spot else 180.0})
+    mat = {"amb": rng.uniform(0, 1, 3), "dif": rng.uniform(0, 1, 3), "spe": rng.uniform(0, 1, 3),
+               "emi": rng.uniform(0, 0.2, 3), "shin": float(rng.uniform(0.5, 128))}
+    model = {"amb": rng.uniform(0, 0.3, 3), "local": bool(rng.integers(0, 2)), "separate": bool(rng.integers(0, 2))}
     return lights, mat, model
 
 

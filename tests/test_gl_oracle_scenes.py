@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from test_gl_oracle import edge_distance, silhouette, to8
 
-import compare.gl as gl
+from compare import gl
 from compare.geometry import scene_meshes
 from compare.heuristic import render_heuristic
 from compare.heuristic.render import window_triangles

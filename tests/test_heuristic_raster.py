@@ -137,7 +137,7 @@ def test_clip_triangle_behind_camera_is_dropped():
     P = perspective(60.0, 1.0, 0.1, 10.0)
     eye = np.array([[-1.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 1.0, 2.0]])
     clip = (np.concatenate([eye, np.ones((3, 1))], 1) @ P.T)[None]
-    tc, parent, B = clip_triangles(clip)
+    tc, _parent, _B = clip_triangles(clip)
     assert len(tc) == 0
 
 
@@ -146,7 +146,7 @@ def test_large_triangle_crossing_guard_band_keeps_coverage():
     P = perspective(60.0, 1.0, 0.1, 100.0)
     eye = np.array([[-1e4, -1e4, -5.0], [1e4, -1e4, -5.0], [0.0, 1e4, -5.0]])
     clip = (np.concatenate([eye, np.ones((3, 1))], 1) @ P.T)[None]
-    tc, parent, B = clip_triangles(clip)
+    tc, _parent, _B = clip_triangles(clip)
     ndc = tc[..., :3] / tc[..., 3:]
     win = ndc * [8, 8, 0.5] + [8, 8, 0.5]
     assert (rasterize(win, 16, 16) >= 0).all()

@@ -35,8 +35,8 @@ def test_result_contract():
     assert r.object_id.shape == (32, 48) and r.object_id.dtype == np.int32
     assert set(np.unique(r.object_id)) == {-1, 0}
     assert r.wall_s > 0
-    assert r.settings == dict(shading="gouraud", workflow="linear", specular="blinn", tessellation=None,
-                              dtype="float32", clamp=True)
+    assert r.settings == {"shading": "gouraud", "workflow": "linear", "specular": "blinn", "tessellation": None,
+                              "dtype": "float32", "clamp": True}
     assert r.extras["non_finite"] == 0
     assert "fog" in r.left_out
 
@@ -133,8 +133,8 @@ def test_radial_fog_is_farther_off_axis():
     assert (r.framebuffer[inside] >= z.framebuffer[inside] - 1e-6).all()
 
 
-@pytest.mark.parametrize("kw", [dict(shading="gouraud2"), dict(workflow="srgb"), dict(specular="cook"),
-                                dict(dtype="float16"), dict(tessellation=2)])
+@pytest.mark.parametrize("kw", [{"shading": "gouraud2"}, {"workflow": "srgb"}, {"specular": "cook"},
+                                {"dtype": "float16"}, {"tessellation": 2}])
 def test_bad_arguments_raise_input_error(kw):
     with pytest.raises(InputError) as e:
         render_heuristic(scene(), **kw)

@@ -61,16 +61,16 @@ def _plyfile_mesh(path: Path):
 
 
 CASES = {
-    "ascii": dict(text=True),
-    "binary-le": dict(text=False),
-    "binary-be": dict(text=False, byte_order=">"),
-    "ascii-extra-elements-and-properties": dict(text=True, extra=True),
-    "binary-extra-elements-and-properties": dict(text=False, extra=True),
-    "binary-uint-indices-ushort-counts": dict(text=False, index_type="u4", count_type="u2"),
-    "ascii-no-normals": dict(text=True, normals=False),
-    "ascii-quads-and-pentagons": dict(text=True, polys=[[0, 1, 2, 3], [4, 5, 6], [7, 8, 9, 10, 11]]),
-    "binary-quads-only": dict(text=False, polys=[[0, 1, 2, 3], [4, 5, 6, 7]]),
-    "binary-mixed-polygons": dict(text=False, polys=[[0, 1, 2, 3], [4, 5, 6], [7, 8, 9, 10, 11]]),
+    "ascii": {"text": True},
+    "binary-le": {"text": False},
+    "binary-be": {"text": False, "byte_order": ">"},
+    "ascii-extra-elements-and-properties": {"text": True, "extra": True},
+    "binary-extra-elements-and-properties": {"text": False, "extra": True},
+    "binary-uint-indices-ushort-counts": {"text": False, "index_type": "u4", "count_type": "u2"},
+    "ascii-no-normals": {"text": True, "normals": False},
+    "ascii-quads-and-pentagons": {"text": True, "polys": [[0, 1, 2, 3], [4, 5, 6], [7, 8, 9, 10, 11]]},
+    "binary-quads-only": {"text": False, "polys": [[0, 1, 2, 3], [4, 5, 6, 7]]},
+    "binary-mixed-polygons": {"text": False, "polys": [[0, 1, 2, 3], [4, 5, 6], [7, 8, 9, 10, 11]]},
 }
 
 

@@ -45,7 +45,10 @@ def render(scene, selector, **kw):
     return render_plan(scene, "global", selector=selector, **kw)
 
 
-def top_down_scene(lights, material, *, size=4.0, height=3.0, px=32, fog=Fog(), fov=60.0,
+NO_FOG = Fog()
+
+
+def top_down_scene(lights, material, *, size=4.0, height=3.0, px=32, fog=NO_FOG, fov=60.0,
                    near=0.1, ambient=(0.0, 0.0, 0.0)):
     """A plane y = 0 (normal +Y, side ``size``) seen from (0, height, 0) looking down."""
     return Scene(

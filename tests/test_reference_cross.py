@@ -55,7 +55,7 @@ def test_plane_under_spot_and_point_light_agrees_with_heuristic(kind):
     from compare.reference import VariantSelector, render_reference
     from compare.scene.model import Camera
     mat = Material(name="c", ambient=(0, 0, 0), diffuse=(0.7, 0.6, 0.5))
-    spot = dict(spot_direction=(-0.2, -1.0, 0.1), spot_exponent=6.0, spot_cutoff_deg=40.0) if kind == "spot" else {}
+    spot = {"spot_direction": (-0.2, -1.0, 0.1), "spot_exponent": 6.0, "spot_cutoff_deg": 40.0} if kind == "spot" else {}
     li = Light(kind=kind, position=(0.3, 1.5, 0.2), attenuation=(0.0, 0.0, 0.8), specular=(0, 0, 0), **spot)
     scene = Scene(name="x", image=ImageSpec(48, 48), light_model=LightModel(ambient=(0, 0, 0)),
                   camera=Camera(eye=(0.0, 2.5, 2.5), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0)),

@@ -70,13 +70,13 @@ def _wait_for_workers(address: str, n: int, timeout_s: float) -> None:
 
 def test_separate_scheduler_and_worker_equal_serial(serial, tmp_path):
     dask = Path(sys.executable).with_name("dask")
-    if not dask.exists():
-        pytest.skip("the dask command is not installed beside this Python")
+    # dask[distributed] is a dependency, and its scheduler/worker commands install with it
+    assert dask.exists(), f"{dask}: the dask command is missing (pip install 'dask[distributed]')"
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     # the worker must import this checkout's compare, not another installed copy
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    logs = [open(tmp_path / f"{n}.log", "w") for n in ("scheduler", "worker")]
+    logs = [open(tmp_path / f"{n}.log", "w") for n in ("scheduler", "worker")]  # noqa: SIM115 - closed in finally
     procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                "--no-dashboard"], stdout=logs[0], stderr=subprocess.STDOUT, env=env,
                               cwd=tmp_path)]

@@ -67,9 +67,9 @@ def test_probe_refuses_llvm_15_before_it_aborts():
     p = run_probe(dict(os.environ, DRJIT_LIBLLVM_PATH=libs[0]))
     assert not p.llvm and p.llvm_version[0] == 15
     assert "too old" in p.detail["llvm"]
+    from compare.reference.variant import VariantSelector
+    assert choose_variant(p).variant == "scalar_spectral"
     with pytest.warns(VariantWarning):
-        from compare.reference.variant import VariantSelector
-        assert choose_variant(p).variant == "scalar_spectral"
         VariantSelector(env=dict(os.environ, DRJIT_LIBLLVM_PATH=libs[0])).choice()
 
 

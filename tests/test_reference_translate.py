@@ -11,10 +11,10 @@ from compare.scene.model import Camera, Fog, ImageSpec, Light, LightModel, Mater
 
 
 def scene(**kw):
-    base = dict(name="t", image=ImageSpec(16, 16), light_model=LightModel(ambient=(0, 0, 0)),
-                lights=(Light(kind="directional", direction=(0.0, 0.0, -1.0), specular=(0, 0, 0)),),
-                materials=(Material(name="m", ambient=(0, 0, 0), diffuse=(0.5, 0.5, 0.5)),),
-                objects=(SceneObject("sphere", material="m"),))
+    base = {"name": "t", "image": ImageSpec(16, 16), "light_model": LightModel(ambient=(0, 0, 0)),
+                "lights": (Light(kind="directional", direction=(0.0, 0.0, -1.0), specular=(0, 0, 0)),),
+                "materials": (Material(name="m", ambient=(0, 0, 0), diffuse=(0.5, 0.5, 0.5)),),
+                "objects": (SceneObject("sphere", material="m"),)}
     base.update(kw)
     return Scene(**base)
 

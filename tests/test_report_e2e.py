@@ -24,7 +24,6 @@ import numpy as np
 import pytest
 from _report_cdp import Browser
 
-
 pytestmark = pytest.mark.reference
 
 SCENE_A = """
@@ -125,7 +124,8 @@ def e2e(tmp_path_factory):
     from compare.experiment.variant_cache import code_fingerprint
     code = code_fingerprint()
     t0 = time.perf_counter()
-    r = subprocess.run(_cmd(scenes, out), env=_env(cache), capture_output=True, text=True, timeout=600)
+    r = subprocess.run(_cmd(scenes, out), env=_env(cache), capture_output=True, text=True, timeout=600,
+                       check=False)
     cold_s = time.perf_counter() - t0
     assert r.returncode == 0, r.stderr[-3000:]
     return {"root": root, "scenes": scenes, "cache": cache, "out": out, "cold_s": cold_s, "code": code,
@@ -198,7 +198,7 @@ def test_rebuild_gives_the_same_page(e2e, tmp_path):
     shutil.copytree(e2e["out"], copy)
     (copy / "index.html").unlink()
     r = subprocess.run([sys.executable, "-m", "compare", "report", "--rebuild", "--out", str(copy)],
-                       env=_env(e2e["cache"]), capture_output=True, text=True, timeout=300)
+                       env=_env(e2e["cache"]), capture_output=True, text=True, timeout=300, check=False)
     assert r.returncode == 0, r.stderr[-2000:]
     # the page is a function of summary.json and the EXR files alone
     assert (copy / "index.html").read_bytes() == (e2e["out"] / "index.html").read_bytes()
@@ -214,7 +214,7 @@ def test_warm_run_reuses_cached_references(e2e, tmp_path):
     out = tmp_path / "warm"
     t0 = time.perf_counter()
     r = subprocess.run(_cmd(e2e["scenes"], out), env=_env(e2e["cache"]), capture_output=True,
-                       text=True, timeout=600)
+                       text=True, timeout=600, check=False)
     warm_s = time.perf_counter() - t0
     assert r.returncode == 0, r.stderr[-3000:]
     warm = json.loads((out / "summary.json").read_text())

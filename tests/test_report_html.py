@@ -37,7 +37,7 @@ def test_page_is_self_contained(tmp_path):
     page = build_page(_summary("plain"), tmp_path)
     # no external resource of any kind: every src/href is a data URI or an in-page anchor
     for attr in re.findall(r'(?:src|href)="([^"]*)"', page):
-        assert attr.startswith("data:image/png;base64,") or attr.startswith("#"), attr
+        assert attr.startswith(("data:image/png;base64,", "#")), attr
     assert "http://" not in page and "https://" not in page
     # every image carries alt text
     imgs = re.findall(r"<img[^>]*>", page)

@@ -34,7 +34,7 @@ def gl_available() -> tuple[bool, str]:
         with FloatContext(4, 4):
             pass
         return True, ""
-    except Exception as exc:
+    except Exception as exc:  # noqa: BLE001 - any failure to make a context means no GL here; its message says why
         return False, str(exc)
 
 
@@ -233,12 +233,12 @@ def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear
     fb = np.ascontiguousarray(fb, dtype=np.float32)
     return RenderResult(
         framebuffer=fb, object_id=oid, xyz=display_xyz(fb, workflow, clamp), wall_s=t2 - t0,
-        settings=dict(shading=shading, workflow=workflow, specular=specular, tessellation=tessellation,
-                      dtype="float32", clamp=clamp),
+        settings={"shading": shading, "workflow": workflow, "specular": specular, "tessellation": tessellation,
+                      "dtype": "float32", "clamp": clamp},
         renderer="gl",
-        extras=dict(path="glsl" if use_glsl else "fixed-function", glsl_reasons=reasons,
-                    context_s=t1 - t0, draw_s=t2 - t1, prepare_s=prepare_s, platform=plat,
-                    gl_renderer=renderer.decode() if isinstance(renderer, bytes) else str(renderer)))
+        extras={"path": "glsl" if use_glsl else "fixed-function", "glsl_reasons": reasons,
+                    "context_s": t1 - t0, "draw_s": t2 - t1, "prepare_s": prepare_s, "platform": plat,
+                    "gl_renderer": renderer.decode() if isinstance(renderer, bytes) else str(renderer)})
 
 
 def _vec4(c, a=1.0):

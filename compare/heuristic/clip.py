@@ -88,7 +88,7 @@ def clip_triangles(clip: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
         triangles that needed no clipping).
     """
     T = clip.shape[0]
-    inside, culled, todo = classify_faces(clip.reshape(-1, 4), np.arange(3 * T).reshape(T, 3))
+    inside, _culled, todo = classify_faces(clip.reshape(-1, 4), np.arange(3 * T).reshape(T, 3))
     keep = np.nonzero(inside)[0]
     eye3 = np.eye(3, dtype=clip.dtype)
     tc, pc, bc = _clip_list(clip, np.nonzero(todo)[0])
@@ -107,7 +107,7 @@ def clip_faces(clip_v: np.ndarray, faces: np.ndarray):
     keep : (K,) int64 faces passed through unchanged; extra_clip (C, 3, 4), extra_parent (C,),
     extra_bary (C, 3, 3): triangles produced by clipping the faces that cross a plane.
     """
-    inside, culled, todo = classify_faces(clip_v, faces)
+    inside, _culled, todo = classify_faces(clip_v, faces)
     keep = np.nonzero(inside)[0]
     todo_idx = np.nonzero(todo)[0]
     if len(todo_idx) == 0:

@@ -233,8 +233,8 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
         left_out["specular"] = "every Ks (or every light's specular) is 0"
     return RenderResult(
         framebuffer=fb, object_id=oid, xyz=xyz, wall_s=wall,
-        settings=dict(shading=shading, workflow=workflow, specular=specular or scene.light_model.specular,
-                      tessellation=tessellation, dtype=dtype, clamp=clamp),
+        settings={"shading": shading, "workflow": workflow, "specular": specular or scene.light_model.specular,
+                      "tessellation": tessellation, "dtype": dtype, "clamp": clamp},
         renderer="heuristic", left_out=left_out, extras=extras)
 
 
@@ -356,9 +356,9 @@ def build_frame(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dt
     Ne = apply(normal_matrix(view).astype(dtype), soup.normals.astype(dtype), 3)
     clip = apply(proj.astype(dtype), Pe, 4)
     win_v, w_v, tri, parent, B = assemble(clip, soup.faces, W, H)
-    light_kw = dict(scene_ambient=enc(lm.ambient).astype(dtype), local_viewer=lm.local_viewer,
-                    specular=specular if _has_specular(scene) else None,
-                    separate_specular=lm.separate_specular, clamp=clamp)
+    light_kw = {"scene_ambient": enc(lm.ambient).astype(dtype), "local_viewer": lm.local_viewer,
+                    "specular": specular if _has_specular(scene) else None,
+                    "separate_specular": lm.separate_specular, "clamp": clamp}
     return Frame(W=W, H=H, dtype=dtype, shading=shading, Pe=Pe, Ne=Ne, vertex_object=soup.vertex_object,
                  faces=soup.faces, win_v=win_v, w_v=w_v, tri=tri, parent=parent, bary=B,
                  mats=material_table(scene, enc, dtype), lights=eye_lights(scene, view, enc, dtype),
