@@ -73,3 +73,37 @@ def test_auto_falls_back_to_numpy_without_llvm(repo_root):
     out = subprocess.run([sys.executable, "-c", code], cwd=repo_root, env=env, capture_output=True,
                          text=True, timeout=120, check=True).stdout.split()
     assert out[0] == "numpy" and int(out[1]) > 0
+
+
+def test_hidden_back_faces_are_skipped_without_changing_the_image():
+    """The Dr.Jit visibility skips back faces whose nearest possible depth is behind everything in
+    their bounding box (a maximum-depth pyramid). Scene: a torus and a box interpenetrating (back
+    faces hidden at every pyramid level) before a front-facing wall that covers the whole image;
+    between them, back faces that are visible although a front face (the wall, farther) covers
+    their every pixel: a finely tessellated plane facing away, and a back-facing plane drawn first
+    exactly where a front-facing one is drawn (equal depths: GL_LESS keeps the first drawn, the
+    back face). Ids must equal the numpy reference's exactly."""
+    from heuristic_cases import base_scene
+
+    from compare.scene.model import ImageSpec
+    objs = (SceneObject(shape="plane", material="matte", size=(0.6, 0.0, 0.6), rotation_deg=(-90.0, 0.0, 0.0),
+                        center=(-0.9, 0.6, 0.2), tessellation=3),
+            SceneObject(shape="plane", material="shiny", size=(0.6, 0.0, 0.6), rotation_deg=(90.0, 0.0, 0.0),
+                        center=(-0.9, 0.6, 0.2), tessellation=3),
+            SceneObject(shape="torus", material="shiny", major_radius=0.8, minor_radius=0.3, tessellation=48,
+                        rotation_deg=(60.0, 0.0, 20.0)),
+            SceneObject(shape="box", material="matte", size=(0.7, 0.7, 0.7), center=(0.5, -0.3, 0.2),
+                        rotation_deg=(30.0, 40.0, 0.0), tessellation=4),
+            SceneObject(shape="plane", material="matte", size=(0.8, 0.0, 0.8), rotation_deg=(-90.0, 0.0, 0.0),
+                        center=(0.9, 0.7, -0.5), tessellation=24),
+            SceneObject(shape="plane", material="matte", size=(12.0, 0.0, 12.0), rotation_deg=(90.0, 0.0, 0.0),
+                        center=(0.0, 0.0, -1.5), tessellation=8))
+    scene = replace(base_scene(objects=objs), image=ImageSpec(160, 120))
+    meshes = scene_meshes(scene)
+    a = render_heuristic(scene, meshes=meshes, backend="numpy")
+    b = render_heuristic(scene, meshes=meshes, backend="drjit")
+    np.testing.assert_array_equal(a.object_id, b.object_id)
+    assert np.abs(a.framebuffer - b.framebuffer).max() <= 1e-5
+    assert b.extras["back_faces_skipped"] > 100 and b.extras["back_rows"] > 0
+    assert (a.object_id == 0).sum() > 100 and (a.object_id == 4).sum() > 100   # back faces seen
+    assert (a.object_id == -1).sum() == 0                                       # the wall covers all

@@ -55,15 +55,17 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
     Returns
     -------
     zbuf : (width·height,) UInt64 keys (depth bits << 31 | triangle), ``_EMPTY`` where uncovered
-    (pixel index = y·width + x, window y up); front : (T,) Bool, counter-clockwise on the snapped grid.
+    (pixel index = y·width + x, window y up); front : (T,) Bool, counter-clockwise on the snapped grid;
+    stats : rows walked per pass and back faces skipped (ints).
     """
     import drjit as dr
     from drjit.llvm import Bool, Float64, Int64, UInt32, UInt64
 
     T = tri.shape[0]
     zbuf = dr.full(UInt64, int(_EMPTY), width * height)
+    stats = {"front_rows": 0, "back_rows": 0, "back_faces_skipped": 0}
     if T == 0:
-        return zbuf, Bool()
+        return zbuf, Bool(), stats
     if T >= 1 << _TRI_BITS:
         raise ValueError(f"too many triangles ({T}); at most {1 << _TRI_BITS}")
     wv = [Float64(_np(win_v[:, i], np.float64)) for i in range(3)]
@@ -108,10 +110,22 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
     # fragments then skip the atomic where a snapshot of the depth buffer already holds a smaller
     # key (exact: the buffer only decreases, so such a fragment can never win). For a closed
     # object seen from outside this removes half of the atomics.
+    # Back faces whose nearest possible key is no smaller than the largest key over their bounding
+    # box after the front pass are skipped whole (see :func:`_hidden`).
     bh_np = np.asarray(bh).astype(np.int64)
     front_np = np.asarray(front).astype(bool)
     for group in (front_np, ~front_np):
         tris = np.nonzero(group & (bh_np > 0))[0]
+        name = "front" if group is front_np else "back"
+        if name == "back" and len(tris):
+            t = UInt32(_np(tris, np.uint32))
+            g = lambda a, T=UInt32, t=t: dr.gather(T, a, t)
+            hidden = _hidden(dr, zbuf, width, height, g(x0u), g(y0u), g(bw), g(bh),
+                             [g(z, Float64) for z in zw])
+            keep = ~np.asarray(hidden).astype(bool)
+            stats["back_faces_skipped"] = int(len(tris) - keep.sum())
+            tris = tris[keep]
+        stats[f"{name}_rows"] = int(bh_np[tris].sum())
         if len(tris) == 0:
             continue
         zread = None if group is front_np else UInt64(zbuf) + 0
@@ -119,7 +133,71 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
             dr.eval(zread)
         _rows(dr, tris.astype(np.uint32), bh_np[tris], zbuf, zread, width,
               (bw, x0u, y0u, base, sx, sy, inc, zw, inv_area))
-    return zbuf, front
+    return zbuf, front, stats
+
+
+#: Tile sides (px) of the depth-buffer maximum pyramid: each level is the maximum over
+#: TILE_STEP x TILE_STEP tiles of the one before.
+TILE_LEVELS = (8, 32, 128)
+
+
+def _tile_max(dr, src, sw, sh, f):
+    """Maximum over f x f blocks of a (sh, sw) UInt64 array (row-major); the edge blocks repeat
+    the last row/column (which leaves the maximum unchanged). Returns (array, width, height)."""
+    from drjit.llvm import UInt32, UInt64
+    tw, th = -(-sw // f), -(-sh // f)
+    i = dr.arange(UInt32, tw * th)
+    ty = i // tw
+    tx = i - ty * tw
+    m = None
+    for dy in range(f):
+        yy = dr.minimum(ty * f + dy, sh - 1)
+        for dx in range(f):
+            xx = dr.minimum(tx * f + dx, sw - 1)
+            v = dr.gather(UInt64, src, yy * sw + xx)
+            m = v if m is None else dr.maximum(m, v)
+    dr.eval(m)
+    return m, tw, th
+
+
+def _hidden(dr, zbuf, width, height, x0u, y0u, bw, bh, zw):
+    """Triangles none of whose fragments can pass the depth test against ``zbuf`` (a Bool per
+    triangle given by its bounding box and vertex depths).
+
+    Hierarchical-z: a maximum pyramid of the depth keys over 8, 32 and 128 px tiles; a triangle
+    whose bounding box (bw x bh px from x0u, y0u) fits in a level's tile spans at most 2 x 2 of its
+    tiles. Its fragments' keys are at least ``lb << 31`` with lb the float32 bits of a lower bound
+    of its window depth (the smallest vertex depth less 1e-12, far more than the float64 rounding
+    of the interpolation, rounded down to float32, >= 0). If that is >= the maximum key of those
+    tiles, every fragment's key is >= the key already at its pixel and GL_LESS rejects it: the
+    skip is exact. Larger triangles are never skipped.
+    """
+    from drjit.llvm import Bool, Float, Float64, UInt32, UInt64
+    levels, src, sw, sh = [], zbuf, width, height
+    prev = 1
+    for side in TILE_LEVELS:
+        src, sw, sh = _tile_max(dr, src, sw, sh, side // prev)
+        levels.append((side, src, sw, sh))
+        prev = side
+    zmin = dr.maximum(dr.minimum(dr.minimum(zw[0], zw[1]), zw[2]) - 1e-12, 0.0)
+    zf = Float(zmin)                                         # round to nearest, then one step down
+    bits = dr.reinterpret_array(UInt32, zf)
+    bits = dr.select((Float64(zf) > zmin) & (bits > 0), bits - 1, bits)
+    lb = UInt64(bits) << _TRI_BITS
+    extent = dr.maximum(bw, bh)
+    hidden = Bool(False)
+    for side, tmax, tw, th in levels:
+        fits = (extent <= side) & (bw > 0) & (bh > 0)
+        tx0, ty0 = x0u // side, y0u // side
+        tx1 = dr.minimum((x0u + bw - 1) // side, tw - 1)
+        ty1 = dr.minimum((y0u + bh - 1) // side, th - 1)
+        m = dr.maximum(dr.maximum(dr.gather(UInt64, tmax, ty0 * tw + tx0, active=fits),
+                                  dr.gather(UInt64, tmax, ty0 * tw + tx1, active=fits)),
+                       dr.maximum(dr.gather(UInt64, tmax, ty1 * tw + tx0, active=fits),
+                                  dr.gather(UInt64, tmax, ty1 * tw + tx1, active=fits)))
+        hidden |= fits & (lb >= m)
+    dr.eval(hidden)
+    return hidden
 
 
 def _rows(dr, tris, heights, zbuf, zread, width, setup):
@@ -184,6 +262,8 @@ def shade_frame_drjit(fr):
     """The pixel stage of :func:`.render._render` on Dr.Jit.
 
     Returns (H, W, 3) float32 framebuffer and (H, W) int32 object ids (row 0 at the top), extras with
+    ``front_rows``/``back_rows`` (bounding-box rows walked by the visibility passes),
+    ``back_faces_skipped`` (back faces the hierarchical-z test proved hidden),
     ``compile_s`` (Dr.Jit code generation + LLVM compile time of this call's kernels; ~0 when
     the kernels came from Dr.Jit's cache), the wall time of each step (``lighting_s``,
     ``raster_s``, ``shade_s``) and, when ``fr.xyz_matrix`` is set (linear workflow: XYZ = M ·
@@ -202,12 +282,13 @@ def shade_frame_drjit(fr):
     oid = np.asarray(outs[1]).reshape(fr.H, fr.W)
     more = {"xyz": np.asarray(outs[2]).reshape(fr.H, fr.W, 3)} if len(outs) == 3 else {}
     non_finite = stamps.pop("non_finite")
+    raster_stats = stamps.pop("raster_stats", {})
     prev, steps = t0, {}
     for k, v in stamps.items():
         steps[f"{k}_s"] = v - prev
         prev = v
     steps["non_finite"] = non_finite
-    return fb, oid, {"compile_s": compile_s, "kernels": len(hist), **steps, **more}
+    return fb, oid, {"compile_s": compile_s, "kernels": len(hist), **steps, **raster_stats, **more}
 
 
 def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
@@ -244,13 +325,15 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     dr.sync_thread()                               # kernels run asynchronously: wait, then stamp
     stamps = {"lighting": time.perf_counter()}     # wall time at the end of each evaluated step
 
-    zbuf, front_tri = rasterize_drjit(fr.win_v, fr.tri, W, H)
+    zbuf, front_tri, raster_stats = rasterize_drjit(fr.win_v, fr.tri, W, H)
     dr.eval(zbuf)
     dr.sync_thread()
     stamps["raster"] = time.perf_counter()
     inputs = _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, param,
                            front_tri, None if fr.shading == "phong" else (front, back))
-    return _outputs(fr, dr, Float, Int32, UInt32, UInt64, zbuf, inputs, stamps)
+    outs, stamps = _outputs(fr, dr, Float, Int32, UInt32, UInt64, zbuf, inputs, stamps)
+    stamps["raster_stats"] = raster_stats
+    return outs, stamps
 
 
 def _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, param, front_tri, vertex_colours):
