@@ -56,7 +56,7 @@ def _representative(v, pruned_variants, full_axes, pruned_axes):
 
 def sweep_saving(scene, repeats: int) -> dict:
     """Render the full and the pruned sweep; time both; compare every removed variant's image."""
-    from compare.experiment.plan import plan_scene
+    from compare.experiment.plan import plan_variants
     from compare.features import scene_features, sweep_axes
     from compare.heuristic import render_heuristic
     from compare.stability.study import delta_e00_map
@@ -64,8 +64,8 @@ def sweep_saving(scene, repeats: int) -> dict:
 
     full_axes = _full_axes(scene)
     pruned_axes = sweep_axes(scene)
-    full = plan_scene(scene, full_axes)
-    pruned = plan_scene(scene, pruned_axes)
+    full = plan_variants(scene, full_axes)
+    pruned = plan_variants(scene, pruned_axes)
     pruned_ids = {p.id for p in pruned}
     from compare.errors import CompareError
 

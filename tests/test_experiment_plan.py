@@ -5,7 +5,13 @@ from __future__ import annotations
 import itertools
 from dataclasses import replace
 
-from compare.experiment.plan import ExperimentSettings, plan_scene, quick_scene, reference_levels, variant_id
+from compare.experiment.plan import (
+    ExperimentSettings,
+    plan_variants,
+    quick_scene,
+    reference_levels,
+    variant_id,
+)
 from compare.features import scene_features, sweep_axes
 from compare.scene.model import ImageSpec, Light, Material, ReferenceSettings, Scene, SceneObject, Sweep
 
@@ -24,7 +30,7 @@ def _scene(**kw) -> Scene:
 
 def test_full_product_with_stable_unique_ids():
     s = _scene()
-    vs = plan_scene(s, sweep_axes(s))
+    vs = plan_variants(s, sweep_axes(s))
     # 3 shading x 2 tessellation x 2 specular x 2 workflow: the sweep's full product
     assert len(vs) == 3 * 2 * 2 * 2
     assert len({v.id for v in vs}) == len(vs)
@@ -34,7 +40,7 @@ def test_full_product_with_stable_unique_ids():
     assert {v.id for v in vs} == expected
     assert "gouraud-linear-blinn-t16" in expected            # the documented id form
     # ids depend on the settings alone: planning again gives the same list in the same order
-    assert [v.id for v in plan_scene(s, sweep_axes(s))] == [v.id for v in vs]
+    assert [v.id for v in plan_variants(s, sweep_axes(s))] == [v.id for v in vs]
     v = next(v for v in vs if v.id == "phong-legacy-phong-t8")
     assert v.settings == {"shading": "phong", "workflow": "legacy", "specular": "phong", "tessellation": 8}
 
@@ -45,14 +51,14 @@ def test_axes_that_cannot_change_the_image_are_dropped():
     axes = sweep_axes(s)
     assert "specular" not in axes
     assert "sweep.specular" in scene_features(s).left_out
-    vs = plan_scene(s, axes)
+    vs = plan_variants(s, axes)
     assert len(vs) == 3 * 2 * 2
     assert all(v.settings["specular"] is None and v.label["specular"] == "blinn" for v in vs)
 
 
 def test_empty_axes_use_the_scenes_own_values_and_gl_variant():
     s = _scene(sweep=Sweep(shading=("gouraud",), workflow=("linear",)))
-    vs = plan_scene(s, sweep_axes(s), include_gl=True)
+    vs = plan_variants(s, sweep_axes(s), include_gl=True)
     assert [v.id for v in vs] == ["gouraud-linear-blinn-t24", "gl-gouraud-linear-blinn-t24"]
     assert vs[0].settings["tessellation"] is None          # None = each object's own
     assert vs[1].renderer == "gl"

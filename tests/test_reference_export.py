@@ -47,6 +47,21 @@ def test_export_loads_in_mitsuba(tmp_path):
         assert img.shape == (24, 32, 4) and np.isfinite(img).all() and img[..., 1].mean() > 0
 
 
+def test_comments_stay_well_formed_xml(tmp_path):
+    """A scene name with ``--`` (allowed by the loader) must not break the file's comments."""
+    import xml.etree.ElementTree as ET
+    from dataclasses import replace
+
+    from compare.reference.export import comment_text, export_mitsuba_xml
+    for text in ("a--b", "a---b", "ends-", "--"):
+        body = comment_text(text)
+        assert "--" not in body and not body.endswith("-")
+        ET.fromstring(f"<x><!-- {body} --></x>")              # well-formed
+    path = export_mitsuba_xml(replace(scene_with_everything(), name="my--scene-"), tmp_path / "x", spp=4)
+    ET.parse(path)                                              # raises on a malformed comment
+    assert "my- -scene-" in path.read_text()
+
+
 def test_export_renders_like_the_reference(tmp_path):
     # Same translation, so the exported file rendered by Mitsuba must agree with the reference
     # statistically: the mean difference over interior pixels must be within the noise of the

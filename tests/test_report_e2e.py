@@ -135,7 +135,7 @@ def e2e(tmp_path_factory):
 def test_summary_matches_schema_and_plan(e2e):
     import jsonschema
 
-    from compare.experiment.plan import ExperimentSettings, plan_scene, quick_scene
+    from compare.experiment.plan import ExperimentSettings, plan_variants, quick_scene
     from compare.experiment.record import SCHEMA_VERSION, load_schema
     from compare.features import sweep_axes
     from compare.scene.load import load_scene
@@ -147,7 +147,7 @@ def test_summary_matches_schema_and_plan(e2e):
     assert [x["name"] for x in s["scenes"]] == ["e2e_spec_sphere", "e2e_box"]
     for path, rec in zip(e2e["scenes"], s["scenes"]):
         scene = quick_scene(load_scene(path), ExperimentSettings(quick=True))
-        planned = {v.id for v in plan_scene(scene, sweep_axes(scene), include_gl=True)}
+        planned = {v.id for v in plan_variants(scene, sweep_axes(scene), include_gl=True)}
         got = {v["id"] for v in rec["variants"] if v["renderer"] != "reference"}
         gl_left = {k.split(".", 1)[1] for k in rec["left_out"] if k.startswith("variant.gl-")}
         assert got | gl_left == planned            # every planned variant ran or is explained

@@ -14,7 +14,7 @@ record writer) < ``records``, ``images``, ``publish``, ``variant_cache`` < ``tas
 No module imports from a layer above it.
 """
 
-from compare.experiment.plan import ExperimentSettings, Variant, plan_scene
+from compare.experiment.plan import ExperimentSettings, Variant, plan_variants
 from compare.experiment.run import run_scenes
 
-__all__ = ["ExperimentSettings", "Variant", "plan_scene", "run_scenes"]
+__all__ = ["ExperimentSettings", "Variant", "plan_variants", "run_scenes"]

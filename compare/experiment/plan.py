@@ -131,7 +131,7 @@ def variant_id(shading: str, workflow: str, specular: str, tessellation: str, re
     return core if renderer == "heuristic" else f"{renderer}-{core}"
 
 
-def plan_scene(scene: Scene, axes: dict[str, tuple], *, include_gl: bool = False) -> list[Variant]:
+def plan_variants(scene: Scene, axes: dict[str, tuple], *, include_gl: bool = False) -> list[Variant]:
     """The variants of ``scene``'s sweep: the product shading x tessellation x specular x workflow.
 
     Parameters

@@ -25,7 +25,7 @@ from typing import Any
 from compare.errors import CompareError, InputError
 from compare.experiment import ladder, record, variant_cache
 from compare.experiment.images import image_meta, write_image, write_maps
-from compare.experiment.plan import ExperimentSettings, plan_scene, quick_scene, reference_levels
+from compare.experiment.plan import ExperimentSettings, plan_variants, quick_scene, reference_levels
 from compare.experiment.publish import publish_dir, recover_dir, staging_dir
 from compare.experiment.records import comparison_record
 from compare.experiment.tasks import encoding_study_record, variant_task
@@ -162,7 +162,7 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
 
     # --- heuristic (and GL) variants ---
     t0 = time.perf_counter()
-    variants = plan_scene(scene, axes, include_gl=exp.include_gl)
+    variants = plan_variants(scene, axes, include_gl=exp.include_gl)
     vcache = None
     if cache:
         from compare.reference.cache import default_cache_dir

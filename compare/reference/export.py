@@ -80,6 +80,15 @@ def _write_ply(path: Path, positions: np.ndarray, normals: np.ndarray | None, fa
     tmp.replace(path)
 
 
+def comment_text(text: str) -> str:
+    """``text`` made legal inside an XML comment: XML 1.0 (section 2.5) forbids ``--`` in a
+    comment and a ``-`` right before its closing ``-->``, so each ``--`` gets a space between its
+    dashes and a trailing ``-`` a space after it."""
+    while "--" in text:
+        text = text.replace("--", "- -")
+    return text + " " if text.endswith("-") else text
+
+
 class _Writer:
     def __init__(self, out_dir: Path, exact_spot: bool):
         self.out_dir = out_dir
@@ -89,6 +98,10 @@ class _Writer:
 
     def emit(self, depth: int, text: str) -> None:
         self.lines.append("    " * depth + text)
+
+    def comment(self, depth: int, text: str) -> None:
+        """An XML comment of ``text``, which may hold anything a scene name or note holds."""
+        self.emit(depth, f"<!-- {comment_text(text)} -->")
 
     def value(self, depth: int, name: str, v: Any) -> None:
         n = quoteattr(name)
@@ -133,7 +146,7 @@ class _Writer:
         if t == "glspot" and not self.exact_spot:
             d, note = spot_as_native(d)
             self.notes.append(note)
-            self.emit(depth, f"<!-- {note} -->")
+            self.comment(depth, note)
             t = "spot"
         if t == "__mesh__":
             rel = Path("meshes") / f"{ident or name}.ply"
@@ -193,11 +206,11 @@ def export_mitsuba_xml(scene: Scene, out_dir: str | Path, *, spp: int = 256,
     plan = plan_scene(scene, tessellation=tessellation)
     w = _Writer(out, exact_spot)
     w.emit(0, '<scene version="3.0.0">')
-    w.emit(1, f"<!-- scene {scene.name!r}, compare translation version {TRANSLATION_VERSION}; "
-              f"render with a spectral variant (e.g. llvm_ad_spectral) -->")
+    w.comment(1, f"scene {scene.name!r}, compare translation version {TRANSLATION_VERSION}; "
+                 "render with a spectral variant (e.g. llvm_ad_spectral)")
     if any(c != 0 for c in plan.background_rgb) or plan.compositing != "none":
-        w.emit(1, f"<!-- the comparator composites background {list(plan.background_rgb)} behind "
-                  f"the objects ({plan.compositing}); the ambient environment is hidden there -->")
+        w.comment(1, f"the comparator composites background {list(plan.background_rgb)} behind "
+                     f"the objects ({plan.compositing}); the ambient environment is hidden there")
     d = dict(plan.scene_dict)
     d.pop("type")
     d["sensor"] = dict(d["sensor"], sampler=dict(d["sensor"]["sampler"], sample_count=int(spp)))
