@@ -120,7 +120,8 @@ def perturb_number(doc: dict, rng: random.Random) -> None:
         parent, k = _parent(doc, rng.choice(paths))
         x = parent[k]
         factor = rng.choice([0.5, 0.9, 1.1, 2.0, 10.0, -1.0, 0.0])
-        parent[k] = type(x)(x * factor) if isinstance(x, int) else x * factor
+        # integers stay integers, exactly (an earlier mutation may have made one of 400 digits)
+        parent[k] = x * int(factor * 10) // 10 if isinstance(x, int) else x * factor
 
 
 DOC_MUTATIONS: tuple[Callable[[dict, random.Random], None], ...] = (
