@@ -90,3 +90,13 @@ def test_a_scene_without_a_ladder_has_no_section(tmp_path):
     assert ladder_context(sc, None) is None
     page = build_page({"schema_version": 2, "provenance": {}, "settings": {}, "scenes": [sc]}, tmp_path)
     assert "Effect ladder and error budget" not in page
+
+
+def test_the_summary_table_names_the_default_variant_s_largest_effect(tmp_path):
+    from compare.report.budget import largest_effect
+    sc = _scene()
+    dflt = next(v for v in sc["variants"] if v["id"] == "gouraud-linear-blinn-t8")
+    assert largest_effect(sc, dflt) == "interreflection 3.2"           # of 1.2, 2.6, 2.2, 0.05, 3.2
+    assert largest_effect(sc, None) is None
+    page = build_page({"schema_version": 2, "provenance": {}, "settings": {}, "scenes": [sc]}, tmp_path)
+    assert "interreflection 3.2" in page

@@ -69,6 +69,19 @@ def budget_rows(scene: dict) -> tuple[list[str], list[list], list[dict]]:
     return header, rows, bars
 
 
+def largest_effect(scene: dict, variant: dict | None) -> str | None:
+    """``"<effect> <mean>"``: the link of ``variant``'s chain with the largest mean ΔE00 over all
+    pixels (the first answer to "why does this variant differ"), or None without a budget."""
+    if not variant or not variant.get("budget"):
+        return None
+    links = [(_all(t).get("mean"), t["effect"]) for t in chain_links(scene, variant)]
+    links = [(m, e) for m, e in links if m is not None and np.isfinite(m)]
+    if not links:
+        return None
+    m, e = max(links)
+    return f"{e} {fmt(m)}"
+
+
 def step_cards(scene: dict, load) -> list[dict]:
     """One card per ladder step in order: its image, or what it equals and why when not rendered."""
     name = scene["name"]

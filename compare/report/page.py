@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from compare.report import figures
-from compare.report.budget import ladder_context
+from compare.report.budget import ladder_context, largest_effect
 from compare.report.html import Markup, anchor, image, render
 from compare.textfmt import fmt, fmt_s
 
@@ -346,7 +346,9 @@ def _summary_row(s: dict) -> list:
             f"{s['image']['width']}×{s['image']['height']}", ref.get("spp"), _stop(ref.get("stop_reason")),
             (ref.get("noise_floor") or {}).get("p95"), fmt_s(ref.get("wall_s")),
             sum(1 for v in s["variants"] if v["renderer"] != "reference"),
-            _mean(dflt) if dflt else None, Markup('<span class="l">{}</span>').format(best["id"]) if best else None,
+            _mean(dflt) if dflt else None,
+            Markup('<span class="wrap">{}</span>').format(largest_effect(s, dflt) or "–"),
+            Markup('<span class="l">{}</span>').format(best["id"]) if best else None,
             _mean(best) if best else None, fmt_s(fastest["wall_s"]) if fastest else None]
 
 
