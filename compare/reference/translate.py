@@ -23,7 +23,9 @@ Kd, Ks, q                ``blendbsdf(diffuse Kd/(1-w), roughconductor beckmann �
                          with w = max Ks/(max Kd + max Ks); Ks = 0: ``diffuse``
 global + light ambient   hidden ``constant`` environment of radiance = ambient
 emission Ke              ``area`` emitter, radiance Ke
-fog                      ``volpath`` + ``homogeneous`` σt (exp: density; exp2/linear: matched)
+fog                      ``volpath`` + ``homogeneous`` σt (exp: density; exp2/linear: matched);
+                         the export's form: renders replace it by the closed-form medium of
+                         :mod:`.steps` (``ladder_direct``/``ladder_path``)
 =======================  =========================================================================
 """
 
