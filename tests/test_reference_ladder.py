@@ -335,3 +335,15 @@ def test_fog_scene_global_reaches_the_fog_colour_far_away(selector):
     far = interior(r.object_id == 0) & (radial > 18)
     assert far.any()
     assert np.abs(r.xyz[..., 1][far] / (0.3 * WHITE_Y) - 1).max() < 0.02
+
+
+def test_lights_step_keeps_opengls_fog_blend_until_the_fog_step(selector):
+    # The lights step changes the emitters only: on a scene whose emitters already agree with
+    # OpenGL's (an emitting plate, no lights) it equals the model step, eye-z fog blend included.
+    scene = _emitting_plane_scene("eye_z")
+    model = step(scene, "model", selector, spp=16).xyz[..., 1]
+    lights = step(scene, "lights", selector, spp=16).xyz[..., 1]
+    hit = np.isfinite(model) & (model > 0)
+    # emission radiance is the same D65-based spectrum in both steps; 1e-2 bounds the wavelength
+    # noise of two independent 16-spp renders per pixel
+    assert np.abs(lights[hit] / model[hit] - 1).max() < 1e-2

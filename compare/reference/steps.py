@@ -13,8 +13,10 @@ model      ``gl_blinn`` BSDFs (OpenGL's Kd, Ks·lobe, Ka, Ke), OpenGL's lights (
 brdf       as model, the BSDFs the headline translation's (Lambert + energy-conserving Beckmann
            lobe) wrapped in ``gl_attributes`` to keep OpenGL's Ka and Ke
 lights     the headline translation's emitters and BSDFs (inverse square, ambient environment,
-           area emitters), ``ladder_direct`` with ``lighting = "physical"``, no visibility, no fog
-fog        lights + a homogeneous medium in closed form (σt, the box, source radiance C_fog)
+           area emitters), ``ladder_direct`` with ``lighting = "physical"``, no visibility,
+           OpenGL's fog blend still on the camera ray
+fog        lights with the fog blend replaced by a homogeneous medium in closed form (σt, the
+           box, source radiance C_fog)
 shadows    fog scenes: fog + visibility; others: the headline plan with Mitsuba's ``direct``
 global     the headline plan (``path``/``volpath``/``direct``)
 =========  =================================================================================
@@ -290,7 +292,9 @@ def plan_lights(scene: Scene, base: Plan) -> Plan:
     d = _without_fog(copy.copy(base.scene_dict))
     notes = _physical_notes(base)
     notes["visibility"] = "not tested in this step (no shadows)"
-    integ = {"type": "ladder_direct", "lighting": "physical", **_eye_props(scene)}
+    # OpenGL's fog blend stays on the camera ray until the fog step replaces it by the medium,
+    # so that this step changes the emitters only.
+    integ = {"type": "ladder_direct", "lighting": "physical", **_eye_props(scene), **_gl_fog_props(scene)}
     return _direct_plan(scene, base, d, integ, "lights", notes)
 
 
