@@ -347,3 +347,62 @@ def test_lights_step_keeps_opengls_fog_blend_until_the_fog_step(selector):
     # emission radiance is the same D65-based spectrum in both steps; 1e-2 bounds the wavelength
     # noise of two independent 16-spp renders per pixel
     assert np.abs(lights[hit] / model[hit] - 1).max() < 1e-2
+
+
+def test_model_is_opengls_sum_with_attenuation_spot_ambient_and_emission(selector):
+    # A plate seen from above under an attenuated spot (k0, k1, k2 all non-zero, cos^2, 50°
+    # cutoff) with its own ambient colour, a global ambient and an emission: every pixel is
+    # Ke + Ka·A + att·spot·(Ka·La + Kd·Ld·(n·l)) (GL 2.1 §2.14.1) at its centre, to 1 % (pixel-area
+    # averaging of a smooth function at 32 px, wavelength noise) away from the cutoff ring.
+    k = (0.5, 0.3, 0.2)
+    pos = np.array([0.4, 1.5, -0.3])
+    axis = np.array([0.0, -1.0, 0.2]) / np.linalg.norm([0.0, -1.0, 0.2])
+    light = Light(kind="spot", position=tuple(pos), spot_direction=tuple(axis), spot_exponent=2.0,
+                  spot_cutoff_deg=50.0, attenuation=k, diffuse=(0.9, 0.9, 0.9), specular=(0, 0, 0),
+                  ambient=(0.3, 0.3, 0.3))
+    mat = Material(name="m", ambient=(0.4, 0.4, 0.4), diffuse=(0.7, 0.7, 0.7), emission=(0.05, 0.05, 0.05))
+    scene = plane_scene([light], mat, px=32, light_model=LightModel(ambient=(0.1, 0.1, 0.1)))
+    r = step(scene, "model", selector, spp=32)
+    cam = scene.camera
+    eye = np.asarray(cam.eye, float)
+    f = -np.asarray([0.0, 1.0, 0.0])
+    s_ = np.cross(f, cam.up)
+    s_ /= np.linalg.norm(s_)
+    u = np.cross(s_, f)
+    t = math.tan(math.radians(cam.fov_y_deg) / 2)
+    n = scene.image.width
+    x = (2 * (np.arange(n) + 0.5) / n - 1) * t
+    d = x[None, :, None] * s_ + x[::-1][:, None, None] * u + f
+    p = eye + (eye[1] / -d[..., 1])[..., None] * d
+    v = pos - p
+    dist = np.linalg.norm(v, axis=-1)
+    ldir = v / dist[..., None]
+    cos_s = -(ldir @ axis)
+    spot = np.where(cos_s >= math.cos(math.radians(50.0)), np.maximum(cos_s, 0) ** 2, 0.0)
+    att = spot / (k[0] + k[1] * dist + k[2] * dist ** 2)
+    expected = (0.05 + 0.4 * 0.1 + att * (0.4 * 0.3 + 0.7 * 0.9 * np.maximum(ldir[..., 1], 0))) * WHITE_Y
+    ring = np.abs(cos_s - math.cos(math.radians(50.0))) < 0.03
+    m = interior(r.object_id == 0) & ~ring
+    assert m.sum() > 300 and (spot[m] == 0).any() and (spot[m] > 0).any()
+    assert np.abs(r.xyz[..., 1][m] / expected[m] - 1).max() < 0.01
+
+
+def test_step_skip_reasons_follow_what_the_scene_can_show():
+    from compare.reference.steps import step_skip_reasons
+    plain = Material(name="m", ambient=(0, 0, 0), diffuse=(0.5, 0.5, 0.5))
+    k2_only = Light(kind="point", position=(0.0, 2.0, 2.0), attenuation=(0.0, 0.0, 1.0), specular=(0, 0, 0))
+    base = sphere_scene([k2_only], plain)
+    skip = step_skip_reasons(base)
+    assert not skip["model"] and all(skip[s] for s in ("brdf", "lights", "fog", "shadows", "global"))
+    # each feature turns its own step on
+    glossy = dataclasses.replace(plain, specular=(0.5, 0.5, 0.5), shininess=20.0)
+    assert not step_skip_reasons(sphere_scene([dataclasses.replace(k2_only, specular=(1, 1, 1))], glossy))["brdf"]
+    assert not step_skip_reasons(sphere_scene([dataclasses.replace(k2_only, attenuation=(1.0, 0.0, 0.0))],
+                                              plain))["lights"]
+    ambient = dataclasses.replace(plain, ambient=(0.2, 0.2, 0.2))
+    assert not step_skip_reasons(sphere_scene([k2_only], ambient, ambient=(0.2, 0.2, 0.2)))["lights"]
+    assert not step_skip_reasons(dataclasses.replace(base, fog=Fog(mode="exp", density=0.1)))["fog"]
+    two = (SceneObject("sphere", material="m", center=(-1.0, 0.0, 0.0)),
+           SceneObject("sphere", material="m", center=(1.5, 0.0, 0.0)))
+    both = step_skip_reasons(sphere_scene([k2_only], plain, objects=two))
+    assert not both["shadows"] and not both["global"]
