@@ -37,6 +37,7 @@ def _scene():
     def variant(vid, own, headline, renderer="heuristic"):
         b = _term("heuristic", "model", "spectral vs RGB products (and the translation)", own)
         b["triangle"] = {"n": 64, "frac_over": 0.0, "max_over": 0.0}
+        b["stats"]["interior"] = {"mean": own - 0.3}
         return {"id": vid, "renderer": renderer, "settings": {}, "wall_s": 0.01, "wall_s_iqr": None,
                 "compile_s": None, "stats": _stats(headline), "split": {}, "flip_mean": None,
                 "banding": None, "files": {"image": "s/v/missing.exr"}, "budget": b}
@@ -58,15 +59,16 @@ def test_link_cell_marks_an_unresolved_link():
 
 def test_budget_table_has_one_column_per_link_and_the_triangle_bound():
     header, rows, bars = budget_rows(_scene())
-    assert header == ["variant", "spectral vs RGB products (and the translation)", "lobe normalisation",
+    assert header == ["variant", "spectral vs RGB products (and the translation)", "(interior mean)",
+                      "lobe normalisation",
                       "light falloff / ambient / emitters", "shadows", "interreflection",
                       "Σ link means", "headline mean", "pixels over Σ"]
     # heuristic variants only, lowest headline mean first; the reference level has no budget
     assert [r[0] for r in rows] == ["gouraud-linear-blinn-t8", "phong-legacy-blinn-t8"]
     first = rows[0]
-    assert first[1] == "1.2 / 2.4" and first[4] == "0.05 / 0.1 ≈ noise"
-    assert first[6] == pytest.approx(1.2 + 2.6 + 2.2 + 0.05 + 3.2)      # the bound of the headline
-    assert first[7] == 6.0 and first[8] == 0.0
+    assert first[1] == "1.2 / 2.4" and first[2] == pytest.approx(0.9) and first[5] == "0.05 / 0.1 ≈ noise"
+    assert first[7] == pytest.approx(1.2 + 2.6 + 2.2 + 0.05 + 3.2)      # the bound of the headline
+    assert first[8] == 6.0 and first[9] == 0.0
     # the lobe normalisation is its own bar, resolved
     assert bars[0]["terms"]["lobe normalisation"] == 2.6
     assert bars[0]["resolved"]["shadows"] is False and bars[0]["total"] == 6.0

@@ -45,13 +45,15 @@ def chain_links(scene: dict, variant: dict) -> list[dict]:
 def budget_rows(scene: dict) -> tuple[list[str], list[list], list[dict]]:
     """The budget table (header, rows) and the stacked-bar rows of a scene's variants.
 
-    One column per link the scene has (heuristic → model first), in ladder order; then the sum
+    One column per link the scene has (heuristic → model first, with its interior mean beside
+    it: the translation check reads the interior, away from silhouettes), in ladder order; then the sum
     of the links' means (the triangle bound of the headline mean), the headline mean and the
     fraction of pixels where the headline exceeds the per-pixel sum (CIEDE2000 is not a metric).
     """
     targets = [t["target"] for t in (scene.get("budget") or {}).get("terms") or []]
     columns = ["model", *targets]
-    header = ["variant", *(EFFECTS[c] for c in columns), "Σ link means", "headline mean", "pixels over Σ"]
+    header = ["variant", EFFECTS["model"], "(interior mean)", *(EFFECTS[c] for c in columns[1:]),
+              "Σ link means", "headline mean", "pixels over Σ"]
     rows, bars = [], []
     variants = [v for v in scene.get("variants", []) if v.get("renderer") in BUDGET_RENDERERS
                 and v.get("budget")]
@@ -61,7 +63,9 @@ def budget_rows(scene: dict) -> tuple[list[str], list[list], list[dict]]:
         means = [_all(links.get(c)).get("mean") for c in columns]
         finite = [m for m in means if m is not None and np.isfinite(m)]
         tri = (v["budget"].get("triangle") or {})
-        rows.append([v["id"], *[link_cell(links.get(c)) for c in columns],
+        interior = ((v["budget"].get("stats") or {}).get("interior") or {}).get("mean")
+        cells = [link_cell(links.get(c)) for c in columns]
+        rows.append([v["id"], cells[0], interior, *cells[1:],
                      sum(finite) if finite else None, _all(v).get("mean"), tri.get("frac_over")])
         bars.append({"label": v["id"], "total": _all(v).get("mean"),
                      "terms": {EFFECTS[c]: _all(links.get(c)).get("mean") for c in columns},
