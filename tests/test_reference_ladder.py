@@ -406,3 +406,38 @@ def test_step_skip_reasons_follow_what_the_scene_can_show():
            SceneObject("sphere", material="m", center=(1.5, 0.0, 0.0)))
     both = step_skip_reasons(sphere_scene([k2_only], plain, objects=two))
     assert not both["shadows"] and not both["global"]
+
+
+def test_model_weights_diffuse_and_specular_by_the_lights_own_colours(selector):
+    # OpenGL's per-light diffuse and specular colours: Kd·Ld·(n·l) + Ks·Ls·(n·h)^q with Ld ≠ Ls
+    # (a uniform plate, as in the lobe test; 1 %: wavelength noise of neutral colours).
+    th = math.radians(30.0)
+    light = Light(kind="directional", direction=(math.sin(th), -math.cos(th), 0.0), diffuse=(0.3, 0.3, 0.3),
+                  specular=(1.0, 1.0, 1.0))
+    mat = Material(name="m", ambient=(0, 0, 0), diffuse=(0.5, 0.5, 0.5), specular=(0.6, 0.6, 0.6), shininess=10.0)
+    r = step(plane_scene([light], mat), "model", selector, spp=32)
+    expected = (0.5 * 0.3 * math.cos(th) + 0.6 * 1.0 * math.cos(th / 2) ** 10) * WHITE_Y
+    y = r.xyz[..., 1][r.object_id == 0]
+    assert abs(float(y.mean()) / expected - 1) < 0.01
+
+
+@pytest.mark.parametrize("two_sided", [False, True])
+def test_model_lights_back_faces_as_opengl_does(selector, two_sided):
+    # A plate seen from below, lit from above: one-sided lighting keeps the front normal on the
+    # back face (lit), two-sided lighting flips it (unlit but for ambient). The heuristic
+    # renderer (Phong shading, linear workflow) is the independent implementation; neutral
+    # colours, so mean ΔE00 over interior pixels <= 0.3 (measured ~0.05 on front faces).
+    from compare import render_heuristic
+    from compare.metrics.delta_e import delta_E_CIE2000_XYZ
+    light = Light(kind="point", position=(0.3, 2.0, 0.2), attenuation=(1.0, 0.0, 0.0))
+    mat = Material(name="m", ambient=(0.3, 0.3, 0.3), diffuse=(0.6, 0.6, 0.6), specular=(0.3, 0.3, 0.3),
+                   shininess=16.0)
+    scene = plane_scene([light], mat, eye=(0.0, -3.0, 0.0), up=(0.0, 0.0, 1.0), px=24,
+                        light_model=LightModel(ambient=(0.2, 0.2, 0.2), two_sided=two_sided))
+    ref = step(scene, "model", selector, spp=32)
+    heu = render_heuristic(scene, shading="phong", workflow="linear")
+    m = interior((ref.object_id == 0) & (heu.object_id == 0))
+    assert m.sum() > 200
+    assert float(delta_E_CIE2000_XYZ(ref.xyz, heu.xyz)[m].mean()) <= 0.3
+    lit = float(ref.xyz[..., 1][m].mean()) > 0.1
+    assert lit is (not two_sided)

@@ -359,6 +359,11 @@ def plan_global(scene: Scene, base: Plan) -> Plan:
     last step adds interreflection only."""
     if not scene_features(scene).has_fog:
         return base
+    if scene.reference.integrator == "volpath":
+        # asked for by name: Mitsuba's volpath with the absorbing medium of the translation
+        return replace(base, left_out=dict(base.left_out, **{
+            "fog.source": ("reference.integrator = 'volpath': Mitsuba's absorbing medium, without "
+                           "the fog step's fog-colour source (distant objects fade to black)")}))
     d = _without_fog(copy.copy(base.scene_dict))
     med = fog_medium(scene, base)
     notes = _physical_notes(base)
