@@ -155,3 +155,33 @@ def test_ten_thousand_mutated_files(tmp_path: Path):
               "tracebacks": counts["traceback"], "cli_files": CLI_FILES, "cli_exit_codes": dict(cli)}
     print("fuzz:", json.dumps(report))
     assert counts["loaded"] + counts["error"] == FILES
+
+
+# ----------------------------------------------------------------------------- baselines
+
+def _small_baseline() -> dict:
+    doc = json.loads((ROOT / "baselines" / "quick.json").read_text())
+    sc = doc["scenes"][0]
+    sc["variants"] = dict(list(sc["variants"].items())[:2])
+    return {**doc, "scenes": [sc]}
+
+
+SMALL_BASELINE = _small_baseline()
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.function_scoped_fixture])
+@given(rng=st.randoms(use_true_random=False))
+def test_mutated_baselines_read_or_raise_the_projects_error(tmp_path: Path, rng: random.Random):
+    """The suite's baseline (one scene, two variants) with keys deleted or values replaced."""
+    from fuzz_scenes import delete_key, replace_value
+
+    doc = json.loads(json.dumps(SMALL_BASELINE))
+    for _ in range(rng.randint(1, 3)):
+        rng.choice([delete_key, replace_value])(doc, rng)
+    p = tmp_path / "b.json"
+    try:
+        p.write_text(json.dumps(doc))
+    except (ValueError, RecursionError):       # json refuses some values (circular, too deep)
+        return
+    assert outcome(p, read_baseline) in ("loaded", "error")
