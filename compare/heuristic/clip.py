@@ -63,8 +63,12 @@ def classify_faces(clip_v: np.ndarray, faces: np.ndarray):
     clip_v : (V, 4) clip-space vertices; faces : (F, 3). A face is culled when all three vertices
     are outside one plane, inside when no vertex is outside any plane.
     """
-    d = _plane_distances(clip_v)                    # (V, 5)
-    bits = ((d < 0) * (1 << np.arange(5))).sum(axis=1).astype(np.uint8)
+    # one bit per plane, from the same distances as _plane_distances (written out: no (V, 5) stack)
+    x, y, z, w = (np.ascontiguousarray(clip_v[:, k]) for k in range(4))
+    g = GUARD_BAND * w
+    bits = (z + w < 0).view(np.uint8).copy()
+    for k, d in enumerate((g - x, g + x, g - y, g + y), 1):
+        bits |= (d < 0).view(np.uint8) << k
     b = bits[faces]
     any_out = b[:, 0] | b[:, 1] | b[:, 2]
     all_out = b[:, 0] & b[:, 1] & b[:, 2]

@@ -278,7 +278,8 @@ def assemble(clip: np.ndarray, faces: np.ndarray, width: int, height: int):
     with np.errstate(divide="ignore", invalid="ignore"):   # vertices behind the eye: only in clipped faces
         win_v = clip[:, :3] / clip[:, 3:4] * scale + offset
     w_v = clip[:, 3]
-    tri, parent = faces[keep], keep
+    # the common case, every face inside: the faces themselves, no copy
+    tri, parent = (faces, keep) if len(keep) == len(faces) else (faces[keep], keep)
     if len(xp) == 0:
         return win_v, w_v, tri, parent, None
     V = len(clip)

@@ -87,7 +87,8 @@ def apply(m: np.ndarray, p: np.ndarray, rows: int) -> np.ndarray:
     """
     m = np.asarray(m, dtype=p.dtype)
     out = np.empty((len(p), rows), dtype=p.dtype)
+    cols = [np.ascontiguousarray(p[:, k]) for k in range(3)]     # strided reads once, not per row
     for r in range(rows):
-        v = p[:, 0] * m[r, 0] + p[:, 1] * m[r, 1] + p[:, 2] * m[r, 2]
+        v = cols[0] * m[r, 0] + cols[1] * m[r, 1] + cols[2] * m[r, 2]
         out[:, r] = v + m[r, 3] if m.shape[1] == 4 else v
     return out
