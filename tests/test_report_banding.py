@@ -34,7 +34,7 @@ def test_flat_image_is_not_measurable_on_the_page():
     with the smooth fraction, never 'no band edges'."""
     enc, _ = _study(np.full((64, 96, 3), 0.18, dtype=np.float32))
     cell = _banding_text(jsonable(enc["srgb8"]["banding"]))
-    assert cell.startswith("not measurable") and "smooth gradient 0 of the image" in cell
+    assert cell.startswith("not measurable") and "smooth gradient 0 % of the image" in cell
     assert "no band edges" not in cell
     assert "Not measurable" in encoding_answer(enc)
 

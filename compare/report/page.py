@@ -110,7 +110,8 @@ def _banding_text(b: dict | None) -> str:
     gradient at all; or why it could not be measured."""
     if not b:
         return "–"
-    sf = f"smooth gradient {fmt(b.get('smooth_fraction'))} of the image"
+    frac = b.get("smooth_fraction")
+    sf = f"smooth gradient {100 * frac:.0f} % of the image" if frac is not None else "smooth gradient –"
     if b.get("measurable") is False:
         return f"{b.get('not_measurable') or 'not measurable'} ({sf})"
     if b.get("banding_score") is None:          # a record from before the banding score
