@@ -86,3 +86,14 @@ def test_a_scene_file_that_is_a_directory(tmp_path: Path):
     (tmp_path / "s.toml").mkdir()
     with pytest.raises(InputError, match=r"\$\.scenes\[0\]\.file: .*is a directory"):
         scene_paths(_doc(), tmp_path / "b.json")
+
+
+@pytest.mark.parametrize("text", [b"[1]", b"[" * 100_000, b'{"a": 1' + b"0" * 5000 + b"}", b"\xff"],
+                         ids=["a list", "100,000 nested [", "a 5,001-digit integer", "not UTF-8"])
+def test_a_bad_summary_json_is_an_input_error(tmp_path: Path, text: bytes):
+    """report --rebuild reads summary.json back: the same shapes give InputError, not a traceback."""
+    from compare.experiment.record import read_summary
+    (tmp_path / "summary.json").write_bytes(text)
+    with pytest.raises(InputError) as info:
+        read_summary(tmp_path)
+    assert str(info.value).startswith(str(tmp_path / "summary.json")) and len(str(info.value)) < 400

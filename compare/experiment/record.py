@@ -113,8 +113,13 @@ def read_summary(out_dir: Path) -> dict[str, Any]:
         summary = json.loads(path.read_text())
     except FileNotFoundError:
         raise InputError(f"{path}: no summary.json (run `python -m compare run` or `report` first)") from None
-    except (OSError, json.JSONDecodeError) as exc:
-        raise InputError(f"{path}: unreadable summary ({exc})") from exc
+    except (OSError, ValueError, RecursionError) as exc:
+        # ValueError: not JSON, not UTF-8, or an integer over 4300 digits; RecursionError: nested
+        # too deeply to parse
+        from compare.errors import shorten
+        raise InputError(f"{path}: unreadable summary ({shorten(str(exc) or type(exc).__name__, 200)})") from None
+    if not isinstance(summary, dict):
+        raise InputError(f"{path}: not a summary (expected a JSON object, got {type(summary).__name__})")
     if summary.get("schema_version") != SCHEMA_VERSION:
         raise InputError(f"{path}: schema_version {summary.get('schema_version')!r}, "
                          f"this version reads {SCHEMA_VERSION}")
