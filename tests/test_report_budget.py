@@ -87,6 +87,15 @@ def test_page_shows_the_steps_side_by_side_the_links_and_the_chart(tmp_path):
     assert page.count("lobe normalisation") >= 2                         # links table and budget table
 
 
+def test_an_unrendered_global_step_says_its_stand_in_is_the_headline_reference():
+    sc = _scene()
+    sc["ladder"][-1] = {**sc["ladder"][-1], "rendered": False, "same_as": "shadows",
+                        "reason": "nothing can see anything else", "files": None}
+    ctx = ladder_context(sc, type("L", (), {"xyz": lambda self, rel: None})())
+    assert ctx["cards"][-1]["subtitle"] == ("not rendered: the same image as shadows, the headline "
+                                            "reference (nothing can see anything else)")
+
+
 def test_a_scene_without_a_ladder_has_no_section(tmp_path):
     sc = {**_scene(), "ladder": None, "budget": None}
     assert ladder_context(sc, None) is None

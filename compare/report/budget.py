@@ -93,8 +93,10 @@ def step_cards(scene: dict, load) -> list[dict]:
     cards = []
     for st in scene.get("ladder") or []:
         if not st["rendered"]:
+            headline = ", the headline reference" if st["name"] == "global" else ""
             cards.append({"title": st["name"], "parts": [],
-                          "subtitle": f"not rendered: the same image as {st['same_as']} ({st['reason']})"})
+                          "subtitle": f"not rendered: the same image as {st['same_as']}{headline} "
+                                      f"({st['reason']})"})
             continue
         xyz = load.xyz((st.get("files") or {}).get("image"))
         parts = [] if xyz is None else [("image", image(figures.image_png(xyz),
