@@ -119,6 +119,22 @@ def test_cli_exits_2_with_one_line_and_no_traceback(tmp_path: Path):
     assert not (tmp_path / "out").exists() and not (tmp_path / "c").exists()
 
 
+@pytest.mark.parametrize("name", sorted(n for n in corpus() if n.endswith((".toml", ".json"))))
+def test_every_corpus_file_exits_2_from_the_cli(tmp_path: Path, capsys, name: str):
+    """The whole corpus through ``compare.cli.main`` in this process (an exception other than the
+    project's would propagate and fail here, as a traceback would in a shell)."""
+    from compare.cli import main
+
+    if name.endswith(".json"):
+        args = ["check", "--baseline", str(CORPUS / name), "--out", str(tmp_path / "out")]
+    else:
+        args = ["render", str(CORPUS / name), "--renderer", "heuristic", "--out", str(tmp_path / "out")]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and err.startswith("error: ") and len(err) <= MAX_LINE + 8
+    assert not (tmp_path / "out").exists()
+
+
 # ----------------------------------------------------------------------------- the long run
 
 FILES = int(os.environ.get("COMPARE_FUZZ_FILES", "10000"))
