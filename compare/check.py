@@ -351,7 +351,7 @@ def moved_table(moved: list[MovedRow] | tuple[MovedRow, ...]) -> str:
 
 
 def _write_moved_maps(moved: list[MovedRow], run_dir: Path, out_dir: Path) -> None:
-    """A PNG of the ΔE00 map (fixed scale 0-10, magma; DESIGN.md §8) of every variant that moved."""
+    """A PNG of the ΔE00 map (the report's fixed 0-10 magma scale) of every variant that moved."""
     from compare.errors import CacheError
     from compare.imageio import read_exr, write_png
     from compare.report.figures import map_rgb8
