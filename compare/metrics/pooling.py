@@ -102,6 +102,44 @@ def _intervals(v: np.ndarray, thresholds: tuple[float, ...]) -> dict[str, tuple[
     return out
 
 
+def _noise_intervals(v: np.ndarray, noise_var: np.ndarray, thresholds: tuple[float, ...]
+                     ) -> dict[str, tuple[float, float] | None]:
+    """Each statistic's 95 % interval from the reference's per-pixel noise alone.
+
+    ``noise_var`` is each pixel's variance of ΔE(test, R) − ΔE(test, truth) (the noise the
+    reference adds to that pixel's value). The mean moves by the mean of those shifts
+    (se = √Σvar / N); a quantile by their mean over the pixels that straddle it (the order
+    statistics within its binomial rank window, Conover 1999 §3.2: se = √(mean var / W) for a
+    window of W pixels); a fraction above t can only change where a pixel lies within 1.96 σ of
+    t. The pixels themselves are fixed: with a noise-free reference every interval is a point.
+    """
+    keys = (*STATISTICS, *map(_frac_key, thresholds))
+    if v.size == 0:
+        return {k: None for k in keys}
+    v64 = v.astype(np.float64, copy=False)
+    var = np.asarray(noise_var, dtype=np.float64)
+    n = v64.size
+    order = np.argsort(v64, kind="stable")
+    vs, var_s = v64[order], var[order]
+    m = float(v64.mean())
+    se = float(np.sqrt(var.sum())) / n
+    out: dict[str, tuple[float, float] | None] = {"mean": (m - Z95 * se, m + Z95 * se)}
+    for k, p in (("median", 0.5), ("p95", 0.95), ("p99", 0.99)):
+        q = float(np.percentile(v64, 100 * p))
+        half = Z95 * np.sqrt(n * p * (1.0 - p))
+        lo_r = int(np.clip(np.floor(n * p - half) - 1, 0, n - 1))
+        hi_r = int(np.clip(np.ceil(n * p + half), lo_r, n - 1))
+        w = var_s[lo_r:hi_r + 1]
+        se_q = float(np.sqrt(w.mean() / w.size))
+        out[k] = (q - Z95 * se_q, q + Z95 * se_q)
+    out["max"] = (float(vs[-1]), float(vs[-1]))
+    sd = np.sqrt(var)
+    for t in thresholds:
+        out[_frac_key(t)] = (float(np.count_nonzero(v64 - Z95 * sd > t)) / n,
+                             float(np.count_nonzero(v64 + Z95 * sd > t)) / n)
+    return out
+
+
 def _is_fraction(key: str) -> bool:
     return key.startswith("frac_above_")
 
@@ -275,7 +313,14 @@ def pool(values: np.ndarray, mask: np.ndarray, *, floor_map: np.ndarray | None =
     ci: dict[str, tuple[float, float] | None] = {}
     half_stats = None
     if half_values is not None:
-        half_stats = [_pool_values(np.asarray(h)[mask], thresholds) for h in half_values]
+        ha, hb = (np.asarray(h, dtype=np.float64)[mask] for h in half_values)
+        half_stats = [_pool_values(ha, thresholds), _pool_values(hb, thresholds)]
+        # ΔE(T, A) − ΔE(T, B) carries twice the noise variance of each half, four times that
+        # of R: a per-pixel estimate of the noise R adds to the test's ΔE
+        raw_ci = _noise_intervals(v, 0.25 * (ha - hb) ** 2, thresholds)
+    elif fmap is not None:
+        # no halves: the reference's own error ΔE(R, truth) ≈ half-vs-half / 2 bounds the shift
+        raw_ci = _noise_intervals(v, (0.5 * np.asarray(fmap, dtype=np.float64)[mask]) ** 2, thresholds)
     for k, raw in stats.items():
         if raw is None or raw_ci[k] is None:
             corrected[k], ci[k] = None, None
@@ -301,7 +346,10 @@ def pool(values: np.ndarray, mask: np.ndarray, *, floor_map: np.ndarray | None =
         else:
             lo, hi = _corrected_interval(*raw_ci[k], kappa, spread, k)
             lo, hi = max(0.0, lo - model), hi + model
-        # The interval spans at least the corrected and the raw value: the correction is a
-        # model, the raw value what no correction gives.
-        ci[k] = (min(lo, est, raw), max(hi, est, raw))
+        # The correction is a model: where some pixels' error is pure noise (bias ∝ √v) and
+        # others' is not (∝ v), extrapolating from v and 2v removes only part of the bias
+        # (measured: about half, docs/metrics.md §3). So the interval spans the raw value and
+        # 1.5x the correction on the other side of the estimate.
+        c = abs(raw - est)
+        ci[k] = (max(0.0, min(lo, est - 1.5 * c)), max(hi, est + c))
     return PooledStats(int(v.size), stats, floor, source, corrected, ci, floor_ci)
