@@ -29,8 +29,9 @@ def test_scene_loads_and_is_described(path: Path):
     s = load_scene(path)
     assert s.name == path.stem
     assert len(s.description) > 150          # says what it shows and which heuristic it exposes
-    # Small images: the whole suite must render quickly in CI (team rule); the report shrinks further.
-    assert s.image.width * s.image.height <= 192 * 144
+    # Large enough to see a highlight in the report (>= 256 px wide), small enough that the
+    # cold main job keeps its bound (<= 256 x 256: docs/report.md); CI runs --quick (64 px).
+    assert s.image.width >= 256 and s.image.width * s.image.height <= 256 * 256
     assert s.objects and (s.lights or any(s.object_material(i).has_emission for i in range(len(s.objects))))
     axes = sweep_axes(s)
     assert axes["shading"] and axes["workflow"]

@@ -34,17 +34,25 @@ class ExperimentSettings:
     quick_spp
         Maximum reference spp budget in quick mode.
     warmup, repeats
-        Timing rounds per heuristic variant (DESIGN.md §7: warm-up, then >= 5 repeats).
+        Timing rounds per heuristic variant (a warm-up, then >= 5 timed repeats: docs/report.md).
     seed
         Base seed of the reference; convergence levels use ``seed + 1 + level index`` so that
         they are independent of the converged image they are compared with.
     include_gl
         Add one variant drawn by real OpenGL (OSMesa) when it is available.
     reference_max_time_s, quick_reference_max_time_s
-        Wall-time budget of each converged reference (its noise target may stop it earlier; a
-        scene's own smaller ``reference.max_time_s`` wins). It keeps the main job within its
-        time budget (15 min cold on a 2-core machine for the default suite); whether the
-        reference then resolved each error is in ``stats[mask]["resolved"]``.
+        Wall-time budget of the headline reference (the ladder's ``global`` step, path traced
+        where the scene needs it); its noise target may stop it earlier; a scene's own smaller
+        ``reference.max_time_s`` wins. Whether the reference then resolved each error, and how
+        sure each statistic is, is in ``stats[mask]["resolved"]`` and ``["ci95"]``.
+    reference_step_max_time_s, quick_reference_step_max_time_s
+        Wall-time budget of each ladder step below ``global`` (direct lighting, no path tracing:
+        most reach the noise target in 0.3-5 s at 256 px wide).
+
+    The budgets add up to the main job's bound (cold, 2 cores, 19 scenes: <= 10 min): about 9
+    scenes are path traced (16 s each, plus their convergence levels), every scene has 1-5
+    direct steps (6 s at most each, 1-2 s typical), and the heuristic variants, comparisons and
+    page take the rest (docs/report.md, "Time budget of the main job").
     """
 
     quick: bool = False
@@ -54,12 +62,20 @@ class ExperimentSettings:
     repeats: int = 5
     seed: int = 0
     include_gl: bool = True
-    reference_max_time_s: float | None = 20.0
+    reference_max_time_s: float | None = 12.0
     quick_reference_max_time_s: float | None = 5.0
+    reference_step_max_time_s: float | None = 8.0
+    quick_reference_step_max_time_s: float | None = 2.0
 
     def reference_time_budget(self, scene_max_time_s: float | None) -> float | None:
         """The converged reference's time budget, seconds (None: no limit)."""
         mine = self.quick_reference_max_time_s if self.quick else self.reference_max_time_s
+        budgets = [b for b in (mine, scene_max_time_s) if b is not None]
+        return min(budgets) if budgets else None
+
+    def step_time_budget(self, scene_max_time_s: float | None) -> float | None:
+        """The time budget of each ladder step below ``global``, seconds (None: no limit)."""
+        mine = self.quick_reference_step_max_time_s if self.quick else self.reference_step_max_time_s
         budgets = [b for b in (mine, scene_max_time_s) if b is not None]
         return min(budgets) if budgets else None
 

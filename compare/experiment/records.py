@@ -21,7 +21,9 @@ def normalise_stats(stats: Any) -> Stats:
 
     :meth:`compare.metrics.pooling.PooledStats.as_dict` nests the noise floor and the
     "resolved" flags per statistic; the summary keeps them flat (``noise_floor_mean``,
-    ``noise_floor_p95``, ``resolved`` = the mean is above its floor, ``resolved_stats``).
+    ``noise_floor_p95``, ``resolved`` = the mean differs from the truth by more than the
+    reference's noise at 95 %, ``resolved_stats``) and keep ``ci95``, ``corrected`` and
+    ``noise_floor_ci95`` as statistic -> value maps.
     Statistic names are the pooling's own.
     """
     out: Stats = {}
@@ -33,6 +35,10 @@ def normalise_stats(stats: Any) -> Stats:
         res = st.get("resolved") or {}
         d["resolved"] = res.get("mean")
         d["resolved_stats"] = res
+        # how sure: each statistic's 95 % interval and its noise-corrected value (docs/metrics.md §3)
+        d["ci95"] = st.get("ci95") or {}
+        d["corrected"] = st.get("corrected") or {}
+        d["noise_floor_ci95"] = st.get("noise_floor_ci95") or {}
         out[mask] = d
     return out
 

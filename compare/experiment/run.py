@@ -104,7 +104,8 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     ref_budget_s = exp.reference_time_budget(scene.reference.max_time_s)
     # the reference passes go to the scheduler too (the same image bit for bit)
     steps = ladder.render_ladder(scene, seed=seed, max_time_s=ref_budget_s, cache=cache, progress=progress,
-                                 scheduler=scheduler)
+                                 scheduler=scheduler,
+                                 step_max_time_s=exp.step_time_budget(scene.reference.max_time_s))
     ref = ladder.headline_result(steps)
     stage["reference_s"] = time.perf_counter() - t0
     checkpoint(cancel)

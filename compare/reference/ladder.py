@@ -77,24 +77,31 @@ def render_step(scene, name: str, **kwargs) -> RenderResult:
     return render_plan(scene, rendered_step(scene, name), **kwargs)
 
 
-def reference_ladder(scene, *, up_to: str = "global", **kwargs) -> tuple[LadderStep, ...]:
+def reference_ladder(scene, *, up_to: str = "global", step_max_time_s: float | None = None,
+                     **kwargs) -> tuple[LadderStep, ...]:
     """Every step of ``scene``'s ladder up to ``up_to``, in order.
 
     Keyword arguments as :func:`compare.render_reference` (``max_time_s`` is each rendered
     step's own budget). A step the scene cannot show is not rendered: its ``result`` is the
     previous step's (the same object) and ``reason`` says why; each rendered step has its own
-    passes, noise floor and cache entry.
+    passes, noise floor and cache entry. ``step_max_time_s`` is the time budget of each step
+    below the headline (``global``, or the step that stands for it), default ``max_time_s``:
+    those steps are not path traced and converge in a fraction of the headline's time.
     """
     from compare.reference import render_plan
     from compare.reference.steps import PATH_TRACED_STEPS, step_skip_reasons
     skip = step_skip_reasons(scene)
+    headline = rendered_step(scene, "global")
     steps: list[LadderStep] = []
     for name in STEP_NAMES[: STEP_NAMES.index(check_step(up_to)) + 1]:
         if steps and skip[name]:
             prev = steps[-1]
             steps.append(LadderStep(name, False, prev.result, skip[name], prev.path_traced))
             continue
-        result = render_plan(scene, name, **kwargs)
+        # the step that stands for global (the headline) keeps the headline's budget
+        kw = (kwargs if name == headline or step_max_time_s is None
+              else {**kwargs, "max_time_s": step_max_time_s})
+        result = render_plan(scene, name, **kw)
         steps.append(LadderStep(name, True, result, "",
                                 name in PATH_TRACED_STEPS and result.integrator != "direct"))
     return tuple(steps)

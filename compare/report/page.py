@@ -94,9 +94,20 @@ def _nonfinite_note(a: np.ndarray) -> str:
     return f"; {n} non-finite pixels shown in cyan" if n else ""
 
 
+def _with_interval(st: dict, key: str):
+    """``value [lo, hi]``: the statistic and its 95 % interval against the truth (accounting for
+    the reference's noise), or the bare value when no interval was computed."""
+    v = st.get(key)
+    ci = (st.get("ci95") or {}).get(key)
+    if v is None or not ci or ci[0] is None or ci[1] is None:
+        return v
+    return Markup('{} <span class="ci">[{}, {}]</span>').format(fmt(v), fmt(ci[0]), fmt(ci[1]))
+
+
 def _stats_cells(st: dict | None) -> list:
     st = st or {}
-    return [st.get("mean"), st.get("median"), st.get("p95"), st.get("p99"), st.get("max"),
+    return [_with_interval(st, "mean"), _with_interval(st, "median"), _with_interval(st, "p95"),
+            _with_interval(st, "p99"), _with_interval(st, "max"),
             st.get("frac_above_1"), st.get("frac_above_2")]
 
 
@@ -307,7 +318,8 @@ def scene_context(s: dict, load: _Loader) -> dict[str, Any]:
         st = v.get("stats") or {}
         masks = [m for m in MASK_ORDER if m in st] + sorted(m for m in st if m not in MASK_ORDER)
         per_mask.append({"id": v["id"], "open": v is feats[0], "rows": [
-            [mask_label(m), (st[m] or {}).get("n"), *_stats_cells(st[m]), (st[m] or {}).get("noise_floor_mean"),
+            [mask_label(m), (st[m] or {}).get("n"), *_stats_cells(st[m]),
+             ((st[m] or {}).get("corrected") or {}).get("mean"), (st[m] or {}).get("noise_floor_mean"),
              (st[m] or {}).get("noise_floor_p95"), (st[m] or {}).get("resolved")] for m in masks]})
     convergence = [[f"{c['spp']} spp", fmt_s(c.get("wall_s")), *_stats_cells((c.get("stats") or {}).get("all"))]
                    for c in ref.get("convergence") or []]
