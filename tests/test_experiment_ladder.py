@@ -47,6 +47,7 @@ STAND_IN = {"model": 0.8, "brdf": None, "lights": 0.9, "fog": None, "shadows": N
 def _stand_in_ladder(scene, **kwargs):
     """model and lights as scaled copies of the real full reference; brdf, fog, shadows skipped."""
     from compare.reference import render_reference
+    kwargs.pop("step_max_time_s", None)          # the ladder's own budget of the lower steps
     full = render_reference(scene, **kwargs)
     steps, prev = [], None
     for name in STEP_NAMES:
