@@ -1,19 +1,19 @@
-"""Speed of the colour metrics on a 1024×1024 pair (issue 4, speed; a benchmark, not a test).
+"""Speed of the colour metrics on a 1024×1024 pair (a benchmark, not a test).
 
-Targets (issue 4):
+Targets:
 
 * the ΔE00 map no slower than 1.2× colour-science's bare
   ``colour.delta_E(Lab_ref, Lab_test, method="CIE 2000")`` on the same arrays;
 * the full comparison (Lab of both images, ΔE00 map, split, pooling over all masks, banding)
-  under 1.5 s. FLIP is timed separately (flip-evaluator alone takes ~1.4 s on 1024², research
-  /metrics.md §3.2).
+  under 1.5 s. FLIP is timed separately (flip-evaluator alone takes ~1.4 s on 1024², docs/metrics.md
+  §6).
 
 The pair is render-like: a gray gradient background with two objects (a shaded disc and a
 square), the test 3 % brighter with a slight hue change on one object, so every mask and the
 banding step have work to do. Each figure: one warm-up call, then the median (and IQR) of
 ``--repeats`` calls (compare.timing.time_call).
 
-Also: ``banding_index`` on a 960×270 ramp, the size the research prototype took 0.45 s for.
+Also: ``banding_index`` on a 960×270 ramp, the size at which a first numpy prototype of the measure took 0.45 s.
 
 Usage: ``python benchmarks/bench_metrics.py [--size 1024] [--repeats 5] [--json out.json]``
 """

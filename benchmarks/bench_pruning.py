@@ -1,4 +1,5 @@
-"""What "leave out what a scene does not need" saves, on every suite scene (issue 6 item 3).
+"""What "leave out what a scene does not need" saves, on every suite scene
+(docs/design.md §7).
 
 Two savings, each measured with and without the pruning in one run:
 

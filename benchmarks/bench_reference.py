@@ -1,4 +1,4 @@
-"""Time for the reference to reach its noise target, against Mitsuba with its defaults (issue 3).
+"""Time for the reference to reach its noise target, against Mitsuba with its defaults.
 
 A benchmark, not a test. For each scene, in one run and on the same translated scene:
 
@@ -16,7 +16,7 @@ beforehand); "known spp" is what it costs knowing the spp: the last pass alone w
 start afresh (ldsampler), all passes where they accumulate (multijitter, and the defaults'
 independent sampler, whose passes double the accumulated total). Samples per second = (2 · spp per half · pixels) / time of the last pass.
 
-Target (issue 3): at least 10x faster on directly lit scenes, and no slower anywhere.
+Target: at least 10x faster on directly lit scenes, and no slower anywhere.
 
 Usage: ``python benchmarks/bench_reference.py [--size 128] [--target 0.5]
 [--scenes diffuse_sphere,...] [--cap 4096] [--json out.json]``

@@ -1,4 +1,4 @@
-"""How the heuristic renderer's time scales with pixels and with triangles (issue 7 item 5).
+"""How the heuristic renderer's time scales with pixels and with triangles.
 
 Two sweeps of one scene (scenes/diffuse_sphere.toml with a specular highlight added so that
 every lighting term runs), each point timed with :func:`compare.timing.time_call` (warm-up, then

@@ -1,6 +1,6 @@
 """Physically based reference comparator for heuristic (OpenGL fixed-function) shading.
 
-The five verbs (DESIGN.md §2)::
+The five verbs (docs/design.md §2)::
 
     scene = compare.load_scene("scenes/diffuse_sphere.toml")
     test = compare.render_heuristic(scene, shading="gouraud", workflow="linear")

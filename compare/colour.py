@@ -1,6 +1,6 @@
 """The colour seam: one linear-sRGB <-> XYZ matrix and the sRGB curve, for every module.
 
-Both renderers hand over CIE 1931 XYZ with display white at Y = 1 (DESIGN.md §6). Linear sRGB
+Both renderers hand over CIE 1931 XYZ with display white at Y = 1 (docs/design.md §6). Linear sRGB
 means the BT.709 primaries with a D65 white. The matrix is derived from the primaries and the
 white point (colour-science's sRGB colourspace with ``use_derived_matrix_RGB_to_XYZ``), so RGB
 (1, 1, 1) maps exactly to the D65 white (0.95046, 1, 1.08906) used by Lab.
@@ -58,7 +58,7 @@ NONFINITE_RGB = (0, 255, 255)
 def display_rgb8(xyz: np.ndarray) -> np.ndarray:
     """(H, W, 3) CIE XYZ (white Y = 1) -> (H, W, 3) uint8 sRGB as a monitor shows it.
 
-    Linear sRGB is clipped to [0, 1] (display-referred, DESIGN.md §6), encoded with the sRGB
+    Linear sRGB is clipped to [0, 1] (display-referred, docs/design.md §6), encoded with the sRGB
     curve and rounded half to even; non-finite pixels are shown in :data:`NONFINITE_RGB`.
     """
     lin = xyz_to_linear_srgb(np.asarray(xyz, dtype=np.float64))

@@ -1,6 +1,6 @@
 """Feature analysis: what a scene uses, so the renderers and the report can leave the rest out.
 
-DESIGN.md §7 ("leave out what a scene does not need"): no fog stage and no medium without fog, no
+docs/design.md §7 ("leave out what a scene does not need"): no fog stage and no medium without fog, no
 specular work where every Ks is 0, no attenuation or spot code for lights that have none, the
 ``direct`` integrator where later bounces cannot add light, no sweep axis that cannot change the
 image, no report section for a feature the scene lacks. Every decision is recorded in

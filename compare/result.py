@@ -10,7 +10,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class NoiseFloor:
-    """ΔE00 between two independent halves of a reference's samples (DESIGN.md §5).
+    """ΔE00 between two independent halves of a reference's samples (docs/design.md §5).
 
     The ΔE of the full-sample estimate against the converged image is about half the ΔE between
     two halves (each half has twice the variance); ``mean``/``p95`` are the raw half-vs-half
@@ -36,7 +36,7 @@ class RenderResult:
         (H, W) int32, index into ``scene.objects`` of the object seen at the pixel centre, -1 for
         background.
     xyz
-        (H, W, 3) float32 CIE 1931 XYZ, display white Y = 1 (the colour seam, DESIGN.md §6).
+        (H, W, 3) float32 CIE 1931 XYZ, display white Y = 1 (the colour seam, docs/design.md §6).
     wall_s
         Wall time of the render in seconds (one call; timing studies repeat calls).
     settings
@@ -69,6 +69,6 @@ class RenderResult:
         return tuple(self.object_id.shape)  # type: ignore[return-value]
 
     def framebuffer_8bit(self) -> np.ndarray:
-        """(H, W, 3) uint8: ``round_half_even(float32(clamp(v, 0, 1)) * 255)`` (research/opengl.md §6)."""
+        """(H, W, 3) uint8: ``round_half_even(float32(clamp(v, 0, 1)) * 255)`` (docs/opengl.md §6)."""
         v = np.clip(self.framebuffer.astype(np.float32), np.float32(0), np.float32(1))
         return np.rint(v * np.float32(255)).astype(np.uint8)

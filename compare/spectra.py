@@ -24,7 +24,7 @@ Rules (each documented in ``docs/reference.md``):
     within 0.001 of the line's (measured in ``tests/test_spectra.py``) while leaving a spectral
     renderer enough wavelength samples inside the band.
 -   **Emission** is scaled so that its CIE luminance Y equals the light's ``luminance``
-    (display white has Y = 1, DESIGN.md §6). **Reflectance** is taken as is (0..1) and its colour
+    (display white has Y = 1, docs/design.md §6). **Reflectance** is taken as is (0..1) and its colour
     is the colour of the light it reflects under D65 with Y(D65) = 1.
 """
 

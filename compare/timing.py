@@ -1,6 +1,6 @@
 """Wall-clock timing of a callable: warm-up rounds, then repeated rounds, median and IQR.
 
-Follows pytest-benchmark's habits (research/aesthetics.md §5, §6.6): never a single run, report
+Follows pytest-benchmark's habits (docs/design.md §7): never a single run, report
 the median and the inter-quartile range, and keep the first call (which pays for JIT tracing and
 kernel compilation, e.g. Dr.Jit's LLVM backend) apart from the steady-state rounds.
 """
@@ -85,7 +85,7 @@ def time_call(fn: Callable[[], Any], warmup: int = 1, repeats: int = 5, *,
         Rounds run before timing, >= 0. The first round's time (warm-up or not) is
         ``first_call_s``.
     repeats
-        Timed rounds, >= 1 (the report uses 5: DESIGN.md §7).
+        Timed rounds, >= 1 (the report uses 5: docs/design.md §7).
     clock
         A monotonic clock in seconds (``time.perf_counter``); injectable for tests.
     duration

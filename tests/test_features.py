@@ -88,7 +88,7 @@ def test_attenuation_and_spot_only_where_a_light_has_them():
     assert not f.has_spot
     f = scene_features(_s(SPHERE, lights=(Light(kind="spot", position=(0, 2, 2), spot_cutoff_deg=30),)))
     assert f.has_spot
-    # A directional light's attenuation is ignored by OpenGL (research/opengl.md §1).
+    # A directional light's attenuation is ignored by OpenGL (docs/opengl.md §1).
     f = scene_features(_s(SPHERE, lights=(Light(kind="directional", attenuation=(2, 1, 1)),)))
     assert not f.has_attenuation
 
@@ -113,7 +113,7 @@ def test_left_out_has_a_reason_for_every_absent_feature_and_only_those():
 
 
 def _vertex_colours(scene: Scene, mesh) -> np.ndarray:
-    """An independent per-vertex Lambert + Blinn evaluation (research/opengl.md §1), world space."""
+    """An independent per-vertex Lambert + Blinn evaluation (docs/opengl.md §1), world space."""
     mat = scene.object_material(mesh.object_index)
     out = np.zeros(mesh.positions.shape)
     eye = np.asarray(scene.camera.eye, dtype=float)
@@ -176,6 +176,6 @@ def test_mesh_objects_drop_tessellation(tmp_path):
 
 
 def test_radial_fog_keeps_tessellation():
-    """GL_EYE_RADIAL_NV fog is computed per vertex (research/opengl.md §4): subdivision changes it."""
+    """GL_EYE_RADIAL_NV fog is computed per vertex (docs/opengl.md §4): subdivision changes it."""
     sc = _s(PLANE, fog=Fog(mode="exp", density=0.2, distance="radial"), camera=Camera(eye=(0, 3, 4)))
     assert "tessellation" in sweep_axes(sc)

@@ -2,13 +2,13 @@
 
 Each scene is drawn by :func:`compare.heuristic.render_heuristic` and by :func:`compare.gl.render_gl`
 (fixed function for flat/Gouraud with Blinn specular, a GLSL 1.20 program otherwise) into float
-buffers. Criteria (issue 2 item 5):
+buffers. Criteria (docs/heuristic.md, "Verification"):
 
 * every covered pixel that is not on a silhouette agrees within 1/255 in float (also leaving out
   the pixels whose centre lies within 1/256 px of a projected edge: their coverage may differ, and
   with flat shading a pixel on an interior edge then takes the neighbouring triangle's colour);
 * the 8-bit outputs (round-half-even(float32(v)·255), the UNORM8 rule measured in
-  research/opengl.md §6) agree within one level, and exactly on >= 99.9 % of those pixels;
+  docs/opengl.md §6) agree within one level, and exactly on >= 99.9 % of those pixels;
 * coverage and object ids agree on every pixel whose centre is farther than 1/256 px from every
   projected triangle edge.
 
@@ -17,7 +17,7 @@ image) are left out of the colour comparison: there a 1/256 px difference in whe
 (both snap to 1/256 px, but from differently rounded float32 window coordinates) or a 24-bit
 depth tie decides which surface is seen, which is not a shading difference.
 
-Mesa departures kept out (research/opengl.md §8): shininess 0 with attenuated or spot lights
+Mesa departures kept out (docs/opengl.md §8): shininess 0 with attenuated or spot lights
 (Mesa computes (n·l)^(n·l)), exponents above 128 (rejected by glMaterial/glLight), linear fog with
 end == start, lights exactly at a vertex.
 """
@@ -102,7 +102,7 @@ def test_matches_mesa(name, backend):
     h = render_heuristic(scene, meshes=meshes, backend=backend, **kw)
     g = gl.render_gl(scene, meshes=meshes, **{k: v for k, v in kw.items() if k != "dtype"})
     # coverage: decided identically wherever no snapped edge can pass through the centre
-    # (1/256 px is the snapping grid, research/opengl.md §6)
+    # (1/256 px is the snapping grid, docs/opengl.md §6)
     far = edge_distance(window_triangles(scene, meshes), *h.shape[::-1]) > 1 / 256
     assert np.array_equal((h.object_id >= 0)[far], (g.object_id >= 0)[far])
     assert np.array_equal(h.object_id[far], g.object_id[far])
@@ -147,7 +147,7 @@ def test_render_cli_gl_matches_heuristic(tmp_path, repo_root):
 
 
 def test_mesa_departure_shininess_zero_is_documented_not_copied():
-    """research/opengl.md §8.1: with shininess 0 and an attenuated light Mesa uses (n·l)^(n·l) for the
+    """docs/opengl.md §8: with shininess 0 and an attenuated light Mesa uses (n·l)^(n·l) for the
     specular factor; the specification (and this renderer) uses 1 wherever n·l > 0.
 
     Ours must equal the limit shininess -> 0+ (1e-12: (n·h)^1e-12 = 1 to 1e-10 for n·h > 1e-9),

@@ -1,12 +1,12 @@
 """Per-vertex lighting against Mesa's fixed function, thousands of independent cases per draw.
 
-research/opengl.md §10: GL_POINTS of size 1 at pixel centres under an orthographic projection give
+docs/opengl.md §10: GL_POINTS of size 1 at pixel centres under an orthographic projection give
 one lit vertex per pixel, so the lighting equation is compared with no rasterization involved.
 Positions are given in eye space (identity modelview, lights set under identity), normals are
 random and unnormalised (GL_NORMALIZE), every light parameter is random within OpenGL's limits.
 
 Tolerance 2e-5: Mesa's lighting runs in float32 with polynomial pow/exp2 (rel. error <= 1.2e-5,
-research §7; measured <= 8.5e-6 against float64); our float32 kernels add ~1e-6. Shininess is
+docs/opengl.md §7; measured <= 8.5e-6 against float64); our float32 kernels add ~1e-6. Shininess is
 kept > 0 (Mesa's shininess-0 departure, §8.1).
 """
 

@@ -72,7 +72,7 @@ def test_directional_light_ignores_attenuation():
 
 
 def test_spot_cutoff_is_strict_and_exponent_is_pow():
-    """spot = s^e for s > cos(cutoff), 0 at and beyond the cutoff (Mesa's SLT, research §1)."""
+    """spot = s^e for s > cos(cutoff), 0 at and beyond the cutoff (Mesa's SLT, docs/opengl.md §1)."""
     c = np.cos(np.radians(30.0))
     s = np.array([1.0, 0.95, np.nextafter(c, 2), c, 0.5, -0.2])
     got = spot_factor(s, c, 3.0)

@@ -1,6 +1,6 @@
 """Rasterizer, clipping and transforms: fill rule, snapping, depth order, perspective, near plane.
 
-Expected coverages are the llvmpipe measurements of research/opengl.md §6 and the GL 2.1
+Expected coverages are the llvmpipe measurements of docs/opengl.md §6 and the GL 2.1
 definitions (§2.11, §3.5.1); the clipping cases are checked against Mesa in test_gl_oracle.py
 (``near_plane_clipping``) and here against analytic identities.
 

@@ -176,7 +176,7 @@ def test_flip_second_opinion_and_validation():
 
 def test_banding_of_the_test_encoding():
     """A smooth dark ramp compared with itself: the 8-bit sRGB display encoding of the test bands
-    (steps ~0.3 ΔE00, research/metrics.md §4.4), 10-bit bands less, an already-quantized test
+    (steps ~0.3 ΔE00, docs/metrics.md §4), 10-bit bands less, an already-quantized test
     (banding_encoding=None) is measured as given: a float test has no plateaus."""
     rgb = np.repeat(np.linspace(0, 0.05, 480)[None, :, None], 12, 0).repeat(3, 2)
     x = linear_srgb_to_xyz(rgb)

@@ -37,7 +37,7 @@ def test_delta_E_CIE2000_Sharma2005():
     """Sharma, Wu & Dalal (2005) Table 1, all 34 pairs, both argument orders.
 
     atol=1e-4: the table gives ΔE00 to 4 decimals (half a unit of the last place is 5e-5;
-    colour-science itself reaches 4.95e-5 at pair 23, research/metrics.md §2).
+    colour-science itself reaches 4.95e-5 at pair 23, docs/metrics.md §2).
     """
     pair, Lab_1, Lab_2, expected = _sharma()
     # NOTE: pair 14, (50, -0.001, 2.49) vs (50, 0.001, -2.49), lies on CIEDE2000's hue

@@ -1,4 +1,4 @@
-"""Property (issue 6 item 4): random *valid* scenes give finite images in both renderers and a
+"""Property: random *valid* scenes give finite images in both renderers and a
 computable ΔE.
 
 Scenes are drawn in the scene-file contract (TOML) and loaded with the real loader, so every

@@ -1,4 +1,4 @@
-"""Analytic tests of the Mitsuba reference translation (DESIGN.md §9, level 2).
+"""Analytic tests of the Mitsuba reference translation (docs/design.md §9).
 
 Each test renders a tiny scene whose radiance is known in closed form and compares pixels with
 it. Tolerances are stated with the measured noise floor or calibration error that sets them.
@@ -99,7 +99,7 @@ def test_lambert_plane_directional(selector):
     inner = r.object_id[4:-4, 4:-4] == 0
     assert inner.all()
     rgb = r.framebuffer[4:-4, 4:-4]
-    # Mitsuba's D65 x CIE tables are neutral to 2.1e-4 (research/mitsuba.md §1) and a flat
+    # Mitsuba's D65 x CIE tables are neutral to 2.1e-4 (docs/mitsuba.md §1) and a flat
     # ldsampler plate at 64 spp/half has per-pixel noise < 1e-3: 2e-3 absolute bounds both.
     np.testing.assert_allclose(rgb, 0.25, atol=2e-3)
     assert abs(float(rgb.mean()) - 0.25) < 5e-4      # the mean averages the noise away
@@ -197,7 +197,7 @@ def test_emitter_seen_directly(selector):
     r = render(scene, selector, spp=32)
     rgb = r.framebuffer[interior(r.object_id == 0)]
     # An RGB radiance is upsampled to a D65-based spectrum and read back through the CIE tables:
-    # round trip measured within 1.3e-3 for an area emitter (research/mitsuba.md §1).
+    # round trip measured within 1.3e-3 for an area emitter (docs/mitsuba.md §1).
     np.testing.assert_allclose(rgb.mean(axis=0), (0.6, 0.3, 0.1), atol=3e-3)
 
 

@@ -59,7 +59,7 @@ def test_probe_falls_back_without_llvm():
 
 def test_probe_refuses_llvm_15_before_it_aborts():
     # LLVM 15 loads but aborts the process on the first dr.minimum kernel with drjit 1.5
-    # (research/mitsuba.md §7); the probe must refuse it by version, in its subprocess.
+    # (docs/mitsuba.md §7); the probe must refuse it by version, in its subprocess.
     libs = sorted(glob.glob("/usr/lib/*/libLLVM-15.so.1"))
     if not libs:
         pytest.skip("libLLVM-15 is not installed here")

@@ -1,4 +1,4 @@
-"""The translation plan (pure, no rendering): rules of DESIGN.md §5 as identities."""
+"""The translation plan (pure, no rendering): rules of docs/design.md §5 as identities."""
 
 from __future__ import annotations
 

@@ -153,7 +153,7 @@ def test_summary_matches_schema_and_plan(e2e):
         assert got | gl_left == planned            # every planned variant ran or is explained
         for v in rec["variants"]:
             if v["renderer"] != "reference":
-                assert len(v["samples_s"]) == 5    # warm-up + 5 repeats (DESIGN.md §7)
+                assert len(v["samples_s"]) == 5    # warm-up + 5 repeats (docs/design.md §7)
                 assert v["wall_s"] == pytest.approx(float(np.median(v["samples_s"])), rel=1e-12)
     sphere, box = s["scenes"]
     # scene B has no specular term, so the specular axis (unset) and the feature are left out

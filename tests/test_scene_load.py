@@ -29,7 +29,7 @@ material = "m"
 
 
 def test_defaults_are_opengl_defaults():
-    """research/opengl.md §2: GL_LIGHT0, the default material and the light model defaults."""
+    """docs/opengl.md §2: GL_LIGHT0, the default material and the light model defaults."""
     s = loads_scene('name = "x"\n[[lights]]\n[[objects]]\nshape = "sphere"\n')
     li = s.lights[0]
     assert (li.ambient, li.diffuse, li.specular) == ((0, 0, 0), (1, 1, 1), (1, 1, 1))

@@ -1,5 +1,5 @@
 """The scene suite (scenes/*.toml): every file loads, is visible, conserves energy and the suite
-covers every phenomenon of issue 6 item 1."""
+covers every phenomenon it is meant to show (docs/scene-reference.md, "The scene suite")."""
 
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ def test_scene_loads_and_is_described(path: Path):
 
 @pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
 def test_materials_conserve_energy(path: Path):
-    """max(Kd) + max(Ks) <= 1: the reference's blendbsdf weights need it (research/mitsuba.md §2)."""
+    """max(Kd) + max(Ks) <= 1: the reference's blendbsdf weights need it (docs/mitsuba.md §2)."""
     s = load_scene(path)
     for i in range(len(s.objects)):
         m = s.object_material(i)

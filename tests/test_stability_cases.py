@@ -23,7 +23,7 @@ def test_valid_cases_load(case, tmp_path):
 def test_invalid_cases_are_rejected_naming_the_key(case, tmp_path):
     with pytest.raises(SceneError) as exc:
         load_scene(write_case(case, tmp_path))
-    # the message names the file and a key path (DESIGN.md §3)
+    # the message names the file and a key path (docs/design.md §3)
     assert f"{case.name}.toml" in str(exc.value)
     assert exc.value.key
 

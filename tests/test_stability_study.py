@@ -76,7 +76,7 @@ def test_slow_reference_convergence_is_flagged():
 
 
 def test_every_valid_case_renders_finite_heuristic_images():
-    """Issue 6: the non-finite count must be 0 for valid input, in float32 and float64."""
+    """For valid input the non-finite count must be 0, in float32 and float64 (docs/stability.md)."""
     study = run_stability([c.name for c in CASES], spp=(), shadings=("flat", "gouraud", "phong"))
     for c in study["cases"]:
         if not c["loaded"]:

@@ -3,12 +3,12 @@ what fixed function cannot express) into an RGBA float buffer (OSMesa, or EGL: s
 
 Each call creates its own context and destroys it: no GL state survives a call. The
 lights are given with ``glLightfv`` while the modelview holds the view matrix, so GL itself
-moves them into eye space (research/opengl.md §3); the model matrix is baked into the mesh
+moves them into eye space (docs/opengl.md §3); the model matrix is baked into the mesh
 positions. Fixed function is used whenever it can express the scene (Blinn specular, exponents
 <= 128, eye-z fog, flat/Gouraud shading): that is the independent implementation the oracle
 tests compare with. Otherwise a GLSL 1.20 program reads the same fixed-function state
 (``gl_LightSource``, ``gl_FrontMaterial``, ``gl_Fog``) and evaluates the equation of
-research/opengl.md §1 per vertex or per fragment; exponents above 128, which ``glLight`` and
+docs/opengl.md §1 per vertex or per fragment; exponents above 128, which ``glLight`` and
 ``glMaterial`` reject, come in as uniforms.
 """
 

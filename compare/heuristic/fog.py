@@ -20,7 +20,7 @@ def fog_factor(c, mode: str, density: float, start: float, end: float, param=flo
 
     Linear fog with end == start is a division by zero in the specification; here it is its
     limit, a hard cut: f = 1 for c < end and 0 for c >= end (Mesa instead uses f = c - end,
-    research/opengl.md §4; the oracle tests avoid this case).
+    docs/opengl.md §4; the oracle tests avoid this case).
 
     ``param`` converts the scalar parameters (see :func:`.lighting.light_vec`).
     """

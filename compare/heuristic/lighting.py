@@ -1,7 +1,7 @@
 """The OpenGL 2.1 lighting equation (§2.14.1) as array kernels, evaluated in eye space.
 
 One function per term; :func:`light_vec` sums them the way Mesa's fixed-function vertex program
-does (research/opengl.md §1). It runs per vertex (flat and Gouraud shading) or per fragment
+does (docs/opengl.md §1). It runs per vertex (flat and Gouraud shading) or per fragment
 (Phong shading). Vectors are tuples of three 1-D arrays (x, y, z), so the same code runs on numpy
 arrays (any float dtype) and on Dr.Jit arrays (see :mod:`.arrays`); :func:`light_points` is the
 numpy (N, 3) front end. Colours are whatever encoding the workflow feeds in (linear or
@@ -160,7 +160,7 @@ def specular_blinn(n, l, v, shininess):
     """Blinn specular factor (OpenGL): (n ⊙ ĥ)^shininess with ĥ = normalize(l + v), gated by n·l > 0.
 
     ``0^0 = 1`` (the specification; Mesa's shininess-0 quirk with attenuated lights is not modelled,
-    research/opengl.md §8.1). A zero half vector (l = -v) gives 0 (no reflection direction).
+    docs/opengl.md §8). A zero half vector (l = -v) gives 0 (no reflection direction).
     """
     n, l, v = _cols(n), _bcols(l, n), _bcols(v, n)
     return _spec_blinn(n, l, v, shininess)

@@ -1,6 +1,6 @@
 """Vectorised z-buffer rasterizer: pixel-centre sampling, top-left rule, GL_LESS, exact integers.
 
-Coverage follows llvmpipe (research/opengl.md §6): window positions are snapped to 1/256 px
+Coverage follows llvmpipe (docs/opengl.md §6): window positions are snapped to 1/256 px
 (``FIXED_ORDER 8``), samples sit at pixel centres (x + 0.5, y + 0.5), and a centre exactly on an
 edge belongs to the triangle only if the edge is a *left* or *bottom* edge in GL window
 coordinates (y up). Edge functions are evaluated in int64 on the snapped positions, so the rule

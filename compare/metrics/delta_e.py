@@ -3,7 +3,7 @@
 The registry :data:`DELTA_E_METHODS` maps a method name (case- and delimiter-insensitive, as in
 colour-science: ``"CIE 2000"``, ``"cie2000"``) to a function ``(Lab_reference, Lab_test) ->
 ΔE``. Image pairs are always ``(reference, test)``: CIE 1994 is not symmetric (the first
-argument is the reference, research/metrics.md §1.1), CIE 1976 and CIE 2000 are.
+argument is the reference, docs/metrics.md §2), CIE 1976 and CIE 2000 are.
 """
 
 from __future__ import annotations
@@ -90,7 +90,7 @@ def delta_E_CIE2000_split(Lab_1: np.ndarray, Lab_2: np.ndarray, *, textiles: boo
         implementation exists for speed (one pass, in-place, ``np.where`` instead of
         ``np.select``, the input dtype kept) and is tested against it.
     -   CIEDE2000 is discontinuous where the two hues differ by 180°: Sharma's pair 14 moves
-        by 0.06 with one bit of ``arctan2`` (research/metrics.md §2).
+        by 0.06 with one bit of ``arctan2`` (docs/metrics.md §2).
 
     References
     ----------

@@ -1,11 +1,11 @@
 """NVIDIA FLIP (LDR) as a second opinion beside ΔE00, through ``flip_evaluator``.
 
-``flip_evaluator.evaluate`` calls ``sys.exit(1)`` on invalid arguments (research/metrics.md
-§3.2), which would kill the caller's process, so every argument is validated here first and
+``flip_evaluator.evaluate`` calls ``sys.exit(1)`` on invalid arguments (docs/metrics.md
+§6), which would kill the caller's process, so every argument is validated here first and
 a bad one raises :class:`compare.errors.InputError`.
 
 LDR-FLIP compares what a display shows: both images are linear sRGB clipped to [0, 1],
-passed with ``inputsRGB=False`` (the same mean as encoding first, research/metrics.md §3.2).
+passed with ``inputsRGB=False`` (the same mean as encoding first, docs/metrics.md §6).
 The default 67 pixels per degree is FLIP's: a 0.7 m wide 4K display seen from 0.7 m.
 
 References

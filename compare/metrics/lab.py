@@ -1,13 +1,13 @@
 """CIE XYZ -> CIELAB with one shared white, and the display- or scene-referred preparation.
 
-Both images of a comparison go through the same two steps (DESIGN.md §6):
+Both images of a comparison go through the same two steps (docs/design.md §6):
 
 1.  :func:`prepare_xyz` maps the renderer's XYZ (display white Y = 1) either to what a monitor
     shows (*display-referred*: linear sRGB clipped to [0, 1], then back to XYZ) or leaves it as
     it is (*scene-referred*: L* may exceed 100 in highlights).
 2.  :func:`XYZ_to_Lab_shared` converts to CIELAB with the single white
     :data:`compare.colour.D65_XYZ` (Y = 1), through colour-science. Never each image's own
-    maximum: research/metrics.md §6.3 measured mean ΔE00 0.42 -> 2.10 from doing that.
+    maximum: docs/metrics.md §1 measured mean ΔE00 0.42 -> 2.10 from doing that.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Per-pixel geometry of the reference by ray casting: object ids and coverage.
 
 ``object_id`` is the index into ``scene.objects`` of the shape hit by the ray through the pixel
-**centre** ((i + 0.5, j + 0.5), as OpenGL samples), -1 on a miss (research/mitsuba.md §5,
+**centre** ((i + 0.5, j + 0.5), as OpenGL samples), -1 on a miss (docs/mitsuba.md §5,
 ``exp14_raycast``). Mitsuba shape ids are mapped back to object indices explicitly through the
 ids the translation gave each shape (``object_<i>``); the order of ``scene.shapes()`` is not the
 dict order.

@@ -2,7 +2,7 @@
 
 Mitsuba's ``spot`` ramps linearly in angle between ``beam_width`` and ``cutoff_angle``
 (``src/emitters/spot.cpp``); OpenGL's spot factor is ``max(cos θ, 0)^e`` inside the cone and
-exactly 0 outside (``cos θ < cos(cutoff)``; OpenGL 2.1 §2.14.1, research/opengl.md). An angular
+exactly 0 outside (``cos θ < cos(cutoff)``; OpenGL 2.1 §2.14.1, docs/opengl.md). An angular
 intensity profile is physical, so the reference reproduces it exactly:
 
     radiance arriving at x = I(λ) · spot(θ) / |p - x|²,  spot(θ) = cos^e θ if cos θ >= cos(cutoff) else 0
@@ -15,7 +15,7 @@ with θ the angle between the spot axis and the direction from the light to x. T
 delta-position emitter implementing the methods the ``direct``/``path``/``volpath`` integrators
 call (``sample_direction``, ``pdf_direction``, ``eval``, ``sample_wavelengths``,
 ``sample_position``); light tracing (``sample_ray``) is not supported. Python plugins cost
-nothing at run time in the JIT variants (research/mitsuba.md §2: traced once into the kernel);
+nothing at run time in the JIT variants (docs/mitsuba.md §2: traced once into the kernel);
 in ``scalar_spectral`` they run per sample and are much slower.
 """
 

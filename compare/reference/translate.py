@@ -10,7 +10,7 @@ The translation is done in two steps so that most of it is plain, testable data:
     what was left out, and it is what the cache hashes and what :mod:`.export` writes as XML.
 2.  :func:`build_scene_dict` (needs a variant set): replaces the markers by Mitsuba objects.
 
-Every rule (DESIGN.md §5) is listed with its calibration in ``docs/reference.md``; in short:
+Every rule (docs/design.md §5) is listed with its calibration in ``docs/reference.md``; in short:
 
 =======================  =========================================================================
 OpenGL term              Mitsuba counterpart
@@ -104,7 +104,7 @@ def look_at_matrix(eye, target, up) -> np.ndarray:
 
     Columns: left = normalize(up × dir), new_up = dir × left, dir = normalize(target - eye),
     eye (Mitsuba ``include/mitsuba/core/transform.h``). Matches gluLookAt's image unmirrored
-    (research/mitsuba.md §3).
+    (docs/mitsuba.md §3).
     """
     eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
     d = target - eye
@@ -267,7 +267,7 @@ def plan_bsdf(scene: Scene, index: int, has_specular: bool, notes: dict) -> tupl
             f"reference scales both by {energy:.4g} (energy conservation); the difference is measured")
     q = float(m.shininess)
     if scene.light_model.specular == "phong":
-        q = 4.0 * q          # (r·v)^n ≈ (n·h)^(4n) near the peak (research/mitsuba.md §2)
+        q = 4.0 * q          # (r·v)^n ≈ (n·h)^(4n) near the peak (docs/mitsuba.md §2)
     w = ks_max / (kd_max + ks_max) if ks_max > 0 else 0.0
     record = {"kd_max": kd_max, "ks_max": ks_max, "weight": w, "energy_scale": energy,
               "alpha": blinn_alpha(q) if ks_max > 0 else None, "blinn_exponent": q}
@@ -381,7 +381,7 @@ def choose_sampler(integrator: str) -> str:
 
     Measured with the noise floor and against a 16k-spp reference (docs/reference.md §4): for
     direct lighting the low-discrepancy sampler is far ahead (p95 ΔE00 0.13 vs 0.87 for
-    multijitter at 64 spp on a flat plate, research/mitsuba.md §5), but on path-traced and
+    multijitter at 64 spp on a flat plate, docs/mitsuba.md §5), but on path-traced and
     volumetric scenes it stalls at high sample counts (Cornell box 32², 4096 spp per half: p95
     half-vs-half 3.7 ldsampler, 2.2 independent, 1.8 multijitter; fog_exp 1024 spp: 6.7, 4.1,
     3.4), while multijitter stays ahead of the independent sampler at every count tried.
@@ -393,7 +393,7 @@ def choose_sampler(integrator: str) -> str:
 # The whole plan
 
 def plan_scene(scene: Scene, *, tessellation: int | None = None) -> Plan:
-    """Translate ``scene`` by the rules of DESIGN.md §5 (pure; no Mitsuba import).
+    """Translate ``scene`` by the rules of docs/design.md §5 (pure; no Mitsuba import).
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """Choose the Mitsuba variant: ``cuda_ad_spectral`` > ``llvm_ad_spectral`` > ``scalar_spectral``.
 
-The JIT backends are probed in a **subprocess** (research/mitsuba.md §7): with drjit 1.5.0 a
+The JIT backends are probed in a **subprocess** (docs/mitsuba.md §7): with drjit 1.5.0 a
 too-old LLVM either is refused cleanly (LLVM 14: ``has_backend`` is False) or aborts the whole
 process on the first kernel (LLVM 15: ``LLVM ERROR: Cannot select: fminimum``, SIGABRT), which
 no ``try`` can catch. The probe compiles one tiny kernel that uses ``dr.minimum`` with a private

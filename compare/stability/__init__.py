@@ -1,4 +1,4 @@
-"""Stability study on stiff and extreme cases (DESIGN.md §7): :func:`run_stability`."""
+"""Stability study on stiff and extreme cases (docs/design.md §7): :func:`run_stability`."""
 
 from compare.stability.cases import CASES, StabilityCase, case_names, get_case
 from compare.stability.study import run_case, run_stability, verdict

@@ -1,7 +1,7 @@
-"""The stiff and extreme cases of the stability study (DESIGN.md §7, issue 6 item 2).
+"""The stiff and extreme cases of the stability study (docs/design.md §7, docs/stability.md).
 
 Each case is a small scene (40 x 40 px, tessellation 16) written as a *scene file* in the user's
-TOML contract (DESIGN.md §3) and loaded with :func:`compare.scene.load.load_scene`, so that the
+TOML contract (docs/design.md §3) and loaded with :func:`compare.scene.load.load_scene`, so that the
 loader's validation is part of what is studied: a case the loader rejects gets the verdict
 "rejected (invalid input)" with the loader's message. ``expect_valid`` says what a correct
 loader does with the case (``None``: either outcome is acceptable as long as it is clean).
@@ -46,7 +46,7 @@ class StabilityCase:
     description
         What is extreme about it, in one sentence.
     document
-        The scene file as nested dicts (TOML keys of DESIGN.md §3).
+        The scene file as nested dicts (TOML keys of docs/design.md §3).
     files
         Extra files written beside the scene file (name -> text), e.g. a mesh.
     expect_valid

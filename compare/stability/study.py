@@ -1,6 +1,6 @@
 """The stability study: each stiff case through both renderers, a verdict and its reason.
 
-For every case of :mod:`compare.stability.cases` (DESIGN.md §7, issue 6 item 2):
+For every case of :mod:`compare.stability.cases` (docs/design.md §7, docs/stability.md):
 
 1.  The case is written as a scene file and loaded; a :class:`compare.errors.SceneError` gives
     the verdict ``"rejected (invalid input)"`` with the loader's message.
@@ -49,7 +49,7 @@ from compare.stability.cases import CASES, StabilityCase, get_case, perturb_docu
 #: 2: explicit ``outcome``/``reason`` fields instead of marker keys (compare.records).
 SCHEMA_VERSION = 2
 
-#: Relative size of the input perturbation (issue 6): 16x float32's epsilon (6e-8), so the
+#: Relative size of the input perturbation: 16x float32's epsilon (6e-8), so the
 #: perturbation is not lost in the float32 rounding of the inputs, yet far below any change a
 #: user would make on purpose.
 PERTURBATION_REL = 1e-6
