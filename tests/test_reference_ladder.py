@@ -109,6 +109,18 @@ def test_render_cli_refuses_an_unknown_step(tmp_path, capsys):
     assert not list(tmp_path.iterdir())
 
 
+def test_render_cli_writes_the_step_it_was_asked_for(tmp_path):
+    import json
+
+    from compare.cli import main
+    from compare.imageio import read_exr
+    rc = main(["render", str(ROOT / "scenes" / "point_attenuation.toml"), "--renderer", "reference",
+               "--up-to", "model", "--spp", "8", "--no-cache", "--out", str(tmp_path)])
+    assert rc == 0
+    _, meta = read_exr(tmp_path / "point_attenuation-reference-model.exr")
+    assert json.loads(meta["settings"])["ladder_step"] == "model"
+
+
 # ------------------------------------------------------------------------- lobe calibration
 
 @pytest.mark.parametrize("specular,q,theta_deg", [("blinn", 30.0, 20.0), ("blinn", 128.0, 8.0),
