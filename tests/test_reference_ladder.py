@@ -453,3 +453,14 @@ def test_model_lights_back_faces_as_opengl_does(selector, two_sided):
     assert float(delta_E_CIE2000_XYZ(ref.xyz, heu.xyz)[m].mean()) <= 0.3
     lit = float(ref.xyz[..., 1][m].mean()) > 0.1
     assert lit is (not two_sided)
+
+
+def test_brdf_step_plugins_agree_with_stock_direct_on_a_glossy_sphere(selector):
+    # gl_attributes (a stock blend BSDF with OpenGL's Ka/Ke), glspot as a k2-only point light
+    # and ladder_direct "gl": on a glossy sphere with no ambient and no emission the brdf step
+    # is the physical image, so it must agree with Mitsuba's direct within 4 standard errors.
+    mat = Material(name="g", ambient=(0, 0, 0), diffuse=(0.4, 0.4, 0.4), specular=(0.4, 0.4, 0.4), shininess=40.0)
+    light = Light(kind="point", position=(2.0, 1.5, 3.0), attenuation=(0.0, 0.0, 0.25))
+    scene = sphere_scene([light], mat, px=16)
+    seeds = range(6)
+    assert _agree(_seed_means(scene, "brdf", selector, seeds, 8), _stock_direct_means(scene, selector, seeds, 16))
