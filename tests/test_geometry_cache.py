@@ -27,8 +27,19 @@ def _mesh_scene(path: Path, n: int = 1, **kw) -> Scene:
                                          for i in range(n)))
 
 
-def test_a_shared_mesh_file_is_parsed_once_by_load_scene(tmp_path: Path):
-    """Many objects on one file: one parse at load, none when the meshes are built and rebuilt."""
+def test_a_shared_mesh_file_is_parsed_once_by_load_scene(tmp_path: Path, monkeypatch):
+    """Many objects on one file: one parse at load, none when the meshes are built and rebuilt.
+    Every parse is counted at the parser itself, cached or not."""
+    import compare.meshfile
+    parses = []
+    real_parse = compare.meshfile.read_mesh_bytes
+
+    def counting_parse(*a, **kw):
+        parses.append(1)
+        return real_parse(*a, **kw)
+
+    monkeypatch.setattr(compare.meshfile, "read_mesh_bytes", counting_parse)
+    monkeypatch.setattr("compare.geometry_cache.read_mesh_bytes", counting_parse)
     # content of its own (a comment naming this run), so no earlier test's parse is reused
     (tmp_path / "m.ply").write_bytes(BLOB.read_bytes().replace(b"\ncomment ", f"\ncomment {tmp_path} ".encode(), 1))
     n = 60
@@ -37,10 +48,10 @@ def test_a_shared_mesh_file_is_parsed_once_by_load_scene(tmp_path: Path):
     cache = default_cache()
     before = cache.stats.files_parsed
     scene = load_scene(tmp_path / "s.toml")
-    assert cache.stats.files_parsed - before == 1
+    assert cache.stats.files_parsed - before == 1 and len(parses) == 1
     meshes = g.scene_meshes(scene)
     again = g.scene_meshes(scene)
-    assert cache.stats.files_parsed - before == 1
+    assert cache.stats.files_parsed - before == 1 and len(parses) == 1
     # one local mesh (normals from the file), one world mesh per placement; served, not rebuilt
     assert all(a.positions is b.positions for a, b in zip(meshes, again))
     np.testing.assert_allclose(meshes[7].positions - meshes[0].positions, np.tile([7.0, 0, 0], (2562, 1)),

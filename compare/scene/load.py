@@ -453,16 +453,17 @@ def _mesh_file(c: _Ctx, key: str, v: Any) -> Path:
     rel = _string(c, key, v)
     files.check_path_length(Path(rel), what="mesh file", file=c.file, key=key)
     path = c.base_dir / rel
-    from compare.geometry import read_mesh_file
+    from compare.geometry_cache import default_cache
     # Parse now so a missing or corrupt file fails at load, before any output is written. The
     # path is checked first (length, kind, size; a PLY's header): the reader must never open
-    # a FIFO, a device or a directory, nor allocate what a lying header claims.
+    # a FIFO, a device or a directory, nor allocate what a lying header claims. The parsed mesh
+    # stays in the process-wide geometry cache: the renders that follow do not parse it again.
     if path.suffix.lower() in (".ply", ".obj"):
         files.regular_file(path, what="mesh file", max_bytes=files.MAX_MESH_BYTES, file=c.file, key=key)
         if path.suffix.lower() == ".ply":
             files.check_ply_header(path, file=c.file, key=key)
     with np.errstate(all="ignore"):    # non-finite coordinates are refused by the reader itself
-        read_mesh_file(path, file=c.file, key=key)
+        default_cache().mesh_file(path, file=c.file, key=key)
     return path
 
 
