@@ -49,7 +49,17 @@ def _tiny(values) -> bool:
 
 
 def step_skip_reasons(scene: Scene) -> dict[str, str]:
-    """Step name -> why the scene cannot show that step's effect ("" when it can)."""
+    """Why the scene cannot show each step's effect.
+
+    Conservative, like :mod:`compare.features`: a step is skipped only when its effect is
+    provably absent (e.g. no Ks > 0 means the lobe's normalisation cannot change a pixel).
+
+    Returns
+    -------
+    dict
+        Every name of :data:`.ladder.STEP_NAMES` -> the reason, or "" when the step is rendered
+        (``model`` always is).
+    """
     f = scene_features(scene)
     out = {name: "" for name in STEP_NAMES}
     if not f.has_specular:
@@ -145,8 +155,22 @@ def gl_light_emitters(scene: Scene, index: int, has_specular: bool,
                       notes: dict[str, str]) -> dict[str, dict]:
     """Emitters for OpenGL light ``index`` with their roles (see :mod:`.direct_light`).
 
-    Intensities are π·colour, attenuation and spot factor OpenGL's own, so that a ``gl_blinn``
-    surface receives exactly OpenGL's per-light terms.
+    Parameters
+    ----------
+    scene, index
+        The scene and the light's index in ``scene.lights``.
+    has_specular
+        Whether any specular term exists (else the specular colour is not needed).
+    notes
+        ``left_out`` notes, added to (negative colours clipped).
+
+    Returns
+    -------
+    dict
+        Emitter id ``light_<index>__gl_<role>`` -> plan dict. Values are π·colour (linear sRGB
+        upsampled as an illuminant, or the light's spectrum), attenuation and spot factor
+        OpenGL's own (``glspot``; ``directional`` has none), so that a ``gl_blinn`` surface
+        receives exactly OpenGL's per-light terms (GL 2.1 §2.14.1).
     """
     li = scene.lights[index]
     key = f"lights[{index}]"
@@ -192,7 +216,7 @@ def gl_light_emitters(scene: Scene, index: int, has_specular: bool,
     return {f"light_{index}{ROLE_SEP}{role}": dict(geo, **{value_key: v}) for role, v in out.items()}
 
 
-def gl_material_props(scene: Scene, index: int, has_specular: bool) -> dict:
+def gl_material_props(scene: Scene, index: int) -> dict:
     """Ka (reflectance), Ke (radiance) of object ``index``'s effective material."""
     m = scene.object_material(index)
     props: dict[str, Any] = {}
@@ -221,7 +245,7 @@ def gl_blinn_bsdf(scene: Scene, index: int, has_specular: bool) -> dict:
         cam = scene.camera
         v = np.asarray(cam.eye, float) - np.asarray(cam.target, float)
         b["view"] = (v / np.linalg.norm(v)).tolist()
-    b.update(gl_material_props(scene, index, has_specular))
+    b.update(gl_material_props(scene, index))
     return b
 
 
@@ -267,14 +291,13 @@ def plan_model(scene: Scene, base: Plan) -> Plan:
 
 def plan_brdf(scene: Scene, base: Plan) -> Plan:
     """``brdf``: the model step with the energy-conserving microfacet lobe."""
-    f = scene_features(scene)
     notes = _gl_notes(scene)
     for k, v in base.left_out.items():
         if ".material." in k or k.endswith(".specular_lobe"):
             notes[k] = v
 
     def wrap(i: int, physical: dict) -> dict:
-        return {"type": "gl_attributes", "bsdf": physical, **gl_material_props(scene, i, f.has_specular)}
+        return {"type": "gl_attributes", "bsdf": physical, **gl_material_props(scene, i)}
     d = _gl_scene(scene, base, wrap, notes)
     integ = {"type": "ladder_direct", "lighting": "gl", **_eye_props(scene), **_gl_fog_props(scene)}
     return _direct_plan(scene, base, d, integ, "brdf", notes)
@@ -390,7 +413,23 @@ def plan_global(scene: Scene, base: Plan) -> Plan:
 
 
 def plan_step(scene: Scene, step: str, *, tessellation: int | None = None) -> Plan:
-    """The plan of ladder step ``step`` (one of :data:`.ladder.STEP_NAMES`)."""
+    """The plan of ladder step ``step``.
+
+    Parameters
+    ----------
+    scene
+        A validated scene.
+    step
+        One of :data:`.ladder.STEP_NAMES` (the plan is built even for a step the scene cannot
+        show; :func:`step_skip_reasons` says which those are).
+    tessellation
+        As :func:`.translate.plan_scene`.
+
+    Returns
+    -------
+    Plan
+        With ``settings["ladder_step"] = step``.
+    """
     base = plan_scene(scene, tessellation=tessellation)
     plan = {"model": plan_model, "brdf": plan_brdf, "lights": plan_lights, "fog": plan_fog,
             "shadows": plan_shadows, "global": plan_global}[step](scene, base)
