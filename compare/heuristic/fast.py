@@ -120,17 +120,17 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
         if name == "back" and len(tris):
             t = UInt32(_np(tris, np.uint32))
             g = lambda a, T=UInt32, t=t: dr.gather(T, a, t)
-            hidden = _hidden(dr, zbuf, width, height, g(x0u), g(y0u), g(bw), g(bh),
-                             [g(z, Float64) for z in zw])
+            hidden, tiles = _hidden(dr, zbuf, width, height, g(x0u), g(y0u), g(bw), g(bh),
+                                    [g(z, Float64) for z in zw])
             keep = ~np.asarray(hidden).astype(bool)
             stats["back_faces_skipped"] = int(len(tris) - keep.sum())
             tris = tris[keep]
         stats[f"{name}_rows"] = int(bh_np[tris].sum())
         if len(tris) == 0:
             continue
-        zread = None if group is front_np else UInt64(zbuf) + 0
-        if zread is not None:
-            dr.eval(zread)
+        # back-face fragments skip the atomic where the key is >= the maximum of their 8 x 8 px
+        # tile (exact: such a fragment cannot pass GL_LESS; a 1/64-size array stays in cache)
+        zread = None if group is front_np else tiles
         _rows(dr, tris.astype(np.uint32), bh_np[tris], zbuf, zread, width,
               (bw, x0u, y0u, base, sx, sy, inc, zw, inv_area))
     return zbuf, front, stats
@@ -166,7 +166,8 @@ def _hidden(dr, zbuf, width, height, x0u, y0u, bw, bh, zw):
 
     Hierarchical-z: a maximum pyramid of the depth keys over 8, 32 and 128 px tiles; a triangle
     whose bounding box (bw x bh px from x0u, y0u) fits in a level's tile spans at most 2 x 2 of its
-    tiles. Its fragments' keys are at least ``lb << 31`` with lb the float32 bits of a lower bound
+    tiles. Returns (hidden, the finest level as (side, maxima, tiles per row, tile rows)).
+    Its fragments' keys are at least ``lb << 31`` with lb the float32 bits of a lower bound
     of its window depth (the smallest vertex depth less 1e-12, far more than the float64 rounding
     of the interpolation, rounded down to float32, >= 0). If that is >= the maximum key of those
     tiles, every fragment's key is >= the key already at its pixel and GL_LESS rejects it: the
@@ -197,12 +198,14 @@ def _hidden(dr, zbuf, width, height, x0u, y0u, bw, bh, zw):
                                   dr.gather(UInt64, tmax, ty1 * tw + tx1, active=fits)))
         hidden |= fits & (lb >= m)
     dr.eval(hidden)
-    return hidden
+    return hidden, levels[0]
 
 
 def _rows(dr, tris, heights, zbuf, zread, width, setup):
     """Walk the bounding-box rows of triangles ``tris`` (one thread per row), atomically keeping
-    the minimum (depth bits << 31 | triangle) per pixel in ``zbuf``; see :func:`rasterize_drjit`."""
+    the minimum (depth bits << 31 | triangle) per pixel in ``zbuf``; see :func:`rasterize_drjit`.
+    ``zread``: None, or (side, maxima, tiles per row, tile rows) of a depth-key maximum over
+    side x side px tiles that fragments must be below to try the atomic."""
     from drjit.llvm import Float, Float64, Int64, UInt32, UInt64
     bw, x0u, y0u, base, sx, sy, inc, zw, inv_area = setup
     R = int(heights.sum())
@@ -218,7 +221,13 @@ def _rows(dr, tris, heights, zbuf, zread, width, setup):
     zwt = [dr.gather(Float64, zw[k], t) for k in range(3)]
     inv_at = dr.gather(Float64, inv_area, t)
     bwt = dr.gather(UInt32, bw, t)
-    row_pix = (dr.gather(UInt32, y0u, t) + oy) * width + dr.gather(UInt32, x0u, t)
+    row_y = dr.gather(UInt32, y0u, t) + oy
+    row_x0 = dr.gather(UInt32, x0u, t)
+    row_pix = row_y * width + row_x0
+    if zread is not None:
+        side, tiles, tw, _ = zread
+        shift = side.bit_length() - 1                    # side is a power of two
+        row_tile = (row_y >> shift) * tw
     tid = UInt64(t)
     # A triangle is convex, so its pixels on a row form one span: bound it per edge from
     # e + sx·ox > 0 (float64 quotients, widened by one pixel for their rounding; every pixel in
@@ -248,7 +257,7 @@ def _rows(dr, tris, heights, zbuf, zread, width, setup):
         key = (UInt64(dr.reinterpret_array(UInt32, zf)) << _TRI_BITS) | tid
         pix = row_pix + ox
         if zread is not None:
-            ok &= key < dr.gather(UInt64, zread, pix, active=ok)
+            ok &= key < dr.gather(UInt64, tiles, row_tile + ((row_x0 + ox) >> shift), active=ok)
         # Direct atomics: the default (Expand) mode clears and reduces a private copy of the
         # depth buffer per thread, which costs more than the conflicts it avoids here
         dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, pix, active=ok, mode=dr.ReduceMode.Direct)
