@@ -69,6 +69,7 @@ NAME_RE = re.compile(S.NAME_PATTERN)
 # A value nested deeper is refused before any validator (or repr) walks it.
 MAX_DEPTH = 6
 
+
 class _Ctx:
     """The file being read, for error messages."""
 
