@@ -18,6 +18,8 @@ integrator does all of them, chosen by properties:
     surface under a constant environment is then estimated without variance).
 ``visibility``
     Shadow rays (``Scene.ray_test``) to lights, area emitters and the environment.
+``environment_samples``
+    BSDF-sampled directions per sample for the environment and the medium (default 1).
 ``gl_fog_mode`` (``linear``/``exp``/``exp2``), ``gl_fog_density``, ``gl_fog_start``,
 ``gl_fog_end``, ``gl_fog_distance`` (``eye_z``/``radial``), ``fog_color``
     OpenGL's blend C = f·C + (1 − f)·C_fog (GL 2.1 §3.10) on the camera ray, the distance
@@ -67,6 +69,7 @@ def register_ladder_direct(mi) -> None:
             mi.SamplingIntegrator.__init__(self, props)
             self.lighting = str(props.get("lighting", "physical"))
             self.visibility = bool(props.get("visibility", False))
+            self.environment_samples = int(props.get("environment_samples", 1))
             self.gl_fog = str(props.get("gl_fog_mode", "none"))
             self.fog_density = float(props.get("gl_fog_density", 1.0))
             self.fog_start = float(props.get("gl_fog_start", 0.0))
@@ -160,25 +163,32 @@ def register_ladder_direct(mi) -> None:
                     contrib *= self._transmittance(dr.minimum(ds.dist, self._exit_distance(si.p, ds.d)))
                 L += dr.select(ok, contrib, 0.0)
             if env or self.sigma_t > 0.0:
-                bs, bw = bsdf.sample(ctx, si, sampler.next_1d(active), sampler.next_2d(active), active)
-                d = si.to_world(bs.wo)
-                ok = active & (bs.pdf > 0) & ~mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta)
-                incoming = mi.Spectrum(0.0)
-                seen = mi.Bool(True)
-                s = self._exit_distance(si.p, d) if self.sigma_t > 0.0 else mi.Float(dr.inf)
-                if self.visibility:
-                    hit = scene.ray_intersect(si.spawn_ray(d), ok)
-                    seen = ~hit.is_valid()
-                    s = dr.select(seen, s, dr.minimum(hit.t, s))
-                if env:
-                    esi = dr.zeros(mi.SurfaceInteraction3f)
-                    esi.wi = -d
-                    esi.wavelengths = si.wavelengths
-                    for e in env:
-                        incoming += dr.select(seen, e.eval(esi, ok), 0.0)
-                incoming = self._through_medium(incoming, s, si, ok)
-                L += dr.select(ok, bw * incoming, 0.0)
+                n = self.environment_samples
+                for _ in range(n):
+                    L += self._bsdf_sampled_segment(scene, sampler, si, bsdf, env, active) * (1.0 / n)
             return L
+
+        def _bsdf_sampled_segment(self, scene, sampler, si, bsdf, env, active):
+            """One BSDF-sampled direction: the environment and the medium seen along it."""
+            ctx = mi.BSDFContext()
+            bs, bw = bsdf.sample(ctx, si, sampler.next_1d(active), sampler.next_2d(active), active)
+            d = si.to_world(bs.wo)
+            ok = active & (bs.pdf > 0) & ~mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta)
+            incoming = mi.Spectrum(0.0)
+            seen = mi.Bool(True)
+            s = self._exit_distance(si.p, d) if self.sigma_t > 0.0 else mi.Float(dr.inf)
+            if self.visibility:
+                hit = scene.ray_intersect(si.spawn_ray(d), ok)
+                seen = ~hit.is_valid()
+                s = dr.select(seen, s, dr.minimum(hit.t, s))
+            if env:
+                esi = dr.zeros(mi.SurfaceInteraction3f)
+                esi.wi = -d
+                esi.wavelengths = si.wavelengths
+                for e in env:
+                    incoming += dr.select(seen, e.eval(esi, ok), 0.0)
+            incoming = self._through_medium(incoming, s, si, ok)
+            return dr.select(ok, bw * incoming, 0.0)
 
         # -- the estimator --------------------------------------------------------------
 

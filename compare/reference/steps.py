@@ -42,6 +42,11 @@ from .translate import Plan, _clip01, _emitter_value, _rgb, _scene_bounds, _spec
 
 #: Steps whose estimator traces paths (Monte Carlo noise ~ n^-1/2); the others converge fast.
 PATH_TRACED_STEPS = ("global",)
+#: BSDF-sampled environment directions per sample where visibility is tested: occluded ambient
+#: light is the slow part of the shadows step (measured, load 3.5: ambient_occlusion reaches
+#: p95 0.5 in 36 s with 4 against 61 s with 1; cornell_box 47 s against 57 s); without
+#: visibility a Lambertian surface's estimate has no variance and 1 is enough.
+SHADOW_ENVIRONMENT_SAMPLES = 4
 
 
 def _tiny(values) -> bool:
@@ -347,6 +352,7 @@ def plan_fog(scene: Scene, base: Plan, *, visibility: bool = False) -> Plan:
     if not visibility:
         notes["visibility"] = "not tested in this step (no shadows)"
     integ = {"type": "ladder_direct", "lighting": "physical", "visibility": bool(visibility),
+             "environment_samples": SHADOW_ENVIRONMENT_SAMPLES if visibility else 1,
              "sigma_t": float(med["sigma_t"]), "box_min": med["box_min"], "box_max": med["box_max"],
              **_fog_colour(scene), **_eye_props(scene)}
     return _direct_plan(scene, base, d, integ, "shadows" if visibility else "fog", notes,
@@ -358,7 +364,8 @@ def plan_shadows(scene: Scene, base: Plan) -> Plan:
     if scene_features(scene).has_fog:
         return plan_fog(scene, base, visibility=True)
     d = _without_fog(copy.copy(base.scene_dict))
-    integ = {"type": "ladder_direct", "lighting": "physical", "visibility": True, **_eye_props(scene)}
+    integ = {"type": "ladder_direct", "lighting": "physical", "visibility": True,
+             "environment_samples": SHADOW_ENVIRONMENT_SAMPLES, **_eye_props(scene)}
     return _direct_plan(scene, base, d, integ, "shadows", _physical_notes(base))
 
 
