@@ -349,6 +349,9 @@ def plan_fog(scene: Scene, base: Plan, *, visibility: bool = False) -> Plan:
                                 "ray only")
     if scene.fog.mode != "exp":
         notes["fog.mode"] = med["rule"]
+    if scene.fog.albedo > 0:
+        notes["fog.albedo"] = ("the closed-form medium does not scatter the scene's lights: "
+                               f"fog.albedo = {scene.fog.albedo:g} is not used")
     if not visibility:
         notes["visibility"] = "not tested in this step (no shadows)"
     integ = {"type": "ladder_direct", "lighting": "physical", "visibility": bool(visibility),
@@ -403,6 +406,9 @@ def plan_global(scene: Scene, base: Plan) -> Plan:
                                 "the medium's fog-colour radiance); OpenGL fogs the camera ray only")
     if scene.fog.mode != "exp":
         notes["fog.mode"] = med["rule"]
+    if scene.fog.albedo > 0:
+        notes["fog.albedo"] = ("the closed-form medium does not scatter the scene's lights: "
+                               f"fog.albedo = {scene.fog.albedo:g} is not used")
     integ = {"type": "ladder_path", "max_depth": int(base.max_depth or 8),
              "sigma_t": float(med["sigma_t"]), "box_min": med["box_min"], "box_max": med["box_max"],
              **_fog_colour(scene), **_eye_props(scene)}
