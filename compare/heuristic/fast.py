@@ -56,7 +56,8 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
     -------
     zbuf : (width·height,) UInt64 keys (depth bits << 31 | triangle), ``_EMPTY`` where uncovered
     (pixel index = y·width + x, window y up); front : (T,) Bool, counter-clockwise on the snapped grid;
-    stats : rows walked per pass and back faces skipped (ints).
+    stats : rows walked per pass and back faces skipped (ints); tflat : (3T,) UInt32 ``tri`` as
+    given to the kernels (row-major), for the pixel stage to gather from.
     """
     import drjit as dr
     from drjit.llvm import Bool, Float64, Int64, UInt32, UInt64
@@ -65,11 +66,13 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
     zbuf = dr.full(UInt64, int(_EMPTY), width * height)
     stats = {"front_rows": 0, "back_rows": 0, "back_faces_skipped": 0}
     if T == 0:
-        return zbuf, Bool(), stats
+        return zbuf, Bool(), stats, UInt32()
     if T >= 1 << _TRI_BITS:
         raise ValueError(f"too many triangles ({T}); at most {1 << _TRI_BITS}")
     wv = [Float64(_np(win_v[:, i], np.float64)) for i in range(3)]
-    tv = [UInt32(_np(tri[:, k], np.uint32)) for k in range(3)]
+    tflat = UInt32(_np(tri, np.uint32))                  # (T, 3) row-major, shared with the pixel stage
+    ti = dr.arange(UInt32, T) * 3
+    tv = [dr.gather(UInt32, tflat, ti + k) for k in range(3)]
     sub = float(SUBPIXEL)
     # snapped corners (round to nearest, as raster.snap), float64 depth
     X = [Int64(dr.round(dr.gather(Float64, wv[0], tv[k]) * sub)) for k in range(3)]
@@ -133,7 +136,7 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
         zread = None if group is front_np else tiles
         _rows(dr, tris.astype(np.uint32), bh_np[tris], zbuf, zread, width,
               (bw, x0u, y0u, base, sx, sy, inc, zw, inv_area))
-    return zbuf, front, stats
+    return zbuf, front, stats, tflat
 
 
 #: Tile sides (px) of the depth-buffer maximum pyramid: each level is the maximum over
@@ -334,25 +337,25 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     dr.sync_thread()                               # kernels run asynchronously: wait, then stamp
     stamps = {"lighting": time.perf_counter()}     # wall time at the end of each evaluated step
 
-    zbuf, front_tri, raster_stats = rasterize_drjit(fr.win_v, fr.tri, W, H)
+    zbuf, front_tri, raster_stats, tflat = rasterize_drjit(fr.win_v, fr.tri, W, H)
     dr.eval(zbuf)
     dr.sync_thread()
     stamps["raster"] = time.perf_counter()
     inputs = _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, param,
-                           front_tri, None if fr.shading == "phong" else (front, back))
+                           front_tri, None if fr.shading == "phong" else (front, back), tflat)
     outs, stamps = _outputs(fr, dr, Float, Int32, UInt32, UInt64, zbuf, inputs, stamps)
     stamps["raster_stats"] = raster_stats
     return outs, stamps
 
 
-def _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, param, front_tri, vertex_colours):
+def _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, param, front_tri, vertex_colours,
+                  tv):
     """The per-frame arrays the pixel kernel gathers from (made once, outside the kernel), and the
     function that shades one covered pixel from its depth-buffer key (None: no triangle left
     after clipping, nothing to gather from)."""
     if fr.tri.shape[0] == 0:
         return None
     FT = _types(fr.dtype)
-    tv = UInt32(_np(fr.tri, np.uint32))
     wx = Float64(_np(fr.win_v[:, 0], np.float64))
     wy = Float64(_np(fr.win_v[:, 1], np.float64))
     inv_w = Float64(_np(1.0 / fr.w_v.astype(np.float64), np.float64))

@@ -41,13 +41,18 @@ class MeshSoup:
     """All meshes of a scene concatenated in draw order.
 
     positions, normals : (V, 3) float64 world space; vertex_object : (V,) int64 object index;
-    faces : (F, 3) int64 indices into the vertices, counter-clockwise seen from outside.
+    faces : (F, 3) int32 or int64 indices into the vertices, counter-clockwise seen from outside.
     """
 
     positions: np.ndarray
     normals: np.ndarray
     vertex_object: np.ndarray
     faces: np.ndarray
+
+
+def _index_array(faces) -> np.ndarray:
+    f = np.asarray(faces).reshape(-1, 3)
+    return f if f.dtype in (np.int32, np.int64) else f.astype(np.int64)
 
 
 def concat_meshes(meshes) -> MeshSoup:
@@ -58,7 +63,8 @@ def concat_meshes(meshes) -> MeshSoup:
         pos = np.asarray(m.positions, dtype=np.float64).reshape(-1, 3)
         return MeshSoup(pos, np.asarray(m.normals, dtype=np.float64).reshape(-1, 3),
                         np.full(len(pos), int(m.object_index), dtype=np.int64),
-                        np.asarray(m.faces).reshape(-1, 3).astype(np.int64, copy=False))
+                        # an integer index array as it is (int32 from the geometry: no copy)
+                        _index_array(m.faces))
     P, N, O, F = [], [], [], []
     off = 0
     for m in meshes:
