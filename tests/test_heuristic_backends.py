@@ -32,12 +32,12 @@ def test_numpy_and_drjit_agree(name):
     scene, kw = CASES[name]
     meshes = scene_meshes(scene)
     a = render_heuristic(scene, meshes=meshes, backend="numpy", **kw)
-    b = render_heuristic(scene, meshes=meshes, backend="drjit", **kw)
+    b = render_heuristic(scene, meshes=meshes, backend="drjit", kernel_timing=True, **kw)
     np.testing.assert_array_equal(a.object_id, b.object_id)
     assert np.abs(a.framebuffer - b.framebuffer).max() <= 1e-5
     assert np.abs(a.xyz - b.xyz).max() <= 1e-5
     assert a.settings == b.settings
-    assert b.extras["backend"] == "drjit" and b.extras["compile_s"] >= 0
+    assert b.extras["backend"] == "drjit" and b.extras["compile_s"] >= 0 and b.extras["kernels"] > 0
 
 
 def test_drjit_counts_non_finite_like_numpy():

@@ -63,7 +63,13 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
                                   reason=f"{type(exc).__name__}: {exc}")
     else:
         from compare.heuristic import render_heuristic
-        fn = lambda: render_heuristic(scene, **v.settings)
+        calls = []
+
+        def fn():
+            # the first call (a warm-up) records the kernel history for compile_s; the timed
+            # calls do not, since recording makes every kernel launch wait
+            calls.append(1)
+            return render_heuristic(scene, **v.settings, kernel_timing=len(calls) == 1)
         try:
             timing = time_call(fn, warmup=item["warmup"], repeats=item["repeats"], duration=_render_s)
         except CompareError as exc:

@@ -270,26 +270,36 @@ def _rows(dr, tris, heights, zbuf, zread, width, setup):
     dr.eval(zbuf)
 
 
-def shade_frame_drjit(fr):
+def shade_frame_drjit(fr, kernel_timing: bool = False):
     """The pixel stage of :func:`.render._render` on Dr.Jit.
+
+    ``kernel_timing``: record Dr.Jit's kernel history for ``compile_s`` and ``kernels``. Off by
+    default: recording makes every launch wait for its kernel (a 1024² frame of 4,096 triangles
+    took 32 ms with it, 24 ms without, on a loaded 2-core machine).
 
     Returns (H, W, 3) float32 framebuffer and (H, W) int32 object ids (row 0 at the top), extras with
     ``front_rows``/``back_rows`` (bounding-box rows walked by the visibility passes),
     ``back_faces_skipped`` (back faces the hierarchical-z test proved hidden),
-    ``compile_s`` (Dr.Jit code generation + LLVM compile time of this call's kernels; ~0 when
-    the kernels came from Dr.Jit's cache), the wall time of each step (``lighting_s``,
+    ``compile_s`` and ``kernels`` when ``kernel_timing`` (Dr.Jit code generation + LLVM compile
+    time of this call's kernels, ~0 when they came from Dr.Jit's cache; the kernel count), the wall time of each step (``lighting_s``,
     ``raster_s``, ``shade_s``) and, when ``fr.xyz_matrix`` is set (linear workflow: XYZ = M ·
     framebuffer with the colour seam's matrix), ``xyz`` (H, W, 3) float32.
     """
     import drjit as dr
     from drjit.llvm import Bool, Float, Float64, Int32, UInt32, UInt64
 
-    with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
-        dr.kernel_history()                               # clear earlier entries
+    timing = {}
+    if kernel_timing:
+        with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
+            dr.kernel_history()                           # clear earlier entries
+            t0 = time.perf_counter()
+            outs, stamps = _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64)
+            hist = dr.kernel_history()
+        timing = {"compile_s": sum(h.get("codegen_time", 0.0) + h.get("backend_time", 0.0) for h in hist) / 1e3,
+                  "kernels": len(hist)}
+    else:
         t0 = time.perf_counter()
         outs, stamps = _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64)
-        hist = dr.kernel_history()
-    compile_s = sum(h.get("codegen_time", 0.0) + h.get("backend_time", 0.0) for h in hist) / 1e3
     fb = np.asarray(outs[0]).reshape(fr.H, fr.W, 3)
     oid = np.asarray(outs[1]).reshape(fr.H, fr.W)
     more = {"xyz": np.asarray(outs[2]).reshape(fr.H, fr.W, 3)} if len(outs) == 3 else {}
@@ -300,7 +310,7 @@ def shade_frame_drjit(fr):
         steps[f"{k}_s"] = v - prev
         prev = v
     steps["non_finite"] = non_finite
-    return fb, oid, {"compile_s": compile_s, "kernels": len(hist), **steps, **raster_stats, **more}
+    return fb, oid, {**timing, **steps, **raster_stats, **more}
 
 
 def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):

@@ -174,7 +174,7 @@ def _has_specular(scene: Scene) -> bool:
 def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear",
                      specular: str | None = None, tessellation: int | None = None,
                      dtype: str = "float32", clamp: bool = True, meshes=None,
-                     backend: str = "auto", geometry_cache=None) -> RenderResult:
+                     backend: str = "auto", geometry_cache=None, kernel_timing: bool = False) -> RenderResult:
     """Render ``scene`` as OpenGL 2.1 fixed function would (GL 2.1 spec §2.11-§3.10; docs/heuristic.md).
 
     Parameters
@@ -194,6 +194,10 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     geometry_cache : the :class:`compare.geometry_cache.GeometryCache` the meshes are built in and
         served from when ``meshes`` is None; None: the process-wide default cache. A mesh file is
         parsed and an object tessellated once, not on every call.
+    kernel_timing : Dr.Jit backend: record its kernel history, giving ``extras["compile_s"]``
+        (code generation + LLVM compile time of the call, ≈ 0 on a kernel-cache hit) and
+        ``extras["kernels"]``. Off by default, since recording makes each launch wait for its
+        kernel (about a quarter of a small frame's time).
     backend : "numpy" (reference implementation), "drjit" (the same kernels fused by Dr.Jit LLVM,
         multi-threaded) or "auto" (Dr.Jit when its LLVM backend is usable, else numpy). Both give the same coverage
         and colours to float rounding (tests/test_heuristic_backends.py).
@@ -219,7 +223,8 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     t_start = time.perf_counter()
     fb, oid, extras = _render(scene, soup, shading=shading, workflow=workflow,
                               specular=specular or scene.light_model.specular,
-                              dtype=np.dtype(dtype).type, clamp=clamp, backend=backend)
+                              dtype=np.dtype(dtype).type, clamp=clamp, backend=backend,
+                              kernel_timing=kernel_timing)
     xyz = extras.pop("xyz", None)
     if xyz is None:
         xyz = display_xyz(fb, workflow, clamp)
@@ -374,7 +379,8 @@ def build_frame(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dt
                  background=enc(scene.background).astype(np.float32))
 
 
-def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype, clamp, backend):
+def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype, clamp, backend,
+            kernel_timing=False):
     W, H = scene.image.width, scene.image.height
     extras: dict = {"n_triangles": len(soup.faces), "backend": backend}
     if len(soup.faces) == 0:
@@ -389,7 +395,7 @@ def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype,
     if backend == "drjit":
         from .fast import shade_frame_drjit
         fr = replace(fr, xyz_matrix=SRGB_TO_XYZ if workflow == "linear" else None)
-        fb, oid, more = shade_frame_drjit(fr)
+        fb, oid, more = shade_frame_drjit(fr, kernel_timing=kernel_timing)
         extras.update(more)
     else:
         fb, oid = _shade_frame_numpy(fr)
