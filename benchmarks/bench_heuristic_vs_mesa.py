@@ -5,7 +5,7 @@ and an attenuated point light), Blinn specular, exp fog; Gouraud and Phong shadi
 262,144-triangle sphere read from a binary PLY file through ``load_scene`` and rendered with no
 mesh given (the geometry comes from the geometry cache, as in the experiment runner).
 
-Each case: one warm-up call of each renderer, then ``--repeats`` (>= 7) rounds, each timing one
+Each case: two warm-up calls of each renderer, then ``--repeats`` (>= 7) rounds, each timing one
 heuristic call and then one Mesa draw, so both see the same machine load (the machine this runs
 on may be shared). Reported per case: the median of each side, the ratio of the medians, the
 median of the per-round ratios, the process CPU time of each, and the load average.
@@ -121,9 +121,11 @@ def run_case(scene, mesh, shading, repeats, backend="auto", given_mesh=True):
     kw = {"meshes": (mesh,)} if given_mesh else {}
     ours = lambda: render_heuristic(scene, shading=shading, backend=backend, **kw)
     first, _, r = _timed(ours)
-    mesa = MesaDraw(scene, mesh, shading)
+    _timed(ours)              # a second warm-up: the first timed call of a process still paid
+    mesa = MesaDraw(scene, mesh, shading)                     # ~0.5 s (fresh allocations)
     try:
         mesa.draw()                                           # warm-up
+        mesa.draw()
         th, ch, tm, cm, steps = [], [], [], [], []
         for _ in range(repeats):
             t, c, r = _timed(ours)
