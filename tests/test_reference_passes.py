@@ -62,17 +62,27 @@ def test_time_budget_is_used_when_the_target_is_out_of_reach(accumulate):
     assert r.now <= 20.0 + 1e-9
 
 
-def test_ldsampler_fills_with_compiled_sizes_after_the_last_fresh_pass():
-    # rate 4e-3 s/spp, compile 1 s: fresh passes 16, 64, 256, 1024 (~4 s each pass of both halves
-    # at 1024); 4096 would take ~34 s: instead passes of already-compiled sizes are added.
+def test_ldsampler_grows_fresh_passes_then_fills():
+    # rate 4e-3 s/spp, compile 1 s, slow QMC rate (error ∝ n^-0.75): after 16 and 64 the fitted
+    # rate says 4x is not enough, so the next fresh pass skips ahead to the largest power of 4
+    # that fits (1024); then passes no larger than it are added until no pass fits.
     r = SimulatedRenderer(sigma=50.0, exponent=0.75, rate=4e-3, compile_s=1.0)
     res = _run(r)
     sizes = [p.spp_per_half for p in res.passes]
-    fresh = sizes[:sizes.index(max(sizes)) + 1]
-    assert fresh == [16, 64, 256, 1024]
-    assert len(sizes) > len(fresh) and all(s in fresh for s in sizes)
-    assert not any(p.new_kernel for p in res.passes[len(fresh):])        # no compile while filling
-    assert res.spp_per_half == 1024 + sum(sizes[len(fresh):])
+    fresh = [p.spp_per_half for p in res.passes if p.total_spp_per_half == p.spp_per_half]
+    assert fresh == [16, 64, 1024]
+    fills = sizes[len(fresh):]
+    assert fills and max(fills) <= 1024 and res.spp_per_half == 1024 + sum(fills)
+    assert r.now >= 0.75 * 20.0
+
+
+def test_fast_qmc_convergence_skips_ahead_to_the_needed_pass():
+    # error ∝ n^-1.5 (as line spectra measured): 16 -> 64 divides p95 by 8; the target 0.05 then
+    # needs ~1100 spp, so the third pass is 4096 (the next power of 4), reached in one pass.
+    r = SimulatedRenderer(sigma=3.0, exponent=1.5, rate=1e-3, compile_s=0.5)
+    res = _run(r, noise_target_p95=0.05)
+    assert [p.spp_per_half for p in res.passes] == [16, 64, 4096]
+    assert res.stop_reason.startswith("noise target")
 
 
 def test_filled_passes_are_weighted_by_sample_count():

@@ -49,10 +49,10 @@ class ExperimentSettings:
         Wall-time budget of each ladder step below ``global`` (direct lighting, no path tracing:
         most reach the noise target in 0.3-5 s at 256 px wide).
 
-    The budgets add up to the main job's bound (cold, 2 cores, 19 scenes: <= 10 min): about 9
-    scenes are path traced (16 s each, plus their convergence levels), every scene has 1-5
-    direct steps (6 s at most each, 1-2 s typical), and the heuristic variants, comparisons and
-    page take the rest (docs/report.md, "Time budget of the main job").
+    The budgets add up to the main job's bound (cold, 2 cores, 19 scenes: <= 10 min): 12
+    scenes are path traced (15 s each, plus their convergence levels), every scene has 1-5
+    direct steps (10 s at most each, 0.3-5 s typical), and the heuristic variants, comparisons
+    and page take the rest (docs/report.md, "Time budget of the main job").
     """
 
     quick: bool = False
@@ -62,9 +62,9 @@ class ExperimentSettings:
     repeats: int = 5
     seed: int = 0
     include_gl: bool = True
-    reference_max_time_s: float | None = 12.0
+    reference_max_time_s: float | None = 15.0
     quick_reference_max_time_s: float | None = 5.0
-    reference_step_max_time_s: float | None = 8.0
+    reference_step_max_time_s: float | None = 10.0
     quick_reference_step_max_time_s: float | None = 2.0
 
     def reference_time_budget(self, scene_max_time_s: float | None) -> float | None:

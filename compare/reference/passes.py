@@ -8,7 +8,8 @@ against the converged image is about half of that (each half has twice its varia
 
 Stopping rule: start at 16 spp per half and stop when the p95 noise floor is <= the target, or
 no pass fits what is left of the time budget, or a cap on spp is reached. With ``ldsampler``
-(direct lighting) each pass renders its halves afresh at 4x the previous count (the sampler only
+(direct lighting) each pass renders its halves afresh at 4x the previous count or more, as the
+measured convergence rate says the target needs (:func:`next_fresh_count`; the sampler only
 takes powers of 4, and a randomised QMC estimate converges faster than 1/√n: ΔE p95 0.13 ->
 0.009 from 64 to 256 spp, measured on a flat plate, docs/reference.md §4, so one 4n pass beats
 four n passes). With ``multijitter`` (path tracing, 1/√n) passes accumulate and the next size is
@@ -143,6 +144,30 @@ def next_accumulated_count(total: int, p95: float, target: float, cap: int,
     return n if total + n <= cap else 0
 
 
+def next_fresh_count(logs: list[PassLog], target: float | None, pixels: int, cap: int | None) -> int:
+    """Samples per half of the next fresh ``ldsampler`` pass: 4x the last, or the power of 4
+    the measured convergence says the target needs (at most 64x the last).
+
+    The rate is measured, not assumed: randomised QMC error falls as n^-α with α from about
+    0.75 (shadow and occlusion noise) to well above 1 (line spectra: p95 1.46 -> 0.17 from
+    256 to 1024 spp per half, measured on the Wright–Guild scene), so α is fitted to the last
+    two fresh passes' p95 and n_needed = n·(p95/target)^(1/α).
+    """
+    last = logs[-1].spp_per_half
+    want = 4 * last
+    fresh = [p for p in logs if p.total_spp_per_half == p.spp_per_half]
+    if target and len(fresh) >= 2:
+        p, q = fresh[-2], fresh[-1]
+        if q.spp_per_half > p.spp_per_half and 0 < q.p95 < p.p95 and q.p95 > target:
+            alpha = math.log(p.p95 / q.p95) / math.log(q.spp_per_half / p.spp_per_half)
+            need = q.spp_per_half * (q.p95 / target) ** (1.0 / alpha)
+            while want < need and want < 64 * last:
+                want *= LD_BASE
+    while want > 4 * last and (want * pixels > MAX_CALL_SAMPLES or (cap is not None and want > cap)):
+        want //= LD_BASE
+    return want
+
+
 def pass_calls(n: int, seed: int, chunk: int) -> list[tuple[int, int]]:
     """The ``(spp, seed)`` render calls of one half of a pass of ``n`` spp.
 
@@ -229,8 +254,9 @@ def fill_pass_size(remaining_s: float, model: PassCostModel, *, accumulate: bool
     """Spp per half of the largest pass that fits ``remaining_s``, or 0 if none does.
 
     Candidates: for accumulating passes, whole multiples of ``chunk`` (rendered as calls of
-    ``chunk``), then the call sizes already compiled; for fresh ``ldsampler`` passes, the powers
-    of 4 already rendered (<= ``largest``: the next power of 4 was the pass that did not fit).
+    ``chunk``), then the call sizes already compiled; for ``ldsampler``, the powers of 4 up to
+    ``largest`` (the last fresh pass; the next one did not fit), a size not compiled yet with its
+    compile time.
     ``room`` is what a user's spp cap leaves (None: no cap).
     """
     cands: list[tuple[int, bool]] = []
@@ -241,7 +267,14 @@ def fill_pass_size(remaining_s: float, model: PassCostModel, *, accumulate: bool
             cands.append((k * chunk, chunk not in compiled))
             if len(cands) > 4:
                 break
-    cands += [(s, False) for s in sorted(compiled, reverse=True) if s <= largest]
+        cands += [(s, False) for s in sorted(compiled, reverse=True) if s <= largest]
+    else:
+        # every power of 4 up to the last fresh pass (one that skipped ahead left some sizes
+        # uncompiled: they pay their compile), the larger the better for randomised QMC
+        k = LD_BASE ** math.floor(math.log(max(largest, LD_BASE), LD_BASE) + 1e-9)
+        while k >= START_SPP_PER_HALF:
+            cands.append((k, k not in compiled))
+            k //= LD_BASE
     for n, new in cands:
         if room is not None and n > room:
             continue
@@ -337,7 +370,14 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                                                   cap if cap is not None else 1 << 40, chunk_spp)
                 elif (not filling and 4 * total * pixels <= MAX_CALL_SAMPLES
                       and (cap is None or 4 * total <= cap)):
-                    want = 4 * total                                   # a fresh pass replaces the estimate
+                    # a fresh pass replaces the estimate: 4x, or more where the noise measured
+                    # so far falls too slowly to reach the target at 4x
+                    want = next_fresh_count(logs, noise_target_p95, pixels, cap)
+                    if max_time_s is not None:
+                        model = fit_pass_cost(logs, overhead)
+                        remaining = max_time_s - (clock() - t0)
+                        while want > 4 * total and model.predict(want, want not in compiled) > remaining:
+                            want //= LD_BASE
                 else:
                     filling = True
                     want = max((s for s in compiled if room is None or s <= room), default=0)
