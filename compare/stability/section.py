@@ -60,8 +60,9 @@ def stability_markdown(study: dict[str, Any]) -> str:
 
 
 def stability_html(study: dict[str, Any]) -> str:
-    """The section as a self-contained HTML page (the package's page shell, no external resources)."""
+    """The section as a self-contained HTML page (the package's page shell, no external resources;
+    the intro's Markdown emphasis is dropped)."""
     prov = study.get("provenance", {})
     return render("stability.html.j2", title="Numerical stability",
                   meta=f"commit {(prov.get('git') or {}).get('commit')}, {prov.get('started_utc')}",
-                  toc=[("cases", "Cases")], intro=_intro(study), header=HEADER, rows=_rows(study))
+                  toc=[("cases", "Cases")], intro=_intro(study).replace("*", ""), header=HEADER, rows=_rows(study))
