@@ -18,7 +18,7 @@ Cached arrays are read-only (``writeable = False``): every caller shares them.
 
 Ownership: pass a cache explicitly (``render_heuristic(..., geometry_cache=c)``,
 ``object_mesh(..., cache=c)``) to scope it to a run; where none is passed, the functions use the
-process-wide :func:`default_cache` (256 MiB), which is what lets ``load_scene`` followed by
+process-wide :func:`default_cache` (1 GiB), which is what lets ``load_scene`` followed by
 repeated renders parse a mesh file once. ``default_cache().clear()`` empties it.
 """
 
@@ -36,7 +36,10 @@ import numpy as np
 
 from compare.meshfile import MeshData, read_mesh_bytes
 
-DEFAULT_MAX_BYTES = 256 << 20
+#: Room for a mesh of a few million triangles (its parsed file, local and world arrays take
+#: ~100-150 bytes per triangle, float64 vertices) and for the suite's scenes many times over; an
+#: entry above the bound is rebuilt on every call instead of kept.
+DEFAULT_MAX_BYTES = 1 << 30
 
 
 @dataclass
@@ -232,5 +235,5 @@ _DEFAULT = GeometryCache()
 
 
 def default_cache() -> GeometryCache:
-    """The process-wide cache used where no cache is passed (bounded: 256 MiB, LRU)."""
+    """The process-wide cache used where no cache is passed (bounded: 1 GiB of arrays, LRU)."""
     return _DEFAULT
