@@ -117,7 +117,8 @@ def test_command_writes_json_markdown_html(tmp_path, capsys):
     assert "spot_cutoff_deg" in data["cases"][1]["reason"]
     md = (out / "stability.md").read_text()
     assert "| baseline | stable |" in md
-    assert "<table>" in (out / "index.html").read_text()
+    page = (out / "index.html").read_text()
+    assert "<table class=\"stability\">" in page and page.count("<tr>") == 3        # header + 2 cases
 
 
 def test_command_rejects_bad_arguments(tmp_path, capsys):
