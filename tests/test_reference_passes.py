@@ -124,3 +124,29 @@ def test_cost_model_separates_compile_from_rate():
     logs.append(PassLog(2, 64, 64e-3, 0, 0, 128, 64, False))
     m = fit_pass_cost(logs, overhead_s=0.01)
     assert m == PassCostModel(pytest.approx(1e-3), pytest.approx(1.0), 0.01)
+
+
+def test_lower_ladder_steps_pass_on_their_unused_budget(monkeypatch):
+    # A stand-in render_plan that takes 1 s per step: each lower step gets the base budget plus
+    # what the steps before it left; the headline keeps its own budget.
+    from pathlib import Path
+
+    from compare import reference
+    from compare.reference.ladder import reference_ladder, rendered_step
+    from compare.reference.steps import step_skip_reasons
+    from compare.scene.load import load_scene
+    sc = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "cornell_box.toml")
+    seen = {}
+
+    class Result:
+        wall_s, integrator = 1.0, "path"
+
+    def fake(scene, name, **kw):
+        seen[name] = kw["max_time_s"]
+        return Result()
+    monkeypatch.setattr(reference, "render_plan", fake)
+    reference_ladder(sc, max_time_s=15.0, step_max_time_s=10.0)
+    skip = step_skip_reasons(sc)
+    lower = [n for n in seen if n != rendered_step(sc, "global")]
+    assert seen[rendered_step(sc, "global")] == 15.0 and not skip["model"]
+    assert [seen[n] for n in lower] == [10.0 + 9.0 * i for i in range(len(lower))]

@@ -86,22 +86,28 @@ def reference_ladder(scene, *, up_to: str = "global", step_max_time_s: float | N
     previous step's (the same object) and ``reason`` says why; each rendered step has its own
     passes, noise floor and cache entry. ``step_max_time_s`` is the time budget of each step
     below the headline (``global``, or the step that stands for it), default ``max_time_s``:
-    those steps are not path traced and converge in a fraction of the headline's time.
+    those steps are not path traced and converge in a fraction of the headline's time; what
+    one of them leaves unused (it reached its target) goes to the next lower step.
     """
     from compare.reference import render_plan
     from compare.reference.steps import PATH_TRACED_STEPS, step_skip_reasons
     skip = step_skip_reasons(scene)
     headline = rendered_step(scene, "global")
+    carry = 0.0
     steps: list[LadderStep] = []
     for name in STEP_NAMES[: STEP_NAMES.index(check_step(up_to)) + 1]:
         if steps and skip[name]:
             prev = steps[-1]
             steps.append(LadderStep(name, False, prev.result, skip[name], prev.path_traced))
             continue
-        # the step that stands for global (the headline) keeps the headline's budget
-        kw = (kwargs if name == headline or step_max_time_s is None
-              else {**kwargs, "max_time_s": step_max_time_s})
+        # the step that stands for global (the headline) keeps the headline's budget; a lower
+        # step also gets what the lower steps before it left of theirs (they stopped at their
+        # target), so the scene's total stays the sum of its budgets
+        lower = name != headline and step_max_time_s is not None
+        kw = {**kwargs, "max_time_s": step_max_time_s + carry} if lower else kwargs
         result = render_plan(scene, name, **kw)
+        if lower:
+            carry = max(0.0, kw["max_time_s"] - float(result.wall_s))
         steps.append(LadderStep(name, True, result, "",
                                 name in PATH_TRACED_STEPS and result.integrator != "direct"))
     return tuple(steps)
