@@ -257,7 +257,7 @@ SWEEP = (
 )
 
 REFERENCE = (
-    Field("spp", "integer", None, 1, MAX_SPP, doc_default="derived", help="spp budget (total over both halves)"),
+    Field("spp", "integer", None, 2, MAX_SPP, doc_default="derived", help="spp budget (total over both halves)"),
     _pos("max_time_s", None, "wall-time budget, seconds", doc_default="none"),
     _pos("noise_target_p95", 0.5, "stop when the p95 noise floor (ΔE00) is below this"),
     Field("integrator", "choice", "auto", choices=("auto", "direct", "path", "volpath"),
