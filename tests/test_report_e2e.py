@@ -212,11 +212,24 @@ def test_escaping_in_the_page(e2e):
 
 def test_warm_run_reuses_cached_references(e2e, tmp_path):
     out = tmp_path / "warm"
+    # leftovers of writes killed an hour ago, in both caches: a warm run writes nothing, yet
+    # must remove them (a young one may be another process writing, and stays)
+    from compare.cache import STALE_TMP_S
+    past = time.time() - STALE_TMP_S - 60
+    stale = [e2e["cache"] / ".tmp-0123-99-dead", e2e["cache"] / "variants" / ".tmp-4567-99-dead"]
+    young = e2e["cache"] / ".tmp-89ab-98-busy"
+    for d in (*stale, young):
+        d.mkdir(parents=True)
+        (d / "image.exr").write_bytes(b"half")
+    for d in stale:
+        os.utime(d / "image.exr", (past, past))
+        os.utime(d, (past, past))
     t0 = time.perf_counter()
     r = subprocess.run(_cmd(e2e["scenes"], out), env=_env(e2e["cache"]), capture_output=True,
                        text=True, timeout=600, check=False)
     warm_s = time.perf_counter() - t0
     assert r.returncode == 0, r.stderr[-3000:]
+    assert not any(d.exists() for d in stale) and young.exists()
     warm = json.loads((out / "summary.json").read_text())
     from compare.experiment.variant_cache import code_fingerprint
     from compare.imageio import read_exr

@@ -243,6 +243,19 @@ def _run_all(scenes, paths, exp, tmp, *, cache, scheduler, progress, cancel) -> 
     return records
 
 
+def _sweep_cache_temporaries() -> None:
+    """Remove the ``.tmp-*`` leftovers of killed cache writes at the start of a run.
+
+    A write sweeps its own directory too, but a fully warm run writes nothing: without this the
+    leftovers of a killed run would stay until some later miss.
+    """
+    from compare.cache import remove_stale_tmp
+    from compare.reference.cache import default_cache_dir
+    root = default_cache_dir()
+    for d in (root, root / "variants"):
+        remove_stale_tmp(d)
+
+
 def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_dir: str | os.PathLike,
                cache: bool = True, scheduler: str | None = None, progress: bool = False,
                settings: ExperimentSettings | None = None, cancel=None) -> dict[str, Any]:
@@ -293,6 +306,8 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
         raise InputError(f"scene names must be unique (they name the output folders): {dup}")
     out_dir = Path(out_dir)
     recover_dir(out_dir)
+    if cache:
+        _sweep_cache_temporaries()
     started = time.time()
     t0 = time.perf_counter()
     tmp = staging_dir(out_dir)
