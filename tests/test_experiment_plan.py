@@ -74,3 +74,15 @@ def test_quick_shrinks_image_and_budget_but_never_enlarges():
     assert (small.image.width, small.image.height) == (32, 20) and small.reference.spp == 8
     assert reference_levels(small) == (4,)
     assert quick_scene(_scene(), ExperimentSettings(quick=False)) == _scene()
+
+
+def test_a_scene_budget_replaces_the_headline_budget_in_a_full_run_and_caps_a_quick_one():
+    full, quick = ExperimentSettings(), ExperimentSettings(quick=True)
+    assert full.reference_time_budget(None) == full.reference_max_time_s
+    # a path-traced scene that needs longer to bound its intervals may ask for it ...
+    assert full.reference_time_budget(45.0) == 45.0
+    assert full.reference_time_budget(3.0) == 3.0
+    # ... but never in a quick run, and never for the lower steps (they converge without it)
+    assert quick.reference_time_budget(45.0) == quick.quick_reference_max_time_s
+    assert quick.reference_time_budget(1.0) == 1.0
+    assert full.step_time_budget(45.0) == full.reference_step_max_time_s

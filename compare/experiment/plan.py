@@ -42,8 +42,9 @@ class ExperimentSettings:
         Add one variant drawn by real OpenGL (OSMesa) when it is available.
     reference_max_time_s, quick_reference_max_time_s
         Wall-time budget of the headline reference (the ladder's ``global`` step, path traced
-        where the scene needs it); its noise target may stop it earlier; a scene's own smaller
-        ``reference.max_time_s`` wins. Whether the reference then resolved each error, and how
+        where the scene needs it); its noise target may stop it earlier. A scene's own
+        ``reference.max_time_s`` replaces it in a full run (a scene whose path-traced headline
+        needs longer to bound its intervals says so in its file) and caps it with ``quick``. Whether the reference then resolved each error, and how
         sure each statistic is, is in ``stats[mask]["resolved"]`` and ``["ci95"]``.
     reference_step_max_time_s, quick_reference_step_max_time_s
         Wall-time budget of each ladder step below ``global`` (direct lighting, no path tracing:
@@ -69,6 +70,8 @@ class ExperimentSettings:
 
     def reference_time_budget(self, scene_max_time_s: float | None) -> float | None:
         """The converged reference's time budget, seconds (None: no limit)."""
+        if scene_max_time_s is not None and not self.quick:
+            return float(scene_max_time_s)
         mine = self.quick_reference_max_time_s if self.quick else self.reference_max_time_s
         budgets = [b for b in (mine, scene_max_time_s) if b is not None]
         return min(budgets) if budgets else None
