@@ -9,36 +9,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from _scenes import small_sweep_scene
 
 from compare.reference.ladder import STEP_NAMES, LadderStep
 
 pytestmark = pytest.mark.reference
 
-SCENE = """
-name = "ladder_run"
-colors = "linear"
-[image]
-width = 24
-height = 18
-[[lights]]
-kind = "directional"
-direction = [-1, -1, -1]
-[[materials]]
-name = "m"
-diffuse = [0.6, 0.5, 0.4]
-specular = [0.4, 0.4, 0.4]
-shininess = 20
-[[objects]]
-shape = "sphere"
-material = "m"
-tessellation = 12
-[sweep]
-shading = ["flat", "gouraud"]
-workflow = ["linear"]
-reference_spp = [8]
-[reference]
-spp = 32
-"""
+SCENE = small_sweep_scene("ladder_run")
 
 #: The stand-in's steps: XYZ scale of the real full reference (None: not rendered).
 STAND_IN = {"model": 0.8, "brdf": None, "lights": 0.9, "fog": None, "shadows": None, "global": 1.0}

@@ -7,6 +7,7 @@ import os
 
 import numpy as np
 import pytest
+from _scenes import small_sweep_scene
 
 from compare.experiment.publish import OLD_PREFIX, STAGING_PREFIX, publish_dir, recover_dir, staging_dir
 from compare.experiment.records import normalise_stats
@@ -74,31 +75,7 @@ def test_normalise_stats_flattens_pooled_stats():
     assert normalise_stats({"all": st})["all"]["resolved"] is True
 
 
-SCENE = """
-name = "dask_id"
-colors = "linear"
-[image]
-width = 24
-height = 18
-[[lights]]
-kind = "directional"
-direction = [-1, -1, -1]
-[[materials]]
-name = "m"
-diffuse = [0.6, 0.5, 0.4]
-specular = [0.4, 0.4, 0.4]
-shininess = 20
-[[objects]]
-shape = "sphere"
-material = "m"
-tessellation = 12
-[sweep]
-shading = ["flat", "gouraud"]
-workflow = ["linear"]
-reference_spp = [8]
-[reference]
-spp = 32
-"""
+SCENE = small_sweep_scene("dask_id")
 
 
 @pytest.mark.reference
