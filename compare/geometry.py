@@ -73,15 +73,6 @@ class TriangleMesh:
 # ------------------------------------------------------------------------------------------------
 # Small helpers
 
-def _normalise_rows(v: np.ndarray) -> np.ndarray:
-    """Unit rows; rows of zero length stay exactly zero (no NaN)."""
-    n = np.linalg.norm(v, axis=1, keepdims=True)
-    out = np.zeros_like(v)
-    ok = n[:, 0] > 0.0
-    out[ok] = v[ok] / n[ok]
-    return out
-
-
 def _grid_faces(rows: int, cols: int, offset: int = 0) -> np.ndarray:
     """Two triangles per cell of a (rows+1) x (cols+1) vertex grid indexed ``i * (cols+1) + j``.
 
@@ -114,7 +105,7 @@ def face_normals(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, 
     """
     p = positions[faces]
     cr = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-    return _normalise_rows(cr), 0.5 * np.linalg.norm(cr, axis=1)
+    return meshfile.normalise_rows(cr), 0.5 * np.linalg.norm(cr, axis=1)
 
 
 def vertex_normals(positions: np.ndarray, faces: np.ndarray, weighting: str = "angle") -> np.ndarray:
@@ -150,7 +141,7 @@ def vertex_normals(positions: np.ndarray, faces: np.ndarray, weighting: str = "a
             w = np.arctan2(np.linalg.norm(np.cross(e1, e2), axis=1), np.einsum("ij,ij->i", e1, e2))
             w = np.where(valid, w, 0.0)
         np.add.at(acc, faces[:, k], fn * w[:, None])
-    return _normalise_rows(acc)
+    return meshfile.normalise_rows(acc)
 
 
 def rotation_matrix(rotation_deg) -> np.ndarray:
@@ -176,7 +167,7 @@ def place(obj: SceneObject, p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, n
     r = rotation_matrix(obj.rotation_deg)
     s = np.asarray(obj.scale, dtype=np.float64)
     pw = (p * s) @ r.T + np.asarray(obj.center, dtype=np.float64)
-    nw = _normalise_rows((n / s) @ r.T)
+    nw = meshfile.normalise_rows((n / s) @ r.T)
     return pw, nw
 
 

@@ -429,7 +429,8 @@ def fan_triangulate(flat: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return np.stack([flat[s], flat[s + k], flat[s + k + 1]], axis=1)
 
 
-def _normalise_rows(v: np.ndarray) -> np.ndarray:
+def normalise_rows(v: np.ndarray) -> np.ndarray:
+    """(N, 3) rows scaled to unit length; rows of zero length stay exactly zero (no NaN)."""
     n = np.linalg.norm(v, axis=1, keepdims=True)
     out = np.zeros_like(v)
     ok = n[:, 0] > 0.0
@@ -505,5 +506,5 @@ def read_mesh_bytes(data: bytes, path: str | Path, *, file: object = None, key: 
     if not np.isfinite(pos).all() or (nrm is not None and not np.isfinite(nrm).all()):
         raise fail("the mesh has non-finite (NaN/Inf) coordinates")
     if nrm is not None:
-        nrm = _normalise_rows(nrm)
+        nrm = normalise_rows(nrm)
     return MeshData(positions=pos, normals=nrm, faces=faces.astype(np.int32))
