@@ -37,7 +37,7 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 
 import numpy as np
 
-from compare.geometry import TriangleMesh
+from compare.scene.meshes import TriangleMesh
 from compare.scene.model import Camera, Fog, ImageSpec, Light, LightModel, Material, Scene, SceneObject
 
 
@@ -212,7 +212,7 @@ density = 0.1
 def ply_load_times(directory: Path, mesh: TriangleMesh, size: int, repeats: int = 3) -> dict:
     """Seconds of ``load_scene`` on the PLY scene, ASCII and binary: cold (cache emptied, the file
     parsed; best of ``repeats``) and warm (the cache holds the file: a stat and a look-up)."""
-    from compare.geometry_cache import default_cache
+    from compare.scene.geometry_cache import default_cache
     from compare.scene.load import load_scene
     out = {}
     for text in (True, False):
@@ -295,8 +295,8 @@ def main(argv=None) -> int:
             report(row)
     ply = None
     if not args.no_ply:
-        from compare.geometry import object_mesh
         from compare.scene.load import load_scene
+        from compare.scene.meshes import object_mesh
         n = max(args.triangles)
         with tempfile.TemporaryDirectory() as tmp:
             ply = ply_load_times(Path(tmp), latlong_sphere(n), args.size)

@@ -11,7 +11,7 @@ Targets:
 The pair is render-like: a gray gradient background with two objects (a shaded disc and a
 square), the test 3 % brighter with a slight hue change on one object, so every mask and the
 banding step have work to do. Each figure: one warm-up call, then the median (and IQR) of
-``--repeats`` calls (compare.timing.time_call).
+``--repeats`` calls (compare.core.timing.time_call).
 
 Also: ``banding_index`` on a 960×270 ramp, the size at which a first numpy prototype of the measure took 0.45 s.
 
@@ -29,12 +29,12 @@ import time
 import colour
 import numpy as np
 
-from compare.colour import linear_srgb_to_xyz
+from compare.core.colour import linear_srgb_to_xyz
+from compare.core.timing import time_call
 from compare.metrics import banding_index, compare_images
 from compare.metrics.delta_e import delta_E_CIE2000_split
 from compare.metrics.encoding import ENCODINGS
 from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz
-from compare.timing import time_call
 
 
 def make_pair(n: int):

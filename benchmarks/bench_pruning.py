@@ -3,7 +3,7 @@
 
 Two savings, each measured with and without the pruning in one run:
 
-1.  **Sweep axes** (:func:`compare.features.sweep_axes`): the full sweep is the product of the
+1.  **Sweep axes** (:func:`compare.scene.features.sweep_axes`): the full sweep is the product of the
     generic sweep a user writes without looking at the scene (:data:`GENERIC_SWEEP`: shading x
     tessellation x specular model x workflow, 36 variants; ``--own-sweep`` uses each scene's
     ``[sweep]`` instead, which the suite's authors already trimmed); the pruned one drops the
@@ -57,18 +57,18 @@ def _representative(v, pruned_variants, full_axes, pruned_axes):
 
 def sweep_saving(scene, repeats: int) -> dict:
     """Render the full and the pruned sweep; time both; compare every removed variant's image."""
+    from compare.core.timing import time_call
     from compare.experiment.plan import plan_variants
-    from compare.features import scene_features, sweep_axes
     from compare.heuristic import render_heuristic
+    from compare.scene.features import scene_features, sweep_axes
     from compare.stability.study import delta_e00_map
-    from compare.timing import time_call
 
     full_axes = _full_axes(scene)
     pruned_axes = sweep_axes(scene)
     full = plan_variants(scene, full_axes)
     pruned = plan_variants(scene, pruned_axes)
     pruned_ids = {p.id for p in pruned}
-    from compare.errors import CompareError
+    from compare.core.errors import CompareError
 
     times, images, errors = {}, {}, {}
     for v in full + [p for p in pruned if p.id not in {f.id for f in full}]:
@@ -100,8 +100,8 @@ def sweep_saving(scene, repeats: int) -> dict:
 
 def integrator_saving(scene, spp: int, seed: int) -> dict | None:
     """``direct`` (pruned) against ``path``/``volpath`` (unpruned) for the reference, same spp/seed."""
-    from compare.features import scene_features
     from compare.reference import render_reference
+    from compare.scene.features import scene_features
     from compare.stability.study import delta_e00_map
 
     if scene_features(scene).needs_interreflection:

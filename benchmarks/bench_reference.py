@@ -71,9 +71,9 @@ def run_defaults(scene, target, cap, selector):
     import drjit as dr
     import mitsuba as mi
 
-    from compare.reference import _composite
-    from compare.reference.masks import coverage_maps, object_id_map
+    from compare.reference.object_ids import coverage_maps, object_id_map
     from compare.reference.passes import noise_floor
+    from compare.reference.render import _composite
     from compare.reference.translate import build_scene_dict, plan_scene
     mi.set_variant(selector.choice().variant)
     plan = plan_scene(scene)

@@ -1,7 +1,7 @@
 """How the heuristic renderer's time scales with pixels and with triangles.
 
 Two sweeps of one scene (scenes/diffuse_sphere.toml with a specular highlight added so that
-every lighting term runs), each point timed with :func:`compare.timing.time_call` (warm-up, then
+every lighting term runs), each point timed with :func:`compare.core.timing.time_call` (warm-up, then
 ``--repeats`` rounds; median and IQR):
 
 -   pixels: image side 32 ... 1024 at fixed tessellation 32 (the sphere covers the same fraction);
@@ -48,9 +48,9 @@ def local(rows: list[dict], key: str) -> list[float]:
 
 
 def run(quick: bool, shading: str, repeats: int) -> dict:
+    from compare.core.timing import time_call
     from compare.heuristic import render_heuristic
     from compare.scene.model import ImageSpec
-    from compare.timing import time_call
 
     base = _scene()
     sides = (32, 64, 128) if quick else (32, 64, 128, 256, 512, 1024)
@@ -64,7 +64,7 @@ def run(quick: bool, shading: str, repeats: int) -> dict:
         print(f"pixels {n * n:7d}: median {t.median_s * 1e3:8.2f} ms  IQR {t.iqr_s * 1e3:6.2f} ms", file=sys.stderr)
     sc64 = replace(base, image=ImageSpec(width=64, height=64))
     for t_ in tess:
-        from compare.geometry import scene_meshes
+        from compare.scene.meshes import scene_meshes
         ntri = int(sum(len(m.faces) for m in scene_meshes(sc64, t_)))
         t = time_call(lambda t_=t_: render_heuristic(sc64, shading=shading, tessellation=t_), warmup=1,
                       repeats=repeats)

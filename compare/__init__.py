@@ -15,21 +15,40 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+import importlib
+
+#: Public name -> the module that defines it (imported on first use, so ``import compare`` stays light).
 _EXPORTS = {
+    # the five verbs
     "load_scene": "compare.scene.load",
     "render_heuristic": "compare.heuristic",
     "render_reference": "compare.reference",
     "reference_ladder": "compare.reference",
     "compare_images": "compare.metrics",
     "write_report": "compare.report",
+    "error_budget": "compare.analysis.budget",
+    # the data they pass
+    "Scene": "compare.scene.model",
+    "RenderResult": "compare.core.result",
+    "Comparison": "compare.metrics.comparison",
+    "LadderStep": "compare.reference.ladder",
+    # the errors (exit code 2 from the command line) and warnings
+    "CompareError": "compare.core.errors",
+    "SceneError": "compare.core.errors",
+    "InputError": "compare.core.errors",
+    "RenderError": "compare.core.errors",
+    "CacheError": "compare.core.errors",
+    "NumericalWarning": "compare.core.errors",
 }
 
-__all__ = ["__version__", "compare_images", "load_scene", "reference_ladder", "render_heuristic",
-           "render_reference", "write_report"]
+__all__ = ["__version__", *sorted(_EXPORTS)]
 
 
 def __getattr__(name: str):
     if name in _EXPORTS:
-        import importlib
         return getattr(importlib.import_module(_EXPORTS[name]), name)
     raise AttributeError(f"module 'compare' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -1,8 +1,8 @@
-"""``python -m compare``: argparse only. Each subcommand lives in ``compare/commands/<name>.py``.
+"""The command line (``compare`` or ``python -m compare``): argparse only. Each subcommand lives in ``compare/commands/<name>.py``.
 
 A command module defines ``add_parser(subparsers)`` (which registers the subcommand and sets
 ``func``) and a ``run(args) -> int``. Exit codes: 0 success, 1 "something moved / failed a
-check", 2 bad input (any :class:`compare.errors.CompareError`), 130 interrupted.
+check", 2 bad input (any :class:`compare.core.errors.CompareError`), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -11,24 +11,22 @@ import argparse
 import importlib
 import sys
 
-from compare.errors import CompareError
+from compare.core.errors import CompareError
 
 COMMANDS = ("render", "export", "run", "report", "stability", "check")
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from compare import __version__
     parser = argparse.ArgumentParser(
-        prog="python -m compare",
+        prog="compare",
         description="Heuristic (OpenGL fixed-function) vs physically based (Mitsuba 3 spectral) comparator.")
+    parser.add_argument("--version", action="version", version=f"compare {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         module = importlib.import_module(f"compare.commands.{name}")
         module.add_parser(sub)
     return parser
-
-
-class _Parser(argparse.ArgumentParser):
-    pass
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,3 +47,8 @@ def main(argv: list[str] | None = None) -> int:
         print("interrupted: outputs of this run were not written; earlier outputs are intact",
               file=sys.stderr)
         return 130
+
+
+def main_exit() -> None:
+    """Entry point of the ``compare`` console script: :func:`main`'s code as the exit status."""
+    sys.exit(main())

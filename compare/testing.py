@@ -69,7 +69,7 @@ def assert_within_baseline(scene_path: str | os.PathLike, baseline_path: str | o
     pytest.fail.Exception
         When something moved, with the table of moved statistics in the message.
     """
-    from compare.check import check_against_baseline, moved_table, read_baseline
+    from compare.experiment.regression import check_against_baseline, moved_table, read_baseline
 
     baseline_path = Path(baseline_path)
     scene_path = Path(scene_path)

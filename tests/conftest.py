@@ -56,7 +56,7 @@ def available(part: str) -> tuple[bool, str]:
         from compare import gl
         return gl.gl_available()
     if part == "drjit":
-        from compare.llvm import drjit_llvm_usable
+        from compare.core.llvm import drjit_llvm_usable
         return drjit_llvm_usable()
     if part == "browser":
         from _report_cdp import CHROMIUM

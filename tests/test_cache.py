@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare import cache
-from compare.errors import CacheError
+from compare.core import diskcache as cache
+from compare.core.errors import CacheError
 
 SCHEMA = {"type": "object", "required": ["n"], "properties": {"n": {"type": "integer", "minimum": 0}}}
 

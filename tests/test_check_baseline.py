@@ -6,7 +6,8 @@ import json
 
 import pytest
 
-from compare.check import (
+from compare.core.errors import InputError
+from compare.experiment.regression import (
     MIN_ABS,
     allowed,
     compare_summary,
@@ -15,7 +16,6 @@ from compare.check import (
     read_baseline,
     write_baseline,
 )
-from compare.errors import InputError
 
 
 def _summary(tmp_path, mean=1.0, p95=2.0, nf=(0.05, 0.2)):
@@ -111,7 +111,7 @@ def read_baseline_from(tmp_path, summary):
 
 def test_committed_baseline_is_valid(repo_root):
     """baselines/quick.json (what CI checks) parses, and every scene it names exists."""
-    from compare.check import scene_paths
+    from compare.experiment.regression import scene_paths
 
     path = repo_root / "baselines" / "quick.json"
     doc = read_baseline(path)

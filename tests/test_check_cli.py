@@ -10,8 +10,8 @@ import json
 
 import pytest
 
-from compare.check import check_against_baseline, read_baseline, write_baseline
 from compare.cli import main
+from compare.experiment.regression import check_against_baseline, read_baseline, write_baseline
 
 SCENE = """\
 name = "check_sphere"

@@ -44,8 +44,8 @@ USER_TEST = textwrap.dedent('''
 
 @pytest.fixture
 def user_suite(tmp_path, monkeypatch):
-    from compare.check import write_baseline
     from compare.experiment.plan import ExperimentSettings
+    from compare.experiment.regression import write_baseline
     from compare.experiment.run import run_scenes
 
     monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from compare.check import read_baseline
 from compare.cli import main
-from compare.errors import InputError
+from compare.core.errors import InputError
+from compare.experiment.regression import read_baseline
 
 ENTRY = {"value": 1.0, "tolerance": {"abs": 0.1, "rel": 0.0, "source": "noise_floor"}}
 
@@ -82,7 +82,7 @@ def test_a_directory_as_baseline(tmp_path: Path):
 
 
 def test_a_scene_file_that_is_a_directory(tmp_path: Path):
-    from compare.check import scene_paths
+    from compare.experiment.regression import scene_paths
     (tmp_path / "s.toml").mkdir()
     with pytest.raises(InputError, match=r"\$\.scenes\[0\]\.file: .*is a directory"):
         scene_paths(_doc(), tmp_path / "b.json")
@@ -92,7 +92,7 @@ def test_a_scene_file_that_is_a_directory(tmp_path: Path):
                          ids=["a list", "100,000 nested [", "a 5,001-digit integer", "not UTF-8"])
 def test_a_bad_summary_json_is_an_input_error(tmp_path: Path, text: bytes):
     """report --rebuild reads summary.json back: the same shapes give InputError, not a traceback."""
-    from compare.experiment.record import read_summary
+    from compare.experiment.summary_file import read_summary
     (tmp_path / "summary.json").write_bytes(text)
     with pytest.raises(InputError) as info:
         read_summary(tmp_path)

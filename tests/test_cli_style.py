@@ -47,7 +47,7 @@ def test_help_is_plain_prose():
 
 
 def test_render_spp_1_fails_in_argparse_with_the_library_range(tmp_path, capsys):
-    from compare.bounds import MIN_REFERENCE_SPP
+    from compare.core.bounds import MIN_REFERENCE_SPP
     rc = main(["render", str(tmp_path / "absent.toml"), "--renderer", "reference", "--spp", "1",
                "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err
@@ -57,9 +57,9 @@ def test_render_spp_1_fails_in_argparse_with_the_library_range(tmp_path, capsys)
 
 
 def test_the_library_refuses_what_argparse_refuses():
-    from compare.bounds import MIN_REFERENCE_SPP
-    from compare.errors import InputError
-    from compare.reference import _check_request
+    from compare.core.bounds import MIN_REFERENCE_SPP
+    from compare.core.errors import InputError
+    from compare.reference.render import _check_request
     with pytest.raises(InputError, match=f">= {MIN_REFERENCE_SPP}"):
         _check_request(MIN_REFERENCE_SPP - 1, None, None)
     _check_request(MIN_REFERENCE_SPP, None, None)
@@ -93,13 +93,13 @@ def test_scenes_means_files_and_folders_in_report_and_check(tmp_path):
     for name in ("report", "check"):
         action = next(a for a in _subparsers()[name]._actions if "--scenes" in a.option_strings)
         assert action.nargs == "+", name
-    from compare.errors import InputError
+    from compare.core.errors import InputError
     with pytest.raises(InputError, match="no such scene file or folder"):
         scene_files([str(tmp_path / "nope")])
 
 
 def test_library_functions_draw_no_progress_by_default():
-    from compare.check import check_against_baseline
+    from compare.experiment.regression import check_against_baseline
     from compare.experiment.run import run_scenes
     from compare.reference import render_reference
     from compare.reference.passes import run_passes

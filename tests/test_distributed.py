@@ -1,4 +1,4 @@
-"""compare.distributed: serial and Dask back ends give the same results, in order."""
+"""compare.core.distributed: serial and Dask back ends give the same results, in order."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from functools import partial
 
 import pytest
 
-from compare.distributed import map_tasks
-from compare.errors import InputError
+from compare.core.distributed import map_tasks
+from compare.core.errors import InputError
 
 
 def test_serial_keeps_order():
@@ -29,15 +29,15 @@ def test_bad_arguments(kwargs, message):
 
 def test_unreachable_scheduler_is_a_clear_error(monkeypatch):
     # port 9 (discard) on loopback: nothing listens; Dask retries until the timeout (1 s here)
-    import compare.distributed
-    monkeypatch.setattr(compare.distributed, "CONNECT_TIMEOUT_S", 1)
+    import compare.core.distributed
+    monkeypatch.setattr(compare.core.distributed, "CONNECT_TIMEOUT_S", 1)
     with pytest.raises(InputError, match="cannot connect to a Dask scheduler"):
         map_tasks(math.sqrt, [1.0], scheduler="tcp://127.0.0.1:9")
 
 
 @pytest.fixture(scope="module")
 def cluster():
-    from compare.distributed import local_cluster
+    from compare.core.distributed import local_cluster
 
     with local_cluster(2) as c:
         yield c
@@ -71,7 +71,7 @@ def test_local_cluster_listens_on_loopback_only(cluster):
 
 
 def test_scheduler_session_passes_addresses_through():
-    from compare.distributed import scheduler_session
+    from compare.core.distributed import scheduler_session
 
     with scheduler_session(None) as s:
         assert s is None

@@ -39,7 +39,7 @@ def _stand_in_ladder(scene, **kwargs):
 
 
 def _xyz(path):
-    from compare.imageio import read_exr
+    from compare.core.imageio import read_exr
     ch = read_exr(path)[0]
     return np.stack([ch["X"], ch["Y"], ch["Z"]], axis=-1), ch
 
@@ -48,11 +48,11 @@ def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch):
     import jsonschema
 
     import compare.reference.ladder as ladder_mod
-    from compare.experiment.record import load_schema
+    from compare.analysis.budget import triangle_excess
+    from compare.core.imageio import read_exr
     from compare.experiment.run import run_scenes
-    from compare.imageio import read_exr
+    from compare.experiment.summary_file import load_schema
     from compare.metrics import compare_images
-    from compare.metrics.budget import triangle_excess
 
     monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setattr(ladder_mod, "reference_ladder", _stand_in_ladder)

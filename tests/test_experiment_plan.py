@@ -12,7 +12,7 @@ from compare.experiment.plan import (
     reference_levels,
     variant_id,
 )
-from compare.features import scene_features, sweep_axes
+from compare.scene.features import scene_features, sweep_axes
 from compare.scene.model import ImageSpec, Light, Material, ReferenceSettings, Scene, SceneObject, Sweep
 
 
@@ -46,7 +46,7 @@ def test_full_product_with_stable_unique_ids():
 
 
 def test_axes_that_cannot_change_the_image_are_dropped():
-    # no Ks: the specular axis is dropped by compare.features with a reason
+    # no Ks: the specular axis is dropped by compare.scene.features with a reason
     s = _scene(materials=(Material(name="m"),))
     axes = sweep_axes(s)
     assert "specular" not in axes

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from _scenes import small_sweep_scene
 
+from compare.core.jsonutil import jsonable
 from compare.experiment.publish import OLD_PREFIX, STAGING_PREFIX, publish_dir, recover_dir, staging_dir
-from compare.experiment.records import normalise_stats
-from compare.jsonutil import jsonable
+from compare.experiment.stats_records import normalise_stats
 
 
 def _tree(d):

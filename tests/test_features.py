@@ -1,4 +1,4 @@
-"""Feature analysis (compare.features): what a scene uses, what is left out and why."""
+"""Feature analysis (compare.scene.features): what a scene uses, what is left out and why."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from dataclasses import fields, replace
 import numpy as np
 import pytest
 
-from compare import geometry as g
-from compare.features import SceneFeatures, scene_features, sweep_axes
+from compare.scene import meshes
+from compare.scene.features import SceneFeatures, scene_features, sweep_axes
 from compare.scene.model import Camera, Fog, Light, LightModel, Material, Scene, SceneObject, Sweep
 
 SHINY = Material(name="shiny", specular=(0.2, 0.2, 0.2), shininess=20.0)
@@ -140,7 +140,7 @@ def _vertex_colours(scene: Scene, mesh) -> np.ndarray:
 
 
 def _constant_per_face(scene: Scene) -> bool:
-    for m in g.scene_meshes(scene, tessellation=3):
+    for m in meshes.scene_meshes(scene, tessellation=3):
         c = _vertex_colours(scene, m)[m.faces]
         if np.abs(c - c[:, :1]).max() > 1e-12:           # float64 rounding of identical expressions
             return False

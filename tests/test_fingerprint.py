@@ -1,8 +1,8 @@
-"""compare.fingerprint: the source hash that keys the caches changes with the code."""
+"""compare.core.fingerprint: the source hash that keys the caches changes with the code."""
 
 from __future__ import annotations
 
-import compare.fingerprint as fp
+import compare.core.fingerprint as fp
 
 
 def test_fingerprint_changes_with_any_source_byte(tmp_path, monkeypatch):

@@ -1,4 +1,4 @@
-"""Geometry (compare.geometry): analytic identities of the tessellated shapes, normals and mesh files."""
+"""Geometry (compare.scene.geometry): analytic identities of the tessellated shapes, normals and mesh files."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare import geometry as g
-from compare.errors import SceneError
+from compare.core.errors import SceneError
+from compare.scene import geometry as g
+from compare.scene import meshes
 from compare.scene.model import Scene, SceneObject
 
 REPO = Path(__file__).resolve().parents[1]
@@ -37,7 +38,7 @@ def _volume(m) -> float:
 def test_sphere_vertices_on_sphere_with_exact_normals():
     obj = SceneObject(shape="sphere", center=(1.0, -2.0, 0.5), radius=1.7, tessellation=24,
                       rotation_deg=(10.0, 20.0, 30.0))
-    m = g.object_mesh(_scene(obj), 0)
+    m = meshes.object_mesh(_scene(obj), 0)
     d = m.positions - np.array(obj.center)
     # 1e-12: float64 trig + one rotation; the construction is exact up to rounding.
     np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.7, rtol=1e-12)
@@ -48,7 +49,7 @@ def test_sphere_vertices_on_sphere_with_exact_normals():
 def test_nonuniform_scale_gives_ellipsoid_normals():
     """Normals by inverse transpose: an ellipsoid's normal is ∝ (x/a², y/b², z/c²)."""
     s = np.array([1.0, 2.0, 0.5])
-    m = g.object_mesh(_scene(SceneObject(shape="sphere", radius=1.0, scale=tuple(s), tessellation=16)), 0)
+    m = meshes.object_mesh(_scene(SceneObject(shape="sphere", radius=1.0, scale=tuple(s), tessellation=16)), 0)
     want = m.positions / s ** 2
     want /= np.linalg.norm(want, axis=1, keepdims=True)
     np.testing.assert_allclose(m.normals, want, atol=1e-12)   # same rounding argument as above
@@ -61,7 +62,7 @@ def test_nonuniform_scale_gives_ellipsoid_normals():
 ], ids=["sphere", "torus", "cylinder"])
 def test_area_converges_at_second_order(obj, exact):
     """A polygon inscribed in a circle loses area ∝ 1/n²: doubling n divides the error by ~4."""
-    errs = [abs(_area(g.object_mesh(_scene(obj), 0, tessellation=n)) - exact) / exact for n in (16, 32, 64, 128)]
+    errs = [abs(_area(meshes.object_mesh(_scene(obj), 0, tessellation=n)) - exact) / exact for n in (16, 32, 64, 128)]
     ratios = [a / b for a, b in itertools.pairwise(errs)]
     # The leading term gives 4 exactly; the next order (1/n⁴) moves the ratio by < 10 % from n = 16 on.
     assert all(3.6 < r < 4.4 for r in ratios), ratios
@@ -75,7 +76,7 @@ def test_area_converges_at_second_order(obj, exact):
     SceneObject(shape="torus", major_radius=2.0, minor_radius=0.5, tessellation=10, rotation_deg=(90, 0, 0)),
 ], ids=["sphere", "box", "cylinder", "torus"])
 def test_closed_meshes_wind_outward(obj):
-    m = g.object_mesh(_scene(obj), 0)
+    m = meshes.object_mesh(_scene(obj), 0)
     assert _volume(m) > 0
     fn, area = g.face_normals(m.positions, m.faces)
     assert area.min() > 0                              # no zero-area triangles (pole rows included)
@@ -86,12 +87,12 @@ def test_closed_meshes_wind_outward(obj):
 def test_box_volume_is_exact_under_any_transform():
     obj = SceneObject(shape="box", size=(1.0, 2.0, 3.0), tessellation=2, rotation_deg=(30, 40, 50), scale=(1, 2, 0.5))
     # Flat faces: the divergence-theorem volume is exact, 1*2*3 * det(S) = 6; 1e-12 for rounding.
-    assert _volume(g.object_mesh(_scene(obj), 0)) == pytest.approx(6.0, rel=1e-12)
+    assert _volume(meshes.object_mesh(_scene(obj), 0)) == pytest.approx(6.0, rel=1e-12)
 
 
 def test_plane_faces_point_up_and_have_the_right_area():
     obj = SceneObject(shape="plane", size=(2.0, 0.0, 3.0), tessellation=4)
-    m = g.object_mesh(_scene(obj), 0)
+    m = meshes.object_mesh(_scene(obj), 0)
     fn, area = g.face_normals(m.positions, m.faces)
     np.testing.assert_allclose(fn, np.tile([0, 1, 0], (len(fn), 1)), atol=1e-15)
     assert area.sum() == pytest.approx(6.0, rel=1e-14)
@@ -102,12 +103,12 @@ def test_plane_faces_point_up_and_have_the_right_area():
 def test_triangle_count_predicts_the_mesh(shape):
     """The loader's memory guard counts triangles without building meshes: it must agree."""
     for t in (3, 4, 5, 8, 17, 64):
-        m = g.object_mesh(_scene(SceneObject(shape=shape, minor_radius=0.25)), 0, tessellation=t)
+        m = meshes.object_mesh(_scene(SceneObject(shape=shape, minor_radius=0.25)), 0, tessellation=t)
         assert m.n_triangles == g.triangle_count(shape, t), t
 
 
 def test_cylinder_caps_have_flat_normals():
-    m = g.object_mesh(_scene(SceneObject(shape="cylinder", radius=1.0, height=2.0, tessellation=8)), 0)
+    m = meshes.object_mesh(_scene(SceneObject(shape="cylinder", radius=1.0, height=2.0, tessellation=8)), 0)
     top = m.positions[:, 1] == 1.0
     capn = m.normals[top & (np.abs(m.normals[:, 1]) == 1.0)]
     assert len(capn) == 9 and (capn == [0, 1, 0]).all()   # centre + 8 ring vertices
@@ -129,7 +130,7 @@ def _cube_shared():
 
 def test_angle_and_average_agree_on_a_regular_mesh():
     p, f = _octahedron()
-    assert _volume(g.TriangleMesh(p, p, f, 0)) > 0
+    assert _volume(meshes.TriangleMesh(p, p, f, 0)) > 0
     for w in ("average", "angle"):
         # Every vertex sees four congruent faces: both weightings give the exact vertex direction.
         np.testing.assert_allclose(g.vertex_normals(p, f, w), p, atol=1e-15)
@@ -180,18 +181,18 @@ def test_ply_with_and_without_normals(tmp_path: Path, text):
     p, f = _octahedron()
     _write_ply(tmp_path / "a.ply", p, f, n=-p, text=text)   # deliberately inverted normals in the file
     _write_ply(tmp_path / "b.ply", p, f, text=text)
-    ma = g.object_mesh(_scene(SceneObject(shape="mesh", file=tmp_path / "a.ply")), 0)
-    mb = g.object_mesh(_scene(SceneObject(shape="mesh", file=tmp_path / "b.ply")), 0)
+    ma = meshes.object_mesh(_scene(SceneObject(shape="mesh", file=tmp_path / "a.ply")), 0)
+    mb = meshes.object_mesh(_scene(SceneObject(shape="mesh", file=tmp_path / "b.ply")), 0)
     np.testing.assert_allclose(ma.normals, -p, atol=1e-7)     # the file's normals are used (float32 file)
     np.testing.assert_allclose(mb.normals, p, atol=1e-7)      # recomputed (angle) when the file has none
-    mr = g.object_mesh(_scene(SceneObject(shape="mesh", file=tmp_path / "a.ply", normals="average")), 0)
+    mr = meshes.object_mesh(_scene(SceneObject(shape="mesh", file=tmp_path / "a.ply", normals="average")), 0)
     np.testing.assert_allclose(mr.normals, p, atol=1e-7)      # recompute on request
 
 
 def test_obj_quads_and_corner_normals(tmp_path: Path):
     (tmp_path / "q.obj").write_text(
         "# a unit quad in z=0\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//1 4//1\n")
-    m = g.object_mesh(_scene(SceneObject(shape="mesh", file=tmp_path / "q.obj")), 0)
+    m = meshes.object_mesh(_scene(SceneObject(shape="mesh", file=tmp_path / "q.obj")), 0)
     assert m.n_triangles == 2 and _area(m) == pytest.approx(1.0, rel=1e-15)
     np.testing.assert_array_equal(m.normals, np.tile([0, 0, 1.0], (4, 1)))
 
@@ -260,7 +261,7 @@ def test_committed_bumpy_sphere_matches_its_generator():
     np.testing.assert_allclose(fp, p, atol=1e-6)
     np.testing.assert_allclose(fn, n, atol=1e-6)
     assert BLOB.stat().st_size < 200_000
-    m = g.TriangleMesh(fp, fn, ff, 0)
+    m = meshes.TriangleMesh(fp, fn, ff, 0)
     assert _volume(m) > 0 and g.face_normals(fp, ff)[1].min() > 0
 
 
@@ -285,11 +286,11 @@ _scales = st.tuples(*[st.floats(0.01, 100)] * 3)
        centre=st.tuples(*[st.floats(-1e3, 1e3)] * 3), t=st.integers(3, 12))
 def test_any_placement_keeps_meshes_outward(shape, rot, scale, centre, t):
     obj = SceneObject(shape=shape, rotation_deg=rot, scale=scale, center=centre, tessellation=t)
-    m = g.object_mesh(_scene(obj), 0)
+    m = meshes.object_mesh(_scene(obj), 0)
     c = np.asarray(centre)
     # Outwardness about the object's own centre (the divergence theorem is translation invariant,
     # but a 1e3 offset would cost digits); det(S) > 0 keeps the sign.
-    local = g.TriangleMesh(m.positions - c, m.normals, m.faces, 0)
+    local = meshes.TriangleMesh(m.positions - c, m.normals, m.faces, 0)
     assert _volume(local) > 0
     lens = np.linalg.norm(m.normals, axis=1)
     assert np.isfinite(m.normals).all()

@@ -1,4 +1,4 @@
-"""compare.geometry_cache: a mesh file parsed once, an edited one parsed again, bounded memory."""
+"""compare.scene.geometry_cache: a mesh file parsed once, an edited one parsed again, bounded memory."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare import geometry as g
-from compare.geometry_cache import GeometryCache, default_cache
+from compare.scene import geometry as g
+from compare.scene import meshes
+from compare.scene.geometry_cache import GeometryCache, default_cache
 from compare.scene.load import load_scene
 from compare.scene.model import Scene, SceneObject
 
@@ -30,16 +31,16 @@ def _mesh_scene(path: Path, n: int = 1, **kw) -> Scene:
 def test_a_shared_mesh_file_is_parsed_once_by_load_scene(tmp_path: Path, monkeypatch):
     """Many objects on one file: one parse at load, none when the meshes are built and rebuilt.
     Every parse is counted at the parser itself, cached or not."""
-    import compare.meshfile
+    import compare.scene.meshfile
     parses = []
-    real_parse = compare.meshfile.read_mesh_bytes
+    real_parse = compare.scene.meshfile.read_mesh_bytes
 
     def counting_parse(*a, **kw):
         parses.append(1)
         return real_parse(*a, **kw)
 
-    monkeypatch.setattr(compare.meshfile, "read_mesh_bytes", counting_parse)
-    monkeypatch.setattr("compare.geometry_cache.read_mesh_bytes", counting_parse)
+    monkeypatch.setattr(compare.scene.meshfile, "read_mesh_bytes", counting_parse)
+    monkeypatch.setattr("compare.scene.geometry_cache.read_mesh_bytes", counting_parse)
     # content of its own (a comment naming this run), so no earlier test's parse is reused
     (tmp_path / "m.ply").write_bytes(BLOB.read_bytes().replace(b"\ncomment ", f"\ncomment {tmp_path} ".encode(), 1))
     n = 60
@@ -49,12 +50,12 @@ def test_a_shared_mesh_file_is_parsed_once_by_load_scene(tmp_path: Path, monkeyp
     before = cache.stats.files_parsed
     scene = load_scene(tmp_path / "s.toml")
     assert cache.stats.files_parsed - before == 1 and len(parses) == 1
-    meshes = g.scene_meshes(scene)
-    again = g.scene_meshes(scene)
+    built = meshes.scene_meshes(scene)
+    again = meshes.scene_meshes(scene)
     assert cache.stats.files_parsed - before == 1 and len(parses) == 1
     # one local mesh (normals from the file), one world mesh per placement; served, not rebuilt
-    assert all(a.positions is b.positions for a, b in zip(meshes, again))
-    np.testing.assert_allclose(meshes[7].positions - meshes[0].positions, np.tile([7.0, 0, 0], (2562, 1)),
+    assert all(a.positions is b.positions for a, b in zip(built, again))
+    np.testing.assert_allclose(built[7].positions - built[0].positions, np.tile([7.0, 0, 0], (2562, 1)),
                                atol=1e-12)
 
 
@@ -62,7 +63,7 @@ def test_an_edited_mesh_file_is_read_again(tmp_path: Path):
     path = tmp_path / "t.ply"
     path.write_bytes(TRIANGLE)
     cache = GeometryCache()
-    first = g.object_mesh(_mesh_scene(path), 0, cache=cache)
+    first = meshes.object_mesh(_mesh_scene(path), 0, cache=cache)
     np.testing.assert_array_equal(first.positions[1], [1, 0, 0])
     # Same size, same mtime: only the content (and so the inode's change time) differs.
     st = os.stat(path)
@@ -70,12 +71,12 @@ def test_an_edited_mesh_file_is_read_again(tmp_path: Path):
     path.write_bytes(TRIANGLE.replace(b"1 0 0\n", b"2 0 0\n"))
     os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
     assert os.stat(path).st_size == st.st_size
-    second = g.object_mesh(_mesh_scene(path), 0, cache=cache)
+    second = meshes.object_mesh(_mesh_scene(path), 0, cache=cache)
     np.testing.assert_array_equal(second.positions[1], [2, 0, 0])
     assert cache.stats.files_parsed == 2
     # and back: the first content is still cached under its digest, so no third parse
     path.write_bytes(TRIANGLE)
-    third = g.object_mesh(_mesh_scene(path), 0, cache=cache)
+    third = meshes.object_mesh(_mesh_scene(path), 0, cache=cache)
     np.testing.assert_array_equal(third.positions[1], [1, 0, 0])
     assert cache.stats.files_parsed == 2
 
@@ -85,7 +86,7 @@ def test_cached_meshes_equal_freshly_built_ones_and_are_read_only():
     for obj in (SceneObject(shape="sphere", radius=0.7, tessellation=12, center=(1, 2, 3), rotation_deg=(10, 20, 30)),
                 SceneObject(shape="torus", scale=(1, 2, 0.5)),
                 SceneObject(shape="mesh", file=BLOB, normals="angle", scale=(2, 1, 1))):
-        m = g.object_mesh(Scene(name="t", objects=(obj,)), 0, cache=cache)
+        m = meshes.object_mesh(Scene(name="t", objects=(obj,)), 0, cache=cache)
         p, n, f = g.local_mesh(obj)
         pw, nw = g.place(obj, p, n)
         np.testing.assert_array_equal(m.positions, pw)
@@ -99,13 +100,13 @@ def test_settings_that_change_the_triangles_get_their_own_entries():
     cache = GeometryCache()
     obj = SceneObject(shape="sphere", tessellation=8)
     scene = Scene(name="t", objects=(obj, SceneObject(shape="sphere", tessellation=8, material="other")))
-    a = g.object_mesh(scene, 0, cache=cache)
-    b = g.object_mesh(scene, 1, cache=cache)                 # only the material differs: shared
-    c = g.object_mesh(scene, 0, tessellation=16, cache=cache)
+    a = meshes.object_mesh(scene, 0, cache=cache)
+    b = meshes.object_mesh(scene, 1, cache=cache)                 # only the material differs: shared
+    c = meshes.object_mesh(scene, 0, tessellation=16, cache=cache)
     assert a.positions is b.positions and a.object_index == 0 and b.object_index == 1
     assert c.n_triangles > a.n_triangles
-    ma = g.object_mesh(_mesh_scene(BLOB, normals="file"), 0, cache=cache)
-    mb = g.object_mesh(_mesh_scene(BLOB, normals="average"), 0, cache=cache)
+    ma = meshes.object_mesh(_mesh_scene(BLOB, normals="file"), 0, cache=cache)
+    mb = meshes.object_mesh(_mesh_scene(BLOB, normals="average"), 0, cache=cache)
     assert not np.array_equal(ma.normals, mb.normals)
     assert ma.positions is not mb.positions and np.array_equal(ma.positions, mb.positions)
 
@@ -114,13 +115,13 @@ def test_the_cache_stays_under_its_byte_bound():
     sizes = []
     cache = GeometryCache(max_bytes=200_000)
     for t in (16, 24, 32, 40, 48, 56, 64):
-        g.object_mesh(Scene(name="t", objects=(SceneObject(shape="sphere", tessellation=t),)), 0, cache=cache)
+        meshes.object_mesh(Scene(name="t", objects=(SceneObject(shape="sphere", tessellation=t),)), 0, cache=cache)
         sizes.append(cache.nbytes)
         assert cache.nbytes <= 200_000
     assert cache.stats.evicted > 0
     # an entry larger than the bound is built and returned, not kept
     small = GeometryCache(max_bytes=1000)
-    m = g.object_mesh(Scene(name="t", objects=(SceneObject(shape="sphere", tessellation=64),)), 0, cache=small)
+    m = meshes.object_mesh(Scene(name="t", objects=(SceneObject(shape="sphere", tessellation=64),)), 0, cache=small)
     assert m.n_triangles > 0 and small.nbytes == 0
 
 
@@ -141,4 +142,4 @@ def test_the_reference_translation_uses_the_same_meshes():
     from compare.reference.translate import plan_shape
     scene = _mesh_scene(BLOB)
     shape, _ = plan_shape(scene, 0, None, {})
-    assert shape["positions"] is g.object_mesh(scene, 0).positions
+    assert shape["positions"] is meshes.object_mesh(scene, 0).positions

@@ -31,9 +31,9 @@ import pytest
 from heuristic_cases import CASES, base_scene
 
 from compare import gl
-from compare.geometry import scene_meshes
 from compare.heuristic import render_heuristic
 from compare.heuristic.render import window_triangles
+from compare.scene.meshes import scene_meshes
 from compare.scene.model import Fog
 
 pytestmark = pytest.mark.gl
@@ -134,7 +134,7 @@ def test_background_is_clear_colour_without_fog():
 def test_render_cli_gl_matches_heuristic(tmp_path, repo_root):
     """`render --renderer gl` writes the same image (oracle tolerance) as `--renderer heuristic`."""
     from compare.cli import main
-    from compare.imageio import exr_rgb, read_exr
+    from compare.core.imageio import exr_rgb, read_exr
     scene = str(repo_root / "scenes" / "diffuse_sphere.toml")
     for renderer in ("gl", "heuristic"):
         assert main(["render", scene, "--renderer", renderer, "--out", str(tmp_path)]) == 0

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from heuristic_cases import CASES
 
-from compare.geometry import scene_meshes
 from compare.heuristic import render_heuristic
+from compare.scene.meshes import scene_meshes
 
 pytestmark = pytest.mark.gl
 
@@ -29,7 +29,7 @@ import json, sys
 import numpy as np
 sys.path.insert(0, "tests")
 from heuristic_cases import CASES
-from compare.geometry import scene_meshes
+from compare.scene.meshes import scene_meshes
 from compare.gl import render_gl
 out = {}
 for name in sys.argv[1:]:

@@ -16,10 +16,10 @@ import pytest
 from test_gl_oracle import edge_distance, silhouette, to8
 
 from compare import gl
-from compare.geometry import scene_meshes
 from compare.heuristic import render_heuristic
 from compare.heuristic.render import window_triangles
 from compare.scene.load import load_scene
+from compare.scene.meshes import scene_meshes
 
 pytestmark = pytest.mark.gl
 

@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 from heuristic_cases import CASES
 
-from compare.errors import NumericalWarning
-from compare.geometry import scene_meshes
+from compare.core.errors import NumericalWarning
 from compare.heuristic import render_heuristic
+from compare.scene.meshes import scene_meshes
 from compare.scene.model import Light, SceneObject
 
 pytestmark = pytest.mark.drjit
@@ -54,7 +54,7 @@ def test_drjit_counts_non_finite_like_numpy():
 
 
 def test_unknown_backend_is_an_input_error():
-    from compare.errors import InputError
+    from compare.core.errors import InputError
     scene, _ = CASES["directional_diffuse"]
     with pytest.raises(InputError, match="allowed"):
         render_heuristic(scene, backend="cuda")

@@ -11,8 +11,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from compare.colour import linear_srgb_to_xyz, srgb_decode, srgb_encode
-from compare.errors import InputError, NumericalWarning
+from compare.core.colour import linear_srgb_to_xyz, srgb_decode, srgb_encode
+from compare.core.errors import InputError, NumericalWarning
 from compare.heuristic import render_heuristic
 from compare.scene.model import Camera, Fog, ImageSpec, Light, LightModel, Material, Scene, SceneObject
 
@@ -156,7 +156,7 @@ def test_non_finite_values_are_counted_and_warned():
 
 def test_render_cli_writes_exr_and_png(tmp_path, repo_root):
     from compare.cli import main
-    from compare.imageio import read_exr
+    from compare.core.imageio import read_exr
     out = tmp_path / "out"
     rc = main(["render", str(repo_root / "scenes" / "diffuse_sphere.toml"), "--renderer", "heuristic",
                "--shading", "flat", "--out", str(out)])

@@ -1,4 +1,4 @@
-"""compare.imageio: lossless float32 EXR round trip, metadata, corrupt-file detection, PNG."""
+"""compare.core.imageio: lossless float32 EXR round trip, metadata, corrupt-file detection, PNG."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import zlib
 import numpy as np
 import pytest
 
-from compare.errors import CacheError, InputError
-from compare.imageio import exr_rgb, png_bytes, read_exr, write_exr, write_png
+from compare.core.errors import CacheError, InputError
+from compare.core.imageio import exr_rgb, png_bytes, read_exr, write_exr, write_png
 
 
 def test_exr_round_trip_is_bit_exact_float32(tmp_path, rng):
@@ -51,7 +51,7 @@ def test_png_is_decodable_and_exact(tmp_path, rng):
 def test_atomic_writes_get_the_ordinary_file_mode(tmp_path):
     import os
 
-    from compare.imageio import atomic_write_text
+    from compare.core.imageio import atomic_write_text
     umask = os.umask(0o022)
     try:
         atomic_write_text(tmp_path / "index.html", "<p>x</p>")

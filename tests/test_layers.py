@@ -13,21 +13,22 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "compare"
 
 LAYERS: list[set[str]] = [
-    # plain helpers, no rendering: records, numbers as text, ranges, provenance, files
-    {"errors", "jsonutil", "provenance", "records", "textfmt", "bounds", "llvm", "fingerprint", "timing",
-     "imageio", "result", "colour"},
-    # the scene and what is derived from it without rendering; caches and task distribution
-    {"scene", "meshfile", "geometry_cache", "geometry", "spectra", "features", "cache", "distributed"},
-    # the renderers and the metrics
-    {"heuristic", "gl", "reference", "metrics"},
-    # the error budget is computed along the reference's effect ladder
-    {"metrics.budget"},
+    # plain helpers, no rendering: errors, records, numbers as text, files, caches, the colour seam
+    {"core"},
+    # the scene and what is derived from it without rendering (geometry, features, spectra)
+    {"scene"},
+    # the heuristic renderer and the metrics
+    {"heuristic", "metrics"},
+    # Mesa's OpenGL (on the heuristic's transforms) and the reference (its stop rule uses ΔE00)
+    {"gl", "reference"},
+    # analyses that combine renderers and metrics: the error budget along the effect ladder
+    {"analysis"},
     # pages drawn from records
     {"report"},
-    # runs: the experiment runner, the stability study, the regression check
-    {"experiment", "stability", "check", "check_page", "testing"},
-    # the command line
-    {"commands", "cli", "__main__", ""},
+    # runs: the experiment runner (with the regression check), the stability study
+    {"experiment", "stability"},
+    # the entry points: command line, pytest plugin, the package's public names
+    {"commands", "cli", "testing", "__main__", ""},
 ]
 
 
@@ -74,3 +75,88 @@ def test_no_module_imports_from_a_layer_above_it():
             if dep and _layer(dep) > _layer(me):
                 wrong.append(f"compare.{me} (layer {_layer(me)}) imports compare.{dep} (layer {_layer(dep)})")
     assert not wrong, "\n".join(wrong)
+
+
+def _module_graph() -> dict[str, set[str]]:
+    """Module -> the package's modules it imports (a ``from pkg import mod`` counts as ``pkg.mod``).
+
+    Importing ``a.b`` runs ``a/__init__.py`` first, but that implicit step is not an edge: only
+    the imports a file writes are.
+    """
+    modules = {_name(p) for p in PACKAGE.rglob("*.py")}
+    graph: dict[str, set[str]] = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        me = _name(path)
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            targets: list[str] = []
+            if isinstance(node, ast.ImportFrom):
+                me_parts = me.split(".") if me else []
+                pkg = me_parts if path.name == "__init__.py" else me_parts[:-1]
+                if node.level:
+                    base = ".".join(pkg[: len(pkg) - (node.level - 1)] + ([node.module] if node.module else []))
+                elif node.module and (node.module == "compare" or node.module.startswith("compare.")):
+                    base = node.module.removeprefix("compare").lstrip(".")
+                else:
+                    continue
+                # "from pkg import mod" imports the module; "from pkg import name" the package
+                subs = [f"{base}.{a.name}".lstrip(".") for a in node.names]
+                targets = [t for t in subs if t in modules]
+                if len(targets) < len(subs):
+                    targets.append(base)
+            elif isinstance(node, ast.Import):
+                targets = [a.name.removeprefix("compare").lstrip(".") for a in node.names
+                           if a.name == "compare" or a.name.startswith("compare.")]
+            deps.update(t for t in targets if t in modules and t != me)
+        graph[me] = deps
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components with more than one node (Tarjan's algorithm)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_circle_between_modules():
+    circles = _cycles(_module_graph())
+    assert not circles, "import circles: " + "; ".join(" <-> ".join(f"compare.{m}" for m in c) for c in circles)
+
+
+def test_no_import_circle_between_packages():
+    """The stages (``core``, ``scene``, ``heuristic``, ...) form a directed acyclic graph."""
+    packages: dict[str, set[str]] = {}
+    for me, deps in _module_graph().items():
+        top = me.split(".")[0]
+        packages.setdefault(top, set()).update(d.split(".")[0] for d in deps if d.split(".")[0] != top)
+    circles = _cycles(packages)
+    assert not circles, "package circles: " + "; ".join(" <-> ".join(c) for c in circles)

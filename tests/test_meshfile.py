@@ -1,4 +1,4 @@
-"""compare.meshfile: the numpy PLY reader against plyfile (an independent implementation), and bad files."""
+"""compare.scene.meshfile: the numpy PLY reader against plyfile (an independent implementation), and bad files."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from plyfile import PlyData, PlyElement
 
-from compare.errors import SceneError
-from compare.meshfile import fan_triangulate, read_mesh_file
+from compare.core.errors import SceneError
+from compare.scene.meshfile import fan_triangulate, read_mesh_file
 
 RNG = np.random.default_rng(7)
 

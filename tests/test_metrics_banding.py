@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from compare.colour import linear_srgb_to_xyz, srgb_decode
-from compare.errors import InputError
+from compare.core.colour import linear_srgb_to_xyz, srgb_decode
+from compare.core.errors import InputError
 from compare.metrics.banding import BandingParameters, banding_index
 from compare.metrics.encoding import ENCODINGS, encoding_study
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.stats import spearmanr
 
-from compare.colour import linear_srgb_to_xyz
+from compare.core.colour import linear_srgb_to_xyz
 from compare.metrics import compare_images
 from compare.metrics.banding import BandingParameters, banding_from_lab, banding_index
 from compare.metrics.lab import XYZ_to_Lab_shared

@@ -1,4 +1,4 @@
-"""compare.metrics.budget on synthetic ladders: pairs, skipped steps, names, noise, the maths.
+"""compare.analysis.budget on synthetic ladders: pairs, skipped steps, names, noise, the maths.
 
 The images are uniform neutral greys of chosen CIELAB lightness, where CIEDE2000 has a closed
 form: with a* = b* = 0 the chroma and hue terms vanish and ΔE00 = |ΔL*| / S_L,
@@ -13,11 +13,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from compare.colour import D65_XYZ, xyz_to_linear_srgb
-from compare.errors import InputError
-from compare.metrics import budget, compare_images
+from compare.analysis import budget
+from compare.core.colour import D65_XYZ, xyz_to_linear_srgb
+from compare.core.errors import InputError
+from compare.core.result import NoiseFloor, RenderResult
+from compare.metrics import compare_images
 from compare.reference.ladder import STEP_NAMES, LadderStep
-from compare.result import NoiseFloor, RenderResult
 
 H, W = 6, 8
 #: float32 images and Lab: the ΔE00 maps agree with the closed form to ~1e-4 (the comparison's

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import compare.metrics.cambi as cambi_mod
-from compare.errors import InputError
+from compare.core.errors import InputError
 from compare.metrics.cambi import cambi, display_luma10, libvmaf_missing
 from compare.metrics.ramps import CAMBI_SIZE, ramp_set, read_scores
 

@@ -8,12 +8,12 @@ import colour
 import numpy as np
 import pytest
 
-from compare.colour import linear_srgb_to_xyz
-from compare.errors import InputError, NumericalWarning
+from compare.core.colour import linear_srgb_to_xyz
+from compare.core.errors import InputError, NumericalWarning
+from compare.core.result import NoiseFloor, RenderResult
 from compare.metrics import compare_images
 from compare.metrics.flip import flip_ldr
 from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz
-from compare.result import NoiseFloor, RenderResult
 
 H, W = 32, 48
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from colour.difference.delta_e import intermediate_attributes_CIE2000
 
-from compare.errors import InputError
+from compare.core.errors import InputError
 from compare.metrics.delta_e import (
     DELTA_E_METHODS,
     delta_E_CIE2000,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from compare.colour import D65_XYZ, linear_srgb_to_xyz
-from compare.errors import InputError
+from compare.core.colour import D65_XYZ, linear_srgb_to_xyz
+from compare.core.errors import InputError
 from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz
 
 

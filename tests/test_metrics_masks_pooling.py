@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from compare.errors import InputError
+from compare.core.errors import InputError
 from compare.metrics.masks import boundary_band, region_masks
 from compare.metrics.pooling import pool
 
@@ -98,7 +98,7 @@ def test_pool_empty_mask():
 def test_jnd_fractions_follow_the_formula():
     """ΔE00 maps are pooled above 1 and 2 (one and two ΔE00 JNDs); 2.3, the ΔE*ab JND, is a
     threshold only of a CIE 1976 comparison. Two uniform patches 1.5 ΔE*ab apart: 0 above 2.3."""
-    from compare.colour import linear_srgb_to_xyz
+    from compare.core.colour import linear_srgb_to_xyz
     from compare.metrics import compare_images
     ref = linear_srgb_to_xyz(np.full((8, 8, 3), 0.2))
     test = ref * 1.1

@@ -1,4 +1,4 @@
-"""compare.records against the JSON Schema of summary.json, and ExperimentSettings round trips.
+"""compare.core.records against the JSON Schema of summary.json, and ExperimentSettings round trips.
 
 The schema is written by hand (it carries ranges and patterns a dataclass does not), so these
 tests tie the two: a field added to a record and not to the schema, or the other way round,
@@ -13,9 +13,7 @@ from dataclasses import fields
 import jsonschema
 import pytest
 
-from compare.experiment.plan import ExperimentSettings
-from compare.experiment.record import SCHEMA_VERSION, load_schema
-from compare.records import (
+from compare.core.records import (
     SCHEMA_DEFS,
     ConvergenceLevel,
     EncodingStudyRecord,
@@ -28,6 +26,8 @@ from compare.records import (
     field_names,
     to_json,
 )
+from compare.experiment.plan import ExperimentSettings
+from compare.experiment.summary_file import SCHEMA_VERSION, load_schema
 
 
 def _resolve(schema: dict, pointer: str) -> dict:

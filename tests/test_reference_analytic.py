@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from compare.colour import SRGB_TO_XYZ
+from compare.core.colour import SRGB_TO_XYZ
 from compare.scene.model import (
     Camera,
     Fog,
@@ -235,7 +235,7 @@ def test_named_spectrum_light_has_requested_luminance(selector):
 
 
 def test_monochromatic_light_is_out_of_gamut(selector):
-    from compare import spectra
+    from compare.scene import spectra
     spec = SpectrumSpec(kind="monochromatic", wavelength_nm=546.1)
     light = Light(kind="directional", direction=(0.0, -1.0, 0.0), specular=(0, 0, 0),
                   spectrum=spec, luminance=1.0, diffuse=spectra.emission_linear_srgb(spec))

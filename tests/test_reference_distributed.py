@@ -51,7 +51,7 @@ def _assert_identical(a, b):
 
 
 def test_local_cluster_equals_serial(serial):
-    from compare.distributed import local_cluster
+    from compare.core.distributed import local_cluster
     with local_cluster(2) as cluster:
         _assert_identical(serial, _render(scheduler=cluster.scheduler_address))
 

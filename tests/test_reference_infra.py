@@ -10,8 +10,8 @@ import warnings
 import numpy as np
 import pytest
 
-from compare.errors import VariantWarning
-from compare.llvm import MIN_LLVM_MAJOR
+from compare.core.errors import VariantWarning
+from compare.core.llvm import MIN_LLVM_MAJOR
 from compare.scene.model import ImageSpec, Light, LightModel, Material, Scene, SceneObject
 
 pytestmark = pytest.mark.reference
@@ -74,7 +74,7 @@ def test_probe_refuses_llvm_15_before_it_aborts():
 
 
 def test_prefer_unusable_variant_is_a_clear_error():
-    from compare.errors import ReferenceUnavailableError
+    from compare.core.errors import ReferenceUnavailableError
     from compare.reference.variant import ProbeResult, choose_variant
     p = ProbeResult(cuda=False, llvm=False, llvm_version=None, mitsuba_version="3.9.1",
                     variants=("scalar_spectral", "llvm_ad_spectral"), detail={"llvm": "missing"})
@@ -209,14 +209,14 @@ def test_no_cache_writes_nothing(selector, tmp_path):
 def test_cache_key_changes_with_scene():
     from dataclasses import replace
 
-    from compare.reference.cache import cache_key
+    from compare.reference.reference_cache import cache_key
     s = small_scene()
     assert cache_key({"scene": s}) == cache_key({"scene": replace(s)})
     assert cache_key({"scene": s}) != cache_key({"scene": replace(s, background=(0.0, 0.0, 0.1))})
 
 
 def test_bad_arguments_are_input_errors(selector):
-    from compare.errors import InputError
+    from compare.core.errors import InputError
     from compare.reference import render_reference
     for kw in ({"spp": 1}, {"max_time_s": -1.0}, {"noise_target_p95": 0.0}):
         with pytest.raises(InputError):

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.colour import SRGB_TO_XYZ
-from compare.errors import InputError
+from compare.core.colour import SRGB_TO_XYZ
+from compare.core.errors import InputError
 from compare.scene.model import Camera, Fog, ImageSpec, Light, LightModel, Material, Scene, SceneObject
 
 pytestmark = pytest.mark.reference
@@ -113,7 +113,7 @@ def test_render_cli_writes_the_step_it_was_asked_for(tmp_path):
     import json
 
     from compare.cli import main
-    from compare.imageio import read_exr
+    from compare.core.imageio import read_exr
     rc = main(["render", str(ROOT / "scenes" / "point_attenuation.toml"), "--renderer", "reference",
                "--up-to", "model", "--spp", "8", "--no-cache", "--out", str(tmp_path)])
     assert rc == 0
@@ -236,7 +236,7 @@ def _stock_direct_means(scene, selector, seeds, spp):
     """As :func:`_seed_means`, rendered by Mitsuba's own ``direct`` integrator (no fog)."""
     import mitsuba as mi
 
-    from compare.reference.masks import object_id_map
+    from compare.reference.object_ids import object_id_map
     from compare.reference.steps import plan_shadows_stock
     from compare.reference.translate import build_scene_dict, plan_scene
     mi.set_variant(selector.choice().variant)

@@ -131,8 +131,8 @@ def test_lower_ladder_steps_pass_on_their_unused_budget(monkeypatch):
     # what the steps before it left; the headline keeps its own budget.
     from pathlib import Path
 
-    from compare import reference
-    from compare.reference.ladder import reference_ladder, rendered_step
+    from compare.reference import render as reference_render
+    from compare.reference.render import reference_ladder, rendered_step
     from compare.reference.steps import step_skip_reasons
     from compare.scene.load import load_scene
     sc = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "cornell_box.toml")
@@ -144,7 +144,7 @@ def test_lower_ladder_steps_pass_on_their_unused_budget(monkeypatch):
     def fake(scene, name, **kw):
         seen[name] = kw["max_time_s"]
         return Result()
-    monkeypatch.setattr(reference, "render_plan", fake)
+    monkeypatch.setattr(reference_render, "render_plan", fake)
     reference_ladder(sc, max_time_s=15.0, step_max_time_s=10.0)
     skip = step_skip_reasons(sc)
     lower = [n for n in seen if n != rendered_step(sc, "global")]

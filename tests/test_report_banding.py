@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from compare.core.jsonutil import jsonable
+from compare.core.records import to_json
 from compare.experiment.tasks import encoding_study_record
-from compare.jsonutil import jsonable
-from compare.records import to_json
 from compare.report.page import _banding_text, encoding_answer
 
 
@@ -42,7 +42,7 @@ def test_flat_image_is_not_measurable_on_the_page():
 def test_variant_cambi_of_the_display_encoding():
     """A variant's 8-bit display encoding is scored by CAMBI: the dark gradient bands (> 5, the
     'slightly annoying' level), a NaN pixel gives no score and says why."""
-    from compare.colour import linear_srgb_to_xyz
+    from compare.core.colour import linear_srgb_to_xyz
     from compare.experiment.tasks import display_cambi
     t = np.linspace(0.007, 0.04, 192)
     xyz = linear_srgb_to_xyz(np.repeat(np.repeat(t[None, :, None], 144, 0), 3, 2))

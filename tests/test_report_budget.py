@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from compare.report import build_page
-from compare.report.budget import budget_rows, ladder_context, link_cell
+from compare.report.budget_section import budget_rows, ladder_context, link_cell
 
 
 def _stats(mean, p95=None, resolved=True, floor=0.1):
@@ -104,7 +104,7 @@ def test_a_scene_without_a_ladder_has_no_section(tmp_path):
 
 
 def test_the_summary_table_names_the_default_variant_s_largest_effect(tmp_path):
-    from compare.report.budget import largest_effect
+    from compare.report.budget_section import largest_effect
     sc = _scene()
     dflt = next(v for v in sc["variants"] if v["id"] == "gouraud-linear-blinn-t8")
     assert largest_effect(sc, dflt) == "interreflection 3.2"           # of 1.2, 2.6, 2.2, 0.05, 3.2

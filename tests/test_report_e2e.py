@@ -136,8 +136,8 @@ def test_summary_matches_schema_and_plan(e2e):
     import jsonschema
 
     from compare.experiment.plan import ExperimentSettings, plan_variants, quick_scene
-    from compare.experiment.record import SCHEMA_VERSION, load_schema
-    from compare.features import sweep_axes
+    from compare.experiment.summary_file import SCHEMA_VERSION, load_schema
+    from compare.scene.features import sweep_axes
     from compare.scene.load import load_scene
 
     s = e2e["summary"]
@@ -172,7 +172,7 @@ def test_csv_rows_match_json(e2e):
 
 
 def test_exr_maps_rebuild_the_statistics(e2e):
-    from compare.imageio import read_exr
+    from compare.core.imageio import read_exr
 
     out = e2e["out"]
     n = 0
@@ -214,7 +214,7 @@ def test_warm_run_reuses_cached_references(e2e, tmp_path):
     out = tmp_path / "warm"
     # leftovers of writes killed an hour ago, in both caches: a warm run writes nothing, yet
     # must remove them (a young one may be another process writing, and stays)
-    from compare.cache import STALE_TMP_S
+    from compare.core.diskcache import STALE_TMP_S
     past = time.time() - STALE_TMP_S - 60
     stale = [e2e["cache"] / ".tmp-0123-99-dead", e2e["cache"] / "variants" / ".tmp-4567-99-dead"]
     young = e2e["cache"] / ".tmp-89ab-98-busy"
@@ -231,8 +231,8 @@ def test_warm_run_reuses_cached_references(e2e, tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     assert not any(d.exists() for d in stale) and young.exists()
     warm = json.loads((out / "summary.json").read_text())
+    from compare.core.imageio import read_exr
     from compare.experiment.variant_cache import code_fingerprint
-    from compare.imageio import read_exr
     # the variant cache key includes the package's source: if compare/ changed between the two
     # runs (someone editing the checkout), the cache must NOT hand back the old measurements
     code_unchanged = code_fingerprint() == e2e["code"]

@@ -7,7 +7,7 @@ import io
 import numpy as np
 import pytest
 
-from compare.colour import D65_XYZ
+from compare.core.colour import D65_XYZ
 from compare.report import figures
 
 
@@ -113,7 +113,7 @@ def test_jnd_mark_has_a_colour_of_its_own():
     from matplotlib import colormaps
     from matplotlib.colors import to_rgb
 
-    from compare.colour import NONFINITE_RGB
+    from compare.core.colour import NONFINITE_RGB
     assert figures.JND == 1.0
     jnd = np.array(to_rgb(figures.JND_COLOUR)) * 255
     lut = colormaps[figures.CMAP](np.linspace(0, 1, 256))[:, :3] * 255

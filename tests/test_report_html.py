@@ -57,8 +57,8 @@ def test_fmt_and_esc():
 
 
 def test_stability_and_check_pages_escape_record_text(tmp_path):
-    from compare.check_page import check_html
-    from compare.stability.section import stability_html
+    from compare.report.check_page import check_html
+    from compare.report.stability_page import stability_html
 
     evil = '<script>alert("x")</script>'
     study = {"cases": [{"name": evil, "verdict": "unstable", "loaded": False, "reason": evil,

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from compare.cli import main
-from compare.errors import SceneError
+from compare.core.errors import SceneError
 from compare.scene.load import load_scene, loads_scene
 
 SPHERE = 'name = "t"\n[[lights]]\n[[objects]]\nshape = "sphere"\n'

@@ -1,7 +1,7 @@
 """Fuzzing: mutated scenes and meshes load or raise the project's own error, never anything else.
 
 The property, for every file: :func:`compare.scene.load.load_scene` returns a
-:class:`~compare.scene.model.Scene` or raises :class:`~compare.errors.CompareError` with one
+:class:`~compare.scene.model.Scene` or raises :class:`~compare.core.errors.CompareError` with one
 bounded line and no floating-point warning beside it; the CLI exits 0 or 2 and prints no
 traceback. The fixed corpus (``tests/data/fuzz/``, made by ``python tests/fuzz_scenes.py
 tests/data/fuzz``) holds each case that once broke that promise; hypothesis draws more from
@@ -24,8 +24,8 @@ from fuzz_scenes import SPECIAL_PATHS, corpus, make_case, make_special
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from compare.check import read_baseline
-from compare.errors import CompareError
+from compare.core.errors import CompareError
+from compare.experiment.regression import read_baseline
 from compare.scene.load import load_scene
 from compare.scene.model import Scene
 

@@ -12,7 +12,7 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from compare.errors import SceneError
+from compare.core.errors import SceneError
 from compare.scene.load import loads_scene
 from compare.scene.model import Scene
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.errors import SceneError
+from compare.core.errors import SceneError
 from compare.scene.load import load_scene, loads_scene
 from compare.scene.model import Light, LightModel, Material
 
@@ -82,7 +82,7 @@ def test_plane_size_is_stored_as_xz():
 
 
 def test_spectrum_light_takes_its_colour_from_compare_spectra():
-    from compare import spectra
+    from compare.scene import spectra
     s = loads_scene('name = "x"\n[[lights]]\nspectrum = "mono:546.1"\nluminance = 0.5\n')
     li = s.lights[0]
     want = spectra.emission_linear_srgb(li.spectrum, 0.5)
@@ -93,7 +93,7 @@ def test_spectrum_light_takes_its_colour_from_compare_spectra():
 
 
 def test_reflectance_spectrum_sets_ambient_and_diffuse():
-    from compare import spectra
+    from compare.scene import spectra
     s = loads_scene('name = "x"\n[[materials]]\nname = "p"\n'
                     'reflectance_spectrum = "ColorChecker N Ohta:dark skin"\n')
     m = s.material("p")

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from compare.errors import SceneError
+from compare.core.errors import SceneError
 from compare.scene import model
 from compare.scene import schema as S
 from compare.scene.load import loads_scene
@@ -101,7 +101,7 @@ def test_each_bound_of_the_table_is_the_loaders_bound(section, f, applies):
 
 def test_the_tessellation_bound_is_given_once():
     """The loader's per-shape range, the swept range and the heuristic's check all read the schema."""
-    from compare.errors import InputError
+    from compare.core.errors import InputError
     from compare.heuristic import render_heuristic
 
     assert S.TESSELLATION_RANGE == {"sphere": (3, 4096), "plane": (1, 4096), "box": (1, 4096),

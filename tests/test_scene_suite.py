@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.features import scene_features, sweep_axes
+from compare.scene.features import scene_features, sweep_axes
 from compare.scene.load import load_scene
 
 SCENES = sorted((Path(__file__).resolve().parents[1] / "scenes").glob("*.toml"))

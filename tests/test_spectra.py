@@ -1,4 +1,4 @@
-"""Tests of compare.spectra against published values and colour-science's own integrator."""
+"""Tests of compare.scene.spectra against published values and colour-science's own integrator."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import colour
 import numpy as np
 import pytest
 
-from compare import spectra
-from compare.errors import InputError
+from compare.core.errors import InputError
+from compare.scene import spectra
 from compare.scene.model import SpectrumSpec
 
 
@@ -82,7 +82,7 @@ def test_cie_primaries_are_out_of_srgb_gamut():
     assert g[1] > 0 and min(g[0], g[2]) < 0
     assert b[2] > 0 and b[1] < 0
     # Luminance is preserved exactly through the matrix (Y row of SRGB_TO_XYZ).
-    from compare.colour import SRGB_TO_XYZ
+    from compare.core.colour import SRGB_TO_XYZ
     for rgb in (r, g, b):
         assert (SRGB_TO_XYZ @ np.array(rgb))[1] == pytest.approx(1.0, abs=1e-9)
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from compare.errors import InputError, SceneError
+from compare.core.errors import InputError, SceneError
 from compare.scene.load import load_scene
 from compare.stability.cases import CASES, get_case, perturb_document, write_case
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from compare.cli import main
-from compare.records import GLCheck, HeuristicCheck, PairStats, ReferenceCheck, to_json
+from compare.core.records import GLCheck, HeuristicCheck, PairStats, ReferenceCheck, to_json
 from compare.stability.cases import CASES, get_case
 from compare.stability.study import (
     F32_DE,

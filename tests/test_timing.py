@@ -1,4 +1,4 @@
-"""compare.timing: statistics of repeated calls, checked with an injected clock."""
+"""compare.core.timing: statistics of repeated calls, checked with an injected clock."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import statistics
 
 import pytest
 
-from compare.errors import InputError
-from compare.timing import time_call
+from compare.core.errors import InputError
+from compare.core.timing import time_call
 
 
 class _ScriptedClock:

@@ -34,8 +34,8 @@ def add_parser(sub) -> None:
 
 
 def _update(args) -> int:
-    from compare.check import experiment_settings, read_baseline, scene_paths, write_baseline
     from compare.experiment.plan import ExperimentSettings
+    from compare.experiment.regression import experiment_settings, read_baseline, scene_paths, write_baseline
     from compare.experiment.run import run_scenes
 
     path = Path(args.baseline)
@@ -48,9 +48,9 @@ def _update(args) -> int:
         paths = scene_paths(previous, path)
         settings = experiment_settings(previous.get("settings", {}), ExperimentSettings, seed=args.seed)
     else:
-        from compare.errors import InputError
+        from compare.core.errors import InputError
         raise InputError(f"{path}: no baseline yet; name its scenes with --scenes FILE ...")
-    from compare.distributed import scheduler_session
+    from compare.core.distributed import scheduler_session
 
     with scheduler_session(args.scheduler) as scheduler:
         summary = run_scenes(paths, out_dir=Path(args.out) / "run", cache=args.cache,
@@ -65,8 +65,8 @@ def _scene_names(args) -> list[str] | None:
     """The baseline's scene names whose files ``--scenes`` names (None: all of them)."""
     if not args.scenes:
         return None
-    from compare.check import read_baseline, scene_paths
-    from compare.errors import InputError
+    from compare.core.errors import InputError
+    from compare.experiment.regression import read_baseline, scene_paths
 
     baseline = read_baseline(args.baseline)
     by_file = {p.resolve(): sc["name"] for p, sc in zip(scene_paths(baseline, Path(args.baseline)),
@@ -80,15 +80,15 @@ def _scene_names(args) -> list[str] | None:
 
 
 def run(args) -> int:
-    from compare.check import check_against_baseline, moved_table
+    from compare.experiment.regression import check_against_baseline, moved_table
 
     apply_cache_dir(args)
     if args.update_baseline:
         return _update(args)
     if args.quick:
-        from compare.errors import InputError
+        from compare.core.errors import InputError
         raise InputError("--quick only applies with --update-baseline (a check uses the baseline's settings)")
-    from compare.distributed import scheduler_session
+    from compare.core.distributed import scheduler_session
 
     with scheduler_session(args.scheduler) as scheduler:
         result = check_against_baseline(args.baseline, out_dir=args.out, scheduler=scheduler,

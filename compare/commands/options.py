@@ -14,7 +14,7 @@ import os
 import sys
 from pathlib import Path
 
-from compare.bounds import MIN_REFERENCE_SPP
+from compare.core.bounds import MIN_REFERENCE_SPP
 from compare.scene.schema import MAX_TESSELLATION, TESSELLATION_RANGE
 
 
@@ -81,7 +81,7 @@ def progress_enabled(args: argparse.Namespace) -> bool:
 def apply_cache_dir(args: argparse.Namespace) -> None:
     """Make ``--cache-dir`` the cache of this command (and of the Dask workers it starts).
 
-    The library finds its cache through ``$COMPARE_CACHE_DIR`` (:func:`compare.cache.default_cache_dir`);
+    The library finds its cache through ``$COMPARE_CACHE_DIR`` (:func:`compare.core.diskcache.default_cache_dir`);
     the CLI sets it for its own process, as it sets the signal handlers: library functions never
     touch the environment.
     """
@@ -96,7 +96,7 @@ def add_scenes(p: argparse.ArgumentParser, *, default: list[str] | None, help: s
 
 def scene_files(paths: list[str]) -> list[Path]:
     """The scene files named by ``--scenes``: each file itself, each folder's ``*.toml`` in name order."""
-    from compare.errors import InputError
+    from compare.core.errors import InputError
 
     out: list[Path] = []
     for item in paths:

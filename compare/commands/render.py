@@ -77,9 +77,9 @@ def display_8bit(result):
     """(H, W, 3) uint8 sRGB of a RenderResult as a display shows it.
 
     The legacy workflow's framebuffer already holds display-encoded values: its 8-bit image is
-    exactly what OpenGL writes. Otherwise the XYZ is encoded once (compare.colour.display_rgb8).
+    exactly what OpenGL writes. Otherwise the XYZ is encoded once (compare.core.colour.display_rgb8).
     """
-    from compare.colour import display_rgb8
+    from compare.core.colour import display_rgb8
     if result.settings.get("workflow") == "legacy":
         return result.framebuffer_8bit()
     return display_rgb8(result.xyz)
@@ -89,8 +89,8 @@ def run(args) -> int:
     import numpy as np
 
     import compare
-    from compare.errors import InputError
-    from compare.imageio import write_exr, write_png
+    from compare.core.errors import InputError
+    from compare.core.imageio import write_exr, write_png
     from compare.scene.load import load_scene
 
     path = Path(args.scene)

@@ -30,7 +30,7 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     out = Path(args.out)
     if args.rebuild:
-        from compare.experiment.record import read_summary
+        from compare.experiment.summary_file import read_summary
         from compare.report import write_report
         path = write_report(read_summary(out), out)
         print(f"rebuilt {path}")

@@ -11,8 +11,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from compare.bounds import STABILITY_SHADINGS, STABILITY_SPP
 from compare.commands.options import SPP, add_shared, apply_cache_dir, progress_enabled
+from compare.core.bounds import STABILITY_SHADINGS, STABILITY_SPP
 
 
 def add_parser(sub) -> None:
@@ -37,10 +37,10 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from compare.imageio import atomic_write_text
-    from compare.jsonutil import jsonable
+    from compare.core.imageio import atomic_write_text
+    from compare.core.jsonutil import jsonable
+    from compare.report.stability_page import stability_html, stability_markdown
     from compare.stability.cases import get_case
-    from compare.stability.section import stability_html, stability_markdown
     from compare.stability.study import run_stability
 
     apply_cache_dir(args)

@@ -4,12 +4,12 @@
 -   :mod:`compare.experiment.run`: :func:`run_scenes`, the only orchestrator.
 -   :mod:`compare.experiment.tasks`: the units of work (one variant; a scene's encoding study).
 -   :mod:`compare.experiment.variant_cache`: the on-disk cache of measured variants.
--   :mod:`compare.experiment.records`: metric objects to the summary's record form.
+-   :mod:`compare.experiment.stats_records`: metric objects to the summary's record form.
 -   :mod:`compare.experiment.images`: the run's EXR files and their metadata.
 -   :mod:`compare.experiment.publish`: the atomic stage/swap/recover of the report directory.
--   :mod:`compare.experiment.record`: the ``summary.json`` file: schema, validation, CSV.
+-   :mod:`compare.experiment.summary_file`: the ``summary.json`` file: schema, validation, CSV.
 
-Layers, lowest first: :mod:`compare.jsonutil` and :mod:`compare.provenance` (imported by every
+Layers, lowest first: :mod:`compare.core.jsonutil` and :mod:`compare.core.provenance` (imported by every
 record writer) < ``records``, ``images``, ``publish``, ``variant_cache`` < ``tasks`` < ``run``.
 No module imports from a layer above it.
 """

@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from compare.experiment.record import SCHEMA_VERSION
-from compare.jsonutil import jsonable
+from compare.core.jsonutil import jsonable
+from compare.experiment.summary_file import SCHEMA_VERSION
 
 
 def image_meta(scene_name: str, what: str, **extra: Any) -> dict[str, str]:
@@ -25,7 +25,7 @@ def image_meta(scene_name: str, what: str, **extra: Any) -> dict[str, str]:
 
 
 def write_image(path: Path, result, meta: dict[str, str], with_id: bool = False) -> None:
-    from compare.imageio import write_exr
+    from compare.core.imageio import write_exr
     xyz = np.asarray(result.xyz, dtype=np.float32)
     ch = {"X": xyz[..., 0], "Y": xyz[..., 1], "Z": xyz[..., 2]}
     if with_id:
@@ -35,7 +35,7 @@ def write_image(path: Path, result, meta: dict[str, str], with_id: bool = False)
 
 
 def write_maps(path: Path, maps: dict[str, np.ndarray], meta: dict[str, str]) -> None:
-    from compare.imageio import write_exr
+    from compare.core.imageio import write_exr
     ch = {k: np.asarray(v, dtype=np.float32) for k, v in maps.items()
           if isinstance(v, np.ndarray) and v.ndim == 2}
     path.parent.mkdir(parents=True, exist_ok=True)

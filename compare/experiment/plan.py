@@ -2,7 +2,7 @@
 
 A variant is one heuristic (or GL) render setting, identified by a stable id derived from its
 settings alone (``gouraud-linear-blinn-t32``), so ids match across runs and machines. Sweep axes
-that cannot change the image are dropped by :func:`compare.features.sweep_axes` (their reasons
+that cannot change the image are dropped by :func:`compare.scene.features.sweep_axes` (their reasons
 are in ``scene_features(scene).left_out``), so no time is spent rendering identical images.
 """
 
@@ -158,7 +158,7 @@ def plan_variants(scene: Scene, axes: dict[str, tuple], *, include_gl: bool = Fa
     scene
         The (possibly quick-shrunk) scene.
     axes
-        :func:`compare.features.sweep_axes` of the scene: axis -> values; a missing or empty axis
+        :func:`compare.scene.features.sweep_axes` of the scene: axis -> values; a missing or empty axis
         means the scene's own value only.
     include_gl
         Append one ``gl`` variant (Gouraud, linear: what real OpenGL draws by default).

@@ -2,7 +2,7 @@
 
 For each scene: load and validate (all scenes first, so a bad file fails before any render), the
 effect ladder whose ``global`` step is the converged reference (cached on disk by
-:mod:`compare.reference`; its images and error budget: :mod:`compare.experiment.ladder`), the
+:mod:`compare.reference`; its images and error budget: :mod:`compare.experiment.ladder_run`), the
 reference at increasing spp
 (its convergence curve, each level with its own seed), every heuristic variant of the sweep
 timed with warm-up and repeats and compared with the converged reference, the optional OpenGL
@@ -22,15 +22,9 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from compare.errors import CompareError, InputError
-from compare.experiment import ladder, record, variant_cache
-from compare.experiment.images import image_meta, write_image, write_maps
-from compare.experiment.plan import ExperimentSettings, plan_variants, quick_scene, reference_levels
-from compare.experiment.publish import publish_dir, recover_dir, staging_dir
-from compare.experiment.records import comparison_record
-from compare.experiment.tasks import encoding_study_record, variant_task
-from compare.jsonutil import jsonable
-from compare.records import (
+from compare.core.errors import CompareError, InputError
+from compare.core.jsonutil import jsonable
+from compare.core.records import (
     ConvergenceLevel,
     EncodingStudyRecord,
     ImageSize,
@@ -40,6 +34,14 @@ from compare.records import (
     VariantRecord,
     to_json,
 )
+from compare.experiment import ladder_run as ladder
+from compare.experiment import summary_file as record
+from compare.experiment import variant_cache
+from compare.experiment.images import image_meta, write_image, write_maps
+from compare.experiment.plan import ExperimentSettings, plan_variants, quick_scene, reference_levels
+from compare.experiment.publish import publish_dir, recover_dir, staging_dir
+from compare.experiment.stats_records import comparison_record
+from compare.experiment.tasks import encoding_study_record, variant_task
 
 
 def checkpoint(cancel) -> None:
@@ -87,9 +89,9 @@ def _encoding_study(scene, axes, *, seed: int, left_out: dict[str, str]):
 
 def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: bool,
                scheduler: str | None, progress: bool, cancel=None) -> SceneRecord:
-    from compare.features import scene_features, sweep_axes
     from compare.metrics import compare_images
     from compare.reference import render_reference
+    from compare.scene.features import scene_features, sweep_axes
 
     stage: dict[str, float] = {}
     scene = quick_scene(scene, exp)
@@ -166,13 +168,13 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     variants = plan_variants(scene, axes, include_gl=exp.include_gl)
     vcache = None
     if cache:
-        from compare.reference.cache import default_cache_dir
+        from compare.reference.reference_cache import default_cache_dir
         vcache = str(default_cache_dir() / "variants")
     code = variant_cache.code_fingerprint()
     items = [{"scene": scene, "variant": v, "reference": ref, "warmup": exp.warmup,
               "repeats": exp.repeats, "dir": str(sdir), "rel": rel, "cache_dir": vcache,
               "code": code, "model": model, "step_delta_e_sum": step_sum} for v in variants]
-    from compare.distributed import map_tasks
+    from compare.core.distributed import map_tasks
     if scheduler is None:
         outcomes = []
         for it in _progress(items, len(items), f"{scene.name}: variants", progress):
@@ -249,8 +251,8 @@ def _sweep_cache_temporaries() -> None:
     A write sweeps its own directory too, but a fully warm run writes nothing: without this the
     leftovers of a killed run would stay until some later miss.
     """
-    from compare.cache import remove_stale_tmp
-    from compare.reference.cache import default_cache_dir
+    from compare.core.diskcache import remove_stale_tmp
+    from compare.reference.reference_cache import default_cache_dir
     root = default_cache_dir()
     for d in (root, root / "variants"):
         remove_stale_tmp(d)
@@ -288,7 +290,7 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     dict
         The summary (the content of ``summary.json``, see docs/report.md).
     """
-    from compare.distributed import scheduler_session
+    from compare.core.distributed import scheduler_session
     from compare.report import write_report
     from compare.scene.load import load_scene
 

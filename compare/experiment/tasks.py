@@ -1,7 +1,7 @@
 """The units of work of a run: one heuristic/GL variant, and the encoding study of a scene.
 
 :func:`variant_task` is module level and takes one picklable dict, so the orchestrator can run
-it serially or hand it to Dask (:mod:`compare.distributed`).
+it serially or hand it to Dask (:mod:`compare.core.distributed`).
 """
 
 from __future__ import annotations
@@ -13,14 +13,14 @@ from typing import Any
 
 import numpy as np
 
-from compare.errors import CompareError, InputError
+from compare.core.errors import CompareError, InputError
+from compare.core.jsonutil import jsonable
+from compare.core.records import EncodingRecord, EncodingStudyRecord, VariantOutcome, VariantRecord
+from compare.core.timing import time_call
 from compare.experiment import variant_cache
 from compare.experiment.images import image_meta, write_image, write_maps
-from compare.experiment.ladder import variant_budget
-from compare.experiment.records import comparison_record, normalise_stats
-from compare.jsonutil import jsonable
-from compare.records import EncodingRecord, EncodingStudyRecord, VariantOutcome, VariantRecord
-from compare.timing import time_call
+from compare.experiment.ladder_run import variant_budget
+from compare.experiment.stats_records import comparison_record, normalise_stats
 
 
 def _render_s(result) -> float:
@@ -37,7 +37,7 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
     relative to the report root), ``cache_dir`` (variant cache root, or None) and ``code``
     (:func:`compare.experiment.variant_cache.code_fingerprint`), and for the error budget
     ``model`` (the ladder's ``model`` step; None: no budget link) and ``step_delta_e_sum``
-    (the scene's links' summed ΔE00 map, or None; :mod:`compare.experiment.ladder`). Returns the outcome: ``ok``
+    (the scene's links' summed ΔE00 map, or None; :mod:`compare.experiment.ladder_run`). Returns the outcome: ``ok``
     with the variant's record, ``unavailable`` when the GL stack is missing, ``refused`` when
     the renderer rejects the settings (with the renderer's message as ``reason``).
     """
@@ -127,7 +127,7 @@ STUDY_CAMBI_MLC = 5
 def display_cambi(xyz) -> dict[str, Any]:
     """CAMBI (max_log_contrast :data:`STUDY_CAMBI_MLC`) of an image's 8-bit sRGB display
     encoding, as ``{"score", "unavailable", "settings"}``; no score for non-finite pixels."""
-    from compare.colour import xyz_to_linear_srgb
+    from compare.core.colour import xyz_to_linear_srgb
     from compare.metrics.cambi import cambi
     from compare.metrics.encoding import get_encoding
     lin = xyz_to_linear_srgb(np.asarray(xyz, dtype=np.float64))

@@ -1,4 +1,4 @@
-"""The measured variants' entries in the shared cache (:mod:`compare.cache`).
+"""The measured variants' entries in the shared cache (:mod:`compare.core.diskcache`).
 
 A variant whose scene, settings, reference pixels, code, packages and machine are unchanged
 gives the same record, so a warm run copies it instead of re-rendering and re-timing it. An
@@ -17,10 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from compare import cache as store_
-from compare.errors import CacheError
-from compare.provenance import machine, package_versions
-from compare.records import BudgetTermRecord, VariantRecord, to_json
+from compare.core import diskcache as store_
+from compare.core.errors import CacheError
+from compare.core.provenance import machine, package_versions
+from compare.core.records import BudgetTermRecord, VariantRecord, to_json
 
 FILES = ("image.exr", "maps.exr")
 
@@ -31,7 +31,7 @@ def code_fingerprint() -> str:
     Part of the variant cache key: any change to the renderers, metrics or this runner
     invalidates every cached variant result.
     """
-    from compare.fingerprint import source_fingerprint
+    from compare.core.fingerprint import source_fingerprint
     return source_fingerprint()
 
 
@@ -69,7 +69,7 @@ def variant_cache_key(item: dict[str, Any]) -> str:
 
 def record_schema() -> dict[str, Any]:
     """The summary schema's ``variant`` definition, as a schema of its own."""
-    from compare.experiment.record import load_schema
+    from compare.experiment.summary_file import load_schema
     summary = load_schema()
     return {"$schema": summary.get("$schema"), "$defs": summary["$defs"], "$ref": "#/$defs/variant"}
 
@@ -78,10 +78,10 @@ def load(root: Path, key: str, vdir: Path) -> tuple[VariantRecord | None, str | 
     """Copy a cached variant's files into ``vdir`` and return ``(record, None)``.
 
     ``(None, None)`` when there is no entry; ``(None, why)`` when the entry cannot be trusted
-    (:func:`compare.cache.read_entry`'s checks, or an EXR that does not read back): the caller
+    (:func:`compare.core.diskcache.read_entry`'s checks, or an EXR that does not read back): the caller
     re-measures and the new entry replaces it.
     """
-    from compare.imageio import read_exr
+    from compare.core.imageio import read_exr
     try:
         entry = store_.read_entry(Path(root), key, record_schema(), required_files=FILES)
         if entry is None:

@@ -1,6 +1,6 @@
 """The scene drawn through the system's OpenGL (PyOpenGL + OSMesa llvmpipe), into a float buffer.
 
-``render_gl(scene, shading=..., workflow=...)`` -> :class:`compare.result.RenderResult` with
+``render_gl(scene, shading=..., workflow=...)`` -> :class:`compare.core.result.RenderResult` with
 ``renderer="gl"``. It is both the optional GL backend of the timing study and the oracle of the
 heuristic renderer's tests (one implementation).
 """

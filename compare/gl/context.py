@@ -15,7 +15,7 @@ import os
 
 import numpy as np
 
-from compare.errors import RenderError
+from compare.core.errors import RenderError
 
 
 def platform() -> str:

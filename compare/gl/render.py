@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
-from compare.errors import InputError, RenderError
-from compare.result import RenderResult
+from compare.core.errors import InputError, RenderError
+from compare.core.result import RenderResult
 from compare.scene.model import Scene
 
 from .context import FloatContext
@@ -202,7 +202,7 @@ def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear
         raise InputError(f"{len(scene.lights)} lights: OpenGL has at most {MAX_LIGHTS} (GL_MAX_LIGHTS)")
     t_prepare = time.perf_counter()
     if meshes is None:
-        from compare.geometry import scene_meshes
+        from compare.scene.meshes import scene_meshes
         meshes = scene_meshes(scene, tessellation)
     meshes = tuple(meshes)
     prepare_s = time.perf_counter() - t_prepare          # geometry: not part of wall_s

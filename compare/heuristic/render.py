@@ -20,10 +20,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from compare.colour import SRGB_TO_XYZ, srgb_decode, srgb_encode
-from compare.errors import InputError, NumericalWarning, RenderError
-from compare.llvm import FIX_HINT, drjit_llvm_usable
-from compare.result import RenderResult
+from compare.core.colour import SRGB_TO_XYZ, srgb_decode, srgb_encode
+from compare.core.errors import InputError, NumericalWarning, RenderError
+from compare.core.llvm import FIX_HINT, drjit_llvm_usable
+from compare.core.result import RenderResult
 from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS, Scene
 from compare.scene.schema import tessellation_range
 
@@ -56,7 +56,7 @@ def _index_array(faces) -> np.ndarray:
 
 
 def concat_meshes(meshes) -> MeshSoup:
-    """Concatenate ``compare.geometry.TriangleMesh`` objects (draw order = tuple order)."""
+    """Concatenate ``compare.scene.meshes.TriangleMesh`` objects (draw order = tuple order)."""
     meshes = tuple(meshes)
     if len(meshes) == 1:                  # no copies for the common single-mesh case
         m = meshes[0]
@@ -190,8 +190,8 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     dtype : "float32" (as Mesa) or "float64" for all arithmetic.
     clamp : clamp colours per vertex (per fragment for Phong shading) to [0, 1], as
         GL_CLAMP_VERTEX_COLOR; False keeps every value.
-    meshes : optional pre-built ``TriangleMesh`` tuple (default ``compare.geometry.scene_meshes``).
-    geometry_cache : the :class:`compare.geometry_cache.GeometryCache` the meshes are built in and
+    meshes : optional pre-built ``TriangleMesh`` tuple (default ``compare.scene.meshes.scene_meshes``).
+    geometry_cache : the :class:`compare.scene.geometry_cache.GeometryCache` the meshes are built in and
         served from when ``meshes`` is None; None: the process-wide default cache. A mesh file is
         parsed and an object tessellated once, not on every call.
     kernel_timing : Dr.Jit backend: record its kernel history, giving ``extras["compile_s"]``
@@ -217,7 +217,7 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     backend = _backend(backend)
     t_prepare = time.perf_counter()
     if meshes is None:
-        from compare.geometry import scene_meshes
+        from compare.scene.meshes import scene_meshes
         meshes = scene_meshes(scene, tessellation, cache=geometry_cache)
     soup = concat_meshes(meshes)
     t_start = time.perf_counter()

@@ -50,7 +50,7 @@ import colour
 import numpy as np
 from scipy import ndimage
 
-from compare.errors import InputError
+from compare.core.errors import InputError
 from compare.metrics.delta_e import delta_E_CIE2000, delta_E_CIE2000_split
 from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz, validate_referred
 

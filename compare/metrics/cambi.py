@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.colour import srgb_encode
-from compare.errors import InputError
+from compare.core.colour import srgb_encode
+from compare.core.errors import InputError
 
 #: libvmaf needs at least one side of this many pixels (smaller frames are refused by CAMBI).
 MIN_SIDE = 216

@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from compare.colour import D65_XYZ, linear_srgb_to_xyz, xyz_to_linear_srgb
-from compare.errors import InputError, NumericalWarning
+from compare.core.colour import D65_XYZ, linear_srgb_to_xyz, xyz_to_linear_srgb
+from compare.core.errors import InputError, NumericalWarning
+from compare.core.result import NoiseFloor, RenderResult
 from compare.metrics.banding import BandingParameters, BandingResult, banding_from_lab
 from compare.metrics.delta_e import delta_E_CIE2000_split, delta_E_map, validate_method
 from compare.metrics.encoding import get_encoding
@@ -29,7 +30,6 @@ from compare.metrics.flip import DEFAULT_PPD, flip_ldr
 from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz, validate_referred
 from compare.metrics.masks import region_masks
 from compare.metrics.pooling import JND_CIE1976, THRESHOLDS, pool
-from compare.result import NoiseFloor, RenderResult
 
 SCHEMA = "compare.metrics/1"
 
@@ -188,7 +188,7 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
     Parameters
     ----------
     reference, test
-        :class:`compare.result.RenderResult` (its ``xyz``, ``object_id`` and, for the
+        :class:`compare.core.result.RenderResult` (its ``xyz``, ``object_id`` and, for the
         reference, ``noise_floor`` are used) or (H, W, 3) CIE XYZ arrays, display white Y = 1.
     method
         ΔE of the ``delta_e`` map and the pooled statistics: ``"CIE 2000"`` (default),

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import colour
 import numpy as np
 
-from compare.errors import InputError
+from compare.core.errors import InputError
 
 _25_7 = 25.0 ** 7
 

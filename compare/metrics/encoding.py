@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from compare.colour import linear_srgb_to_xyz, srgb_decode, srgb_encode
+from compare.core.colour import linear_srgb_to_xyz, srgb_decode, srgb_encode
 
 CURVES = ("srgb", "linear", "lstar")
 
@@ -43,7 +43,7 @@ def lstar_decode(encoded: np.ndarray) -> np.ndarray:
     """Inverse of :func:`lstar_encode`: L*/100 in [0, 1] -> luminance."""
     v = np.asarray(encoded, dtype=np.float64)
     return np.where(v > 0.08, ((v + 0.16) / 1.16) ** 3, v * 100 / (24389 / 27))
-from compare.errors import InputError
+from compare.core.errors import InputError
 from compare.metrics.banding import BandingParameters, BandingResult, banding_from_lab
 from compare.metrics.delta_e import delta_E_CIE2000
 from compare.metrics.lab import XYZ_to_Lab_shared

@@ -2,7 +2,7 @@
 
 ``flip_evaluator.evaluate`` calls ``sys.exit(1)`` on invalid arguments (docs/metrics.md
 §6), which would kill the caller's process, so every argument is validated here first and
-a bad one raises :class:`compare.errors.InputError`.
+a bad one raises :class:`compare.core.errors.InputError`.
 
 LDR-FLIP compares what a display shows: both images are linear sRGB clipped to [0, 1],
 passed with ``inputsRGB=False`` (the same mean as encoding first, docs/metrics.md §6).
@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from compare.errors import InputError
+from compare.core.errors import InputError
 
 DEFAULT_PPD = 67.0
 

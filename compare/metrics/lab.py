@@ -6,7 +6,7 @@ Both images of a comparison go through the same two steps (docs/design.md §6):
     shows (*display-referred*: linear sRGB clipped to [0, 1], then back to XYZ) or leaves it as
     it is (*scene-referred*: L* may exceed 100 in highlights).
 2.  :func:`XYZ_to_Lab_shared` converts to CIELAB with the single white
-    :data:`compare.colour.D65_XYZ` (Y = 1), through colour-science. Never each image's own
+    :data:`compare.core.colour.D65_XYZ` (Y = 1), through colour-science. Never each image's own
     maximum: docs/metrics.md §1 measured mean ΔE00 0.42 -> 2.10 from doing that.
 """
 
@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import colour
 import numpy as np
 
-from compare.colour import D65_XYZ, linear_srgb_to_xyz, xyz_to_linear_srgb
-from compare.errors import InputError
+from compare.core.colour import D65_XYZ, linear_srgb_to_xyz, xyz_to_linear_srgb
+from compare.core.errors import InputError
 
 REFERRED = ("display", "scene")
 
@@ -74,7 +74,7 @@ def prepare_xyz(xyz: np.ndarray, referred: str = "display") -> tuple[np.ndarray,
         (H, W, 3) float CIE 1931 XYZ, display white Y = 1. Non-finite pixels are allowed: they
         pass through unchanged (the caller counts and masks them) and are not counted here.
     referred
-        ``"display"``: linear sRGB (:func:`compare.colour.xyz_to_linear_srgb`) clipped to
+        ``"display"``: linear sRGB (:func:`compare.core.colour.xyz_to_linear_srgb`) clipped to
         [0, 1] per channel, back to XYZ: what an sRGB monitor shows. ``"scene"``: unchanged.
 
     Returns
@@ -115,7 +115,7 @@ def XYZ_to_Lab_shared(xyz: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     xyz
-        (..., 3) float CIE 1931 XYZ, display white :data:`compare.colour.D65_XYZ` (Y = 1).
+        (..., 3) float CIE 1931 XYZ, display white :data:`compare.core.colour.D65_XYZ` (Y = 1).
 
     Returns
     -------
@@ -129,7 +129,7 @@ def XYZ_to_Lab_shared(xyz: np.ndarray) -> np.ndarray:
 
     Examples
     --------
-    >>> from compare.colour import D65_XYZ
+    >>> from compare.core.colour import D65_XYZ
     >>> [round(float(v), 10) + 0.0 for v in XYZ_to_Lab_shared(D65_XYZ)]
     [100.0, 0.0, 0.0]
     """

@@ -1,7 +1,7 @@
 """Region masks from the renderers' ``object_id`` images.
 
 A pixel's ``object_id`` is the index of the object seen at its centre, -1 for background
-(compare/result.py). The masks, from both images at once:
+(compare/core/result.py). The masks, from both images at once:
 
 =============  ==============================================================================
 ``all``        every pixel finite in both images
@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from compare.errors import InputError
+from compare.core.errors import InputError
 
 
 def boundary_band(object_id: np.ndarray) -> np.ndarray:

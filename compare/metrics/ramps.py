@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.colour import srgb_decode
-from compare.errors import InputError
+from compare.core.colour import srgb_decode
+from compare.core.errors import InputError
 from compare.metrics.encoding import Encoding, get_encoding
 
 #: Frame size of the committed CAMBI scores (full HD, CAMBI's window is ~32 px there).

@@ -23,7 +23,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from compare.errors import InputError
+from compare.core.errors import InputError
 from compare.scene.model import Scene
 
 TAGS = {
@@ -37,7 +37,6 @@ TAGS = {
     "null": "bsdf", "homogeneous": "medium",
 }
 POINT_KEYS = ("position", "center")
-VECTOR_KEYS = ("direction", "axis")
 
 
 def _num(x: float) -> str:
@@ -197,7 +196,7 @@ def export_mitsuba_xml(scene: Scene, out_dir: str | Path, *, spp: int = 256,
     tessellation
         As for :func:`compare.reference.render_reference`.
     """
-    from compare.imageio import atomic_write_text
+    from compare.core.imageio import atomic_write_text
     from compare.reference.translate import TRANSLATION_VERSION, plan_scene
     if not isinstance(spp, int) or spp < 1:
         raise InputError(f"export: spp = {spp!r} must be a positive integer")

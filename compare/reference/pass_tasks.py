@@ -64,5 +64,5 @@ def render_call(task: tuple[SceneJob, int, int]) -> np.ndarray:
 
 def remote_render_calls(mapper: Callable, job: SceneJob) -> Callable[[list[tuple[int, int]]], list[np.ndarray]]:
     """``render_calls`` for :func:`.passes.run_passes` that runs each call as a task of ``mapper``
-    (:func:`compare.distributed.task_mapper`)."""
+    (:func:`compare.core.distributed.task_mapper`)."""
     return lambda calls: mapper(render_call, [(job, int(n), int(s)) for n, s in calls])

@@ -29,9 +29,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from compare.errors import NumericalWarning
+from compare.core.errors import NumericalWarning
+from compare.core.result import NoiseFloor
 from compare.metrics.delta_e import delta_E_CIE2000_XYZ
-from compare.result import NoiseFloor
 
 #: ``ldsampler`` rounds every sample count up to a power of 4 (measured, Mitsuba 3.9.1); the
 #: same counts (squares) suit ``multijitter``, used for path/volpath.
@@ -190,16 +190,6 @@ def mean_of_calls(images: list[np.ndarray]) -> np.ndarray:
         img = np.asarray(img, dtype=np.float64)
         acc = img if acc is None else acc + img
     return (acc / len(images)).astype(np.float32)
-
-
-def render_chunked(render: Callable[[int, int], np.ndarray], n: int, seed: int,
-                   chunk: int = CHUNK_SPP) -> np.ndarray:
-    """``render(n, seed)``, as ``n / chunk`` equal calls when n is a multiple of ``chunk``.
-
-    Mitsuba compiles a new kernel for every distinct sample count (measured 0.6–1.3 s each for
-    ``multijitter`` here); calls of one fixed size reuse one kernel (:func:`pass_calls`).
-    """
-    return mean_of_calls([render(c, s) for c, s in pass_calls(n, seed, chunk)])
 
 
 #: Samples (pixels x spp) of one render call above which a pass is split: ``ldsampler`` passes

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from compare.features import scene_features
+from compare.scene.features import scene_features
 from compare.scene.model import Scene
 
 from .direct_light import ROLE_SEP
@@ -56,7 +56,7 @@ def _tiny(values) -> bool:
 def step_skip_reasons(scene: Scene) -> dict[str, str]:
     """Why the scene cannot show each step's effect.
 
-    Conservative, like :mod:`compare.features`: a step is skipped only when its effect is
+    Conservative, like :mod:`compare.scene.features`: a step is skipped only when its effect is
     provably absent (e.g. no Ks > 0 means the lobe's normalisation cannot change a pixel).
 
     Returns
@@ -234,7 +234,7 @@ def gl_material_props(scene: Scene, index: int) -> dict:
 
 def gl_blinn_bsdf(scene: Scene, index: int, has_specular: bool) -> dict:
     """The ``gl_blinn`` description of object ``index`` (OpenGL's own terms)."""
-    from compare import spectra
+    from compare.scene import spectra
     m = scene.object_material(index)
     lm = scene.light_model
     if m.reflectance_spectrum is not None:

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from compare.errors import RenderError
+from compare.core.errors import RenderError
 from compare.scene.model import Light, Scene
 
 #: Bump whenever a rule changes what the reference renders (it is part of the cache key).
@@ -52,7 +52,7 @@ DEFAULT_MAX_DEPTH = 8
 FINE_TESSELLATION = 256
 #: Mitsuba's film divides ∫L ȳ dλ by MI_CIE_Y_NORMALIZATION⁻¹ = 106.7502594, whereas the CIE 1931
 #: table integrates to ∫ȳ dλ = 106.8569 over 360..830 nm (colour-science, trapezoid, 1 nm).
-#: Emission spectra normalised by compare.spectra (Y = luminance with the latter) are multiplied
+#: Emission spectra normalised by compare.scene.spectra (Y = luminance with the latter) are multiplied
 #: by this ratio so that the film sees Y = luminance (measured 1.00095 without it).
 MITSUBA_CIE_Y_INTEGRAL = 106.7502593994140625
 
@@ -175,7 +175,7 @@ def attenuation_scale(scene: Scene, light: Light) -> tuple[float, str | None]:
 
 def _emitter_value(light: Light, scale: float, notes: dict, key: str) -> dict:
     """π·scale times the light's spectrum (Y = luminance) or its diffuse RGB (D65-based)."""
-    from compare import spectra
+    from compare.scene import spectra
     if light.spectrum is not None:
         wl, v = spectra.emission_samples(light.spectrum, light.luminance)
         grid, xyz_bar = spectra._cmfs()
@@ -244,7 +244,7 @@ def plan_light(scene: Scene, index: int, notes: dict) -> dict | None:
 
 def plan_bsdf(scene: Scene, index: int, has_specular: bool, notes: dict) -> tuple[dict, dict]:
     """BSDF of object ``index`` and a record of the weights (for ``settings``)."""
-    from compare import spectra
+    from compare.scene import spectra
     m = scene.object_material(index)
     key = f"objects[{index}].material"
     if m.reflectance_spectrum is not None:
@@ -301,7 +301,7 @@ def _uniform_scale(obj) -> float | None:
 
 def plan_shape(scene: Scene, index: int, tessellation: int | None, notes: dict) -> tuple[dict, dict]:
     """Exact geometry: an analytic sphere where possible, else the heuristic's own mesh."""
-    from compare import geometry
+    from compare.scene import meshes
     obj = scene.objects[index]
     s = _uniform_scale(obj)
     if obj.shape == "sphere" and s is not None and tessellation is None:
@@ -309,7 +309,7 @@ def plan_shape(scene: Scene, index: int, tessellation: int | None, notes: dict) 
                  "radius": float(obj.radius) * s}, {"geometry": "analytic sphere"})
     if tessellation is None:
         tessellation = FINE_TESSELLATION if obj.shape in ("sphere", "cylinder", "torus") else None
-    mesh = geometry.object_mesh(scene, index, tessellation)
+    mesh = meshes.object_mesh(scene, index, tessellation)
     normals = mesh.normals
     if not np.all(np.isfinite(normals)) or np.any(np.linalg.norm(normals, axis=1) == 0):
         notes[f"objects[{index}].normals"] = (
@@ -362,7 +362,7 @@ def fog_sigma_t(scene: Scene) -> tuple[float, str]:
 
 def choose_integrator(scene: Scene) -> tuple[str, str]:
     """``direct`` / ``path`` / ``volpath`` from what the scene needs, and why."""
-    from compare.features import scene_features
+    from compare.scene.features import scene_features
     f = scene_features(scene)
     forced = scene.reference.integrator
     if forced != "auto":
@@ -404,7 +404,7 @@ def plan_scene(scene: Scene, *, tessellation: int | None = None) -> Plan:
         Use this tessellation for every object instead of exact geometry (a study option); the
         default None means analytic spheres and :data:`FINE_TESSELLATION` for other curves.
     """
-    from compare.features import scene_features
+    from compare.scene.features import scene_features
     features = scene_features(scene)
     notes: dict[str, str] = {}
     integrator, why = choose_integrator(scene)

@@ -23,8 +23,8 @@ import tempfile
 import warnings
 from dataclasses import dataclass, field
 
-from compare.errors import ReferenceUnavailableError, VariantWarning
-from compare.llvm import FIX_HINT, MIN_LLVM_MAJOR, too_old
+from compare.core.errors import ReferenceUnavailableError, VariantWarning
+from compare.core.llvm import FIX_HINT, MIN_LLVM_MAJOR, too_old
 
 SPECTRAL_VARIANTS = ("cuda_ad_spectral", "llvm_ad_spectral", "scalar_spectral")
 

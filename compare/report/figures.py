@@ -13,8 +13,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from compare.colour import NONFINITE_RGB, display_rgb8
-from compare.imageio import png_bytes
+from compare.core.colour import NONFINITE_RGB, display_rgb8
+from compare.core.imageio import png_bytes
 
 #: Fixed ΔE00 scale of every error map and histogram.
 DELTA_E_MAX = 10.0
@@ -23,7 +23,7 @@ DELTA_E_MAX = 10.0
 #: Trussell 1997), not ΔE00's.
 JND = 1.0
 #: Colour of the JND mark on bars and histograms: a green that neither the magma map nor the
-#: non-finite colour (cyan, :data:`compare.colour.NONFINITE_RGB`) uses.
+#: non-finite colour (cyan, :data:`compare.core.colour.NONFINITE_RGB`) uses.
 JND_COLOUR = "#22b33a"
 #: Fixed scale of banding-step maps, ΔE00.
 BANDING_MAX = 2.0
@@ -196,7 +196,7 @@ def error_time_png(points: Sequence[dict], convergence: Sequence[dict], *, noise
 
 
 #: Fixed colour of each error-budget effect (in ladder order), the same on every page: tab10's
-#: first six, distinct in hue and lightness. Keys are :data:`compare.metrics.budget.EFFECTS`.
+#: first six, distinct in hue and lightness. Keys are :data:`compare.analysis.budget.EFFECTS`.
 BUDGET_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
 
 

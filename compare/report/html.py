@@ -1,7 +1,7 @@
 """The page shell of every HTML page the package writes: Jinja2 templates with autoescaping.
 
-The report (:mod:`compare.report.page`), the stability page (:mod:`compare.stability.section`)
-and the check page (:mod:`compare.check`) are templates under ``compare/report/templates/`` that
+The report (:mod:`compare.report.page`), the stability page (:mod:`compare.report.stability_page`)
+and the check page (:mod:`compare.experiment.regression`) are templates under ``compare/report/templates/`` that
 extend ``base.html.j2`` (one table of contents, one style sheet, ``compare/report/style.css``,
 inlined so a page is self-contained: images are data URIs, nothing is fetched).
 
@@ -20,7 +20,7 @@ from typing import Any
 
 from markupsafe import Markup, escape
 
-from compare.textfmt import fmt, fmt_s
+from compare.core.textfmt import fmt, fmt_s
 
 __all__ = ["Markup", "anchor", "data_uri", "environment", "esc", "fmt", "fmt_s", "image", "render"]
 

@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from compare.core.textfmt import fmt, fmt_s
 from compare.report import figures
-from compare.report.budget import ladder_context, largest_effect
+from compare.report.budget_section import ladder_context, largest_effect
 from compare.report.html import Markup, anchor, image, render
-from compare.textfmt import fmt, fmt_s
 
 #: At most this many heuristic variants get image cards (the table lists all of them).
 MAX_FEATURED = 8
@@ -66,8 +66,8 @@ class _Loader:
         self.cache: dict[str, dict[str, np.ndarray]] = {}
 
     def channels(self, rel: str | None) -> dict[str, np.ndarray] | None:
-        from compare.errors import CacheError
-        from compare.imageio import read_exr
+        from compare.core.errors import CacheError
+        from compare.core.imageio import read_exr
         if not rel:
             return None
         if rel not in self.cache:
@@ -391,7 +391,7 @@ def write_report(summary: dict[str, Any], out_dir: str | Path) -> Path:
 
     Returns the path of the page. The file is written atomically (a reader never sees half a page).
     """
-    from compare.imageio import atomic_write_text
+    from compare.core.imageio import atomic_write_text
     out_dir = Path(out_dir)
     path = out_dir / "index.html"
     atomic_write_text(path, build_page(summary, out_dir))

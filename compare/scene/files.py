@@ -3,7 +3,7 @@
 A path from a scene file can be anything: a directory, a FIFO that blocks the first ``open``
 forever, ``/dev/zero`` that never ends, a name longer than the file system allows, a NUL byte,
 a PLY header that claims 10¹² vertices in a 1 KB file. Each check here turns one of those into
-a :class:`~compare.errors.SceneError` naming the file and the key *before* the file is opened:
+a :class:`~compare.core.errors.SceneError` naming the file and the key *before* the file is opened:
 :func:`regular_file` uses :func:`os.stat` (which never blocks), and :func:`read_bytes` opens
 with ``O_NONBLOCK`` and re-checks the open descriptor, so a file swapped for a FIFO between the
 two calls still cannot block.
@@ -20,7 +20,7 @@ import re
 import stat
 from pathlib import Path
 
-from compare.errors import SceneError
+from compare.core.errors import SceneError
 
 NAME_MAX = 255
 PATH_MAX = 4095

@@ -4,15 +4,15 @@ Every key's type, default and range comes from the scene schema (:mod:`compare.s
 which also generates the tables of ``docs/scene-reference.md``; this module applies it and adds
 the rules that tie keys together (``far > near``, a torus's radii, a spectrum replacing a
 colour). Unknown keys are rejected. The first problem found raises
-:class:`~compare.errors.SceneError` with the message ``"<file>: <keypath>: got <value!r>,
+:class:`~compare.core.errors.SceneError` with the message ``"<file>: <keypath>: got <value!r>,
 expected <range/type>"``, e.g. ``scenes/x.toml: lights[1].spot_cutoff_deg: got 120, expected a
 number in [0, 90] or exactly 180``. NaN and infinities (TOML's ``nan``/``inf`` literals) are
 rejected everywhere; so are integers beyond float64, nesting deeper than any key uses, and
 files that are not regular files (:mod:`compare.scene.files`). Messages are bounded in length.
 
 With ``colors = "srgb"`` every colour triple of the file is decoded once with
-:func:`compare.colour.srgb_decode` (sign-symmetric); the model always holds linear values.
-Colours derived from spectra (:mod:`compare.spectra`) are linear already and are not decoded.
+:func:`compare.core.colour.srgb_decode` (sign-symmetric); the model always holds linear values.
+Colours derived from spectra (:mod:`compare.scene.spectra`) are linear already and are not decoded.
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from compare.colour import srgb_decode
-from compare.errors import InputError, SceneError
+from compare.core.colour import srgb_decode
+from compare.core.errors import InputError, SceneError
 from compare.scene import files
 from compare.scene import schema as S
 from compare.scene.model import (
@@ -393,7 +393,7 @@ def _light(c: _Ctx, i: int, d: Any) -> tuple[Light, set[str]]:
                              "(they are derived from the spectrum)")
         spec = _spectrum(c, k("spectrum"), d["spectrum"], "emission")
         lum = _fields(c, key, d, S.LIGHT, applies=kind)["luminance"]
-        from compare import spectra
+        from compare.scene import spectra
         rgb = _spectral_rgb(c, k("spectrum"), d["spectrum"], lambda: spectra.emission_linear_srgb(spec, lum))
         kw.update(spectrum=spec, luminance=lum, diffuse=rgb, specular=rgb)
     return Light(**kw), colour_keys
@@ -413,7 +413,7 @@ def _material(c: _Ctx, i: int, d: Any) -> tuple[Material, set[str]]:
                              "reflectance_spectrum (they are derived from the spectrum)")
         rk = f"{key}.reflectance_spectrum"
         spec = _spectrum(c, rk, d["reflectance_spectrum"], "reflectance")
-        from compare import spectra
+        from compare.scene import spectra
         rgb = _spectral_rgb(c, rk, d["reflectance_spectrum"], lambda: spectra.reflectance_linear_srgb(spec))
         kw.update(reflectance_spectrum=spec, ambient=rgb, diffuse=rgb)
     return Material(**kw), colour_keys
@@ -454,7 +454,7 @@ def _mesh_file(c: _Ctx, key: str, v: Any) -> Path:
     rel = _string(c, key, v)
     files.check_path_length(Path(rel), what="mesh file", file=c.file, key=key)
     path = c.base_dir / rel
-    from compare.geometry_cache import default_cache
+    from compare.scene.geometry_cache import default_cache
     # Parse now so a missing or corrupt file fails at load, before any output is written. The
     # path is checked first (length, kind, size; a PLY's header): the reader must never open
     # a FIFO, a device or a directory, nor allocate what a lying header claims. The parsed mesh
@@ -503,8 +503,8 @@ def _reference(c: _Ctx, d: Any) -> ReferenceSettings:
 
 def _check_triangles(c: _Ctx, objects: list[SceneObject], sweep: Sweep) -> None:
     """Refuse scenes whose tessellated meshes would exhaust memory (like a 10^5 x 10^5 image)."""
-    from compare.geometry import triangle_count
-    from compare.geometry_cache import default_cache
+    from compare.scene.geometry import triangle_count
+    from compare.scene.geometry_cache import default_cache
 
     def total(t: int | None) -> tuple[int, int]:
         n = 0

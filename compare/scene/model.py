@@ -11,7 +11,7 @@ Conventions
     primaries with a D65 white, whatever ``colors`` the file used: a file with
     ``colors = "srgb"`` is decoded once at load time. ``Scene.colors`` remembers the file's
     encoding. The heuristic ``legacy`` workflow re-encodes colours with the sRGB curve before it
-    runs the lighting equation (see :func:`compare.colour.srgb_encode`).
+    runs the lighting equation (see :func:`compare.core.colour.srgb_encode`).
 -   Positions and directions are world-space triples; the camera's ``look_at`` defines eye
     space, and lights are specified in world space (as if ``glLight`` were called with the view
     matrix on the modelview stack).
@@ -41,8 +41,6 @@ ShapeKind = Literal["sphere", "plane", "box", "cylinder", "torus", "mesh"]
 FogMode = Literal["none", "linear", "exp", "exp2"]
 FogDistance = Literal["eye_z", "radial"]
 SpecularModel = Literal["blinn", "phong"]
-ShadingMode = Literal["flat", "gouraud", "phong"]
-Workflow = Literal["legacy", "linear"]
 NormalsMode = Literal["file", "average", "angle"]
 
 
@@ -55,7 +53,7 @@ class SpectrumSpec:
 
     -   ``"named"``: ``name`` is a key of colour-science's bundled datasets (illuminants such as
         ``"D65"``, ``"A"``, ``"FL2"``, ``"LED-B1"``; ColorChecker patches such as
-        ``"ColorChecker N Ohta:dark skin"``), resolved by :mod:`compare.spectra`.
+        ``"ColorChecker N Ohta:dark skin"``), resolved by :mod:`compare.scene.spectra`.
     -   ``"monochromatic"``: a line at ``wavelength_nm`` (360..830).
     -   ``"sampled"``: ``wavelengths_nm`` (strictly increasing, 360..830) and ``values`` (>= 0).
     """

@@ -284,8 +284,8 @@ def case_names() -> tuple[str, ...]:
 
 
 def get_case(name: str) -> StabilityCase:
-    """Return the case called ``name``; :class:`compare.errors.InputError` lists the valid names."""
-    from compare.errors import InputError
+    """Return the case called ``name``; :class:`compare.core.errors.InputError` lists the valid names."""
+    from compare.core.errors import InputError
 
     for c in CASES:
         if c.name == name:

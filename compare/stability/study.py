@@ -2,7 +2,7 @@
 
 For every case of :mod:`compare.stability.cases` (docs/design.md §7, docs/stability.md):
 
-1.  The case is written as a scene file and loaded; a :class:`compare.errors.SceneError` gives
+1.  The case is written as a scene file and loaded; a :class:`compare.core.errors.SceneError` gives
     the verdict ``"rejected (invalid input)"`` with the loader's message.
 2.  Heuristic renderer, per shading mode: non-finite pixel count at float32 and float64, and
     ΔE00 between the float32 and float64 images (rounding).
@@ -31,10 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from compare.bounds import STABILITY_SHADINGS, STABILITY_SPP
-from compare.errors import CompareError, ReferenceUnavailableError, SceneError
-from compare.metrics.delta_e import delta_E_CIE2000_XYZ
-from compare.records import (
+from compare.core.bounds import STABILITY_SHADINGS, STABILITY_SPP
+from compare.core.errors import CompareError, ReferenceUnavailableError, SceneError
+from compare.core.records import (
     GLCheck,
     HeuristicCheck,
     PairStats,
@@ -44,9 +43,10 @@ from compare.records import (
     StabilityStudyRecord,
     to_json,
 )
+from compare.metrics.delta_e import delta_E_CIE2000_XYZ
 from compare.stability.cases import CASES, StabilityCase, get_case, perturb_document, write_case
 
-#: 2: explicit ``outcome``/``reason`` fields instead of marker keys (compare.records).
+#: 2: explicit ``outcome``/``reason`` fields instead of marker keys (compare.core.records).
 SCHEMA_VERSION = 2
 
 #: Relative size of the input perturbation: 16x float32's epsilon (6e-8), so the
@@ -229,8 +229,8 @@ def _reference(scene, spp_levels: tuple[int, ...], seed: int, cache: bool,
 def verdict(case: StabilityCase, rec: dict[str, Any]) -> tuple[str, str]:
     """The case's verdict (``"stable"``, ``"unstable"``, ``"rejected (invalid input)"``) and reason.
 
-    ``rec`` is the case's record in its JSON form (:class:`compare.records.StabilityCaseRecord`
-    through :func:`compare.records.to_json`), as in ``stability.json``.
+    ``rec`` is the case's record in its JSON form (:class:`compare.core.records.StabilityCaseRecord`
+    through :func:`compare.core.records.to_json`), as in ``stability.json``.
     """
     if not rec["loaded"]:
         if case.expect_valid is True:
@@ -379,7 +379,7 @@ def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tupl
     cache, cache_dir
         The reference's render cache.
     scheduler
-        :func:`compare.distributed.map_tasks` scheduler (None: serial). Results do not depend on it.
+        :func:`compare.core.distributed.map_tasks` scheduler (None: serial). Results do not depend on it.
     gl
         Also draw each case through Mesa (OSMesa llvmpipe) when it is available.
     progress
@@ -391,8 +391,8 @@ def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tupl
         ``{"schema_version", "provenance", "settings", "thresholds", "cases": [...], "counts"}``;
         each case has ``verdict`` and ``reason``.
     """
-    from compare.distributed import map_tasks
-    from compare.errors import InputError
+    from compare.core.distributed import map_tasks
+    from compare.core.errors import InputError
 
     selected = [c.name for c in CASES] if not names else [get_case(n).name for n in names]
     spp = tuple(int(s) for s in spp)
@@ -400,7 +400,7 @@ def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tupl
         raise InputError(f"--spp levels must be strictly increasing integers >= 2, got {list(spp)}")
     items = [{"name": n, "spp": spp, "seed": seed, "shadings": tuple(shadings), "cache": cache,
               "cache_dir": cache_dir, "gl": gl} for n in selected]
-    from compare.provenance import provenance
+    from compare.core.provenance import provenance
 
     started = time.time()
     t0 = time.perf_counter()

@@ -13,11 +13,11 @@ from typing import Any
 
 import numpy as np
 
-from compare.metrics.budget import EFFECTS
+from compare.analysis.budget import EFFECTS
+from compare.core.textfmt import fmt, fmt_s
 from compare.reference.ladder import STEP_NAMES
 from compare.report import figures
 from compare.report.html import image
-from compare.textfmt import fmt, fmt_s
 
 #: Renderers whose variants have a budget (the heuristic and the OpenGL oracle).
 BUDGET_RENDERERS = ("heuristic", "gl")

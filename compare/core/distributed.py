@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
-from compare.errors import InputError
+from compare.core.errors import InputError
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -43,7 +43,7 @@ def map_tasks(fn: Callable[[T], R], items: Iterable[T], *, scheduler: str | None
     fn
         A module-level (picklable) function of one argument. Exceptions it raises are re-raised
         here unchanged (Dask ships the original exception back), so a
-        :class:`compare.errors.CompareError` in a worker still becomes exit code 2 in the CLI.
+        :class:`compare.core.errors.CompareError` in a worker still becomes exit code 2 in the CLI.
     items
         The task descriptions (picklable when a scheduler is used).
     scheduler

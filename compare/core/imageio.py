@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.errors import CacheError, InputError
+from compare.core.errors import CacheError, InputError
 
 
 def _umask() -> int:

@@ -1,4 +1,4 @@
-"""The reference renders' entries in the shared cache (:mod:`compare.cache`).
+"""The reference renders' entries in the shared cache (:mod:`compare.core.diskcache`).
 
 The key (:func:`cache_key`) is built by :func:`compare.reference.render_reference` from
 everything that changes the image: the scene (every field of the dataclass, mesh contents via
@@ -9,8 +9,8 @@ Dr.Jit versions.
 An entry holds ``image.exr`` (channels X, Y, Z of the estimate, A.X.. and B.X.. of the halves,
 object_id, noise) and a record (:data:`RECORD_SCHEMA`: wall time, settings, spp, variant,
 integrator, left-out features, extras, noise floor). :func:`load` raises
-:class:`~compare.errors.CacheError` for an entry that fails any check of
-:func:`compare.cache.read_entry` or whose image lacks a channel or has a non-integral
+:class:`~compare.core.errors.CacheError` for an entry that fails any check of
+:func:`compare.core.diskcache.read_entry` or whose image lacks a channel or has a non-integral
 object_id; the caller re-renders and overwrites it.
 """
 
@@ -21,11 +21,11 @@ from typing import Any
 
 import numpy as np
 
-from compare import cache as store_
-from compare.cache import default_cache_dir
-from compare.errors import CacheError
-from compare.jsonutil import jsonable
-from compare.result import NoiseFloor, RenderResult
+from compare.core import diskcache as store_
+from compare.core.diskcache import default_cache_dir
+from compare.core.errors import CacheError
+from compare.core.jsonutil import jsonable
+from compare.core.result import NoiseFloor, RenderResult
 
 __all__ = ["RECORD_SCHEMA", "cache_key", "default_cache_dir", "load", "store"]
 
@@ -52,13 +52,13 @@ RECORD_SCHEMA: dict[str, Any] = {
 
 
 def cache_key(parts: dict[str, Any]) -> str:
-    """SHA-256 hex of the canonical JSON of ``parts`` (:func:`compare.cache.cache_key`)."""
+    """SHA-256 hex of the canonical JSON of ``parts`` (:func:`compare.core.diskcache.cache_key`)."""
     return store_.cache_key(parts)
 
 
 def store(cache_dir: Path, key: str, result: RenderResult) -> bool:
     """Write ``result`` as entry ``key`` (atomically: a complete entry or none)."""
-    from compare.imageio import write_exr
+    from compare.core.imageio import write_exr
 
     ch = {c: result.xyz[..., i] for i, c in enumerate("XYZ")}
     for name, pre in (("half_a_xyz", "A"), ("half_b_xyz", "B")):
@@ -82,8 +82,8 @@ def store(cache_dir: Path, key: str, result: RenderResult) -> bool:
 
 def load(cache_dir: Path, key: str) -> RenderResult | None:
     """The cached result, None if absent; :class:`CacheError` if the entry cannot be trusted."""
-    from compare.colour import xyz_to_linear_srgb
-    from compare.imageio import read_exr
+    from compare.core.colour import xyz_to_linear_srgb
+    from compare.core.imageio import read_exr
 
     entry = store_.read_entry(Path(cache_dir), key, RECORD_SCHEMA, required_files=(IMAGE,))
     if entry is None:

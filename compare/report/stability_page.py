@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from compare.core.textfmt import fmt
 from compare.report.html import render
-from compare.textfmt import fmt
 
 
 def _rows(study: dict[str, Any]) -> list[list[str]]:

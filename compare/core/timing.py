@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from compare.errors import InputError
+from compare.core.errors import InputError
 
 
 @dataclass(frozen=True)

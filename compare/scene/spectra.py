@@ -34,8 +34,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from compare.colour import XYZ_TO_SRGB
-from compare.errors import InputError
+from compare.core.colour import XYZ_TO_SRGB
+from compare.core.errors import InputError
 from compare.scene.model import SpectrumSpec
 
 LAMBDA_MIN_NM = 360.0
@@ -252,7 +252,7 @@ def emission_linear_srgb(spec: SpectrumSpec, luminance: float = 1.0) -> tuple[fl
     """Linear sRGB (r, g, b) of an emission spectrum scaled to luminance Y = ``luminance``.
 
     The XYZ of the spectrum (CIE 1931 2°, 360..830 nm) is scaled to Y = ``luminance`` and
-    converted with the project's one matrix (:data:`compare.colour.XYZ_TO_SRGB`). D65 gives
+    converted with the project's one matrix (:data:`compare.core.colour.XYZ_TO_SRGB`). D65 gives
     (1, 1, 1)·luminance to about 1e-3; saturated spectra (monochromatic lines) give negative
     components: they are out of the sRGB gamut, and that is reported, not clipped.
     """

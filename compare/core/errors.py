@@ -66,9 +66,5 @@ class NumericalWarning(CompareWarning, RuntimeWarning):
     """Non-finite values were seen (they are counted, never silently replaced)."""
 
 
-class DomainWarning(CompareWarning):
-    """A value is valid but outside a formula's design range (e.g. L* > 100)."""
-
-
 class VariantWarning(CompareWarning):
     """The reference fell back to a slower Mitsuba variant; the message says why and how to fix it."""

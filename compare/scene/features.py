@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 from compare.scene.model import Scene
 
-#: Shapes whose every face is flat, with per-face vertex normals (see :mod:`compare.geometry`).
+#: Shapes whose every face is flat, with per-face vertex normals (see :mod:`compare.scene.geometry`).
 FLAT_SHAPES = ("plane", "box")
 #: Shapes that are convex and closed: one of them alone cannot see itself from outside.
 CONVEX_SHAPES = ("sphere", "box", "cylinder")
@@ -117,7 +117,7 @@ def _camera_inside(scene: Scene, i: int) -> bool:
 
 def _coplanar_planes(scene: Scene, idx: list[int]) -> bool:
     """True when all objects ``idx`` are planes lying in one common plane (they cannot see each other)."""
-    from compare.geometry import rotation_matrix
+    from compare.scene.geometry import rotation_matrix
 
     planes = []
     for i in idx:

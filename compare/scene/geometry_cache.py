@@ -6,7 +6,7 @@ meshes, repeated ``render_heuristic`` calls) needs the same triangles each time;
 drawing them. A :class:`GeometryCache` keeps three kinds of entries, least recently used first
 out once their arrays exceed ``max_bytes``:
 
--   a mesh file's parsed contents (:mod:`compare.meshfile`), keyed by a BLAKE2b digest of the file's bytes, so an edited file
+-   a mesh file's parsed contents (:mod:`compare.scene.meshfile`), keyed by a BLAKE2b digest of the file's bytes, so an edited file
     is parsed again and two paths holding the same bytes share one entry. The digest of a path
     is remembered with the file's ``(size, mtime_ns, ctime_ns, inode, device)``: while those are
     unchanged the file is not read again; any write changes ``ctime_ns``, so it is re-read;
@@ -34,7 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from compare.meshfile import MeshData, read_mesh_bytes
+from compare.scene import geometry
+from compare.scene.meshfile import MeshData, read_mesh_bytes
 
 #: Room for a mesh of a few million triangles (its parsed file, local and world arrays take
 #: ~100-150 bytes per triangle, float64 vertices) and for the suite's scenes many times over; an
@@ -144,14 +145,14 @@ class GeometryCache:
         return digest, data
 
     def mesh_file(self, path: str | Path, *, file: object = None, key: str | None = None) -> MeshData:
-        """The parsed contents of a mesh file (see :func:`compare.meshfile.read_mesh_file`).
+        """The parsed contents of a mesh file (see :func:`compare.scene.meshfile.read_mesh_file`).
 
         Raises
         ------
         SceneError
-            As :func:`compare.meshfile.read_mesh_file`.
+            As :func:`compare.scene.meshfile.read_mesh_file`.
         """
-        from compare.meshfile import check_mesh_path
+        from compare.scene.meshfile import check_mesh_path
         p = check_mesh_path(path, file=file, key=key)
         return self._mesh_file(p, file, key)[1]
 
@@ -178,8 +179,7 @@ class GeometryCache:
     # -- object meshes ----------------------------------------------------------------------------
     def local_mesh(self, obj, tessellation: int | None = None, *, file: object = None,
                    key: str | None = None):
-        """(positions, normals, faces) of ``obj`` in its local frame, as :func:`compare.geometry.local_mesh`."""
-        from compare import geometry
+        """(positions, normals, faces) of ``obj`` in its local frame, as :func:`compare.scene.geometry.local_mesh`."""
         lk = self._local_key(obj, tessellation, file, key)
         with self._lock:
             got = self._get(lk)
@@ -200,8 +200,7 @@ class GeometryCache:
 
     def world_mesh(self, obj, tessellation: int | None = None, *, file: object = None,
                    key: str | None = None):
-        """(positions, normals, faces) of ``obj`` in world space, as :func:`compare.geometry.object_mesh`."""
-        from compare import geometry
+        """(positions, normals, faces) of ``obj`` in world space, as :func:`compare.scene.meshes.object_mesh`."""
         lk = self._local_key(obj, tessellation, file, key)
         wk = ("world", lk, tuple(obj.center), tuple(obj.rotation_deg), tuple(obj.scale))
         with self._lock:
@@ -223,7 +222,7 @@ class GeometryCache:
         shape_only = replace(obj, material="", color=None, name="", center=(0.0, 0.0, 0.0),
                              rotation_deg=(0.0, 0.0, 0.0), scale=(1.0, 1.0, 1.0))
         if obj.shape == "mesh":
-            from compare.meshfile import check_mesh_path
+            from compare.scene.meshfile import check_mesh_path
             p = check_mesh_path(obj.file, file=file, key=key)
             digest = self.file_digest(p, file=file, key=key)[0]
             return ("local", replace(shape_only, file=None, tessellation=0), digest, p.suffix.lower())

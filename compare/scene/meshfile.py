@@ -13,7 +13,7 @@ vectorised passes rather than row by row:
     values its element declares), then parsed at once; integer properties must be written as
     integers (``1.5`` or ``1.0`` as a face index is refused, never truncated).
 
-Every malformed input raises :class:`compare.errors.SceneError` naming the file (and the scene key
+Every malformed input raises :class:`compare.core.errors.SceneError` naming the file (and the scene key
 that points at it): ``not a PLY file``, ``unsupported PLY format``, a bad header line (its number
 and text), a float face-index or count type, ``truncated``, a row with the wrong number of values,
 a non-integer index, an index out of range, a face with fewer than 3 vertices, no faces, NaN/Inf
@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.errors import SceneError
+from compare.core.errors import SceneError
 
 # PLY scalar type names -> numpy type codes (byte order added per file)
 PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",

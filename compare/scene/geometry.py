@@ -1,4 +1,7 @@
-"""Triangle meshes of the scene's shapes, for the heuristic renderer (the reference uses exact shapes).
+"""Triangle meshes of the scene's shapes in their local frames, and their placement (no caching).
+
+The cached, scene-level entry points are in :mod:`compare.scene.meshes`; the reference uses
+exact shapes.
 
 Every shape is tessellated in its local frame, then placed with the object's transform
 ``M = T(center) · R(rotation_deg) · S(scale)``, ``R = Rz · Ry · Rx`` (degrees). Positions map by
@@ -19,7 +22,7 @@ Local frames (Y is "up" for every shape):
 -   torus: axis Y, ``major_radius`` R in the XZ plane, ``minor_radius`` r; ``tessellation``
     segments around the major circle, ``max(3, tessellation // 2)`` around the minor one;
     exact torus normals.
--   mesh: PLY or OBJ (:mod:`compare.meshfile`); polygons are fan-triangulated. Vertex normals are
+-   mesh: PLY or OBJ (:mod:`compare.scene.meshfile`); polygons are fan-triangulated. Vertex normals are
     the file's when ``normals = "file"`` and the file has them, else recomputed by plain
     (``"average"``: mean of unit face normals) or angle-weighted (``"angle"``: Thürmer &
     Wüthrich 1998, the weighting Mitsuba uses) averaging. Zero-area triangles contribute
@@ -30,45 +33,13 @@ Local frames (Y is "up" for every shape):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from compare import meshfile
-from compare.errors import SceneError
-from compare.scene.model import Scene, SceneObject
-
-if TYPE_CHECKING:
-    from compare.geometry_cache import GeometryCache
-
-
-@dataclass(frozen=True)
-class TriangleMesh:
-    """One object's triangles in world space.
-
-    Attributes
-    ----------
-    positions
-        (V, 3) float64 world-space vertex positions.
-    normals
-        (V, 3) float64 world-space unit vertex normals, or exactly zero for a degenerate vertex.
-    faces
-        (F, 3) int32 vertex indices, counter-clockwise seen from outside.
-    object_index
-        Index of the object in ``scene.objects``.
-    """
-
-    positions: np.ndarray
-    normals: np.ndarray
-    faces: np.ndarray
-    object_index: int
-
-    @property
-    def n_triangles(self) -> int:
-        return int(self.faces.shape[0])
-
+from compare.core.errors import SceneError
+from compare.scene import meshfile
+from compare.scene.model import SceneObject
 
 # ------------------------------------------------------------------------------------------------
 # Small helpers
@@ -152,14 +123,6 @@ def rotation_matrix(rotation_deg) -> np.ndarray:
     ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
     rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
     return rz @ ry @ rx
-
-
-def object_matrix(obj: SceneObject) -> np.ndarray:
-    """The object-to-world matrix ``T · R · S`` as a (4, 4) float64 array."""
-    m = np.eye(4)
-    m[:3, :3] = rotation_matrix(obj.rotation_deg) @ np.diag(np.asarray(obj.scale, dtype=np.float64))
-    m[:3, 3] = obj.center
-    return m
 
 
 def place(obj: SceneObject, p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -284,7 +247,7 @@ def torus_local(major: float, minor: float, tessellation: int):
 # Mesh files
 
 def read_mesh_file(path: str | Path, *, file: object = None, key: str | None = None):
-    """Read a PLY or OBJ mesh, uncached (:func:`compare.meshfile.read_mesh_file`).
+    """Read a PLY or OBJ mesh, uncached (:func:`compare.scene.meshfile.read_mesh_file`).
 
     Returns
     -------
@@ -357,38 +320,3 @@ def local_mesh(obj: SceneObject, tessellation: int | None = None, *, file: objec
         return mesh_local(obj, file=file, key=key)
     raise SceneError(f"got {obj.shape!r}, expected one of sphere, plane, box, cylinder, torus, mesh",
                      file=file, key=key and key.rsplit(".", 1)[0] + ".shape")
-
-
-def object_mesh(scene: Scene, index: int, tessellation: int | None = None, *,
-                cache: GeometryCache | None = None) -> TriangleMesh:
-    """World-space triangle mesh of ``scene.objects[index]``, built once and then served from ``cache``.
-
-    Parameters
-    ----------
-    scene
-        The scene.
-    index
-        Object index.
-    tessellation
-        Overrides the object's ``tessellation`` (ignored by mesh objects).
-    cache
-        Where built meshes are kept (:class:`compare.geometry_cache.GeometryCache`); None: the
-        process-wide :func:`compare.geometry_cache.default_cache`.
-
-    Returns
-    -------
-    TriangleMesh
-        Positions/normals (V, 3) float64 in world space, faces (F, 3) int32 CCW from outside; the
-        arrays are read-only (shared through the cache).
-    """
-    from compare.geometry_cache import default_cache
-    cache = default_cache() if cache is None else cache
-    obj = scene.objects[index]
-    pw, nw, f = cache.world_mesh(obj, tessellation, file=scene.source, key=f"objects[{index}].file")
-    return TriangleMesh(positions=pw, normals=nw, faces=f, object_index=index)
-
-
-def scene_meshes(scene: Scene, tessellation: int | None = None, *,
-                 cache: GeometryCache | None = None) -> tuple[TriangleMesh, ...]:
-    """World-space meshes of every object of ``scene``, in order (see :func:`object_mesh`)."""
-    return tuple(object_mesh(scene, i, tessellation, cache=cache) for i in range(len(scene.objects)))

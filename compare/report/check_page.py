@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from compare.textfmt import fmt
+from compare.core.textfmt import fmt
 
 
 def check_html(report: dict[str, Any], out_dir: Path) -> str:

@@ -12,7 +12,7 @@ The writer fills a temporary sibling ``.tmp-<key>-<pid>-<random>/`` and renames 
 ``<key>`` (one :func:`os.rename`: an entry is complete or absent). The reader trusts an entry
 only when ``entry.json`` parses, its envelope and its ``record`` match their JSON Schemas, and
 every payload file has the SHA-256 the envelope recorded; anything else raises
-:class:`~compare.errors.CacheError`, and the caller re-renders and overwrites the entry. A
+:class:`~compare.core.errors.CacheError`, and the caller re-renders and overwrites the entry. A
 ``record.json`` that parses but is ``{}`` is therefore refused, not trusted.
 
 A writer killed between ``mkdir`` and ``rename`` leaves its ``.tmp-*`` directory behind;
@@ -36,8 +36,8 @@ from typing import Any
 
 import numpy as np
 
-from compare.errors import CacheError, shorten
-from compare.jsonutil import canonical_json
+from compare.core.errors import CacheError, shorten
+from compare.core.jsonutil import canonical_json
 
 FORMAT = 2
 ENTRY_FILE = "entry.json"
@@ -70,7 +70,7 @@ def default_cache_dir() -> Path:
 def cache_key(parts: dict[str, Any], *arrays: np.ndarray) -> str:
     """SHA-256 hex (64 digits) of the canonical JSON of ``parts`` followed by each array's bytes.
 
-    ``parts`` may hold dataclasses, paths, numpy values (:func:`compare.jsonutil.canonical_json`);
+    ``parts`` may hold dataclasses, paths, numpy values (:func:`compare.core.jsonutil.canonical_json`);
     each array enters with its dtype and shape, so equal bytes of another shape differ.
     """
     h = hashlib.sha256(canonical_json(parts).encode())

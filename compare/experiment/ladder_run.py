@@ -3,7 +3,7 @@
 The runner asks :func:`compare.reference.ladder.reference_ladder` for a scene's steps (cached on
 disk like every reference render); the ``global`` step is the headline reference of every other
 figure. Each rendered step's image is written as EXR, and the error budget
-(:mod:`compare.metrics.budget`) is recorded in two parts: the terms between steps, a property of
+(:mod:`compare.analysis.budget`) is recorded in two parts: the terms between steps, a property of
 the scene (``scenes[].budget``), and the heuristic → ``model`` term of each variant
 (``variants[].budget``, computed in :func:`compare.experiment.tasks.variant_task`). Field
 meanings: docs/report.md.
@@ -17,16 +17,16 @@ from typing import Any
 
 import numpy as np
 
-from compare.experiment.images import image_meta, write_image, write_maps
-from compare.experiment.records import normalise_stats
-from compare.jsonutil import jsonable
-from compare.records import (
+from compare.core.jsonutil import jsonable
+from compare.core.records import (
     BudgetRecord,
     BudgetTermRecord,
     LadderStepRecord,
     NoiseFloorRecord,
     TriangleRecord,
 )
+from compare.experiment.images import image_meta, write_image, write_maps
+from compare.experiment.stats_records import normalise_stats
 
 #: The step whose image is the headline reference.
 HEADLINE_STEP = "global"
@@ -35,7 +35,7 @@ HEADLINE_STEP = "global"
 def render_ladder(scene, **kwargs) -> tuple:
     """Every step of ``scene``'s ladder (:func:`compare.reference.ladder.reference_ladder`,
     keyword arguments as :func:`compare.render_reference`), each rendered step cached on disk."""
-    from compare.reference.ladder import reference_ladder
+    from compare.reference.render import reference_ladder
     return tuple(reference_ladder(scene, **kwargs))
 
 
@@ -106,7 +106,7 @@ def step_records(steps, sdir: Path, rel: str, scene_name: str, *,
 
 
 def term_record(term, triangle: TriangleRecord | None = None) -> BudgetTermRecord:
-    """The record of a :class:`compare.metrics.budget.BudgetTerm`: pair, effect, statistics."""
+    """The record of a :class:`compare.analysis.budget.BudgetTerm`: pair, effect, statistics."""
     cmp = term.comparison
     st = normalise_stats(cmp.stats)
     split = {k: (st.get("all") or {}).get(f"mean_abs_{k}") for k in ("dL", "dC", "dH")}
@@ -118,7 +118,7 @@ def term_record(term, triangle: TriangleRecord | None = None) -> BudgetTermRecor
 def scene_budget(steps) -> tuple[BudgetRecord, np.ndarray | None]:
     """The scene's links between steps, and the per-pixel sum of their ΔE00 maps ((H, W)
     float32, for each variant's triangle check; None when the ladder has one rendered step)."""
-    from compare.metrics.budget import step_terms
+    from compare.analysis.budget import step_terms
     terms = step_terms(steps)
     total = None
     for t in terms:
@@ -145,10 +145,10 @@ def variant_budget(model, heuristic, headline_delta_e: np.ndarray,
     Returns
     -------
     (record, delta_e)
-        The link's record with its ``triangle`` (:func:`compare.metrics.budget.triangle_excess`)
+        The link's record with its ``triangle`` (:func:`compare.analysis.budget.triangle_excess`)
         and its (H, W) ΔE00 map (written beside the variant's other maps).
     """
-    from compare.metrics.budget import model_term, triangle_excess
+    from compare.analysis.budget import model_term, triangle_excess
     from compare.reference.ladder import LadderStep
     term = model_term((LadderStep("model", True, model),), heuristic)
     de = term.comparison.maps["delta_e"]

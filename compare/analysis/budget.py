@@ -35,10 +35,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from compare.errors import InputError
+from compare.core.errors import InputError
+from compare.core.result import NoiseFloor, RenderResult
 from compare.metrics.comparison import Comparison, compare_images
 from compare.reference.ladder import STEP_NAMES, LadderStep
-from compare.result import NoiseFloor, RenderResult
 
 #: The name of the test image at the bottom of the chain.
 HEURISTIC = "heuristic"

@@ -8,7 +8,6 @@ way for the key would make a cache entry that no record can be traced back to.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import fields, is_dataclass
 from pathlib import Path
@@ -69,7 +68,3 @@ def canonical_json(x: Any) -> str:
     return json.dumps(jsonable(x, arrays="list", nonfinite="keep"), sort_keys=True,
                       separators=(",", ":"), allow_nan=True)
 
-
-def content_hash(x: Any) -> str:
-    """SHA-256 hex digest (64 digits) of :func:`canonical_json` of ``x``."""
-    return hashlib.sha256(canonical_json(x).encode()).hexdigest()

@@ -13,13 +13,13 @@ import json
 from pathlib import Path
 from typing import Any
 
-from compare.errors import InputError
-from compare.provenance import provenance
-from compare.records import SceneRecord, Summary
+from compare.core.errors import InputError
+from compare.core.provenance import provenance
+from compare.core.records import SceneRecord, Summary
 from compare.reference.ladder import STEP_NAMES
 
 #: 2: every record field is always written (``null`` when it does not apply), the pooled
-#: fraction above 2.3 is ``frac_above_2_3`` at its source, records are :mod:`compare.records`.
+#: fraction above 2.3 is ``frac_above_2_3`` at its source, records are :mod:`compare.core.records`.
 SCHEMA_VERSION = 2
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "report" / "schema" / "summary.schema.json"
 
@@ -98,7 +98,7 @@ def summary_csv(summary: dict[str, Any]) -> str:
 
 def write_summary(out_dir: Path, summary: dict[str, Any]) -> None:
     """Validate, then write ``summary.json`` and ``summary.csv`` atomically into ``out_dir``."""
-    from compare.imageio import atomic_write_text
+    from compare.core.imageio import atomic_write_text
 
     validate_summary(summary)
     out_dir = Path(out_dir)
@@ -116,7 +116,7 @@ def read_summary(out_dir: Path) -> dict[str, Any]:
     except (OSError, ValueError, RecursionError) as exc:
         # ValueError: not JSON, not UTF-8, or an integer over 4300 digits; RecursionError: nested
         # too deeply to parse
-        from compare.errors import shorten
+        from compare.core.errors import shorten
         raise InputError(f"{path}: unreadable summary ({shorten(str(exc) or type(exc).__name__, 200)})") from None
     if not isinstance(summary, dict):
         raise InputError(f"{path}: not a summary (expected a JSON object, got {type(summary).__name__})")

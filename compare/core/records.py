@@ -1,7 +1,7 @@
 """The records the package writes, each defined once: run summary, scene, reference, variant, stability.
 
 Every record is a keyword-only dataclass; :func:`to_json` is the one serialiser (it is
-:func:`compare.jsonutil.jsonable`: non-finite floats become ``null``, numpy scalars plain
+:func:`compare.core.jsonutil.jsonable`: non-finite floats become ``null``, numpy scalars plain
 numbers). The JSON Schema of ``summary.json`` (``compare/report/schema/summary.schema.json``)
 is checked against these classes by ``tests/test_records.py``: each class's fields are exactly
 the properties of its schema definition (:data:`SCHEMA_DEFS`), all of them required, so a field
@@ -24,7 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields
 from typing import Any, Literal
 
-from compare.jsonutil import jsonable
+from compare.core.jsonutil import jsonable
 
 #: What happened to a step that may not run. ``ok``: it ran and its figures are in the record;
 #: ``unavailable``: a component is missing on this machine (e.g. no OSMesa); ``refused``: the
@@ -33,7 +33,7 @@ from compare.jsonutil import jsonable
 Outcome = Literal["ok", "unavailable", "refused", "error", "not_run"]
 
 #: Mask -> pooled statistics (keys from :mod:`compare.metrics.pooling`, flattened by
-#: :func:`compare.experiment.records.normalise_stats`).
+#: :func:`compare.experiment.stats_records.normalise_stats`).
 Stats = dict[str, dict[str, Any]]
 
 
@@ -85,7 +85,7 @@ class TriangleRecord:
     """Where a variant's headline ΔE00 exceeds the sum of its budget chain's links (per pixel).
 
     ``n`` finite pixels, ``frac_over`` the fraction of them over by more than 1e-3 ΔE00,
-    ``max_over`` the largest excess (0 when none): :func:`compare.metrics.budget.triangle_excess`.
+    ``max_over`` the largest excess (0 when none): :func:`compare.analysis.budget.triangle_excess`.
     """
 
     n: int

@@ -3,7 +3,7 @@
 A **baseline** is a JSON file::
 
     {"schema_version": 1, "kind": "compare-baseline",
-     "provenance": {...},                      # who/what/where made it (compare.provenance)
+     "provenance": {...},                      # who/what/where made it (compare.core.provenance)
      "settings": {"quick": true, ...},         # the run settings the check re-uses
      "scenes": [{"name": "diffuse_sphere",
                  "file": "../scenes/diffuse_sphere.toml",     # relative to the baseline file
@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from compare.errors import InputError
-from compare.textfmt import fmt
+from compare.core.errors import InputError
+from compare.core.textfmt import fmt
 
 SCHEMA_VERSION = 1
 KIND = "compare-baseline"
@@ -162,7 +162,7 @@ def build_baseline(summary: dict[str, Any], baseline_dir: Path, *,
 
     Tolerances marked ``"source": "user"`` in ``previous`` are carried over.
     """
-    from compare.provenance import provenance
+    from compare.core.provenance import provenance
 
     user: dict[tuple[str, str, str, str], dict[str, Any]] = {}
     for sc in (previous or {}).get("scenes", []):
@@ -213,7 +213,7 @@ def dump_baseline(doc: Any, level: int = 0) -> str:
 def write_baseline(summary: dict[str, Any], path: str | os.PathLike, *,
                    previous: dict[str, Any] | None = None) -> dict[str, Any]:
     """Write the baseline of ``summary`` to ``path`` (atomically) and return it."""
-    from compare.imageio import atomic_write_text
+    from compare.core.imageio import atomic_write_text
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -233,7 +233,7 @@ def _refuse_constant(name: str) -> float:
 
 def _parse_baseline(path: Path) -> Any:
     """The JSON document of ``path``; InputError for anything that is not a regular file of JSON."""
-    from compare.errors import SceneError, shorten
+    from compare.core.errors import SceneError, shorten
     from compare.scene import files
 
     try:
@@ -260,7 +260,7 @@ def validate_baseline(doc: Any, path: str | os.PathLike = "baseline") -> None:
     import jsonschema
     from jsonschema.exceptions import best_match
 
-    from compare.errors import shorten
+    from compare.core.errors import shorten
 
     validator = jsonschema.Draft202012Validator(json.loads(BASELINE_SCHEMA.read_text()))
     error = best_match(validator.iter_errors(doc))
@@ -278,7 +278,7 @@ def read_baseline(path: str | os.PathLike) -> dict[str, Any]:
     if not isinstance(doc, dict) or doc.get("kind") != KIND:
         raise InputError(f'{path}: not a compare baseline (expected "kind": "{KIND}")')
     if doc.get("schema_version") != SCHEMA_VERSION:
-        from compare.errors import shorten
+        from compare.core.errors import shorten
         raise InputError(f"{path}: schema_version {shorten(repr(doc.get('schema_version')), 40)} is not "
                          f"supported (expected {SCHEMA_VERSION})")
     validate_baseline(doc, path)
@@ -296,7 +296,7 @@ def scene_paths(baseline: dict[str, Any], baseline_path: Path) -> list[Path]:
             raise InputError(f"{baseline_path}: $.scenes[{i}].file: cannot be opened ({exc})") from None
         if not found and (p.exists() or p.is_symlink()):
             # there, but a directory, a FIFO or a device: say which (the loader would refuse it too)
-            from compare.errors import SceneError
+            from compare.core.errors import SceneError
             from compare.scene import files
             try:
                 files.regular_file(p, what="scene file", max_bytes=files.MAX_SCENE_BYTES)
@@ -352,8 +352,8 @@ def moved_table(moved: list[MovedRow] | tuple[MovedRow, ...]) -> str:
 
 def _write_moved_maps(moved: list[MovedRow], run_dir: Path, out_dir: Path) -> None:
     """A PNG of the ΔE00 map (the report's fixed 0-10 magma scale) of every variant that moved."""
-    from compare.errors import CacheError
-    from compare.imageio import read_exr, write_png
+    from compare.core.errors import CacheError
+    from compare.core.imageio import read_exr, write_png
     from compare.report.figures import map_rgb8
 
     done = set()
@@ -400,9 +400,9 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
     CheckResult
         ``exit_code`` 0 when everything holds, 1 when something moved.
     """
+    from compare.core.imageio import atomic_write_text
     from compare.experiment.plan import ExperimentSettings
     from compare.experiment.run import run_scenes
-    from compare.imageio import atomic_write_text
 
     baseline_path = Path(baseline_path)
     baseline = read_baseline(baseline_path)
@@ -432,7 +432,7 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
     if moved:
         atomic_write_text(out_dir / "moved.txt", moved_table(moved))
         _write_moved_maps(moved, run_dir, out_dir)
-    from compare.check_page import check_html
+    from compare.report.check_page import check_html
     atomic_write_text(out_dir / "index.html", check_html(report, out_dir))
     return CheckResult(exit_code=1 if moved else 0, moved=tuple(moved), checked=checked, summary=summary,
                        out_dir=out_dir, notes=tuple(notes))

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from compare.jsonutil import jsonable
-from compare.records import Stats
+from compare.core.jsonutil import jsonable
+from compare.core.records import Stats
 
 if TYPE_CHECKING:
     from compare.metrics import Comparison
@@ -44,7 +44,7 @@ def normalise_stats(stats: Any) -> Stats:
 
 
 def comparison_record(cmp: Comparison) -> dict[str, Any]:
-    """The :class:`~compare.records.ComparisonFields` of a :class:`compare.metrics.Comparison`, as
+    """The :class:`~compare.core.records.ComparisonFields` of a :class:`compare.metrics.Comparison`, as
     keyword arguments (a variant record is built from them and its own timing fields)."""
     d = cmp.as_dict()
     stats = normalise_stats(cmp.stats)

@@ -1,0 +1,1 @@
+"""Analyses that combine renderers and metrics: the error budget along the effect ladder."""

@@ -1,0 +1,74 @@
+"""World-space triangle meshes of a scene's objects, built once and served from a cache.
+
+The shapes are built by :mod:`compare.scene.geometry`; :mod:`compare.scene.geometry_cache`
+keeps what was built. This module is the entry point the renderers use.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from compare.scene.geometry_cache import GeometryCache, default_cache
+from compare.scene.model import Scene
+
+
+@dataclass(frozen=True)
+class TriangleMesh:
+    """One object's triangles in world space.
+
+    Attributes
+    ----------
+    positions
+        (V, 3) float64 world-space vertex positions.
+    normals
+        (V, 3) float64 world-space unit vertex normals, or exactly zero for a degenerate vertex.
+    faces
+        (F, 3) int32 vertex indices, counter-clockwise seen from outside.
+    object_index
+        Index of the object in ``scene.objects``.
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    object_index: int
+
+    @property
+    def n_triangles(self) -> int:
+        return int(self.faces.shape[0])
+
+
+def object_mesh(scene: Scene, index: int, tessellation: int | None = None, *,
+                cache: GeometryCache | None = None) -> TriangleMesh:
+    """World-space triangle mesh of ``scene.objects[index]``, built once and then served from ``cache``.
+
+    Parameters
+    ----------
+    scene
+        The scene.
+    index
+        Object index.
+    tessellation
+        Overrides the object's ``tessellation`` (ignored by mesh objects).
+    cache
+        Where built meshes are kept (:class:`compare.scene.geometry_cache.GeometryCache`); None: the
+        process-wide :func:`compare.scene.geometry_cache.default_cache`.
+
+    Returns
+    -------
+    TriangleMesh
+        Positions/normals (V, 3) float64 in world space, faces (F, 3) int32 CCW from outside; the
+        arrays are read-only (shared through the cache).
+    """
+    cache = default_cache() if cache is None else cache
+    obj = scene.objects[index]
+    pw, nw, f = cache.world_mesh(obj, tessellation, file=scene.source, key=f"objects[{index}].file")
+    return TriangleMesh(positions=pw, normals=nw, faces=f, object_index=index)
+
+
+def scene_meshes(scene: Scene, tessellation: int | None = None, *,
+                 cache: GeometryCache | None = None) -> tuple[TriangleMesh, ...]:
+    """World-space meshes of every object of ``scene``, in order (see :func:`object_mesh`)."""
+    return tuple(object_mesh(scene, i, tessellation, cache=cache) for i in range(len(scene.objects)))
