@@ -41,7 +41,26 @@ _EXPORTS = {
     "NumericalWarning": "compare.core.errors",
 }
 
-__all__ = ["__version__", *sorted(_EXPORTS)]
+__all__ = [
+    "CacheError",
+    "CompareError",
+    "Comparison",
+    "InputError",
+    "LadderStep",
+    "NumericalWarning",
+    "RenderError",
+    "RenderResult",
+    "Scene",
+    "SceneError",
+    "__version__",
+    "compare_images",
+    "error_budget",
+    "load_scene",
+    "reference_ladder",
+    "render_heuristic",
+    "render_reference",
+    "write_report",
+]
 
 
 def __getattr__(name: str):

@@ -6,6 +6,7 @@ import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -63,7 +64,10 @@ def user_suite(tmp_path, monkeypatch):
 
 
 def _pytest(suite, maps):
-    env = {**os.environ, "COMPARE_CACHE_DIR": os.environ["COMPARE_CACHE_DIR"]}
+    # the user's suite must import this checkout's compare, not another installed copy
+    root = str(Path(__file__).resolve().parents[1])
+    env = {**os.environ, "COMPARE_CACHE_DIR": os.environ["COMPARE_CACHE_DIR"],
+           "PYTHONPATH": root + os.pathsep + os.environ.get("PYTHONPATH", "")}
     return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(suite),
                            "--compare-maps-dir", str(maps)], cwd=suite, capture_output=True, text=True,
                           env=env, timeout=300, check=False)
