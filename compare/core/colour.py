@@ -20,7 +20,13 @@ D65_XYZ = SRGB_TO_XYZ.sum(axis=1)          # white with Y = 1
 
 
 def linear_srgb_to_xyz(rgb: np.ndarray) -> np.ndarray:
-    """Linear sRGB (..., 3) -> CIE XYZ (..., 3), white (1, 1, 1) -> D65 with Y = 1. Keeps the dtype."""
+    """Linear sRGB (..., 3) -> CIE XYZ (..., 3), white (1, 1, 1) -> D65 with Y = 1. Keeps the dtype.
+
+    Examples
+    --------
+    >>> np.round(linear_srgb_to_xyz(np.ones(3)), 5)     # D65, CIE 15:2004 (0.95047, 1, 1.08883) to 1e-3
+    array([0.95046, 1.     , 1.08906])
+    """
     rgb = np.asarray(rgb)
     return (rgb @ SRGB_TO_XYZ.T.astype(rgb.dtype if rgb.dtype.kind == "f" else np.float64))
 
@@ -35,6 +41,14 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     """sRGB OETF (IEC 61966-2-1), extended sign-symmetrically to negative values.
 
     ``linear`` (...,) any real values; returns encoded values of the same shape and dtype.
+
+    Examples
+    --------
+    The curve's linear toe ends at 0.0031308 -> 0.04045, and 0.18 (mid-grey) encodes to
+    1.055 · 0.18^(1/2.4) - 0.055 = 0.46136 (IEC 61966-2-1):
+
+    >>> np.round(srgb_encode(np.array([0.0031308, 0.18, 1.0, -0.18])), 5)
+    array([ 0.04045,  0.46136,  1.     , -0.46136])
     """
     x = np.asarray(linear)
     a = np.abs(x)

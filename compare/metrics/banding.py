@@ -199,6 +199,17 @@ def gradient_magnitude(Lab: np.ndarray) -> np.ndarray:
     numpy.ndarray
         (H, W) float32: hypot(g_x, g_y), g_x the mean of the ΔE00 to the left and right
         neighbours (one of them at the border), g_y likewise. NaN where a neighbour is NaN.
+
+    Examples
+    --------
+    A lightness ramp of one L* per pixel along x. ΔE00 of a pure lightness step ΔL is ΔL / S_L,
+    S_L = 1 + 0.015 (L̄ - 50)² / √(20 + (L̄ - 50)²) (Sharma, Wu and Dalal 2005, eq. 18): at L = 50
+    both neighbour steps have L̄ = 50 ± 0.5, S_L = 1 + 0.015 · 0.25 / √20.25 = 1.000833, so the
+    gradient is 1 / 1.000833 = 0.99917 ΔE00/px:
+
+    >>> Lab = np.zeros((2, 5, 3)); Lab[..., 0] = np.arange(48.0, 53.0)
+    >>> round(float(gradient_magnitude(Lab)[0, 2]), 5)
+    0.99917
     """
     Lab32 = np.asarray(Lab, dtype=np.float32)      # float32: ΔE error ~1e-5, far below g_flat
     gh = delta_E_CIE2000(Lab32[:, :-1], Lab32[:, 1:])        # (H, W-1)

@@ -9,6 +9,19 @@ Pipeline (docs/metrics.md), reference first everywhere::
         ─▶ banding of the test's 8-bit display encoding over the smooth gradients of a
            converged image (the test's own float image unless one is given)
         ─▶ FLIP (LDR) as a second opinion
+
+Examples
+--------
+Two uniform neutral greys at L* = 50 and 52: ΔE00 of a pure lightness difference is
+ΔL / S_L with S_L = 1 + 0.015 (L̄ - 50)² / √(20 + (L̄ - 50)²) at the mean L̄ = 51 (Sharma, Wu and
+Dalal 2005, eq. 18), 2 / 1.00327 = 1.99347:
+
+>>> from compare.core.colour import D65_XYZ
+>>> def grey(L):
+...     return np.broadcast_to(((L + 16) / 116) ** 3 * D65_XYZ, (8, 8, 3)).astype(np.float32)
+>>> cmp = compare_images(grey(50), grey(52), banding=False, flip=False)
+>>> round(cmp.stats["all"]["mean"], 4)
+1.9935
 """
 
 from __future__ import annotations

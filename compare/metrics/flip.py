@@ -63,6 +63,15 @@ def flip_ldr(reference_rgb: np.ndarray, test_rgb: np.ndarray, *, ppd: float = DE
     ------
     InputError
         Wrong shape, channels or dtype, non-finite pixels, mismatched sizes, bad ``ppd``.
+
+    Examples
+    --------
+    An image against itself is indistinguishable (FLIP's identity, Andersson et al. 2020):
+
+    >>> img = np.linspace(0, 1, 16 * 16 * 3, dtype=np.float32).reshape(16, 16, 3)
+    >>> fmap, mean = flip_ldr(img, img)
+    >>> fmap.shape, mean
+    ((16, 16), 0.0)
     """
     ref = _check("reference_rgb", reference_rgb)
     test = _check("test_rgb", test_rgb, ref.shape)
