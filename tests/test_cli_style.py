@@ -118,3 +118,36 @@ def test_help_imports_nothing_that_computes():
     heavy = {m for m in imported if m.split(".")[0] in ("colour", "mitsuba", "drjit", "matplotlib", "numpy", "dask")}
     assert not heavy, sorted(heavy)
     assert "render" in r.stdout and all(c in r.stdout for c in COMMANDS)
+
+
+@pytest.mark.parametrize("name", COMMANDS)
+def test_every_option_of_every_command_says_what_it_does(name):
+    missing = [a.dest for a in _subparsers()[name]._actions
+               if not isinstance(a, argparse._HelpAction) and not (a.help or "").strip()]
+    assert not missing, f"{name}: options without help: {missing}"
+
+
+def test_choices_come_from_the_schema_and_the_ladder():
+    from compare.reference.ladder import STEP_NAMES
+    from compare.scene.schema import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS
+    actions = {a.dest: a for a in _subparsers()["render"]._actions}
+    assert tuple(actions["shading"].choices) == SHADING_MODES
+    assert tuple(actions["workflow"].choices) == WORKFLOWS
+    assert tuple(actions["specular"].choices) == SPECULAR_MODELS
+    assert tuple(actions["up_to"].choices) == STEP_NAMES
+
+
+@pytest.mark.parametrize("name", ("run", "report", "check"))
+def test_every_multi_scene_command_takes_scenes(name):
+    assert "--scenes" in _options(_subparsers()[name])
+
+
+def test_run_takes_scene_folders_positionally_or_through_scenes(tmp_path, capsys):
+    # an empty folder is refused the same way through both spellings, before anything renders
+    for argv in (["run", str(tmp_path), "--out", str(tmp_path / "o")],
+                 ["run", "--scenes", str(tmp_path), "--out", str(tmp_path / "o")]):
+        assert main(argv) == 2
+        assert "no scene files" in capsys.readouterr().err
+    assert main(["run", "--out", str(tmp_path / "o")]) == 2
+    assert "no scenes given" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

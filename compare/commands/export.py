@@ -25,7 +25,8 @@ def add_parser(sub) -> None:
                                    "no OpenGL spot profile: spots become Mitsuba's linear spot unless "
                                    "--exact-spot keeps the comparator's own plugin.")
     p.add_argument("scene", help="scene file (TOML)")
-    p.add_argument("--format", choices=FORMATS, default="mitsuba-xml")
+    p.add_argument("--format", choices=FORMATS, default="mitsuba-xml",
+                   help="file format (default: mitsuba-xml, loadable with mitsuba.load_file)")
     p.add_argument("--out", default=None, help="output folder (default: exports/<scene name>)")
     p.add_argument("--spp", type=int_at_least(1), default=256, help="sampler sample count written into the file")
     p.add_argument("--exact-spot", action="store_true",

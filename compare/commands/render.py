@@ -27,8 +27,11 @@ from compare.commands.options import (
     apply_cache_dir,
     progress_enabled,
 )
+from compare.reference.ladder import STEP_NAMES
+from compare.scene.schema import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS
 
 RENDERERS = ("heuristic", "gl", "reference")
+DTYPES = ("float32", "float64")
 
 
 def add_parser(sub) -> None:
@@ -39,22 +42,28 @@ def add_parser(sub) -> None:
                                    "shows into --out. A bad scene or argument exits with code 2 and "
                                    "leaves no file.")
     p.add_argument("scene", help="scene file (TOML)")
-    p.add_argument("--renderer", choices=RENDERERS, default="heuristic")
-    p.add_argument("--shading", choices=("flat", "gouraud", "phong"), default="gouraud")
-    p.add_argument("--workflow", choices=("legacy", "linear"), default="linear")
-    p.add_argument("--specular", choices=("blinn", "phong"), default=None,
+    p.add_argument("--renderer", choices=RENDERERS, default="heuristic",
+                   help="heuristic: the OpenGL 2.1 model of this package; gl: Mesa's OpenGL (OSMesa); "
+                        "reference: Mitsuba 3 spectral (default: heuristic)")
+    p.add_argument("--shading", choices=SHADING_MODES, default="gouraud",
+                   help="heuristic/gl: flat, gouraud (per-vertex) or phong (per-pixel) (default: gouraud)")
+    p.add_argument("--workflow", choices=WORKFLOWS, default="linear",
+                   help="heuristic/gl: legacy (lighting on display-encoded colours) or linear "
+                        "(default: linear)")
+    p.add_argument("--specular", choices=SPECULAR_MODELS, default=None,
                    help="specular model (default: the scene's light model)")
     p.add_argument("--tessellation", type=TESSELLATION, default=None,
                    help="override every object's tessellation (planes and boxes >= 1, curved shapes >= 3)")
-    p.add_argument("--dtype", choices=("float32", "float64"), default="float32")
+    p.add_argument("--dtype", choices=DTYPES, default="float32",
+                   help="heuristic: arithmetic precision (default: float32, as OpenGL)")
     p.add_argument("--unclamped", action="store_true", help="keep colours outside [0, 1] (no vertex clamp)")
     p.add_argument("--spp", type=SPP, default=None, help="reference: samples per pixel (both halves, >= 2)")
     add_seed(p, "reference: sampler seed (default: the scene's)")
     add_cache(p)
     add_progress(p)
-    p.add_argument("--up-to", default="global", metavar="STEP",
+    p.add_argument("--up-to", default="global", metavar="STEP", choices=STEP_NAMES,
                    help="reference: the effect-ladder step to render, one of "
-                        "model, brdf, lights, fog, shadows, global (default: global)")
+                        f"{', '.join(STEP_NAMES)} (default: global)")
     p.add_argument("--out", default="renders", help="output folder (default: renders)")
     p.set_defaults(func=run)
 

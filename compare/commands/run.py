@@ -12,7 +12,8 @@ from __future__ import annotations
 import contextlib
 import signal
 
-from compare.commands.options import add_shared, apply_cache_dir, progress_enabled
+from compare.commands.options import add_scenes, add_shared, apply_cache_dir, progress_enabled, scene_files
+from compare.core.errors import InputError
 
 #: ``--help`` text of ``run`` (plain prose; the module docstring is for the code's readers).
 DESCRIPTION = ("Run the sweep of each scene file (every heuristic variant, timed, and the reference at "
@@ -32,7 +33,9 @@ def add_common(p) -> None:
 
 def add_parser(sub) -> None:
     p = sub.add_parser("run", help="run scenes' sweeps and write a report directory", description=DESCRIPTION)
-    p.add_argument("scenes", nargs="+", metavar="SCENE", help="scene files (TOML)")
+    p.add_argument("scene_args", nargs="*", metavar="SCENE",
+                   help="scene files (TOML) or folders of them; the same as --scenes")
+    add_scenes(p, default=None, help="scene files or folders of them (each folder's *.toml in name order)")
     p.add_argument("--out", required=True, help="report directory (replaced atomically when done)")
     add_common(p)
     p.set_defaults(func=run)
@@ -113,4 +116,7 @@ def execute(paths, args, out) -> int:
 
 
 def run(args) -> int:
-    return execute(args.scenes, args, args.out)
+    named = list(args.scene_args) + list(args.scenes or [])
+    if not named:
+        raise InputError("run: no scenes given (name scene files or folders, or --scenes PATH...)")
+    return execute(scene_files(named), args, args.out)

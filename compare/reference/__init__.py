@@ -12,16 +12,30 @@ its choice every time and restores nothing; code that uses Mitsuba itself must s
 variant afterwards.
 """
 
-from compare.reference.render import (
-                                      REFERENCE_SOURCES,
-                                      default_selector,
-                                      reference_ladder,
-                                      render_plan,
-                                      render_reference,
-                                      render_step,
-                                      rendered_step,
-)
-from compare.reference.variant import VariantSelector
+import importlib
+
+#: Public name -> its module, imported on first use: ``compare.reference.ladder`` (the step names,
+#: which the command line's help needs) must not pull in numpy or the renderer.
+_EXPORTS = {
+    "REFERENCE_SOURCES": "compare.reference.render",
+    "default_selector": "compare.reference.render",
+    "reference_ladder": "compare.reference.render",
+    "render_plan": "compare.reference.render",
+    "render_reference": "compare.reference.render",
+    "render_step": "compare.reference.render",
+    "rendered_step": "compare.reference.render",
+    "VariantSelector": "compare.reference.variant",
+}
 
 __all__ = ["REFERENCE_SOURCES", "VariantSelector", "default_selector", "reference_ladder", "render_plan",
            "render_reference", "render_step", "rendered_step"]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'compare.reference' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))
