@@ -105,7 +105,9 @@ def test_render_cli_refuses_an_unknown_step(tmp_path, capsys):
     rc = main(["render", str(ROOT / "scenes" / "diffuse_sphere.toml"), "--renderer", "reference",
                "--up-to", "nope", "--out", str(tmp_path)])
     assert rc == 2
-    assert "model, brdf, lights, fog, shadows, global" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    from compare.reference.ladder import STEP_NAMES
+    assert "nope" in err and all(repr(name) in err for name in STEP_NAMES)      # argparse lists the choices
     assert not list(tmp_path.iterdir())
 
 

@@ -25,7 +25,7 @@ def linear_srgb_to_xyz(rgb: np.ndarray) -> np.ndarray:
     Examples
     --------
     >>> np.round(linear_srgb_to_xyz(np.ones(3)), 5)     # D65, CIE 15:2004 (0.95047, 1, 1.08883) to 1e-3
-    array([0.95046, 1.     , 1.08906])
+    array([ 0.95046,  1.     ,  1.08906])
     """
     rgb = np.asarray(rgb)
     return (rgb @ SRGB_TO_XYZ.T.astype(rgb.dtype if rgb.dtype.kind == "f" else np.float64))
