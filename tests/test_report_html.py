@@ -67,9 +67,10 @@ def test_stability_and_check_pages_escape_record_text(tmp_path):
              "settings": {"shadings": ["gouraud"], "spp": [], "perturbation_rel": 1e-6},
              "thresholds": {"f32_de": 0.1, "jump_de": 0.05, "min_slope": -0.35}, "counts": {"unstable": 1},
              "provenance": {"git": {"commit": evil}}}
-    report = {"baseline": evil, "checked": 1, "run": "run", "notes": [evil],
-              "moved": [{"scene": evil, "variant": "v", "mask": "all", "statistic": "mean", "baseline": 1.0,
-                         "new": 2.0, "difference": 1.0, "allowed": 0.1, "maps": None}]}
+    from compare.core.records import CheckRecord, MovedRow
+    report = CheckRecord(schema_version=1, baseline=evil, checked=1, run="run", notes=[evil],
+                         moved=[MovedRow(scene=evil, variant="v", mask="all", statistic="mean", baseline=1.0,
+                                         new=2.0, difference=1.0, allowed=0.1, maps=None)])
     for page in (stability_html(study), check_html(report, tmp_path)):
         assert "<script>" not in page and "&lt;script&gt;" in page
         assert page.count("<style>") == 1           # the one style sheet of the page shell

@@ -119,6 +119,11 @@ def test_command_writes_json_markdown_html(tmp_path, capsys):
     assert "| baseline | stable |" in md
     page = (out / "index.html").read_text()
     assert "<table class=\"stability\">" in page and page.count("<tr>") == 3        # header + 2 cases
+    # the file reads back typed, and as the same JSON
+    from compare.core.records import StabilityCaseRecord, StabilityStudyRecord, from_json, to_json
+    study = from_json(StabilityStudyRecord, data)
+    assert isinstance(study.cases[1], StabilityCaseRecord) and study.cases[1].verdict == "rejected (invalid input)"
+    assert to_json(study) == data
 
 
 def test_command_rejects_bad_arguments(tmp_path, capsys):

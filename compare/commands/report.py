@@ -30,9 +30,10 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     out = Path(args.out)
     if args.rebuild:
+        from compare.core.records import to_json
         from compare.experiment.summary_file import read_summary
         from compare.report import write_report
-        path = write_report(read_summary(out), out)
+        path = write_report(to_json(read_summary(out)), out)
         print(f"rebuilt {path}")
         return 0
     return execute(scene_files(args.scenes), args, out)

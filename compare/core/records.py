@@ -17,12 +17,21 @@ Outcomes are explicit: a step that could not run says so in an ``outcome`` field
 Pooled statistics (``stats[mask]``) stay plain dicts: their keys are made by
 :mod:`compare.metrics.pooling` (the source of the statistics), and the schema's ``poolstats``
 describes them.
+
+Reading back: :func:`from_json` turns a record's JSON form into the record again, typed all the
+way down (:class:`Summary` holds :class:`SceneRecord` objects, not dicts), with cattrs
+structuring the dataclasses from their annotations and refusing keys a class does not have.
+cattrs was chosen over pydantic and msgspec because the records are plain frozen dataclasses
+that the writers build and :func:`to_json` serialises: cattrs reads those classes as they are,
+where the others want their own model classes. Validation of a file's contents against its JSON
+Schema stays with the file's reader (jsonschema), before structuring.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field, fields
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
 from compare.core.jsonutil import jsonable
 
@@ -40,6 +49,32 @@ Stats = dict[str, dict[str, Any]]
 def to_json(record: Any) -> Any:
     """The plain-JSON form of a record (or any nesting of records, dicts and lists)."""
     return jsonable(record)
+
+
+R = TypeVar("R")
+
+
+@functools.cache
+def _converter():
+    import cattrs  # imported on first read: writing records does not need it
+    return cattrs.Converter(forbid_extra_keys=True)
+
+
+def from_json(cls: type[R], data: Any) -> R:
+    """The record of class ``cls`` whose JSON form is ``data`` (the inverse of :func:`to_json`).
+
+    Raises
+    ------
+    ValueError
+        ``data`` does not have the shape of ``cls``: a missing or unknown key, a wrong type; the
+        message names the path inside ``data`` (from cattrs' error tree).
+    """
+    import cattrs
+    try:
+        return _converter().structure(data, cls)
+    except cattrs.BaseValidationError as exc:
+        where = "; ".join(cattrs.transform_error(exc)[:3])
+        raise ValueError(f"not a {cls.__name__}: {where}") from None
 
 
 def field_names(cls: type) -> tuple[str, ...]:
@@ -308,6 +343,55 @@ SCHEMA_DEFS: dict[type, str] = {
 }
 
 
+
+# ------------------------------------------------------------------ check.json (docs/check.md)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MovedRow:
+    """One statistic that moved (or disappeared) since the baseline.
+
+    ``baseline`` and ``new`` are the statistic's values (None: missing on that side),
+    ``difference`` new - baseline (None when one is missing), ``allowed`` the tolerance, ``maps``
+    the new run's EXR of the variant's ΔE00 maps, relative to the run's folder (None: none).
+    """
+
+    scene: str
+    variant: str
+    mask: str
+    statistic: str
+    baseline: float | None
+    new: float | None
+    difference: float | None
+    allowed: float
+    maps: str | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class CheckRecord:
+    """``check.json``: what a regression check compared and what moved.
+
+    ``checked`` counts the statistics compared; ``moved`` lists those beyond their tolerance;
+    ``notes`` what was not checked (new variants, links); ``run`` the folder of the new run's
+    report; ``baseline`` the baseline file.
+    """
+
+    schema_version: int
+    kind: Literal["compare-check"] = "compare-check"
+    baseline: str
+    checked: int
+    moved: list[MovedRow]
+    notes: list[str]
+    run: str
+
+
+#: Record class -> JSON pointer of its definition in ``check.schema.json``.
+CHECK_SCHEMA_DEFS: dict[type, str] = {
+    CheckRecord: "",
+    MovedRow: "/$defs/moved",
+}
+
+
 # ------------------------------------------------------------------ stability.json
 # (docs/stability.md). A step that could not run has ``outcome`` != "ok" and its ``reason``;
 # its figures are then None.
@@ -409,6 +493,6 @@ class StabilityStudyRecord:
     provenance: dict[str, Any]
     settings: dict[str, Any]
     thresholds: dict[str, float]
-    cases: list[dict[str, Any]]
+    cases: list[StabilityCaseRecord]
     counts: dict[str, int]
     wall_s: float

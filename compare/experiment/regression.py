@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from compare.core.errors import InputError
+from compare.core.records import CheckRecord, MovedRow, from_json, to_json
 from compare.core.textfmt import fmt
 
 SCHEMA_VERSION = 1
@@ -54,24 +55,6 @@ FRACTION_ABS = 0.01
 #: Floor of every ΔE tolerance: the ΔE maps are float32 (relative rounding 6e-8) and pooled in
 #: a different order by another numpy build; 1e-3 ΔE00 is 1000x below the JND and far above that.
 MIN_ABS = 1e-3
-
-
-@dataclass(frozen=True)
-class MovedRow:
-    """One statistic that moved (or disappeared) since the baseline."""
-
-    scene: str
-    variant: str
-    mask: str
-    statistic: str
-    baseline: float | None
-    new: float | None
-    difference: float | None
-    allowed: float
-    maps: str | None = None
-
-    def as_dict(self) -> dict[str, Any]:
-        return dict(self.__dict__)
 
 
 @dataclass(frozen=True)
@@ -329,12 +312,15 @@ def compare_summary(baseline: dict[str, Any], summary: dict[str, Any]) -> tuple[
                     lim = allowed(value, tol)
                     new = new_stats.get(st)
                     if not isinstance(new, (int, float)) or not math.isfinite(new):
-                        moved.append(MovedRow(sc["name"], vid, mask, st, value,
-                                              None if new is None else float(new), None, lim, maps))
+                        moved.append(MovedRow(scene=sc["name"], variant=vid, mask=mask, statistic=st,
+                                              baseline=value, new=None if new is None else float(new),
+                                              difference=None, allowed=lim, maps=maps))
                         continue
                     diff = float(new) - value
                     if abs(diff) > lim:
-                        moved.append(MovedRow(sc["name"], vid, mask, st, value, float(new), diff, lim, maps))
+                        moved.append(MovedRow(scene=sc["name"], variant=vid, mask=mask, statistic=st,
+                                              baseline=value, new=float(new), difference=diff, allowed=lim,
+                                              maps=maps))
     return moved, checked
 
 
@@ -426,9 +412,9 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
             if (sc["name"], cid) not in known:
                 what = "budget link" if cid.startswith(BUDGET_PREFIX) else "variant"
                 notes.append(f"{sc['name']}/{cid}: new {what}, not in the baseline (not checked)")
-    report = {"baseline": str(baseline_path), "checked": checked, "moved": [m.as_dict() for m in moved],
-              "notes": notes, "run": str(run_dir)}
-    atomic_write_text(out_dir / "check.json", json.dumps(report, indent=1, allow_nan=False) + "\n")
+    report = CheckRecord(schema_version=CHECK_SCHEMA_VERSION, baseline=str(baseline_path), checked=checked,
+                         moved=list(moved), notes=notes, run=str(run_dir))
+    write_check(report, out_dir / "check.json")
     if moved:
         atomic_write_text(out_dir / "moved.txt", moved_table(moved))
         _write_moved_maps(moved, run_dir, out_dir)
@@ -436,6 +422,48 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
     atomic_write_text(out_dir / "index.html", check_html(report, out_dir))
     return CheckResult(exit_code=1 if moved else 0, moved=tuple(moved), checked=checked, summary=summary,
                        out_dir=out_dir, notes=tuple(notes))
+
+
+CHECK_SCHEMA = BASELINE_SCHEMA.with_name("check.schema.json")
+CHECK_SCHEMA_VERSION = 1
+
+
+def _check_errors(doc: Any) -> list:
+    import jsonschema
+    validator = jsonschema.Draft202012Validator(json.loads(CHECK_SCHEMA.read_text()))
+    return sorted(validator.iter_errors(doc), key=lambda e: list(e.absolute_path))
+
+
+def write_check(record: CheckRecord, path: Path) -> None:
+    """Validate ``record`` against ``check.schema.json`` and write it atomically to ``path``."""
+    from compare.core.imageio import atomic_write_text
+    doc = to_json(record)
+    errors = _check_errors(doc)
+    if errors:        # a writer bug, not a user's input: keep its traceback
+        raise AssertionError(f"check record does not match its schema: {errors[0].message}")
+    atomic_write_text(Path(path), json.dumps(doc, indent=1, allow_nan=False) + "\n")
+
+
+def read_check(path: str | os.PathLike) -> CheckRecord:
+    """Read ``check.json`` back as a :class:`CheckRecord`; InputError naming the file when it is bad."""
+    from compare.core.errors import shorten
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: no check.json (run `compare check` first)") from None
+    except (OSError, ValueError, RecursionError) as exc:
+        raise InputError(f"{path}: unreadable check record ({shorten(str(exc) or type(exc).__name__, 200)})") from None
+    if not isinstance(doc, dict) or doc.get("schema_version") != CHECK_SCHEMA_VERSION:
+        got = doc.get("schema_version") if isinstance(doc, dict) else type(doc).__name__
+        raise InputError(f"{path}: schema_version {shorten(repr(got), 40)}, this version reads "
+                         f"{CHECK_SCHEMA_VERSION}")
+    errors = _check_errors(doc)
+    if errors:
+        where = "/".join(str(p) for p in errors[0].absolute_path) or "(root)"
+        raise InputError(f"{path}: at {where}: {shorten(errors[0].message, 200)} (check schema version "
+                         f"{CHECK_SCHEMA_VERSION})")
+    return from_json(CheckRecord, doc)
 
 
 def experiment_settings(settings: dict[str, Any], cls, *, seed: int | None = None):

@@ -15,7 +15,7 @@ from typing import Any
 
 from compare.core.errors import InputError
 from compare.core.provenance import provenance
-from compare.core.records import SceneRecord, Summary
+from compare.core.records import SceneRecord, Summary, from_json
 from compare.reference.ladder import STEP_NAMES
 
 #: 2: every record field is always written (``null`` when it does not apply), the pooled
@@ -106,8 +106,12 @@ def write_summary(out_dir: Path, summary: dict[str, Any]) -> None:
     atomic_write_text(out_dir / "summary.csv", summary_csv(summary))
 
 
-def read_summary(out_dir: Path) -> dict[str, Any]:
-    """Load and validate ``out_dir/summary.json``; InputError naming the file when it is bad."""
+def read_summary(out_dir: Path) -> Summary:
+    """Load, validate and type ``out_dir/summary.json``; InputError naming the file when it is bad.
+
+    Returns the :class:`compare.core.records.Summary` the run wrote (records all the way down;
+    ``to_json`` of it gives the file's JSON again).
+    """
     path = Path(out_dir) / "summary.json"
     try:
         summary = json.loads(path.read_text())
@@ -124,4 +128,7 @@ def read_summary(out_dir: Path) -> dict[str, Any]:
         raise InputError(f"{path}: schema_version {summary.get('schema_version')!r}, "
                          f"this version reads {SCHEMA_VERSION}")
     validate_summary(summary)
-    return summary
+    try:
+        return from_json(Summary, summary)
+    except ValueError as exc:
+        raise InputError(f"{path}: {exc}") from None
