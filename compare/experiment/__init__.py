@@ -8,9 +8,11 @@
 -   :mod:`compare.experiment.images`: the run's EXR files and their metadata.
 -   :mod:`compare.experiment.publish`: the atomic stage/swap/recover of the report directory.
 -   :mod:`compare.experiment.summary_file`: the ``summary.json`` file: schema, validation, CSV.
+-   :mod:`compare.experiment.ladder_run`: a scene's effect ladder and error budget in a run.
+-   :mod:`compare.experiment.regression`: the regression check against a baseline (``check.json``).
 
-Layers, lowest first: :mod:`compare.core.jsonutil` and :mod:`compare.core.provenance` (imported by every
-record writer) < ``records``, ``images``, ``publish``, ``variant_cache`` < ``tasks`` < ``run``.
+Layers, lowest first: ``stats_records``, ``images``, ``publish``, ``variant_cache``, ``summary_file``
+< ``ladder_run``, ``tasks`` < ``run`` < ``regression`` (the check re-runs a baseline's scenes).
 No module imports from a layer above it.
 """
 

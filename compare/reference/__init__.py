@@ -4,8 +4,8 @@
 (:mod:`.steps`, :mod:`.translate`; :mod:`.ladder` the steps), picks the variant
 (:mod:`.variant`), renders progressive passes of two independent halves until the noise target
 or a budget is reached (:mod:`.passes`), casts pixel-centre rays for the object ids
-(:mod:`.object_ids`) and caches the result (:mod:`.reference_cache`); :mod:`.render` is the engine. Only this package imports mitsuba and
-drjit, lazily.
+(:mod:`.object_ids`) and caches the result (:mod:`.reference_cache`); :mod:`.render` is the
+engine. Mitsuba and Dr.Jit are imported lazily, inside the functions that render.
 
 Mitsuba's variant is process-global state: ``render_reference`` calls ``mi.set_variant`` with
 its choice every time and restores nothing; code that uses Mitsuba itself must set its own

@@ -5,7 +5,7 @@
 -   :mod:`compare.report.html`: the Jinja2 page shell (templates, autoescaping, one style sheet).
 -   :mod:`compare.report.figures`: the figures, as PNG bytes.
 
-``python -m compare report --rebuild DIR`` rebuilds an existing report directory's page.
+``compare report --rebuild --out DIR`` rebuilds an existing report directory's page.
 """
 
 from __future__ import annotations
