@@ -1,9 +1,11 @@
 """The runner's ladder integration, end to end with a stand-in ladder (this test's own, never the
 product's): the steps' images and records, the budget terms and each variant's first link, all
-checked against the EXR files the run wrote, and a cached variant's budget."""
+checked against the EXR files the run wrote (each heuristic link against the two heuristic images it
+joins, rendered again here), and a cached variant's budget."""
 
 from __future__ import annotations
 
+import itertools
 import json
 from dataclasses import replace
 
@@ -47,7 +49,7 @@ def _xyz(path):
 def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch):
     import jsonschema
 
-    import compare.reference.ladder as ladder_mod
+    import compare.reference.render as ladder_mod
     from compare.analysis.budget import triangle_excess
     from compare.core.imageio import read_exr
     from compare.experiment.run import run_scenes
@@ -87,36 +89,60 @@ def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch):
     for t, (a, b) in zip(terms, [(model_xyz, lights_xyz), (lights_xyz, ref_xyz)], strict=True):
         cmp = compare_images(b, a, banding=False, flip=False)       # recomputed from the files
         assert t["stats"]["all"]["mean"] == pytest.approx(cmp.stats["all"]["mean"], rel=1e-6)
+        assert t["group"] == "physical"
+        # the link's own map, written once per scene
+        np.testing.assert_allclose(read_exr(out / t["files"]["delta_e"])[0]["delta_e"], cmp.maps["delta_e"],
+                                   atol=1e-6)
         step_maps.append(cmp.maps["delta_e"])
 
-    # each heuristic variant's first link, against the model image and its own written maps
+    # each heuristic variant's own links: its heuristic shortcuts, then the spectral link to model
+    from compare.analysis.heuristic_chain import chain_settings, render_chain_image
+    from compare.experiment.plan import ExperimentSettings, quick_scene
+    from compare.scene.load import load_scene
+    scene = quick_scene(load_scene(p), ExperimentSettings(quick=True))
     heur = [v for v in sc["variants"] if v["renderer"] == "heuristic"]
-    assert heur and all(v["budget"]["key"] == "heuristic-model" for v in heur)
+    assert heur
     for v in heur:
         v_xyz, _ = _xyz(out / v["files"]["image"])
         maps = read_exr(out / v["files"]["delta_e"])[0]
-        direct = compare_images(model_xyz, v_xyz, banding=False, flip=False)
+        settings = {k: v["settings"][k] for k in ("shading", "workflow", "specular", "tessellation")}
+        entries = chain_settings(scene, settings)
+        images = [v_xyz] + [render_chain_image(scene, st).xyz for _, st in entries[1:]]
+        links = v["heuristic_links"]
+        assert [t["target"] for t in links] == [name for name, _ in entries[1:]]
+        assert all(t["group"] == "heuristic" for t in links)
+        for t, (a, b) in zip(links, itertools.pairwise(images), strict=True):
+            direct = compare_images(b, a, banding=False, flip=False)
+            assert t["stats"]["all"]["mean"] == pytest.approx(direct.stats["all"]["mean"], rel=1e-5, abs=1e-6)
+            np.testing.assert_allclose(maps[t["files"]["channel"]], direct.maps["delta_e"], atol=1e-5)
         b = v["budget"]
-        assert b["stats"]["all"]["mean"] == pytest.approx(direct.stats["all"]["mean"], rel=1e-6)
-        np.testing.assert_allclose(maps["budget_model_delta_e"], direct.maps["delta_e"], atol=1e-6)
-        chain = [maps["budget_model_delta_e"], *step_maps]
+        assert (b["source"], b["target"], b["group"]) == (entries[-1][0], "model", "spectral")
+        direct = compare_images(model_xyz, images[-1], banding=False, flip=False)
+        assert b["stats"]["all"]["mean"] == pytest.approx(direct.stats["all"]["mean"], rel=1e-5)
+        np.testing.assert_allclose(maps["budget_model_delta_e"], direct.maps["delta_e"], atol=1e-5)
+        chain = [maps[t["files"]["channel"]] for t in links] + [maps["budget_model_delta_e"], *step_maps]
         assert b["triangle"] == pytest.approx(triangle_excess(maps["delta_e"], chain))
         assert b["triangle"]["n"] == 24 * 18
-    assert all(v["budget"] is None for v in sc["variants"] if v["renderer"] == "reference")
+    assert all(v["budget"] is None and v["heuristic_links"] is None
+               for v in sc["variants"] if v["renderer"] == "reference")
 
-    # summary.csv: one column per link, by the step it ends at
+    # summary.csv: one column per link, by the image it ends at; empty where a link is absent
     import csv
     rows = {r["variant"]: r for r in csv.DictReader((out / "summary.csv").open())}
     for v in heur:
         r = rows[v["id"]]
         assert float(r["budget_model_mean"]) == pytest.approx(v["budget"]["stats"]["all"]["mean"], rel=1e-9)
+        for t in v["heuristic_links"]:
+            assert float(r[f"budget_{t['target']}_mean"]) == pytest.approx(t["stats"]["all"]["mean"], rel=1e-9)
+        if v["settings"]["shading"] == "phong":
+            assert r["budget_perpixel_mean"] == ""
         assert float(r["budget_lights_mean"]) == pytest.approx(terms[0]["stats"]["all"]["mean"], rel=1e-9)
         assert float(r["budget_global_mean"]) == pytest.approx(terms[1]["stats"]["all"]["mean"], rel=1e-9)
         assert r["budget_brdf_mean"] == r["budget_fog_mean"] == r["budget_shadows_mean"] == ""
 
 
 def test_a_cached_variant_keeps_its_budget(tmp_path, monkeypatch):
-    import compare.reference.ladder as ladder_mod
+    import compare.reference.render as ladder_mod
     from compare.experiment.run import run_scenes
 
     monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))
@@ -127,4 +153,5 @@ def test_a_cached_variant_keeps_its_budget(tmp_path, monkeypatch):
     warm = run_scenes([p], quick=True, out_dir=tmp_path / "b", progress=False)["scenes"][0]
     heur = [(c, w) for c, w in zip(cold["variants"], warm["variants"], strict=True)
             if c["renderer"] == "heuristic"]
-    assert heur and all(w["cached"] and w["budget"] == c["budget"] for c, w in heur)
+    assert heur and all(w["cached"] and w["budget"] == c["budget"]
+                        and w["heuristic_links"] == c["heuristic_links"] for c, w in heur)

@@ -1,4 +1,9 @@
-"""The error budget: how much of a heuristic image's ΔE00 each physical effect accounts for.
+"""The error budget: how much of a heuristic image's ΔE00 each cause accounts for.
+
+The chain starts on the heuristic side (:mod:`compare.analysis.heuristic_chain`): the variant's
+own shortcuts (interpolation, tessellation, specular model, gamma workflow and clamping, pixel
+sampling), each removed by re-rendering with the heuristic itself (:func:`heuristic_terms`), then
+the spectral link from the last heuristic image to ``model``, then the ladder's physical steps.
 
 A scene's reference is a ladder of renders (:mod:`compare.reference.ladder`), each adding one
 physical effect to the one before: ``model`` (the heuristic's own equation, evaluated
@@ -32,9 +37,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
+from compare.analysis.heuristic_chain import (
+    HEURISTIC_EFFECTS,
+    HEURISTIC_LINKS,
+    MODEL_IMAGE,
+    chain_settings,
+    render_chain_image,
+    spectral_effect,
+)
 from compare.core.errors import InputError
 from compare.core.result import NoiseFloor, RenderResult
 from compare.metrics.comparison import Comparison, compare_images
@@ -43,7 +57,12 @@ from compare.reference.ladder import STEP_NAMES, LadderStep
 #: The name of the test image at the bottom of the chain.
 HEURISTIC = "heuristic"
 
-#: Step name -> the effect that the pair ending at that step isolates.
+#: Link groups (docs/metrics.md §8): the heuristic's own shortcuts, the spectral link (heuristic
+#: image -> ``model``) and the ladder's physical steps.
+GROUPS = ("heuristic", "spectral", "physical")
+
+#: Step name -> the effect that the pair ending at that step isolates (a step this table does
+#: not name is labelled by its own name: :func:`effect_of`).
 EFFECTS: dict[str, str] = {
     "model": "spectral vs RGB products (and the translation)",
     "brdf": "lobe normalisation",
@@ -52,6 +71,19 @@ EFFECTS: dict[str, str] = {
     "shadows": "shadows",
     "global": "interreflection",
 }
+
+
+def effect_of(target: str) -> str:
+    """The effect of the link ending at ``target``: a heuristic link's, a ladder step's, or the
+    step's own name for a step :data:`EFFECTS` does not know yet."""
+    return HEURISTIC_EFFECTS.get(target) or EFFECTS.get(target) or target
+
+
+def link_group(target: str) -> str:
+    """The :data:`GROUPS` entry of the link ending at ``target``."""
+    if target in HEURISTIC_EFFECTS:
+        return "heuristic"
+    return "spectral" if target == MODEL_IMAGE else "physical"
 
 
 @dataclass(frozen=True)
@@ -179,7 +211,7 @@ def compare_pair(reference: RenderResult, test: RenderResult) -> Comparison:
 
 def step_terms(ladder: Sequence[LadderStep]) -> tuple[BudgetTerm, ...]:
     """The budget terms between rendered steps: the same for every heuristic variant of a scene."""
-    return tuple(BudgetTerm(source=a.name, target=b.name, effect=EFFECTS[b.name], skipped=skipped,
+    return tuple(BudgetTerm(source=a.name, target=b.name, effect=effect_of(b.name), skipped=skipped,
                             comparison=compare_pair(b.result, a.result))
                  for a, b, skipped in step_pairs(ladder))
 
@@ -195,6 +227,56 @@ def model_term(ladder: Sequence[LadderStep], heuristic: RenderResult) -> BudgetT
     model = validate_ladder(ladder)[0]
     return BudgetTerm(source=HEURISTIC, target=model.name, effect=EFFECTS[model.name], skipped=(),
                       comparison=compare_pair(model.result, heuristic))
+
+
+def _skipped_links(source: str, target: str) -> tuple[str, ...]:
+    """The heuristic links between the images ``source`` and ``target`` that a chain left out."""
+    names = [lk.name for lk in HEURISTIC_LINKS]
+    lo = names.index(source) + 1 if source in names else 0
+    hi = names.index(target) if target in names else len(names)
+    return tuple(names[lo:hi])
+
+
+def heuristic_terms(scene, settings: dict, heuristic: RenderResult, model: RenderResult, *,
+                    render=None) -> tuple[BudgetTerm, ...]:
+    """A variant's heuristic links and its spectral link, in the chain's fixed order.
+
+    Parameters
+    ----------
+    scene
+        The :class:`compare.scene.model.Scene` the variant was rendered from (same image size).
+    settings
+        The variant's renderer settings (``shading``, ``workflow``, ``specular``,
+        ``tessellation``, optionally ``clamp``).
+    heuristic
+        The variant's own image (heuristic or OpenGL; an OpenGL variant's first link then also
+        holds Mesa's ≤ 1/255 difference from the heuristic renderer).
+    model
+        The ladder's ``model`` step (its noise floor and halves are the spectral link's).
+    render
+        ``(scene, chain settings) -> RenderResult``; default
+        :func:`compare.analysis.heuristic_chain.render_chain_image`.
+
+    Returns
+    -------
+    tuple of BudgetTerm
+        One per heuristic link the variant takes (:func:`compare.analysis.heuristic_chain.chain_settings`;
+        each is ΔE00 of the later heuristic image, as reference, against the earlier one), then
+        the last heuristic image against ``model`` (effect
+        :func:`compare.analysis.heuristic_chain.spectral_effect`). ``skipped`` names the links
+        not taken between the two images of a term.
+    """
+    render = render or render_chain_image
+    entries = chain_settings(scene, settings)
+    images = [(entries[0][0], heuristic)] + [(name, render(scene, s)) for name, s in entries[1:]]
+    terms = [BudgetTerm(source=a, target=b, effect=effect_of(b), skipped=_skipped_links(a, b),
+                        comparison=compare_pair(rb, ra))
+             for (a, ra), (b, rb) in pairwise(images)]
+    last, r_last = images[-1]
+    terms.append(BudgetTerm(source=last, target=MODEL_IMAGE, effect=spectral_effect(scene),
+                            skipped=_skipped_links(last, MODEL_IMAGE),
+                            comparison=compare_pair(model, r_last)))
+    return tuple(terms)
 
 
 def error_budget(ladder: Sequence[LadderStep], heuristic: RenderResult) -> tuple[BudgetTerm, ...]:

@@ -99,7 +99,11 @@ class BudgetTermRecord:
 
     ``key`` is ``<source>-<target>``; ``effect`` names what the pair isolates; ``skipped`` the
     ladder steps between them that the scene does not render; ``stats`` and ``split`` as in a
-    variant, with the floor of both images' noise; ``triangle`` only on a variant's first link.
+    variant, with the floor of both images' noise; ``triangle`` only on a variant's spectral link
+    (its whole chain's check). ``group``: ``"heuristic"`` (a heuristic shortcut, measured with the
+    heuristic renderer), ``"spectral"`` (the last heuristic image → ``model``) or ``"physical"``
+    (a ladder step); ``files``: where its ΔE00 map is (``{"delta_e": path}``, or
+    ``{"delta_e": path, "channel": name}`` for a channel of a variant's maps EXR).
     """
 
     key: str
@@ -111,6 +115,8 @@ class BudgetTermRecord:
     split: dict[str, float | None]
     non_finite: dict[str, int]
     triangle: TriangleRecord | None = None
+    group: Literal["heuristic", "spectral", "physical"] | None = None
+    files: dict[str, str] | None = None
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> BudgetTermRecord:
@@ -152,6 +158,7 @@ class VariantRecord(ComparisonFields):
     cached: bool = False
     measured_utc: str | None = None
     budget: BudgetTermRecord | None = None
+    heuristic_links: list[BudgetTermRecord] | None = None
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -105,52 +105,84 @@ def step_records(steps, sdir: Path, rel: str, scene_name: str, *,
     return out
 
 
-def term_record(term, triangle: TriangleRecord | None = None) -> BudgetTermRecord:
-    """The record of a :class:`compare.analysis.budget.BudgetTerm`: pair, effect, statistics."""
+def term_record(term, triangle: TriangleRecord | None = None, *,
+                files: dict[str, str] | None = None) -> BudgetTermRecord:
+    """The record of a :class:`compare.analysis.budget.BudgetTerm`: pair, effect, group, statistics."""
+    from compare.analysis.budget import link_group
     cmp = term.comparison
     st = normalise_stats(cmp.stats)
     split = {k: (st.get("all") or {}).get(f"mean_abs_{k}") for k in ("dL", "dC", "dH")}
     return BudgetTermRecord(key=term.key, source=term.source, target=term.target, effect=term.effect,
                             skipped=list(term.skipped), stats=st, split=jsonable(split),
-                            non_finite=dict(cmp.non_finite), triangle=triangle)
+                            non_finite=dict(cmp.non_finite), triangle=triangle,
+                            group=link_group(term.target), files=files)
 
 
-def scene_budget(steps) -> tuple[BudgetRecord, np.ndarray | None]:
+def scene_budget(steps, *, sdir: Path | None = None, rel: str | None = None,
+                 scene_name: str = "") -> tuple[BudgetRecord, np.ndarray | None]:
     """The scene's links between steps, and the per-pixel sum of their ΔE00 maps ((H, W)
-    float32, for each variant's triangle check; None when the ladder has one rendered step)."""
+    float32, for each variant's triangle check; None when the ladder has one rendered step).
+
+    With ``sdir`` (the scene's output directory) and ``rel`` (its path in the report), each
+    link's ΔE00 map is written to ``ladder/<key>/delta_e.exr`` and named in its record's ``files``.
+    """
     from compare.analysis.budget import step_terms
     terms = step_terms(steps)
-    total = None
+    total, records = None, []
     for t in terms:
         m = np.asarray(t.comparison.maps["delta_e"], dtype=np.float32)
         total = m.copy() if total is None else total + m
-    return BudgetRecord(terms=[term_record(t) for t in terms]), total
+        files = None
+        if sdir is not None:
+            write_maps(sdir / "ladder" / t.key / "delta_e.exr", {"delta_e": m},
+                       image_meta(scene_name, "budget_link", link=t.key))
+            files = {"delta_e": f"{rel}/ladder/{t.key}/delta_e.exr"}
+        records.append(term_record(t, files=files))
+    return BudgetRecord(terms=records), total
 
 
-def variant_budget(model, heuristic, headline_delta_e: np.ndarray,
-                   step_sum: np.ndarray | None) -> tuple[BudgetTermRecord, np.ndarray]:
-    """A variant's heuristic → ``model`` link, with the triangle check of its whole chain.
+def link_channel(target: str) -> str:
+    """The channel of a variant's maps EXR holding the ΔE00 map of its link ending at ``target``."""
+    return f"budget_{target}_delta_e"
+
+
+def variant_budget(scene, settings: dict, model, heuristic, headline_delta_e: np.ndarray,
+                   step_sum: np.ndarray | None, maps_file: str | None = None
+                   ) -> tuple[list[BudgetTermRecord], BudgetTermRecord, dict[str, np.ndarray]]:
+    """A variant's heuristic links and spectral link, with the triangle check of its whole chain.
 
     Parameters
     ----------
+    scene
+        The scene as the variant was rendered (its image size).
+    settings
+        The variant's renderer settings.
     model
-        The ``model`` step's RenderResult (its ``noise_floor`` is the link's floor).
+        The ``model`` step's RenderResult (its ``noise_floor`` and halves are the spectral link's).
     heuristic
         The variant's RenderResult.
     headline_delta_e
         (H, W) ΔE00 of the variant against the headline reference.
     step_sum
         (H, W) sum of the scene's links' ΔE00 maps (:func:`scene_budget`), or None.
+    maps_file
+        The variant's maps EXR in the report (the records name their channel in it).
 
     Returns
     -------
-    (record, delta_e)
-        The link's record with its ``triangle`` (:func:`compare.analysis.budget.triangle_excess`)
-        and its (H, W) ΔE00 map (written beside the variant's other maps).
+    (heuristic_links, spectral, maps)
+        The heuristic links' records in chain order; the spectral link's record with the
+        ``triangle`` of the whole chain (:func:`compare.analysis.budget.triangle_excess`); and
+        each link's (H, W) ΔE00 map by channel name (:func:`link_channel`), written beside the
+        variant's other maps.
     """
-    from compare.analysis.budget import model_term, triangle_excess
-    from compare.reference.ladder import LadderStep
-    term = model_term((LadderStep("model", True, model),), heuristic)
-    de = term.comparison.maps["delta_e"]
-    chain = [de] if step_sum is None else [de, step_sum]
-    return term_record(term, TriangleRecord(**triangle_excess(headline_delta_e, chain))), de
+    from compare.analysis.budget import heuristic_terms, triangle_excess
+    terms = heuristic_terms(scene, settings, heuristic, model)
+    maps = {link_channel(t.target): t.comparison.maps["delta_e"] for t in terms}
+    chain = list(maps.values()) + ([] if step_sum is None else [step_sum])
+    tri = TriangleRecord(**triangle_excess(headline_delta_e, chain))
+
+    def files(t):
+        return None if maps_file is None else {"delta_e": maps_file, "channel": link_channel(t.target)}
+    links = [term_record(t, files=files(t)) for t in terms[:-1]]
+    return links, term_record(terms[-1], tri, files=files(terms[-1])), maps

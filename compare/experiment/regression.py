@@ -19,7 +19,8 @@ from the scene's reference noise floor (:func:`default_tolerance`); a tolerance 
 
 Besides the variants, ``variants`` holds the error budget's links (:func:`comparisons`):
 ``budget:<source>-<target>`` for a scene's links between ladder steps and
-``budget:heuristic-model:<variant id>`` for a variant's first link. Their statistics carry the
+``budget:<source>-<target>:<variant id>`` for each of a variant's own links (its heuristic links and
+its spectral link). Their statistics carry the
 noise floor of both images of the pair, so the same default tolerances apply.
 """
 
@@ -140,9 +141,9 @@ def comparisons(scene: dict[str, Any]) -> list[tuple[str, dict[str, Any], str | 
     """``(id, stats, maps file)`` of every comparison of a summary scene a baseline can hold.
 
     The variants (their ``id``, ΔE maps EXR), the scene's error-budget links between ladder
-    steps (``budget:<key>``, no maps file) and each variant's first budget link
-    (``budget:heuristic-model:<variant id>``; its map is a channel of the variant's maps EXR,
-    not the ``delta_e`` a moved-row picture shows, so none is named).
+    steps (``budget:<key>``, no maps file) and each variant's own links, its heuristic links
+    then its spectral link (``budget:<key>:<variant id>``; their maps are channels of the
+    variant's maps EXR, not the ``delta_e`` a moved-row picture shows, so none is named).
     """
     out = []
     for v in scene.get("variants", []):
@@ -150,8 +151,7 @@ def comparisons(scene: dict[str, Any]) -> list[tuple[str, dict[str, Any], str | 
     for t in (scene.get("budget") or {}).get("terms", []):
         out.append((f"{BUDGET_PREFIX}{t['key']}", t.get("stats") or {}, None))
     for v in scene.get("variants", []):
-        b = v.get("budget")
-        if b:
+        for b in [*(v.get("heuristic_links") or []), *([v["budget"]] if v.get("budget") else [])]:
             out.append((f"{BUDGET_PREFIX}{b['key']}:{v['id']}", b.get("stats") or {}, None))
     return out
 

@@ -125,7 +125,7 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     # --- the ladder's images and the error budget between its steps ---
     t0 = time.perf_counter()
     ladder_rec = ladder.step_records(steps, sdir, rel, scene.name, headline_files=ref_files)
-    budget_rec, step_sum = ladder.scene_budget(steps)
+    budget_rec, step_sum = ladder.scene_budget(steps, sdir=sdir, rel=rel, scene_name=scene.name)
     model = ladder.slim(steps[0].result)
     left_out.update({f"ladder.{s.name}": s.reason for s in steps if not s.rendered})
     stage["ladder_s"] = time.perf_counter() - t0

@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from compare.analysis.heuristic_chain import HEURISTIC_LINKS
 from compare.core.errors import InputError
 from compare.core.provenance import provenance
 from compare.core.records import SceneRecord, Summary
@@ -65,8 +66,10 @@ def summary_csv(summary: dict[str, Any]) -> str:
     cols += [f"all_{k}" for k in CSV_STATS]
     cols += [f"{m}_{k}" for m in CSV_MASKS for k in ("mean", "p95")]
     cols += ["dL", "dC", "dH", "flip_mean"]
-    # the error budget: mean ΔE00 (all pixels) of the link ending at each ladder step
-    cols += [f"budget_{t}_mean" for t in STEP_NAMES] + ["budget_frac_over_sum"]
+    # the error budget: mean ΔE00 (all pixels) of the link ending at each heuristic link's image
+    # (empty where the variant does not take it) and at each ladder step
+    cols += [f"budget_{t}_mean" for t in (*(lk.name for lk in HEURISTIC_LINKS), *STEP_NAMES)]
+    cols += ["budget_frac_over_sum"]
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
     w.writeheader()
@@ -89,8 +92,10 @@ def summary_csv(summary: dict[str, Any]) -> str:
             for k in ("dL", "dC", "dH"):
                 row[k] = (v.get("split") or {}).get(k)
             if v.get("budget"):
-                for t in [v["budget"], *((s.get("budget") or {}).get("terms") or [])]:
-                    row[f"budget_{t['target']}_mean"] = ((t.get("stats") or {}).get("all") or {}).get("mean")
+                for t in [*(v.get("heuristic_links") or []), v["budget"],
+                          *((s.get("budget") or {}).get("terms") or [])]:
+                    if f"budget_{t['target']}_mean" in cols:
+                        row[f"budget_{t['target']}_mean"] = ((t.get("stats") or {}).get("all") or {}).get("mean")
                 row["budget_frac_over_sum"] = (v["budget"].get("triangle") or {}).get("frac_over")
             w.writerow(row)
     return buf.getvalue()

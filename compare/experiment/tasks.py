@@ -79,11 +79,14 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
                                   reason=f"{type(exc).__name__}: {exc}")
     result = timing.result
     cmp = compare_images(reference, result, noise_floor=reference.noise_floor)
-    budget, maps = None, cmp.maps
+    budget, links, maps = None, None, cmp.maps
     if item.get("model") is not None:
-        budget, model_de = variant_budget(item["model"], result, cmp.maps["delta_e"],
-                                          item.get("step_delta_e_sum"))
-        maps = {**cmp.maps, "budget_model_delta_e": model_de}
+        # the heuristic links re-render the variant with the heuristic itself (noise-free,
+        # milliseconds each); the spectral link compares the last of them with the model step
+        links, budget, link_maps = variant_budget(scene, v.settings, item["model"], result,
+                                                  cmp.maps["delta_e"], item.get("step_delta_e_sum"),
+                                                  maps_file=files["delta_e"])
+        maps = {**cmp.maps, **link_maps}
     fields = comparison_record(cmp)
     if fields["banding"] is not None and fields["banding"].get("measurable"):
         fields["banding"]["cambi"] = display_cambi(result.xyz)
@@ -109,7 +112,7 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
         prepare_s=float(prepare_s) if prepare_s is not None else None,
         prepare_s_last_call=float(prepare_last) if prepare_last is not None else None,
         files=files, cached=False, measured_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        budget=budget, **fields)
+        budget=budget, heuristic_links=links, **fields)
     if key is not None:
         variant_cache.store(Path(item["cache_dir"]), key, vdir, rec)
     if cache_note is not None:

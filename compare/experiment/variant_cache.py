@@ -91,6 +91,9 @@ def load(root: Path, key: str, vdir: Path) -> tuple[VariantRecord | None, str | 
         rec = VariantRecord(**entry.record)
         if isinstance(rec.budget, dict):
             rec = replace(rec, budget=BudgetTermRecord.from_json(rec.budget))
+        if rec.heuristic_links is not None:
+            rec = replace(rec, heuristic_links=[BudgetTermRecord.from_json(t) if isinstance(t, dict) else t
+                                                for t in rec.heuristic_links])
     except CacheError as exc:
         return None, str(exc)
     except TypeError as exc:                      # the schema and the dataclass disagree: not trusted

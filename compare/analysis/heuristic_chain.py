@@ -1,0 +1,217 @@
+"""The heuristic side of the error budget: the heuristic's own shortcuts, one link each.
+
+A heuristic variant differs from the ladder's ``model`` step (OpenGL's equation evaluated
+spectrally per pixel on the exact surface, integrated over each pixel's area) by several
+approximations of its own before any physics: it interpolates colours between vertices, draws a
+tessellated surface, lights display-encoded values and clamps them, specular with another lobe
+than the scene's light model, and samples each pixel at its centre. Each is removed in turn by
+re-rendering with the heuristic renderer itself (noise-free, milliseconds), in one fixed order
+(:data:`HEURISTIC_LINKS`):
+
+    variant → per-pixel (Phong) shading → fine tessellation → the scene's specular model
+            → linear unclamped workflow → pixel-area sampling → ``model``
+
+A link the variant does not take (a Phong-shaded variant has no interpolation link) is absent
+from its chain, not a zero. The last image, the supersampled per-pixel heuristic, differs from
+``model`` only by what RGB products cannot express: the spectral link (:func:`spectral_effect`).
+
+The links do not commute (interpolation error depends on the tessellation, clamping on the
+workflow), so their sizes depend on the order; docs/metrics.md §8 gives the order's reasons and
+how much it moves each link on one scene.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from compare.core.errors import InputError
+from compare.core.result import RenderResult
+from compare.scene.model import ImageSpec, Scene
+
+#: Segments of the fine tessellation: a sphere of radius r px polygonised with n segments around
+#: deviates from the exact silhouette by r·(1 − cos(π/n)), 0.03 px for r = 100 px and n = 128, far
+#: below a pixel; finer tessellations only cost time.
+FINE_TESSELLATION = 128
+
+#: Samples per pixel axis of the pixel-area (supersampled) image: an odd count puts the middle
+#: sample on the pixel centre (its object id is the centre-sampled image's); 5 × 5 box-filtered
+#: samples leave a coverage error of at most 1/50 of an edge's contrast per pixel, against the
+#: box filter the reference integrates.
+AREA_SAMPLES = 5
+
+#: Names of the images at the two ends of the heuristic side: the variant's own image and the
+#: ladder's first step.
+VARIANT_IMAGE = "heuristic"
+MODEL_IMAGE = "model"
+
+
+@dataclass(frozen=True)
+class HeuristicLink:
+    """One of the heuristic's own approximations, removed by re-rendering.
+
+    Attributes
+    ----------
+    name
+        The image after the link (``[a-z]+``: part of a link's key ``<source>-<name>``).
+    effect
+        What the link measures, for tables.
+    remove
+        ``(scene, settings) -> settings`` with the approximation removed, or None when the
+        settings do not take it (the link is then absent).
+    """
+
+    name: str
+    effect: str
+    remove: Callable[[Scene, dict[str, Any]], dict[str, Any] | None]
+
+
+def _effective_tessellations(scene: Scene, tessellation: int | None) -> list[int]:
+    return [int(tessellation if tessellation is not None else o.tessellation)
+            for o in scene.objects if o.shape != "mesh"]
+
+
+def _per_pixel(scene: Scene, s: dict[str, Any]) -> dict[str, Any] | None:
+    return None if s["shading"] == "phong" else {**s, "shading": "phong"}
+
+
+def _fine(scene: Scene, s: dict[str, Any]) -> dict[str, Any] | None:
+    tess = _effective_tessellations(scene, s["tessellation"])
+    if not tess or min(tess) >= FINE_TESSELLATION:
+        return None      # only mesh files (drawn as they are) or already fine
+    return {**s, "tessellation": max(FINE_TESSELLATION, max(tess))}
+
+
+def _scene_lobe(scene: Scene, s: dict[str, Any]) -> dict[str, Any] | None:
+    own = scene.light_model.specular
+    return None if s["specular"] in (None, own) else {**s, "specular": own}
+
+
+def _linear_float(scene: Scene, s: dict[str, Any]) -> dict[str, Any] | None:
+    if s["workflow"] == "linear" and not s["clamp"]:
+        return None
+    return {**s, "workflow": "linear", "clamp": False}
+
+
+def _pixel_area(scene: Scene, s: dict[str, Any]) -> dict[str, Any] | None:
+    return None if s["area_samples"] > 1 else {**s, "area_samples": AREA_SAMPLES}
+
+
+#: The heuristic links in their fixed order (docs/metrics.md §8 gives its reasons): the geometric
+#: approximations first (where the equation is evaluated), then what is computed there.
+HEURISTIC_LINKS: tuple[HeuristicLink, ...] = (
+    HeuristicLink("perpixel", "interpolation (per-vertex → per-pixel shading)", _per_pixel),
+    HeuristicLink("fine", f"tessellation (→ {FINE_TESSELLATION} segments)", _fine),
+    HeuristicLink("lobe", "specular model (→ the scene's)", _scene_lobe),
+    HeuristicLink("linear", "gamma workflow and clamping (→ linear, unclamped)", _linear_float),
+    HeuristicLink("area", f"pixel sampling (centre → pixel area, {AREA_SAMPLES}×{AREA_SAMPLES})",
+                  _pixel_area),
+)
+
+#: Link name -> effect, for every heuristic link.
+HEURISTIC_EFFECTS: dict[str, str] = {lk.name: lk.effect for lk in HEURISTIC_LINKS}
+
+#: The upsampling Mitsuba 3 applies to an RGB reflectance or emission in a spectral variant.
+RGB_UPSAMPLING = "Mitsuba 3's RGB-to-spectrum upsampling (Jakob & Hanika 2019)"
+
+
+def start_settings(settings: dict[str, Any]) -> dict[str, Any]:
+    """A variant's renderer settings in the chain's form: ``shading``, ``workflow``,
+    ``specular``, ``tessellation``, ``clamp`` (default True, OpenGL's) and ``area_samples`` (1:
+    the pixel centre)."""
+    known = ("shading", "workflow", "specular", "tessellation", "clamp")
+    unknown = sorted(set(settings) - set(known))
+    if unknown:
+        raise InputError(f"variant settings {unknown} are not settings of the heuristic chain "
+                         f"(allowed: {', '.join(known)})")
+    return {"shading": settings.get("shading", "gouraud"), "workflow": settings.get("workflow", "linear"),
+            "specular": settings.get("specular"), "tessellation": settings.get("tessellation"),
+            "clamp": bool(settings.get("clamp", True)), "area_samples": 1}
+
+
+def chain_settings(scene: Scene, settings: dict[str, Any],
+                   links: tuple[HeuristicLink, ...] = HEURISTIC_LINKS) -> list[tuple[str, dict[str, Any]]]:
+    """The images of a variant's heuristic chain: ``[(name, settings), ...]``.
+
+    The first entry is the variant itself (:data:`VARIANT_IMAGE`, its :func:`start_settings`),
+    then one entry per link it takes, in ``links`` order; each link's settings build on the
+    previous entry's. A link the variant does not take has no entry.
+    """
+    cur = start_settings(settings)
+    out = [(VARIANT_IMAGE, cur)]
+    for lk in links:
+        nxt = lk.remove(scene, cur)
+        if nxt is not None:
+            out.append((lk.name, nxt))
+            cur = nxt
+    return out
+
+
+def box_downsample(values: np.ndarray, k: int) -> np.ndarray:
+    """The mean of each k × k block: a box filter over each output pixel's area.
+
+    Parameters
+    ----------
+    values
+        (k·H, k·W, C) linear values (CIE XYZ); averaging is only meaningful on linear light.
+
+    Returns
+    -------
+    (H, W, C) float32.
+    """
+    h, w = values.shape[0] // k, values.shape[1] // k
+    v = np.asarray(values, dtype=np.float64).reshape(h, k, w, k, -1)
+    return v.mean(axis=(1, 3)).astype(np.float32)
+
+
+def render_chain_image(scene: Scene, settings: dict[str, Any], *, backend: str = "auto") -> RenderResult:
+    """The heuristic image of one chain entry (:func:`chain_settings`).
+
+    ``area_samples`` k > 1 renders the scene k times wider and higher through the same camera
+    (the same frustum, so sample (i, j) of output pixel (x, y) lies at ((x + (i + ½)/k),
+    (y + (j + ½)/k)) in its pixel) and box-averages the XYZ of each k × k block; its object ids
+    are the middle samples' (k odd: the pixel centres). The framebuffer is the XYZ's linear sRGB
+    only for k = 1; for k > 1 it is the block mean of the float framebuffer (linear workflow).
+    """
+    from compare.heuristic import render_heuristic
+    s = dict(settings)
+    k = int(s.pop("area_samples"))
+    if k == 1:
+        return render_heuristic(scene, **s, backend=backend)
+    big = replace(scene, image=ImageSpec(width=scene.image.width * k, height=scene.image.height * k))
+    r = render_heuristic(big, **s, backend=backend)
+    mid = k // 2
+    return replace(r, xyz=box_downsample(r.xyz, k), framebuffer=box_downsample(r.framebuffer, k),
+                   object_id=np.ascontiguousarray(r.object_id[mid::k, mid::k]),
+                   settings={**r.settings, "area_samples": k})
+
+
+def named_spectra(scene: Scene) -> list[str]:
+    """Where ``scene`` names a spectrum for the reference: ``lights[i].spectrum`` and
+    ``materials.<name>.reflectance_spectrum`` of the objects' effective materials."""
+    out = [f"lights[{i}].spectrum" for i, L in enumerate(scene.lights) if L.spectrum is not None]
+    seen = set()
+    for i in range(len(scene.objects)):
+        m = scene.object_material(i)
+        if m is not None and m.reflectance_spectrum is not None and m.name not in seen:
+            seen.add(m.name)
+            out.append(f"materials.{m.name}.reflectance_spectrum")
+    return out
+
+
+def spectral_kind(scene: Scene) -> str:
+    """``"upsampling"`` when every colour of ``scene`` is RGB (the spectral link is then the
+    RGB-to-spectrum upsampling's uncertainty), ``"spectra"`` when it names any spectrum (a
+    physical effect of those spectra)."""
+    return "spectra" if named_spectra(scene) else "upsampling"
+
+
+def spectral_effect(scene: Scene) -> str:
+    """The name of the link from the supersampled heuristic to ``model`` for ``scene``."""
+    if spectral_kind(scene) == "upsampling":
+        return (f"RGB-to-spectrum upsampling uncertainty ({RGB_UPSAMPLING}; RGB-only colours) "
+                "and the translation")
+    return "spectral vs RGB products of the named spectra, and the translation"
