@@ -37,7 +37,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from itertools import pairwise
 
 import numpy as np
 
@@ -45,6 +44,7 @@ from compare.analysis.heuristic_chain import (
     HEURISTIC_EFFECTS,
     HEURISTIC_LINKS,
     MODEL_IMAGE,
+    ChainCache,
     chain_settings,
     render_chain_image,
     spectral_effect,
@@ -238,7 +238,7 @@ def _skipped_links(source: str, target: str) -> tuple[str, ...]:
 
 
 def heuristic_terms(scene, settings: dict, heuristic: RenderResult, model: RenderResult, *,
-                    render=None) -> tuple[BudgetTerm, ...]:
+                    render=None, cache: ChainCache | None = None) -> tuple[BudgetTerm, ...]:
     """A variant's heuristic links and its spectral link, in the chain's fixed order.
 
     Parameters
@@ -256,6 +256,10 @@ def heuristic_terms(scene, settings: dict, heuristic: RenderResult, model: Rende
     render
         ``(scene, chain settings) -> RenderResult``; default
         :func:`compare.analysis.heuristic_chain.render_chain_image`.
+    cache
+        A :class:`compare.analysis.heuristic_chain.ChainCache` of the scene, shared by its
+        variants (the images after the variant's own, and the links between them, are rendered
+        and compared once); None: a fresh one.
 
     Returns
     -------
@@ -267,15 +271,23 @@ def heuristic_terms(scene, settings: dict, heuristic: RenderResult, model: Rende
         not taken between the two images of a term.
     """
     render = render or render_chain_image
+    cache = ChainCache() if cache is None else cache
     entries = chain_settings(scene, settings)
-    images = [(entries[0][0], heuristic)] + [(name, render(scene, s)) for name, s in entries[1:]]
-    terms = [BudgetTerm(source=a, target=b, effect=effect_of(b), skipped=_skipped_links(a, b),
-                        comparison=compare_pair(rb, ra))
-             for (a, ra), (b, rb) in pairwise(images)]
-    last, r_last = images[-1]
+    # the variant's own image is never shared (an OpenGL variant's differs from the heuristic's)
+    keys = [None] + [cache.key(s) for _, s in entries[1:]]
+    images = [heuristic] + [cache.image(scene, s, render) for _, s in entries[1:]]
+
+    def link(i: int) -> Comparison:
+        compute = lambda: compare_pair(images[i + 1], images[i])
+        return compute() if keys[i] is None else cache.link(keys[i], keys[i + 1], compute)
+    terms = [BudgetTerm(source=entries[i][0], target=entries[i + 1][0], effect=effect_of(entries[i + 1][0]),
+                        skipped=_skipped_links(entries[i][0], entries[i + 1][0]), comparison=link(i))
+             for i in range(len(entries) - 1)]
+    last = entries[-1][0]
+    spectral = (compare_pair(model, images[-1]) if keys[-1] is None
+                else cache.link(keys[-1], MODEL_IMAGE, lambda: compare_pair(model, images[-1])))
     terms.append(BudgetTerm(source=last, target=MODEL_IMAGE, effect=spectral_effect(scene),
-                            skipped=_skipped_links(last, MODEL_IMAGE),
-                            comparison=compare_pair(model, r_last)))
+                            skipped=_skipped_links(last, MODEL_IMAGE), comparison=spectral))
     return tuple(terms)
 
 

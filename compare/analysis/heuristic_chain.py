@@ -189,6 +189,39 @@ def render_chain_image(scene: Scene, settings: dict[str, Any], *, backend: str =
                    settings={**r.settings, "area_samples": k})
 
 
+class ChainCache:
+    """The chain images and links of one scene, shared by its variants.
+
+    From the specular-model link on, every variant of a scene reaches the same images (per-pixel,
+    fine, the scene's lobe, linear unclamped, pixel area), so their links and the spectral link
+    are computed once per scene: :func:`compare.analysis.budget.heuristic_terms` looks them up by
+    the settings of the two images they join. One cache per scene (the image size is not part of
+    the key); a copy shipped to another process simply starts empty there.
+    """
+
+    def __init__(self) -> None:
+        self.images: dict[str, RenderResult] = {}
+        self.links: dict[tuple[str, str], Any] = {}
+
+    @staticmethod
+    def key(settings: dict[str, Any]) -> str:
+        """A chain entry's settings as a stable string."""
+        return repr(sorted(settings.items()))
+
+    def image(self, scene: Scene, settings: dict[str, Any], render) -> RenderResult:
+        """``render(scene, settings)``, once per settings."""
+        k = self.key(settings)
+        if k not in self.images:
+            self.images[k] = render(scene, settings)
+        return self.images[k]
+
+    def link(self, a: str, b: str, compute):
+        """``compute()`` once per pair of image keys ``a`` (earlier), ``b`` (later)."""
+        if (a, b) not in self.links:
+            self.links[(a, b)] = compute()
+        return self.links[(a, b)]
+
+
 def named_spectra(scene: Scene) -> list[str]:
     """Where ``scene`` names a spectrum for the reference: ``lights[i].spectrum`` and
     ``materials.<name>.reflectance_spectrum`` of the objects' effective materials."""

@@ -147,7 +147,7 @@ def link_channel(target: str) -> str:
 
 
 def variant_budget(scene, settings: dict, model, heuristic, headline_delta_e: np.ndarray,
-                   step_sum: np.ndarray | None, maps_file: str | None = None
+                   step_sum: np.ndarray | None, maps_file: str | None = None, chain_cache=None
                    ) -> tuple[list[BudgetTermRecord], BudgetTermRecord, dict[str, np.ndarray]]:
     """A variant's heuristic links and spectral link, with the triangle check of its whole chain.
 
@@ -167,6 +167,8 @@ def variant_budget(scene, settings: dict, model, heuristic, headline_delta_e: np
         (H, W) sum of the scene's links' ΔE00 maps (:func:`scene_budget`), or None.
     maps_file
         The variant's maps EXR in the report (the records name their channel in it).
+    chain_cache
+        The scene's :class:`compare.analysis.heuristic_chain.ChainCache` (None: a fresh one).
 
     Returns
     -------
@@ -177,7 +179,7 @@ def variant_budget(scene, settings: dict, model, heuristic, headline_delta_e: np
         variant's other maps.
     """
     from compare.analysis.budget import heuristic_terms, triangle_excess
-    terms = heuristic_terms(scene, settings, heuristic, model)
+    terms = heuristic_terms(scene, settings, heuristic, model, cache=chain_cache)
     maps = {link_channel(t.target): t.comparison.maps["delta_e"] for t in terms}
     chain = list(maps.values()) + ([] if step_sum is None else [step_sum])
     tri = TriangleRecord(**triangle_excess(headline_delta_e, chain))

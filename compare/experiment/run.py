@@ -22,6 +22,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from compare.analysis.heuristic_chain import ChainCache
 from compare.core.errors import CompareError, InputError
 from compare.core.jsonutil import jsonable
 from compare.core.records import (
@@ -171,9 +172,12 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         from compare.reference.reference_cache import default_cache_dir
         vcache = str(default_cache_dir() / "variants")
     code = variant_cache.code_fingerprint()
+    # the budget's heuristic chain: images and links the scene's variants share, made once
+    chain_cache = ChainCache()
     items = [{"scene": scene, "variant": v, "reference": ref, "warmup": exp.warmup,
               "repeats": exp.repeats, "dir": str(sdir), "rel": rel, "cache_dir": vcache,
-              "code": code, "model": model, "step_delta_e_sum": step_sum} for v in variants]
+              "code": code, "model": model, "step_delta_e_sum": step_sum,
+              "chain_cache": chain_cache} for v in variants]
     from compare.core.distributed import map_tasks
     if scheduler is None:
         outcomes = []

@@ -37,7 +37,9 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
     relative to the report root), ``cache_dir`` (variant cache root, or None) and ``code``
     (:func:`compare.experiment.variant_cache.code_fingerprint`), and for the error budget
     ``model`` (the ladder's ``model`` step; None: no budget link) and ``step_delta_e_sum``
-    (the scene's links' summed ΔE00 map, or None; :mod:`compare.experiment.ladder_run`). Returns the outcome: ``ok``
+    (the scene's links' summed ΔE00 map, or None; :mod:`compare.experiment.ladder_run`), and
+    optionally ``chain_cache`` (the scene's :class:`compare.analysis.heuristic_chain.ChainCache`,
+    shared by its variants in one process). Returns the outcome: ``ok``
     with the variant's record, ``unavailable`` when the GL stack is missing, ``refused`` when
     the renderer rejects the settings (with the renderer's message as ``reason``).
     """
@@ -85,7 +87,8 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
         # milliseconds each); the spectral link compares the last of them with the model step
         links, budget, link_maps = variant_budget(scene, v.settings, item["model"], result,
                                                   cmp.maps["delta_e"], item.get("step_delta_e_sum"),
-                                                  maps_file=files["delta_e"])
+                                                  maps_file=files["delta_e"],
+                                                  chain_cache=item.get("chain_cache"))
         maps = {**cmp.maps, **link_maps}
     fields = comparison_record(cmp)
     if fields["banding"] is not None and fields["banding"].get("measurable"):

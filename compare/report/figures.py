@@ -286,3 +286,83 @@ def budget_png(rows: Sequence[dict], effects: Sequence[str], *, statistic: str =
         fig.legend(fontsize=7, loc="lower center", ncol=2, frameon=False,
                    bbox_to_anchor=(0.5, 0.02))
     return _png(fig)
+
+
+def budget_links_png(physical: Sequence[tuple[str, float | None, bool | None]], rows: Sequence[dict],
+                     links: Sequence[str], labels: Sequence[str]) -> bytes:
+    """The error budget of a scene as separate bars that do not add: the scene's physical links
+    once, then each variant's own links side by side beside its headline with interval.
+
+    ΔE is a distance, so the links of a chain bound the headline (triangle inequality) and partly
+    cancel; drawing them side by side, each from zero, shows each effect's size without reading
+    as shares of a total.
+
+    Parameters
+    ----------
+    physical
+        ``(effect, mean ΔE00 or None, resolved)`` of each link between ladder steps, the same for
+        every variant: drawn once, in grey, in the top panel (hatched: not resolved).
+    rows
+        Per variant, top to bottom: ``{"label", "links": {link name: mean ΔE00}, "resolved":
+        {link name: bool or None}, "total": headline mean ΔE00, "total_ci": [lo, hi] or None}``;
+        a link a variant does not take is missing from its ``links`` (no bar, not a zero).
+    links
+        The link names in chain order (at most ``len(BUDGET_COLOURS)``: one fixed colour each).
+    labels
+        Their legend labels.
+    """
+    if len(links) > len(BUDGET_COLOURS):
+        raise ValueError(f"at most {len(BUDGET_COLOURS)} links per variant, got {len(links)}")
+    n, n_phys = max(1, len(rows)), len(physical)
+    # 0.35 in per variant row and 0.25 in per physical link keep labels legible; a fixed band of
+    # 1.3 in below holds the x label and the legend
+    top_h, low_h = 0.35 + 0.25 * n_phys if n_phys else 0.0, 0.35 * n
+    height = max(FIGSIZE[1], 1.6 + top_h + low_h)
+    fig = _figure((FIGSIZE[0], height))
+    grid = {"height_ratios": [top_h, low_h]} if n_phys else {}
+    axes = fig.subplots(2 if n_phys else 1, 1, sharex=True, gridspec_kw=grid)
+    fig.subplots_adjust(left=0.3, right=0.97, bottom=1.3 / height, top=1.0 - 0.15 / height, hspace=0.15)
+    axes = list(np.atleast_1d(axes))
+    if n_phys:
+        ax = axes.pop(0)
+        vals = [m if m is not None and np.isfinite(m) else 0.0 for _, m, _ in physical]
+        bars = ax.barh(np.arange(n_phys), vals, height=0.6, color="#888888")
+        for b, (_, _, res) in zip(bars, physical):
+            b.set_hatch("//" if res is False else "")
+        ax.set_yticks(np.arange(n_phys), [e for e, _, _ in physical], fontsize=7)
+        ax.invert_yaxis()
+        ax.set_title("the scene's physical links (every variant)", fontsize=8, loc="left")
+        ax.grid(True, axis="x", alpha=0.25)
+    ax = axes[0]
+    k = max(1, len(links))
+    width = 0.8 / k
+    for j, (name, label) in enumerate(zip(links, labels)):
+        ys, ws, hatches = [], [], []
+        for i, r in enumerate(rows):
+            v = (r.get("links") or {}).get(name)
+            if v is None or not np.isfinite(v):
+                continue
+            ys.append(i - 0.4 + (j + 0.5) * width)
+            ws.append(float(v))
+            hatches.append("//" if (r.get("resolved") or {}).get(name) is False else "")
+        if ys:
+            bars = ax.barh(ys, ws, height=width, color=BUDGET_COLOURS[j], label=label)
+            for b, h in zip(bars, hatches):
+                b.set_hatch(h)
+    for i, r in enumerate(rows):
+        t, ci = r.get("total"), r.get("total_ci")
+        if t is None or not np.isfinite(t):
+            continue
+        err = None
+        if ci and ci[0] is not None and ci[1] is not None:
+            err = [[max(t - ci[0], 0.0)], [max(ci[1] - t, 0.0)]]
+        ax.errorbar([t], [i], xerr=err, fmt="D", color="black", ms=4, capsize=2, lw=1,
+                    label="headline (vs full reference), 95 %" if i == 0 else None)
+    ax.set_yticks(np.arange(len(rows)), [str(r.get("label", "")) for r in rows], fontsize=7)
+    ax.set_ylim(len(rows) - 0.5, -0.5)
+    ax.set_xlim(left=0.0)
+    ax.set_xlabel("ΔE00 mean of each link, all pixels (separate bars: links bound the headline and "
+                  "partly cancel; hatched: within the noise floor)", fontsize=7)
+    ax.grid(True, axis="x", alpha=0.25)
+    fig.legend(fontsize=7, loc="lower center", ncol=2, frameon=False, bbox_to_anchor=(0.5, 0.02))
+    return _png(fig)

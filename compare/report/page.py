@@ -334,7 +334,7 @@ def scene_context(s: dict, load: _Loader) -> dict[str, Any]:
             "features_on": [k.replace("has_", "").replace("_", " ") for k, v in fl.items() if v],
             "features_off": [k.replace("has_", "").replace("_", " ") for k, v in fl.items() if not v],
             "left_out": s.get("left_out") or {}, "cards": cards, "n_shown": len(feats), "n_all": n_all,
-            "plots": _plots(s, hist_maps), "ladder": ladder_context(s, load),
+            "plots": _plots(s, hist_maps), "ladder": ladder_context(s, load, DEFAULT_VARIANT_PREFIX),
             "variant_rows": rows, "per_mask": per_mask,
             "convergence": convergence, "encodings": encodings, "stat_head": STAT_HEAD,
             "encoding_source": study.get("source") or "converged image",
