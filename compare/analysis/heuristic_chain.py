@@ -87,7 +87,7 @@ def _fine(scene: Scene, s: dict[str, Any]) -> dict[str, Any] | None:
 
 def _scene_lobe(scene: Scene, s: dict[str, Any]) -> dict[str, Any] | None:
     own = scene.light_model.specular
-    return None if s["specular"] in (None, own) else {**s, "specular": own}
+    return None if s["specular"] == own else {**s, "specular": own}
 
 
 def _linear_float(scene: Scene, s: dict[str, Any]) -> dict[str, Any] | None:
@@ -118,17 +118,19 @@ HEURISTIC_EFFECTS: dict[str, str] = {lk.name: lk.effect for lk in HEURISTIC_LINK
 RGB_UPSAMPLING = "Mitsuba 3's RGB-to-spectrum upsampling (Jakob & Hanika 2019)"
 
 
-def start_settings(settings: dict[str, Any]) -> dict[str, Any]:
+def start_settings(scene: Scene, settings: dict[str, Any]) -> dict[str, Any]:
     """A variant's renderer settings in the chain's form: ``shading``, ``workflow``,
-    ``specular``, ``tessellation``, ``clamp`` (default True, OpenGL's) and ``area_samples`` (1:
-    the pixel centre)."""
+    ``specular`` (None resolved to the scene's light model, so equal images have equal settings),
+    ``tessellation``, ``clamp`` (default True, OpenGL's) and ``area_samples`` (1: the pixel
+    centre)."""
     known = ("shading", "workflow", "specular", "tessellation", "clamp")
     unknown = sorted(set(settings) - set(known))
     if unknown:
         raise InputError(f"variant settings {unknown} are not settings of the heuristic chain "
                          f"(allowed: {', '.join(known)})")
     return {"shading": settings.get("shading", "gouraud"), "workflow": settings.get("workflow", "linear"),
-            "specular": settings.get("specular"), "tessellation": settings.get("tessellation"),
+            "specular": settings.get("specular") or scene.light_model.specular,
+            "tessellation": settings.get("tessellation"),
             "clamp": bool(settings.get("clamp", True)), "area_samples": 1}
 
 
@@ -140,7 +142,7 @@ def chain_settings(scene: Scene, settings: dict[str, Any],
     then one entry per link it takes, in ``links`` order; each link's settings build on the
     previous entry's. A link the variant does not take has no entry.
     """
-    cur = start_settings(settings)
+    cur = start_settings(scene, settings)
     out = [(VARIANT_IMAGE, cur)]
     for lk in links:
         nxt = lk.remove(scene, cur)
