@@ -129,9 +129,11 @@ def main() -> None:
         r = scene_row(p, a.max_time)
         out["scenes"].append(r)
         vs = r["variants"]
-        mx = {n: max((v["links"].get(n, float("nan")) for v in vs), default=float("nan")) for n in names}
+        # a link no variant takes is absent: "–", not a zero
+        mx = {n: max((v["links"][n] for v in vs if n in v["links"]), default=None) for n in names}
         print(f"| `{r['scene']}` | {'yes' if r['grey_rgb_only'] else 'no'} | {len(vs)} | "
-              f"{max(v['spectral'] for v in vs):.3f} | " + " | ".join(f"{mx[n]:.2f}" for n in names)
+              f"{max(v['spectral'] for v in vs):.3f} | "
+              + " | ".join("–" if mx[n] is None else f"{mx[n]:.2f}" for n in names)
               + f" | {np.median([v['links_s'] for v in vs]):.3f} |", flush=True)
     if a.order:
         settings = {"shading": "gouraud", "workflow": "legacy", "specular": None, "tessellation": 8}

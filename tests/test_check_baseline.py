@@ -119,15 +119,27 @@ def test_committed_baseline_is_valid(repo_root):
     assert len(scene_paths(doc, path)) == len(doc["scenes"])
 
 
-def _with_budget(s, link_mean=2.0, step_mean=5.0, floor=0.1):
-    """The summary with a ladder budget: one link between steps and the variant's first link,
-    each with its pair's noise floor in its statistics."""
+def _with_budget(s, link_mean=2.0, step_mean=5.0, floor=0.1, interp_mean=None):
+    """The summary with a ladder budget: one link between steps, the variant's spectral link (with
+    its pair's noise floor in its statistics) and, with ``interp_mean``, its interpolation link
+    (two noiseless heuristic images: no floor of its own)."""
     sc = s["scenes"][0]
     sc["budget"] = {"terms": [{"key": "model-brdf", "stats": {"all": {
         "mean": step_mean, "noise_floor_mean": floor, "n": 1024}}}]}
     sc["variants"][0]["budget"] = {"key": "heuristic-model", "stats": {"all": {
         "mean": link_mean, "noise_floor_mean": floor, "n": 1024}}}
+    if interp_mean is not None:
+        sc["variants"][0]["heuristic_links"] = [{"key": "heuristic-perpixel", "stats": {"all": {
+            "mean": interp_mean, "noise_floor_mean": None, "n": 1024}}}]
     return s
+
+
+def test_a_variant_s_heuristic_links_are_checked_too(tmp_path):
+    base = read_baseline_from(tmp_path, _with_budget(_summary(tmp_path), interp_mean=1.5))
+    v = base["scenes"][0]["variants"]
+    assert v["budget:heuristic-perpixel:gouraud-linear-blinn-t32"]["all"]["mean"]["value"] == 1.5
+    moved, _ = compare_summary(base, _with_budget(_summary(tmp_path), interp_mean=2.5))
+    assert [m.variant for m in moved] == ["budget:heuristic-perpixel:gouraud-linear-blinn-t32"]
 
 
 def test_budget_links_are_checked_with_their_pair_floor(tmp_path):

@@ -222,7 +222,7 @@ def write_baseline(summary: dict[str, Any], path: str | os.PathLike, *,
     return doc
 
 
-BASELINE_SCHEMA = Path(__file__).resolve().parent / "report" / "schema" / "baseline.schema.json"
+BASELINE_SCHEMA = Path(__file__).resolve().parents[1] / "report" / "schema" / "baseline.schema.json"
 #: A baseline of the 19-scene suite is about 2 MB; 256 MiB refuses a runaway file before reading it.
 MAX_BASELINE_BYTES = 256 << 20
 
