@@ -31,33 +31,13 @@ from compare.analysis.heuristic_chain import (
     HEURISTIC_LINKS,
     ChainCache,
     chain_settings,
+    grey_rgb_only,
     render_chain_image,
     spectral_kind,
 )
 from compare.experiment.plan import plan_variants
 from compare.scene.features import sweep_axes
 from compare.scene.load import load_scene
-
-
-def _neutral(c) -> bool:
-    c = [float(x) for x in c]
-    return max(c) - min(c) < 1e-9
-
-
-def grey_rgb_only(scene) -> bool:
-    """Every colour of the scene neutral (r = g = b) and no named spectrum: the spectral link can
-    only be the RGB upsampling's error on greys."""
-    if spectral_kind(scene) != "upsampling":
-        return False
-    cols = [scene.light_model.ambient]
-    for L in scene.lights:
-        cols += [L.ambient, L.diffuse, L.specular]
-    for i in range(len(scene.objects)):
-        m = scene.object_material(i)
-        cols += [m.ambient, m.diffuse, m.specular, m.emission]
-    if scene.fog.enabled:
-        cols.append(scene.fog.color)
-    return all(_neutral(c) for c in cols)
 
 
 def _mean(cmp) -> float:

@@ -18,6 +18,7 @@ from compare.analysis.heuristic_chain import (
     ChainCache,
     box_downsample,
     chain_settings,
+    grey_rgb_only,
     render_chain_image,
     spectral_effect,
     spectral_kind,
@@ -166,6 +167,8 @@ def test_the_spectral_link_is_named_by_the_scene_s_colours():
     assert "upsampling uncertainty" in spectral_effect(grey) and "Jakob & Hanika 2019" in spectral_effect(grey)
     named = _scene(GREY_SPHERE.replace('specular = [0, 0, 0]\n[[materials]]', 'spectrum = "A"\n[[materials]]'))
     assert spectral_kind(named) == "spectra" and "named spectra" in spectral_effect(named)
+    assert grey_rgb_only(grey) and not grey_rgb_only(named)
+    assert not grey_rgb_only(_scene(GREY_SPHERE.replace("diffuse = [0.5, 0.5, 0.5]", "diffuse = [0.5, 0.5, 0.4]")))
 
 
 def test_a_shared_cache_gives_the_same_links_and_renders_shared_images_once():

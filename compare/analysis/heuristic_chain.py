@@ -250,3 +250,22 @@ def spectral_effect(scene: Scene) -> str:
         return (f"RGB-to-spectrum upsampling uncertainty ({RGB_UPSAMPLING}; RGB-only colours) "
                 "and the translation")
     return "spectral vs RGB products of the named spectra, and the translation"
+
+
+def grey_rgb_only(scene: Scene) -> bool:
+    """Every colour of ``scene`` neutral (r = g = b: global ambient, the lights' colours, the
+    objects' effective materials, the fog colour where fog is on) and no named spectrum. On such
+    a scene every RGB product is exact, so the spectral link measures only how far the
+    upsampling of a grey departs from a flat spectrum (docs/metrics.md §8)."""
+    if named_spectra(scene):
+        return False
+    cols = [scene.light_model.ambient]
+    for L in scene.lights:
+        cols += [L.ambient, L.diffuse, L.specular]
+    for i in range(len(scene.objects)):
+        m = scene.object_material(i)
+        cols += [m.ambient, m.diffuse, m.specular, m.emission]
+    if scene.fog.enabled:
+        cols.append(scene.fog.color)
+    # exact equality: a scene file's grey is written as equal numbers
+    return all(max(map(float, c)) == min(map(float, c)) for c in cols)
