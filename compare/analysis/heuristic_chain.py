@@ -115,7 +115,8 @@ HEURISTIC_LINKS: tuple[HeuristicLink, ...] = (
 HEURISTIC_EFFECTS: dict[str, str] = {lk.name: lk.effect for lk in HEURISTIC_LINKS}
 
 #: The upsampling Mitsuba 3 applies to an RGB reflectance or emission in a spectral variant.
-RGB_UPSAMPLING = "Mitsuba 3's RGB-to-spectrum upsampling (Jakob & Hanika 2019)"
+RGB_UPSAMPLING = ("Mitsuba 3 upsamples each RGB colour after Jakob & Hanika 2019, an emitter's "
+                  "times its D65 spectrum")
 
 
 def start_settings(scene: Scene, settings: dict[str, Any]) -> dict[str, Any]:
@@ -247,8 +248,7 @@ def spectral_kind(scene: Scene) -> str:
 def spectral_effect(scene: Scene) -> str:
     """The name of the link from the supersampled heuristic to ``model`` for ``scene``."""
     if spectral_kind(scene) == "upsampling":
-        return (f"RGB-to-spectrum upsampling uncertainty ({RGB_UPSAMPLING}; RGB-only colours) "
-                "and the translation")
+        return f"RGB-to-spectrum upsampling uncertainty (RGB-only colours: {RGB_UPSAMPLING}), and the translation"
     return "spectral vs RGB products of the named spectra, and the translation"
 
 

@@ -321,7 +321,7 @@ def budget_links_png(physical: Sequence[tuple[str, float | None, bool | None]], 
     fig = _figure((FIGSIZE[0], height))
     grid = {"height_ratios": [top_h, low_h]} if n_phys else {}
     axes = fig.subplots(2 if n_phys else 1, 1, sharex=True, gridspec_kw=grid)
-    fig.subplots_adjust(left=0.3, right=0.97, bottom=1.3 / height, top=1.0 - 0.15 / height, hspace=0.15)
+    fig.subplots_adjust(left=0.3, right=0.97, bottom=1.3 / height, top=1.0 - 0.3 / height, hspace=0.25)
     axes = list(np.atleast_1d(axes))
     if n_phys:
         ax = axes.pop(0)
