@@ -194,3 +194,19 @@ def test_a_shared_cache_gives_the_same_links_and_renders_shared_images_once():
 def test_unknown_variant_settings_are_an_input_error():
     with pytest.raises(InputError, match="not settings of the heuristic chain"):
         chain_settings(_scene(), {**GOURAUD, "dtype": "float64"})
+
+
+def test_error_budget_with_the_scene_and_settings_is_the_whole_chain():
+    from compare.reference.ladder import LadderStep
+    scene = _scene()
+    gouraud = render_heuristic(scene, **GOURAUD)
+    last = render_chain_image(scene, chain_settings(scene, GOURAUD)[-1][1])
+    ladder = (LadderStep("model", True, last),)
+    full = budget.error_budget(ladder, gouraud, scene=scene, settings=GOURAUD)
+    assert [t.key for t in full] == ["heuristic-perpixel", "perpixel-fine", "fine-linear", "linear-area",
+                                     "area-model"]
+    # without them: one link that holds every shortcut at once, bounded by the chain (triangle)
+    (single,) = budget.error_budget(ladder, gouraud)
+    assert single.key == "heuristic-model"
+    # CIEDE2000 breaks the per-pixel bound by fractions of a per cent (docs/metrics.md §8): 1 % margin
+    assert single.comparison.stats["all"]["mean"] <= 1.01 * sum(t.comparison.stats["all"]["mean"] for t in full)

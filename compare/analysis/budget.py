@@ -64,6 +64,7 @@ GROUPS = ("heuristic", "spectral", "physical")
 #: Step name -> the effect that the pair ending at that step isolates (a step this table does
 #: not name is labelled by its own name: :func:`effect_of`).
 EFFECTS: dict[str, str] = {
+    # the single link heuristic -> model of an image whose settings are unknown (error_budget)
     "model": "spectral vs RGB products (and the translation)",
     "brdf": "lobe normalisation",
     "lights": "light falloff / ambient / emitters",
@@ -291,9 +292,20 @@ def heuristic_terms(scene, settings: dict, heuristic: RenderResult, model: Rende
     return tuple(terms)
 
 
-def error_budget(ladder: Sequence[LadderStep], heuristic: RenderResult) -> tuple[BudgetTerm, ...]:
-    """The whole chain for one heuristic image: :func:`model_term` then :func:`step_terms`."""
-    return (model_term(ladder, heuristic), *step_terms(ladder))
+def error_budget(ladder: Sequence[LadderStep], heuristic: RenderResult, *, scene=None,
+                 settings: dict | None = None) -> tuple[BudgetTerm, ...]:
+    """The whole chain for one heuristic image.
+
+    With the ``scene`` and the variant's renderer ``settings``: its heuristic links and spectral
+    link (:func:`heuristic_terms`) then :func:`step_terms`, the chain of docs/metrics.md §8.
+    Without them (an image whose settings are unknown): the single link heuristic → ``model``
+    (:func:`model_term`, its heuristic shortcuts and the spectral link in one) then the steps.
+    """
+    steps = step_terms(ladder)
+    if scene is None or settings is None:
+        return (model_term(ladder, heuristic), *steps)
+    model = validate_ladder(ladder)[0].result
+    return (*heuristic_terms(scene, settings, heuristic, model), *steps)
 
 
 def triangle_excess(total: np.ndarray, terms: Sequence[np.ndarray]) -> dict[str, float | int]:
