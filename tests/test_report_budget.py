@@ -171,3 +171,15 @@ def test_the_summary_table_names_the_default_variant_s_largest_resolved_effect(t
     assert largest_effect(sc, None) is None
     page = build_page({"schema_version": 2, "provenance": {}, "settings": {}, "scenes": [sc]}, tmp_path)
     assert "interreflection 3.2 [2, 4.4]" in page
+
+
+def test_the_chart_draws_each_taken_link_as_its_own_bar_and_no_bar_for_an_absent_one():
+    from compare.report.figures import budget_links_png, link_bars
+    rows = [{"links": {"perpixel": 2.4, "area": 0.3, "model": 0.1}, "resolved": {"model": False}},
+            {"links": {"area": 0.2, "model": 0.15}}]
+    bars = link_bars(rows, ["perpixel", "area", "model"])
+    assert bars[0] == ([-0.4 + 0.8 / 6], [2.4], [""])                   # the Phong row takes none
+    assert bars[1][0] == pytest.approx([0.0, 1.0]) and bars[1][1] == [0.3, 0.2]   # centred in each row
+    assert bars[2][2] == ["//", ""]                                      # not resolved: hatched
+    with pytest.raises(ValueError, match="at most"):
+        budget_links_png([], rows, list("abcdefg"), list("abcdefg"))

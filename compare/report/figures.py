@@ -288,6 +288,31 @@ def budget_png(rows: Sequence[dict], effects: Sequence[str], *, statistic: str =
     return _png(fig)
 
 
+def link_bars(rows: Sequence[dict], links: Sequence[str]) -> list[tuple[list[float], list[float], list[str]]]:
+    """Where :func:`budget_links_png` draws each link's bars: side by side within each row.
+
+    Returns
+    -------
+    list (one per link, in ``links`` order) of ``(y, width, hatch)`` lists: row ``i``'s bar of
+    link ``j`` (of ``k``) is centred at ``i − 0.4 + (j + ½)·0.8/k``, its width the link's mean
+    ΔE00, hatched ``"//"`` when not resolved. A row whose ``links`` lacks the link (not taken) or
+    holds a non-finite value has no bar for it.
+    """
+    width = 0.8 / max(1, len(links))
+    out = []
+    for j, name in enumerate(links):
+        ys, ws, hatches = [], [], []
+        for i, r in enumerate(rows):
+            v = (r.get("links") or {}).get(name)
+            if v is None or not np.isfinite(v):
+                continue
+            ys.append(i - 0.4 + (j + 0.5) * width)
+            ws.append(float(v))
+            hatches.append("//" if (r.get("resolved") or {}).get(name) is False else "")
+        out.append((ys, ws, hatches))
+    return out
+
+
 def budget_links_png(physical: Sequence[tuple[str, float | None, bool | None]], rows: Sequence[dict],
                      links: Sequence[str], labels: Sequence[str]) -> bytes:
     """The error budget of a scene as separate bars that do not add: the scene's physical links
@@ -334,17 +359,8 @@ def budget_links_png(physical: Sequence[tuple[str, float | None, bool | None]], 
         ax.set_title("the scene's physical links (every variant)", fontsize=8, loc="left")
         ax.grid(True, axis="x", alpha=0.25)
     ax = axes[0]
-    k = max(1, len(links))
-    width = 0.8 / k
-    for j, (name, label) in enumerate(zip(links, labels)):
-        ys, ws, hatches = [], [], []
-        for i, r in enumerate(rows):
-            v = (r.get("links") or {}).get(name)
-            if v is None or not np.isfinite(v):
-                continue
-            ys.append(i - 0.4 + (j + 0.5) * width)
-            ws.append(float(v))
-            hatches.append("//" if (r.get("resolved") or {}).get(name) is False else "")
+    width = 0.8 / max(1, len(links))
+    for j, (label, (ys, ws, hatches)) in enumerate(zip(labels, link_bars(rows, links))):
         if ys:
             bars = ax.barh(ys, ws, height=width, color=BUDGET_COLOURS[j], label=label)
             for b, h in zip(bars, hatches):
