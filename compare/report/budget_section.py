@@ -46,8 +46,8 @@ def link_cell(term: dict | None) -> str:
 
 
 def with_interval(term: dict | None, key: str = "mean") -> str | None:
-    """``"value [lo, hi]"``: a link's statistic over all pixels and its 95 % interval (a link
-    between two noiseless heuristic images is exact: no interval)."""
+    """``"value [lo, hi]"``: a link's statistic over all pixels and its 95 % interval (the bare
+    value when the record has none)."""
     a = _all(term)
     v, ci = a.get(key), (a.get("ci95") or {}).get(key)
     if v is None:

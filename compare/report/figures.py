@@ -377,8 +377,8 @@ def budget_links_png(physical: Sequence[tuple[str, float | None, bool | None]], 
     ax.set_yticks(np.arange(len(rows)), [str(r.get("label", "")) for r in rows], fontsize=7)
     ax.set_ylim(len(rows) - 0.5, -0.5)
     ax.set_xlim(left=0.0)
-    ax.set_xlabel("ΔE00 mean of each link, all pixels (separate bars: links bound the headline and "
-                  "partly cancel; hatched: within the noise floor)", fontsize=7)
+    ax.set_xlabel("ΔE00 mean per link, all pixels (links bound the headline, partly cancel;\n"
+                  "hatched: within the noise floor)", fontsize=7)
     ax.grid(True, axis="x", alpha=0.25)
     fig.legend(fontsize=7, loc="lower center", ncol=2, frameon=False, bbox_to_anchor=(0.5, 0.02))
     return _png(fig)
