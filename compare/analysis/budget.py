@@ -278,17 +278,19 @@ def heuristic_terms(scene, settings: dict, heuristic: RenderResult, model: Rende
     keys = [None] + [cache.key(s) for _, s in entries[1:]]
     images = [heuristic] + [cache.image(scene, s, render) for _, s in entries[1:]]
 
-    def link(i: int) -> Comparison:
-        compute = lambda: compare_pair(images[i + 1], images[i])
-        return compute() if keys[i] is None else cache.link(keys[i], keys[i + 1], compute)
+    def pair(i: int, later: RenderResult, later_key: str) -> Comparison:
+        """Image ``i`` against a later image: once per scene when image ``i`` is a shared one."""
+        def compute() -> Comparison:
+            return compare_pair(later, images[i])
+        return compute() if keys[i] is None else cache.link(keys[i], later_key, compute)
     terms = [BudgetTerm(source=entries[i][0], target=entries[i + 1][0], effect=effect_of(entries[i + 1][0]),
-                        skipped=_skipped_links(entries[i][0], entries[i + 1][0]), comparison=link(i))
+                        skipped=_skipped_links(entries[i][0], entries[i + 1][0]),
+                        comparison=pair(i, images[i + 1], keys[i + 1]))
              for i in range(len(entries) - 1)]
     last = entries[-1][0]
-    spectral = (compare_pair(model, images[-1]) if keys[-1] is None
-                else cache.link(keys[-1], MODEL_IMAGE, lambda: compare_pair(model, images[-1])))
     terms.append(BudgetTerm(source=last, target=MODEL_IMAGE, effect=spectral_effect(scene),
-                            skipped=_skipped_links(last, MODEL_IMAGE), comparison=spectral))
+                            skipped=_skipped_links(last, MODEL_IMAGE),
+                            comparison=pair(len(images) - 1, model, MODEL_IMAGE)))
     return tuple(terms)
 
 
