@@ -1,4 +1,9 @@
-"""The error budget: how much of a heuristic image's ΔE00 each physical effect accounts for.
+"""The error budget: how much of a heuristic image's ΔE00 each cause accounts for.
+
+The chain starts on the heuristic side (:mod:`compare.analysis.heuristic_chain`): the variant's
+own shortcuts (interpolation, tessellation, specular model, gamma workflow and clamping, pixel
+sampling), each removed by re-rendering with the heuristic itself (:func:`heuristic_terms`), then
+the spectral link from the last heuristic image to ``model``, then the ladder's physical steps.
 
 A scene's reference is a ladder of renders (:mod:`compare.reference.ladder`), each adding one
 physical effect to the one before: ``model`` (the heuristic's own equation, evaluated
@@ -35,6 +40,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from compare.analysis.heuristic_chain import (
+    HEURISTIC_EFFECTS,
+    HEURISTIC_LINKS,
+    MODEL_IMAGE,
+    ChainCache,
+    chain_settings,
+    render_chain_image,
+    spectral_effect,
+)
 from compare.core.errors import InputError
 from compare.core.result import NoiseFloor, RenderResult
 from compare.metrics.comparison import Comparison, compare_images
@@ -43,8 +57,14 @@ from compare.reference.ladder import STEP_NAMES, LadderStep
 #: The name of the test image at the bottom of the chain.
 HEURISTIC = "heuristic"
 
-#: Step name -> the effect that the pair ending at that step isolates.
+#: Link groups (docs/metrics.md §8): the heuristic's own shortcuts, the spectral link (heuristic
+#: image -> ``model``) and the ladder's physical steps.
+GROUPS = ("heuristic", "spectral", "physical")
+
+#: Step name -> the effect that the pair ending at that step isolates (a step this table does
+#: not name is labelled by its own name: :func:`effect_of`).
 EFFECTS: dict[str, str] = {
+    # the single link heuristic -> model of an image whose settings are unknown (error_budget)
     "model": "spectral vs RGB products (and the translation)",
     "brdf": "lobe normalisation",
     "lights": "light falloff / ambient / emitters",
@@ -52,6 +72,19 @@ EFFECTS: dict[str, str] = {
     "shadows": "shadows",
     "global": "interreflection",
 }
+
+
+def effect_of(target: str) -> str:
+    """The effect of the link ending at ``target``: a heuristic link's, a ladder step's, or the
+    step's own name for a step :data:`EFFECTS` does not know yet."""
+    return HEURISTIC_EFFECTS.get(target) or EFFECTS.get(target) or target
+
+
+def link_group(target: str) -> str:
+    """The :data:`GROUPS` entry of the link ending at ``target``."""
+    if target in HEURISTIC_EFFECTS:
+        return "heuristic"
+    return "spectral" if target == MODEL_IMAGE else "physical"
 
 
 @dataclass(frozen=True)
@@ -179,7 +212,7 @@ def compare_pair(reference: RenderResult, test: RenderResult) -> Comparison:
 
 def step_terms(ladder: Sequence[LadderStep]) -> tuple[BudgetTerm, ...]:
     """The budget terms between rendered steps: the same for every heuristic variant of a scene."""
-    return tuple(BudgetTerm(source=a.name, target=b.name, effect=EFFECTS[b.name], skipped=skipped,
+    return tuple(BudgetTerm(source=a.name, target=b.name, effect=effect_of(b.name), skipped=skipped,
                             comparison=compare_pair(b.result, a.result))
                  for a, b, skipped in step_pairs(ladder))
 
@@ -197,9 +230,84 @@ def model_term(ladder: Sequence[LadderStep], heuristic: RenderResult) -> BudgetT
                       comparison=compare_pair(model.result, heuristic))
 
 
-def error_budget(ladder: Sequence[LadderStep], heuristic: RenderResult) -> tuple[BudgetTerm, ...]:
-    """The whole chain for one heuristic image: :func:`model_term` then :func:`step_terms`."""
-    return (model_term(ladder, heuristic), *step_terms(ladder))
+def _skipped_links(source: str, target: str) -> tuple[str, ...]:
+    """The heuristic links between the images ``source`` and ``target`` that a chain left out."""
+    names = [lk.name for lk in HEURISTIC_LINKS]
+    lo = names.index(source) + 1 if source in names else 0
+    hi = names.index(target) if target in names else len(names)
+    return tuple(names[lo:hi])
+
+
+def heuristic_terms(scene, settings: dict, heuristic: RenderResult, model: RenderResult, *,
+                    render=None, cache: ChainCache | None = None) -> tuple[BudgetTerm, ...]:
+    """A variant's heuristic links and its spectral link, in the chain's fixed order.
+
+    Parameters
+    ----------
+    scene
+        The :class:`compare.scene.model.Scene` the variant was rendered from (same image size).
+    settings
+        The variant's renderer settings (``shading``, ``workflow``, ``specular``,
+        ``tessellation``, optionally ``clamp``).
+    heuristic
+        The variant's own image (heuristic or OpenGL; an OpenGL variant's first link then also
+        holds Mesa's ≤ 1/255 difference from the heuristic renderer).
+    model
+        The ladder's ``model`` step (its noise floor and halves are the spectral link's).
+    render
+        ``(scene, chain settings) -> RenderResult``; default
+        :func:`compare.analysis.heuristic_chain.render_chain_image`.
+    cache
+        A :class:`compare.analysis.heuristic_chain.ChainCache` of the scene, shared by its
+        variants (the images after the variant's own, and the links between them, are rendered
+        and compared once); None: a fresh one.
+
+    Returns
+    -------
+    tuple of BudgetTerm
+        One per heuristic link the variant takes (:func:`compare.analysis.heuristic_chain.chain_settings`;
+        each is ΔE00 of the later heuristic image, as reference, against the earlier one), then
+        the last heuristic image against ``model`` (effect
+        :func:`compare.analysis.heuristic_chain.spectral_effect`). ``skipped`` names the links
+        not taken between the two images of a term.
+    """
+    render = render or render_chain_image
+    cache = ChainCache() if cache is None else cache
+    entries = chain_settings(scene, settings)
+    # the variant's own image is never shared (an OpenGL variant's differs from the heuristic's)
+    keys = [None] + [cache.key(s) for _, s in entries[1:]]
+    images = [heuristic] + [cache.image(scene, s, render) for _, s in entries[1:]]
+
+    def pair(i: int, later: RenderResult, later_key: str) -> Comparison:
+        """Image ``i`` against a later image: once per scene when image ``i`` is a shared one."""
+        def compute() -> Comparison:
+            return compare_pair(later, images[i])
+        return compute() if keys[i] is None else cache.link(keys[i], later_key, compute)
+    terms = [BudgetTerm(source=entries[i][0], target=entries[i + 1][0], effect=effect_of(entries[i + 1][0]),
+                        skipped=_skipped_links(entries[i][0], entries[i + 1][0]),
+                        comparison=pair(i, images[i + 1], keys[i + 1]))
+             for i in range(len(entries) - 1)]
+    last = entries[-1][0]
+    terms.append(BudgetTerm(source=last, target=MODEL_IMAGE, effect=spectral_effect(scene),
+                            skipped=_skipped_links(last, MODEL_IMAGE),
+                            comparison=pair(len(images) - 1, model, MODEL_IMAGE)))
+    return tuple(terms)
+
+
+def error_budget(ladder: Sequence[LadderStep], heuristic: RenderResult, *, scene=None,
+                 settings: dict | None = None) -> tuple[BudgetTerm, ...]:
+    """The whole chain for one heuristic image.
+
+    With the ``scene`` and the variant's renderer ``settings``: its heuristic links and spectral
+    link (:func:`heuristic_terms`) then :func:`step_terms`, the chain of docs/metrics.md §8.
+    Without them (an image whose settings are unknown): the single link heuristic → ``model``
+    (:func:`model_term`, its heuristic shortcuts and the spectral link in one) then the steps.
+    """
+    steps = step_terms(ladder)
+    if scene is None or settings is None:
+        return (model_term(ladder, heuristic), *steps)
+    model = validate_ladder(ladder)[0].result
+    return (*heuristic_terms(scene, settings, heuristic, model), *steps)
 
 
 def triangle_excess(total: np.ndarray, terms: Sequence[np.ndarray]) -> dict[str, float | int]:
