@@ -39,9 +39,9 @@ def _stand_in_ladder(scene, **kwargs):
 
 
 def _xyz(path):
-    from compare.core.imageio import read_exr
+    from compare.core.imageio import image_xyz, read_exr
     ch = read_exr(path)[0]
-    return np.stack([ch["X"], ch["Y"], ch["Z"]], axis=-1), ch
+    return image_xyz(ch), ch
 
 
 def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch):

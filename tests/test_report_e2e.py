@@ -178,10 +178,10 @@ def test_exr_maps_rebuild_the_statistics(e2e):
     n = 0
     for sc in e2e["summary"]["scenes"]:
         ch, meta = read_exr(out / sc["reference"]["files"]["image"])
-        assert meta["compare:scene"] == sc["name"] and ch["X"].dtype == np.float32
+        assert meta["compare:scene"] == sc["name"] and ch["R"].dtype == np.float32
         for v in sc["variants"]:
             img, meta = read_exr(out / v["files"]["image"])
-            assert set(img) >= {"X", "Y", "Z"} and img["Y"].shape == (sc["image"]["height"],
+            assert set(img) >= {"R", "G", "B"} and img["G"].shape == (sc["image"]["height"],
                                                                       sc["image"]["width"])
             maps, _ = read_exr(out / v["files"]["delta_e"])
             de = maps["delta_e"].astype(np.float64)
@@ -240,8 +240,8 @@ def test_warm_run_reuses_cached_references(e2e, tmp_path):
         assert w["reference"]["cached"] is True
         # a cache hit hands back the stored render: same pass times, same pixels
         assert w["reference"]["pass_times_s"] == c["reference"]["pass_times_s"]
-        a = read_exr(e2e["out"] / c["reference"]["files"]["image"])[0]["Y"]
-        b = read_exr(out / w["reference"]["files"]["image"])[0]["Y"]
+        a = read_exr(e2e["out"] / c["reference"]["files"]["image"])[0]["G"]
+        b = read_exr(out / w["reference"]["files"]["image"])[0]["G"]
         assert np.array_equal(a, b)
         # variant records come from the variant cache: the cold run's measurement, marked
         for cv, wv in zip(c["variants"], w["variants"]):

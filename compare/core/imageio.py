@@ -88,14 +88,16 @@ def write_exr(path: str | os.PathLike, image, metadata: dict[str, str] | None = 
         (H, W), (H, W, 3) or (H, W, 4) array (channels Y / R,G,B / R,G,B,A), or a dict
         ``name -> (H, W)`` array. Stored as 32-bit float, row 0 at the top; never float16.
     metadata
-        String attributes stored in the header (scene, settings as JSON, version, time...).
+        String attributes stored in the header (scene, settings as JSON, version, time...);
+        the key ``chromaticities`` takes OpenEXR's standard attribute instead, 8 floats
+        (e.g. :data:`SRGB_CHROMATICITIES`).
     """
     import OpenEXR
 
     channels = _as_channels(image)
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     for key, value in (metadata or {}).items():
-        header[str(key)] = str(value)
+        header[str(key)] = (tuple(float(x) for x in value) if key == "chromaticities" else str(value))
     with _atomic_path(Path(path)) as tmp, OpenEXR.File(header, channels) as f:
         f.write(str(tmp))
 
@@ -135,6 +137,28 @@ def exr_rgb(channels: dict[str, np.ndarray], names: str = "RGB") -> np.ndarray:
         return np.stack([channels[c] for c in names], axis=-1)
     except KeyError as exc:
         raise CacheError(f"EXR lacks channel {exc.args[0]!r}; has {sorted(channels)}") from exc
+
+
+#: The ``chromaticities`` header attribute of an image stored as linear sRGB: the BT.709 / sRGB
+#: primaries and the D65 white as CIE 1931 xy (IEC 61966-2-1; OpenEXR's standard attribute
+#: ``chromaticities``: red, green, blue, white), so a viewer such as tev shows the right colours.
+SRGB_CHROMATICITIES = (0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290)
+
+
+def image_xyz(channels: dict[str, np.ndarray]) -> np.ndarray:
+    """The (H, W, 3) float32 CIE XYZ (white Y = 1) of an image EXR's channels.
+
+    Reads both layouts the package has written: ``R, G, B`` in linear sRGB (with
+    :data:`SRGB_CHROMATICITIES`; converted with :data:`compare.core.colour.SRGB_TO_XYZ`) and the
+    older ``X, Y, Z``. :class:`CacheError` when the channels are neither.
+    """
+    from compare.core.colour import linear_srgb_to_xyz
+    if all(c in channels for c in "RGB"):
+        rgb = np.stack([channels[c] for c in "RGB"], axis=-1).astype(np.float64)
+        return linear_srgb_to_xyz(rgb).astype(np.float32)
+    if all(c in channels for c in "XYZ"):
+        return np.stack([channels[c] for c in "XYZ"], axis=-1).astype(np.float32)
+    raise CacheError(f"image EXR has neither R, G, B nor X, Y, Z channels; has {sorted(channels)}")
 
 
 def _png_chunk(kind: bytes, data: bytes) -> bytes:

@@ -78,10 +78,15 @@ class _Loader:
         return self.cache[rel]
 
     def xyz(self, rel: str | None) -> np.ndarray | None:
+        from compare.core.errors import CacheError
+        from compare.core.imageio import image_xyz
         ch = self.channels(rel)
-        if ch is None or not all(c in ch for c in "XYZ"):
+        if ch is None:
             return None
-        return np.stack([ch["X"], ch["Y"], ch["Z"]], axis=-1)
+        try:
+            return image_xyz(ch)            # R, G, B (linear sRGB) or an older report's X, Y, Z
+        except CacheError:
+            return None
 
 
 def _nonfinite_note(a: np.ndarray) -> str:
