@@ -35,9 +35,11 @@ def test_script_in_description_is_text(tmp_path):
 
 def test_page_is_self_contained(tmp_path):
     page = build_page(_summary("plain"), tmp_path)
-    # no external resource of any kind: every src/href is a data URI or an in-page anchor
+    # no external resource of any kind: every src/href is a data URI, an in-page anchor or a
+    # file inside the report directory (relative, no scheme, never above the page)
     for attr in re.findall(r'(?:src|href)="([^"]*)"', page):
-        assert attr.startswith(("data:image/png;base64,", "#")), attr
+        inside = not re.match(r"^[a-z]+:|^/", attr) and ".." not in attr.split("/")
+        assert attr.startswith(("data:image/png;base64,", "#")) or inside, attr
     assert "http://" not in page and "https://" not in page
     # every image carries alt text
     imgs = re.findall(r"<img[^>]*>", page)

@@ -58,11 +58,31 @@ def validate_summary(summary: dict[str, Any]) -> None:
                          f"at {where}: {e.message} ({len(errors)} error(s))")
 
 
+#: Statistics of mask "all" whose 95 % interval gets ``_ci95_lo`` / ``_ci95_hi`` columns.
+CSV_INTERVALS = ("mean", "p95")
+
+
+def _number(x: Any) -> int | float | None:
+    """``x`` if it is a number (not a bool), else None: a CSV column holds one kind of value."""
+    return x if isinstance(x, (int, float)) and not isinstance(x, bool) else None
+
+
+def _banding_columns(v: dict[str, Any]) -> dict[str, Any]:
+    b = v.get("banding") or {}
+    return {"banding_score": b.get("banding_score"), "banded": b.get("banded"),
+            "cambi_score": (b.get("cambi") or {}).get("score")}
+
+
 def summary_csv(summary: dict[str, Any]) -> str:
-    """One row per scene x variant: settings, wall time, pooled ΔE00 of mask "all" (+ others)."""
+    """One row per scene x variant: settings, wall time, pooled ΔE00 of mask "all" (+ others).
+
+    ``tessellation`` is numeric (empty for exact or file geometry; ``tessellation_source`` says
+    which); ``all_<stat>_ci95_lo/hi`` are the 95 % interval of :data:`CSV_INTERVALS`."""
     cols = ["scene", "variant", "renderer", "shading", "workflow", "specular", "tessellation", "spp",
-            "wall_s", "wall_s_iqr", "compile_s"]
+            "wall_s", "wall_s_iqr", "compile_s", "cached"]
     cols += [f"all_{k}" for k in CSV_STATS]
+    cols += [f"all_{k}_ci95_{e}" for k in CSV_INTERVALS for e in ("lo", "hi")]
+    cols += ["banding_score", "banded", "cambi_score", "tessellation_source"]
     cols += [f"{m}_{k}" for m in CSV_MASKS for k in ("mean", "p95")]
     cols += ["dL", "dC", "dH", "flip_mean"]
     # the error budget: mean ΔE00 (all pixels) of the link ending at each ladder step
@@ -73,16 +93,22 @@ def summary_csv(summary: dict[str, Any]) -> str:
     for s in summary["scenes"]:
         for v in s["variants"]:
             st = v.get("settings", {})
+            tess = st.get("effective_tessellation", st.get("tessellation"))
             row = {"scene": s["name"], "variant": v["id"], "renderer": v["renderer"],
                    "shading": st.get("effective_shading", st.get("shading")),
                    "workflow": st.get("effective_workflow", st.get("workflow")),
                    "specular": st.get("effective_specular", st.get("specular")),
-                   "tessellation": st.get("effective_tessellation", st.get("tessellation")),
+                   "tessellation": _number(tess),
+                   "tessellation_source": None if tess is None or _number(tess) is not None else tess,
                    "spp": st.get("spp"), "wall_s": v.get("wall_s"), "wall_s_iqr": v.get("wall_s_iqr"),
-                   "compile_s": v.get("compile_s"), "flip_mean": v.get("flip_mean")}
+                   "compile_s": v.get("compile_s"), "cached": v.get("cached"), "flip_mean": v.get("flip_mean"),
+                   **_banding_columns(v)}
             stats = v.get("stats") or {}
             for k in CSV_STATS:
                 row[f"all_{k}"] = (stats.get("all") or {}).get(k)
+            for k in CSV_INTERVALS:
+                ci = ((stats.get("all") or {}).get("ci95") or {}).get(k) or [None, None]
+                row[f"all_{k}_ci95_lo"], row[f"all_{k}_ci95_hi"] = ci
             for m in CSV_MASKS:
                 for k in ("mean", "p95"):
                     row[f"{m}_{k}"] = (stats.get(m) or {}).get(k)
@@ -96,14 +122,46 @@ def summary_csv(summary: dict[str, Any]) -> str:
     return buf.getvalue()
 
 
+LONG_COLUMNS = ("scene", "variant", "renderer", "mask", "statistic", "value", "ci95_lo", "ci95_hi")
+
+
+def summary_long_csv(summary: dict[str, Any]) -> str:
+    """One row per scene x variant x mask x statistic (tidy data for pandas, R, a spreadsheet).
+
+    ``mask`` and ``statistic`` are the JSON's names (``scenes[].variants[].stats.<mask>.<statistic>``);
+    ``value`` is the number (booleans such as ``resolved`` as 1/0), ``ci95_lo``/``ci95_hi`` its
+    95 % interval where one was computed. Nested entries (``ci95``, ``corrected``, ...) are left
+    to the JSON, except ``corrected`` statistics, written as ``corrected_<statistic>``."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(LONG_COLUMNS)
+    for s in summary["scenes"]:
+        for v in s["variants"]:
+            for mask, st in (v.get("stats") or {}).items():
+                st = st or {}
+                ci = st.get("ci95") or {}
+                for k, x in st.items():
+                    if isinstance(x, bool):
+                        x = int(x)
+                    if isinstance(x, (int, float)):
+                        lo, hi = ci.get(k) or (None, None)
+                        w.writerow([s["name"], v["id"], v["renderer"], mask, k, x, lo, hi])
+                for k, x in (st.get("corrected") or {}).items():
+                    if isinstance(x, (int, float)) and not isinstance(x, bool):
+                        w.writerow([s["name"], v["id"], v["renderer"], mask, f"corrected_{k}", x, None, None])
+    return buf.getvalue()
+
+
 def write_summary(out_dir: Path, summary: dict[str, Any]) -> None:
-    """Validate, then write ``summary.json`` and ``summary.csv`` atomically into ``out_dir``."""
+    """Validate, then write ``summary.json``, ``summary.csv`` and ``summary_long.csv``
+    atomically into ``out_dir``."""
     from compare.core.imageio import atomic_write_text
 
     validate_summary(summary)
     out_dir = Path(out_dir)
     atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=1, allow_nan=False) + "\n")
     atomic_write_text(out_dir / "summary.csv", summary_csv(summary))
+    atomic_write_text(out_dir / "summary_long.csv", summary_long_csv(summary))
 
 
 def read_summary(out_dir: Path) -> dict[str, Any]:

@@ -15,8 +15,9 @@ import numpy as np
 
 from compare.core.textfmt import fmt, fmt_s
 from compare.report import figures
-from compare.report.budget_section import ladder_context, largest_effect
+from compare.report.budget_section import ladder_context
 from compare.report.html import Markup, anchor, image, render
+from compare.report.summary_section import resolved_mark, summary_context
 
 #: At most this many heuristic variants get image cards (the table lists all of them).
 MAX_FEATURED = 8
@@ -59,11 +60,20 @@ def featured_variants(variants: list[dict]) -> list[dict]:
 
 
 class _Loader:
-    """Reads EXRs relative to the report directory, once each."""
+    """Reads EXRs relative to the report directory, once each, and collects the files the page
+    references beside itself (``assets``: relative path -> bytes, written by :func:`write_report`)."""
 
     def __init__(self, root: Path):
         self.root = root
         self.cache: dict[str, dict[str, np.ndarray]] = {}
+        self.assets: dict[str, bytes] = {}
+
+    def file_image(self, rel: str, png: bytes, alt: str, cls: str = "", width: int | None = None,
+                   height: int | None = None) -> dict[str, Any]:
+        """An image stored as the file ``rel`` beside the page and loaded lazily (the same
+        path twice is one file: a de-duplicated image)."""
+        self.assets[rel] = png
+        return {"src": rel, "alt": alt, "cls": cls, "width": width, "height": height, "lazy": True}
 
     def channels(self, rel: str | None) -> dict[str, np.ndarray] | None:
         from compare.core.errors import CacheError
@@ -87,11 +97,6 @@ class _Loader:
             return image_xyz(ch)            # R, G, B (linear sRGB) or an older report's X, Y, Z
         except CacheError:
             return None
-
-
-def _nonfinite_note(a: np.ndarray) -> str:
-    n = int(np.count_nonzero(~np.isfinite(a)))
-    return f"; {n} non-finite pixels shown in cyan" if n else ""
 
 
 def _nonfinite_note(a: np.ndarray) -> str:
@@ -224,12 +229,6 @@ def _bar_banding() -> bytes:
     return figures.colorbar_png("banding step ΔE00 (fixed scale)", figures.BANDING_MAX)
 
 
-def _short(text: str, n: int = 60) -> str:
-    """``text`` on one line, cut at a word boundary to at most ``n`` characters."""
-    text = " ".join(str(text).split())
-    return text if len(text) <= n else text[: n - 1].rsplit(" ", 1)[0] + " …"
-
-
 def colour_bars() -> list[dict[str, Any]]:
     """The two fixed-scale colour bars (ΔE00 0-10 with the JND, banding 0-2), drawn once a page."""
     return [image(_bar_de(), "colour bar of every ΔE00 map: fixed scale 0 to 10, the just-noticeable "
@@ -238,41 +237,136 @@ def colour_bars() -> list[dict[str, Any]]:
                   "bar", 640, 90)]
 
 
-def _cards(s: dict, load: _Loader, feats: list[dict]) -> tuple[list[dict], dict[str, np.ndarray]]:
-    """Image cards (reference, then each featured variant) and the featured ΔE00 maps by id."""
+def _png_path(rel: str, suffix: str = "") -> str:
+    """The PNG beside an EXR: ``a/image.exr`` -> ``a/image.png`` (``a/maps-<suffix>.png`` for a map)."""
+    stem = rel.removesuffix(".exr")
+    return f"{stem}{'-' + suffix if suffix else ''}.png"
+
+
+def _file_links(files: dict, rels: list[str]) -> list[tuple[str, str]]:
+    """(label, relative path) of a card's files: each EXR it names and the PNGs beside them."""
+    links = []
+    for key in ("image", "delta_e", "noise_floor"):
+        if files.get(key):
+            links.append((f"{key} EXR", files[key]))
+    return links + [(r.rsplit("/", 1)[-1], r) for r in rels]
+
+
+def variant_roles(variants: list[dict]) -> dict[str, list[str]]:
+    """Variant id -> its roles on the page: ``default``, ``best`` (lowest resolved mean),
+    ``worst``, ``Pareto`` (front of time vs mean ΔE00), ``GL`` (the OpenGL oracle)."""
+    from compare.report.summary_section import best_resolved_variant, default_variant, worst_variant
+    scene = {"variants": variants}
+    roles: dict[str, list[str]] = {}
+    for role, v in (("default", default_variant(scene)), ("best", best_resolved_variant(scene)),
+                    ("worst", worst_variant(scene))):
+        if v:
+            roles.setdefault(v["id"], []).append(role)
+    hv = [v for v in variants if v["renderer"] != "reference" and _finite(_mean(v)) and v.get("wall_s")]
+    for i in figures.pareto_front([v["wall_s"] for v in hv], [_mean(v) for v in hv]):
+        roles.setdefault(hv[i]["id"], []).append("Pareto")
+    for v in variants:
+        if v["renderer"] == "gl":
+            roles.setdefault(v["id"], []).append("GL")
+    return roles
+
+
+def _reference_card(s: dict, load: _Loader) -> dict | None:
     name, ref = s["name"], s["reference"]
     w, h = s["image"]["width"], s["image"]["height"]
-    cards = []
-    ref_xyz = load.xyz(ref["files"].get("image"))
-    if ref_xyz is not None:
-        nf = load.channels(ref["files"].get("noise_floor"))
-        rp = [("image", image(figures.image_png(ref_xyz), f"{name}: converged reference render", "px", w, h))]
-        if nf is not None and "noise_floor" in nf:
-            rp.append(("noise floor ΔE00 (half vs half)",
-                       image(figures.map_png(nf["noise_floor"]), f"{name}: reference noise floor map, "
-                             f"ΔE00 on a fixed 0-10 scale{_nonfinite_note(nf['noise_floor'])}", "px", w, h)))
-        cards.append({"title": "reference", "subtitle": f"{fmt(ref.get('spp'))} spp · {fmt_s(ref.get('wall_s'))}",
-                      "parts": rp})
+    rel = ref["files"].get("image")
+    ref_xyz = load.xyz(rel)
+    if ref_xyz is None:
+        return None
+    pngs = [_png_path(rel)]
+    rp = [("image", load.file_image(pngs[0], figures.image_png(ref_xyz), f"{name}: converged reference render",
+                                    "px", w, h))]
+    nf_rel = ref["files"].get("noise_floor")
+    nf = load.channels(nf_rel)
+    if nf is not None and "noise_floor" in nf:
+        pngs.append(_png_path(nf_rel))
+        rp.append(("noise floor ΔE00 (half vs half)",
+                   load.file_image(pngs[-1], figures.map_png(nf["noise_floor"]),
+                                   f"{name}: reference noise floor map, ΔE00 on a fixed 0-10 scale"
+                                   f"{_nonfinite_note(nf['noise_floor'])}", "px", w, h)))
+    cached = " · cached" if ref.get("cached") else ""
+    return {"title": "reference", "badges": ["reference"], "parts": rp,
+            "subtitle": f"{fmt(ref.get('spp'))} spp · {fmt_s(ref.get('wall_s'))}{cached}",
+            "links": _file_links(ref["files"], pngs)}
+
+
+def _variant_card(s: dict, v: dict, load: _Loader, roles: list[str]) -> tuple[dict, np.ndarray | None]:
+    name = s["name"]
+    w, h = s["image"]["width"], s["image"]["height"]
+    files = v.get("files") or {}
+    xyz = load.xyz(files.get("image"))
+    maps = load.channels(files.get("delta_e")) or {}
+    vp, pngs = [], []
+    if xyz is not None:
+        pngs.append(_png_path(files["image"]))
+        vp.append(("image", load.file_image(pngs[-1], figures.image_png(xyz), f"{name}: {v['id']} render",
+                                            "px", w, h)))
+    de = maps.get("delta_e")
+    if de is not None:
+        pngs.append(_png_path(files["delta_e"], "delta_e"))
+        vp.append(("ΔE00 (0–10)", load.file_image(pngs[-1], figures.map_png(de), f"{name}: {v['id']} ΔE00 map "
+                                                   f"against the reference, fixed 0-10 scale, mean {fmt(_mean(v))}"
+                                                   f"{_nonfinite_note(de)}", "px", w, h)))
+    if "banding" in maps:
+        pngs.append(_png_path(files["delta_e"], "banding"))
+        vp.append(("banding step ΔE00 (0–2)",
+                   load.file_image(pngs[-1], figures.map_png(maps["banding"], figures.BANDING_MAX),
+                                   f"{name}: {v['id']} banding map, step ΔE00 on a fixed 0-2 scale", "px", w, h)))
+    st = (v.get("stats") or {}).get("all") or {}
+    stat = Markup("{} {}").format(_with_interval(st, "mean") if st.get("mean") is not None else "–",
+                                  resolved_mark(st))
+    cached = " · cached" if v.get("cached") else ""
+    return ({"title": v["id"], "badges": roles, "parts": vp, "stat": stat, "links": _file_links(files, pngs),
+             "subtitle": f"{v['renderer']} · {fmt_s(v.get('wall_s'))}{cached}"}, de)
+
+
+def _cards(s: dict, load: _Loader, feats: list[dict]) -> tuple[list[dict], dict[str, np.ndarray]]:
+    """Image cards (reference, then each featured variant) and the featured ΔE00 maps by id."""
+    roles = variant_roles(s["variants"])
+    cards = [c for c in [_reference_card(s, load)] if c]
     hist_maps: dict[str, np.ndarray] = {}
     for v in feats:
-        xyz = load.xyz(v["files"].get("image"))
-        maps = load.channels(v["files"].get("delta_e")) or {}
-        vp = []
-        if xyz is not None:
-            vp.append(("image", image(figures.image_png(xyz), f"{name}: {v['id']} render", "px", w, h)))
-        if "delta_e" in maps:
-            de = maps["delta_e"]
+        card, de = _variant_card(s, v, load, roles.get(v["id"], []))
+        cards.append(card)
+        if de is not None:
             hist_maps[v["id"]] = de
-            vp.append(("ΔE00 (0–10)", image(figures.map_png(de), f"{name}: {v['id']} ΔE00 map against the "
-                                            f"reference, fixed 0-10 scale, mean {fmt(_mean(v))}"
-                                            f"{_nonfinite_note(de)}", "px", w, h)))
-        if "banding" in maps:
-            vp.append(("banding step ΔE00 (0–2)",
-                       image(figures.map_png(maps["banding"], figures.BANDING_MAX),
-                             f"{name}: {v['id']} banding map, step ΔE00 on a fixed 0-2 scale", "px", w, h)))
-        cards.append({"title": v["id"], "parts": vp,
-                      "subtitle": f"{v['renderer']} · {fmt_s(v.get('wall_s'))} · mean ΔE00 {fmt(_mean(v))}"})
     return cards, hist_maps
+
+
+def scene_viewer(s: dict, load: _Loader, feats: list[dict]) -> dict[str, Any] | None:
+    """The scene's image viewer: the reference, the featured variants and the rendered ladder
+    steps; its data is a script file beside the page (``<scene>/viewer-data.js``), loaded when
+    the scene is opened."""
+    from compare.core.colour import xyz_to_linear_srgb
+    from compare.report.viewer import ViewerImage, payload_script, viewer_context
+    ref = s["reference"]
+    images: list[ViewerImage] = []
+
+    def add(label: str, rel: str | None, role: str) -> None:
+        xyz = load.xyz(rel)
+        if xyz is not None and label not in {im.name for im in images}:
+            images.append(ViewerImage(label, xyz_to_linear_srgb(xyz.astype(np.float64)), role))
+    add("reference", ref["files"].get("image"), "reference")
+    for v in feats:
+        add(v["id"], (v.get("files") or {}).get("image"), "test")
+    for st in s.get("ladder") or []:
+        if st.get("rendered") and st["name"] != "global":
+            add(f"ladder: {st['name']}", (st.get("files") or {}).get("image"), "ladder")
+    if not images or len({im.rgb.shape for im in images}) != 1:
+        return None
+    nf = (load.channels(ref["files"].get("noise_floor")) or {}).get("noise_floor")
+    if nf is not None and nf.shape != images[0].rgb.shape[:2]:
+        nf = None
+    rel = f"{s['name']}/viewer-data.js"
+    ctx = viewer_context(anchor(s["name"]) + "-viewer", images, nf, src=rel,
+                         noise_label="reference noise floor ΔE00 (half vs half)", title=s["name"])
+    load.assets[rel] = payload_script(ctx["id"], ctx.pop("payload")).encode("utf-8")
+    return ctx
 
 
 def _plots(s: dict, hist_maps: dict[str, np.ndarray]) -> list[dict[str, Any]]:
@@ -338,12 +432,32 @@ def scene_context(s: dict, load: _Loader) -> dict[str, Any]:
     return {"s": s, "ref": ref, "noise_floor": ref.get("noise_floor") or {},
             "features_on": [k.replace("has_", "").replace("_", " ") for k, v in fl.items() if v],
             "features_off": [k.replace("has_", "").replace("_", " ") for k, v in fl.items() if not v],
-            "left_out": s.get("left_out") or {}, "cards": cards, "n_shown": len(feats), "n_all": n_all,
+            "left_out": group_left_out(s.get("left_out") or {}), "n_left_out": len(s.get("left_out") or {}),
+            "viewer": scene_viewer(s, load, feats), "cards": cards, "n_shown": len(feats), "n_all": n_all,
             "plots": _plots(s, hist_maps), "ladder": ladder_context(s, load),
             "variant_rows": rows, "per_mask": per_mask,
             "convergence": convergence, "encodings": encodings, "stat_head": STAT_HEAD,
             "encoding_source": study.get("source") or "converged image",
             "encoding_answer": encoding_answer(enc), "cambi_missing": _cambi_missing(enc)}
+
+
+def _generic_key(key: str) -> str:
+    """``objects[3].material.x`` -> ``objects[i].material.x``: one line for every index."""
+    import re
+    return re.sub(r"\[\d+\]", "[i]", key)
+
+
+def group_left_out(left_out: dict[str, str]) -> list[dict[str, Any]]:
+    """The left-out list de-duplicated: one entry per reason, its keys with indices folded
+    (``objects[i].x ×7``), in the order the reasons first appear.
+
+    Returns a list of ``{"reason", "keys": [(key, count)], "n"}``."""
+    groups: dict[str, dict[str, int]] = {}
+    for key, reason in left_out.items():
+        keys = groups.setdefault(" ".join(str(reason).split()), {})
+        g = _generic_key(key)
+        keys[g] = keys.get(g, 0) + 1
+    return [{"reason": r, "keys": list(k.items()), "n": sum(k.values())} for r, k in groups.items()]
 
 
 def _stop(reason: str | None) -> str:
@@ -352,52 +466,83 @@ def _stop(reason: str | None) -> str:
             else "spp budget" if r.startswith("spp") else "fixed spp" if r.startswith("fixed") else "–")
 
 
-def _summary_row(s: dict) -> list:
-    """One row of the page's summary table: the scene, its reference, default/best/fastest variant."""
-    ref = s["reference"]
-    hv = [v for v in s["variants"] if v["renderer"] != "reference" and _finite(_mean(v))]
-    best = min(hv, key=_mean) if hv else None
-    dflt = next((v for v in hv if v["id"].startswith(DEFAULT_VARIANT_PREFIX)), None)
-    fastest = min(hv, key=lambda v: v["wall_s"]) if hv else None
-    return [Markup('<a href="#{}">{}</a>').format(anchor(s["name"]), s["name"]),
-            Markup('<span class="wrap">{}</span>').format(_short(s.get("description", ""))),
-            f"{s['image']['width']}×{s['image']['height']}", ref.get("spp"), _stop(ref.get("stop_reason")),
-            (ref.get("noise_floor") or {}).get("p95"), fmt_s(ref.get("wall_s")),
-            sum(1 for v in s["variants"] if v["renderer"] != "reference"),
-            _mean(dflt) if dflt else None,
-            Markup('<span class="wrap">{}</span>').format(largest_effect(s, dflt) or "–"),
-            Markup('<span class="l">{}</span>').format(best["id"]) if best else None,
-            _mean(best) if best else None, fmt_s(fastest["wall_s"]) if fastest else None]
-
-
-def build_page(summary: dict[str, Any], out_dir: Path) -> str:
-    """The HTML text of ``index.html`` for ``summary`` (EXRs read relative to ``out_dir``)."""
-    load = _Loader(Path(out_dir))
+def _meta_line(summary: dict[str, Any]) -> str:
+    """The header line: when, which commit, where, which mode, the total time and how much of
+    the work came from the caches (so a short total is not read as the cost of a cold run)."""
     prov = summary.get("provenance") or {}
     git = prov.get("git") or {}
     mach = prov.get("machine") or {}
     settings = summary.get("settings") or {}
+
     def text(x: Any) -> str:                  # a missing provenance field reads as nothing
         return "" if x is None else str(x)
-    meta = (f"run {text(prov.get('started_utc'))} · commit {(git.get('commit') or '?')[:10]}"
+    scenes = summary.get("scenes", [])
+    n_ref = sum(1 for s in scenes if (s.get("reference") or {}).get("cached"))
+    vs = [v for s in scenes for v in s.get("variants", []) if v.get("renderer") != "reference"]
+    n_var = sum(1 for v in vs if v.get("cached"))
+    cached = (f" (cached: {n_ref} of {len(scenes)} references, {n_var} of {len(vs)} variants; their times "
+              "are those of the run that measured them)") if n_ref or n_var else ""
+    return (f"run {text(prov.get('started_utc'))} · commit {(git.get('commit') or '?')[:10]}"
             f"{' (dirty)' if git.get('dirty') else ''} · {text(mach.get('cpu'))}, {text(mach.get('cpus'))} CPUs · "
-            f"{'quick' if settings.get('quick') else 'full'} mode · total {fmt_s(prov.get('wall_s'))}")
+            f"{'quick' if settings.get('quick') else 'full'} mode · total {fmt_s(prov.get('wall_s'))}{cached}")
+
+
+def _value_text(v: Any) -> str:
+    """A provenance value as text: lists joined, dicts as ``k: v`` pairs, JSON-like otherwise."""
+    if isinstance(v, dict):
+        return "; ".join(f"{k}: {_value_text(x)}" for k, x in v.items())
+    if isinstance(v, (list, tuple)):
+        return ", ".join(_value_text(x) for x in v)
+    return "–" if v is None else str(v)
+
+
+def provenance_rows(summary: dict[str, Any]) -> dict[str, list[list[str]]]:
+    """The provenance as tables: ``machine``, ``settings``, ``seeds`` (one row per scene), ``packages``."""
+    prov = summary.get("provenance") or {}
+    git = prov.get("git") or {}
+    rows = {"machine": [[k, _value_text(v)] for k, v in (prov.get("machine") or {}).items()]
+            + [[f"git {k}", _value_text(v)] for k, v in git.items()],
+            "settings": [[k, _value_text(v)] for k, v in (summary.get("settings") or {}).items()],
+            "seeds": [[k, _value_text(v)] for k, v in (prov.get("seeds") or {}).items()],
+            "packages": [[k, _value_text(v)] for k, v in (prov.get("packages") or {}).items()]}
+    return rows
+
+
+def _build(summary: dict[str, Any], out_dir: Path) -> tuple[str, dict[str, bytes]]:
+    """The page's HTML and the files it references beside itself (relative path -> bytes)."""
+    from compare.report.viewer import viewer_script
+    load = _Loader(Path(out_dir))
     scenes = summary.get("scenes", [])
     toc = [("summary", "Summary"), *((anchor(s["name"]), s["name"]) for s in scenes), ("provenance", "Provenance")]
-    return render("report.html.j2", title="Heuristic shading vs spectral reference", meta=meta, toc=toc,
-                  summary_rows=[_summary_row(s) for s in scenes],
-                  scenes=[scene_context(s, load) for s in scenes], bars=colour_bars(),
-                  packages=list((prov.get("packages") or {}).items()), machine=mach,
-                  seeds=text(prov.get("seeds")), settings=settings)
+    scene_ctx = [scene_context(s, load) for s in scenes]
+    html = render("report.html.j2", title="Heuristic shading vs spectral reference", meta=_meta_line(summary),
+                  toc=toc, summary=summary_context(scenes), scenes=scene_ctx, bars=colour_bars(),
+                  provenance=provenance_rows(summary),
+                  viewer_js=Markup(viewer_script()) if any(c["viewer"] for c in scene_ctx) else "")
+    return html, load.assets
+
+
+def build_page(summary: dict[str, Any], out_dir: Path) -> str:
+    """The HTML text of ``index.html`` for ``summary`` (EXRs read relative to ``out_dir``); the
+    images it references are written beside it by :func:`write_report`."""
+    return _build(summary, out_dir)[0]
 
 
 def write_report(summary: dict[str, Any], out_dir: str | Path) -> Path:
     """(Re)build ``out_dir/index.html`` from ``summary`` and the EXR files under ``out_dir``.
 
-    Returns the path of the page. The file is written atomically (a reader never sees half a page).
+    Beside it: a PNG for every image EXR and map the page shows (``<exr stem>.png``,
+    ``maps-delta_e.png``, ...) and each scene's viewer data (``<scene>/viewer-data.js``); the
+    page references them, lazily. Returns the path of the page. Every file is written atomically
+    (a reader never sees half a page).
     """
-    from compare.core.imageio import atomic_write_text
+    from compare.core.imageio import atomic_write_bytes, atomic_write_text
     out_dir = Path(out_dir)
     path = out_dir / "index.html"
-    atomic_write_text(path, build_page(summary, out_dir))
+    html, assets = _build(summary, out_dir)
+    for rel, data in sorted(assets.items()):    # the images first: the page never names a missing one
+        target = out_dir / rel
+        if not (target.is_file() and target.read_bytes() == data):
+            atomic_write_bytes(target, data)
+    atomic_write_text(path, html)
     return path
