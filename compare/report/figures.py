@@ -125,7 +125,9 @@ def histogram_png(maps: dict[str, np.ndarray], *, vmax: float = DELTA_E_MAX, bin
     ax.set_xlim(0.0, vmax)
     ax.set_xlabel("ΔE00 (values ≥ 10 in the last bin)")
     ax.set_ylabel("fraction of pixels")
-    ax.legend(fontsize=7, loc="upper right")
+    # outside the axes: a legend over the bars would hide the tail it is meant to explain
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    fig.subplots_adjust(right=0.78)
     return _png(fig)
 
 
@@ -177,6 +179,7 @@ def error_time_png(points: Sequence[dict], convergence: Sequence[dict], *, noise
     if front:
         ax.step([t[i] for i in front], [e[i] for i in front], where="post", color="black", lw=1.2,
                 label="Pareto front")
+        _label_front(ax, points, front)
     if convergence:
         cs = sorted(convergence, key=lambda c: c["spp"])
         ax.plot([c["wall_s"] for c in cs], [c["error"] for c in cs], "s-", color="grey", ms=4,
@@ -192,7 +195,33 @@ def error_time_png(points: Sequence[dict], convergence: Sequence[dict], *, noise
     ax.set_ylim(bottom=0.0)
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(fontsize=7, loc="best")
+    if points and convergence and max(c["wall_s"] for c in convergence) > 20 * max(t):
+        _heuristic_inset(ax, points, front, colours)
     return _png(fig)
+
+
+def _label_front(ax, points: Sequence[dict], front: Sequence[int]) -> None:
+    """Name each Pareto-front point (its variant id, small, offset so it does not hide the point)."""
+    for k, i in enumerate(front):
+        p = points[i]
+        ax.annotate(p.get("label", ""), (p["wall_s"], p["error"]), fontsize=6, xytext=(4, 4 + 7 * (k % 2)),
+                    textcoords="offset points", color="black")
+
+
+def _heuristic_inset(ax, points: Sequence[dict], front: Sequence[int], colours: dict[str, str]) -> None:
+    """The heuristic variants alone, in an inset: the reference's levels take seconds where the
+    heuristics take milliseconds, which squashes them into one corner of the main axes."""
+    ins = ax.inset_axes([0.52, 0.52, 0.45, 0.42])
+    for p in points:
+        ins.plot(p["wall_s"], p["error"], "o", ms=3.5, color=colours[p["group"]], alpha=0.85)
+    if front:
+        ins.step([points[i]["wall_s"] for i in front], [points[i]["error"] for i in front], where="post",
+                 color="black", lw=1.0)
+        _label_front(ins, points, front)
+    ins.set_xscale("log")
+    ins.set_title("heuristic variants", fontsize=7)
+    ins.tick_params(labelsize=6)
+    ins.grid(True, which="both", alpha=0.25)
 
 
 #: Fixed colour of each error-budget effect (in ladder order), the same on every page: tab10's

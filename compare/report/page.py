@@ -75,6 +75,15 @@ class _Loader:
         self.assets[rel] = png
         return {"src": rel, "alt": alt, "cls": cls, "width": width, "height": height, "lazy": True}
 
+    def as_file(self, img: dict[str, Any], rel: str) -> dict[str, Any]:
+        """An inline image (:func:`compare.report.html.image`) moved to the file ``rel``."""
+        import base64
+        prefix = "data:image/png;base64,"
+        if not str(img.get("src", "")).startswith(prefix):
+            return img
+        return self.file_image(rel, base64.b64decode(img["src"][len(prefix):]), img["alt"], img.get("cls", ""),
+                               img.get("width"), img.get("height"))
+
     def channels(self, rel: str | None) -> dict[str, np.ndarray] | None:
         from compare.core.errors import CacheError
         from compare.core.imageio import read_exr
@@ -338,6 +347,22 @@ def _cards(s: dict, load: _Loader, feats: list[dict]) -> tuple[list[dict], dict[
     return cards, hist_maps
 
 
+def _ladder_files(s: dict, lad: dict[str, Any] | None, load: _Loader) -> dict[str, Any] | None:
+    """The ladder section with its images as files beside the page: each step's PNG beside its
+    EXR, the budget chart as ``<scene>/budget.png`` (the section itself is built elsewhere)."""
+    if not lad:
+        return lad
+    steps = [st for st in s.get("ladder") or []]
+    for card, st in zip(lad["cards"], steps):
+        rel = (st.get("files") or {}).get("image")
+        if rel:
+            card["parts"] = [(label, load.as_file(i, _png_path(rel))) for label, i in card["parts"]]
+            card["links"] = _file_links(st.get("files") or {}, [_png_path(rel)] if card["parts"] else [])
+    if lad.get("chart"):
+        lad["chart"] = load.as_file(lad["chart"], f"{s['name']}/budget.png")
+    return lad
+
+
 def scene_viewer(s: dict, load: _Loader, feats: list[dict]) -> dict[str, Any] | None:
     """The scene's image viewer: the reference, the featured variants and the rendered ladder
     steps; its data is a script file beside the page (``<scene>/viewer-data.js``), loaded when
@@ -434,7 +459,9 @@ def scene_context(s: dict, load: _Loader) -> dict[str, Any]:
             "features_off": [k.replace("has_", "").replace("_", " ") for k, v in fl.items() if not v],
             "left_out": group_left_out(s.get("left_out") or {}), "n_left_out": len(s.get("left_out") or {}),
             "viewer": scene_viewer(s, load, feats), "cards": cards, "n_shown": len(feats), "n_all": n_all,
-            "plots": _plots(s, hist_maps), "ladder": ladder_context(s, load),
+            "plots": [load.as_file(p, f"{s['name']}/{stem}.png")
+                      for p, stem in zip(_plots(s, hist_maps), ("histogram", "error_time"))],
+            "ladder": _ladder_files(s, ladder_context(s, load), load),
             "variant_rows": rows, "per_mask": per_mask,
             "convergence": convergence, "encodings": encodings, "stat_head": STAT_HEAD,
             "encoding_source": study.get("source") or "converged image",
@@ -516,7 +543,9 @@ def _build(summary: dict[str, Any], out_dir: Path) -> tuple[str, dict[str, bytes
     toc = [("summary", "Summary"), *((anchor(s["name"]), s["name"]) for s in scenes), ("provenance", "Provenance")]
     scene_ctx = [scene_context(s, load) for s in scenes]
     html = render("report.html.j2", title="Heuristic shading vs spectral reference", meta=_meta_line(summary),
-                  toc=toc, summary=summary_context(scenes), scenes=scene_ctx, bars=colour_bars(),
+                  toc=toc, summary=summary_context(scenes), scenes=scene_ctx,
+                  bars=[load.as_file(b, rel) for b, rel in zip(colour_bars(), ("colour-bar-delta-e.png",
+                                                                                 "colour-bar-banding.png"))],
                   provenance=provenance_rows(summary),
                   viewer_js=Markup(viewer_script()) if any(c["viewer"] for c in scene_ctx) else "")
     return html, load.assets
