@@ -55,7 +55,7 @@ material = "plastic"
 radius = 1
 tessellation = 16
 [sweep]
-shading = ["flat", "phong"]
+shading = ["gouraud", "phong"]      # gouraud-linear: the default variant the summary ranks by
 tessellation = [8, 16]
 workflow = ["linear", "legacy"]
 reference_spp = [8]
@@ -293,6 +293,9 @@ def test_page_loads_cleanly_in_chromium(e2e, browser, tmp_path):
     """No console errors, every <img> decodes, the screenshot is not blank, no script ran."""
     page = e2e["out"] / "index.html"
     browser.open(page.resolve().as_uri())
+    # scenes open on a click and images beside the page load lazily: open and load them all
+    browser.evaluate("document.querySelectorAll('details').forEach(d => d.open = true); "
+                     "document.querySelectorAll('img').forEach(i => i.loading = 'eager'); 0")
     widths = browser.evaluate(
         "Promise.all(Array.from(document.images).map("
         "i => i.decode().then(() => i.naturalWidth, () => 0)))")
@@ -316,3 +319,46 @@ def test_page_loads_cleanly_in_chromium(e2e, browser, tmp_path):
     assert len(np.unique((shot[..., :3] * 255).astype(np.uint8).reshape(-1, 3), axis=0)) > 50
     errors = browser.console_errors()
     assert errors == [], errors
+
+
+@pytest.mark.browser
+def test_page_in_chromium_ranks_fits_flips_and_reads(e2e, parts):
+    """The summary is ranked and fits 1280 px; the default page is short; the first scene's
+    viewer flips on click and reads the pixel under the cursor."""
+    from _playwright import chromium_page
+
+    url = (e2e["out"] / "index.html").resolve().as_uri()
+    scenes = e2e["summary"]["scenes"]
+
+    def default_mean(s):                  # the default variant: Gouraud shading, linear workflow
+        return next(v["stats"]["all"]["mean"] for v in s["variants"]
+                    if v["renderer"] == "heuristic" and v["id"].startswith("gouraud-linear-"))
+    expected = sorted(scenes, key=lambda s: -default_mean(s))
+    with chromium_page(parts, width=1280) as (page, errors):
+        page.goto(url)
+        names = page.locator("table.summary tbody tr td:nth-child(2)").all_inner_texts()
+        assert names == [s["name"] for s in expected]
+        means = [float(t.split()[0]) for t in page.locator("table.summary tbody tr td:nth-child(3)").all_inner_texts()]
+        assert means == sorted(means, reverse=True)
+        # the summary fits: no horizontal scroll at 1280 px
+        widths = page.evaluate("(() => { const t = document.querySelector('table.summary'); "
+                               "return [t.scrollWidth, t.closest('.scroll').clientWidth]; })()")
+        assert widths[0] <= widths[1], widths
+        assert page.locator("#findings").inner_text().startswith("The default variant")
+        page.set_viewport_size({"width": 1400, "height": 900})
+        assert page.evaluate("document.documentElement.scrollHeight") <= 40000
+        # the first scene: closed by default, opened by a click on its heading
+        first = page.locator("details.scene").first
+        assert first.get_attribute("open") is None
+        first.locator("> summary").click()
+        page.wait_for_selector("details.scene[open] .viewer[data-ready='1']", timeout=20000)
+        root = first.locator(".viewer")
+        canvas = first.locator("canvas.vw-img")
+        canvas.hover()                          # scrolls it into view, the pointer at its centre
+        readout = first.locator(".vw-readout")
+        assert "ΔE00" in readout.inner_text() and "linear RGB" in readout.inner_text()
+        assert float(readout.get_attribute("data-de")) >= 0.0
+        shown = root.get_attribute("data-showing")
+        canvas.click()
+        assert root.get_attribute("data-showing") != shown
+        assert errors == [], errors

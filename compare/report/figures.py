@@ -126,8 +126,8 @@ def histogram_png(maps: dict[str, np.ndarray], *, vmax: float = DELTA_E_MAX, bin
     ax.set_xlabel("ΔE00 (values ≥ 10 in the last bin)")
     ax.set_ylabel("fraction of pixels")
     # outside the axes: a legend over the bars would hide the tail it is meant to explain
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-    fig.subplots_adjust(right=0.78)
+    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    fig.subplots_adjust(right=0.68)
     return _png(fig)
 
 
