@@ -31,7 +31,7 @@ def test_image_exr_is_linear_srgb_with_the_chromaticities_of_its_matrix(tmp_path
     from compare.experiment.images import write_image
     xyz = linear_srgb_to_xyz(rng.uniform(-0.1, 1.5, (5, 7, 3))).astype(np.float32)
     write_image(tmp_path / "image.exr", SimpleNamespace(xyz=xyz), {"compare:scene": "s"})
-    ch, meta = read_exr(tmp_path / "image.exr")
+    ch, _ = read_exr(tmp_path / "image.exr")
     assert {"R", "G", "B"} <= set(ch) and not {"X", "Y", "Z"} & set(ch)
     # float32 storage of the RGB, then the 3x3 matrix back: a few float32 steps
     np.testing.assert_allclose(image_xyz(ch), xyz, rtol=0, atol=4e-7 * 1.5 * 3)
