@@ -361,4 +361,9 @@ def test_page_in_chromium_ranks_fits_flips_and_reads(e2e, parts):
         shown = root.get_attribute("data-showing")
         canvas.click()
         assert root.get_attribute("data-showing") != shown
+        # the table of contents opens the collapsed scene it links to
+        last = page.locator("details.scene").last
+        assert last.get_attribute("open") is None
+        page.locator("nav.toc a").nth(len(scenes)).click()
+        assert last.get_attribute("open") is not None
         assert errors == [], errors

@@ -126,7 +126,7 @@ def summary_row(rank: int, s: dict) -> list:
 
 
 SUMMARY_HEAD = ["#", "scene", "default mean ΔE00 [95 %]", "resolved", "worst variant", "best resolved variant",
-                "largest resolved effect", "noise p95", "reference", "n"]
+                "largest resolved effect", "noise p95 (half vs half)", "reference", "n"]
 
 
 def findings(scenes: list[dict]) -> str:

@@ -262,5 +262,13 @@
       else det.addEventListener("toggle", () => { if (det.open) start(root); });
     }
   }
-  if (document.readyState === "loading") document.addEventListener("DOMContentLoaded", init); else init();
+  // a link to a collapsed section (the table of contents) opens it
+  function openTarget() {
+    const t = location.hash && document.getElementById(decodeURIComponent(location.hash.slice(1)));
+    const det = t && t.closest("details");
+    if (det) det.open = true;
+  }
+  window.addEventListener("hashchange", openTarget);
+  if (document.readyState === "loading") document.addEventListener("DOMContentLoaded", () => { init(); openTarget(); });
+  else { init(); openTarget(); }
 })();
