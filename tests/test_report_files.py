@@ -91,13 +91,19 @@ def test_long_csv_has_one_row_per_variant_mask_statistic_with_the_json_names():
             assert [float(row["ci95_lo"]), float(row["ci95_hi"])] == st["ci95"][key]
 
 
-def test_the_pandas_example_of_the_docs_runs(tmp_path, capsys):
+def test_the_pandas_example_of_the_docs_runs(tmp_path):
+    import subprocess
+    import sys
     pytest.importorskip("pandas")
     from compare.experiment.summary_file import summary_long_csv
     (tmp_path / "summary_long.csv").write_text(summary_long_csv(_summary()))
-    code = re.search(r"run by tests/test_report_files.py.*?```python\n(.*?)```", DOC.read_text(), re.S).group(1)
-    exec(code.replace("reports/latest/", f"{tmp_path}/"), {})
-    out = capsys.readouterr().out.split("\n")
+    code = re.search(r"run by tests/test_report_files.py.*?```python\n(.*?)```", DOC.read_text(),
+                     re.DOTALL).group(1)
+    (tmp_path / "example.py").write_text(code.replace("reports/latest/", f"{tmp_path}/"))
+    r = subprocess.run([sys.executable, str(tmp_path / "example.py")], capture_output=True, text=True,
+                       timeout=120, check=False)
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = r.stdout.split("\n")
     # the worst variant per scene by mean: flat (6.0) in a, the only one (5.0) in b
     assert "flat-linear-blinn-t8" in out[1] and "6.0" in out[1] and "gouraud-linear-blinn-t8" in out[2]
 
