@@ -133,3 +133,24 @@ def test_viewer_in_chromium_reads_flips_zooms_and_scales(tmp_path, rng, parts):
         page.keyboard.press("m")
         assert page.locator("input.vw-split").is_visible()
         assert errors == [], errors
+
+
+@pytest.mark.browser
+def test_a_given_map_is_shown_for_the_default_pair_only(tmp_path, rng, parts):
+    from _playwright import chromium_page
+
+    ims = _images(rng)
+    given = np.full((H, W), 7.25, np.float32)           # exact in float16
+    html = tmp_path / "viewer.html"
+    html.write_text(viewer_page("viewer", [viewer_context("v1", ims, delta_e=given)]))
+    with chromium_page(parts) as (page, errors):
+        page.goto(html.as_uri())
+        page.wait_for_selector(".viewer[data-ready='1']", timeout=20000)
+        canvas = page.locator("canvas.vw-img")
+        canvas.hover()
+        assert float(page.locator(".vw-readout").get_attribute("data-de")) == 7.25
+        page.locator(".viewer").focus()
+        page.keyboard.press("Shift+Digit3")             # against the ladder image: computed
+        canvas.hover(position={"x": 200, "y": 210})
+        assert float(page.locator(".vw-readout").get_attribute("data-de")) != 7.25
+        assert errors == [], errors

@@ -88,6 +88,8 @@
     async load() {
       this.px = await Promise.all(this.d.pixels.map(unpack));
       this.noise = this.d.noise ? await unpack(this.d.noise) : null;
+      // a map the page computed for the default pair replaces the browser's for that pair
+      this.given = this.d.delta_e ? { key: this.d.delta_e.pair.join(","), map: await unpack(this.d.delta_e.map) } : null;
       this.bind(); this.refresh();
       this.root.classList.add("ready"); this.root.dataset.ready = "1";
     }
@@ -95,8 +97,14 @@
     deMap() {
       const key = this.a + "," + this.b;
       if (this.des[key]) return this.des[key];
-      const A = this.lab(this.a), B = this.lab(this.b), n = this.w * this.h, m = new Float32Array(n);
-      for (let i = 0; i < n; i++) m[i] = de2000(B[3 * i], B[3 * i + 1], B[3 * i + 2], A[3 * i], A[3 * i + 1], A[3 * i + 2]);
+      const n = this.w * this.h;
+      let m;
+      if (this.given && this.given.key === key) m = this.given.map;
+      else {
+        const A = this.lab(this.a), B = this.lab(this.b);
+        m = new Float32Array(n);
+        for (let i = 0; i < n; i++) m[i] = de2000(B[3 * i], B[3 * i + 1], B[3 * i + 2], A[3 * i], A[3 * i + 1], A[3 * i + 2]);
+      }
       const fin = Array.from(m).filter(Number.isFinite).sort((x, y) => x - y);
       const p99 = fin.length ? fin[Math.min(fin.length - 1, Math.floor(0.99 * (fin.length - 1)))] : 0;
       return (this.des[key] = { map: m, p99: Math.max(p99, 1e-3), nFinite: fin.length });

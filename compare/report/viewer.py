@@ -76,8 +76,12 @@ def colour_map_lut() -> list[list[int]]:
 
 
 def viewer_payload(images: Sequence[ViewerImage], noise_floor: np.ndarray | None = None,
-                   noise_label: str = "noise floor ΔE00") -> dict[str, Any]:
+                   noise_label: str = "noise floor ΔE00", delta_e: np.ndarray | None = None) -> dict[str, Any]:
     """The data the script reads: sizes, names, roles, packed pixels and the constants.
+
+    ``delta_e`` (H, W), when given, is the ΔE00 map of the default pair (:func:`default_pair`)
+    computed by the caller (e.g. scene-referred, or another method); the browser shows it for
+    that pair instead of its own, and computes every other pair itself.
 
     Raises
     ------
@@ -93,11 +97,13 @@ def viewer_payload(images: Sequence[ViewerImage], noise_floor: np.ndarray | None
     if len(shapes) != 1 or len(next(iter(shapes))) != 3 or next(iter(shapes))[2] != 3:
         raise InputError(f"viewer: images must share one (H, W, 3) shape, got {sorted(shapes)}")
     h, w, _ = next(iter(shapes))
-    if noise_floor is not None and np.shape(noise_floor) != (h, w):
-        raise InputError(f"viewer: noise floor shape {np.shape(noise_floor)} is not ({h}, {w})")
+    for label, m in (("noise floor", noise_floor), ("ΔE map", delta_e)):
+        if m is not None and np.shape(m) != (h, w):
+            raise InputError(f"viewer: {label} shape {np.shape(m)} is not ({h}, {w})")
     return {"w": int(w), "h": int(h), "names": names, "roles": [im.role for im in images],
             "pixels": [_pack(im.rgb) for im in images],
             "noise": None if noise_floor is None else _pack(noise_floor), "noise_label": noise_label,
+            "delta_e": None if delta_e is None else {"pair": list(default_pair(images)), "map": _pack(delta_e)},
             "rgb_to_xyz": SRGB_TO_XYZ.tolist(), "white": D65_XYZ.tolist(),
             "lut": colour_map_lut(), "fixed_max": DELTA_E_FIXED_MAX}
 
@@ -118,8 +124,8 @@ def payload_script(viewer_id: str, payload: dict[str, Any]) -> str:
 
 
 def viewer_context(viewer_id: str, images: Sequence[ViewerImage], noise_floor: np.ndarray | None = None,
-                   *, src: str | None = None, noise_label: str = "noise floor ΔE00",
-                   title: str = "") -> dict[str, Any]:
+                   *, delta_e: np.ndarray | None = None, src: str | None = None,
+                   noise_label: str = "noise floor ΔE00", title: str = "") -> dict[str, Any]:
     """The context of one viewer for the ``viewer`` macro of ``viewer.html.j2``.
 
     Parameters
@@ -130,6 +136,9 @@ def viewer_context(viewer_id: str, images: Sequence[ViewerImage], noise_floor: n
         What can be shown (:class:`ViewerImage`), at least one, all of one size.
     noise_floor
         (H, W) float ΔE00 per pixel: the reference's own noise, shown in the readout; or None.
+    delta_e
+        (H, W) float ΔE00 of the default pair (first test image against the reference) as the
+        caller computed it, shown for that pair; None: the browser computes it (display-referred).
     src
         None: the data is inline in the page (``data``, a JSON string). A relative path: the
         caller writes :func:`payload_script` of ``payload`` there, and the browser loads it when
@@ -145,7 +154,7 @@ def viewer_context(viewer_id: str, images: Sequence[ViewerImage], noise_floor: n
     """
     if not viewer_id or not all(c.isalnum() or c in "-_" for c in viewer_id):
         raise InputError(f"viewer: id {viewer_id!r} must be non-empty [A-Za-z0-9_-]")
-    payload = viewer_payload(images, noise_floor, noise_label)
+    payload = viewer_payload(images, noise_floor, noise_label, delta_e)
     return {"id": viewer_id, "title": title, "names": payload["names"], "pair": default_pair(images),
             "w": payload["w"], "h": payload["h"], "src": src,
             "data": None if src else _inline_json(payload), "payload": payload}
