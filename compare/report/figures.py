@@ -179,7 +179,8 @@ def error_time_png(points: Sequence[dict], convergence: Sequence[dict], *, noise
     if front:
         ax.step([t[i] for i in front], [e[i] for i in front], where="post", color="black", lw=1.2,
                 label="Pareto front")
-        _label_front(ax, points, front)
+        if not (convergence and max(c["wall_s"] for c in convergence) > 5 * max(t)):
+            _label_front(ax, points, front)
     if convergence:
         cs = sorted(convergence, key=lambda c: c["spp"])
         ax.plot([c["wall_s"] for c in cs], [c["error"] for c in cs], "s-", color="grey", ms=4,
@@ -194,9 +195,12 @@ def error_time_png(points: Sequence[dict], convergence: Sequence[dict], *, noise
     ax.set_ylabel(f"ΔE00 {statistic} (all pixels)")
     ax.set_ylim(bottom=0.0)
     ax.grid(True, which="both", alpha=0.25)
-    ax.legend(fontsize=7, loc="best")
-    if points and convergence and max(c["wall_s"] for c in convergence) > 20 * max(t):
-        _heuristic_inset(ax, points, front, colours)
+    # the reference's levels cost many times the heuristics: a panel of the heuristics alone
+    # spreads them out (5x: beyond it they share under a fifth of the log axis)
+    if points and convergence and max(c["wall_s"] for c in convergence) > 5 * max(t):
+        fig.subplots_adjust(right=0.60)
+        _heuristic_panel(fig, points, front, colours)
+    ax.legend(fontsize=6, loc="best")
     return _png(fig)
 
 
@@ -204,14 +208,19 @@ def _label_front(ax, points: Sequence[dict], front: Sequence[int]) -> None:
     """Name each Pareto-front point (its variant id, small, offset so it does not hide the point)."""
     for k, i in enumerate(front):
         p = points[i]
-        ax.annotate(p.get("label", ""), (p["wall_s"], p["error"]), fontsize=6, xytext=(4, 4 + 7 * (k % 2)),
-                    textcoords="offset points", color="black")
+        right = k >= len(front) / 2        # the slower half labelled leftwards, inside the axes
+        # stacked upwards along the front (which falls to the right), a thin leader to each point
+        ax.annotate(p.get("label", ""), (p["wall_s"], p["error"]), fontsize=6,
+                    xytext=(-6 if right else 6, 10 + 9 * k), ha="right" if right else "left",
+                    textcoords="offset points", color="black",
+                    arrowprops={"arrowstyle": "-", "lw": 0.4, "color": "grey"})
 
 
-def _heuristic_inset(ax, points: Sequence[dict], front: Sequence[int], colours: dict[str, str]) -> None:
-    """The heuristic variants alone, in an inset: the reference's levels take seconds where the
-    heuristics take milliseconds, which squashes them into one corner of the main axes."""
-    ins = ax.inset_axes([0.52, 0.52, 0.45, 0.42])
+def _heuristic_panel(fig, points: Sequence[dict], front: Sequence[int], colours: dict[str, str]) -> None:
+    """The heuristic variants alone, in a panel beside the main axes, the Pareto front named:
+    the reference's levels take far longer, which squashes the heuristics into one corner."""
+    from matplotlib.ticker import NullFormatter
+    ins = fig.add_axes([0.69, 0.14, 0.29, 0.74])
     for p in points:
         ins.plot(p["wall_s"], p["error"], "o", ms=3.5, color=colours[p["group"]], alpha=0.85)
     if front:
@@ -219,7 +228,10 @@ def _heuristic_inset(ax, points: Sequence[dict], front: Sequence[int], colours: 
                  color="black", lw=1.0)
         _label_front(ins, points, front)
     ins.set_xscale("log")
-    ins.set_title("heuristic variants", fontsize=7)
+    ins.xaxis.set_minor_formatter(NullFormatter())
+    ins.set_title("heuristic variants (zoom)", fontsize=8)
+    ins.set_xlabel("median time (s, log)", fontsize=7)
+    ins.set_ylim(bottom=0.0)
     ins.tick_params(labelsize=6)
     ins.grid(True, which="both", alpha=0.25)
 
