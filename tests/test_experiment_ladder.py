@@ -76,8 +76,9 @@ def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch):
     ref_xyz, _ = _xyz(out / sc["reference"]["files"]["image"])
     model_xyz, model_ch = _xyz(out / lad["model"]["files"]["image"])
     lights_xyz, _ = _xyz(out / lad["lights"]["files"]["image"])
-    np.testing.assert_array_equal(model_xyz, (ref_xyz * np.float32(0.8)).astype(np.float32))
-    np.testing.assert_array_equal(lights_xyz, (ref_xyz * np.float32(0.9)).astype(np.float32))
+    # the EXRs hold linear sRGB: XYZ -> RGB -> XYZ in float32 rounds each value by a few ulp
+    np.testing.assert_allclose(model_xyz, ref_xyz * np.float32(0.8), rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(lights_xyz, ref_xyz * np.float32(0.9), rtol=1e-6, atol=1e-7)
     assert "object_id" in model_ch
 
     # the terms between steps, named by the effect of their upper step

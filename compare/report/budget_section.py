@@ -155,17 +155,19 @@ def _resolved(term: dict) -> bool:
     return a.get("noise_floor_mean") is None
 
 
-def largest_effect(scene: dict, variant: dict | None) -> str | None:
-    """``"<effect> <mean> [lo, hi]"``: the *resolved* link of ``variant``'s chain with the largest
-    mean ΔE00 over all pixels, with its interval (the first answer to "why does this variant
-    differ"), or None without a budget or a resolved link."""
+def largest_resolved_link(scene: dict, variant: dict | None) -> dict | None:
+    """The *resolved* link of ``variant``'s chain with the largest mean ΔE00 over all pixels (the
+    first answer to "why does this variant differ"), or None without a budget or a resolved link."""
     if not variant or not variant.get("budget"):
         return None
     links = [t for t in chain_links(scene, variant) if _finite(_all(t).get("mean")) and _resolved(t)]
-    if not links:
-        return None
-    t = max(links, key=lambda t: _all(t)["mean"])
-    return f"{t['effect']} {with_interval(t)}"
+    return max(links, key=lambda t: _all(t)["mean"]) if links else None
+
+
+def largest_effect(scene: dict, variant: dict | None) -> str | None:
+    """``"<effect> <mean> [lo, hi]"`` of :func:`largest_resolved_link`, with its interval."""
+    t = largest_resolved_link(scene, variant)
+    return None if t is None else f"{t['effect']} {with_interval(t)}"
 
 
 def _map(load, files: dict | None) -> np.ndarray | None:

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from compare.core.textfmt import fmt, fmt_s
-from compare.report.budget_section import chain_links
+from compare.report.budget_section import largest_effect, largest_resolved_link
 from compare.report.html import Markup, anchor
 
 DEFAULT_VARIANT_PREFIX = "gouraud-linear-"
@@ -51,19 +51,6 @@ def best_resolved_variant(scene: dict) -> dict | None:
     """The lowest mean ΔE00 among variants whose difference from the truth is resolved."""
     hv = [v for v in ranked_variants(scene) if _all(v).get("resolved") is True]
     return min(hv, key=lambda v: _all(v)["mean"]) if hv else None
-
-
-def largest_resolved_effect(scene: dict, variant: dict | None) -> tuple[str, float] | None:
-    """(effect, mean ΔE00) of the link of ``variant``'s error budget with the largest mean among
-    the resolved links, or None (no budget, or no resolved link)."""
-    if not variant or not variant.get("budget"):
-        return None
-    links = [(_all(t).get("mean"), t["effect"]) for t in chain_links(scene, variant)
-             if _all(t).get("resolved") is True and _finite(_all(t).get("mean"))]
-    if not links:
-        return None
-    m, e = max(links)
-    return e, float(m)
 
 
 def interval_markup(st: dict, key: str = "mean") -> Markup | str:
@@ -112,14 +99,14 @@ def summary_row(rank: int, s: dict) -> list:
     dst = _all(d)
     best = best_resolved_variant(s)
     n_unres = sum(1 for v in ranked_variants(s) if _all(v).get("resolved") is False)
-    effect = largest_resolved_effect(s, d)
+    effect = largest_effect(s, d)
     best_cell = _variant_cell(best)
     if n_unres:
         best_cell = Markup('{}<br><span class="ci">{} within noise</span>').format(best_cell, n_unres)
     return [rank, Markup('<a href="#{}">{}</a>').format(anchor(s["name"]), s["name"]),
             interval_markup(dst) if d else "–", resolved_mark(dst) if d else "–",
             _variant_cell(worst_variant(s)), best_cell,
-            f"{effect[0]} {fmt(effect[1])}" if effect else "–",
+            effect or "–",
             (ref.get("noise_floor") or {}).get("p95"),
             f"{fmt(ref.get('spp'))} spp · {fmt_s(ref.get('wall_s'))}" + (" (cached)" if ref.get("cached") else ""),
             len(ranked_variants(s))]
@@ -142,9 +129,9 @@ def findings(scenes: list[dict]) -> str:
              f"its mean exceeds one just-noticeable difference (ΔE00 = 1) in {jnd} of {len(ranked)} scenes.")]
     effects: dict[str, int] = {}
     for s in ranked:
-        e = largest_resolved_effect(s, default_variant(s))
-        if e:
-            effects[e[0]] = effects.get(e[0], 0) + 1
+        link = largest_resolved_link(s, default_variant(s))
+        if link:
+            effects[link["effect"]] = effects.get(link["effect"], 0) + 1
     if effects:
         e, n = max(effects.items(), key=lambda kv: (kv[1], kv[0]))
         parts.append(f"The largest resolved effect of its error budget is {e} in {n} of {len(ranked)} scenes.")
