@@ -27,7 +27,8 @@ def test_publish_replaces_whole_directory(tmp_path):
     (new / "index.html").write_text("new")
     publish_dir(new, out)
     assert _tree(out) == {"index.html": "new"}          # nothing of the old report survives
-    assert [p.name for p in tmp_path.iterdir()] == ["latest"]
+    # nothing but the report and its publishers' lock file
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock-latest", "latest"]
 
 
 def test_publish_into_missing_directory(tmp_path):
@@ -40,7 +41,7 @@ def test_publish_into_missing_directory(tmp_path):
 
 def test_recover_restores_old_report_and_removes_dead_staging(tmp_path):
     out = tmp_path / "latest"
-    old = tmp_path / f"{OLD_PREFIX}latest-123-abcd"      # a crash between the two renames
+    old = tmp_path / f"{OLD_PREFIX}latest-{2 ** 22 + 1}-abcd"   # a crash between the two renames
     old.mkdir()
     (old / "index.html").write_text("previous")
     # a staging dir of a process that no longer exists (pid 2**22 + 1 is above Linux's pid_max
@@ -124,7 +125,7 @@ def test_cancelled_run_publishes_nothing(tmp_path, repo_root):
         run_scenes([repo_root / "scenes" / "diffuse_sphere.toml"], quick=True, out_dir=out,
                    progress=False, cancel=cancel, cache=False)
     assert _tree(out) == {"index.html": "previous"}
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["latest"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock-latest", "latest"]   # and the lock file
 
 
 def test_bad_scene_fails_before_rendering_with_a_named_error(tmp_path, capsys):
