@@ -1,8 +1,12 @@
 """The command line (``compare`` or ``python -m compare``): argparse only. Each subcommand lives in ``compare/commands/<name>.py``.
 
 A command module defines ``add_parser(subparsers)`` (which registers the subcommand and sets
-``func``) and a ``run(args) -> int``. Exit codes: 0 success, 1 "something moved / failed a
-check", 2 bad input (any :class:`compare.core.errors.CompareError`), 130 interrupted.
+``func``) and a ``run(args) -> int``. Exit codes (the same for every command; docs/report.md
+"Exit codes"): 0 success, 1 "something moved / failed a check", 2 bad input (any
+:class:`compare.core.errors.CompareError`), 3 an environment or I/O fault (any :class:`OSError`:
+permissions, a full disk, ``ulimit -f``, a missing or unwritable folder), 130 interrupted
+(SIGINT or SIGTERM before the command's outputs were published). Each fault is one line on
+stderr.
 """
 
 from __future__ import annotations
@@ -11,9 +15,15 @@ import argparse
 import importlib
 import sys
 
-from compare.core.errors import CompareError
+from compare.core.errors import CompareError, os_error_line
 
 COMMANDS = ("render", "export", "run", "report", "stability", "check")
+
+EXIT_OK = 0
+EXIT_MOVED = 1
+EXIT_BAD_INPUT = 2
+EXIT_ENVIRONMENT = 3
+EXIT_INTERRUPTED = 130
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -38,15 +48,31 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    from compare.commands.run import sigterm_as_interrupt
+
+    with sigterm_as_interrupt() as stop:
+        args.stop = stop
+        code = _run_command(args)
+    if stop.signum is not None and stop.published:
+        print(f"note: signal {stop.signum} arrived while the outputs were being published; they are "
+              "complete and the command finished", file=sys.stderr)
+    return code
+
+
+def _run_command(args: argparse.Namespace) -> int:
+    """``args.func(args)``'s exit code, or the code of the fault it raised (one line on stderr)."""
     try:
         return int(args.func(args) or 0)
     except CompareError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
+    except OSError as exc:
+        print(f"error: {os_error_line(exc)}", file=sys.stderr)
+        return EXIT_ENVIRONMENT
     except KeyboardInterrupt:
         print("interrupted: outputs of this run were not written; earlier outputs are intact",
               file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 def main_exit() -> None:

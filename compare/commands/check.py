@@ -2,7 +2,8 @@
 
 Exit 0 when every statistic of the baseline holds within its tolerance, 1 when something moved
 (a table of what moved on stdout, ``moved.txt``/``moved.json`` and ΔE maps in ``--out``), 2 on bad
-input. ``--update-baseline`` re-runs and writes a new baseline with provenance instead.
+input (a baseline with nothing to compare included), 3 on an environment fault (an unwritable
+``--out``, a full disk). ``--update-baseline`` re-runs and writes a new baseline with provenance instead.
 """
 
 from __future__ import annotations
@@ -13,8 +14,9 @@ from compare.commands.options import add_scenes, add_shared, apply_cache_dir, pr
 
 DESCRIPTION = ("Re-run the scenes of a baseline at its settings and compare each pooled statistic with "
                "the stored one: exit 0 when every statistic holds, 1 when something moved (a table of what "
-               "moved on stdout; moved.txt, index.html and ΔE maps in --out), 2 on bad input. With "
-               "--update-baseline, re-run and write a new baseline instead.")
+               "moved on stdout; moved.txt, index.html and ΔE maps in --out), 2 on bad input (a baseline with "
+               "no statistics included), 3 on an environment fault (an unwritable --out, a full disk). "
+               "With --update-baseline, re-run and write a new baseline instead.")
 
 
 def add_parser(sub) -> None:
@@ -80,8 +82,10 @@ def _scene_names(args) -> list[str] | None:
 
 
 def run(args) -> int:
+    from compare.experiment.publish import check_out_dir
     from compare.experiment.regression import check_against_baseline, moved_table
 
+    check_out_dir(Path(args.out))
     apply_cache_dir(args)
     if args.update_baseline:
         return _update(args)

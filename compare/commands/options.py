@@ -79,7 +79,8 @@ def progress_enabled(args: argparse.Namespace) -> bool:
 
 
 def apply_cache_dir(args: argparse.Namespace) -> None:
-    """Make ``--cache-dir`` the cache of this command (and of the Dask workers it starts).
+    """Make ``--cache-dir`` the cache of this command (and of the Dask workers it starts), and
+    turn the cache off, saying so once on stderr, when it cannot be written.
 
     The library finds its cache through ``$COMPARE_CACHE_DIR`` (:func:`compare.core.diskcache.default_cache_dir`);
     the CLI sets it for its own process, as it sets the signal handlers: library functions never
@@ -87,6 +88,14 @@ def apply_cache_dir(args: argparse.Namespace) -> None:
     """
     if args.cache_dir is not None:
         os.environ["COMPARE_CACHE_DIR"] = str(Path(args.cache_dir).resolve())
+    if getattr(args, "cache", False):
+        from compare.core.diskcache import default_cache_dir, unwritable_reason
+        root = default_cache_dir()
+        why = unwritable_reason(root)
+        if why is not None:          # said once, here: the run then neither reads nor fills it
+            print(f"note: the cache {root} is not writable ({why}); this run is uncached",
+                  file=sys.stderr)
+            args.cache = False
 
 
 def add_scenes(p: argparse.ArgumentParser, *, default: list[str] | None, help: str) -> None:

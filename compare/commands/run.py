@@ -39,13 +39,22 @@ def add_parser(sub) -> None:
 
 
 class StopRequest:
-    """Set by the signal handler; the runner polls it (``cancel``) between steps."""
+    """Set by the signal handler; the runner polls it (``cancel``) between steps.
+
+    Once the runner calls :meth:`begin_publishing`, a signal no longer interrupts: it is only
+    remembered, and the command finishes with its own exit code (the outputs are the new ones).
+    A signal before that moment interrupts (exit 130, the previous outputs intact).
+    """
 
     def __init__(self):
         self.signum: int | None = None
+        self.published = False
 
     def __call__(self) -> bool:
         return self.signum is not None
+
+    def begin_publishing(self) -> None:
+        self.published = True
 
 
 @contextlib.contextmanager
@@ -60,7 +69,8 @@ def sigterm_as_interrupt():
 
     def handler(signum, frame):
         stop.signum = signum
-        raise KeyboardInterrupt(f"signal {signum}")
+        if not stop.published:
+            raise KeyboardInterrupt(f"signal {signum}")
     previous = {}
     try:
         for sig in (signal.SIGTERM, signal.SIGINT):
@@ -98,12 +108,16 @@ def execute(paths, args, out) -> int:
 
     apply_cache_dir(args)
     settings = ExperimentSettings(quick=args.quick, seed=0 if args.seed is None else args.seed)
-    with sigterm_as_interrupt() as stop:
+    stop = getattr(args, "stop", None)
+    with contextlib.ExitStack() as stack:
+        if stop is None:                     # called without the CLI's main (which installs them)
+            stop = stack.enter_context(sigterm_as_interrupt())
         try:
             summary = run_scenes(paths, out_dir=out, cache=args.cache, settings=settings,
-                                 scheduler=args.scheduler, progress=progress_enabled(args), cancel=stop)
+                                 scheduler=args.scheduler, progress=progress_enabled(args), cancel=stop,
+                                 publishing=stop.begin_publishing)
         except Exception as exc:
-            if interrupted(exc) or stop():   # the runner has already removed its staging directory
+            if interrupted(exc) or (stop() and not stop.published):   # staging already removed
                 raise KeyboardInterrupt(str(exc)) from exc
             raise
     n = sum(len(s["variants"]) for s in summary["scenes"])

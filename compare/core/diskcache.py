@@ -67,6 +67,26 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "compare-shading"
 
 
+def unwritable_reason(root: Path) -> str | None:
+    """None when entries can be written under ``root`` (created if missing), else why not.
+
+    Probes with a real write (a temporary file, removed at once): permission bits say nothing
+    to root, and a read-only mount or a full disk only shows on writing.
+    """
+    root = Path(root)
+    probe = root / f"{TMP_PREFIX}probe-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        with open(probe, "wb") as f:
+            f.write(b"probe")
+        probe.unlink()
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            probe.unlink()
+        return f"{exc.strerror or exc}" + (f" ({exc.filename})" if exc.filename else "")
+    return None
+
+
 def cache_key(parts: dict[str, Any], *arrays: np.ndarray) -> str:
     """SHA-256 hex (64 digits) of the canonical JSON of ``parts`` followed by each array's bytes.
 

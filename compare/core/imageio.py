@@ -97,7 +97,26 @@ def write_exr(path: str | os.PathLike, image, metadata: dict[str, str] | None = 
     for key, value in (metadata or {}).items():
         header[str(key)] = str(value)
     with _atomic_path(Path(path)) as tmp, OpenEXR.File(header, channels) as f:
-        f.write(str(tmp))
+        try:
+            f.write(str(tmp))
+        except RuntimeError as exc:       # OpenEXR reports a failed write() as a plain RuntimeError
+            raise os_error_from_text(str(exc), Path(path)) from exc
+
+
+def os_error_from_text(text: str, path: Path) -> OSError:
+    """An :class:`OSError` for a library's failed write whose message holds the system's words.
+
+    OpenEXR turns ``EFBIG``/``ENOSPC``/``EACCES`` into a RuntimeError whose text ends with
+    ``strerror``; the error number is recovered from that text (``EIO`` when none matches), so
+    the CLI reports it as the environment fault it is (exit 3) with the file's path.
+    """
+    import errno as errno_
+
+    for code in (errno_.EFBIG, errno_.ENOSPC, errno_.EDQUOT, errno_.EACCES, errno_.EPERM, errno_.EROFS,
+                 errno_.ENOENT, errno_.EIO):
+        if os.strerror(code) in text:
+            return OSError(code, os.strerror(code), str(path))
+    return OSError(errno_.EIO, f"{os.strerror(errno_.EIO)} ({text})", str(path))
 
 
 def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, str]]:

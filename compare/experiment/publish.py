@@ -86,8 +86,8 @@ def publish_dir(tmp: Path, out_dir: Path) -> None:
     Raises
     ------
     OSError
-        A rename failed (the old report is back in place) or the old copy cannot be removed
-        (the new report is in place; the copy is removed by the next :func:`recover_dir`).
+        A rename failed (the old report is back in place). An old copy that cannot be removed
+        (an immutable file) is left to the next :func:`recover_dir`: the new report is in place.
     """
     tmp, out_dir = Path(tmp), Path(out_dir)
     with publisher_lock(out_dir):
@@ -102,7 +102,8 @@ def publish_dir(tmp: Path, out_dir: Path) -> None:
                 os.rename(old, out_dir)
             raise
         if old is not None:
-            remove_tree(old)
+            with contextlib.suppress(OSError):
+                remove_tree(old)
 
 
 def remove_tree(path: Path) -> None:

@@ -413,6 +413,7 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
             raise InputError(f"{baseline_path}: no scene {unknown} in this baseline; it has {known}")
         baseline = {**baseline, "scenes": [sc for sc in baseline["scenes"] if sc["name"] in scenes]}
     paths = scene_paths(baseline, baseline_path)
+    check_not_vacuous(baseline, baseline_path, paths)
     out_dir = Path(out_dir)
     run_dir = out_dir / "run"
     summary = run_scenes(paths, out_dir=run_dir, cache=cache, scheduler=scheduler, progress=progress,
@@ -436,6 +437,28 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
     atomic_write_text(out_dir / "index.html", check_html(report, out_dir))
     return CheckResult(exit_code=1 if moved else 0, moved=tuple(moved), checked=checked, summary=summary,
                        out_dir=out_dir, notes=tuple(notes))
+
+
+def check_not_vacuous(baseline: dict[str, Any], baseline_path: Path, paths: list[Path]) -> None:
+    """Refuse a check that could only pass because it compares nothing, before rendering.
+
+    Raises
+    ------
+    InputError
+        The (selected) baseline holds no statistic, or a scene file now names another scene
+        than the baseline's (every statistic of it would read as "missing").
+    """
+    n = sum(len(st) for sc in baseline["scenes"] for m in sc["variants"].values() for st in m.values())
+    if n == 0:
+        raise InputError(f"{baseline_path}: the baseline holds no statistics to compare (no variants or "
+                         "empty statistics); a check of nothing cannot pass. Re-create it with "
+                         "--update-baseline --scenes FILE ...")
+    from compare.scene.load import load_scene
+    for sc, p in zip(baseline["scenes"], paths):
+        name = load_scene(p).name
+        if name != sc["name"]:
+            raise InputError(f"{baseline_path}: scene {sc['name']!r}: its file {p} now describes the scene "
+                             f"{name!r}; rename it back or re-create the baseline (--update-baseline)")
 
 
 def experiment_settings(settings: dict[str, Any], cls, *, seed: int | None = None):

@@ -22,7 +22,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from compare.core.errors import CompareError, InputError
+from compare.core.errors import CompareError, InputError, io_operation
 from compare.core.jsonutil import jsonable
 from compare.core.records import (
     ConvergenceLevel,
@@ -39,7 +39,7 @@ from compare.experiment import summary_file as record
 from compare.experiment import variant_cache
 from compare.experiment.images import image_meta, write_image, write_maps
 from compare.experiment.plan import ExperimentSettings, plan_variants, quick_scene, reference_levels
-from compare.experiment.publish import publish_dir, recover_dir, staging_dir
+from compare.experiment.publish import check_out_dir, publish_dir, recover_dir, staging_dir
 from compare.experiment.stats_records import comparison_record
 from compare.experiment.tasks import encoding_study_record, variant_task
 
@@ -260,7 +260,7 @@ def _sweep_cache_temporaries() -> None:
 
 def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_dir: str | os.PathLike,
                cache: bool = True, scheduler: str | None = None, progress: bool = False,
-               settings: ExperimentSettings | None = None, cancel=None) -> dict[str, Any]:
+               settings: ExperimentSettings | None = None, cancel=None, publishing=None) -> dict[str, Any]:
     """Run every scene's sweep and write the report directory ``out_dir`` atomically.
 
     Parameters
@@ -284,6 +284,10 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     cancel
         Optional ``() -> bool``; when it returns True the run stops at the next step with
         KeyboardInterrupt and publishes nothing (the CLI sets it from SIGINT/SIGTERM).
+    publishing
+        Optional ``() -> None``, called just before the last ``cancel`` check and the swap: from
+        then on a stop request no longer stops the run (the CLI stops interrupting; a signal
+        then ends in the new report and exit 0, never in a half-published one).
 
     Returns
     -------
@@ -299,6 +303,8 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     if not paths:
         raise InputError("run: no scene files given")
     from compare.scene import files
+    out_dir = Path(out_dir)
+    check_out_dir(out_dir)
     for p in paths:              # every path before any scene is parsed: says what a bad one is
         files.regular_file(p, what="scene file", max_bytes=files.MAX_SCENE_BYTES)
     scenes = [load_scene(p) for p in paths]
@@ -306,25 +312,31 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise InputError(f"scene names must be unique (they name the output folders): {dup}")
-    out_dir = Path(out_dir)
-    recover_dir(out_dir)
+    with io_operation("recover the report folder's leftovers"):
+        recover_dir(out_dir)
     if cache:
         _sweep_cache_temporaries()
     started = time.time()
     t0 = time.perf_counter()
-    tmp = staging_dir(out_dir)
+    with io_operation("create the staging folder beside --out"):
+        tmp = staging_dir(out_dir)
     try:
-        with scheduler_session(scheduler) as address:
+        with scheduler_session(scheduler) as address, \
+                io_operation("render the scenes and write their images into the staging folder"):
             records = _run_all(scenes, paths, exp, tmp, cache=cache, scheduler=address,
                                progress=progress, cancel=cancel)
         summary = to_json(record.build_summary(records, settings={**exp.as_dict(), "cache": cache,
                                                                   "scheduler": scheduler},
                                                started=started, wall_s=time.perf_counter() - t0))
         checkpoint(cancel)
-        record.write_summary(tmp, summary)
-        write_report(summary, tmp)
+        with io_operation("write the report into the staging folder"):
+            record.write_summary(tmp, summary)
+            write_report(summary, tmp)
+        if publishing is not None:
+            publishing()
         checkpoint(cancel)                 # last chance: never publish a cancelled run
-        publish_dir(tmp, out_dir)
+        with io_operation("publish the report (swap it in as --out)"):
+            publish_dir(tmp, out_dir)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

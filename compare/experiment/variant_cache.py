@@ -25,14 +25,19 @@ from compare.core.records import BudgetTermRecord, VariantRecord, to_json
 FILES = ("image.exr", "maps.exr")
 
 
-def code_fingerprint() -> str:
-    """sha256 of every ``compare/**/*.py`` source file (path and content), computed per call.
+#: The modules that measure a variant and shape its record: the variant cache key holds the
+#: hash of their import closure (the renderers, the metrics, the record types, this module).
+VARIANT_SOURCES = ("compare.experiment.tasks", "compare.experiment.variant_cache")
 
-    Part of the variant cache key: any change to the renderers, metrics or this runner
-    invalidates every cached variant result.
+
+def code_fingerprint(root: Path | None = None) -> str:
+    """sha256 of the import closure of :data:`VARIANT_SOURCES`, computed per call.
+
+    Part of the variant cache key: any change to the code a variant's measurement runs
+    invalidates every cached variant result (:func:`compare.core.fingerprint.closure_fingerprint`).
     """
-    from compare.core.fingerprint import source_fingerprint
-    return source_fingerprint()
+    from compare.core.fingerprint import closure_fingerprint
+    return closure_fingerprint(VARIANT_SOURCES, root)
 
 
 def variant_cache_key(item: dict[str, Any]) -> str:

@@ -17,7 +17,7 @@ import numpy as np
 from compare.core.bounds import MIN_REFERENCE_SPP
 from compare.core.colour import linear_srgb_to_xyz, xyz_to_linear_srgb
 from compare.core.errors import CacheError, InputError, NumericalWarning, RenderError
-from compare.core.fingerprint import source_fingerprint
+from compare.core.fingerprint import closure_fingerprint
 from compare.core.result import RenderResult
 from compare.reference.ladder import STEP_NAMES, LadderStep, check_step
 from compare.reference.variant import VariantSelector
@@ -37,8 +37,15 @@ def default_selector() -> VariantSelector:
     return _SELECTOR_HOLDER["default"]
 
 
-# Modules whose code determines a reference image (part of the cache key).
-REFERENCE_SOURCES = ("reference", "scene", "core/colour.py", "core/result.py")
+#: The modules that render a reference and decide when it stops (the noise rule's ΔE included):
+#: the cache key holds the hash of their import closure
+#: (:func:`compare.core.fingerprint.closure_fingerprint`), computed from the code, not listed.
+REFERENCE_SOURCES = ("compare.reference.render",)
+
+
+def reference_code_fingerprint(root: Path | None = None) -> str:
+    """The hash of the code that makes a reference image or ladder step (64 hex digits)."""
+    return closure_fingerprint(REFERENCE_SOURCES, root)
 
 
 def _versions() -> dict[str, str]:
@@ -128,7 +135,6 @@ def render_reference(scene: Scene, *, up_to: str = "global", spp: int | None = N
         ``passes``, ``stop_reason``, ``half_a_xyz``, ``half_b_xyz``, ``nonfinite``, ``cache``,
         ``ladder_step``.
     """
-    from compare.reference.ladder import render_step
     return render_step(scene, up_to, spp=spp, seed=seed, noise_target_p95=noise_target_p95,
                        max_time_s=max_time_s, cache=cache, cache_dir=cache_dir, progress=progress,
                        tessellation=tessellation, selector=selector, scheduler=scheduler)
@@ -174,7 +180,7 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
                             "translation_version": TRANSLATION_VERSION,
                             # the code that makes the image: a change that forgets to bump
                             # TRANSLATION_VERSION must still miss the cache
-                            "code": source_fingerprint(REFERENCE_SOURCES),
+                            "code": reference_code_fingerprint(),
                             "variant": choice.variant, "request": request, **_versions()})
     cdir = Path(cache_dir) if cache_dir is not None else rcache.default_cache_dir()
     cache_note = {"hit": False, "key": key, "enabled": bool(cache)}
