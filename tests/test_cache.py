@@ -28,12 +28,20 @@ def test_entry_round_trip(tmp_path: Path):
 @pytest.mark.parametrize("damage, fragment", [
     (lambda d: (d / "entry.json").write_text("{}"), "'format' is a required property"),
     (lambda d: (d / "entry.json").write_text("{not json"), "unreadable cache entry"),
-    (lambda d: (d / "entry.json").unlink(), "unreadable cache entry"),
+    (lambda d: (d / "entry.json").unlink(), "entry.json: cache file unreadable (No such file"),
     (lambda d: _edit(d, lambda doc: doc.update(record={})), "$.record: 'n' is a required property"),
     (lambda d: _edit(d, lambda doc: doc.update(record={"n": -1})), "$.record.n"),
     (lambda d: _edit(d, lambda doc: doc.update(key="00" * 16)), "is not the entry's key"),
     (lambda d: (d / "a.bin").write_bytes(b"\x00"), "does not match its recorded SHA-256"),
-    (lambda d: (d / "a.bin").unlink(), "cache file missing"),
+    (lambda d: (d / "a.bin").unlink(), "No such file"),
+    # a record that still fits its schema but says something else: caught by its hash
+    (lambda d: _edit(d, lambda doc: doc["record"].update(n=4)), "$.record: does not match its recorded SHA-256"),
+    (lambda d: _edit(d, lambda doc: doc.pop("record_sha256")), "'record_sha256' is a required property"),
+    # files that would hang a read (a FIFO without a writer) or feed it without end (/dev/zero)
+    (lambda d: _replace(d / "a.bin", lambda p: os.mkfifo(p)), "not a regular file (a FIFO)"),
+    (lambda d: _replace(d / "a.bin", lambda p: os.symlink("/dev/zero", p)), "a symbolic link, not followed"),
+    (lambda d: _replace(d / "entry.json", lambda p: os.mkfifo(p)), "not a regular file (a FIFO)"),
+    (lambda d: _replace(d / "a.bin", lambda p: os.mkdir(p)), "not a regular file (a directory)"),
 ])
 def test_an_entry_that_cannot_be_trusted_is_refused(tmp_path: Path, damage, fragment):
     key = "ab" * 16
@@ -45,6 +53,29 @@ def test_an_entry_that_cannot_be_trusted_is_refused(tmp_path: Path, damage, frag
     # the next write replaces it and the entry is trusted again
     assert cache.write_entry(tmp_path, key, {"a.bin": b"\x00\x01"}, {"n": 3})
     assert cache.read_entry(tmp_path, key, SCHEMA).record == {"n": 3}
+
+
+def test_an_entry_that_is_a_link_is_refused(tmp_path: Path):
+    key, elsewhere = "ab" * 16, tmp_path / "elsewhere"
+    cache.write_entry(elsewhere, key, {"a.bin": b"\x00"}, {"n": 3})
+    (tmp_path / "root").mkdir()
+    os.symlink(elsewhere / key, tmp_path / "root" / key)
+    with pytest.raises(CacheError, match="must be a directory, not a link"):
+        cache.read_entry(tmp_path / "root", key, SCHEMA)
+
+
+def test_a_record_with_tuples_and_numpy_values_is_trusted_on_reading(tmp_path: Path):
+    # the record is hashed as it reads back (JSON lists, plain numbers), not as it was passed
+    key = "ab" * 16
+    record = {"n": np.int64(3), "t": (1, 2), "x": np.float32(0.5), "nan": float("nan")}
+    assert cache.write_entry(tmp_path, key, {"a.bin": b"\x00"}, record)
+    e = cache.read_entry(tmp_path, key, SCHEMA)
+    assert e.record["t"] == [1, 2] and e.record["x"] == 0.5 and np.isnan(e.record["nan"])
+
+
+def _replace(path: Path, make) -> None:
+    path.unlink()
+    make(path)
 
 
 def _edit(d: Path, change) -> None:
@@ -125,7 +156,7 @@ def test_an_invalid_variant_record_is_re_measured_and_replaced_with_a_note(tmp_p
     again = variant_task(item).record
     assert again.cached is False
     note = next(n for n in again.notes if "cache" in n)
-    assert "invalid cache entry re-measured and replaced" in note and "'id' is a required property" in note
+    assert "invalid cache entry re-measured; the entry replaced" in note and "'id' is a required property" in note
     assert again.stats["all"]["mean"] == pytest.approx(first.stats["all"]["mean"])
     fixed = variant_task(item).record                                 # the replaced entry is trusted
     assert fixed.cached is True and not any("cache" in n for n in fixed.notes or [])

@@ -278,6 +278,9 @@ class SceneRecord:
     stage_s: dict[str, float]
     ladder: list[LadderStepRecord] | None = None
     budget: BudgetRecord | None = None
+    #: What this run did that a reader must know: cache entries found invalid and re-rendered
+    #: (or that could not be replaced), each said once.
+    notes: list[str] | None = None
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -15,6 +15,7 @@ empty file; removing it would let a third process lock a different inode).
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import os
 import shutil
@@ -51,10 +52,18 @@ def check_out_dir(out_dir: Path) -> None:
 def staging_dir(out_dir: Path) -> Path:
     """A fresh, empty sibling of ``out_dir`` (same file system, so renames are atomic)."""
     out_dir = Path(out_dir)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    _make_parent(out_dir)
     tmp = out_dir.parent / f"{STAGING_PREFIX}{out_dir.name}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
     tmp.mkdir()
     return tmp
+
+
+def _make_parent(out_dir: Path) -> None:
+    """Create ``out_dir``'s parent; a file in its place is ``ENOTDIR`` (``mkdir`` would say "File exists")."""
+    parent = out_dir.parent
+    if parent.exists() and not parent.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(parent))
+    parent.mkdir(parents=True, exist_ok=True)
 
 
 @contextlib.contextmanager
@@ -65,7 +74,7 @@ def publisher_lock(out_dir: Path) -> Iterator[None]:
     is killed, so a crashed publisher never leaves the folder locked.
     """
     out_dir = Path(out_dir)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    _make_parent(out_dir)
     fd = os.open(out_dir.parent / f"{LOCK_PREFIX}{out_dir.name}", os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)

@@ -135,10 +135,12 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     convergence: list[ConvergenceLevel] = []
     levels = [s for s in reference_levels(scene) if ref.spp is None or s < ref.spp]
     seen_spp: set[int] = set()
+    level_results = []
     for i, spp in enumerate(levels):
         lseed = seed + 1 + i
         checkpoint(cancel)
         r = render_reference(scene, spp=spp, seed=lseed, cache=cache, progress=False)
+        level_results.append(r)
         # Each distinct sample count compiles its own Mitsuba kernel (0.2-1.3 s here), and a
         # cached result carries the pass times of its first, compiling, render. So the level is
         # timed on a second, uncached render with the same seed (the same image), whose kernel
@@ -207,6 +209,8 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         left_out["reference.converged"] = (f"the reference stopped at {ref.spp} spp before its noise "
                                            f"target ({stop}); its noise floor is in every table")
     extras = ref.extras
+    notes = cache_notes([s.result for s in steps if s.rendered and s.result is not None] + level_results,
+                        out_variants)
     return SceneRecord(
         name=scene.name, file=file, description=scene.description,
         image=ImageSize(width=scene.image.width, height=scene.image.height),
@@ -226,7 +230,26 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         stage_s=stage,
         ladder=ladder_rec,
         budget=budget_rec,
+        notes=notes or None,
     )
+
+
+def cache_notes(results, variants) -> list[str]:
+    """One line per invalid cache entry this scene met (each said once): the reference renders'
+    (``extras["cache"]``) and the variants' (their notes), for the page's notes."""
+    from compare.experiment.tasks import CACHE_NOTE_PREFIX
+
+    notes: list[str] = []
+    for r in results:
+        c = (r.extras or {}).get("cache") if isinstance(r.extras, dict) else None
+        if isinstance(c, dict) and c.get("corrupt"):
+            what = "could not be replaced (it stays invalid)" if c.get("not_replaced") else "was replaced"
+            step = (r.extras or {}).get("ladder_step") or "reference"
+            notes.append(f"reference ({step}, {r.spp} spp): invalid cache entry re-rendered; the entry "
+                         f"{what}: {c['corrupt']}")
+    for v in variants:
+        notes.extend(f"variant {v.id}: {n}" for n in (v.notes or []) if n.startswith(CACHE_NOTE_PREFIX))
+    return list(dict.fromkeys(notes))
 
 
 def _run_all(scenes, paths, exp, tmp, *, cache, scheduler, progress, cancel) -> list:

@@ -110,12 +110,17 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
         prepare_s_last_call=float(prepare_last) if prepare_last is not None else None,
         files=files, cached=False, measured_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         budget=budget, **fields)
-    if key is not None:
-        variant_cache.store(Path(item["cache_dir"]), key, vdir, rec)
+    stored = key is not None and variant_cache.store(Path(item["cache_dir"]), key, vdir, rec)
     if cache_note is not None:
         # after the store: the cached record is the measurement, the note is this run's
-        rec = replace(rec, notes=[*(rec.notes or []), f"invalid cache entry re-measured and replaced: {cache_note}"])
+        what = "replaced" if stored else "could not be replaced (it stays invalid)"
+        rec = replace(rec, notes=[*(rec.notes or []), f"{CACHE_NOTE_PREFIX}re-measured; the entry {what}: "
+                                                       f"{cache_note}"])
     return VariantOutcome(id=v.id, renderer=v.renderer, outcome="ok", record=rec)
+
+
+#: How a variant note about its cache entry starts (the runner lifts these onto the scene's notes).
+CACHE_NOTE_PREFIX = "invalid cache entry "
 
 
 #: CAMBI's max_log_contrast in the study: 5 also sees coarse (6-bit, linear 8-bit) steps, which

@@ -246,8 +246,8 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
                 "half_a_xyz": a, "half_b_xyz": b, "nonfinite": nonfinite,
                 "noise_excluded_nonfinite": res.excluded_nonfinite, "cache": cache_note,
                 "ladder_step": step})
-    if cache:
-        rcache.store(cdir, key, result)
+    if cache and not rcache.store(cdir, key, result) and "corrupt" in cache_note:
+        cache_note["not_replaced"] = True       # a read-only entry: said on the page, once per run
     return result
 
 

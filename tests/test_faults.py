@@ -1,0 +1,156 @@
+"""Faults around the input, as an operator meets them: each ends in one line on stderr with its
+documented exit code (compare.cli: 2 bad input, 3 environment/I/O), and the previous report
+stays intact with nothing half-written beside it."""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from _scenes import small_sweep_scene
+
+from compare.cli import EXIT_BAD_INPUT, EXIT_ENVIRONMENT, main
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture
+def scene(tmp_path, monkeypatch):
+    """A small sweep scene and a private cache."""
+    monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))
+    p = tmp_path / "s.toml"
+    p.write_text(small_sweep_scene("s"))
+    return p
+
+
+@pytest.fixture
+def previous(tmp_path):
+    """An earlier report in ``tmp_path/out``, whose bytes a failed run must not change."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "index.html").write_text("previous report")
+    return out
+
+
+def _one_line(err: str) -> str:
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1, err                       # one line, never a traceback
+    return lines[0]
+
+
+def _siblings(folder: Path) -> list[str]:
+    """What lies beside the report: a failed run leaves no staging or old copy (the lock file may stay)."""
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith((".staging-", ".old-")))
+
+
+def test_out_naming_a_file_is_refused_before_rendering(scene, tmp_path, capsys):
+    notes = tmp_path / "notes.txt"
+    notes.write_text("mine")
+    assert main(["run", str(scene), "--out", str(notes), "--quick", "--no-progress"]) == EXIT_BAD_INPUT
+    line = _one_line(capsys.readouterr().err)
+    assert str(notes) in line and "existing file" in line
+    assert notes.read_text() == "mine" and _siblings(tmp_path) == []
+
+
+def test_out_under_a_file_is_an_environment_fault(scene, tmp_path, capsys):
+    (tmp_path / "f").write_text("x")
+    out = tmp_path / "f" / "report"
+    assert main(["run", str(scene), "--out", str(out), "--quick", "--no-progress"]) == EXIT_ENVIRONMENT
+    line = _one_line(capsys.readouterr().err)
+    assert str(tmp_path / "f") in line and "ENOTDIR" in line and "staging folder" in line
+
+
+def _cli(args, *, preexec=None, env=None, timeout=300):
+    return subprocess.run([sys.executable, "-m", "compare", *args], capture_output=True, text=True, cwd=REPO,
+                          env={**os.environ, **(env or {})}, preexec_fn=preexec, timeout=timeout)
+
+
+def _file_size_limit(n_bytes: int):
+    def limit():                                      # in the child only, like `ulimit -f`
+        resource.setrlimit(resource.RLIMIT_FSIZE, (n_bytes, n_bytes))
+    return limit
+
+
+def test_file_size_limit_is_an_environment_fault_and_keeps_the_report(scene, previous, tmp_path):
+    # 4 kB: the scene loads and the staging folder is made, the first EXR (> 4 kB) fails (EFBIG)
+    r = _cli(["run", str(scene), "--out", str(previous), "--quick", "--no-progress", "--no-cache"],
+             preexec=_file_size_limit(4096))
+    assert r.returncode == EXIT_ENVIRONMENT, r.stderr
+    line = _one_line(r.stderr)
+    assert "EFBIG" in line and str(tmp_path) in line
+    assert (previous / "index.html").read_text() == "previous report"
+    assert sorted(p.name for p in previous.iterdir()) == ["index.html"] and _siblings(tmp_path) == []
+
+
+#: Root ignores permission bits through these capabilities; without them it meets them as anyone.
+DROP_ROOT_OVERRIDES = ["setpriv", "--bounding-set=-dac_override,-dac_read_search,-fowner", "--"]
+
+
+@pytest.mark.skipif(os.geteuid() != 0 or shutil.which("setpriv") is None,
+                    reason="meets a permission as root without its override capabilities (setpriv)")
+def test_unwritable_out_parent_is_an_environment_fault(scene, previous, tmp_path):
+    os.chmod(tmp_path, 0o555)                         # the report's folder: no new entries in it
+    try:
+        r = subprocess.run([*DROP_ROOT_OVERRIDES, sys.executable, "-m", "compare", "run", str(scene),
+                            "--out", str(previous), "--quick", "--no-progress", "--no-cache"],
+                           capture_output=True, text=True, cwd=REPO, timeout=300)
+    finally:
+        os.chmod(tmp_path, 0o755)
+    assert r.returncode == EXIT_ENVIRONMENT, r.stderr
+    line = _one_line(r.stderr)
+    assert "EACCES" in line and str(tmp_path) in line
+    assert (previous / "index.html").read_text() == "previous report" and _siblings(tmp_path) == []
+
+
+def test_unwritable_cache_is_said_once_and_the_run_goes_uncached(scene, tmp_path, capsys):
+    (tmp_path / "f").write_text("x")
+    out = tmp_path / "out"
+    rc = main(["run", str(scene), "--out", str(out), "--quick", "--no-progress",
+               "--cache-dir", str(tmp_path / "f" / "cache")])
+    assert rc == 0
+    err = capsys.readouterr().err
+    assert err.count("this run is uncached") == 1 and str(tmp_path / "f" / "cache") in err
+    assert json.loads((out / "summary.json").read_text())["settings"]["cache"] is False
+
+
+def _entries(root: Path) -> list[Path]:
+    return sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".") and p.name != "variants")
+
+
+def test_tampered_records_and_a_fifo_payload_are_re_rendered_with_notes_on_the_page(scene, tmp_path):
+    cache = tmp_path / "cache"
+    out = tmp_path / "out"
+    first = _cli(["run", str(scene), "--out", str(out), "--quick", "--no-progress"])
+    assert first.returncode == 0, first.stderr
+    spp = json.loads((out / "summary.json").read_text())["scenes"][0]["reference"]["spp"]
+    refs = _entries(cache)
+    assert refs
+    for e in refs:                                    # one digit of the record, schema still valid
+        doc = json.loads((e / "entry.json").read_text())
+        doc["record"]["spp"] = doc["record"]["spp"] * 4
+        (e / "entry.json").write_text(json.dumps(doc))
+    variant = _entries(cache / "variants")[0]
+    (variant / "image.exr").unlink()
+    os.mkfifo(variant / "image.exr")                  # would block an ordinary open() for ever
+    second = _cli(["run", str(scene), "--out", str(out), "--quick", "--no-progress"], timeout=300)
+    assert second.returncode == 0, second.stderr
+    sc = json.loads((out / "summary.json").read_text())["scenes"][0]
+    assert sc["reference"]["spp"] == spp and sc["reference"]["cached"] is False   # re-rendered, not trusted
+    notes = sc["notes"]
+    edited = [n for n in notes if n.startswith("reference") and "does not match its recorded SHA-256" in n]
+    # every tampered entry the run asked for is said once (a step whose time budget depends on
+    # the time left has a new key each run and is simply missed, not read)
+    assert edited and len(set(edited)) == len(edited) <= len(refs)
+    assert any(n.startswith(f"reference (lights, {spp} spp)") for n in edited)     # the headline's entry
+    assert any(n.startswith("variant") and "not a regular file (a FIFO)" in n for n in notes)
+    page = (out / "index.html").read_text()
+    assert "Notes of this run" in page and "a FIFO" in page and "recorded SHA-256" in page
+    # replaced: a third run trusts every entry again and has nothing to say
+    third = _cli(["run", str(scene), "--out", str(out), "--quick", "--no-progress"])
+    assert third.returncode == 0 and json.loads((out / "summary.json").read_text())["scenes"][0]["notes"] is None
