@@ -68,7 +68,8 @@ def test_out_under_a_file_is_an_environment_fault(scene, tmp_path, capsys):
 
 def _cli(args, *, preexec=None, env=None, timeout=300):
     return subprocess.run([sys.executable, "-m", "compare", *args], capture_output=True, text=True, cwd=REPO,
-                          env={**os.environ, **(env or {})}, preexec_fn=preexec, timeout=timeout)
+                          env={**os.environ, **(env or {})}, preexec_fn=preexec, timeout=timeout,
+                          check=False)
 
 
 def _file_size_limit(n_bytes: int):
@@ -99,7 +100,7 @@ def test_unwritable_out_parent_is_an_environment_fault(scene, previous, tmp_path
     try:
         r = subprocess.run([*DROP_ROOT_OVERRIDES, sys.executable, "-m", "compare", "run", str(scene),
                             "--out", str(previous), "--quick", "--no-progress", "--no-cache"],
-                           capture_output=True, text=True, cwd=REPO, timeout=300)
+                           capture_output=True, text=True, cwd=REPO, timeout=300, check=False)
     finally:
         os.chmod(tmp_path, 0o755)
     assert r.returncode == EXIT_ENVIRONMENT, r.stderr

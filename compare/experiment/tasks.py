@@ -114,8 +114,8 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
     if cache_note is not None:
         # after the store: the cached record is the measurement, the note is this run's
         what = "replaced" if stored else "could not be replaced (it stays invalid)"
-        rec = replace(rec, notes=[*(rec.notes or []), f"{CACHE_NOTE_PREFIX}re-measured; the entry {what}: "
-                                                       f"{cache_note}"])
+        note = f"{CACHE_NOTE_PREFIX}re-measured; the entry {what}: {cache_note}"
+        rec = replace(rec, notes=[*(rec.notes or []), note])
     return VariantOutcome(id=v.id, renderer=v.renderer, outcome="ok", record=rec)
 
 
