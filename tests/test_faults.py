@@ -155,3 +155,59 @@ def test_tampered_records_and_a_fifo_payload_are_re_rendered_with_notes_on_the_p
     # replaced: a third run trusts every entry again and has nothing to say
     third = _cli(["run", str(scene), "--out", str(out), "--quick", "--no-progress"])
     assert third.returncode == 0 and json.loads((out / "summary.json").read_text())["scenes"][0]["notes"] is None
+
+
+SIGNAL_AT = """
+import importlib, os, signal, sys
+module, where = sys.argv[1].split(":")
+run, sig = importlib.import_module(module), getattr(signal, sys.argv[2])
+original = getattr(run, where)
+
+def with_signal(*args, **kwargs):       # the signal lands while this step runs
+    os.kill(os.getpid(), sig)
+    return original(*args, **kwargs)
+
+setattr(run, where, with_signal)
+from compare.cli import main
+sys.exit(main(sys.argv[3:]))
+"""
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("where, code", [("compare.experiment.summary_file:write_summary", 130),
+                                         ("compare.experiment.run:publish_dir", 0)])
+def test_a_signal_before_publication_exits_130_and_after_it_0(scene, previous, tmp_path, sig, where, code):
+    r = subprocess.run([sys.executable, "-c", SIGNAL_AT, where, sig, "run", str(scene), "--out", str(previous),
+                        "--quick", "--no-progress"], capture_output=True, text=True, cwd=REPO, timeout=300,
+                       check=False)
+    assert r.returncode == code, r.stderr
+    page = (previous / "index.html").read_text()
+    if code == 130:                       # the previous report, whole
+        assert page == "previous report" and "interrupted" in _one_line(r.stderr)
+    else:                                 # the new report, whole, and the signal said
+        assert page != "previous report" and (previous / "summary.json").exists()
+        assert "arrived while the outputs were being published" in r.stderr
+    assert _siblings(tmp_path) == []
+
+
+def _baseline(tmp_path: Path, scene: Path, name: str, variants: dict) -> Path:
+    path = tmp_path / "b.json"
+    from compare.experiment.regression import write_baseline
+    write_baseline({"schema_version": 1, "provenance": {"git": {"commit": "abc"}}, "settings": {"quick": True},
+                    "scenes": [{"name": name, "file": str(scene), "reference": {"noise_floor": {"mean": 0.1, "p95": 0.2}},
+                                "variants": variants}]}, path)
+    return path
+
+
+def test_check_of_a_baseline_without_statistics_cannot_pass(scene, tmp_path, capsys):
+    path = _baseline(tmp_path, scene, "s", [])
+    assert main(["check", "--baseline", str(path), "--out", str(tmp_path / "c"), "--no-progress"]) == EXIT_BAD_INPUT
+    assert "holds no statistics to compare" in _one_line(capsys.readouterr().err)
+
+
+def test_check_names_a_scene_whose_file_now_names_another(scene, tmp_path, capsys):
+    v = [{"id": "gouraud-linear-blinn-t12", "stats": {"all": {"mean": 1.0, "p95": 2.0, "n": 400}}}]
+    path = _baseline(tmp_path, scene, "old_name", v)
+    assert main(["check", "--baseline", str(path), "--out", str(tmp_path / "c"), "--no-progress"]) == EXIT_BAD_INPUT
+    line = _one_line(capsys.readouterr().err)
+    assert "'old_name'" in line and "'s'" in line

@@ -10,7 +10,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from compare.commands.options import add_scenes, add_shared, apply_cache_dir, progress_enabled, scene_files
+from compare.commands.options import (
+    add_memory_budget,
+    add_scenes,
+    add_shared,
+    apply_cache_dir,
+    progress_enabled,
+    scene_files,
+)
 
 DESCRIPTION = ("Re-run the scenes of a baseline at its settings and compare each pooled statistic with "
                "the stored one: exit 0 when every statistic holds, 1 when something moved (a table of what "
@@ -32,6 +39,7 @@ def add_parser(sub) -> None:
                    help="with --update-baseline and --scenes: small images and few samples (CI settings)")
     p.add_argument("--out", default="reports/check", help="output folder (default: reports/check)")
     add_shared(p, seed_help="added to each scene's reference seed (default: the baseline's; a new baseline: 0)")
+    add_memory_budget(p)
     p.set_defaults(func=run)
 
 
@@ -56,7 +64,8 @@ def _update(args) -> int:
 
     with scheduler_session(args.scheduler) as scheduler:
         summary = run_scenes(paths, out_dir=Path(args.out) / "run", cache=args.cache,
-                             scheduler=scheduler, progress=progress_enabled(args), settings=settings)
+                             scheduler=scheduler, progress=progress_enabled(args), settings=settings,
+                             memory_budget=args.memory_budget)
     doc = write_baseline(summary, path, previous=previous)
     n = sum(len(st) for sc in doc["scenes"] for m in sc["variants"].values() for st in m.values())
     print(f"wrote {path}: {len(doc['scenes'])} scenes, {n} statistics")
@@ -97,7 +106,8 @@ def run(args) -> int:
     with scheduler_session(args.scheduler) as scheduler:
         result = check_against_baseline(args.baseline, out_dir=args.out, scheduler=scheduler,
                                         cache=args.cache, progress=progress_enabled(args),
-                                        scenes=_scene_names(args), seed=args.seed)
+                                        scenes=_scene_names(args), seed=args.seed,
+                                        memory_budget=args.memory_budget)
     if result.moved:
         print(moved_table(result.moved), end="")
         print(f"{len(result.moved)} of {result.checked} statistics moved; see {Path(args.out) / 'moved.txt'} "

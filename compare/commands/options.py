@@ -42,6 +42,26 @@ TESSELLATION = int_at_least(min(lo for lo, _ in TESSELLATION_RANGE.values()), MA
                             why="the bound of a plane or box; curved shapes need at least 3")
 
 
+def positive_gib(text: str) -> int:
+    """An argparse ``type``: a positive number of GiB, as bytes."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of GiB (allowed: > 0)") from None
+    if not (v > 0 and v < 1 << 20):
+        raise argparse.ArgumentTypeError(f"{text}: allowed a number of GiB in (0, 1048576)")
+    return int(v * (1 << 30))
+
+
+positive_gib.__name__ = "GiB"
+
+
+def add_memory_budget(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--memory-budget", type=positive_gib, default=None, metavar="GIB",
+                   help="refuse (exit 2) a run whose estimated peak memory exceeds this many GiB "
+                        "(default: three quarters of this machine's memory)")
+
+
 def add_cache(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-cache", dest="cache", action="store_false",
                    help="render again instead of reusing (and filling) the on-disk cache")

@@ -73,6 +73,20 @@ def _render(scene, args):
                             progress=progress_enabled(args))
 
 
+def _check_tessellation_override(scene, tessellation: int | None) -> None:
+    """``--tessellation`` obeys the scene schema's triangle bound, as a scene file's own value does."""
+    if tessellation is None:
+        return
+    from compare.core.errors import InputError
+    from compare.experiment.memory import scene_triangles
+    from compare.scene.schema import MAX_TRIANGLES
+
+    n = scene_triangles(scene, tessellation)
+    if n > MAX_TRIANGLES:
+        raise InputError(f"--tessellation {tessellation}: the scene {scene.name!r} would have {n} triangles; "
+                         f"allowed at most {MAX_TRIANGLES} (a smaller tessellation)")
+
+
 def display_8bit(result):
     """(H, W, 3) uint8 sRGB of a RenderResult as a display shows it.
 
@@ -103,6 +117,7 @@ def run(args) -> int:
     elif args.up_to != "global":
         raise InputError(f"--up-to {args.up_to}: only the reference renderer has ladder steps")
     scene = load_scene(path)
+    _check_tessellation_override(scene, args.tessellation)
     result = _render(scene, args)
     stem = f"{scene.name}-{args.renderer}"
     if args.renderer == "reference" and args.up_to != "global":

@@ -12,7 +12,7 @@ from __future__ import annotations
 import contextlib
 import signal
 
-from compare.commands.options import add_shared, apply_cache_dir, progress_enabled
+from compare.commands.options import add_memory_budget, add_shared, apply_cache_dir, progress_enabled
 
 #: ``--help`` text of ``run`` (plain prose; the module docstring is for the code's readers).
 DESCRIPTION = ("Run the sweep of each scene file (every heuristic variant, timed, and the reference at "
@@ -28,6 +28,7 @@ def add_common(p) -> None:
     p.add_argument("--quick", action="store_true",
                    help="small images (at most 64 px wide) and few samples (at most 64): demos and CI")
     add_shared(p, seed_help=SEED_HELP)
+    add_memory_budget(p)
 
 
 def add_parser(sub) -> None:
@@ -115,7 +116,7 @@ def execute(paths, args, out) -> int:
         try:
             summary = run_scenes(paths, out_dir=out, cache=args.cache, settings=settings,
                                  scheduler=args.scheduler, progress=progress_enabled(args), cancel=stop,
-                                 publishing=stop.begin_publishing)
+                                 publishing=stop.begin_publishing, memory_budget=args.memory_budget)
         except Exception as exc:
             if interrupted(exc) or (stop() and not stop.published):   # staging already removed
                 raise KeyboardInterrupt(str(exc)) from exc

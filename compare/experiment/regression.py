@@ -222,7 +222,7 @@ def write_baseline(summary: dict[str, Any], path: str | os.PathLike, *,
     return doc
 
 
-BASELINE_SCHEMA = Path(__file__).resolve().parent / "report" / "schema" / "baseline.schema.json"
+BASELINE_SCHEMA = Path(__file__).resolve().parents[1] / "report" / "schema" / "baseline.schema.json"
 #: A baseline of the 19-scene suite is about 2 MB; 256 MiB refuses a runaway file before reading it.
 MAX_BASELINE_BYTES = 256 << 20
 
@@ -375,7 +375,7 @@ def _write_moved_maps(moved: list[MovedRow], run_dir: Path, out_dir: Path) -> No
 def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | os.PathLike,
                            scheduler: str | None = None, cache: bool = True,
                            progress: bool = False, scenes: list[str] | None = None,
-                           seed: int | None = None) -> CheckResult:
+                           seed: int | None = None, memory_budget: int | None = None) -> CheckResult:
     """Re-run the baseline's scenes at its settings and compare every stored statistic.
 
     Parameters
@@ -386,7 +386,7 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
         Where the new run's report goes (``out_dir/run``), ``check.json``, the check's page
         ``index.html`` and, when something moved, ``moved.txt`` and
         ``moved/<scene>__<variant>__delta_e.png``.
-    scheduler, cache, progress
+    scheduler, cache, progress, memory_budget
         Passed to :func:`compare.experiment.run.run_scenes`.
     scenes
         Names of the baseline's scenes to check (default: all of them).
@@ -417,7 +417,7 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
     out_dir = Path(out_dir)
     run_dir = out_dir / "run"
     summary = run_scenes(paths, out_dir=run_dir, cache=cache, scheduler=scheduler, progress=progress,
-                         settings=experiment_settings(baseline.get("settings", {}), ExperimentSettings,
+                         memory_budget=memory_budget, settings=experiment_settings(baseline.get("settings", {}), ExperimentSettings,
                                                       seed=seed))
     moved, checked = compare_summary(baseline, summary)
     notes = []

@@ -281,9 +281,22 @@ def _sweep_cache_temporaries() -> None:
         remove_stale_tmp(d)
 
 
+def _memory_estimate(scene, exp: ExperimentSettings):
+    """The estimated peak of ``scene``'s run as it will run (after ``--quick``)."""
+    from compare.experiment.memory import estimate_scene_peak
+    from compare.scene.features import sweep_axes
+
+    scene = quick_scene(scene, exp)
+    axes = sweep_axes(scene)
+    n = len(plan_variants(scene, axes, include_gl=exp.include_gl))
+    tess = tuple(int(t) for t in (axes.get("tessellation") or ()) if t is not None)
+    return estimate_scene_peak(scene, n, tess)
+
+
 def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_dir: str | os.PathLike,
                cache: bool = True, scheduler: str | None = None, progress: bool = False,
-               settings: ExperimentSettings | None = None, cancel=None, publishing=None) -> dict[str, Any]:
+               settings: ExperimentSettings | None = None, cancel=None, publishing=None,
+               memory_budget: int | None = None) -> dict[str, Any]:
     """Run every scene's sweep and write the report directory ``out_dir`` atomically.
 
     Parameters
@@ -307,6 +320,10 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     cancel
         Optional ``() -> bool``; when it returns True the run stops at the next step with
         KeyboardInterrupt and publishes nothing (the CLI sets it from SIGINT/SIGTERM).
+    memory_budget
+        Bytes the run may use at its peak (None: :func:`compare.experiment.memory.default_budget_bytes`,
+        three quarters of the machine's memory). A run whose estimated peak is larger is refused
+        with :class:`InputError` before anything is rendered.
     publishing
         Optional ``() -> None``, called just before the last ``cancel`` check and the swap: from
         then on a stop request no longer stops the run (the CLI stops interrupting; a signal
@@ -335,6 +352,8 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise InputError(f"scene names must be unique (they name the output folders): {dup}")
+    from compare.experiment.memory import check_memory_budget
+    check_memory_budget([_memory_estimate(s, exp) for s in scenes], memory_budget)
     with io_operation("recover the report folder's leftovers"):
         recover_dir(out_dir)
     if cache:
