@@ -277,7 +277,7 @@ def test_interrupt_leaves_previous_report(e2e, tmp_path, sig):
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert after == before                          # previous report byte for byte
     assert not staged.exists()                      # the partial run was removed
-    assert sorted(p.name for p in out.parent.iterdir()) == ["latest"]
+    assert sorted(p.name for p in out.parent.iterdir()) == [".lock-latest", "latest"]   # and the lock file
 
 
 @pytest.fixture
