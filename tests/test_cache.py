@@ -160,3 +160,31 @@ def test_an_invalid_variant_record_is_re_measured_and_replaced_with_a_note(tmp_p
     assert again.stats["all"]["mean"] == pytest.approx(first.stats["all"]["mean"])
     fixed = variant_task(item).record                                 # the replaced entry is trusted
     assert fixed.cached is True and not any("cache" in n for n in fixed.notes or [])
+
+
+def test_an_invalid_entry_that_cannot_be_replaced_is_said(tmp_path: Path, monkeypatch):
+    from compare.experiment import variant_cache
+    from compare.experiment.tasks import variant_task
+    from compare.experiment.variant_cache import variant_cache_key
+
+    item = _item(tmp_path)
+    variant_task(item)
+    entry = Path(item["cache_dir"]) / variant_cache_key(item) / "entry.json"
+    entry.write_text("{}")
+    monkeypatch.setattr(variant_cache, "store", lambda *a, **k: False)      # a read-only entry
+    note = next(n for n in variant_task(item).record.notes if "cache" in n)
+    assert "could not be replaced (it stays invalid)" in note
+
+
+def test_the_scene_notes_say_each_invalid_entry_once():
+    from types import SimpleNamespace
+
+    from compare.experiment.run import cache_notes
+    bad = {"cache": {"corrupt": "k/entry.json: damaged", "not_replaced": True}, "ladder_step": "brdf"}
+    results = [SimpleNamespace(extras=bad, spp=32), SimpleNamespace(extras=bad, spp=32),      # met twice
+               SimpleNamespace(extras={"cache": {"hit": True}}, spp=32)]
+    variant = SimpleNamespace(id="v", notes=["invalid cache entry re-measured; the entry replaced: x", "other"])
+    notes = cache_notes(results, [variant])
+    said = ("reference (brdf, 32 spp): invalid cache entry re-rendered; the entry could not be "
+            "replaced (it stays invalid): k/entry.json: damaged")
+    assert notes == [said, "variant v: invalid cache entry re-measured; the entry replaced: x"]
