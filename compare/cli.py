@@ -4,7 +4,8 @@ A command module defines ``add_parser(subparsers)`` (which registers the subcomm
 ``func``) and a ``run(args) -> int``. Exit codes (the same for every command; docs/report.md
 "Exit codes"): 0 success, 1 "something moved / failed a check", 2 bad input (any
 :class:`compare.core.errors.CompareError`), 3 an environment or I/O fault (any :class:`OSError`:
-permissions, a full disk, ``ulimit -f``, a missing or unwritable folder), 130 interrupted
+permissions, a full disk, ``ulimit -f``, a missing or unwritable folder; and running out of
+memory), 130 interrupted
 (SIGINT or SIGTERM before the command's outputs were published). Each fault is one line on
 stderr.
 """
@@ -68,6 +69,10 @@ def _run_command(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     except OSError as exc:
         print(f"error: {os_error_line(exc)}", file=sys.stderr)
+        return EXIT_ENVIRONMENT
+    except MemoryError:                # the machine, not the input: the budget's estimate was passed
+        print("error: out of memory (the run's estimate fitted its budget; the machine has less free "
+              "memory than that, or the estimate is low for this input: lower --memory-budget)", file=sys.stderr)
         return EXIT_ENVIRONMENT
     except KeyboardInterrupt:
         print("interrupted: outputs of this run were not written; earlier outputs are intact",

@@ -211,3 +211,16 @@ def test_check_names_a_scene_whose_file_now_names_another(scene, tmp_path, capsy
     assert main(["check", "--baseline", str(path), "--out", str(tmp_path / "c"), "--no-progress"]) == EXIT_BAD_INPUT
     line = _one_line(capsys.readouterr().err)
     assert "'old_name'" in line and "'s'" in line
+
+
+@pytest.mark.slow
+def test_two_concurrent_runs_on_one_out_both_publish_whole(scene, previous, tmp_path):
+    # through the CLI: before the lock, run B's recovery took run A's old copy and A lost its report
+    env = {**os.environ, "COMPARE_CACHE_DIR": str(tmp_path / "cache")}
+    cmd = [sys.executable, "-m", "compare", "run", str(scene), "--out", str(previous), "--quick", "--no-progress"]
+    procs = [subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    results = [(p.communicate(timeout=600), p.returncode) for p in procs]
+    assert [rc for _, rc in results] == [0, 0], [err for (_, err), _ in results]
+    assert json.loads((previous / "summary.json").read_text())["scenes"][0]["name"] == "s"
+    assert _siblings(tmp_path) == []

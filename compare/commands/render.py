@@ -107,7 +107,10 @@ def run(args) -> int:
     from compare.core.imageio import write_exr, write_png
     from compare.scene.load import load_scene
 
+    from compare.experiment.publish import check_out_dir
+
     path = Path(args.scene)
+    check_out_dir(Path(args.out))
     apply_cache_dir(args)
     # --spp and --tessellation ranges are argparse's (compare.commands.options); the per-shape
     # tessellation bound (3 for curved shapes) is checked by the renderer, before any write
