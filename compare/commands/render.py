@@ -105,9 +105,8 @@ def run(args) -> int:
     import compare
     from compare.core.errors import InputError
     from compare.core.imageio import write_exr, write_png
-    from compare.scene.load import load_scene
-
     from compare.experiment.publish import check_out_dir
+    from compare.scene.load import load_scene
 
     path = Path(args.scene)
     check_out_dir(Path(args.out))
