@@ -173,9 +173,14 @@ sys.exit(main(sys.argv[3:]))
 """
 
 
-@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
-@pytest.mark.parametrize("where, code", [("compare.experiment.summary_file:write_summary", 130),
-                                         ("compare.experiment.run:publish_dir", 0)])
+BEFORE, DURING = "compare.experiment.summary_file:write_summary", "compare.experiment.run:publish_dir"
+
+
+# one run each (about 6 s): the two signals at both moments in the slow run
+@pytest.mark.parametrize("where, code, sig", [
+    (BEFORE, 130, "SIGINT"), (DURING, 0, "SIGTERM"),
+    pytest.param(BEFORE, 130, "SIGTERM", marks=pytest.mark.slow),
+    pytest.param(DURING, 0, "SIGINT", marks=pytest.mark.slow)])
 def test_a_signal_before_publication_exits_130_and_after_it_0(scene, previous, tmp_path, sig, where, code):
     r = subprocess.run([sys.executable, "-c", SIGNAL_AT, where, sig, "run", str(scene), "--out", str(previous),
                         "--quick", "--no-progress"], capture_output=True, text=True, cwd=REPO, timeout=300,
