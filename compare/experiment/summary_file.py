@@ -113,9 +113,10 @@ def read_summary(out_dir: Path) -> dict[str, Any]:
         summary = json.loads(path.read_text())
     except FileNotFoundError:
         raise InputError(f"{path}: no summary.json (run `python -m compare run` or `report` first)") from None
-    except (OSError, ValueError, RecursionError) as exc:
+    except (ValueError, RecursionError) as exc:
         # ValueError: not JSON, not UTF-8, or an integer over 4300 digits; RecursionError: nested
-        # too deeply to parse
+        # too deeply to parse. An OSError (permissions, a folder in its place) is the
+        # environment's, not the input's: it reaches the CLI as exit 3.
         from compare.core.errors import shorten
         raise InputError(f"{path}: unreadable summary ({shorten(str(exc) or type(exc).__name__, 200)})") from None
     if not isinstance(summary, dict):
