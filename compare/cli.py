@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     with sigterm_as_interrupt() as stop:
         args.stop = stop
         code = _run_command(args)
-    if stop.signum is not None and stop.published:
+    if stop.signum is not None and stop.published and code in (EXIT_OK, EXIT_MOVED):
         print(f"note: signal {stop.signum} arrived while the outputs were being published; they are "
               "complete and the command finished", file=sys.stderr)
     return code

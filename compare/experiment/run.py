@@ -325,8 +325,8 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
         three quarters of the machine's memory). A run whose estimated peak is larger is refused
         with :class:`InputError` before anything is rendered.
     publishing
-        Optional ``() -> None``, called just before the last ``cancel`` check and the swap: from
-        then on a stop request no longer stops the run (the CLI stops interrupting; a signal
+        Optional ``() -> None``, called after the last ``cancel`` check, just before the swap:
+        from then on a stop request no longer stops the run (the CLI stops interrupting; a signal
         then ends in the new report and exit 0, never in a half-published one).
 
     Returns
@@ -374,9 +374,9 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
         with io_operation("write the report into the staging folder"):
             record.write_summary(tmp, summary)
             write_report(summary, tmp)
-        if publishing is not None:
-            publishing()
         checkpoint(cancel)                 # last chance: never publish a cancelled run
+        if publishing is not None:         # from here on, a stop request no longer stops it
+            publishing()
         with io_operation("publish the report (swap it in as --out)"):
             publish_dir(tmp, out_dir)
     except BaseException:
