@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -77,14 +78,30 @@ def test_recovery_leaves_a_live_process_leftovers(tmp_path):
     assert live_old.exists() and not dead_old.exists() and other.exists()
 
 
+PUBLISH = textwrap.dedent("""
+    import sys
+    from pathlib import Path
+    from compare.experiment.publish import publish_dir, staging_dir
+    out = Path(sys.argv[1])
+    new = staging_dir(out)
+    (new / "index.html").write_text("new")
+    publish_dir(new, out)
+""")
+
+#: Root ignores permission bits through these capabilities; without them it meets them as anyone.
+DROP_ROOT_OVERRIDES = ["setpriv", "--bounding-set=-dac_override,-dac_read_search", "--"]
+
+
 def test_publish_removes_a_read_only_old_report(tmp_path):
     out = tmp_path / "latest"
     (out / "sub").mkdir(parents=True)
     (out / "sub" / "f").write_text("x")
-    os.chmod(out / "sub", 0o555)
+    os.chmod(out / "sub", 0o555)                  # its entries cannot be unlinked as they are
     os.chmod(out, 0o555)
-    new = staging_dir(out)
-    (new / "index.html").write_text("new")
-    publish_dir(new, out)
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock-latest", "latest"]
-    assert not any(p.name.startswith((OLD_PREFIX, STAGING_PREFIX)) for p in tmp_path.iterdir())
+    # as root, permission bits bind only without the override capabilities
+    drop = DROP_ROOT_OVERRIDES if os.geteuid() == 0 and shutil.which("setpriv") else []
+    r = subprocess.run([*drop, sys.executable, "-c", PUBLISH, str(out)], capture_output=True, text=True,
+                       env={**os.environ, "PYTHONPATH": os.getcwd()}, timeout=60, check=False)
+    assert r.returncode == 0, r.stderr
+    assert (out / "index.html").read_text() == "new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock-latest", "latest"]   # no .old-* left
