@@ -12,7 +12,7 @@ import textwrap
 
 import pytest
 
-from compare.experiment.publish import OLD_PREFIX, STAGING_PREFIX, publish_dir, recover_dir, staging_dir
+from compare.experiment.publish import OLD_PREFIX, recover_dir
 
 #: A pid above Linux's default pid_max (4194304): no such process can exist.
 DEAD_PID = 2 ** 22 + 1
