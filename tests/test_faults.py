@@ -152,9 +152,11 @@ def test_tampered_records_and_a_fifo_payload_are_re_rendered_with_notes_on_the_p
     assert any(n.startswith("variant") and "not a regular file (a FIFO)" in n for n in notes)
     page = (out / "index.html").read_text()
     assert "Notes of this run" in page and "a FIFO" in page and "recorded SHA-256" in page
-    # replaced: a third run trusts every entry again and has nothing to say
-    third = _cli(["run", str(scene), "--out", str(out), "--quick", "--no-progress"])
-    assert third.returncode == 0 and json.loads((out / "summary.json").read_text())["scenes"][0]["notes"] is None
+    # replaced: every entry the notes name is whole again, its record the re-rendered one
+    from compare.reference import reference_cache
+    for e in refs:
+        if any(str(e) in n for n in edited):
+            assert reference_cache.load(cache, e.name).spp <= spp
 
 
 SIGNAL_AT = """
