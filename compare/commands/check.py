@@ -2,19 +2,28 @@
 
 Exit 0 when every statistic of the baseline holds within its tolerance, 1 when something moved
 (a table of what moved on stdout, ``moved.txt``/``moved.json`` and ΔE maps in ``--out``), 2 on bad
-input. ``--update-baseline`` re-runs and writes a new baseline with provenance instead.
+input (a baseline with nothing to compare included), 3 on an environment fault (an unwritable
+``--out``, a full disk). ``--update-baseline`` re-runs and writes a new baseline with provenance instead.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from compare.commands.options import add_scenes, add_shared, apply_cache_dir, progress_enabled, scene_files
+from compare.commands.options import (
+    add_memory_budget,
+    add_scenes,
+    add_shared,
+    apply_cache_dir,
+    progress_enabled,
+    scene_files,
+)
 
 DESCRIPTION = ("Re-run the scenes of a baseline at its settings and compare each pooled statistic with "
                "the stored one: exit 0 when every statistic holds, 1 when something moved (a table of what "
-               "moved on stdout; moved.txt, index.html and ΔE maps in --out), 2 on bad input. With "
-               "--update-baseline, re-run and write a new baseline instead.")
+               "moved on stdout; moved.txt, index.html and ΔE maps in --out), 2 on bad input (a baseline with "
+               "no statistics included), 3 on an environment fault (an unwritable --out, a full disk). "
+               "With --update-baseline, re-run and write a new baseline instead.")
 
 
 def add_parser(sub) -> None:
@@ -30,6 +39,7 @@ def add_parser(sub) -> None:
                    help="with --update-baseline and --scenes: small images and few samples (CI settings)")
     p.add_argument("--out", default="reports/check", help="output folder (default: reports/check)")
     add_shared(p, seed_help="added to each scene's reference seed (default: the baseline's; a new baseline: 0)")
+    add_memory_budget(p)
     p.set_defaults(func=run)
 
 
@@ -54,7 +64,8 @@ def _update(args) -> int:
 
     with scheduler_session(args.scheduler) as scheduler:
         summary = run_scenes(paths, out_dir=Path(args.out) / "run", cache=args.cache,
-                             scheduler=scheduler, progress=progress_enabled(args), settings=settings)
+                             scheduler=scheduler, progress=progress_enabled(args), settings=settings,
+                             memory_budget=args.memory_budget)
     doc = write_baseline(summary, path, previous=previous)
     n = sum(len(st) for sc in doc["scenes"] for m in sc["variants"].values() for st in m.values())
     print(f"wrote {path}: {len(doc['scenes'])} scenes, {n} statistics")
@@ -80,8 +91,10 @@ def _scene_names(args) -> list[str] | None:
 
 
 def run(args) -> int:
+    from compare.experiment.publish import check_out_dir
     from compare.experiment.regression import check_against_baseline, moved_table
 
+    check_out_dir(Path(args.out))
     apply_cache_dir(args)
     if args.update_baseline:
         return _update(args)
@@ -93,7 +106,8 @@ def run(args) -> int:
     with scheduler_session(args.scheduler) as scheduler:
         result = check_against_baseline(args.baseline, out_dir=args.out, scheduler=scheduler,
                                         cache=args.cache, progress=progress_enabled(args),
-                                        scenes=_scene_names(args), seed=args.seed)
+                                        scenes=_scene_names(args), seed=args.seed,
+                                        memory_budget=args.memory_budget)
     if result.moved:
         print(moved_table(result.moved), end="")
         print(f"{len(result.moved)} of {result.checked} statistics moved; see {Path(args.out) / 'moved.txt'} "

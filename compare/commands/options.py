@@ -42,6 +42,26 @@ TESSELLATION = int_at_least(min(lo for lo, _ in TESSELLATION_RANGE.values()), MA
                             why="the bound of a plane or box; curved shapes need at least 3")
 
 
+def positive_gib(text: str) -> int:
+    """An argparse ``type``: a positive number of GiB, as bytes."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of GiB (allowed: > 0)") from None
+    if not (v > 0 and v < 1 << 20):
+        raise argparse.ArgumentTypeError(f"{text}: allowed a number of GiB in (0, 1048576)")
+    return int(v * (1 << 30))
+
+
+positive_gib.__name__ = "GiB"
+
+
+def add_memory_budget(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--memory-budget", type=positive_gib, default=None, metavar="GIB",
+                   help="refuse (exit 2) a run whose estimated peak memory exceeds this many GiB "
+                        "(default: three quarters of this machine's memory)")
+
+
 def add_cache(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-cache", dest="cache", action="store_false",
                    help="render again instead of reusing (and filling) the on-disk cache")
@@ -79,7 +99,8 @@ def progress_enabled(args: argparse.Namespace) -> bool:
 
 
 def apply_cache_dir(args: argparse.Namespace) -> None:
-    """Make ``--cache-dir`` the cache of this command (and of the Dask workers it starts).
+    """Make ``--cache-dir`` the cache of this command (and of the Dask workers it starts), and
+    turn the cache off, saying so once on stderr, when it cannot be written.
 
     The library finds its cache through ``$COMPARE_CACHE_DIR`` (:func:`compare.core.diskcache.default_cache_dir`);
     the CLI sets it for its own process, as it sets the signal handlers: library functions never
@@ -87,6 +108,14 @@ def apply_cache_dir(args: argparse.Namespace) -> None:
     """
     if args.cache_dir is not None:
         os.environ["COMPARE_CACHE_DIR"] = str(Path(args.cache_dir).resolve())
+    if getattr(args, "cache", False):
+        from compare.core.diskcache import default_cache_dir, unwritable_reason
+        root = default_cache_dir()
+        why = unwritable_reason(root)
+        if why is not None:          # said once, here: the run then neither reads nor fills it
+            print(f"note: the cache {root} is not writable ({why}); this run is uncached",
+                  file=sys.stderr)
+            args.cache = False
 
 
 def add_scenes(p: argparse.ArgumentParser, *, default: list[str] | None, help: str) -> None:

@@ -361,7 +361,7 @@ def _write_moved_maps(moved: list[MovedRow], run_dir: Path, out_dir: Path) -> No
 def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | os.PathLike,
                            scheduler: str | None = None, cache: bool = True,
                            progress: bool = False, scenes: list[str] | None = None,
-                           seed: int | None = None) -> CheckResult:
+                           seed: int | None = None, memory_budget: int | None = None) -> CheckResult:
     """Re-run the baseline's scenes at its settings and compare every stored statistic.
 
     Parameters
@@ -372,7 +372,7 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
         Where the new run's report goes (``out_dir/run``), ``check.json``, the check's page
         ``index.html`` and, when something moved, ``moved.txt`` and
         ``moved/<scene>__<variant>__delta_e.png``.
-    scheduler, cache, progress
+    scheduler, cache, progress, memory_budget
         Passed to :func:`compare.experiment.run.run_scenes`.
     scenes
         Names of the baseline's scenes to check (default: all of them).
@@ -399,11 +399,12 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
             raise InputError(f"{baseline_path}: no scene {unknown} in this baseline; it has {known}")
         baseline = {**baseline, "scenes": [sc for sc in baseline["scenes"] if sc["name"] in scenes]}
     paths = scene_paths(baseline, baseline_path)
+    check_not_vacuous(baseline, baseline_path, paths)
     out_dir = Path(out_dir)
     run_dir = out_dir / "run"
+    settings = experiment_settings(baseline.get("settings", {}), ExperimentSettings, seed=seed)
     summary = run_scenes(paths, out_dir=run_dir, cache=cache, scheduler=scheduler, progress=progress,
-                         settings=experiment_settings(baseline.get("settings", {}), ExperimentSettings,
-                                                      seed=seed))
+                         memory_budget=memory_budget, settings=settings)
     moved, checked = compare_summary(baseline, summary)
     notes = []
     known = {(sc["name"], vid) for sc in baseline["scenes"] for vid in sc["variants"]}
@@ -464,6 +465,28 @@ def read_check(path: str | os.PathLike) -> CheckRecord:
         raise InputError(f"{path}: at {where}: {shorten(errors[0].message, 200)} (check schema version "
                          f"{CHECK_SCHEMA_VERSION})")
     return from_json(CheckRecord, doc)
+
+
+def check_not_vacuous(baseline: dict[str, Any], baseline_path: Path, paths: list[Path]) -> None:
+    """Refuse a check that could only pass because it compares nothing, before rendering.
+
+    Raises
+    ------
+    InputError
+        The (selected) baseline holds no statistic, or a scene file now names another scene
+        than the baseline's (every statistic of it would read as "missing").
+    """
+    n = sum(len(st) for sc in baseline["scenes"] for m in sc["variants"].values() for st in m.values())
+    if n == 0:
+        raise InputError(f"{baseline_path}: the baseline holds no statistics to compare (no variants or "
+                         "empty statistics); a check of nothing cannot pass. Re-create it with "
+                         "--update-baseline --scenes FILE ...")
+    from compare.scene.load import load_scene
+    for sc, p in zip(baseline["scenes"], paths):
+        name = load_scene(p).name
+        if name != sc["name"]:
+            raise InputError(f"{baseline_path}: scene {sc['name']!r}: its file {p} now describes the scene "
+                             f"{name!r}; rename it back or re-create the baseline (--update-baseline)")
 
 
 def experiment_settings(settings: dict[str, Any], cls, *, seed: int | None = None):

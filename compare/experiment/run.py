@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from compare.analysis.heuristic_chain import ChainCache
-from compare.core.errors import CompareError, InputError
+from compare.core.errors import CompareError, InputError, io_operation
 from compare.core.jsonutil import jsonable
 from compare.core.records import (
     ConvergenceLevel,
@@ -40,7 +40,7 @@ from compare.experiment import summary_file as record
 from compare.experiment import variant_cache
 from compare.experiment.images import image_meta, write_image, write_maps
 from compare.experiment.plan import ExperimentSettings, plan_variants, quick_scene, reference_levels
-from compare.experiment.publish import publish_dir, recover_dir, staging_dir
+from compare.experiment.publish import check_out_dir, publish_dir, recover_dir, staging_dir
 from compare.experiment.stats_records import comparison_record
 from compare.experiment.tasks import encoding_study_record, variant_task
 
@@ -136,10 +136,12 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     convergence: list[ConvergenceLevel] = []
     levels = [s for s in reference_levels(scene) if ref.spp is None or s < ref.spp]
     seen_spp: set[int] = set()
+    level_results = []
     for i, spp in enumerate(levels):
         lseed = seed + 1 + i
         checkpoint(cancel)
         r = render_reference(scene, spp=spp, seed=lseed, cache=cache, progress=False)
+        level_results.append(r)
         # Each distinct sample count compiles its own Mitsuba kernel (0.2-1.3 s here), and a
         # cached result carries the pass times of its first, compiling, render. So the level is
         # timed on a second, uncached render with the same seed (the same image), whose kernel
@@ -211,6 +213,8 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         left_out["reference.converged"] = (f"the reference stopped at {ref.spp} spp before its noise "
                                            f"target ({stop}); its noise floor is in every table")
     extras = ref.extras
+    notes = cache_notes([s.result for s in steps if s.rendered and s.result is not None] + level_results,
+                        out_variants)
     return SceneRecord(
         name=scene.name, file=file, description=scene.description,
         image=ImageSize(width=scene.image.width, height=scene.image.height),
@@ -230,7 +234,26 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         stage_s=stage,
         ladder=ladder_rec,
         budget=budget_rec,
+        notes=notes or None,
     )
+
+
+def cache_notes(results, variants) -> list[str]:
+    """One line per invalid cache entry this scene met (each said once): the reference renders'
+    (``extras["cache"]``) and the variants' (their notes), for the page's notes."""
+    from compare.experiment.tasks import CACHE_NOTE_PREFIX
+
+    notes: list[str] = []
+    for r in results:
+        c = (r.extras or {}).get("cache") if isinstance(r.extras, dict) else None
+        if isinstance(c, dict) and c.get("corrupt"):
+            what = "could not be replaced (it stays invalid)" if c.get("not_replaced") else "was replaced"
+            step = (r.extras or {}).get("ladder_step") or "reference"
+            notes.append(f"reference ({step}, {r.spp} spp): invalid cache entry re-rendered; the entry "
+                         f"{what}: {c['corrupt']}")
+    for v in variants:
+        notes.extend(f"variant {v.id}: {n}" for n in (v.notes or []) if n.startswith(CACHE_NOTE_PREFIX))
+    return list(dict.fromkeys(notes))
 
 
 def _run_all(scenes, paths, exp, tmp, *, cache, scheduler, progress, cancel) -> list:
@@ -262,9 +285,22 @@ def _sweep_cache_temporaries() -> None:
         remove_stale_tmp(d)
 
 
+def _memory_estimate(scene, exp: ExperimentSettings):
+    """The estimated peak of ``scene``'s run as it will run (after ``--quick``)."""
+    from compare.experiment.memory import estimate_scene_peak
+    from compare.scene.features import sweep_axes
+
+    scene = quick_scene(scene, exp)
+    axes = sweep_axes(scene)
+    n = len(plan_variants(scene, axes, include_gl=exp.include_gl))
+    tess = tuple(int(t) for t in (axes.get("tessellation") or ()) if t is not None)
+    return estimate_scene_peak(scene, n, tess)
+
+
 def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_dir: str | os.PathLike,
                cache: bool = True, scheduler: str | None = None, progress: bool = False,
-               settings: ExperimentSettings | None = None, cancel=None) -> dict[str, Any]:
+               settings: ExperimentSettings | None = None, cancel=None, publishing=None,
+               memory_budget: int | None = None) -> dict[str, Any]:
     """Run every scene's sweep and write the report directory ``out_dir`` atomically.
 
     Parameters
@@ -288,6 +324,14 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     cancel
         Optional ``() -> bool``; when it returns True the run stops at the next step with
         KeyboardInterrupt and publishes nothing (the CLI sets it from SIGINT/SIGTERM).
+    memory_budget
+        Bytes the run may use at its peak (None: :func:`compare.experiment.memory.default_budget_bytes`,
+        three quarters of the machine's memory). A run whose estimated peak is larger is refused
+        with :class:`InputError` before anything is rendered.
+    publishing
+        Optional ``() -> None``, called after the last ``cancel`` check, just before the swap:
+        from then on a stop request no longer stops the run (the CLI stops interrupting; a signal
+        then ends in the new report and exit 0, never in a half-published one).
 
     Returns
     -------
@@ -303,6 +347,8 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     if not paths:
         raise InputError("run: no scene files given")
     from compare.scene import files
+    out_dir = Path(out_dir)
+    check_out_dir(out_dir)
     for p in paths:              # every path before any scene is parsed: says what a bad one is
         files.regular_file(p, what="scene file", max_bytes=files.MAX_SCENE_BYTES)
     scenes = [load_scene(p) for p in paths]
@@ -310,25 +356,33 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise InputError(f"scene names must be unique (they name the output folders): {dup}")
-    out_dir = Path(out_dir)
-    recover_dir(out_dir)
+    from compare.experiment.memory import check_memory_budget
+    check_memory_budget([_memory_estimate(s, exp) for s in scenes], memory_budget)
+    with io_operation("recover the report folder's leftovers"):
+        recover_dir(out_dir)
     if cache:
         _sweep_cache_temporaries()
     started = time.time()
     t0 = time.perf_counter()
-    tmp = staging_dir(out_dir)
+    with io_operation("create the staging folder beside --out"):
+        tmp = staging_dir(out_dir)
     try:
-        with scheduler_session(scheduler) as address:
+        with scheduler_session(scheduler) as address, \
+                io_operation("render the scenes and write their images into the staging folder"):
             records = _run_all(scenes, paths, exp, tmp, cache=cache, scheduler=address,
                                progress=progress, cancel=cancel)
         summary = to_json(record.build_summary(records, settings={**exp.as_dict(), "cache": cache,
                                                                   "scheduler": scheduler},
                                                started=started, wall_s=time.perf_counter() - t0))
         checkpoint(cancel)
-        record.write_summary(tmp, summary)
-        write_report(summary, tmp)
+        with io_operation("write the report into the staging folder"):
+            record.write_summary(tmp, summary)
+            write_report(summary, tmp)
         checkpoint(cancel)                 # last chance: never publish a cancelled run
-        publish_dir(tmp, out_dir)
+        if publishing is not None:         # from here on, a stop request no longer stops it
+            publishing()
+        with io_operation("publish the report (swap it in as --out)"):
+            publish_dir(tmp, out_dir)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

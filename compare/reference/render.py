@@ -17,7 +17,7 @@ import numpy as np
 from compare.core.bounds import MIN_REFERENCE_SPP
 from compare.core.colour import linear_srgb_to_xyz, xyz_to_linear_srgb
 from compare.core.errors import CacheError, InputError, NumericalWarning, RenderError
-from compare.core.fingerprint import source_fingerprint
+from compare.core.fingerprint import closure_fingerprint
 from compare.core.result import RenderResult
 from compare.reference.ladder import STEP_NAMES, LadderStep, check_step
 from compare.reference.variant import VariantSelector
@@ -37,8 +37,15 @@ def default_selector() -> VariantSelector:
     return _SELECTOR_HOLDER["default"]
 
 
-# Modules whose code determines a reference image (part of the cache key).
-REFERENCE_SOURCES = ("reference", "scene", "core/colour.py", "core/result.py")
+#: The modules that render a reference and decide when it stops (the noise rule's ΔE included):
+#: the cache key holds the hash of their import closure
+#: (:func:`compare.core.fingerprint.closure_fingerprint`), computed from the code, not listed.
+REFERENCE_SOURCES = ("compare.reference.render",)
+
+
+def reference_code_fingerprint(root: Path | None = None) -> str:
+    """The hash of the code that makes a reference image or ladder step (64 hex digits)."""
+    return closure_fingerprint(REFERENCE_SOURCES, root)
 
 
 def _versions() -> dict[str, str]:
@@ -173,7 +180,7 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
                             "translation_version": TRANSLATION_VERSION,
                             # the code that makes the image: a change that forgets to bump
                             # TRANSLATION_VERSION must still miss the cache
-                            "code": source_fingerprint(REFERENCE_SOURCES),
+                            "code": reference_code_fingerprint(),
                             "variant": choice.variant, "request": request, **_versions()})
     cdir = Path(cache_dir) if cache_dir is not None else rcache.default_cache_dir()
     cache_note = {"hit": False, "key": key, "enabled": bool(cache)}
@@ -239,8 +246,8 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
                 "half_a_xyz": a, "half_b_xyz": b, "nonfinite": nonfinite,
                 "noise_excluded_nonfinite": res.excluded_nonfinite, "cache": cache_note,
                 "ladder_step": step})
-    if cache:
-        rcache.store(cdir, key, result)
+    if cache and not rcache.store(cdir, key, result) and "corrupt" in cache_note:
+        cache_note["not_replaced"] = True       # a read-only entry: said on the page, once per run
     return result
 
 
