@@ -211,6 +211,10 @@ def plan_light(scene: Scene, index: int, notes: dict) -> dict | None:
     """One emitter for ``scene.lights[index]`` (None for a light that emits nothing)."""
     li = scene.lights[index]
     key = f"lights[{index}]"
+    if li.stands_for:
+        notes[key] = (f"stands in for the area emitter of object {li.stands_for!r} on the heuristic side "
+                      "only: the reference renders that emitter instead")
+        return None
     if li.spectrum is None and not any(c > 0 for c in li.diffuse):
         notes[key] = "diffuse colour has no positive component: no emitter"
         return None

@@ -267,12 +267,29 @@ def read_mesh_file(path: str | Path, *, file: object = None, key: str | None = N
     return md.positions, md.normals, md.faces
 
 
+def select_part(md: meshfile.MeshData, group: str | None, usemtl: str | None):
+    """(positions, normals or None, faces) of the triangles of ``md`` in ``group``/``usemtl``.
+
+    The vertices the selected triangles use are kept in their file order and renumbered; with no
+    selection the arrays are returned as they are.
+    """
+    if group is None and usemtl is None:
+        return md.positions, md.normals, md.faces
+    faces = md.faces[md.part_faces(group, usemtl)]
+    used = np.zeros(len(md.positions), dtype=bool)
+    used[faces.reshape(-1)] = True
+    new_index = np.cumsum(used) - 1
+    nrm = None if md.normals is None else md.normals[used]
+    return md.positions[used], nrm, new_index[faces].astype(np.int32)
+
+
 def mesh_local_from(obj: SceneObject, md: meshfile.MeshData):
     """A mesh object's local positions, normals (chosen by ``obj.normals``) and faces, from its file's data."""
-    if obj.normals == "file" and md.normals is not None:
-        return md.positions, md.normals, md.faces
+    pos, nrm, faces = select_part(md, obj.group, obj.usemtl)
+    if obj.normals == "file" and nrm is not None:
+        return pos, nrm, faces
     weighting = obj.normals if obj.normals != "file" else obj.normals_fallback
-    return md.positions, vertex_normals(md.positions, md.faces, weighting), md.faces
+    return pos, vertex_normals(pos, faces, weighting), faces
 
 
 def mesh_local(obj: SceneObject, *, file: object = None, key: str | None = None):

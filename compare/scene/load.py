@@ -446,7 +446,24 @@ def _object(c: _Ctx, i: int, d: Any, materials: set[str]) -> SceneObject:
                      f"a number in (0, major_radius = {_fmt(kw['major_radius'])}) (a ring torus)")
     if shape == "mesh":
         kw["file"] = _mesh_file(c, k("file"), d["file"])
+        _mesh_part(c, key, kw)
     return SceneObject(**kw)
+
+
+def _mesh_part(c: _Ctx, key: str, kw: dict) -> None:
+    """``group``/``usemtl`` are OBJ-only and must select at least one face of the file."""
+    group, usemtl = kw.get("group"), kw.get("usemtl")
+    if group is None and usemtl is None:
+        return
+    which = "group" if group is not None else "usemtl"
+    if kw["file"].suffix.lower() != ".obj":
+        raise c.fail(f"{key}.{which}", kw[which], "no group/usemtl on a PLY mesh (OBJ files only)")
+    from compare.scene.geometry_cache import default_cache
+    md = default_cache().mesh_file(kw["file"], file=c.file, key=f"{key}.file")
+    if not md.part_faces(group, usemtl).any():
+        have = sorted({g if which == "group" else str(m) for g, m in md.parts})
+        raise c.fail(f"{key}.{which}", kw[which], f"a {which} of {kw['file'].name} that holds faces "
+                     f"(it has: {', '.join(have[:12])}{', ...' if len(have) > 12 else ''})")
 
 
 def _mesh_file(c: _Ctx, key: str, v: Any) -> Path:
@@ -510,7 +527,8 @@ def _check_triangles(c: _Ctx, objects: list[SceneObject], sweep: Sweep) -> None:
         n = 0
         for i, o in enumerate(objects):
             if o.shape == "mesh":
-                n += default_cache().mesh_file(o.file).faces.shape[0]      # parsed once, at _object
+                md = default_cache().mesh_file(o.file)                     # parsed once, at _object
+                n += int(md.part_faces(o.group, o.usemtl).sum())
             else:
                 n += triangle_count(o.shape, o.tessellation if t is None else t)
             if n > MAX_TRIANGLES:
@@ -602,6 +620,10 @@ def _build(data: dict, c: _Ctx, default_name: str | None) -> Scene:
         names.add(obj.name)
         objects.append(_decode_fields(obj, ("color",)) if srgb and obj.color is not None else obj)
 
+    for i, li in enumerate(lights):
+        if li.stands_for and li.stands_for not in names:
+            raise c.fail(f"lights[{i}].stands_for", li.stands_for,
+                         f"the name of an object (defined: {', '.join(sorted(names)) or 'none'})")
     fog = _fog(c, data["fog"]) if "fog" in data else Fog()
     sweep = _sweep(c, data.get("sweep", {}), objects)
     _check_triangles(c, objects, sweep)
@@ -665,8 +687,18 @@ def loads_scene(text: str, source: str | Path | None = None, *, base_dir: str | 
     return _build(data, c, default_name)
 
 
+def scene_document(data: dict, source: Path, *, base_dir: Path | None = None) -> Scene:
+    """Validate a scene given as the parsed form of a TOML file (what an importer builds)."""
+    c = _Ctx(source, Path(base_dir) if base_dir is not None else source.parent)
+    _check_depth(c, data)
+    return _build(data, c, source.stem)
+
+
 def load_scene(path: str | Path) -> Scene:
-    """Load, validate and return the scene in the TOML file ``path``.
+    """Load, validate and return the scene in the TOML (or Wavefront OBJ) file ``path``.
+
+    A ``.obj`` file is imported with its MTL materials by :mod:`compare.scene.obj_scene` (the
+    defaults it chooses are in the scene's description).
 
     Raises
     ------
@@ -675,6 +707,9 @@ def load_scene(path: str | Path) -> Scene:
         message names the file, the key path, the value and the allowed range.
     """
     p = Path(path)
+    if p.suffix.lower() == ".obj":
+        from compare.scene.obj_scene import load_obj_scene
+        return load_obj_scene(p)
     raw = files.read_bytes(p, what="scene file", max_bytes=files.MAX_SCENE_BYTES)
     try:
         text = raw.decode("utf-8")

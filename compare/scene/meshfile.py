@@ -50,15 +50,36 @@ class MeshData:
         is zero), or None when the file has none.
     faces : (F, 3) int32
         Triangles, polygons fan-triangulated ``(v0, vk, vk+1)``; indices in ``[0, V)``.
+    face_part : (F,) int32 or None
+        OBJ files: the index into ``parts`` of each triangle's (group, material); else None.
+    parts : tuple of (group name, material name)
+        OBJ files: the file's (``g``/``o``, ``usemtl``) parts in order of first use (``""``: no
+        ``usemtl``).
+    obj_mtllibs : tuple of str
+        OBJ files: the ``mtllib`` statements as written.
+    obj_ignored : tuple of (statement, count)
+        OBJ files: the statements read past (``vt``, ``l``, ``p``, ...).
     """
 
     positions: np.ndarray
     normals: np.ndarray | None
     faces: np.ndarray
+    face_part: np.ndarray | None = None
+    parts: tuple = ()
+    obj_mtllibs: tuple = ()
+    obj_ignored: tuple = ()
+
+    def part_faces(self, group: str | None, usemtl: str | None) -> np.ndarray:
+        """(F,) bool: the triangles written under ``group`` and ``usemtl`` (None: any)."""
+        if self.face_part is None:
+            return np.ones(len(self.faces), dtype=bool)
+        keep = [(group is None or g == group) and (usemtl is None or m == usemtl) for g, m in self.parts]
+        return np.asarray(keep, dtype=bool)[self.face_part] if keep else np.zeros(len(self.faces), dtype=bool)
 
     @property
     def nbytes(self) -> int:
-        return int(self.positions.nbytes + self.faces.nbytes + (0 if self.normals is None else self.normals.nbytes))
+        extra = sum(a.nbytes for a in (self.normals, self.face_part) if a is not None)
+        return int(self.positions.nbytes + self.faces.nbytes + extra)
 
 
 class _Bad(Exception):
@@ -345,60 +366,22 @@ def read_ply(data: bytes) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, np
 # OBJ
 
 def read_obj(data: bytes):
-    """Positions, normals or None, flat face indices and lengths of Wavefront OBJ bytes.
+    """Positions, normals or None, flat face indices, lengths and per-polygon parts of OBJ bytes.
 
-    OBJ normals belong to face corners: vertices are split on distinct (position, normal) pairs.
+    Parsed by :func:`compare.scene.obj.parse_obj`; vertices are split by
+    :func:`compare.scene.obj_vertices.split_vertices` (OBJ normals belong to face corners, and
+    smoothing groups decide which faces share a vertex normal).
     """
+    from compare.scene.obj import ObjSyntaxError, parse_obj
+    from compare.scene.obj_vertices import split_vertices
     try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise _Bad("not UTF-8 text") from None
-    vs, vns, corners = [], [], []
-    for lineno, line in enumerate(text.splitlines(), 1):
-        parts = line.split("#", 1)[0].split()
-        if not parts:
-            continue
-        try:
-            if parts[0] == "v":
-                vs.append([float(x) for x in parts[1:4]])
-                if len(vs[-1]) != 3:
-                    raise ValueError("a vertex needs 3 coordinates")
-            elif parts[0] == "vn":
-                vns.append([float(x) for x in parts[1:4]])
-                if len(vns[-1]) != 3:
-                    raise ValueError("a normal needs 3 components")
-            elif parts[0] == "f":
-                poly = []
-                for tok in parts[1:]:
-                    fields = tok.split("/")
-                    vi = int(fields[0])
-                    ni = int(fields[2]) if len(fields) >= 3 and fields[2] else None
-                    # OBJ indices are 1-based; negative ones count back from the latest entry.
-                    vi = vi - 1 if vi > 0 else len(vs) + vi
-                    if ni is not None:
-                        ni = ni - 1 if ni > 0 else len(vns) + ni
-                    poly.append((vi, ni))
-                if len(poly) < 3:
-                    raise ValueError("a face needs at least 3 vertices")
-                corners.append(poly)
-        except ValueError as exc:
-            raise _Bad(f"line {lineno}: {exc}") from None
-    if not vs:
-        raise _Bad("no vertices")
-    pos = np.asarray(vs, dtype=np.float64)
-    for poly in corners:
-        for vi, ni in poly:
-            if not 0 <= vi < len(vs) or (ni is not None and not 0 <= ni < len(vns)):
-                raise _Bad("index out of range")
-    lengths = np.array([len(p) for p in corners], dtype=np.int64)
-    has_n = bool(corners) and all(ni is not None for poly in corners for _, ni in poly)
-    if not has_n:
-        flat = np.array([vi for poly in corners for vi, _ in poly], dtype=np.int64)
-        return pos, None, flat, lengths
-    index: dict[tuple[int, int], int] = {}
-    flat = np.array([index.setdefault(c, len(index)) for poly in corners for c in poly], dtype=np.int64)
-    keys = np.array(list(index), dtype=np.int64)
-    return pos[keys[:, 0]], np.asarray(vns, dtype=np.float64)[keys[:, 1]], flat, lengths
+        geo = parse_obj(data)
+    except ObjSyntaxError as exc:
+        raise _Bad(str(exc)) from None
+    pos, nrm, flat = split_vertices(geo)
+    return pos, nrm, flat, geo.face_lengths, geo.face_part, geo
+
+
 
 
 # ------------------------------------------------------------------------------------------------
@@ -485,8 +468,13 @@ def read_mesh_bytes(data: bytes, path: str | Path, *, file: object = None, key: 
     if suffix not in (".ply", ".obj"):
         raise SceneError(f"got {str(p)!r}, expected a .ply or .obj file", file=file, key=key)
     kind = "PLY" if suffix == ".ply" else "OBJ"
+    part, extra = None, {}
     try:
-        pos, nrm, flat, lengths = (read_ply if suffix == ".ply" else read_obj)(data)
+        if suffix == ".ply":
+            pos, nrm, flat, lengths = read_ply(data)
+        else:
+            pos, nrm, flat, lengths, part, geo = read_obj(data)
+            extra = {"parts": geo.parts, "obj_mtllibs": geo.mtllibs, "obj_ignored": tuple(sorted(geo.ignored.items()))}
     except _Bad as exc:
         raise SceneError(f"got {str(p)!r}: corrupt or unsupported {kind} file ({exc})", file=file, key=key) from None
     except Exception as exc:       # noqa: BLE001 - plyfile's fallback may raise anything on bad data
@@ -507,4 +495,6 @@ def read_mesh_bytes(data: bytes, path: str | Path, *, file: object = None, key: 
         raise fail("the mesh has non-finite (NaN/Inf) coordinates")
     if nrm is not None:
         nrm = normalise_rows(nrm)
-    return MeshData(positions=pos, normals=nrm, faces=faces.astype(np.int32))
+    if part is not None:
+        part = np.repeat(part, lengths - 2).astype(np.int32)     # fan_triangulate keeps polygon order
+    return MeshData(positions=pos, normals=nrm, faces=faces.astype(np.int32), face_part=part, **extra)

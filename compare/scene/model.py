@@ -106,7 +106,9 @@ class Light:
     (no spot); ``spot_exponent`` >= 0 (OpenGL allows up to 128; larger values are an option).
     ``spectrum`` (optional) is the reference's emission spectrum; when it is given,
     ``diffuse`` and ``specular`` hold its linear sRGB (luminance ``luminance``) for the
-    heuristic side.
+    heuristic side. ``stands_for`` names an emissive object this light approximates on the
+    heuristic side only (OpenGL emission lights nothing else); the reference skips the light and
+    renders the object's area emitter instead.
     """
 
     kind: LightKind = S.default("lights", "kind")
@@ -121,6 +123,7 @@ class Light:
     spot_cutoff_deg: float = S.default("lights", "spot_cutoff_deg")
     spectrum: SpectrumSpec | None = None
     luminance: float = S.default("lights", "luminance")
+    stands_for: str = S.default("lights", "stands_for")
 
     @property
     def is_positional(self) -> bool:
@@ -183,6 +186,9 @@ class SceneObject:
         ``"file"`` (use the file's vertex normals; falls back to ``normals_fallback``),
         ``"average"`` or ``"angle"`` (recompute by plain or angle-weighted averaging).
 
+    ``group`` and ``usemtl`` (OBJ files only) select the faces written under that ``g``/``o``
+    name and with that ``usemtl`` material; unset, every face of the file is drawn.
+
     ``color`` (optional) is the colour-material trick: it sets this object's ambient and diffuse
     (Ka = Kd = color), leaving specular, emission and shininess from ``material``.
     """
@@ -203,6 +209,8 @@ class SceneObject:
     normals_fallback: Literal["average", "angle"] = S.default("shapes", "normals_fallback")
     color: Vec3 | None = None
     name: str = ""
+    group: str | None = None
+    usemtl: str | None = None
 
 
 @dataclass(frozen=True)

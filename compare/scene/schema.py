@@ -176,6 +176,9 @@ LIGHT = (
     Field("spectrum", "spectrum", None, doc_type="spectrum", help="the reference's emission spectrum (below)"),
     Field("luminance", "number", 1.0, 0.0, MAX_COLOUR, doc_type="number, with `spectrum`",
           help="the spectrum is scaled to CIE Y = `luminance`"),
+    Field("stands_for", "name", "", doc_default="unset", doc_range="the name of an object with emission",
+          help="a heuristic-only light standing in for that object's area emitter; the reference "
+               "renders the emitter instead"),
 )
 
 MATERIAL = (
@@ -222,6 +225,12 @@ SHAPE = (
                "mean of the unit face normals; `angle`: angle-weighted (Thürmer & Wüthrich 1998, as Mitsuba does)"),
     Field("normals_fallback", "choice", "angle", choices=("average", "angle"), applies=("mesh",),
           help="used when `normals = \"file\"` and the file has none"),
+    Field("group", "string", None, applies=("mesh",), doc_default="unset (every face)",
+          doc_range="a `g`/`o` name of the OBJ file, as written",
+          help="OBJ only: draw the faces written under this group or object name"),
+    Field("usemtl", "string", None, applies=("mesh",), doc_default="unset (every face)",
+          doc_range="a `usemtl` name of the OBJ file, as written",
+          help="OBJ only: draw the faces written with this material (with `group`: both must match)"),
 )
 
 FOG = (
