@@ -13,7 +13,9 @@ import sys
 
 from compare.core.errors import CompareError
 
-COMMANDS = ("render", "export", "run", "report", "stability", "check")
+COMMANDS = ("render", "export", "run", "report", "stability", "check", "import")
+#: Commands whose module name differs from the command ("import" is a Python keyword).
+MODULES = {"import": "import_scene"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -24,7 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"compare {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        module = importlib.import_module(f"compare.commands.{name}")
+        module = importlib.import_module(f"compare.commands.{MODULES.get(name, name)}")
         module.add_parser(sub)
     return parser
 

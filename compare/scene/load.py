@@ -708,8 +708,8 @@ def load_scene(path: str | Path) -> Scene:
     """
     p = Path(path)
     if p.suffix.lower() == ".obj":
-        from compare.scene.obj_scene import load_obj_scene
-        return load_obj_scene(p)
+        from compare.scene.obj_scene import import_obj
+        return scene_document(import_obj(p).document, p)
     raw = files.read_bytes(p, what="scene file", max_bytes=files.MAX_SCENE_BYTES)
     try:
         text = raw.decode("utf-8")

@@ -14,7 +14,7 @@ converted at once with :func:`numpy.fromstring`, and the corner layout of each f
 derived from its counts of tokens and slashes. Only the other statements (``g``, ``usemtl``,
 ``s``, ...) are walked in Python. Where the bulk conversion stops early (a malformed number), the
 offending line is found and named. A 1,000,000-triangle file parses in well under 2 s
-(``benchmarks/obj_load.py``).
+(``benchmarks/bench_obj.py``).
 
 Every problem raises :class:`ObjSyntaxError` carrying the 1-based line number and the statement;
 :mod:`compare.scene.obj_scene` and :mod:`compare.scene.meshfile` turn it into a
@@ -29,10 +29,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: Marker written for an empty texture field of ``v//vn`` before the corners are converted; a
-#: file holding this literal is read by the slow path (it could be a genuine, out-of-range index).
-_ABSENT = b"9223372036854775807"
-_ABSENT_INT = int(_ABSENT)
 _WS = np.zeros(256, dtype=bool)
 _WS[[9, 10, 11, 12, 13, 32]] = True
 _COMMENT = re.compile(rb"#[^\n]*")
@@ -126,43 +122,44 @@ def _line_table(data: bytes) -> _Lines:
     return _Lines(data, start, end, kind)
 
 
-def _gather(lines: _Lines, rows: np.ndarray, skip: int) -> bytes:
-    """The bytes of the lines ``rows`` after their first ``skip`` bytes, each with its newline."""
-    if len(rows) == 0:
-        return b""
+def _gather(lines: _Lines, rows: np.ndarray, skip: int) -> np.ndarray:
+    """(bytes,) uint8: the lines ``rows`` after their first ``skip`` bytes, each with its newline."""
     b = np.frombuffer(lines.data, dtype=np.uint8)
-    s = lines.start[rows] + skip
-    n = lines.end[rows] + 1 - s
-    dst0 = np.cumsum(n) - n
-    return b[np.repeat(s - dst0, n) + np.arange(int(n.sum()))].tobytes()
+    selected = np.zeros(len(lines.start), dtype=bool)
+    selected[rows] = True
+    mask = np.repeat(selected, lines.end - lines.start + 1)      # every byte of a selected line
+    mask[(lines.start[rows][:, None] + np.arange(skip)).reshape(-1)] = False
+    return b[mask]
 
 
-def _token_counts(buf: bytes, nrows: int, slash: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
-    """Whitespace-separated tokens (and ``/`` characters) per newline-separated row of ``buf``."""
-    b = np.frombuffer(buf, dtype=np.uint8)
-    ws = _WS[b]
+def _per_row(positions: np.ndarray, row_ends: np.ndarray) -> np.ndarray:
+    """How many of the sorted ``positions`` fall in each row (rows end at the sorted ``row_ends``)."""
+    return np.diff(np.searchsorted(positions, row_ends), prepend=0)
+
+
+def _token_counts(buf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(tokens per row, row end positions) of a newline-terminated uint8 buffer."""
+    ws = _WS[buf]
     starts = ~ws
     starts[1:] &= ws[:-1]
-    row = np.cumsum(b == 10) - (b == 10)
-    ntok = np.bincount(row[starts], minlength=nrows)[:nrows]
-    nsl = np.bincount(row[b == 47], minlength=nrows)[:nrows] if slash else None
-    return ntok, nsl
+    ends = np.flatnonzero(buf == 10)
+    return _per_row(np.flatnonzero(starts), ends), ends
 
 
-def _convert(buf: bytes, dtype, expected: int) -> np.ndarray | None:
+def _convert(buf: np.ndarray, dtype, expected: int) -> np.ndarray | None:
     """All numbers of ``buf`` at once; None when the conversion stops early (a malformed token)."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         try:
-            out = np.fromstring(buf, dtype=dtype, sep=" ")
+            out = np.fromstring(buf.tobytes(), dtype=dtype, sep=" ")
         except (ValueError, DeprecationWarning, OverflowError):
             return None
     return out if out.size == expected else None
 
 
-def _first_bad_row(buf: bytes, convert) -> tuple[int, str]:
+def _first_bad_row(buf: np.ndarray, convert) -> tuple[int, str]:
     """(row, token) of the first token ``convert`` refuses (the slow path names the offender)."""
-    for i, row in enumerate(buf.split(b"\n")):
+    for i, row in enumerate(buf.tobytes().split(b"\n")):
         for tok in row.split():
             try:
                 convert(tok)
@@ -178,7 +175,7 @@ def _vectors(lines: _Lines, kind: int, key: str, need: int, allowed: tuple[int, 
     if len(rows) == 0:
         return np.zeros((0, need))
     buf = _gather(lines, rows, skip)
-    ntok, _ = _token_counts(buf, len(rows))
+    ntok, _ = _token_counts(buf)
     bad = ~np.isin(ntok, allowed)
     if bad.any():
         i = int(np.argmax(bad))
@@ -189,7 +186,13 @@ def _vectors(lines: _Lines, kind: int, key: str, need: int, allowed: tuple[int, 
         i, tok = _first_bad_row(buf, float)
         raise ObjSyntaxError(f"{tok!r} is not a number", line=int(rows[i]) + 1, key=key)
     first = np.concatenate(([0], np.cumsum(ntok)[:-1]))
-    return vals[first[:, None] + np.arange(need)].reshape(-1, need)
+    out = vals[first[:, None] + np.arange(need)].reshape(-1, need)
+    bad = ~np.isfinite(out).all(axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ObjSyntaxError(f"non-finite (NaN/Inf) value {out[i].tolist()}, expected finite numbers",
+                             line=int(rows[i]) + 1, key=key)
+    return out
 
 
 def _state(lines: _Lines) -> tuple[list, dict[str, int], list[str]]:
@@ -244,34 +247,39 @@ def _smoothing(rest: str, line: int) -> int:
     return g
 
 
-def _corners(lines: _Lines, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(raw v index, raw vn index or 0, corners per face, fields per corner) of the ``f`` lines."""
+def _corners(lines: _Lines, rows: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(v, vn, has vn, vt, has vt, corners per face) of the ``f`` lines: indices as written.
+
+    A face's corners share one layout: ``v``, ``v/vt``, ``v/vt/vn`` or ``v//vn``; the layout of
+    each line follows from its counts of tokens, slashes and double slashes.
+    """
     buf = _gather(lines, rows, 1)
-    if _ABSENT in buf:
-        raise ObjSyntaxError(f"index {_ABSENT.decode()} is out of range", key="f")
-    buf = buf.replace(b"//", b"/" + _ABSENT + b"/")
-    ntok, nsl = _token_counts(buf, len(rows), slash=True)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        per = nsl / np.maximum(ntok, 1)
-    bad = (ntok < 3) | (per != np.round(per)) | (per > 2)
+    ntok, ends = _token_counts(buf)
+    slash = buf == 47
+    nsl = _per_row(np.flatnonzero(slash), ends)
+    ndbl = _per_row(np.flatnonzero(slash[:-1] & slash[1:]), ends)
+    per = nsl // np.maximum(ntok, 1)
+    double = ndbl == ntok
+    bad = (ntok < 3) | (per * ntok != nsl) | (per > 2) | ((ndbl > 0) & ~(double & (per == 2)))
     if bad.any():
         i = int(np.argmax(bad))
         what = (f"{int(ntok[i])} corners, expected at least 3" if ntok[i] < 3 else
                 "corners written with different v/vt/vn layouts, expected one layout per face")
         raise ObjSyntaxError(what, line=int(rows[i]) + 1, key="f")
-    nfield = per.astype(np.int64) + 1
-    buf = buf.replace(b"/", b" ")
-    vals = _convert(buf, np.int64, int((ntok * nfield).sum()))
+    nnum = per + 1 - double                          # numbers per corner: v//vn has two
+    buf[slash] = 32
+    vals = _convert(buf, np.int64, int((ntok * nnum).sum()))
     if vals is None:
         i, tok = _first_bad_row(buf, int)
         raise ObjSyntaxError(f"{tok!r} is not an integer index", line=int(rows[i]) + 1, key="f")
-    corner_field = np.repeat(nfield, ntok)
-    first = np.concatenate(([0], np.cumsum(corner_field)[:-1]))
-    v = vals[first]
+    c_num, c_per, c_dbl = (np.repeat(a, ntok) for a in (nnum, per, double))
+    first = np.cumsum(c_num) - c_num
     last = len(vals) - 1
-    n = np.where(corner_field == 3, vals[np.minimum(first + 2, last)], -1)
-    t = np.where(corner_field >= 2, vals[np.minimum(first + 1, last)], _ABSENT_INT)
-    return v, n, t, ntok
+    v = vals[first]
+    has_n, has_t = c_per == 2, (c_per >= 1) & ~c_dbl
+    n = vals[np.minimum(first + np.where(c_dbl, 1, 2), last)]
+    t = vals[np.minimum(first + 1, last)]
+    return v, n, has_n, t, has_t, ntok
 
 
 _PLURAL = {"vertex": "vertices", "normal": "normals", "texture": "texture coordinates"}
@@ -321,16 +329,14 @@ def parse_obj(data: bytes) -> ObjGeometry:
     frows = np.flatnonzero(lines.kind == 3)
     if len(frows) == 0:
         raise ObjSyntaxError("no faces ('f' statements): nothing to render")
-    raw_v, raw_n, raw_t, lengths = _corners(lines, frows)
+    raw_v, raw_n, has_n, raw_t, has_t, lengths = _corners(lines, frows)
     corner_rows = np.repeat(frows, lengths)
     v_before = np.cumsum(lines.kind == 1)[corner_rows]
     corner_v = _resolve(raw_v, v_before, len(positions), corner_rows, "vertex")
     corner_n = np.full(len(raw_n), -1, dtype=np.int64)
-    has_n = raw_n != -1
     if has_n.any():
         n_before = np.cumsum(lines.kind == 2)[corner_rows[has_n]]
         corner_n[has_n] = _resolve(raw_n[has_n], n_before, len(normals), corner_rows[has_n], "normal")
-    has_t = raw_t != _ABSENT_INT
     if has_t.any():       # texture coordinates are not drawn, but a bad index is still a bad file
         t_before = np.cumsum(lines.kind == 5)[corner_rows[has_t]]
         _resolve(raw_t[has_t], t_before, int((lines.kind == 5).sum()), corner_rows[has_t], "texture")

@@ -1,8 +1,8 @@
 """A Wavefront OBJ file with its MTL library as a scene: what a model viewer would show.
 
 :func:`import_obj` builds the scene *document* (the parsed form of a TOML scene file) and the
-notes that say what it chose and what it left out; :func:`load_obj_scene` validates it with the
-TOML loader's own checks (:func:`compare.scene.load.scene_document`), and :func:`obj_scene_toml`
+notes that say what it chose and what it left out; :func:`compare.scene.load.load_scene` validates
+it with the TOML loader's own checks (:func:`compare.scene.load.scene_document`), and :func:`obj_scene_toml`
 writes it as an editable TOML file that keeps pointing at the OBJ. Both routes give the same
 :class:`~compare.scene.model.Scene`.
 
@@ -46,7 +46,6 @@ from compare.core.errors import SceneError
 from compare.scene import files
 from compare.scene import schema as S
 from compare.scene.meshfile import MeshData
-from compare.scene.model import Scene
 
 
 @dataclass(frozen=True)
@@ -225,13 +224,6 @@ def import_obj(path: str | Path, *, mesh_path: str | None = None) -> ImportedSce
            "image": {"width": w, "height": h}, "camera": camera, "lights": lights,
            "materials": materials, "objects": objects}
     return ImportedScene(doc, tuple(notes))
-
-
-def load_obj_scene(path: str | Path) -> Scene:
-    """The validated scene of an OBJ file and its MTL (:func:`import_obj`)."""
-    from compare.scene.load import scene_document
-    p = Path(path)
-    return scene_document(import_obj(p).document, p)
 
 
 def obj_scene_toml(path: str | Path, out: str | Path) -> str:
