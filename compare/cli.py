@@ -13,7 +13,7 @@ import sys
 
 from compare.core.errors import CompareError
 
-COMMANDS = ("render", "export", "run", "report", "stability", "check", "import")
+COMMANDS = ("render", "export", "run", "report", "stability", "check", "import", "diff")
 #: Commands whose module name differs from the command ("import" is a Python keyword).
 MODULES = {"import": "import_scene"}
 

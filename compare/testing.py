@@ -9,7 +9,13 @@ and write tests such as::
     def test_my_sphere(compare_baseline):
         compare_baseline("scenes/my_sphere.toml", "baselines/mine.json")
 
-or call :func:`assert_within_baseline` directly. A failing assertion names the scene, each
+or call :func:`assert_within_baseline` directly. For another renderer's output,
+:func:`assert_image_within_reference` (fixture ``compare_reference``) renders the scene's
+reference at the image's size and fails when a ΔE00 statistic exceeds its bound::
+
+    def test_my_renderer(compare_reference):
+        compare_reference("scenes/my_sphere.toml", "out/my_sphere.png", mean=2.0, p95=5.0)
+ A failing assertion names the scene, each
 statistic that moved, by how much and what was allowed, and writes the new run and PNGs of the ΔE
 maps of every variant that moved into ``maps_dir`` (the fixture uses
 ``--compare-maps-dir``/``<rootdir>/_compare_failures/<test name>``). Baselines are made with
@@ -86,6 +92,48 @@ def assert_within_baseline(scene_path: str | os.PathLike, baseline_path: str | o
                     f"{moved_table(result.moved)}\nΔE maps and the new run: {Path(maps_dir).resolve()}",
                     pytrace=False)
     return result.checked
+
+
+def assert_image_within_reference(scene_path: str | os.PathLike, image_path: str | os.PathLike, *,
+                                  mean: float | None = None, p95: float | None = None, max: float | None = None,
+                                  spp: int | None = None, referred: str = "display",
+                                  cache_dir: str | os.PathLike | None = None) -> dict:
+    """Fail the test unless ``image_path`` is within the given ΔE00 bounds of the scene's reference.
+
+    Each bound applies to the noise-corrected statistic over all pixels (the reference's two
+    halves give the correction, so a bound tighter than the reference's own noise is still
+    meaningful); the failure message gives each statistic, its 95 % interval and the noise floor.
+
+    Returns
+    -------
+    dict
+        :meth:`compare.analysis.image_diff.ImageDiff.summary` of the pair.
+    """
+    from compare.core.image_files import read_image
+    from compare.experiment.renderer_diff import diff_against_reference
+    image = read_image(image_path)
+    diff, _ = diff_against_reference(scene_path, image, referred=referred, spp=spp, cache_dir=cache_dir,
+                                     cambi=False)
+    stats = diff.comparison.stats["all"]
+    over = []
+    for key, bound in (("mean", mean), ("p95", p95), ("max", max)):
+        if bound is None:
+            continue
+        value = (stats.get("corrected") or {}).get(key)
+        value = stats[key] if value is None else value
+        if value > bound:
+            ci = (stats.get("ci95") or {}).get(key)
+            floor = (stats.get("noise_floor") or {}).get(key)
+            over.append(f"{key} {value:.3f} > {bound:g} (95 % interval {ci}, noise floor {floor})")
+    if over:
+        pytest.fail(f"{image_path} vs the reference of {scene_path}: ΔE00 " + "; ".join(over), pytrace=False)
+    return diff.summary()
+
+
+@pytest.fixture
+def compare_reference():
+    """:func:`assert_image_within_reference` as a fixture."""
+    return assert_image_within_reference
 
 
 def pytest_addoption(parser) -> None:
