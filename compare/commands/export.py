@@ -24,7 +24,7 @@ def add_parser(sub) -> None:
                                    "and its meshes in --out, to open in Mitsuba itself. Stock Mitsuba has "
                                    "no OpenGL spot profile: spots become Mitsuba's linear spot unless "
                                    "--exact-spot keeps the comparator's own plugin.")
-    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("scene", help="scene file (TOML, or a Wavefront OBJ with its MTL)")
     p.add_argument("--format", choices=FORMATS, default="mitsuba-xml",
                    help="file format (default: mitsuba-xml, loadable with mitsuba.load_file)")
     p.add_argument("--out", default=None, help="output folder (default: exports/<scene name>)")

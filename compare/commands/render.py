@@ -41,7 +41,7 @@ def add_parser(sub) -> None:
                                    "(framebuffer, CIE XYZ, object ids) and the 8-bit sRGB PNG a display "
                                    "shows into --out. A bad scene or argument exits with code 2 and "
                                    "leaves no file.")
-    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("scene", help="scene file (TOML, or a Wavefront OBJ with its MTL)")
     p.add_argument("--renderer", choices=RENDERERS, default="heuristic",
                    help="heuristic: the OpenGL 2.1 model of this package; gl: Mesa's OpenGL (OSMesa); "
                         "reference: Mitsuba 3 spectral (default: heuristic)")

@@ -82,7 +82,7 @@ def write_diff(out: str | Path, reference, test, diff, *, inputs: list[dict], re
     s = diff.summary()
     page = render("diff.html.j2", title=f"{names[1]} vs {names[0]}", meta=line,
                   toc=[("images", "Images"), ("summary", "Summary"), ("masks", "Per region"), ("inputs", "Inputs")],
-                  images=images, width=w, height=h, summary_line=line,
+                  images=images, width=w, height=h, zoom=max(1, 256 // max(w, 1)), summary_line=line,
                   summary_rows=[[k, v] for k, v in s.items() if not isinstance(v, (list, tuple))],
                   mask_rows=_rows(cmp),
                   input_rows=[[i["name"], i["file"], f"{w}x{h}", i["encoding"], "; ".join(i["notes"])] for i in inputs],
