@@ -96,6 +96,9 @@ def _material(m, slug: str, notes: list[str]) -> dict:
             d[key] = [float(c) for c in value]
     if m.shininess is not None:
         d["shininess"] = min(float(m.shininess), S.MAX_SHININESS)
+        if d["shininess"] > 128:
+            notes.append(f"material {m.name!r}: Ns {d['shininess']:g} above OpenGL's 128 (the heuristic's "
+                         "documented extension; Mesa would refuse it)")
     illum = m.illum
     if illum == 0:
         d["emission"] = d.get("diffuse", list(S.default("materials", "diffuse")))
