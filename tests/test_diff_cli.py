@@ -167,3 +167,35 @@ def test_a_renderer_image_against_the_scene_reference(tmp_path: Path, capsys):
     assert summary["mean"] == pytest.approx(record["summary"]["mean"])          # same cached reference
     with pytest.raises(pytest.fail.Exception, match="mean"):
         assert_image_within_reference(CORNELL, tmp_path / "h.png", mean=0.01, spp=32)
+
+
+def test_png_chrm_primaries_and_white_are_honoured(tmp_path: Path):
+    """cHRM with Rec. 709 primaries and an Illuminant A white: the RGB are in that colour space,
+    adapted to D65 by Bradford — colour-science's RGB_to_XYZ of the same colourspace says the same."""
+    xy_a = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["A"]
+    prim = (0.64, 0.33, 0.30, 0.60, 0.15, 0.06)
+    chrm = struct.pack(">8I", *(round(v * 100000) for v in (*xy_a, *prim)))
+    rows = np.array([[[200, 40, 90], [10, 250, 128]]], dtype=np.uint8)
+    _png(tmp_path / "a.png", rows, bits=8, chunks=((b"gAMA", struct.pack(">I", 100000)), (b"cHRM", chrm)))
+    img = read_image(tmp_path / "a.png")
+    cs = colour.RGB_Colourspace("A-white 709", np.reshape(prim, (3, 2)), np.round(xy_a, 5))
+    d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
+    expected = colour.RGB_to_XYZ(rows / 255.0, cs, illuminant=d65, chromatic_adaptation_transform="Bradford")
+    # cHRM stores xy to 1e-5; float32 output
+    np.testing.assert_allclose(img.xyz, expected, rtol=2e-4, atol=2e-5)
+    assert any("cHRM" in n for n in img.notes)
+
+
+def test_radiance_hdr_and_an_srgb_icc_profile(tmp_path: Path):
+    import cv2
+    from PIL import Image, ImageCms
+
+    from compare.core.colour import linear_srgb_to_xyz
+    rgb = np.random.default_rng(5).random((6, 7, 3)).astype(np.float32) * 4
+    cv2.imwrite(str(tmp_path / "x.hdr"), rgb[..., ::-1])
+    # RGBE keeps 8 bits of mantissa per channel: 1/256 of the largest channel of the pixel
+    err = np.abs(read_image(tmp_path / "x.hdr").xyz - linear_srgb_to_xyz(rgb))
+    assert (err <= 3 * linear_srgb_to_xyz(rgb).max(axis=-1, keepdims=True) / 256).all()
+    srgb = ImageCms.ImageCmsProfile(ImageCms.createProfile("sRGB")).tobytes()
+    Image.fromarray((rgb * 60).astype(np.uint8)).save(tmp_path / "x.jpg", icc_profile=srgb)
+    assert any("ICC profile" in n and "sRGB" in n for n in read_image(tmp_path / "x.jpg").notes)

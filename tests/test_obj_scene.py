@@ -249,3 +249,12 @@ def test_the_cornell_box_reference_is_lit_by_its_area_emitter_and_its_red_wall_i
     # the wall sees only the area emitter (and the ambient environment through the open side)
     assert red[0] > 3 * red[1] and red[0] > 3 * red[2]
     assert _mean_rgb(ref, names.index("light")).min() > 1.0            # the emitter seen directly: Ke
+
+
+def test_a_file_without_emitters_gets_a_recorded_headlight():
+    scene = load_scene(DATA / "obj" / "no_material.obj")
+    (light,) = scene.lights
+    view = np.subtract(scene.camera.target, scene.camera.eye)
+    assert light.kind == "directional" and not light.stands_for
+    np.testing.assert_allclose(light.direction, view / np.linalg.norm(view), atol=1e-12)
+    assert "headlight" in scene.description and "camera framing the bounding box" in scene.description
