@@ -258,3 +258,19 @@ def test_a_file_without_emitters_gets_a_recorded_headlight():
     assert light.kind == "directional" and not light.stands_for
     np.testing.assert_allclose(light.direction, view / np.linalg.norm(view), atol=1e-12)
     assert "headlight" in scene.description and "camera framing the bounding box" in scene.description
+
+
+def test_positions_are_the_correctly_rounded_values_of_the_text():
+    """The bulk conversion against Python's float() (correctly rounded): exact for the 6-9
+    significant digits exporters write, within one ulp for 17 digits."""
+    from compare.scene.obj import parse_obj
+    rng = np.random.default_rng(11)
+    vals = rng.standard_normal((300, 3)) * 10.0 ** rng.integers(-6, 6, (300, 3))
+    for fmt, ulps in (("%.6f", 0), ("%.8e", 0), ("%.9g", 0), ("%.17g", 1)):
+        text = "".join("v " + " ".join(fmt % x for x in row) + "\n" for row in vals) + "f 1 2 3\n"
+        got = parse_obj(text.encode()).positions
+        expected = np.array([[float(fmt % x) for x in row] for row in vals])
+        if ulps:
+            np.testing.assert_array_max_ulp(got, expected, maxulp=ulps)
+        else:
+            np.testing.assert_array_equal(got, expected)

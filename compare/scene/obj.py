@@ -23,6 +23,7 @@ Every problem raises :class:`ObjSyntaxError` carrying the 1-based line number an
 
 from __future__ import annotations
 
+import io
 import re
 import warnings
 from dataclasses import dataclass, field
@@ -157,6 +158,24 @@ def _convert(buf: np.ndarray, dtype, expected: int) -> np.ndarray | None:
     return out if out.size == expected else None
 
 
+def _table_floats(buf: np.ndarray, nrows: int, ncols: int) -> np.ndarray | None:
+    """The floats of rows that all hold ``ncols`` numbers, by pandas' C reader (about 3x faster than
+    :func:`numpy.fromstring` here, and the same values: both round correctly on 6-9 digit
+    decimals, ``benchmarks/bench_obj.py``); None when pandas is missing or refuses a token (the
+    caller then converts with numpy and names the offending line)."""
+    try:
+        import pandas as pd
+    except ImportError:
+        return None
+    try:
+        table = pd.read_csv(io.BytesIO(buf.tobytes()), sep=r"\s+", header=None, index_col=False,
+                            dtype=np.float64, engine="c", na_filter=False)
+    except (ValueError, pd.errors.ParserError):
+        return None
+    vals = table.to_numpy(dtype=np.float64)
+    return vals.reshape(-1) if vals.shape == (nrows, ncols) else None
+
+
 def _first_bad_row(buf: np.ndarray, convert) -> tuple[int, str]:
     """(row, token) of the first token ``convert`` refuses (the slow path names the offender)."""
     for i, row in enumerate(buf.tobytes().split(b"\n")):
@@ -181,7 +200,9 @@ def _vectors(lines: _Lines, kind: int, key: str, need: int, allowed: tuple[int, 
         i = int(np.argmax(bad))
         raise ObjSyntaxError(f"{int(ntok[i])} numbers, expected {' or '.join(map(str, allowed))}",
                              line=int(rows[i]) + 1, key=key)
-    vals = _convert(buf, np.float64, int(ntok.sum()))
+    vals = _table_floats(buf, len(rows), int(ntok[0])) if (ntok == ntok[0]).all() else None
+    if vals is None:
+        vals = _convert(buf, np.float64, int(ntok.sum()))
     if vals is None:
         i, tok = _first_bad_row(buf, float)
         raise ObjSyntaxError(f"{tok!r} is not a number", line=int(rows[i]) + 1, key=key)
