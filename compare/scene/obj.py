@@ -10,7 +10,8 @@ counting back from the latest entry, and the state statements ``g``/``o`` (the c
 
 How it is fast: the lines holding ``v``, ``vn`` and ``f`` (all but a handful of a large file) are
 found from the bytes at each line start; their numbers are gathered into one buffer per kind and
-converted at once with :func:`numpy.fromstring`, and the corner layout of each face line is
+converted at once (pandas' C reader for rows of one width, else :func:`numpy.fromstring`), and
+the corner layout of each face line is
 derived from its counts of tokens and slashes. Only the other statements (``g``, ``usemtl``,
 ``s``, ...) are walked in Python. Where the bulk conversion stops early (a malformed number), the
 offending line is found and named. A 1,000,000-triangle file parses in well under 2 s
