@@ -18,7 +18,9 @@ import sys
 
 from compare.core.errors import CompareError, os_error_line
 
-COMMANDS = ("render", "export", "run", "report", "stability", "check")
+COMMANDS = ("render", "export", "run", "report", "stability", "check", "import", "diff")
+#: Commands whose module name differs from the command ("import" is a Python keyword).
+MODULES = {"import": "import_scene"}
 
 EXIT_OK = 0
 EXIT_MOVED = 1
@@ -35,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"compare {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        module = importlib.import_module(f"compare.commands.{name}")
+        module = importlib.import_module(f"compare.commands.{MODULES.get(name, name)}")
         module.add_parser(sub)
     return parser
 
