@@ -60,6 +60,31 @@ def test_delta_e00_mean_agrees_with_colour_science(tmp_path: Path, capsys):
     assert 'data-images="reference,test,delta_e' in (out / "index.html").read_text()
 
 
+@pytest.mark.browser
+def test_the_diff_page_has_the_report_s_viewer_with_its_delta_e(tmp_path: Path, capsys, parts):
+    """The one-pair page flips the pair on click and reads out the ΔE00 of ``diff.json``'s map."""
+    from _playwright import chromium_page
+
+    from compare.core.imageio import read_exr
+    ref, test, _, _ = _pair(tmp_path)
+    out = tmp_path / "out"
+    assert main(["diff", str(ref), str(test), "--out", str(out), "--no-cambi"]) == 0
+    capsys.readouterr()
+    delta_e = read_exr(out / "maps.exr")[0]["delta_e"]
+    with chromium_page(parts) as (page, errors):
+        page.goto((out / "index.html").as_uri())
+        page.wait_for_selector(".viewer[data-ready='1']", timeout=20000)
+        canvas = page.locator("canvas.vw-img")
+        shown = page.locator(".viewer").get_attribute("data-showing")
+        canvas.click()
+        assert page.locator(".viewer").get_attribute("data-showing") != shown          # flipped
+        canvas.hover(position={"x": 1, "y": 1})
+        got = float(page.locator(".vw-readout").get_attribute("data-de"))
+        # the readout shows the caller's map in float16: within its rounding of the map's values
+        assert np.isclose(delta_e, got, rtol=1e-3, atol=1e-3).any()
+        assert errors == [], errors
+
+
 @pytest.mark.parametrize("case", ["size", "unreadable", "nonfinite", "missing"])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path: Path, capsys, case):
     ref, test, a, _ = _pair(tmp_path)

@@ -59,7 +59,9 @@ def run(args) -> int:
     names = (ref_path.name, test.path.name)
     h, w = test.xyz.shape[:2]
     if args.out is not None:
-        write_diff(args.out, ref_xyz, test.xyz, diff, inputs=[ref_info, _info(test)], referred=args.referred)
+        floor = getattr(getattr(ref, "noise_floor", None), "map", None)      # a rendered scene's
+        write_diff(args.out, ref_xyz, test.xyz, diff, inputs=[ref_info, _info(test)], referred=args.referred,
+                   noise_floor=floor)
     print(summary_line(diff, names, (w, h), args.referred), file=sys.stdout)
     return 0
 

@@ -3,8 +3,9 @@
 Written into one folder: ``diff.json`` (the comparison's :meth:`as_dict`, the summary, the
 inputs, CAMBI), ``maps.exr`` (float32 channels ``delta_e``, ``dL``, ``dC``, ``dH`` and ``flip``
 / ``banding`` when measured), one PNG per name of :data:`VIEWER_IMAGES` that exists, and
-``index.html``. The page's ``#viewer`` element lists those names in ``data-images``: the report's
-image viewer takes that list; until then the page shows them as a grid.
+``index.html`` with the report's image viewer (:mod:`compare.report.viewer`) on the pair: flip,
+slider, synced zoom, exposure and a readout of both images' linear RGB, L*a*b*, ΔE00 and the
+reference's noise floor where it has one; the PNGs are listed below it.
 """
 
 from __future__ import annotations
@@ -13,10 +14,13 @@ import json
 from pathlib import Path
 
 import numpy as np
+from markupsafe import Markup
 
+from compare.core.colour import xyz_to_linear_srgb
 from compare.core.imageio import atomic_write_bytes, atomic_write_text, png_bytes, write_exr
 from compare.report import figures
 from compare.report.html import render
+from compare.report.viewer import ViewerImage, viewer_context, viewer_script
 
 #: The images a viewer of one pair shows, in order: name -> what it is.
 VIEWER_IMAGES = {"reference": "the reference, display-encoded (sRGB, 8-bit)",
@@ -46,7 +50,8 @@ def _rows(cmp) -> list[list]:
     return [[name, *(st.get(k) for k in keys)] for name, st in cmp.stats.items()]
 
 
-def write_diff(out: str | Path, reference, test, diff, *, inputs: list[dict], referred: str) -> list[Path]:
+def write_diff(out: str | Path, reference, test, diff, *, inputs: list[dict], referred: str,
+               noise_floor: np.ndarray | None = None) -> list[Path]:
     """Write the folder described in the module notes; returns the files written.
 
     Parameters
@@ -57,6 +62,8 @@ def write_diff(out: str | Path, reference, test, diff, *, inputs: list[dict], re
         :class:`compare.analysis.image_diff.ImageDiff`.
     inputs
         One dict per image: ``name``, ``file``, ``bits``, ``encoding``, ``notes``.
+    noise_floor : (H, W) float, optional
+        The reference's half-vs-half ΔE00 map (a rendered scene's), shown in the viewer's readout.
     """
     out = Path(out)
     cmp = diff.comparison
@@ -80,7 +87,10 @@ def write_diff(out: str | Path, reference, test, diff, *, inputs: list[dict], re
     atomic_write_text(out / "diff.json", json.dumps(record, indent=1, default=float, allow_nan=False))
     images = [{"name": n, "file": f"{n}.png", "alt": VIEWER_IMAGES[n]} for n in VIEWER_IMAGES if n in pngs]
     s = diff.summary()
-    page = render("diff.html.j2", title=f"{names[1]} vs {names[0]}", meta=line,
+    viewer = viewer_context("pair", [ViewerImage(names[0], xyz_to_linear_srgb(reference), "reference"),
+                                     ViewerImage(names[1], xyz_to_linear_srgb(test), "test")],
+                            noise_floor, delta_e=cmp.maps["delta_e"], title="")
+    page = render("diff.html.j2", viewer=viewer, viewer_js=Markup(viewer_script()), title=f"{names[1]} vs {names[0]}", meta=line,
                   toc=[("images", "Images"), ("summary", "Summary"), ("masks", "Per region"), ("inputs", "Inputs")],
                   images=images, width=w, height=h, zoom=max(1, 256 // max(w, 1)), summary_line=line,
                   summary_rows=[[k, v] for k, v in s.items() if not isinstance(v, (list, tuple))],
