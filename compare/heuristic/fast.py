@@ -277,7 +277,8 @@ def shade_frame_drjit(fr, kernel_timing: bool = False):
     default: recording makes every launch wait for its kernel (a 1024² frame of 4,096 triangles
     took 32 ms with it, 24 ms without, on a loaded 2-core machine).
 
-    Returns (H, W, 3) float32 framebuffer and (H, W) int32 object ids (row 0 at the top), extras with
+    Returns (H, W, 3) float32 framebuffer and (H, W) int32 object ids (row 0 at the top; views of
+    one (H, W, 4) buffer, see :func:`_to_numpy`), extras with
     ``front_rows``/``back_rows`` (bounding-box rows walked by the visibility passes),
     ``back_faces_skipped`` (back faces the hierarchical-z test proved hidden),
     ``compile_s`` and ``kernels`` when ``kernel_timing`` (Dr.Jit code generation + LLVM compile
@@ -300,9 +301,8 @@ def shade_frame_drjit(fr, kernel_timing: bool = False):
     else:
         t0 = time.perf_counter()
         outs, stamps = _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64)
-    fb = np.asarray(outs[0]).reshape(fr.H, fr.W, 3)
-    oid = np.asarray(outs[1]).reshape(fr.H, fr.W)
-    more = {"xyz": np.asarray(outs[2]).reshape(fr.H, fr.W, 3)} if len(outs) == 3 else {}
+    fb, oid, xyz = _to_numpy(outs, fr.H, fr.W)
+    more = {} if xyz is None else {"xyz": xyz}
     non_finite = stamps.pop("non_finite")
     raster_stats = stamps.pop("raster_stats", {})
     prev, steps = t0, {}
@@ -442,26 +442,41 @@ def _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, pa
     return shade
 
 
-def _outputs(fr, dr, Float, Int32, UInt32, UInt64, zbuf, shade, stamps):
-    """Framebuffer, ids and XYZ arrays in one kernel over every image pixel (row 0 at the top).
+def _to_numpy(outs, H, W):
+    """numpy views of the pixel kernel's packed outputs (no copy): the (H, W, 3) float32
+    framebuffer and (H, W) int32 ids from the (H, W, 4) buffer of (r, g, b, id bits), and the
+    (H, W, 3) XYZ from the (H, W, 4) buffer of (X, Y, Z, 0), or None.
 
-    Each pixel reads its depth-buffer key; covered pixels are shaded (``shade``) inside a symbolic
-    conditional, which the LLVM backend compiles to a branch, so a SIMD packet with no covered
-    pixel skips the shading; the others take the background. The outputs are written in image
-    order into uninitialised buffers (every element is written), interleaved (H, W, 3): no
-    compaction of the covered pixels, no background fills, no scatter to scattered pixels.
+    The views are not C-contiguous (a pixel's stride is 16 bytes): a contiguous copy of the three
+    arrays would cost as much as the whole kernel that wrote them.
+    """
+    fb4 = np.asarray(outs[0]).reshape(H, W, 4)
+    xyz = None if len(outs) == 1 else np.asarray(outs[1]).reshape(H, W, 4)[..., :3]
+    return fb4[..., :3], fb4[..., 3].view(np.int32), xyz
+
+
+def _outputs(fr, dr, Float, Int32, UInt32, UInt64, zbuf, shade, stamps):
+    """Framebuffer, ids and XYZ in one kernel over every image pixel (the full-frame stage).
+
+    One thread per pixel in depth-buffer order (window y up: a contiguous read of its key);
+    covered pixels are shaded (``shade``) inside a symbolic conditional, which the LLVM backend
+    compiles to a branch, so a SIMD packet with no covered pixel skips the shading; the others take
+    the background. Each thread writes its pixel's image row (row 0 at the top) as two 4-float
+    packets, (r, g, b, id bits) and (X, Y, Z, 0): a packet of a power-of-two size is one
+    transposed vector store, where three scattered floats are three hardware scatters (about
+    3x the cost of the whole frame, measured at 1024²). No compaction of the covered pixels, no
+    background fill, no separate clear, and every element of the uninitialised buffers written.
     """
     W, H = fr.W, fr.H
-    from drjit.llvm import Array3f
+    from drjit.llvm import Array4f
     bg = [float(c) for c in fr.background]
     M = None if fr.xyz_matrix is None else np.asarray(fr.xyz_matrix, dtype=np.float64)
     bg_xyz = None if M is None else [float(M[r] @ np.asarray(bg)) for r in range(3)]
     N = W * H
     i = dr.arange(UInt32, N)
-    row = i // W
-    x = i - row * W
-    y = (H - 1) - row                                  # window y is up
-    key = dr.gather(UInt64, zbuf, y * W + x)
+    y = i // W                                         # window y is up
+    x = i - y * W
+    key = dr.gather(UInt64, zbuf, i)
     covered = key != int(_EMPTY)
 
     def covered_fn(key, x, y):
@@ -480,23 +495,25 @@ def _outputs(fr, dr, Float, Int32, UInt32, UInt64, zbuf, shade, stamps):
     else:
         out = dr.if_stmt((key, x, y), covered, covered_fn, background_fn,
                          rv_labels=tuple(f"o{k}" for k in range(7 if M is not None else 4)))
-    fb = dr.empty(Float, 3 * N)
-    dr.scatter(fb, Array3f(out[0], out[1], out[2]), i)
+    row = (H - 1) - y
+    dst = row * W + x
+    ids = out[-1]
+    fb = dr.empty(Float, 4 * N)
+    dr.scatter(fb, Array4f(out[0], out[1], out[2], dr.reinterpret_array(Float, ids)), dst)
     targets = [fb]
     if M is not None:
-        xyz_t = dr.empty(Float, 3 * N)
-        dr.scatter(xyz_t, Array3f(out[3], out[4], out[5]), i)
+        xyz_t = dr.empty(Float, 4 * N)
+        dr.scatter(xyz_t, Array4f(out[3], out[4], out[5], 0.0), dst)
         targets.append(xyz_t)
-    ids = out[-1]
     # non-finite pixels, counted in the same kernel (an atomic add only where one occurs)
     bad_count = dr.zeros(UInt32, 1)
     bad = covered & ~(dr.isfinite(out[0]) & dr.isfinite(out[1]) & dr.isfinite(out[2]))
     dr.scatter_reduce(dr.ReduceOp.Add, bad_count, UInt32(1), UInt32(0), active=bad)
-    dr.eval(targets, ids, bad_count)
+    dr.eval(targets, bad_count)
     dr.sync_thread()
     stamps["shade"] = time.perf_counter()
     bg_bad = 0
     if not np.isfinite(bg).all():
         bg_bad = N - int(np.count_nonzero(np.asarray(covered)))
     stamps["non_finite"] = int(bad_count[0]) + bg_bad
-    return [targets[0], ids] + targets[1:], stamps
+    return targets, stamps
