@@ -51,7 +51,8 @@ import numpy as np
 from scipy import ndimage
 
 from compare.core.errors import InputError
-from compare.metrics.delta_e import delta_E_CIE2000, delta_E_CIE2000_split
+from compare.metrics.ciede2000_jit import delta_E_CIE2000_split_fast
+from compare.metrics.delta_e import delta_E_CIE2000_split
 from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz, validate_referred
 
 BANDING_THRESHOLDS = (0.3, 0.5, 1.0)
@@ -201,8 +202,8 @@ def gradient_magnitude(Lab: np.ndarray) -> np.ndarray:
         neighbours (one of them at the border), g_y likewise. NaN where a neighbour is NaN.
     """
     Lab32 = np.asarray(Lab, dtype=np.float32)      # float32: ΔE error ~1e-5, far below g_flat
-    gh = delta_E_CIE2000(Lab32[:, :-1], Lab32[:, 1:])        # (H, W-1)
-    gv = delta_E_CIE2000(Lab32[:-1], Lab32[1:])              # (H-1, W)
+    gh = delta_E_CIE2000_split_fast(Lab32[:, :-1], Lab32[:, 1:]).delta_E        # (H, W-1)
+    gv = delta_E_CIE2000_split_fast(Lab32[:-1], Lab32[1:]).delta_E              # (H-1, W)
     gh = np.pad(gh, ((0, 0), (1, 1)), mode="edge")
     gv = np.pad(gv, ((1, 1), (0, 0)), mode="edge")
     gx = 0.5 * (gh[:, :-1] + gh[:, 1:])

@@ -24,7 +24,8 @@ from compare.core.colour import D65_XYZ, linear_srgb_to_xyz, xyz_to_linear_srgb
 from compare.core.errors import InputError, NumericalWarning
 from compare.core.result import NoiseFloor, RenderResult
 from compare.metrics.banding import BandingParameters, BandingResult, banding_from_lab
-from compare.metrics.delta_e import delta_E_CIE2000_split, delta_E_map, validate_method
+from compare.metrics.ciede2000_jit import delta_E_CIE2000_split_fast
+from compare.metrics.delta_e import delta_E_map, validate_method
 from compare.metrics.encoding import get_encoding
 from compare.metrics.flip import DEFAULT_PPD, flip_ldr
 from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz, validate_referred
@@ -125,7 +126,7 @@ def _halves(reference, given) -> tuple[np.ndarray, np.ndarray] | None:
 def _delta_e(Lab_ref: np.ndarray, Lab_test: np.ndarray, method: str) -> np.ndarray:
     """ΔE map of ``method`` computed as the main map is (CIEDE2000 in float32)."""
     if method == "CIE 2000":
-        return delta_E_CIE2000_split(Lab_ref.astype(np.float32), Lab_test.astype(np.float32)).delta_E
+        return delta_E_CIE2000_split_fast(Lab_ref.astype(np.float32), Lab_test.astype(np.float32)).delta_E
     return delta_E_map(Lab_ref, Lab_test, method)
 
 
@@ -293,7 +294,7 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
         # (< 1e-4, tests/test_metrics_comparison.py) is far below any threshold used; it halves
         # the time of the largest step.
         Lab_ref32 = Lab_ref.astype(np.float32)
-        split = delta_E_CIE2000_split(Lab_ref32, Lab_test.astype(np.float32))
+        split = delta_E_CIE2000_split_fast(Lab_ref32, Lab_test.astype(np.float32))
         dE = (split.delta_E if method == "CIE 2000" else delta_E_map(Lab_ref, Lab_test, method))
         half_maps = halves_map = None
         if halves is not None and noise_floor is None:

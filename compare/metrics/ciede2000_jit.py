@@ -1,0 +1,118 @@
+"""CIEDE2000 with its lightness/chroma/hue split as one fused float32 kernel (Dr.Jit, LLVM).
+
+The same equations, branch rules and float32 arithmetic as the numpy reference
+:func:`compare.metrics.delta_e.delta_E_CIE2000_split` (Sharma, Wu & Dalal 2005, eq. 1-22, with
+colour-science's hue conventions), in one pass over the pixels instead of some sixty numpy
+passes over whole-image temporaries. numpy's float32 ``arctan2`` is not vectorised (24 ms per
+786k values on the 2-core Xeon this was measured on, 30x a multiply pass), and it runs twice
+per ΔE00: in one kernel the whole ΔE00 costs less than that one ``arctan2``.
+
+The transcendental functions are Dr.Jit's own (a few float32 ulp, where numpy's are within
+about 1 ulp): ΔE00 agrees with the numpy float32 path to ~1e-5 and stays within the 1e-4 of
+float64 that the float32 path is held to (tests/test_metrics_delta_e.py), except within one
+float32 rounding of CIEDE2000's own discontinuity at hue differences of 180° (Sharma's pair 14),
+where any two implementations may fall on different sides.
+
+Without a usable Dr.Jit LLVM backend, or for float64 input, the numpy reference runs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from compare.core.llvm import drjit_llvm_usable
+from compare.metrics.delta_e import CIE2000Split, delta_E_CIE2000_split
+
+_25_7 = 25.0 ** 7
+
+
+def _pow7(x):
+    x2 = x * x
+    return x2 * x2 * x2 * x
+
+
+def _hue_deg(dr, b, a):
+    """atan2(b, a) in degrees in [0, 360), 0 for an achromatic colour (eq. 7)."""
+    h = dr.atan2(b, a) * (180.0 / math.pi)
+    h = dr.select(h < 0, h + 360.0, h)
+    return dr.select((b == 0) & (a == 0), 0.0, h)
+
+
+def _split_kernel(dr, L_1, a_1, b_1, L_2, a_2, b_2, k_L: float):
+    """The equations of :func:`compare.metrics.delta_e.delta_E_CIE2000_split` on Dr.Jit arrays."""
+    C_bar_ab = (dr.sqrt(a_1 * a_1 + b_1 * b_1) + dr.sqrt(a_2 * a_2 + b_2 * b_2)) * 0.5
+    C7 = _pow7(C_bar_ab)
+    G = 1.5 - 0.5 * dr.sqrt(C7 / (C7 + _25_7))                     # 1 + G of eq. 4
+    a_p_1, a_p_2 = G * a_1, G * a_2
+    C_p_1 = dr.sqrt(a_p_1 * a_p_1 + b_1 * b_1)
+    C_p_2 = dr.sqrt(a_p_2 * a_p_2 + b_2 * b_2)
+    h_p_1, h_p_2 = _hue_deg(dr, b_1, a_p_1), _hue_deg(dr, b_2, a_p_2)
+    C_p_1_m_2 = C_p_1 * C_p_2
+    achromatic = C_p_1_m_2 == 0
+    dh = h_p_2 - h_p_1
+    dh = dr.select(dh > 180, dh - 360.0, dr.select(dh < -180, dh + 360.0, dh))
+    dh = dr.select(achromatic, 0.0, dh)
+    delta_H_p = 2.0 * dr.sqrt(C_p_1_m_2) * dr.sin(dh * 0.5 * (math.pi / 180.0))
+    L_bar_p = (L_1 + L_2) * 0.5
+    C_bar_p = (C_p_1 + C_p_2) * 0.5
+    h_sum = h_p_1 + h_p_2
+    far = dr.abs(h_p_1 - h_p_2) > 180
+    h_bar_p = dr.select(far, dr.select(h_sum < 360, h_sum + 360.0, h_sum - 360.0), h_sum) * 0.5
+    h_bar_p = dr.select(achromatic, h_sum, h_bar_p)                # eq. 14: C'1 C'2 = 0 -> h'1 + h'2
+    h_r = h_bar_p * (math.pi / 180.0)
+    T = (1.0 - 0.17 * dr.cos(h_r - math.radians(30)) + 0.24 * dr.cos(2.0 * h_r)
+         + 0.32 * dr.cos(3.0 * h_r + math.radians(6)) - 0.20 * dr.cos(4.0 * h_r - math.radians(63)))
+    L_m_50_2 = dr.square(L_bar_p - 50.0)
+    S_L = 1.0 + 0.015 * L_m_50_2 / dr.sqrt(20.0 + L_m_50_2)
+    S_C = 1.0 + 0.045 * C_bar_p
+    S_H = 1.0 + 0.015 * C_bar_p * T
+    delta_theta = 30.0 * dr.exp(-dr.square((h_bar_p - 275.0) / 25.0))
+    C_bar_p_7 = _pow7(C_bar_p)
+    R_C = 2.0 * dr.sqrt(C_bar_p_7 / (C_bar_p_7 + _25_7))
+    R_T = -dr.sin(2.0 * delta_theta * (math.pi / 180.0)) * R_C
+    dL = (L_2 - L_1) / (k_L * S_L)
+    dC = (C_p_2 - C_p_1) / S_C
+    dH = delta_H_p / S_H
+    dE = dr.sqrt(dL * dL + dC * dC + dH * dH + R_T * dC * dH)
+    return dE, dL, dC, dH
+
+
+def _planar(dr, Float, Lab: np.ndarray):
+    """Three Dr.Jit float32 arrays (L*, a*, b*) of a (..., 3) numpy array."""
+    flat = np.ascontiguousarray(Lab, dtype=np.float32).reshape(-1)
+    src = Float(flat)
+    from drjit.llvm import UInt32
+    i = dr.arange(UInt32, flat.size // 3) * 3
+    return tuple(dr.gather(Float, src, i + k) for k in range(3))
+
+
+def delta_E_CIE2000_split_fast(Lab_1: np.ndarray, Lab_2: np.ndarray, *, textiles: bool = False) -> CIE2000Split:
+    """:func:`compare.metrics.delta_e.delta_E_CIE2000_split` for float32 input, in one kernel.
+
+    Parameters
+    ----------
+    Lab_1, Lab_2
+        (..., 3) CIELAB of the reference and of the test, same shape. Both float32: the fused
+        float32 kernel; anything else (or no usable Dr.Jit LLVM backend): the numpy reference.
+    textiles
+        k_L = 2 (textiles) instead of 1 (graphic arts).
+
+    Returns
+    -------
+    CIE2000Split
+        (...) float32 ΔE00 and the signed terms ΔL'/(k_L S_L), ΔC'/(k_C S_C), ΔH'/(k_H S_H);
+        NaN wherever an input channel is NaN.
+    """
+    Lab_1, Lab_2 = np.asarray(Lab_1), np.asarray(Lab_2)
+    if (Lab_1.dtype != np.float32 or Lab_2.dtype != np.float32 or Lab_1.shape != Lab_2.shape
+            or Lab_1.shape[-1:] != (3,) or Lab_1.size == 0 or not drjit_llvm_usable()[0]):
+        return delta_E_CIE2000_split(Lab_1, Lab_2, textiles=textiles)
+    import drjit as dr
+    from drjit.llvm import Float
+    out = _split_kernel(dr, *_planar(dr, Float, Lab_1), *_planar(dr, Float, Lab_2),
+                        k_L=2.0 if textiles else 1.0)
+    dr.eval(out)
+    shape = Lab_1.shape[:-1]
+    return CIE2000Split(*(np.asarray(v).reshape(shape) for v in out))
