@@ -1,4 +1,4 @@
-"""CIEDE2000 with its lightness/chroma/hue split as one fused float32 kernel (Dr.Jit, LLVM).
+"""CIELAB and CIEDE2000 with its lightness/chroma/hue split as one fused kernel (Dr.Jit, LLVM).
 
 The same equations, branch rules and float32 arithmetic as the numpy reference
 :func:`compare.metrics.delta_e.delta_E_CIE2000_split` (Sharma, Wu & Dalal 2005, eq. 1-22, with
@@ -13,6 +13,11 @@ float64 that the float32 path is held to (tests/test_metrics_delta_e.py), except
 float32 rounding of CIEDE2000's own discontinuity at hue differences of 180° (Sharma's pair 14),
 where any two implementations may fall on different sides.
 
+:func:`lab_delta_E_CIE2000_fast` goes one step earlier, from the two prepared XYZ images: CIELAB
+in float64 with the one shared white (the equations of ``colour.XYZ_to_Lab``, CIE 15:2004
+§8.2.1), rounded to float32 as :func:`compare.metrics.comparison.compare_images` rounds it, then
+ΔE00 and its split, in the same kernel.
+
 Without a usable Dr.Jit LLVM backend, or for float64 input, the numpy reference runs.
 """
 
@@ -24,6 +29,7 @@ import numpy as np
 
 from compare.core.llvm import drjit_llvm_usable
 from compare.metrics.delta_e import CIE2000Split, delta_E_CIE2000_split
+from compare.metrics.lab import WHITE_XYZ_LAB, XYZ_to_Lab_shared
 
 _25_7 = 25.0 ** 7
 
@@ -79,13 +85,61 @@ def _split_kernel(dr, L_1, a_1, b_1, L_2, a_2, b_2, k_L: float):
     return dE, dL, dC, dH
 
 
-def _planar(dr, Float, Lab: np.ndarray):
-    """Three Dr.Jit float32 arrays (L*, a*, b*) of a (..., 3) numpy array."""
-    flat = np.ascontiguousarray(Lab, dtype=np.float32).reshape(-1)
+def _planar(dr, Float, a: np.ndarray, dtype=np.float32):
+    """Three Dr.Jit arrays (the channels) of a (..., 3) numpy array, in ``dtype``."""
+    flat = np.ascontiguousarray(a, dtype=dtype).reshape(-1)
     src = Float(flat)
     from drjit.llvm import UInt32
     i = dr.arange(UInt32, flat.size // 3) * 3
     return tuple(dr.gather(Float, src, i + k) for k in range(3))
+
+
+def _lab_kernel(dr, X, Y, Z):
+    """CIELAB of XYZ (white :data:`compare.metrics.lab.WHITE_XYZ_LAB`), as ``colour.XYZ_to_Lab``:
+    f(t) = t^(1/3) above (24/116)^3, else (841/108) t + 16/116 (CIE 15:2004 eq. 8.3-8.7)."""
+    def f(v, v_n):
+        t = v / v_n
+        return dr.select(t > (24 / 116) ** 3, dr.cbrt(t), (841 / 108) * t + 16 / 116)
+    f_X, f_Y, f_Z = (f(v, float(n)) for v, n in zip((X, Y, Z), WHITE_XYZ_LAB))
+    return 116.0 * f_Y - 16.0, 500.0 * (f_X - f_Y), 200.0 * (f_Y - f_Z)
+
+
+def lab_delta_E_CIE2000_fast(xyz_1: np.ndarray, xyz_2: np.ndarray) -> tuple[np.ndarray, np.ndarray, CIE2000Split]:
+    """CIELAB of two prepared XYZ images and the CIEDE2000 split between them, in one kernel.
+
+    Parameters
+    ----------
+    xyz_1, xyz_2
+        (..., 3) float CIE XYZ of the reference and of the test after
+        :func:`compare.metrics.lab.prepare_xyz` (white Y = 1), same shape.
+
+    Returns
+    -------
+    Lab_1, Lab_2 : numpy.ndarray
+        (..., 3) float32 CIELAB (computed in float64, then rounded), views with a 16-byte pixel
+        stride (not C-contiguous) when Dr.Jit ran.
+    split : CIE2000Split
+        (...) float32 ΔE00 and its terms, as :func:`delta_E_CIE2000_split_fast` of the two.
+        NaN where an input channel is NaN (as the numpy path).
+    """
+    if xyz_1.shape != xyz_2.shape or xyz_1.shape[-1:] != (3,) or xyz_1.size == 0 or not drjit_llvm_usable()[0]:
+        Lab_1 = XYZ_to_Lab_shared(xyz_1).astype(np.float32)
+        Lab_2 = XYZ_to_Lab_shared(xyz_2).astype(np.float32)
+        return Lab_1, Lab_2, delta_E_CIE2000_split(Lab_1, Lab_2)
+    import drjit as dr
+    from drjit.llvm import Array4f, Float, Float64, UInt32
+    labs = [tuple(Float(c) for c in _lab_kernel(dr, *_planar(dr, Float64, x, np.float64))) for x in (xyz_1, xyz_2)]
+    split = _split_kernel(dr, *labs[0], *labs[1], k_L=1.0)
+    n = dr.width(split[0])
+    bufs = []
+    for L, a, b in labs:
+        buf = dr.empty(Float, 4 * n)
+        dr.scatter(buf, Array4f(L, a, b, 0.0), dr.arange(UInt32, n))     # one packet store per pixel
+        bufs.append(buf)
+    dr.eval(bufs, split)
+    shape = xyz_1.shape[:-1]
+    Lab_1, Lab_2 = (np.asarray(b).reshape(*shape, 4)[..., :3] for b in bufs)
+    return Lab_1, Lab_2, CIE2000Split(*(np.asarray(v).reshape(shape) for v in split))
 
 
 def delta_E_CIE2000_split_fast(Lab_1: np.ndarray, Lab_2: np.ndarray, *, textiles: bool = False) -> CIE2000Split:

@@ -24,7 +24,7 @@ from compare.core.colour import D65_XYZ, linear_srgb_to_xyz, xyz_to_linear_srgb
 from compare.core.errors import InputError, NumericalWarning
 from compare.core.result import NoiseFloor, RenderResult
 from compare.metrics.banding import BandingParameters, BandingResult, banding_from_lab
-from compare.metrics.ciede2000_jit import delta_E_CIE2000_split_fast
+from compare.metrics.ciede2000_jit import lab_delta_E_CIE2000_fast
 from compare.metrics.delta_e import delta_E_map, validate_method
 from compare.metrics.encoding import get_encoding
 from compare.metrics.flip import DEFAULT_PPD, flip_ldr
@@ -121,13 +121,6 @@ def _halves(reference, given) -> tuple[np.ndarray, np.ndarray] | None:
     if isinstance(extras, dict) and extras.get("half_a_xyz") is not None and extras.get("half_b_xyz") is not None:
         return np.asarray(extras["half_a_xyz"]), np.asarray(extras["half_b_xyz"])
     return None
-
-
-def _delta_e(Lab_ref: np.ndarray, Lab_test: np.ndarray, method: str) -> np.ndarray:
-    """ΔE map of ``method`` computed as the main map is (CIEDE2000 in float32)."""
-    if method == "CIE 2000":
-        return delta_E_CIE2000_split_fast(Lab_ref.astype(np.float32), Lab_test.astype(np.float32)).delta_E
-    return delta_E_map(Lab_ref, Lab_test, method)
 
 
 def _check_image(name: str, xyz: np.ndarray, shape=None) -> None:
@@ -260,8 +253,44 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
     if halves is not None:
         for h, hname in zip(halves, ("half A", "half B")):
             _check_image(f"reference_halves ({hname})", h, ref_xyz.shape)
+    valid, non_finite = _non_finite(ref_xyz, test_xyz, notes)
+    halves = _usable_halves(halves, valid, noise_floor, notes)
+    masks = region_masks(ref_id, test_id, valid)
+    seam = _colour_seam(ref_xyz, test_xyz, referred, method, halves)
+    if referred == "scene" and (seam.ref_gamut.l_star_over_100 or seam.test_gamut.l_star_over_100):
+        notes.append(f"scene-referred: {seam.ref_gamut.l_star_over_100} reference and "
+                     f"{seam.test_gamut.l_star_over_100} test pixels have L* > 100, where CIELAB is "
+                     "extrapolated beyond its design range")
+    maps = _masked_maps(seam, valid)
+    flip_mean = None
+    if flip and non_finite["excluded"]:
+        notes.append("FLIP skipped: it needs every pixel finite")
+    elif flip:
+        maps["flip"], flip_mean = _flip(seam, ppd, referred, notes)
+    band = None
+    if banding and min(shape) >= 2:
+        band = _banding(seam, test_xyz, valid, enc, referred, banding_parameters, banding_seed,
+                        banding_gradient_xyz)
+        maps["banding"] = band.map
+        if not band.measurable:
+            notes.append(f"banding {band.not_measurable}")
+    elif banding:
+        notes.append("banding skipped: the image is narrower than 2 px")
+    stats = _pool_masks(maps, masks, method, floor_map, floor_scalar, seam, halves)
+    params = _parameters(method, referred, banding, banding_encoding, banding_parameters,
+                         banding_gradient_xyz, enc, flip, ppd, halves, floor_map, floor_scalar)
+    return Comparison(maps=maps, stats=stats, banding=band, masks=masks, flip_mean=flip_mean,
+                      method=method, referred=referred,
+                      gamut={"reference": seam.ref_gamut.as_dict(), "test": seam.test_gamut.as_dict()},
+                      non_finite=non_finite, notes=tuple(notes), parameters=params,
+                      compute_s=time.perf_counter() - t0)
 
-    # --- non-finite pixels: counted, excluded, never replaced ---
+
+# ---------------------------------------------------------------- the steps of compare_images
+
+def _non_finite(ref_xyz: np.ndarray, test_xyz: np.ndarray, notes: list[str]) -> tuple[np.ndarray, dict]:
+    """(H, W) bool pixels finite in both images, and the counts: non-finite pixels are counted
+    and excluded, never replaced."""
     ref_ok = _finite_pixels(ref_xyz)
     test_ok = _finite_pixels(test_xyz)
     valid = ref_ok & test_ok
@@ -271,124 +300,154 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
     if non_finite["excluded"]:
         warnings.warn(f"non-finite pixels: {non_finite['reference']} in the reference, "
                       f"{non_finite['test']} in the test; {non_finite['excluded']} pixels excluded "
-                      "from every statistic (not replaced)", NumericalWarning, stacklevel=2)
+                      "from every statistic (not replaced)", NumericalWarning, stacklevel=3)
         notes.append(f"{non_finite['excluded']} pixels with non-finite values excluded; maps are NaN there")
-    if halves is not None and noise_floor is None:
-        halves_ok = _finite_pixels(halves[0]) & _finite_pixels(halves[1])
-        if not halves_ok[valid].all():
-            notes.append(f"{int(np.count_nonzero(valid & ~halves_ok))} pixels are non-finite in a "
-                         "reference half: intervals from the noise floor only")
-            halves = None
-    elif halves is not None:
-        notes.append("noise_floor given: it replaces the reference's halves for the floor and intervals")
-        halves = None
-    masks = region_masks(ref_id, test_id, valid)
+    return valid, non_finite
 
-    # --- colour seam: one white for both images ---
-    with np.errstate(invalid="ignore", over="ignore"):      # only at non-finite pixels, masked below
+
+def _usable_halves(halves, valid: np.ndarray, noise_floor, notes: list[str]):
+    """The reference halves if they serve for the floor and intervals, else None (with a note)."""
+    if halves is None:
+        return None
+    if noise_floor is not None:
+        notes.append("noise_floor given: it replaces the reference's halves for the floor and intervals")
+        return None
+    halves_ok = _finite_pixels(halves[0]) & _finite_pixels(halves[1])
+    if not halves_ok[valid].all():
+        notes.append(f"{int(np.count_nonzero(valid & ~halves_ok))} pixels are non-finite in a "
+                     "reference half: intervals from the noise floor only")
+        return None
+    return halves
+
+
+@dataclass(frozen=True)
+class _Seam:
+    """Both images through the colour seam: prepared XYZ (H, W, 3) float64, gamut counts, float32
+    CIELAB (H, W, 3), the CIEDE2000 split, the map of the chosen method (H, W) and, with the
+    reference halves, the test's ΔE against each half and the ΔE between the halves."""
+
+    ref_prep: np.ndarray
+    test_prep: np.ndarray
+    ref_gamut: Any
+    test_gamut: Any
+    Lab_ref32: np.ndarray
+    Lab_test32: np.ndarray
+    split: Any
+    delta_e: np.ndarray
+    half_maps: tuple | None
+    halves_map: np.ndarray | None
+
+
+def _colour_seam(ref_xyz, test_xyz, referred: str, method: str, halves) -> _Seam:
+    """One white for both images: prepare, CIELAB, ΔE00 with its split (one fused pass, float32
+    arithmetic: the renderers hand over float32 XYZ, and the ΔE00 error it adds, < 1e-4
+    (tests/test_metrics_comparison.py), is far below any threshold used)."""
+    with np.errstate(invalid="ignore", over="ignore"):      # only at non-finite pixels, masked later
         ref_prep, ref_gamut = prepare_xyz(ref_xyz, referred)
         test_prep, test_gamut = prepare_xyz(test_xyz, referred)
-        Lab_ref = XYZ_to_Lab_shared(ref_prep)
-        Lab_test = XYZ_to_Lab_shared(test_prep)
-        # float32 arithmetic: the renderers hand over float32 XYZ, and the ΔE00 error it adds
-        # (< 1e-4, tests/test_metrics_comparison.py) is far below any threshold used; it halves
-        # the time of the largest step.
-        Lab_ref32 = Lab_ref.astype(np.float32)
-        split = delta_E_CIE2000_split_fast(Lab_ref32, Lab_test.astype(np.float32))
-        dE = (split.delta_E if method == "CIE 2000" else delta_E_map(Lab_ref, Lab_test, method))
+        Lab_ref32, Lab_test32, split = lab_delta_E_CIE2000_fast(ref_prep, test_prep)
+        if method == "CIE 2000":
+            dE = split.delta_E
+        else:
+            Lab_ref, Lab_test = XYZ_to_Lab_shared(ref_prep), XYZ_to_Lab_shared(test_prep)
+            dE = delta_E_map(Lab_ref, Lab_test, method)
         half_maps = halves_map = None
-        if halves is not None and noise_floor is None:
+        if halves is not None:
             # ΔE of the test against each half and between the halves, prepared exactly as the
             # reference (so a scene-referred comparison gets a scene-referred floor)
-            Lab_h = [XYZ_to_Lab_shared(prepare_xyz(h, referred)[0]) for h in halves]
-            half_maps = tuple(_delta_e(Lh, Lab_test, method) for Lh in Lab_h)
-            halves_map = _delta_e(Lab_h[0], Lab_h[1], method)
-    if referred == "scene" and (ref_gamut.l_star_over_100 or test_gamut.l_star_over_100):
-        notes.append(f"scene-referred: {ref_gamut.l_star_over_100} reference and "
-                     f"{test_gamut.l_star_over_100} test pixels have L* > 100, where CIELAB is "
-                     "extrapolated beyond its design range")
-    maps = {"delta_e": dE, "dL": split.dL, "dC": split.dC, "dH": split.dH}
+            h_prep = [prepare_xyz(h, referred)[0] for h in halves]
+            if method == "CIE 2000":
+                half_maps = tuple(lab_delta_E_CIE2000_fast(h, test_prep)[2].delta_E for h in h_prep)
+                halves_map = lab_delta_E_CIE2000_fast(h_prep[0], h_prep[1])[2].delta_E
+            else:
+                Lab_h = [XYZ_to_Lab_shared(h) for h in h_prep]
+                half_maps = tuple(delta_E_map(Lh, Lab_test, method) for Lh in Lab_h)
+                halves_map = delta_E_map(Lab_h[0], Lab_h[1], method)
+    return _Seam(ref_prep, test_prep, ref_gamut, test_gamut, Lab_ref32, Lab_test32, split, dE,
+                 half_maps, halves_map)
+
+
+def _masked_maps(seam: _Seam, valid: np.ndarray) -> dict[str, np.ndarray]:
+    """The four ΔE maps (H, W) float32, NaN exactly where a pixel is non-finite in either image."""
+    maps = {"delta_e": seam.delta_e, "dL": seam.split.dL, "dC": seam.split.dC, "dH": seam.split.dH}
     invalid = ~valid
     for k, v in maps.items():
         m = np.asarray(v, dtype=np.float32)
         m[invalid] = np.nan                                   # undefined there, and visibly so
         maps[k] = m
+    return maps
 
-    # --- FLIP, a second opinion ---
-    flip_mean = None
-    if flip and non_finite["excluded"]:
-        notes.append("FLIP skipped: it needs every pixel finite")
-    elif flip:
-        ref_rgb = np.clip(xyz_to_linear_srgb(ref_prep), 0.0, 1.0)
-        test_rgb = np.clip(xyz_to_linear_srgb(test_prep), 0.0, 1.0)
-        maps["flip"], flip_mean = flip_ldr(ref_rgb, test_rgb, ppd=ppd)
-        if referred == "scene":
-            notes.append("FLIP is LDR: computed on the display-clipped images")
 
-    # --- banding of the test's quantized encoding over a converged image's smooth gradients ---
-    band = None
-    if banding and min(shape) >= 2:
-        band_params = banding_parameters or BandingParameters()
-        if banding_gradient_xyz is not None:
-            grad = np.asarray(banding_gradient_xyz, dtype=np.float64)
-            _check_image("banding_gradient_xyz", grad, ref_xyz.shape)
-            with np.errstate(invalid="ignore", over="ignore"):
-                Lab_grad = XYZ_to_Lab_shared(prepare_xyz(grad, referred)[0]).astype(np.float32)
-            grad_valid = valid & _finite_pixels(grad)
-        elif enc is not None:
-            Lab_grad, grad_valid = Lab_test.astype(np.float32), valid    # the test before quantization
-        else:
-            Lab_grad, grad_valid = Lab_ref32, valid
-        if enc is not None:
-            with np.errstate(invalid="ignore"):
-                test_rgb = np.clip(xyz_to_linear_srgb(test_xyz.astype(np.float64)), 0.0, 1.0)
-            # Non-finite pixels are quantized as black and then given a code no encoding produces
-            # (65535 > 2^bits - 1 for bits <= 15): they break every run, and the smooth mask
-            # already excludes them, so they never count as plateau or edge.
-            test_rgb[invalid] = 0.0
-            rng = np.random.default_rng(banding_seed) if enc.dither else None
-            codes, decoded = enc.quantize(test_rgb, rng)
-            codes[invalid] = np.iinfo(np.uint16).max
-            band = banding_from_lab(Lab_grad, linear_srgb_to_xyz(decoded), codes, codes=True,
-                                    parameters=band_params, valid=grad_valid)
-        else:
-            band = banding_from_lab(Lab_grad, test_prep, test_xyz, codes=False,
-                                    parameters=band_params, valid=grad_valid)
-        maps["banding"] = band.map
-        if not band.measurable:
-            notes.append(f"banding {band.not_measurable}")
-    elif banding:
-        notes.append("banding skipped: the image is narrower than 2 px")
+def _flip(seam: _Seam, ppd: float, referred: str, notes: list[str]) -> tuple[np.ndarray, float]:
+    """LDR-FLIP of the display-clipped images, a second opinion: (H, W) map and its mean."""
+    ref_rgb = np.clip(xyz_to_linear_srgb(seam.ref_prep), 0.0, 1.0)
+    test_rgb = np.clip(xyz_to_linear_srgb(seam.test_prep), 0.0, 1.0)
+    if referred == "scene":
+        notes.append("FLIP is LDR: computed on the display-clipped images")
+    return flip_ldr(ref_rgb, test_rgb, ppd=ppd)
 
-    # --- pooling per mask, each figure with the noise floor beside it ---
+
+def _banding(seam: _Seam, test_xyz, valid, enc, referred, banding_parameters, banding_seed,
+             banding_gradient_xyz) -> BandingResult:
+    """Banding of the test's quantized encoding over a converged image's smooth gradients."""
+    band_params = banding_parameters or BandingParameters()
+    if banding_gradient_xyz is not None:
+        grad = np.asarray(banding_gradient_xyz, dtype=np.float64)
+        _check_image("banding_gradient_xyz", grad, test_xyz.shape)
+        with np.errstate(invalid="ignore", over="ignore"):
+            Lab_grad = XYZ_to_Lab_shared(prepare_xyz(grad, referred)[0]).astype(np.float32)
+        grad_valid = valid & _finite_pixels(grad)
+    elif enc is not None:
+        Lab_grad, grad_valid = seam.Lab_test32, valid    # the test before quantization
+    else:
+        Lab_grad, grad_valid = seam.Lab_ref32, valid
+    if enc is None:
+        return banding_from_lab(Lab_grad, seam.test_prep, test_xyz, codes=False,
+                                parameters=band_params, valid=grad_valid)
+    invalid = ~valid
+    with np.errstate(invalid="ignore"):
+        test_rgb = np.clip(xyz_to_linear_srgb(test_xyz.astype(np.float64)), 0.0, 1.0)
+    # Non-finite pixels are quantized as black and then given a code no encoding produces
+    # (65535 > 2^bits - 1 for bits <= 15): they break every run, and the smooth mask
+    # already excludes them, so they never count as plateau or edge.
+    test_rgb[invalid] = 0.0
+    rng = np.random.default_rng(banding_seed) if enc.dither else None
+    codes, decoded = enc.quantize(test_rgb, rng)
+    codes[invalid] = np.iinfo(np.uint16).max
+    return banding_from_lab(Lab_grad, linear_srgb_to_xyz(decoded), codes, codes=True,
+                            parameters=band_params, valid=grad_valid)
+
+
+def _pool_masks(maps, masks, method, floor_map, floor_scalar, seam: _Seam, halves) -> dict[str, dict]:
+    """Pooled statistics of the ΔE map over every mask, each with the noise floor beside it."""
     # 1 and 2 ΔE: one and two JNDs of ΔE00 (and about so of ΔE94); ΔE*ab's JND is 2.3.
     fractions = THRESHOLDS + ((JND_CIE1976,) if method == "CIE 1976" else ())
     stats = {}
     for name, mask in masks.items():
         s = pool(maps["delta_e"], mask, floor_map=floor_map, floor_scalar=floor_scalar, thresholds=fractions,
-                 half_values=half_maps if halves is not None else None,
-                 halves_map=halves_map if halves is not None else None).as_dict()
+                 half_values=seam.half_maps if halves is not None else None,
+                 halves_map=seam.halves_map if halves is not None else None).as_dict()
         n = s["n"]
         for k in ("dL", "dC", "dH"):
             s[f"mean_abs_{k}"] = float(np.abs(maps[k][mask]).mean()) if n else None
         s["flip_mean"] = float(maps["flip"][mask].mean()) if ("flip" in maps and n) else None
         stats[name] = s
+    return stats
 
-    params = {"method": method, "referred": referred, "white_XYZ": [float(v) for v in D65_XYZ],
-              "banding_encoding": banding_encoding if banding else None,
-              "banding_gradient_source": (None if not banding else "given" if banding_gradient_xyz is not None
-                                          else "test_float" if enc is not None else "reference"),
-              "banding": (banding_parameters or BandingParameters()).as_dict() if banding else None,
-              "flip_ppd": float(ppd) if flip else None,
-              "noise_floor": ("halves" if halves is not None else "map" if floor_map is not None
-                              else "scalar" if floor_scalar is not None else None),
-              "noise_floor_rule": "floor of a statistic = that statistic of (half-vs-half ΔE) / 2",
-              "interval_rule": ("95 % pixel-sampling interval of the statistic, extrapolated to a "
-                                "noise-free reference from the test's ΔE against each half (SIMEX) "
-                                "and widened by the spread between the halves"),
-              "resolved_rule": "interval of the statistic wholly above the interval of its noise floor"}
-    return Comparison(maps=maps, stats=stats, banding=band, masks=masks, flip_mean=flip_mean,
-                      method=method, referred=referred,
-                      gamut={"reference": ref_gamut.as_dict(), "test": test_gamut.as_dict()},
-                      non_finite=non_finite, notes=tuple(notes), parameters=params,
-                      compute_s=time.perf_counter() - t0)
+
+def _parameters(method, referred, banding, banding_encoding, banding_parameters, banding_gradient_xyz,
+                enc, flip, ppd, halves, floor_map, floor_scalar) -> dict[str, Any]:
+    """Everything that chose how the figures were made (``Comparison.parameters``)."""
+    return {"method": method, "referred": referred, "white_XYZ": [float(v) for v in D65_XYZ],
+            "banding_encoding": banding_encoding if banding else None,
+            "banding_gradient_source": (None if not banding else "given" if banding_gradient_xyz is not None
+                                        else "test_float" if enc is not None else "reference"),
+            "banding": (banding_parameters or BandingParameters()).as_dict() if banding else None,
+            "flip_ppd": float(ppd) if flip else None,
+            "noise_floor": ("halves" if halves is not None else "map" if floor_map is not None
+                            else "scalar" if floor_scalar is not None else None),
+            "noise_floor_rule": "floor of a statistic = that statistic of (half-vs-half ΔE) / 2",
+            "interval_rule": ("95 % pixel-sampling interval of the statistic, extrapolated to a "
+                              "noise-free reference from the test's ΔE against each half (SIMEX) "
+                              "and widened by the spread between the halves"),
+            "resolved_rule": "interval of the statistic wholly above the interval of its noise floor"}

@@ -25,6 +25,9 @@ REFERRED = ("display", "scene")
 # The white's chromaticity handed to colour-science: derived from the very XYZ white the colour
 # seam uses, so Lab's white and the sRGB matrix's white are the same numbers.
 _WHITE_xy = colour.XYZ_to_xy(D65_XYZ)
+#: The white XYZ that ``colour.XYZ_to_Lab`` divides by (from ``_WHITE_xy``, Y = 1), for kernels
+#: that compute the same CIELAB.
+WHITE_XYZ_LAB = colour.xyY_to_XYZ(colour.xy_to_xyY(_WHITE_xy))
 
 
 @dataclass(frozen=True)
