@@ -51,7 +51,7 @@ import numpy as np
 from scipy import ndimage
 
 from compare.core.errors import InputError
-from compare.metrics.ciede2000_jit import delta_E_CIE2000_split_fast
+from compare.metrics.ciede2000_jit import neighbour_delta_E_CIE2000_fast
 from compare.metrics.delta_e import delta_E_CIE2000_split
 from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz, validate_referred
 
@@ -202,13 +202,24 @@ def gradient_magnitude(Lab: np.ndarray) -> np.ndarray:
         neighbours (one of them at the border), g_y likewise. NaN where a neighbour is NaN.
     """
     Lab32 = np.asarray(Lab, dtype=np.float32)      # float32: ΔE error ~1e-5, far below g_flat
-    gh = delta_E_CIE2000_split_fast(Lab32[:, :-1], Lab32[:, 1:]).delta_E        # (H, W-1)
-    gv = delta_E_CIE2000_split_fast(Lab32[:-1], Lab32[1:]).delta_E              # (H-1, W)
+    gh, gv = neighbour_delta_E_CIE2000_fast(Lab32)          # (H, W-1), (H-1, W)
     gh = np.pad(gh, ((0, 0), (1, 1)), mode="edge")
     gv = np.pad(gv, ((1, 1), (0, 0)), mode="edge")
     gx = 0.5 * (gh[:, :-1] + gh[:, 1:])
     gy = 0.5 * (gv[:-1] + gv[1:])
     return np.hypot(gx, gy)
+
+
+def _norm_last(channels: list[np.ndarray]) -> np.ndarray:
+    """``np.linalg.norm(np.stack(channels, -1), axis=-1)`` with the same rounding, from the
+    channels as separate planes: numpy's ``add.reduce`` over a short last axis keeps the first
+    element and adds to it the sequential sum of the others. Plane by plane avoids the strided
+    reduction over a last axis of 6, several times slower in numpy."""
+    sq = [c * c for c in channels]
+    rest = sq[1].copy()
+    for c in sq[2:]:
+        rest += c
+    return np.sqrt(sq[0] + rest)
 
 
 def gradient_coherence(Lab: np.ndarray, window: int) -> np.ndarray:
@@ -217,15 +228,16 @@ def gradient_coherence(Lab: np.ndarray, window: int) -> np.ndarray:
     ‖box mean of J‖ / box mean of ‖J‖, J the (3 × 2) Jacobian of (L*, a*, b*) by (y, x) from
     central differences (``numpy.gradient``), ‖·‖ its Frobenius norm. 1 for a linear ramp,
     about 1/√(window²) for uncorrelated noise (a mean of window² random vectors). NaN where
-    the box holds a NaN or has no gradient at all.
+    the box holds a NaN or has no gradient at all. Computed on contiguous planes, one per
+    channel of J: the values of the (H, W, 6) formulation, bit for bit, in less time.
     """
     Lab64 = np.asarray(Lab, dtype=np.float64)
-    dy, dx = np.gradient(Lab64, axis=(0, 1))
-    jac = np.concatenate([dy, dx], axis=-1)                       # (H, W, 6)
-    mean_vec = ndimage.uniform_filter(jac, size=(window, window, 1), mode="nearest")
-    mean_norm = ndimage.uniform_filter(np.linalg.norm(jac, axis=-1), size=window, mode="nearest")
+    grads = [np.gradient(np.ascontiguousarray(Lab64[..., k])) for k in range(3)]    # (dy, dx) each
+    jac = [g[0] for g in grads] + [g[1] for g in grads]                             # 6 x (H, W)
+    mean_vec = [ndimage.uniform_filter(j, size=window, mode="nearest") for j in jac]
+    mean_norm = ndimage.uniform_filter(_norm_last(jac), size=window, mode="nearest")
     with np.errstate(invalid="ignore", divide="ignore"):
-        return (np.linalg.norm(mean_vec, axis=-1) / mean_norm).astype(np.float32)
+        return (_norm_last(mean_vec) / mean_norm).astype(np.float32)
 
 
 def smooth_gradient_mask(Lab_converged: np.ndarray, parameters: BandingParameters = BandingParameters(),

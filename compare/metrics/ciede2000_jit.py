@@ -170,3 +170,42 @@ def delta_E_CIE2000_split_fast(Lab_1: np.ndarray, Lab_2: np.ndarray, *, textiles
     dr.eval(out)
     shape = Lab_1.shape[:-1]
     return CIE2000Split(*(np.asarray(v).reshape(shape) for v in out))
+
+
+def neighbour_delta_E_CIE2000_fast(Lab: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """ΔE00 of every pixel to its right and to its lower neighbour (float32, one kernel).
+
+    Parameters
+    ----------
+    Lab
+        (H, W, 3) CIELAB, H, W >= 2.
+
+    Returns
+    -------
+    horizontal : numpy.ndarray
+        (H, W-1) float32 ΔE00(Lab[:, :-1], Lab[:, 1:]).
+    vertical : numpy.ndarray
+        (H-1, W) float32 ΔE00(Lab[:-1], Lab[1:]).
+
+    The values of :func:`delta_E_CIE2000_split_fast` on those slices, without copying them out.
+    """
+    Lab32 = np.asarray(Lab, dtype=np.float32)
+    H, W = Lab32.shape[:2]
+    if not drjit_llvm_usable()[0]:
+        return (delta_E_CIE2000_split(Lab32[:, :-1], Lab32[:, 1:]).delta_E,
+                delta_E_CIE2000_split(Lab32[:-1], Lab32[1:]).delta_E)
+    import drjit as dr
+    from drjit.llvm import Float, UInt32
+    src = Float(np.ascontiguousarray(Lab32).reshape(-1))
+
+    def pixel(p):
+        return tuple(dr.gather(Float, src, p * 3 + k) for k in range(3))
+
+    i = dr.arange(UInt32, H * (W - 1))
+    y = i // (W - 1)
+    p = i + y                                         # y·W + x with x = i - y·(W-1)
+    gh = _split_kernel(dr, *pixel(p), *pixel(p + 1), k_L=1.0)[0]
+    j = dr.arange(UInt32, (H - 1) * W)
+    gv = _split_kernel(dr, *pixel(j), *pixel(j + W), k_L=1.0)[0]
+    dr.eval(gh, gv)
+    return np.asarray(gh).reshape(H, W - 1), np.asarray(gv).reshape(H - 1, W)
