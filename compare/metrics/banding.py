@@ -212,14 +212,15 @@ def gradient_magnitude(Lab: np.ndarray) -> np.ndarray:
 
 def _norm_last(channels: list[np.ndarray]) -> np.ndarray:
     """``np.linalg.norm(np.stack(channels, -1), axis=-1)`` with the same rounding, from the
-    channels as separate planes: numpy's ``add.reduce`` over a short last axis keeps the first
-    element and adds to it the sequential sum of the others. Plane by plane avoids the strided
-    reduction over a last axis of 6, several times slower in numpy."""
-    sq = [c * c for c in channels]
-    rest = sq[1].copy()
-    for c in sq[2:]:
-        rest += c
-    return np.sqrt(sq[0] + rest)
+    channels as separate planes: numpy reduces a short last axis by adding its elements in order,
+    as here. Plane by plane and in place avoids the strided reduction over a last axis of 6
+    (several times slower in numpy) and the page faults of fresh temporaries."""
+    out = np.multiply(channels[0], channels[0])
+    sq = np.empty_like(out)
+    for c in channels[1:]:
+        np.multiply(c, c, out=sq)
+        out += sq
+    return np.sqrt(out, out=out)
 
 
 def gradient_coherence(Lab: np.ndarray, window: int) -> np.ndarray:
