@@ -164,7 +164,7 @@ def comparison_sizes(args) -> list[dict]:
     print(f"comparison, load average before: {_load()}", flush=True)
     for s in args.sizes:
         w, h = (int(v) for v in s.split("x"))
-        row = comparison_case(w, h, args.repeats, not args.no_flip)
+        row = comparison_case(w, h, args.comparison_repeats, not args.no_flip)
         rows.append(row)
         cells = "  ".join(f"{k} {1e3 * v:.0f} ms ({row['vs_colour'][k]:.2f}x)" for k, v in row["median_s"].items())
         print(f"{row['size']:>9s}  {cells}  load {row['load']:.1f}", flush=True)
@@ -177,7 +177,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true",
                     help="5 rounds, Gouraud and Phong at partial and full coverage, one image size")
     ap.add_argument("--size", type=int, default=1024)
-    ap.add_argument("--repeats", type=int, default=9)
+    ap.add_argument("--repeats", type=int, default=9, help="interleaved rounds per renderer case")
+    ap.add_argument("--comparison-repeats", type=int, default=5, help="interleaved rounds per image size")
     ap.add_argument("--triangles", type=int, nargs="+", default=[4096, 262144])
     ap.add_argument("--coverage", nargs="+", default=list(COVERAGES), choices=list(COVERAGES))
     ap.add_argument("--shading", nargs="+", default=["gouraud", "phong"])
@@ -188,6 +189,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.quick:
         args.repeats = 5
+        args.comparison_repeats = 3
         args.coverage = ["partial", "full"]
         args.sizes = ["1024x768"]
     print(f"machine: {os.cpu_count()} cores, {os.uname().machine}; uptime: {os.popen('uptime').read().strip()}",
