@@ -211,7 +211,9 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     ``extras["prepare_s"]``: the time spent getting the triangles (mesh files, tessellation,
     normals, transforms, concatenation; a cache look-up once they are built), not in ``wall_s``.
     Non-finite framebuffer values are counted in ``extras["non_finite"]`` and warned about
-    (:class:`NumericalWarning`), never replaced.
+    (:class:`NumericalWarning`), never replaced. From the Dr.Jit backend the three arrays are
+    views of the pixel kernel's packed (H, W, 4) buffers (a 16-byte pixel stride, not
+    C-contiguous): a contiguous copy would cost as much as the kernel that wrote them.
     """
     _check_args(shading, workflow, specular, dtype, tessellation, scene.objects)
     backend = _backend(backend)
