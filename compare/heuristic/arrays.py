@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+#: log2 of float64's smallest normal number: a power x^y with y·log2 x below it is below
+#: 2^−1022, flushed to 0 (Dr.Jit flushes subnormals anyway; float32 underflows long before).
+EXP2_UNDERFLOW = -1022.0
+
 
 class NumpyOps:
     """numpy implementations."""
@@ -71,9 +75,17 @@ class DrJitOps:
         return self.dr.abs(x)
 
     def power(self, x, y):
-        """x^y for x >= 0; Dr.Jit evaluates exp2(y·log2 x), so 0^y is made explicit (0^0 = 1, else 0)."""
+        """x^y for x >= 0, computed as exp2(y·log2 x) with 0^0 = 1 and 0^y = 0 made explicit.
+
+        Exponents t = y·log2 x below :data:`EXP2_UNDERFLOW` give 0 without calling ``exp2``:
+        Dr.Jit 1.5's LLVM float64 ``exp2`` returns −inf for t in (−1024, −1023.5] (docs/stability.md
+        §"Upstream defects"), and a true result there is a float64 subnormal (< 2^−1022) that
+        no colour can show. float32 ``exp2`` already returns 0 there.
+        """
         dr = self.dr
-        return dr.select(x > 0, dr.power(x, y), dr.select(y == 0, 1.0, 0.0))
+        t = y * dr.log2(dr.select(x > 0, x, 1.0))
+        pos = dr.select(t < EXP2_UNDERFLOW, 0.0, dr.exp2(t))
+        return dr.select(x > 0, pos, dr.select(y == 0, 1.0, 0.0))
 
     def divide(self, a, b):
         return a / b
