@@ -108,7 +108,7 @@ def test_nan_pixels_counted_excluded_not_replaced():
     test[5, 5, 1] = np.inf
     with pytest.warns(NumericalWarning, match="2 in the test"):
         c = compare_images(_result(rgb, ids, "reference"), test, test_object_id=ids)
-    assert c.non_finite == {"reference": 0, "test": 2, "excluded": 2}
+    assert c.non_finite == {"reference": 0, "test": 2, "metric": 0, "excluded": 2}
     assert np.isnan(c.maps["delta_e"][0, 0]) and np.isnan(c.maps["delta_e"][5, 5])
     assert np.isfinite(np.delete(c.maps["delta_e"].ravel(), [0, 5 * W + 5])).all()
     assert c.stats["all"]["n"] == H * W - 2 and np.isfinite(c.stats["all"]["mean"])
@@ -197,3 +197,36 @@ def test_render_result_with_extra_object_id_is_an_error():
     rgb, ids = _scene()
     with pytest.raises(InputError, match="reference_object_id"):
         compare_images(_result(rgb, ids), _result(rgb, ids), reference_object_id=ids)
+
+
+def test_scene_referred_bright_red_is_finite():
+    """A red point light of k2 = 1e-15 makes linear sRGB ~1e15 near it: scene-referred C* ~ 1e7,
+    where C'^7 overflows float32. Every statistic stays finite and nothing is excluded."""
+    rgb, ids = _scene()
+    hot = rgb.copy()
+    hot[ids == 0] = [1e15, 1e9, 1e9]
+    ref = _result(hot, ids, "reference")
+    c = compare_images(ref, _result(hot * 1.02, ids), referred="scene", flip=False, banding=False)
+    assert c.non_finite == {"reference": 0, "test": 0, "metric": 0, "excluded": 0}
+    assert np.isfinite(c.maps["delta_e"]).all()
+    assert all(np.isfinite(c.stats[m]["max"]) for m in c.stats if c.stats[m]["n"])
+
+
+def test_non_finite_colour_differences_are_counted(monkeypatch):
+    """Were the metric to return NaN at a pixel whose inputs are finite, the pixel is counted in
+    non_finite["metric"], excluded from the statistics and NaN in the maps."""
+    import compare.metrics.comparison as cmp_mod
+    from compare.metrics.delta_e import delta_E_CIE2000_split as real
+
+    def poisoned(a, b):
+        s = real(a, b)
+        s.delta_E[3, 4] = np.nan
+        return s
+
+    monkeypatch.setattr(cmp_mod, "delta_E_CIE2000_split", poisoned)
+    rgb, ids = _scene()
+    with pytest.warns(NumericalWarning, match="non-finite colour difference"):
+        c = compare_images(_result(rgb, ids, "reference"), _result(rgb * 1.05, ids), flip=False)
+    assert c.non_finite == {"reference": 0, "test": 0, "metric": 1, "excluded": 1}
+    assert c.stats["all"]["n"] == H * W - 1 and np.isfinite(c.stats["all"]["max"])
+    assert np.isnan(c.maps["delta_e"][3, 4])

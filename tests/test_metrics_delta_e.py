@@ -140,3 +140,23 @@ def test_delta_E_map_shape_errors():
         delta_E_map(np.zeros((4, 4, 3)), np.zeros((4, 5, 3)))
     with pytest.raises(InputError):
         delta_E_map(np.zeros((4, 4, 4)), np.zeros((4, 4, 4)))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_delta_E_CIE2000_finite_far_beyond_the_cielab_range(dtype):
+    """Scene-referred highlights reach C* ~ 1e6 and more, where C'^7 overflows float32 (above
+    C ≈ 3.2e5) and float64 (above ~1e44). The overflow-free forms give colour-science's float64
+    value wherever that is itself finite, and 0 on identical colours everywhere."""
+    big = np.array([[50.0, 1e6, -2e5], [3e5, 4e5, 1e5], [1e15, 1e15, 1e15], [1e40, -1e40, 1e39]])
+    if dtype is np.float32:
+        big = big[:3]                     # 1e40 is not a float32
+    other = big * np.array([1.01, 0.98, 1.02])
+    Lab_1, Lab_2 = big.astype(dtype), other.astype(dtype)
+    same = delta_E_CIE2000(Lab_1, Lab_1)
+    assert (same == 0).all()
+    got = delta_E_CIE2000(Lab_1, Lab_2)
+    assert np.isfinite(got).all()
+    with np.errstate(over="ignore", invalid="ignore"):
+        want = colour.delta_E(big[:2], other[:2], method="CIE 2000")
+    # float32 keeps ~7 digits of each input; ΔE00's terms are ratios of them (relative 1e-5).
+    np.testing.assert_allclose(got[:2], want, rtol=1e-5 if dtype is np.float32 else 1e-12)

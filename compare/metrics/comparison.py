@@ -64,7 +64,9 @@ class Comparison:
         ``{"reference": {...}, "test": {...}}`` over-range / out-of-gamut / L* > 100 counts and
         fractions (:class:`compare.metrics.lab.GamutCounts`).
     non_finite
-        ``{"reference": n, "test": n, "excluded": n}`` pixels with a non-finite channel.
+        ``{"reference": n, "test": n, "metric": n, "excluded": n}``: pixels with a non-finite
+        channel in either input, pixels whose colour difference is non-finite although both
+        inputs are finite, and the union of both (excluded from every statistic).
     notes
         Human-readable notes (what was skipped and why, CIELAB extrapolation, ...).
     parameters
@@ -97,6 +99,27 @@ class Comparison:
 
 
 # ---------------------------------------------------------------- input handling
+
+
+def _count_metric_non_finite(dE: np.ndarray, valid: np.ndarray, non_finite: dict[str, int],
+                             notes: list[str]) -> np.ndarray:
+    """Count the ΔE values that are non-finite although both inputs are finite, and exclude them.
+
+    dE : (H, W) ΔE map; valid : (H, W) bool, both inputs finite. ``non_finite["metric"]`` and
+    ``["excluded"]`` grow by their number (a warning and a note say so); returns the narrowed
+    mask. The metric is written not to overflow (compare.metrics.delta_e), so a count here is
+    a defect to report, never a value to hide.
+    """
+    bad = valid & ~np.isfinite(dE)
+    n = int(np.count_nonzero(bad))
+    if not n:
+        return valid
+    non_finite["metric"] += n
+    non_finite["excluded"] += n
+    warnings.warn(f"{n} pixels with finite inputs have a non-finite colour difference; excluded "
+                  "from every statistic (not replaced)", NumericalWarning, stacklevel=3)
+    notes.append(f"{n} pixels with a non-finite colour difference excluded; maps are NaN there")
+    return valid & ~bad
 
 def _unpack(name: str, x, object_id) -> tuple[np.ndarray, np.ndarray | None, NoiseFloor | None]:
     if isinstance(x, RenderResult):
@@ -266,6 +289,7 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
     valid = ref_ok & test_ok
     non_finite = {"reference": int(ref_ok.size - np.count_nonzero(ref_ok)),
                   "test": int(test_ok.size - np.count_nonzero(test_ok)),
+                  "metric": 0,
                   "excluded": int(valid.size - np.count_nonzero(valid))}
     if non_finite["excluded"]:
         warnings.warn(f"non-finite pixels: {non_finite['reference']} in the reference, "
@@ -281,7 +305,6 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
     elif halves is not None:
         notes.append("noise_floor given: it replaces the reference's halves for the floor and intervals")
         halves = None
-    masks = region_masks(ref_id, test_id, valid)
 
     # --- colour seam: one white for both images ---
     with np.errstate(invalid="ignore", over="ignore"):      # only at non-finite pixels, masked below
@@ -302,6 +325,8 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
             Lab_h = [XYZ_to_Lab_shared(prepare_xyz(h, referred)[0]) for h in halves]
             half_maps = tuple(_delta_e(Lh, Lab_test, method) for Lh in Lab_h)
             halves_map = _delta_e(Lab_h[0], Lab_h[1], method)
+    valid = _count_metric_non_finite(dE, valid, non_finite, notes)
+    masks = region_masks(ref_id, test_id, valid)
     if referred == "scene" and (ref_gamut.l_star_over_100 or test_gamut.l_star_over_100):
         notes.append(f"scene-referred: {ref_gamut.l_star_over_100} reference and "
                      f"{test_gamut.l_star_over_100} test pixels have L* > 100, where CIELAB is "

@@ -17,8 +17,6 @@ import numpy as np
 
 from compare.core.errors import InputError
 
-_25_7 = 25.0 ** 7
-
 
 @dataclass(frozen=True)
 class CIE2000Split:
@@ -52,6 +50,29 @@ def _pow7(x: np.ndarray) -> np.ndarray:
     and the products' rounding (a few ulp) is far below ΔE00's precision."""
     x2 = x * x
     return x2 * x2 * x2 * x
+
+
+def _sqrt_c7_ratio(C: np.ndarray) -> np.ndarray:
+    """√(C⁷ / (C⁷ + 25⁷)) (Sharma et al. 2005, eq. 4 and 21) written as √(1 / (1 + (25/C)⁷)).
+
+    The same value without C⁷, which overflows float32 above C ≈ 3.2·10⁵ (a scene-referred
+    highlight) and float64 above C ≈ 10⁴⁴, where C⁷/(C⁷ + 25⁷) = inf/inf is NaN. (25/C)⁷
+    overflows only for C < 8·10⁻⁵ (float32), where the true ratio is below 10⁻⁴⁰: inf gives 0.
+    """
+    with np.errstate(divide="ignore", over="ignore"):
+        r = _pow7(C.dtype.type(25.0) / C)
+    return np.sqrt(1 / (1 + r))
+
+
+def _s_l_excess(L_bar: np.ndarray) -> np.ndarray:
+    """(L̄′ − 50)² / √(20 + (L̄′ − 50)²) (Sharma et al. 2005, eq. 17) as |d| / √(1 + 20/d²).
+
+    Equal for every d = L̄′ − 50, without d², which overflows float32 at |L̄′| ≈ 1.8·10¹⁹
+    (then inf/inf); d = 0 gives 0/√inf = 0.
+    """
+    d = np.abs(L_bar - 50)
+    with np.errstate(divide="ignore"):
+        return d / np.sqrt(1 + 20 / (d * d))
 
 
 def _hue_deg(b: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -117,9 +138,8 @@ def delta_E_CIE2000_split(Lab_1: np.ndarray, Lab_2: np.ndarray, *, textiles: boo
     C_bar_ab = np.hypot(a_1, b_1)
     C_bar_ab += np.hypot(a_2, b_2)
     C_bar_ab *= 0.5
-    C_bar_ab_7 = _pow7(C_bar_ab)
-    G = 1.5 - 0.5 * np.sqrt(C_bar_ab_7 / (C_bar_ab_7 + dt.type(_25_7)))      # 1 + G of eq. 4
-    del C_bar_ab, C_bar_ab_7
+    G = 1.5 - 0.5 * _sqrt_c7_ratio(C_bar_ab)      # 1 + G of eq. 4
+    del C_bar_ab
     a_p_1 = G * a_1
     a_p_2 = G * a_2
     del G
@@ -132,11 +152,12 @@ def delta_E_CIE2000_split(Lab_1: np.ndarray, Lab_2: np.ndarray, *, textiles: boo
     del a_p_1, a_p_2
 
     # --- differences (eq. 8-11) ---
-    C_p_1_m_2 = C_p_1 * C_p_2
-    achromatic = C_p_1_m_2 == 0
+    # √(C'1 C'2) as √C'1 √C'2: the product overflows float32 at C' ≈ 1.8·10¹⁹ and underflows
+    # to 0 (falsely achromatic) below 10⁻¹⁹.
+    achromatic = (C_p_1 == 0) | (C_p_2 == 0)
     dh = h_p_2 - h_p_1
     dh = np.where(achromatic, 0, np.where(dh > 180, dh - 360, np.where(dh < -180, dh + 360, dh)))
-    delta_H_p = 2 * np.sqrt(C_p_1_m_2) * np.sin(np.radians(dh * 0.5))
+    delta_H_p = 2 * np.sqrt(C_p_1) * np.sqrt(C_p_2) * np.sin(np.radians(dh * 0.5))
     del dh
     delta_L_p = L_2 - L_1
     delta_C_p = C_p_2 - C_p_1
@@ -158,17 +179,15 @@ def delta_E_CIE2000_split(Lab_1: np.ndarray, Lab_2: np.ndarray, *, textiles: boo
     T = (1 - 0.17 * np.cos(h_r - math.radians(30)) + 0.24 * np.cos(2 * h_r)
          + 0.32 * np.cos(3 * h_r + math.radians(6)) - 0.20 * np.cos(4 * h_r - math.radians(63)))
     del h_r
-    L_m_50_2 = (L_bar_p - 50) ** 2
-    S_L = 1 + 0.015 * L_m_50_2 / np.sqrt(20 + L_m_50_2)
-    del L_m_50_2, L_bar_p
+    S_L = 1 + 0.015 * _s_l_excess(L_bar_p)
+    del L_bar_p
     S_C = 1 + 0.045 * C_bar_p
     S_H = 1 + 0.015 * C_bar_p * T
     del T
     delta_theta = 30 * np.exp(-(((h_bar_p - 275) / 25) ** 2))
-    C_bar_p_7 = _pow7(C_bar_p)
-    R_C = 2 * np.sqrt(C_bar_p_7 / (C_bar_p_7 + dt.type(_25_7)))
+    R_C = 2 * _sqrt_c7_ratio(C_bar_p)
     R_T = -np.sin(np.radians(2 * delta_theta)) * R_C
-    del delta_theta, C_bar_p_7, R_C, C_bar_p, h_bar_p
+    del delta_theta, R_C, C_bar_p, h_bar_p
 
     # --- ΔE00 (eq. 22) ---
     k_L = 2 if textiles else 1
