@@ -264,3 +264,27 @@ def test_shininess_above_128_is_the_documented_extension():
     s = loads_scene(_mut('name = "m"', 'name = "m"\nshininess = 1000'))
     assert s.material("m").shininess == 1000.0
     assert math.isfinite(s.material("m").shininess)
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-310, 1e12])
+def test_directions_are_rescaled_exactly_by_a_power_of_two(scale):
+    """A direction of length 1e-300 is non-zero in float64 but 0 in float32 and has a zero
+    squared norm: the loader scales it by a power of two (exact) so that its largest component is
+    in [1, 2); the direction itself is unchanged to the last bit."""
+    d = (-1.0 * scale, -2.0 * scale, 0.5 * scale)
+    text = BASE.replace('kind = "point"\nposition = [1, 2, 3]',
+                        f'kind = "spot"\nposition = [1, 2, 3]\nspot_direction = [{d[0]!r}, {d[1]!r}, {d[2]!r}]')
+    text += f'[[lights]]\nkind = "directional"\ndirection = [{d[0]!r}, {d[1]!r}, {d[2]!r}]\n'
+    s = loads_scene(text)
+    for got in (s.lights[0].spot_direction, s.lights[1].direction):
+        assert 1.0 <= max(abs(x) for x in got) < 2.0
+        # same mantissas, one common shift of the exponents: a power-of-two scale, no rounding
+        parts = [(math.frexp(g), math.frexp(x)) for g, x in zip(got, d)]
+        assert all(pg[0] == px[0] for pg, px in parts)
+        assert len({pg[1] - px[1] for pg, px in parts}) == 1
+        assert np.isfinite(np.asarray(got, np.float32)).all() and np.linalg.norm(np.float32(got)) > 1
+
+
+def test_unit_sized_directions_are_kept_as_written():
+    s = loads_scene(BASE + '[[lights]]\nkind = "directional"\ndirection = [-1, -1, -1]\n')
+    assert s.lights[1].direction == (-1.0, -1.0, -1.0)

@@ -185,9 +185,24 @@ def _point(c: _Ctx, key: str, v: Any) -> tuple[float, float, float]:
 
 def _direction(c: _Ctx, key: str, v: Any) -> tuple[float, float, float]:
     d = _vec(c, key, v)
-    if math.hypot(*d) == 0.0:
+    if max(abs(x) for x in d) == 0.0:
         raise c.fail(key, v, "a direction of non-zero length")
-    return d  # type: ignore[return-value]
+    return exact_direction_scale(d)
+
+
+def exact_direction_scale(d: tuple[float, ...]) -> tuple[float, float, float]:
+    """The direction ``d`` scaled by the power of two that puts its largest |component| in [1, 2).
+
+    A power of two scales exactly: the direction is unchanged to the last bit (and a direction
+    already in that range, such as (−1, −1, −1), is returned as given), while its length lands in
+    [1, 2√3). Every renderer then normalises it without under- or overflow, in float32 too: a
+    length of 10⁻³⁰⁰ is 0 in float32 and its square 0 in float64 (``np.linalg.norm``), so such
+    a light would silently vanish from both renderers alike (docs/stability.md).
+
+    d : (3,) finite floats, not all zero. Returns (3,) floats, max |component| in [1, 2).
+    """
+    _, e = math.frexp(max(abs(x) for x in d))      # max|d| = m·2^e with m in [0.5, 1)
+    return tuple(math.ldexp(x, 1 - e) for x in d)  # type: ignore[return-value]
 
 
 def _reflectance(c: _Ctx, key: str, v: Any) -> tuple[float, float, float]:
