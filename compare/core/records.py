@@ -396,6 +396,10 @@ class StabilityCaseRecord:
     heuristic: dict[str, HeuristicCheck] = field(default_factory=dict)
     gl: GLCheck | None = None
     reference: ReferenceCheck | None = None
+    #: faces of zero float64 area the mesh builder left out (compare.scene.geometry.zero_area_faces)
+    dropped_faces: int = 0
+    #: the reference against the control case's reference (scale cases), None where not run
+    reference_vs_control: PairStats | None = None
     verdict: str
     reason: str
     wall_s: float

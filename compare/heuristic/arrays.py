@@ -24,6 +24,7 @@ class NumpyOps:
 
     maximum = staticmethod(np.maximum)
     minimum = staticmethod(np.minimum)
+    rint = staticmethod(np.rint)           # round half to even, as the rasterizer's snapping
     sqrt = staticmethod(np.sqrt)
     exp = staticmethod(np.exp)
     abs = staticmethod(np.abs)
@@ -64,6 +65,9 @@ class DrJitOps:
 
     def minimum(self, a, b):
         return self.dr.minimum(a, b)
+
+    def rint(self, x):
+        return self.dr.round(x)              # LLVM roundeven: the snapping of fast.py's visibility
 
     def sqrt(self, x):
         return self.dr.sqrt(x)

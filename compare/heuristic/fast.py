@@ -8,7 +8,8 @@ Same rules and the same kernels as the numpy path in :mod:`.render` / :mod:`.ras
   atomic 64-bit minimum of (float32 depth bits << 31 | triangle index), i.e. GL_LESS with the
   first-drawn triangle winning ties; front faces first, then back faces against a snapshot;
 * shading: one thread per covered pixel recomputes float64 barycentrics from the unsnapped
-  window positions, perspective-corrects them, and interpolates / lights / fogs with
+  window positions (the snapped ones for slivers: :func:`.raster.pixel_weights`, shared with
+  the numpy backend), perspective-corrects them, and interpolates / lights / fogs with
   :func:`.lighting.light_vec` and :func:`.fog.fog_factor` running on Dr.Jit arrays.
 
 Only this module (and :mod:`.arrays`) imports drjit, lazily.
@@ -20,9 +21,10 @@ import time
 
 import numpy as np
 
+from .arrays import DrJitOps
 from .fog import apply_fog, fog_factor
 from .lighting import VecMaterial, light_vec
-from .raster import _EMPTY, _TRI_BITS, SUBPIXEL
+from .raster import _EMPTY, _TRI_BITS, SUBPIXEL, pixel_weights
 
 
 def _np(a, dtype) -> np.ndarray:
@@ -374,6 +376,7 @@ def _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, pa
     faces = None if fr.bary is None else UInt32(_np(fr.faces, np.uint32))
     if vertex_colours is not None:
         front, back = vertex_colours
+    ops = DrJitOps()
 
     def shade(key, px, py):
         """Colour (3-tuple of FT) and object id of covered pixels (px, py: window pixel, y up)."""
@@ -382,11 +385,8 @@ def _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, pa
         corner = [dr.gather(UInt32, tv, t * 3 + k) for k in range(3)]
         X = [dr.gather(Float64, wx, corner[k]) for k in range(3)]
         Y = [dr.gather(Float64, wy, corner[k]) for k in range(3)]
-        # two divisions per pixel (float64 division is slow): 1/area here, 1/w per vertex in numpy
-        inv_area = 1.0 / ((X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]))
-        lam = []
-        for i, j in ((1, 2), (2, 0), (0, 1)):
-            lam.append(((X[j] - X[i]) * (PY - Y[i]) - (Y[j] - Y[i]) * (PX - X[i])) * inv_area)
+        # two divisions per pixel (float64 division is slow): 1/area there, 1/w per vertex in numpy
+        lam = pixel_weights(X, Y, PX, PY, ops)
         q = [lam[k] * dr.gather(Float64, inv_w, corner[k]) for k in range(3)]
         inv_qs = 1.0 / (q[0] + q[1] + q[2])
         wts = [qk * inv_qs for qk in q]

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from compare.heuristic.arrays import ops_for
+
 SUBPIXEL = 256                 # llvmpipe FIXED_ORDER 8
 _CHUNK = 1 << 21               # candidate fragments per array operation (~100 MB of temporaries)
 _TRI_BITS = 31
@@ -153,12 +155,64 @@ def rasterize(win: np.ndarray, width: int, height: int) -> np.ndarray:
     return tri.reshape(height, width)
 
 
-def barycentrics(win: np.ndarray, tri: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-    """Screen-space barycentrics (λ0, λ1, λ2) of pixel centres in their triangles.
+#: The float barycentrics of an unsnapped triangle are used where their error from the 1/256 px
+#: snapping is below about 1/64: each corner moves by up to 1/512 px per axis, which changes an
+#: edge value by up to ~ L_max / 256 (L_max the longest edge, px) against twice the area A2, so
+#: the weights err by ~ L_max / (256 |A2|). Above 1/64 (a triangle thinner than 1/4 px, such as a
+#: collinear sliver that snapping gave an area) the float weights are E / A2 with A2 ≈ 0 and
+#: reach ±10¹¹; there the exact weights of the snapped triangle are used (docs/stability.md).
+SNAP_WEIGHT_ERROR = 1.0 / 64.0
 
-    Coverage is decided on snapped positions, but attributes are interpolated from the unsnapped
-    window positions, as llvmpipe's float plane equations do (snapped barycentrics differ from
-    Mesa's by up to ~2e-4 in colour on 4 px triangles; unsnapped ones agree to ~1e-5).
+
+def pixel_weights(X, Y, PX, PY, ops):
+    """Screen-space barycentrics (λ0, λ1, λ2) of pixel centres, never outside the snapped triangle.
+
+    Attributes are interpolated from the *unsnapped* window positions, as llvmpipe's float plane
+    equations do (snapped weights differ from Mesa's by up to ~2e-4 in colour on 4 px triangles,
+    unsnapped ones agree to ~1e-5), except where the snapping error of those weights exceeds
+    :data:`SNAP_WEIGHT_ERROR`, where the exact weights of the snapped triangle (the one coverage
+    was decided on) are used. Negative weights (a centre the snapped triangle covers and the
+    unsnapped one does not) are set to 0, so that every colour is a convex combination of its
+    triangle's vertex colours: a clamped framebuffer is in [0, 1] by construction. Written once
+    for both backends (``ops``: :func:`compare.heuristic.arrays.ops_for`).
+
+    Parameters
+    ----------
+    X, Y : 3-lists of (N,) float64 window coordinates (px, y up) of each pixel's triangle's corners.
+    PX, PY : (N,) float64 pixel centres (px + 0.5, py + 0.5).
+    ops : the array namespace of the arrays.
+
+    Returns
+    -------
+    3-list of (N,) float64 weights ≥ 0, not normalised (their sum is 1 up to the clipped
+    negatives; :func:`perspective_weights` normalises).
+    """
+    sub = float(SUBPIXEL)
+    edges = ((1, 2), (2, 0), (0, 1))
+
+    def edge_values(x, y, px, py):
+        e = [(x[j] - x[i]) * (py - y[i]) - (y[j] - y[i]) * (px - x[i]) for i, j in edges]
+        a2 = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0])
+        return e, a2
+
+    E, A2 = edge_values(X, Y, PX, PY)
+    longest2 = None
+    for i, j in edges:
+        dx, dy = X[j] - X[i], Y[j] - Y[i]
+        d2 = dx * dx + dy * dy
+        longest2 = d2 if longest2 is None else ops.maximum(longest2, d2)
+    # L_max / (256 |A2|) > SNAP_WEIGHT_ERROR without a square root or a division
+    bound = SUBPIXEL * SNAP_WEIGHT_ERROR
+    use_snapped = longest2 > (bound * bound) * (A2 * A2)
+    # integers below 2^41 (positions below 2^20 subpixels): exact in float64
+    Es, A2s = edge_values([ops.rint(x * sub) for x in X], [ops.rint(y * sub) for y in Y], PX * sub, PY * sub)
+    A2u = ops.where(use_snapped, A2s, A2)
+    inv = ops.divide(1.0, ops.where(A2u != 0, A2u, 1.0))
+    return [ops.maximum(ops.where(use_snapped, es, e) * inv, 0.0) for e, es in zip(E, Es)]
+
+
+def barycentrics(win: np.ndarray, tri: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """Screen-space barycentrics of pixel centres in their triangles (numpy; see :func:`pixel_weights`).
 
     Parameters
     ----------
@@ -167,15 +221,15 @@ def barycentrics(win: np.ndarray, tri: np.ndarray, px: np.ndarray, py: np.ndarra
 
     Returns
     -------
-    (N, 3) float64 weights summing to 1.
+    (N, 3) float64 weights in [0, 1] summing to 1.
     """
     w = win[tri][..., :2].astype(np.float64)
-    X, Y = w[..., 0], w[..., 1]
-    a, b, c = _edge_coeffs(X, Y)
-    PX = (px + 0.5)[:, None]
-    PY = (py + 0.5)[:, None]
-    E = a * PX + b * PY + c
-    return E / signed_area2(X, Y)[:, None]
+    X = [w[:, k, 0] for k in range(3)]
+    Y = [w[:, k, 1] for k in range(3)]
+    PX = px.astype(np.float64) + 0.5
+    PY = py.astype(np.float64) + 0.5
+    lam = np.stack(pixel_weights(X, Y, PX, PY, ops_for(PX)), axis=1)
+    return lam / lam.sum(axis=1, keepdims=True)
 
 
 def perspective_weights(lam: np.ndarray, w: np.ndarray) -> np.ndarray:

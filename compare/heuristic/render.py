@@ -211,7 +211,8 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     ``extras["prepare_s"]``: the time spent getting the triangles (mesh files, tessellation,
     normals, transforms, concatenation; a cache look-up once they are built), not in ``wall_s``.
     Non-finite framebuffer values are counted in ``extras["non_finite"]`` and warned about
-    (:class:`NumericalWarning`), never replaced.
+    (:class:`NumericalWarning`), never replaced. ``extras["dropped_faces"]``: the faces of zero
+    float64 area left out of the meshes (:func:`compare.scene.geometry.zero_area_faces`).
     """
     _check_args(shading, workflow, specular, dtype, tessellation, scene.objects)
     backend = _backend(backend)
@@ -233,6 +234,7 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     if non_finite is None:
         non_finite = 0 if np.isfinite(fb).all() else int((~np.isfinite(fb)).any(axis=-1).sum())
     extras["non_finite"] = non_finite
+    extras["dropped_faces"] = sum(int(getattr(m, "dropped_faces", 0)) for m in meshes)
     extras["prepare_s"] = t_start - t_prepare
     if non_finite:
         warnings.warn(f"render_heuristic({scene.name}): {non_finite} pixels have non-finite values",

@@ -39,6 +39,7 @@ from compare.scene.model import Scene
 from .direct_light import ROLE_SEP
 from .ladder import STEP_NAMES
 from .translate import Plan, _clip01, _emitter_value, _rgb, _scene_bounds, _spectrum, fog_sigma_t, plan_scene
+from .unit_scale import unit_scaled
 
 #: Steps whose estimator traces paths (Monte Carlo noise ~ n^-1/2); the others converge fast.
 PATH_TRACED_STEPS = ("global",)
@@ -443,7 +444,9 @@ def plan_step(scene: Scene, step: str, *, tessellation: int | None = None) -> Pl
     Plan
         With ``settings["ladder_step"] = step``.
     """
+    scene, unit_scale = unit_scaled(scene)       # as plan_scene does: the steps' plugins see its lengths
     base = plan_scene(scene, tessellation=tessellation)
     plan = {"model": plan_model, "brdf": plan_brdf, "lights": plan_lights, "fog": plan_fog,
             "shadows": plan_shadows, "global": plan_global}[step](scene, base)
-    return replace(plan, settings=dict(plan.settings, ladder_step=step))
+    extra = {"unit_scale": unit_scale} if unit_scale != 1.0 else {}
+    return replace(plan, settings=dict(plan.settings, ladder_step=step, **extra))

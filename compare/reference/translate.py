@@ -40,6 +40,8 @@ import numpy as np
 from compare.core.errors import RenderError
 from compare.scene.model import Light, Scene
 
+from .unit_scale import unit_scaled
+
 #: Bump whenever a rule changes what the reference renders (it is part of the cache key).
 TRANSLATION_VERSION = "1"
 #: path/volpath depth when the scene does not set ``reference.max_depth``. Mitsuba counts path
@@ -405,6 +407,7 @@ def plan_scene(scene: Scene, *, tessellation: int | None = None) -> Plan:
         default None means analytic spheres and :data:`FINE_TESSELLATION` for other curves.
     """
     from compare.scene.features import scene_features
+    scene, unit_scale = unit_scaled(scene)       # the same image at a size Mitsuba's offsets suit
     features = scene_features(scene)
     notes: dict[str, str] = {}
     integrator, why = choose_integrator(scene)
@@ -516,6 +519,8 @@ def plan_scene(scene: Scene, *, tessellation: int | None = None) -> Plan:
             f"lights[{i}]": reference_distance(scene, li) for i, li in enumerate(scene.lights)
             if li.is_positional and li.is_attenuated},
     }
+    if unit_scale != 1.0:
+        settings["unit_scale"] = unit_scale      # absent at 1: the plans of such scenes are unchanged
     left = {k: v for k, v in features.left_out.items() if not k.startswith("sweep.")}
     left.update(notes)
     return Plan(scene_dict=d, integrator=integrator, max_depth=max_depth, shape_ids=shape_ids,

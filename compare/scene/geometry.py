@@ -79,6 +79,21 @@ def face_normals(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, 
     return meshfile.normalise_rows(cr), 0.5 * np.linalg.norm(cr, axis=1)
 
 
+def zero_area_faces(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Which faces have exactly zero area in float64: a repeated vertex, or exactly collinear ones.
+
+    Such faces cover nothing (a Mitsuba mesh shows nothing there), yet the rasterizer's 1/256 px
+    snapping can give them a pixel whose barycentrics are E / 0; they are dropped where meshes are
+    built (:meth:`compare.scene.geometry_cache.GeometryCache.world_mesh`), counted, and reported.
+
+    positions : (V, 3) float64 in the mesh's own frame (where a file's collinear vertices are
+    exactly collinear); faces : (F, 3) int. Returns (F,) bool, True where (p1 − p0) × (p2 − p0) = 0.
+    """
+    p = positions[faces]
+    cr = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    return ~(cr != 0).any(axis=1)
+
+
 def vertex_normals(positions: np.ndarray, faces: np.ndarray, weighting: str = "angle") -> np.ndarray:
     """Vertex normals by averaging the normals of the faces around each vertex.
 

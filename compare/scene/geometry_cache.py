@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from compare.core.errors import SceneError
 from compare.scene import geometry
 from compare.scene.meshfile import MeshData, read_mesh_bytes
 
@@ -200,7 +201,15 @@ class GeometryCache:
 
     def world_mesh(self, obj, tessellation: int | None = None, *, file: object = None,
                    key: str | None = None):
-        """(positions, normals, faces) of ``obj`` in world space, as :func:`compare.scene.meshes.object_mesh`."""
+        """(positions, normals, faces, dropped) of ``obj`` in world space, as
+        :func:`compare.scene.meshes.object_mesh`: the faces of zero float64 area in the local
+        frame (:func:`compare.scene.geometry.zero_area_faces`) are left out, ``dropped`` counts them.
+
+        Raises
+        ------
+        SceneError
+            Every face of the object has zero area (nothing would be drawn).
+        """
         lk = self._local_key(obj, tessellation, file, key)
         wk = ("world", lk, tuple(obj.center), tuple(obj.rotation_deg), tuple(obj.scale))
         with self._lock:
@@ -209,9 +218,15 @@ class GeometryCache:
                 self.stats.mesh_hits += 1
                 return got
         p, n, f = self.local_mesh(obj, tessellation, file=file, key=key)
+        flat = geometry.zero_area_faces(p, f)
+        dropped = int(np.count_nonzero(flat))
+        if dropped and dropped == len(f):
+            raise SceneError(f"every one of the {dropped} faces has zero area in float64 (nothing to draw)",
+                             file=file, key=key if obj.shape == "mesh" else key and key.rsplit(".", 1)[0])
         pw, nw = geometry.place(obj, p, n)
-        out = (pw, nw, np.ascontiguousarray(f, dtype=np.int32))
-        _readonly(*out)
+        faces = np.ascontiguousarray(f[~flat] if dropped else f, dtype=np.int32)
+        _readonly(pw, nw, faces)
+        out = (pw, nw, faces, dropped)
         with self._lock:
             self.stats.meshes_built += 1
             self._put(wk, out)

@@ -28,12 +28,16 @@ class TriangleMesh:
         (F, 3) int32 vertex indices, counter-clockwise seen from outside.
     object_index
         Index of the object in ``scene.objects``.
+    dropped_faces
+        Faces of zero float64 area left out when the mesh was built
+        (:func:`compare.scene.geometry.zero_area_faces`).
     """
 
     positions: np.ndarray
     normals: np.ndarray
     faces: np.ndarray
     object_index: int
+    dropped_faces: int = 0
 
     @property
     def n_triangles(self) -> int:
@@ -59,13 +63,14 @@ def object_mesh(scene: Scene, index: int, tessellation: int | None = None, *,
     Returns
     -------
     TriangleMesh
-        Positions/normals (V, 3) float64 in world space, faces (F, 3) int32 CCW from outside; the
-        arrays are read-only (shared through the cache).
+        Positions/normals (V, 3) float64 in world space, faces (F, 3) int32 CCW from outside (the
+        zero-area ones left out and counted in ``dropped_faces``); the arrays are read-only
+        (shared through the cache).
     """
     cache = default_cache() if cache is None else cache
     obj = scene.objects[index]
-    pw, nw, f = cache.world_mesh(obj, tessellation, file=scene.source, key=f"objects[{index}].file")
-    return TriangleMesh(positions=pw, normals=nw, faces=f, object_index=index)
+    pw, nw, f, dropped = cache.world_mesh(obj, tessellation, file=scene.source, key=f"objects[{index}].file")
+    return TriangleMesh(positions=pw, normals=nw, faces=f, object_index=index, dropped_faces=dropped)
 
 
 def scene_meshes(scene: Scene, tessellation: int | None = None, *,
