@@ -329,6 +329,10 @@ class PairStats:
     pixels: int = 0
     coverage_changed: int = 0
     nonfinite_excluded: int = 0
+    #: pixels whose ΔE00 is non-finite although both renders are finite there (a metric defect)
+    nonfinite_metric: int = 0
+    #: fraction of the compared pixels with ΔE00 > 5 (the scale cases' criterion)
+    frac_above_5: float | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -340,6 +344,9 @@ class HeuristicCheck:
     nonfinite_f32: int = 0
     nonfinite_f64: int = 0
     nonfinite_perturbed: int | None = None
+    #: smallest and largest float32 framebuffer value (a clamped render must lie in [0, 1])
+    framebuffer_min: float | None = None
+    framebuffer_max: float | None = None
     f32_vs_f64: PairStats | None = None
     perturbation: PairStats | None = None
     vs_control: PairStats | None = None

@@ -5,11 +5,27 @@ Written on 1-D arrays (numpy or Dr.Jit, see :mod:`.arrays`); colours are 3-tuple
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .arrays import ops_for
 
 FOG_MODES = ("linear", "exp", "exp2")
+
+
+def gl_fog_state(fog, color, dtype):
+    """The fog parameters as OpenGL stores them: (fog with start/end/density, colour (3,) of ``dtype``).
+
+    ``glFogf`` keeps start, end and density as floats (rounded to float32 when the pipeline is
+    float32, as Mesa's state is), and ``glFogfv(GL_FOG_COLOR)`` clamps each component to [0, 1]
+    (GL 2.1 §3.10). ``fog``: a :class:`compare.scene.model.Fog`; ``color``: (3,) its colour in the
+    workflow's encoding.
+    """
+    if np.dtype(dtype) == np.float32:
+        r = lambda v: float(np.float32(v))
+        fog = replace(fog, start=r(fog.start), end=r(fog.end), density=r(fog.density))
+    return fog, np.clip(np.asarray(color, dtype=np.float64), 0.0, 1.0).astype(dtype)
 
 
 def fog_factor(c, mode: str, density: float, start: float, end: float, param=float):

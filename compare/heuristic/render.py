@@ -28,7 +28,7 @@ from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS, Scene
 from compare.scene.schema import tessellation_range
 
 from .clip import clip_faces
-from .fog import apply_fog, fog_factor
+from .fog import apply_fog, fog_factor, gl_fog_state
 from .lighting import EyeLight, PointMaterial, light_points
 from .raster import barycentrics, perspective_weights, rasterize, signed_area2, snap
 from .transform import apply, look_at, normal_matrix, perspective, viewport
@@ -370,6 +370,7 @@ def build_frame(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dt
     Ne = apply(normal_matrix(view).astype(dtype), soup.normals.astype(dtype), 3)
     clip = apply(proj.astype(dtype), Pe, 4)
     win_v, w_v, tri, parent, B = assemble(clip, soup.faces, W, H)
+    fog, fog_color = gl_fog_state(scene.fog, enc(scene.fog.color), dtype)
     light_kw = {"scene_ambient": enc(lm.ambient).astype(dtype), "local_viewer": lm.local_viewer,
                     "specular": specular if _has_specular(scene) else None,
                     "separate_specular": lm.separate_specular, "clamp": clamp}
@@ -377,7 +378,7 @@ def build_frame(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dt
                  faces=soup.faces, win_v=win_v, w_v=w_v, tri=tri, parent=parent, bary=B,
                  mats=material_table(scene, enc, dtype), lights=eye_lights(scene, view, enc, dtype),
                  light_kw=light_kw, two_sided=lm.two_sided, separate_specular=lm.separate_specular,
-                 fog=scene.fog, fog_color=enc(scene.fog.color).astype(dtype),
+                 fog=fog, fog_color=fog_color,
                  background=enc(scene.background).astype(np.float32))
 
 

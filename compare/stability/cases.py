@@ -55,6 +55,12 @@ class StabilityCase:
     control
         A case that should give the same image (the scale cases: the unit-scale scene); the
         study reports the ΔE00 between the two.
+    reference_control
+        Also compare the *reference* with the control's reference (the shadowed scale cases:
+        Mitsuba's ray offsets against the scene's size).
+    referred
+        The colour seam of the case's ΔE00 statistics: ``"display"`` or ``"scene"`` (values
+        above display white kept: where CIEDE2000 meets its largest chromas).
     """
 
     name: str
@@ -63,6 +69,8 @@ class StabilityCase:
     files: dict[str, str] = field(default_factory=dict)
     expect_valid: bool | None = True
     control: str | None = None
+    reference_control: bool = False
+    referred: str = "display"
 
 
 # ----------------------------------------------------------------------------- base scenes
@@ -127,7 +135,10 @@ def _scaled(doc: dict[str, Any], s: float) -> dict[str, Any]:
     cam["far"] *= s
     for obj in out["objects"]:
         obj["center"] = [v * s for v in obj["center"]]
-        obj["radius"] = obj["radius"] * s
+        if "radius" in obj:
+            obj["radius"] = obj["radius"] * s
+        if "size" in obj:
+            obj["size"] = [v * s for v in obj["size"]]
     for light in out["lights"]:
         light["position"] = [v * s for v in light["position"]]
         k0, k1, k2 = light["attenuation"]
@@ -182,6 +193,58 @@ f 1//1 1//1 2//2
 f 5//5 6//6 2//2
 f 3//3 3//3 3//3
 """
+
+
+def _sliver_obj(n_exact: int = 60, n_near: int = 400) -> str:
+    """A 3 x 3 quad behind ``n_exact`` exactly collinear and ``n_near`` nearly collinear triangles.
+
+    The exact ones lie on diagonals through dyadic coordinates, so (p1 − p0) × (p2 − p0) is 0 in
+    float64 and the mesh builder drops them. The near ones cross the image (~38 px long) with
+    their middle vertex 1e-9 off the line: a float area of ~1e-7 px², while the 1/256 px snapping
+    moves the vertices off the line by up to 1/512 px and so covers a pixel centre now and then
+    (~0.07 per sliver), where float barycentrics E / area reached ±10¹¹. The normals differ per
+    vertex, so that Gouraud colours differ along each sliver.
+    """
+    lines = ["# compare stability study: collinear slivers",
+             "v -1.5 -1.5 0", "v 1.5 -1.5 0", "v 1.5 1.5 0", "v -1.5 1.5 0",
+             "vn 0 0 1", "vn 0.6 0 0.8", "vn 0 0.6 0.8"]
+    faces = ["f 1//1 2//1 3//1", "f 1//1 3//1 4//1"]
+    v = 4
+    for i in range(n_exact):
+        a = -1.25 + i / 32.0                    # dyadic: a ± 0.25, a ± 0.5 are exact
+        lines += [f"v {a!r} {a - 0.5!r} 0.01", f"v {a + 0.25!r} {a - 0.25!r} 0.01", f"v {a + 0.5!r} {a!r} 0.01"]
+        faces.append(f"f {v + 1}//1 {v + 2}//2 {v + 3}//3")
+        v += 3
+    for i in range(n_near):
+        x0 = -1.3 + 2.6 * i / n_near
+        x2, t = x0 + 0.3, 0.37                  # the middle vertex at parameter t, 1e-9 off the line
+        xm, ym = x0 + t * (x2 - x0) + 1e-9, -1.4 + t * 2.8
+        lines += [f"v {x0!r} -1.4 0.02", f"v {xm!r} {ym!r} 0.02", f"v {x2!r} 1.4 0.02"]
+        faces.append(f"f {v + 1}//1 {v + 2}//2 {v + 3}//3")
+        v += 3
+    return "\n".join(lines + faces) + "\n"
+
+
+def _sliver_scene(name: str, description: str) -> dict[str, Any]:
+    doc = _sphere_scene(name, description)
+    doc["objects"] = [{"shape": "mesh", "material": "plastic", "file": "slivers.obj", "normals": "file",
+                       "center": [0.0, 0.0, 0.0], "rotation_deg": [0.0, 0.0, 7.0]}]
+    doc["lights"][0]["direction"] = [-0.3, -0.2, -1.0]
+    return doc
+
+
+def _shadow_scene(name: str, description: str) -> dict[str, Any]:
+    """A sphere resting on a floor, lit from above by a point light: a contact shadow."""
+    doc = _sphere_scene(name, description)
+    doc["camera"] = {"eye": [0.0, 1.5, 3.0], "target": [0.0, 0.4, 0.0], "up": [0.0, 1.0, 0.0],
+                     "fov_y_deg": 40.0, "near": 0.1, "far": 100.0}
+    doc["lights"] = [{"kind": "point", "position": [1.0, 3.0, 1.0], "attenuation": [0.0, 0.0, 1.0 / 11.0],
+                      "diffuse": [1.0, 1.0, 1.0], "specular": [1.0, 1.0, 1.0]}]
+    doc["objects"] = [{"shape": "plane", "material": "plastic", "center": [0.0, 0.0, 0.0],
+                       "size": [4.0, 4.0], "tessellation": 8},
+                      {"shape": "sphere", "material": "plastic", "center": [0.0, 0.5, 0.0],
+                       "radius": 0.5, "tessellation": TESSELLATION}]
+    return doc
 
 
 def _mesh_scene(name: str, description: str) -> dict[str, Any]:
@@ -260,6 +323,36 @@ def _cases() -> list[StabilityCase]:
                       _with(_with(_with(sph("near_black", ""), "lights.0.diffuse", [1e-4, 1e-4, 1e-4]),
                                   "lights.0.specular", [1e-4, 1e-4, 1e-4]),
                             "light_model.ambient", [0.0, 0.0, 0.0])),
+        # ---- where the first study did not look
+        StabilityCase("collinear_slivers", "60 exactly collinear triangles (dropped at load) and 400 slivers "
+                      "of float area ~1e-7 px² that snapping gives pixels: the clamped framebuffer stays in [0, 1]",
+                      _sliver_scene("collinear_slivers", ""), files={"slivers.obj": _sliver_obj()}),
+        StabilityCase("spot_exponent_1e4_cutoff_89_999", "spot exponent 10^4 at cutoff 89.999°: s^e spans "
+                      "2^-1024, where Dr.Jit's float64 exp2 returned -inf",
+                      _spot(pl("spot_exponent_1e4_cutoff_89_999", ""), 89.999, 1e4)),
+        StabilityCase("tiny_direction", "a light direction of length 1.7e-300: 0 in float32 and in "
+                      "np.linalg.norm; must render as the baseline's (-1, -1, -1)",
+                      _with(sph("tiny_direction", ""), "lights.0.direction", [-1e-300, -1e-300, -1e-300]),
+                      control="baseline"),
+        StabilityCase("bright_red_k2_1e-15", "a red point light with k2 = 1e-15 (linear values ~1e14): "
+                      "scene-referred C* ~ 1e7, where C*^7 overflows float32",
+                      _with(_point_lit_sphere("bright_red_k2_1e-15", ""), "lights.0",
+                            {"kind": "point", "position": [2.0, 2.0, 3.0], "attenuation": [0.0, 0.0, 1e-15],
+                             "diffuse": [1.0, 0.0, 0.0], "specular": [1.0, 0.0, 0.0]}),
+                      referred="scene"),
+        StabilityCase("shadow_unit", "a sphere resting on a floor under a point light: a contact shadow "
+                      "(control of the shadowed scale cases)", _shadow_scene("shadow_unit", "")),
+        StabilityCase("shadow_1e-6", "the shadowed scene scaled by 1e-6: Mitsuba's ray offset is "
+                      "ε·(1 + |p|), ~1e2 times the scene unless the translation rescales it",
+                      _scaled(_shadow_scene("shadow_1e-6", ""), 1e-6), control="shadow_unit",
+                      reference_control=True),
+        StabilityCase("shadow_1e6", "the shadowed scene scaled by 1e6",
+                      _scaled(_shadow_scene("shadow_1e6", ""), 1e6), control="shadow_unit",
+                      reference_control=True),
+        StabilityCase("fog_colour_above_1", "fog colour (2, 0.5, 0.25): OpenGL clamps GL_FOG_COLOR to "
+                      "[0, 1] (Mesa's value: the fog blends towards (1, 0.5, 0.25))",
+                      _with(_fog(sph("fog_colour_above_1", ""), mode="exp", density=0.3),
+                            "fog.color", [2.0, 0.5, 0.25])),
         # ---- invalid input: the loader must reject these with a message naming the key
         StabilityCase("invalid_spot_cutoff_120", "spot cutoff 120° (OpenGL allows [0, 90] or 180)",
                       _spot(pl("invalid_spot_cutoff_120", ""), 120.0, 0.0), expect_valid=False),

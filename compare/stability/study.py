@@ -69,6 +69,13 @@ MIN_SLOPE = -0.35
 #: of an 8-bit step is ~0.4 ΔE00 at mid grey, the oracle tests' tolerance; 1.0 is a visible step.
 #: Reported as a fact; it does not change the stability verdict (fidelity, not stability).
 MESA_DE = 1.0
+#: A scaled scene's reference may differ from its unit-scale control by more than 5 ΔE00 (a
+#: visible difference) on at most this fraction of the pixels: both are rendered with the same
+#: spp and seed, so noise alone stays far below it; a vanished contact shadow exceeds it.
+SCALE_FRAC_ABOVE_5 = 0.01
+#: A clamped framebuffer is a convex combination of values in [0, 1], computed in float32: its
+#: rounding may step past 1 by a few ulps (2^-23 each); 1e-6 allows ~8 of them.
+FB_ROUNDING = 1e-6
 #: Noise floors below this (mean ΔE00) count as noise-free: no slope is fitted.
 NOISE_FREE_DE = 1e-4
 
@@ -86,14 +93,18 @@ def nonfinite_pixels(result) -> int:
     return int(bad.sum())
 
 
-def pair_stats(a, b) -> PairStats:
+def pair_stats(a, b, referred: str = "display") -> PairStats:
     """ΔE00 statistics between two renders of the same case, coverage flips and non-finites excluded.
+
+    ``referred``: the colour seam of :func:`compare.metrics.delta_e.delta_E_CIE2000_XYZ`
+    (``"scene"`` keeps values above display white). A ΔE00 that is non-finite although both
+    renders are finite is counted in ``nonfinite_metric`` (and left out of the statistics).
 
     Returns
     -------
     PairStats
-        ``max``, ``p99``, ``mean`` (ΔE00 units); ``pixels``, ``coverage_changed``,
-        ``nonfinite_excluded`` (counts in pixels).
+        ``max``, ``p99``, ``mean`` (ΔE00 units), ``frac_above_5``; ``pixels``, ``coverage_changed``,
+        ``nonfinite_excluded``, ``nonfinite_metric`` (counts in pixels).
     """
     xa, xb = np.asarray(a.xyz, np.float64), np.asarray(b.xyz, np.float64)
     finite = np.isfinite(xa).all(-1) & np.isfinite(xb).all(-1)
@@ -101,14 +112,25 @@ def pair_stats(a, b) -> PairStats:
     use = finite & same
     # The excluded pixels are zeroed in these private copies only so that the metric is
     # computable; they are masked out of every statistic below and counted.
-    de = delta_E_CIE2000_XYZ(np.where(use[..., None], xa, 0.0), np.where(use[..., None], xb, 0.0))
-    v = de[use]
+    de = delta_E_CIE2000_XYZ(np.where(use[..., None], xa, 0.0), np.where(use[..., None], xb, 0.0),
+                             referred=referred)
+    bad_metric = use & ~np.isfinite(de)
+    v = de[use & ~bad_metric]
+    counts = {"coverage_changed": int((~same).sum()), "nonfinite_excluded": int((~finite).sum()),
+              "nonfinite_metric": int(bad_metric.sum())}
     if v.size == 0:
-        return PairStats(pixels=0, coverage_changed=int((~same).sum()),
-                         nonfinite_excluded=int((~finite).sum()))
+        return PairStats(pixels=0, **counts)
     return PairStats(max=float(v.max()), p99=float(np.percentile(v, 99)), mean=float(v.mean()),
-                     pixels=int(v.size), coverage_changed=int((~same).sum()),
-                     nonfinite_excluded=int((~finite).sum()))
+                     frac_above_5=float(np.mean(v > 5.0)), pixels=int(v.size), **counts)
+
+
+def framebuffer_range(result) -> tuple[float | None, float | None]:
+    """(min, max) over the finite framebuffer values of ``result`` (None, None if there are none)."""
+    fb = np.asarray(result.framebuffer)
+    fin = fb[np.isfinite(fb)]
+    if fin.size == 0:
+        return None, None
+    return float(fin.min()), float(fin.max())
 
 
 def _raised(exc: BaseException) -> str:
@@ -147,7 +169,18 @@ def _load(path: Path):
 # ----------------------------------------------------------------------------- one case
 
 
-def _heuristic(scene, perturbed, control, shadings: tuple[str, ...]) -> dict[str, HeuristicCheck]:
+def _dropped_faces(scene) -> int:
+    """Faces of zero float64 area the mesh builder leaves out of ``scene`` (0 if it cannot build)."""
+    from compare.scene.meshes import scene_meshes
+
+    try:
+        return sum(m.dropped_faces for m in scene_meshes(scene))
+    except CompareError:
+        return 0
+
+
+def _heuristic(scene, perturbed, control, shadings: tuple[str, ...],
+               referred: str = "display") -> dict[str, HeuristicCheck]:
     from compare.heuristic import render_heuristic
 
     out: dict[str, HeuristicCheck] = {}
@@ -160,19 +193,21 @@ def _heuristic(scene, perturbed, control, shadings: tuple[str, ...]) -> dict[str
             except CompareError as exc:
                 out[shading] = HeuristicCheck(outcome="error", reason=_raised(exc))
                 continue
+            lo, hi = framebuffer_range(r32)
             rec: dict[str, Any] = {"nonfinite_f32": nonfinite_pixels(r32), "nonfinite_f64": nonfinite_pixels(r64),
-                                   "f32_vs_f64": pair_stats(r64, r32)}
+                                   "framebuffer_min": lo, "framebuffer_max": hi,
+                                   "f32_vs_f64": pair_stats(r64, r32, referred)}
             if perturbed is not None:
                 try:
                     rp = render_heuristic(perturbed, shading=shading, dtype="float64")
                     rec["nonfinite_perturbed"] = nonfinite_pixels(rp)
-                    rec["perturbation"] = pair_stats(r64, rp)
+                    rec["perturbation"] = pair_stats(r64, rp, referred)
                 except CompareError as exc:
                     rec["perturbation"] = PairStats(outcome="error", reason=_raised(exc))
             if control is not None:
                 try:
                     rc = render_heuristic(control, shading=shading, dtype="float64")
-                    rec["vs_control"] = pair_stats(rc, r64)
+                    rec["vs_control"] = pair_stats(rc, r64, referred)
                 except CompareError as exc:
                     rec["vs_control"] = PairStats(outcome="error", reason=_raised(exc))
         out[shading] = HeuristicCheck(**rec, warnings=_record_warnings(caught))
@@ -201,6 +236,23 @@ def _gl(scene) -> GLCheck:
                    path=(g.extras or {}).get("path"), warnings=_record_warnings(caught))
 
 
+def _reference_vs_control(scene, control, spp: int, seed: int, cache: bool,
+                          cache_dir: str | None) -> PairStats:
+    """The reference of ``scene`` against the reference of its ``control`` (same spp and seed)."""
+    from compare.reference import render_reference
+
+    kw = {"spp": spp, "seed": seed, "noise_target_p95": None, "cache": cache, "cache_dir": cache_dir,
+          "progress": False}
+    try:
+        a = render_reference(control, **kw)
+        b = render_reference(scene, **kw)
+    except ReferenceUnavailableError as exc:
+        return PairStats(outcome="unavailable", reason=str(exc))
+    except CompareError as exc:
+        return PairStats(outcome="error", reason=_raised(exc))
+    return pair_stats(a, b)
+
+
 def _reference(scene, spp_levels: tuple[int, ...], seed: int, cache: bool,
                cache_dir: str | None) -> ReferenceCheck:
     from compare.reference import render_reference
@@ -226,6 +278,19 @@ def _reference(scene, spp_levels: tuple[int, ...], seed: int, cache: bool,
                           warnings=_record_warnings(caught))
 
 
+def _heuristic_bounds(shading: str, h: dict[str, Any]) -> list[str]:
+    """Problems of one shading mode's bounds: a clamped framebuffer outside [0, 1], a metric NaN."""
+    out = []
+    lo, hi = h.get("framebuffer_min"), h.get("framebuffer_max")
+    if lo is not None and (lo < -FB_ROUNDING or hi > 1.0 + FB_ROUNDING):
+        out.append(f"{shading}: clamped framebuffer spans [{lo:.4g}, {hi:.4g}], outside [0, 1]")
+    for what in ("f32_vs_f64", "perturbation", "vs_control"):
+        n = (h.get(what) or {}).get("nonfinite_metric")
+        if n:
+            out.append(f"{shading}: {n} non-finite ΔE00 between finite renders ({what})")
+    return out
+
+
 def verdict(case: StabilityCase, rec: dict[str, Any]) -> tuple[str, str]:
     """The case's verdict (``"stable"``, ``"unstable"``, ``"rejected (invalid input)"``) and reason.
 
@@ -249,6 +314,7 @@ def verdict(case: StabilityCase, rec: dict[str, Any]) -> tuple[str, str]:
             problems.append(f"heuristic {shading} raised {h['reason']}")
             continue
         nonfinite += h["nonfinite_f32"] + h["nonfinite_f64"] + (h["nonfinite_perturbed"] or 0)
+        problems += _heuristic_bounds(shading, h)
         m = h["f32_vs_f64"]["max"]
         if m is not None:
             f32_max = max(f32_max, m)
@@ -269,6 +335,17 @@ def verdict(case: StabilityCase, rec: dict[str, Any]) -> tuple[str, str]:
     ref = rec["reference"]
     if ref["outcome"] == "ok":
         nonfinite += ref["nonfinite"]
+    if rec.get("dropped_faces"):
+        facts.append(f"{rec['dropped_faces']} zero-area faces dropped at load")
+    rvc = rec.get("reference_vs_control") or {}
+    if rvc.get("frac_above_5") is not None:
+        facts.append(f"reference vs {case.control}: {100 * rvc['frac_above_5']:.2f} % of pixels above "
+                     f"5 ΔE00 (max {rvc['max']:.3g})")
+        if rvc["frac_above_5"] > SCALE_FRAC_ABOVE_5:
+            problems.append(f"reference differs from {case.control} by > 5 ΔE00 on "
+                            f"{100 * rvc['frac_above_5']:.2f} % of pixels (allowed {100 * SCALE_FRAC_ABOVE_5:g} %)")
+    elif rvc and rvc.get("outcome") not in (None, "ok", "unavailable"):
+        problems.append(f"reference vs control failed: {rvc['reason']}")
     if nonfinite:
         problems.insert(0, f"{nonfinite} non-finite pixels")
     facts.append(f"{nonfinite} non-finite")
@@ -343,12 +420,16 @@ def run_case(item: dict[str, Any]) -> dict[str, Any]:
             control = None
             if case.control:
                 control = _load(write_case(get_case(case.control), tmp_path / "control"))
-            rec["heuristic"] = _heuristic(scene, perturbed, control, tuple(item["shadings"]))
+            rec["dropped_faces"] = _dropped_faces(scene)
+            rec["heuristic"] = _heuristic(scene, perturbed, control, tuple(item["shadings"]), case.referred)
             rec["gl"] = _gl(scene) if item.get("gl", True) else GLCheck(outcome="not_run")
             spp = tuple(item.get("spp", ()))
-            rec["reference"] = (_reference(scene, spp, int(item.get("seed", 0)), bool(item.get("cache", True)),
-                                           item.get("cache_dir"))
+            seed, cache, cache_dir = int(item.get("seed", 0)), bool(item.get("cache", True)), item.get("cache_dir")
+            rec["reference"] = (_reference(scene, spp, seed, cache, cache_dir)
                                 if spp else ReferenceCheck(outcome="not_run"))
+            if spp and control is not None and case.reference_control:
+                rec["reference_vs_control"] = _reference_vs_control(scene, control, spp[-1], seed, cache,
+                                                                    cache_dir)
     rec.setdefault("perturbation_load_error", None)
     rec.setdefault("heuristic", {})
     rec.setdefault("gl", GLCheck(outcome="not_run"))
