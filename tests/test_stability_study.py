@@ -140,7 +140,11 @@ def test_reference_converges_on_the_control_case(tmp_path):
 
 #: Cases where Mesa and the heuristic renderer legitimately part: a singular input (d = 0), a knife
 #: edge (the empty cone of cutoff 0, decided by rounding) and zero vertex normals (see docs/stability.md).
-MESA_KNIFE_EDGES = {"point_light_on_surface", "spot_cutoff_0", "degenerate_mesh"}
+MESA_KNIFE_EDGES = {"point_light_on_surface", "spot_cutoff_0", "degenerate_mesh",
+                    # Mesa interpolates a sliver's colours with float weights E / area, area ≈ 0
+                    # (its UNORM framebuffer clamps the ±1e3 results); the heuristic renderer
+                    # uses the snapped triangle's weights there (docs/stability.md)
+                    "collinear_slivers"}
 
 
 @pytest.mark.gl
@@ -154,3 +158,62 @@ def test_mesa_agrees_with_the_heuristic_on_stiff_cases():
         assert gl["nonfinite"] == 0, c["name"]
         # the oracle tolerance of an 8-bit step (~0.4 ΔE00) is met with a wide margin on these
         assert gl["vs_heuristic"]["max"] < MESA_DE, (c["name"], gl["vs_heuristic"])
+
+
+def _quick(name):
+    return run_case({"name": name, "spp": (), "seed": 0, "shadings": ("gouraud", "phong"), "gl": False})
+
+
+def test_collinear_slivers_give_a_bounded_framebuffer():
+    """Before: float barycentrics E / area with area ≈ 0 gave a clamped framebuffer from -2452 to 95.
+    The exactly collinear faces are dropped (counted); the slivers' pixels use the snapped
+    triangle's weights, so every colour is a convex combination of clamped vertex colours."""
+    from compare.stability.study import FB_ROUNDING
+    rec = _quick("collinear_slivers")
+    assert rec["verdict"] == "stable", rec["reason"]
+    assert rec["dropped_faces"] == 60 and "60 zero-area faces dropped" in rec["reason"]
+    for h in rec["heuristic"].values():
+        assert h["nonfinite_f32"] == h["nonfinite_f64"] == 0
+        assert 0.0 <= h["framebuffer_min"] and h["framebuffer_max"] <= 1.0 + FB_ROUNDING
+
+
+def test_far_spot_of_exponent_1e4_is_finite_and_precise_in_float64():
+    """s^1e4 ≈ 2^-1023.75 across the floor: Dr.Jit's float64 exp2 gave -inf there (the float32 and
+    float64 images then differed by 17.5 ΔE00); the true value is ~1e-308, i.e. black."""
+    rec = _quick("spot_exponent_1e4_cutoff_89_999")
+    assert rec["verdict"] == "stable", rec["reason"]
+    for h in rec["heuristic"].values():
+        assert h["nonfinite_f64"] == 0 and h["f32_vs_f64"]["max"] < F32_DE
+
+
+def test_tiny_direction_renders_as_its_unit_direction():
+    rec = _quick("tiny_direction")
+    assert rec["verdict"] == "stable", rec["reason"]
+    for h in rec["heuristic"].values():
+        # the loader's power-of-two scaling is exact: the same light as the baseline's (-1, -1, -1)
+        # up to the last bit of the normalisation (1e-3: 10x float32 rounding through ΔE00)
+        assert h["vs_control"]["max"] < 1e-3 and h["vs_control"]["coverage_changed"] == 0
+
+
+def test_bright_scene_referred_comparison_is_finite():
+    """k2 = 1e-15: scene-referred C* ~ 1e7, where C*^7 overflowed float32 (NaN, uncounted)."""
+    rec = _quick("bright_red_k2_1e-15")
+    assert rec["verdict"] == "stable", rec["reason"]
+    for h in rec["heuristic"].values():
+        st = h["f32_vs_f64"]
+        assert st["nonfinite_metric"] == 0 and np.isfinite(st["max"]) and st["pixels"] > 0
+
+
+@pytest.mark.reference
+@pytest.mark.parametrize("name", ["shadow_1e-6", "shadow_1e6"])
+def test_shadowed_scene_reference_does_not_depend_on_scale(name, tmp_path):
+    """The reference of the contact-shadow scene scaled by 1e-6 (1e6) against the unit scene, same
+    spp and seed: before the translation rescaled the scene, 19 % of the 1e-6 scene's pixels
+    differed by more than 5 ΔE00 (max 52.8; the shadow vanished)."""
+    from compare.stability.study import SCALE_FRAC_ABOVE_5
+    rec = run_case({"name": name, "spp": (4, 16), "seed": 0, "shadings": ("gouraud",), "gl": False,
+                    "cache": False, "cache_dir": str(tmp_path)})
+    vs = rec["reference_vs_control"]
+    assert vs["outcome"] == "ok", vs["reason"]
+    assert vs["coverage_changed"] == 0 and vs["frac_above_5"] <= SCALE_FRAC_ABOVE_5
+    assert rec["verdict"] == "stable", rec["reason"]

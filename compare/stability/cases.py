@@ -163,6 +163,16 @@ def _spot(doc: dict[str, Any], cutoff: float, exponent: float,
     return out
 
 
+def _far_spot(doc: dict[str, Any]) -> dict[str, Any]:
+    """A spot of exponent 1e4 at 1e4 above the floor, its axis θ0 off the floor's centre with
+    1e4·log2(cos θ0) = −1023.75: the floor spans ±2e-4 rad around θ0, so s^e = 2^(1e4·log2 s)
+    crosses the exponents (−1024, −1023.5] on a band of about a fifth of its pixels."""
+    theta = math.acos(2.0 ** (-1023.75 / 1e4))
+    out = _spot(doc, 89.999, 1e4, (math.sin(theta), -math.cos(theta), 0.0))
+    out["lights"][0]["position"] = [0.0, 1e4, 0.0]
+    return out
+
+
 def _fog(doc: dict[str, Any], **fog: Any) -> dict[str, Any]:
     out = copy.deepcopy(doc)
     out["fog"] = {"color": [0.6, 0.6, 0.7], **fog}
@@ -327,9 +337,10 @@ def _cases() -> list[StabilityCase]:
         StabilityCase("collinear_slivers", "60 exactly collinear triangles (dropped at load) and 400 slivers "
                       "of float area ~1e-7 px² that snapping gives pixels: the clamped framebuffer stays in [0, 1]",
                       _sliver_scene("collinear_slivers", ""), files={"slivers.obj": _sliver_obj()}),
-        StabilityCase("spot_exponent_1e4_cutoff_89_999", "spot exponent 10^4 at cutoff 89.999°: s^e spans "
-                      "2^-1024, where Dr.Jit's float64 exp2 returned -inf",
-                      _spot(pl("spot_exponent_1e4_cutoff_89_999", ""), 89.999, 1e4)),
+        StabilityCase("spot_exponent_1e4_cutoff_89_999", "spot exponent 10^4 at cutoff 89.999°, 10^4 above "
+                      "the floor with its axis 21.33° off it: s^e ≈ 2^-1023.75 across the floor, where "
+                      "Dr.Jit's float64 exp2 returned -inf (and -inf times a zero ambient NaN)",
+                      _far_spot(pl("spot_exponent_1e4_cutoff_89_999", ""))),
         StabilityCase("tiny_direction", "a light direction of length 1.7e-300: 0 in float32 and in "
                       "np.linalg.norm; must render as the baseline's (-1, -1, -1)",
                       _with(sph("tiny_direction", ""), "lights.0.direction", [-1e-300, -1e-300, -1e-300]),
