@@ -143,3 +143,24 @@ def test_the_reference_translation_uses_the_same_meshes():
     scene = _mesh_scene(BLOB)
     shape, _ = plan_shape(scene, 0, None, {})
     assert shape["positions"] is meshes.object_mesh(scene, 0).positions
+
+
+def test_cancelling_windings_and_zero_area_faces(tmp_path):
+    """Two triangles of one flat quad wound oppositely: their normals cancel at the shared
+    vertices (a warning says so); a third, exactly collinear face has zero area and is dropped."""
+    import warnings
+
+    from compare.core.errors import NumericalWarning
+    from compare.scene.geometry_cache import GeometryCache
+    from compare.scene.model import SceneObject
+
+    obj_file = tmp_path / "wound.obj"
+    obj_file.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 2 0\n"
+                        "f 1 2 3\nf 1 4 3\nf 1 3 5\n", encoding="utf-8")
+    obj = SceneObject(shape="mesh", file=obj_file, normals="angle")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        p, n, f, dropped = GeometryCache().world_mesh(obj, key="objects[0].file")
+    assert dropped == 1 and f.shape == (2, 3)          # (0,0), (1,1), (2,2) are collinear
+    msgs = [str(w.message) for w in caught if issubclass(w.category, NumericalWarning)]
+    assert len(msgs) == 1 and "2 drawn vertices have a zero normal" in msgs[0]

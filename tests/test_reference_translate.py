@@ -105,3 +105,27 @@ def test_ambient_goes_to_a_hidden_environment():
     np.testing.assert_allclose(env["radiance"]["value"], (0.3, 0.3, 0.3))   # global + directional's
     assert "lights[1].ambient" in p.left_out and p.compositing == "film_alpha"
     assert p.scene_dict["integrator"]["hide_emitters"] is True
+
+
+def test_negative_global_ambient_is_noted_where_it_is_clipped():
+    from compare.reference.translate import plan_scene
+    m = Material(name="m", ambient=(0.2, 0.2, 0.2), diffuse=(0.5, 0.5, 0.5))
+    p = plan_scene(scene(materials=(m,), light_model=LightModel(ambient=(-0.1, 0.2, 0.2))))
+    assert "negative" in p.left_out["light_model.ambient"]
+    np.testing.assert_allclose(p.scene_dict["ambient_environment"]["radiance"]["value"], (0.0, 0.2, 0.2))
+
+
+def test_small_scenes_are_rescaled_exactly_and_keep_their_image():
+    """A scene of size 1e-6 is planned at a size >= 8 by a power of two: every length times k,
+    k2 / k² (the inverse-square light's intensity is 1/k2 at the new unit); unit scenes unchanged."""
+    from compare.reference.translate import plan_scene
+    from compare.reference.unit_scale import scaled_scene, scene_extent, unit_scale_factor
+    base = scene(lights=(Light(kind="point", position=(1, 2, 3), attenuation=(0, 0, 0.5)),))
+    assert unit_scale_factor(base) == 1.0 and "unit_scale" not in plan_scene(base).settings
+    tiny = scaled_scene(base, 2.0 ** -20)                     # the same scene at ~1e-6
+    k = unit_scale_factor(tiny)
+    assert math.log2(k).is_integer() and 8 <= k * scene_extent(tiny) < 16
+    p_tiny, p_base = plan_scene(tiny), plan_scene(scaled_scene(base, k * 2.0 ** -20))
+    assert p_tiny.settings["unit_scale"] == k
+    assert p_tiny.scene_dict["light_0"] == p_base.scene_dict["light_0"]     # exact: powers of two
+    assert scaled_scene(tiny, 1.0) is tiny

@@ -449,6 +449,10 @@ def plan_scene(scene: Scene, *, tessellation: int | None = None) -> Plan:
                 notes[f"lights[{i}].ambient"] = (
                     "per-light ambient of an attenuated or spot light varies with position in "
                     "OpenGL; a constant environment cannot express it: left out")
+    if (env < 0).any():
+        notes["light_model.ambient"] = (
+            f"the ambient sum {tuple(float(c) for c in env)} has negative components: OpenGL "
+            "subtracts them, no environment emits negative radiance: clipped to 0 in the reference")
     env = np.maximum(env, 0.0)
     env_rgb = tuple(float(c) for c in env)
     has_env = features.has_ambient and max(env_rgb) > 0
