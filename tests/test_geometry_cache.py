@@ -160,7 +160,7 @@ def test_cancelling_windings_and_zero_area_faces(tmp_path):
     obj = SceneObject(shape="mesh", file=obj_file, normals="angle")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        p, n, f, dropped = GeometryCache().world_mesh(obj, key="objects[0].file")
+        _, _, f, dropped = GeometryCache().world_mesh(obj, key="objects[0].file")
     assert dropped == 1 and f.shape == (2, 3)          # (0,0), (1,1), (2,2) are collinear
     msgs = [str(w.message) for w in caught if issubclass(w.category, NumericalWarning)]
     assert len(msgs) == 1 and "2 drawn vertices have a zero normal" in msgs[0]
