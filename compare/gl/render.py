@@ -192,8 +192,9 @@ def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear
     (H, W) int32 from a second, unlit pass, ``xyz`` as the heuristic renderer computes it, and
     ``extras["path"]`` ("fixed-function" or "glsl") with ``extras["glsl_reasons"]``.
     """
-    from compare.heuristic.render import _check_args, _has_specular, display_xyz, workflow_encoder
+    from compare.heuristic.render import _check_args, display_xyz, workflow_encoder
     from compare.heuristic.transform import look_at, perspective
+    from compare.scene.features import has_specular_term
     if dtype != "float32":
         raise InputError(f"dtype={dtype!r}: the GL backend computes in float32 (allowed: float32)")
     _check_args(shading, workflow, specular, "float32", tessellation)
@@ -222,7 +223,7 @@ def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear
                 np.ascontiguousarray(m.normals, dtype=np.float32),
                 np.ascontiguousarray(m.faces, dtype=np.uint32), int(m.object_index)) for m in meshes]
         _draw_lit(GL, scene, vbo, view, proj, enc, shading=shading, specular=specular, clamp=clamp,
-                  use_glsl=use_glsl, has_spec=_has_specular(scene))
+                  use_glsl=use_glsl, has_spec=has_specular_term(scene))
         fb = ctx.read()[..., :3]
         t2 = time.perf_counter()
         _draw_ids(GL, vbo, view, proj)

@@ -24,6 +24,7 @@ from compare.core.colour import SRGB_TO_XYZ, srgb_decode, srgb_encode
 from compare.core.errors import InputError, NumericalWarning, RenderError
 from compare.core.llvm import FIX_HINT, drjit_llvm_usable
 from compare.core.result import RenderResult
+from compare.scene.features import has_specular_term
 from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS, Scene
 from compare.scene.schema import tessellation_range
 
@@ -166,11 +167,6 @@ def _backend(name: str) -> str:
     return name
 
 
-def _has_specular(scene: Scene) -> bool:
-    lit = any(c != 0 for L in scene.lights for c in L.specular)
-    return lit and any(c != 0 for i in range(len(scene.objects)) for c in scene.object_material(i).specular)
-
-
 def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear",
                      specular: str | None = None, tessellation: int | None = None,
                      dtype: str = "float32", clamp: bool = True, meshes=None,
@@ -242,7 +238,7 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     left_out = {}
     if not scene.fog.enabled:
         left_out["fog"] = "scene has no fog"
-    if not _has_specular(scene):
+    if not has_specular_term(scene):
         left_out["specular"] = "every Ks (or every light's specular) is 0"
     return RenderResult(
         framebuffer=fb, object_id=oid, xyz=xyz, wall_s=wall,
@@ -372,7 +368,7 @@ def build_frame(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dt
     win_v, w_v, tri, parent, B = assemble(clip, soup.faces, W, H)
     fog, fog_color = gl_fog_state(scene.fog, enc(scene.fog.color), dtype)
     light_kw = {"scene_ambient": enc(lm.ambient).astype(dtype), "local_viewer": lm.local_viewer,
-                    "specular": specular if _has_specular(scene) else None,
+                    "specular": specular if has_specular_term(scene) else None,
                     "separate_specular": lm.separate_specular, "clamp": clamp}
     return Frame(W=W, H=H, dtype=dtype, shading=shading, Pe=Pe, Ne=Ne, vertex_object=soup.vertex_object,
                  faces=soup.faces, win_v=win_v, w_v=w_v, tri=tri, parent=parent, bary=B,

@@ -203,6 +203,19 @@ def _sweep(scene: Scene, f: dict) -> tuple[dict[str, tuple], dict[str, str]]:
     return axes, why
 
 
+def specular_parts(scene: Scene) -> tuple[bool, bool]:
+    """(some object's material has Ks > 0, some light has a non-zero specular colour)."""
+    any_ks = any(scene.object_material(i).has_specular for i in range(len(scene.objects)))
+    return any_ks, any(_nonzero(li.specular) for li in scene.lights)
+
+
+def has_specular_term(scene: Scene) -> bool:
+    """Whether OpenGL's specular term can be non-zero anywhere in ``scene`` (Ks·Ls ≠ 0 for some
+    object and light): the one rule the heuristic's kernels and the reference's plan both use."""
+    any_ks, spec_lights = specular_parts(scene)
+    return any_ks and spec_lights
+
+
 def _analyse(scene: Scene) -> tuple[dict, dict[str, str], dict[str, tuple]]:
     left: dict[str, str] = {}
     lit = _lit(scene)
@@ -213,9 +226,8 @@ def _analyse(scene: Scene) -> tuple[dict, dict[str, str], dict[str, tuple]]:
     if not has_fog:
         left["fog"] = why
 
-    any_ks = any(m.has_specular for m in mats)
-    spec_lights = any(_nonzero(li.specular) for li in scene.lights)
-    has_specular = any_ks and spec_lights
+    any_ks, spec_lights = specular_parts(scene)
+    has_specular = has_specular_term(scene)
     if not has_specular:
         left["specular"] = ("every object has Ks = 0: no specular term" if not any_ks
                             else "no light has a non-zero specular colour: no specular term")
