@@ -226,7 +226,7 @@ def _analyse(scene: Scene) -> tuple[dict, dict[str, str], dict[str, tuple]]:
     if not has_fog:
         left["fog"] = why
 
-    any_ks, spec_lights = specular_parts(scene)
+    any_ks = specular_parts(scene)[0]
     has_specular = has_specular_term(scene)
     if not has_specular:
         left["specular"] = ("every object has Ks = 0: no specular term" if not any_ks
