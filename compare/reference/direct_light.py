@@ -43,6 +43,8 @@ colour is composited afterwards, as for the stock integrators.
 
 from __future__ import annotations
 
+from compare.heuristic.fog import fog_factor
+
 ROLE_SEP = "__gl_"
 ROLES = ("ds", "d", "s", "a", "env")
 
@@ -112,17 +114,8 @@ def register_ladder_direct(mi) -> None:
             return dr.exp(-self.sigma_t * dr.minimum(s, 1e30))
 
         def _gl_fog_factor(self, c):
-            """OpenGL's fog factor f(c), GL 2.1 eqs. 3.24-3.26, clamped to [0, 1]."""
-            if self.gl_fog == "linear":
-                if self.fog_end == self.fog_start:
-                    f = dr.select(c < self.fog_end, 1.0, 0.0)
-                else:
-                    f = (self.fog_end - c) / (self.fog_end - self.fog_start)
-            elif self.gl_fog == "exp":
-                f = dr.exp(-self.fog_density * c)
-            else:
-                f = dr.exp(-dr.square(self.fog_density * c))
-            return dr.clip(f, 0.0, 1.0)
+            """OpenGL's fog factor f(c), GL 2.1 eqs. 3.24-3.26, clamped to [0, 1]: the heuristic's."""
+            return fog_factor(c, self.gl_fog, self.fog_density, self.fog_start, self.fog_end)
 
         def _gl_terms(self, scene, sampler, si, bsdf, active):
             ctx = mi.BSDFContext()

@@ -27,6 +27,8 @@ illuminant one (D65-based, as stock emitters use), so ``Ke`` matches an ``area``
 
 from __future__ import annotations
 
+from compare.heuristic.arrays import ops_for
+
 #: Attribute names the integrator reads.
 AMBIENT, EMISSION = "ambient", "emission"
 
@@ -84,7 +86,7 @@ def register_gl_material(mi) -> None:
                 base = n_z * dr.normalize(hv).z
                 ok = (nl > 0) & (dr.squared_norm(hv) > 0)
             base = dr.maximum(base, 0.0)
-            spec = dr.power(base, self.q) if self.q != 0 else 1.0 + 0.0 * base   # 0^0 = 1 (GL)
+            spec = ops_for(base).power(base, self.q)      # the kernels' power: 0^0 = 1 (GL), no -inf
             return dr.select(ok, spec, 0.0)
 
         def eval(self, ctx, si, wo, active=True):

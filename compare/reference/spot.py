@@ -25,6 +25,8 @@ import math
 
 import numpy as np
 
+from compare.heuristic.lighting import attenuation, spot_factor
+
 
 def register_glspot(mi) -> None:
     """Register ``glspot`` for the current Mitsuba variant (idempotent per variant)."""
@@ -58,10 +60,8 @@ def register_glspot(mi) -> None:
         def _spot(self, cos_theta):
             if not self.is_spot:
                 return 1.0 + 0.0 * cos_theta
-            inside = cos_theta >= self.cos_cutoff
-            c = dr.maximum(cos_theta, 0.0)
-            # 0^0 = 1 as in OpenGL (exponent 0: uniform cone); pow(c, 0) is 1 in drjit too.
-            return dr.select(inside, dr.power(c, self.exponent) if self.exponent != 0 else 1.0, 0.0)
+            # the heuristic's spot factor: strict s > cos cutoff (Mesa's SLT), 0^0 = 1 (GL)
+            return spot_factor(cos_theta, self.cos_cutoff, self.exponent)
 
         def sample_direction(self, it, sample, active=True):
             # Default-constructed and every field set: dr.zeros() cannot build these in the
@@ -88,11 +88,7 @@ def register_glspot(mi) -> None:
             si.t = mi.Float(0.0)
             si.time = it.time
             si.uv = mi.Point2f(0.0)
-            k0, k1, k2 = self.k
-            if k0 == 0.0 and k1 == 0.0:
-                att = inv * inv * (1.0 / k2)
-            else:
-                att = dr.rcp(k0 + k1 * dist + k2 * dist * dist)
+            att = attenuation(dist, self.k)           # GL 2.1 eq. 2.4, the heuristic's
             value = self.intensity.eval(si, active) * (falloff * att)
             return ds, dr.select(active & (falloff > 0), value, 0.0)
 

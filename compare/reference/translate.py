@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from compare.core.errors import RenderError
+from compare.heuristic.lighting import attenuation
 from compare.scene.model import Light, Scene
 
 from .unit_scale import unit_scaled
@@ -168,7 +169,7 @@ def attenuation_scale(scene: Scene, light: Light) -> tuple[float, str | None]:
     if k0 == 0.0 and k1 == 0.0:
         return 1.0 / k2, None
     d = reference_distance(scene, light)
-    att = k0 + k1 * d + k2 * d * d
+    att = 1.0 / float(attenuation(d, (k0, k1, k2)))
     note = (f"attenuation (k0, k1, k2) = ({k0:g}, {k1:g}, {k2:g}) has no physical counterpart: "
             f"the reference is inverse-square, equal to OpenGL at d_ref = {d:.6g}; the falloff "
             "difference elsewhere is measured")
