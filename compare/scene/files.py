@@ -16,9 +16,10 @@ which is reported here with the limit instead.
 from __future__ import annotations
 
 import os
-import re
 import stat
 from pathlib import Path
+
+import numpy as np
 
 from compare.core.errors import SceneError
 
@@ -109,62 +110,54 @@ def read_bytes(path: Path, *, what: str, max_bytes: int, file: object = None,
 
 
 # ------------------------------------------------------------------------------------------------
-# PLY header (Turk 1994, "The PLY polygon file format"; the header grammar plyfile implements)
-
-_PLY_SCALAR_BYTES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2,
-                     "uint16": 2, "int": 4, "uint": 4, "int32": 4, "uint32": 4, "float": 4, "float32": 4,
-                     "double": 8, "float64": 8}
-_PLY_INTEGER = {"char", "uchar", "int8", "uint8", "short", "ushort", "int16", "uint16", "int", "uint",
-                "int32", "uint32"}
-_FACE_INDEX_NAMES = ("vertex_indices", "vertex_index")
+# PLY header: read with the mesh reader's own parser (compare.scene.meshfile.parse_ply_header)
 
 
 def check_ply_header(path: Path, *, file: object = None, key: str | None = None) -> None:
     """Refuse a PLY whose header cannot describe a mesh the reader should parse.
 
-    Checks, from the header alone (at most :data:`MAX_PLY_HEADER` bytes read): face indices
-    stored as a float type (a reader would truncate them to other vertices); an element count
-    that is not a non-negative integer; counts that need more bytes than the file has (each
-    binary element takes at least the sum of its scalar sizes, each ASCII one at least one byte
-    per property), which would otherwise make the reader allocate for 10¹² elements. Anything
-    the header does not settle (a malformed line, a missing ``end_header``) is left to the reader.
+    Checks, from the header alone (at most :data:`MAX_PLY_HEADER` bytes read, parsed by the
+    reader's :func:`compare.scene.meshfile.parse_ply_header`): face indices stored as a float type
+    (a reader would truncate them to other vertices); counts that need more bytes than the file
+    has (each binary element takes at least the sum of its scalar sizes, each ASCII one at least
+    one byte per property), which would otherwise make the reader allocate for 10¹² elements.
+    A header the parser refuses (a malformed line, a missing ``end_header``) is left to the reader,
+    which gives the parser's message.
     """
+    from compare.scene import meshfile
+
     size = regular_file(path, what="mesh file", max_bytes=MAX_MESH_BYTES, file=file, key=key).st_size
     head = read_bytes(path, what="mesh file", max_bytes=MAX_MESH_BYTES, file=file, key=key,
                       limit=MAX_PLY_HEADER)
-    end = re.search(rb"(?:^|\n)end_header\r?\n", head)
-    if not head.startswith(b"ply") or end is None:
-        return
-    body = size - end.end()
     try:
-        lines = head[: end.start()].decode("ascii").splitlines()
-    except UnicodeDecodeError:
+        header = meshfile.parse_ply_header(head)
+    except meshfile.PlyHeaderError:
         return
+    body = size - header.body_offset
     shown = f"got {str(path)!r}: "
-    fmt = next((ln.split()[1] for ln in lines if ln.startswith("format ") and len(ln.split()) > 1), "ascii")
-    elements: list[tuple[str, str, list[list[str]]]] = []
-    for ln in lines:
-        parts = ln.split()
-        if parts[:1] == ["element"] and len(parts) == 3:
-            elements.append((parts[1], parts[2], []))
-        elif parts[:1] == ["property"] and elements:
-            elements[-1][2].append(parts[1:])
     needed = 0
-    for name, count, props in elements:
-        if not (count.isascii() and count.isdigit()) or len(count) > 18:
-            raise SceneError(f"{shown}corrupt PLY header (element {name!r} has count {count!r}, "
-                             "expected a non-negative integer below 10^18)", file=file, key=key)
-        for prop in props:
-            if name == "face" and len(prop) == 4 and prop[0] == "list" and prop[3] in _FACE_INDEX_NAMES \
-                    and prop[2] not in _PLY_INTEGER:
-                raise SceneError(f"{shown}PLY face indices of type {prop[2]!r}, expected an integer type "
-                                 f"({', '.join(sorted(_PLY_INTEGER))})", file=file, key=key)
-        if fmt == "ascii":
-            per = max(len(props), 1)
+    for el in header.elements:
+        _check_face_index_type(el, shown, file, key)
+        if header.format == "ascii":
+            per = max(len(el.properties), 1)
         else:
-            per = sum(_PLY_SCALAR_BYTES.get(p[1] if p[0] == "list" else p[0], 1) for p in props if p)
-        needed += int(count) * per
+            per = sum(int(np.dtype(p.count_dtype or p.dtype).itemsize) for p in el.properties)
+        needed += el.count * per
         if needed > body:
-            raise SceneError(f"{shown}corrupt PLY file (truncated: its header claims {count} {name} elements, which need "
-                             f"at least {needed} bytes; the file has {body} after the header)",
+            raise SceneError(f"{shown}corrupt PLY file (truncated: its header claims {el.count} {el.name} elements, "
+                             f"which need at least {needed} bytes; the file has {body} after the header)",
                              file=file, key=key)
+
+
+def _check_face_index_type(element, shown: str, file, key) -> None:
+    """Face indices of a float type would be truncated to other vertices: refused."""
+    from compare.scene import meshfile
+
+    for prop in element.properties:
+        if element.name == "face" and prop.count_dtype is not None \
+                and prop.name in meshfile.FACE_INDEX_NAMES and prop.dtype.startswith("f"):
+            type_name = next(n for n, c in meshfile.PLY_TYPES.items() if c == prop.dtype)
+            integers = sorted(n for n, c in meshfile.PLY_TYPES.items() if not c.startswith("f"))
+            raise SceneError(f"{shown}PLY face indices of type {type_name!r}, expected an integer "
+                             f"type ({', '.join(integers)})", file=file, key=key)
+

@@ -65,6 +65,10 @@ class _Bad(Exception):
     """A format problem inside a reader; turned into a SceneError naming the file."""
 
 
+#: What :func:`parse_ply_header` raises for a header it refuses (the reason is the message).
+PlyHeaderError = _Bad
+
+
 @dataclass(frozen=True)
 class PlyProperty:
     name: str
