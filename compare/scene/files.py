@@ -2,7 +2,9 @@
 
 A path from a scene file can be anything: a directory, a FIFO that blocks the first ``open``
 forever, ``/dev/zero`` that never ends, a name longer than the file system allows, a NUL byte,
-a PLY header that claims 10¹² vertices in a 1 KB file. Each check here turns one of those into
+a PLY header that claims 10¹² vertices in a 1 KB file (checked by
+:func:`compare.scene.meshfile.check_ply_header` with these functions and the reader's own header
+parser). Each check here turns one of those into
 a :class:`~compare.core.errors.SceneError` naming the file and the key *before* the file is opened:
 :func:`regular_file` uses :func:`os.stat` (which never blocks), and :func:`read_bytes` opens
 with ``O_NONBLOCK`` and re-checks the open descriptor, so a file swapped for a FIFO between the
@@ -18,8 +20,6 @@ from __future__ import annotations
 import os
 import stat
 from pathlib import Path
-
-import numpy as np
 
 from compare.core.errors import SceneError
 
@@ -107,57 +107,3 @@ def read_bytes(path: Path, *, what: str, max_bytes: int, file: object = None,
     finally:
         if fd >= 0:
             os.close(fd)
-
-
-# ------------------------------------------------------------------------------------------------
-# PLY header: read with the mesh reader's own parser (compare.scene.meshfile.parse_ply_header)
-
-
-def check_ply_header(path: Path, *, file: object = None, key: str | None = None) -> None:
-    """Refuse a PLY whose header cannot describe a mesh the reader should parse.
-
-    Checks, from the header alone (at most :data:`MAX_PLY_HEADER` bytes read, parsed by the
-    reader's :func:`compare.scene.meshfile.parse_ply_header`): face indices stored as a float type
-    (a reader would truncate them to other vertices); counts that need more bytes than the file
-    has (each binary element takes at least the sum of its scalar sizes, each ASCII one at least
-    one byte per property), which would otherwise make the reader allocate for 10¹² elements.
-    A header the parser refuses (a malformed line, a missing ``end_header``) is left to the reader,
-    which gives the parser's message.
-    """
-    from compare.scene import meshfile
-
-    size = regular_file(path, what="mesh file", max_bytes=MAX_MESH_BYTES, file=file, key=key).st_size
-    head = read_bytes(path, what="mesh file", max_bytes=MAX_MESH_BYTES, file=file, key=key,
-                      limit=MAX_PLY_HEADER)
-    try:
-        header = meshfile.parse_ply_header(head)
-    except meshfile.PlyHeaderError:
-        return
-    body = size - header.body_offset
-    shown = f"got {str(path)!r}: "
-    needed = 0
-    for el in header.elements:
-        _check_face_index_type(el, shown, file, key)
-        if header.format == "ascii":
-            per = max(len(el.properties), 1)
-        else:
-            per = sum(int(np.dtype(p.count_dtype or p.dtype).itemsize) for p in el.properties)
-        needed += el.count * per
-        if needed > body:
-            raise SceneError(f"{shown}corrupt PLY file (truncated: its header claims {el.count} {el.name} elements, "
-                             f"which need at least {needed} bytes; the file has {body} after the header)",
-                             file=file, key=key)
-
-
-def _check_face_index_type(element, shown: str, file, key) -> None:
-    """Face indices of a float type would be truncated to other vertices: refused."""
-    from compare.scene import meshfile
-
-    for prop in element.properties:
-        if element.name == "face" and prop.count_dtype is not None \
-                and prop.name in meshfile.FACE_INDEX_NAMES and prop.dtype.startswith("f"):
-            type_name = next(n for n, c in meshfile.PLY_TYPES.items() if c == prop.dtype)
-            integers = sorted(n for n, c in meshfile.PLY_TYPES.items() if not c.startswith("f"))
-            raise SceneError(f"{shown}PLY face indices of type {type_name!r}, expected an integer "
-                             f"type ({', '.join(integers)})", file=file, key=key)
-

@@ -31,7 +31,7 @@ import numpy as np
 
 from compare.core.colour import srgb_decode
 from compare.core.errors import InputError, SceneError
-from compare.scene import files
+from compare.scene import files, meshfile
 from compare.scene import schema as S
 from compare.scene.model import (
     Camera,
@@ -477,7 +477,7 @@ def _mesh_file(c: _Ctx, key: str, v: Any) -> Path:
     if path.suffix.lower() in (".ply", ".obj"):
         files.regular_file(path, what="mesh file", max_bytes=files.MAX_MESH_BYTES, file=c.file, key=key)
         if path.suffix.lower() == ".ply":
-            files.check_ply_header(path, file=c.file, key=key)
+            meshfile.check_ply_header(path, file=c.file, key=key)
     with np.errstate(all="ignore"):    # non-finite coordinates are refused by the reader itself
         default_cache().mesh_file(path, file=c.file, key=key)
     return path

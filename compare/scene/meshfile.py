@@ -65,10 +65,6 @@ class _Bad(Exception):
     """A format problem inside a reader; turned into a SceneError naming the file."""
 
 
-#: What :func:`parse_ply_header` raises for a header it refuses (the reason is the message).
-PlyHeaderError = _Bad
-
-
 @dataclass(frozen=True)
 class PlyProperty:
     name: str
@@ -512,3 +508,54 @@ def read_mesh_bytes(data: bytes, path: str | Path, *, file: object = None, key: 
     if nrm is not None:
         nrm = normalise_rows(nrm)
     return MeshData(positions=pos, normals=nrm, faces=faces.astype(np.int32))
+
+
+# ------------------------------------------------------------------------------------------------
+# The loader's check of a PLY header before the file is read (the reader's own parser)
+
+
+def check_ply_header(path: Path, *, file: object = None, key: str | None = None) -> None:
+    """Refuse a PLY whose header cannot describe a mesh the reader should parse.
+
+    Checks, from the header alone (at most :data:`compare.scene.files.MAX_PLY_HEADER` bytes
+    read, parsed by :func:`parse_ply_header`): face indices stored as a float type
+    (a reader would truncate them to other vertices); counts that need more bytes than the file
+    has (each binary element takes at least the sum of its scalar sizes, each ASCII one at least
+    one byte per property), which would otherwise make the reader allocate for 10¹² elements.
+    A header the parser refuses (a malformed line, a missing ``end_header``) is left to the reader,
+    which gives the parser's message.
+    """
+    from compare.scene import files
+
+    size = files.regular_file(path, what="mesh file", max_bytes=files.MAX_MESH_BYTES, file=file, key=key).st_size
+    head = files.read_bytes(path, what="mesh file", max_bytes=files.MAX_MESH_BYTES, file=file, key=key,
+                            limit=files.MAX_PLY_HEADER)
+    try:
+        header = parse_ply_header(head)
+    except _Bad:
+        return
+    body = size - header.body_offset
+    shown = f"got {str(path)!r}: "
+    needed = 0
+    for el in header.elements:
+        _check_face_index_type(el, shown, file, key)
+        if header.format == "ascii":
+            per = max(len(el.properties), 1)
+        else:
+            per = sum(int(np.dtype(p.count_dtype or p.dtype).itemsize) for p in el.properties)
+        needed += el.count * per
+        if needed > body:
+            raise SceneError(f"{shown}corrupt PLY file (truncated: its header claims {el.count} {el.name} elements, "
+                             f"which need at least {needed} bytes; the file has {body} after the header)",
+                             file=file, key=key)
+
+
+def _check_face_index_type(element, shown: str, file, key) -> None:
+    """Face indices of a float type would be truncated to other vertices: refused."""
+    for prop in element.properties:
+        if element.name == "face" and prop.count_dtype is not None \
+                and prop.name in FACE_INDEX_NAMES and prop.dtype.startswith("f"):
+            type_name = next(n for n, c in PLY_TYPES.items() if c == prop.dtype)
+            integers = sorted(n for n, c in PLY_TYPES.items() if not c.startswith("f"))
+            raise SceneError(f"{shown}PLY face indices of type {type_name!r}, expected an integer "
+                             f"type ({', '.join(integers)})", file=file, key=key)
