@@ -18,6 +18,8 @@ FORMULAS = (
     ("linear fog (end − c)/(end − start)", r"end\)?\s*-\s*c\b", "heuristic/fog.py"),
     ("exp2 fog e^(−(density·c)²)", r"square\(\s*self\.fog_density|\(dc \* dc\)", "heuristic/fog.py"),
     ("the spot cone test s > cos cutoff", r"(cos_theta|\bs)\s*>=?\s*(self\.)?cos_cutoff", "heuristic/lighting.py"),
+    ("the Blinn half vector normalize(l + v)", r"normalize\(hv\)", "heuristic/lighting.py"),
+    ("the Phong reflection 2(n·l)n − l", r"2\.0 \* nl\b", "heuristic/lighting.py"),
     ("the PLY header grammar", r"end_header", "scene/meshfile.py"),
     ("has_specular: Ks > 0 and a specular light", r"(any_ks|ks)\s+and\s+\w*spec\w*lights?\b",
      "scene/features.py"),

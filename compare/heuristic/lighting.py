@@ -156,6 +156,15 @@ def _spec_phong(n, l, v, shininess):
     return x.where(nl > 0, spec, 0.0)
 
 
+def specular_factor(n, l, v, shininess, model: str = "blinn"):
+    """The specular factor on 3-tuples of 1-D arrays of either backend (the Mitsuba plugins too).
+
+    ``model``: ``"blinn"`` (:func:`specular_blinn`, OpenGL) or ``"phong"`` (:func:`specular_phong`);
+    n, l, v : 3-tuples, unit vectors; returns the factor (N,), 0 where n·l <= 0.
+    """
+    return (_spec_phong if model == "phong" else _spec_blinn)(n, l, v, shininess)
+
+
 def specular_blinn(n, l, v, shininess):
     """Blinn specular factor (OpenGL): (n ⊙ ĥ)^shininess with ĥ = normalize(l + v), gated by n·l > 0.
 

@@ -27,7 +27,7 @@ illuminant one (D65-based, as stock emitters use), so ``Ke`` matches an ``area``
 
 from __future__ import annotations
 
-from compare.heuristic.arrays import ops_for
+from compare.heuristic.lighting import specular_factor
 
 #: Attribute names the integrator reads.
 AMBIENT, EMISSION = "ambient", "emission"
@@ -41,11 +41,15 @@ def _texture(props, name: str, emissive: bool = False):
 
 def register_gl_material(mi) -> None:
     """Register ``gl_blinn`` and ``gl_attributes`` for the current variant."""
-    import drjit as dr
+    attributes, eval_attribute = _attribute_methods(mi)
+    blinn = _gl_blinn_class(mi, attributes, eval_attribute)
+    wrapper = _gl_attributes_class(mi, attributes, eval_attribute)
+    mi.register_bsdf("gl_blinn", lambda props: blinn(props))
+    mi.register_bsdf("gl_attributes", lambda props: wrapper(props))
 
-    flags = mi.BSDFFlags
-    sides = flags.FrontSide | flags.BackSide
 
+def _attribute_methods(mi):
+    """The two BSDFs' shared parts: reading Ka/Ke from the properties, and ``eval_attribute``."""
     def attributes(self, props) -> None:
         self.ka = _texture(props, "ka")
         self.ke = _texture(props, "ke", emissive=True)
@@ -55,6 +59,16 @@ def register_gl_material(mi) -> None:
         if tex is None:
             return mi.Spectrum(0.0)
         return tex.eval(si, active)
+
+    return attributes, gl_eval_attribute
+
+
+def _gl_blinn_class(mi, attributes, gl_eval_attribute):
+    """``gl_blinn``: OpenGL's diffuse and specular terms as a BSDF (Kd·(n·l) + Ks·spec)/π."""
+    import drjit as dr
+
+    flags = mi.BSDFFlags
+    sides = flags.FrontSide | flags.BackSide
 
     class GLBlinn(mi.BSDF):
         def __init__(self, props):
@@ -75,19 +89,10 @@ def register_gl_material(mi) -> None:
             return name in (AMBIENT, EMISSION)
 
         def _lobe(self, n_z, wo, v):
-            """OpenGL's specular factor with the local normal (0, 0, n_z), n_z = ±1."""
-            nl = n_z * wo.z
-            if self.phong:
-                # r = 2(n·l)n - l, r·v = 2(n·l)(n·v) - l·v
-                base = 2.0 * nl * (n_z * v.z) - dr.dot(wo, v)
-                ok = nl > 0
-            else:
-                hv = wo + v
-                base = n_z * dr.normalize(hv).z
-                ok = (nl > 0) & (dr.squared_norm(hv) > 0)
-            base = dr.maximum(base, 0.0)
-            spec = ops_for(base).power(base, self.q)      # the kernels' power: 0^0 = 1 (GL), no -inf
-            return dr.select(ok, spec, 0.0)
+            """OpenGL's specular factor with the local normal (0, 0, n_z), n_z = ±1: the heuristic's."""
+            zero = 0.0 * n_z
+            return specular_factor((zero, zero, n_z), (wo.x, wo.y, wo.z), (v.x, v.y, v.z), self.q,
+                                   "phong" if self.phong else "blinn")
 
         def eval(self, ctx, si, wo, active=True):
             if self.view is None:
@@ -131,6 +136,11 @@ def register_gl_material(mi) -> None:
         def to_string(self):
             return f"GLBlinn[q={self.q}, phong={self.phong}, two_sided={self.two_sided}]"
 
+    return GLBlinn
+
+
+def _gl_attributes_class(mi, attributes, gl_eval_attribute):
+    """``gl_attributes``: a stock BSDF wrapped to carry Ka and Ke for the integrator."""
     class GLAttributes(mi.BSDF):
         def __init__(self, props):
             mi.BSDF.__init__(self, props)
@@ -162,5 +172,4 @@ def register_gl_material(mi) -> None:
         def to_string(self):
             return f"GLAttributes[{self.nested}]"
 
-    mi.register_bsdf("gl_blinn", lambda props: GLBlinn(props))
-    mi.register_bsdf("gl_attributes", lambda props: GLAttributes(props))
+    return GLAttributes
