@@ -11,7 +11,8 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "compare"
 
-#: (what, regular expression of the formula in code, the one module allowed to hold it)
+#: (what, regular expression of the formula in code, the one module allowed to hold it, or a
+#: tuple: the implementation first, then the places that may hold another copy and why)
 FORMULAS = (
     ("x^y with 0^0 = 1 and no -inf (Dr.Jit's pow)", r"\bdr\.(power|exp2)\(", "heuristic/arrays.py"),
     ("attenuation 1/(k0 + k1 d + k2 d²)", r"k\w*(\[2\])?\s*\*\s*d\w*\s*\*\s*d\w*", "heuristic/lighting.py"),
@@ -19,7 +20,9 @@ FORMULAS = (
     ("exp2 fog e^(−(density·c)²)", r"square\(\s*self\.fog_density|\(dc \* dc\)", "heuristic/fog.py"),
     ("the spot cone test s > cos cutoff", r"(cos_theta|\bs)\s*>=?\s*(self\.)?cos_cutoff", "heuristic/lighting.py"),
     ("the Blinn half vector normalize(l + v)", r"normalize\(hv\)", "heuristic/lighting.py"),
-    ("the Phong reflection 2(n·l)n − l", r"2\.0 \* nl\b", "heuristic/lighting.py"),
+    # gl/render.py holds the GLSL program Mesa runs for Phong (OpenGL has none): code for the GPU
+    # driver, which cannot call a Python kernel; tests/test_gl_oracle*.py hold it to the heuristic's
+    ("the Phong reflection 2(n·l)n − l", r"2\.0 \* nl\b", ("heuristic/lighting.py", "gl/render.py")),
     ("the PLY header grammar", r"end_header", "scene/meshfile.py"),
     ("has_specular: Ks > 0 and a specular light", r"(any_ks|ks)\s+and\s+\w*spec\w*lights?\b",
      "scene/features.py"),
@@ -46,6 +49,8 @@ def test_formula_has_one_implementation(what, pattern, home):
     rx = re.compile(pattern)
     found = {str(p.relative_to(PACKAGE)) for p in PACKAGE.rglob("*.py")
              for _, line in _code_lines(p) if rx.search(line)}
+    homes = (home,) if isinstance(home, str) else home
+    home = homes[0]
     assert home in found, f"{what}: the pattern no longer finds the implementation in {home}"
-    others = found - {home}
+    others = found - set(homes)
     assert not others, f"{what}: other copies in {sorted(others)} (use the one in {home})"
