@@ -23,6 +23,8 @@ FORMULAS = (
     # gl/render.py holds the GLSL program Mesa runs for Phong (OpenGL has none): code for the GPU
     # driver, which cannot call a Python kernel; tests/test_gl_oracle*.py hold it to the heuristic's
     ("the Phong reflection 2(n·l)n − l", r"2\.0 \* nl\b", ("heuristic/lighting.py", "gl/render.py")),
+    ("the top-left rule of the triangle setup", r"\(-a\w* < 0\)", "heuristic/raster.py"),
+    ("snapped pixel weights E / A2", r"use_snapped", "heuristic/raster.py"),
     ("the PLY header grammar", r"end_header", "scene/meshfile.py"),
     ("has_specular: Ks > 0 and a specular light", r"(any_ks|ks)\s+and\s+\w*spec\w*lights?\b",
      "scene/features.py"),

@@ -24,7 +24,7 @@ import numpy as np
 from .arrays import DrJitOps
 from .fog import apply_fog, fog_factor
 from .lighting import VecMaterial, light_vec
-from .raster import _EMPTY, _TRI_BITS, SUBPIXEL, pixel_weights
+from .raster import _EMPTY, _TRI_BITS, SUBPIXEL, edge_setup, pixel_weights
 
 
 def _np(a, dtype) -> np.ndarray:
@@ -80,9 +80,9 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
     X = [Int64(dr.round(dr.gather(Float64, wv[0], tv[k]) * sub)) for k in range(3)]
     Y = [Int64(dr.round(dr.gather(Float64, wv[1], tv[k]) * sub)) for k in range(3)]
     zw = [dr.gather(Float64, wv[2], tv[k]) for k in range(3)]
-    A = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+    es = edge_setup(X, Y, DrJitOps())
+    A = es.area2
     front = A > 0
-    sgn = dr.select(front, Int64(1), Int64(-1))
     half = SUBPIXEL // 2
     xmin = dr.minimum(dr.minimum(X[0], X[1]), X[2])
     xmax = dr.maximum(dr.maximum(X[0], X[1]), X[2])
@@ -97,16 +97,10 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
     bw = UInt32(dr.select(live, x1 - x0 + 1, 0))
     bh = UInt32(dr.select(live, y1 - y0 + 1, 0))
     px0, py0 = x0 * SUBPIXEL + half, y0 * SUBPIXEL + half
-    base, sx, sy, inc = [], [], [], []
-    for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):
-        a = -(Y[j] - Y[i]) * sgn
-        b = (X[j] - X[i]) * sgn
-        c = ((Y[j] - Y[i]) * X[i] - (X[j] - X[i]) * Y[i]) * sgn
-        incl = Int64(dr.select((-a < 0) | ((a == 0) & (b > 0)), 1, 0))     # top-left rule
-        base.append(a * px0 + b * py0 + c + incl)
-        sx.append(a * SUBPIXEL)
-        sy.append(b * SUBPIXEL)
-        inc.append(incl)
+    base = [es.a[k] * px0 + es.b[k] * py0 + es.c[k] + es.incl[k] for k in range(3)]
+    sx = [a * SUBPIXEL for a in es.a]
+    sy = [b * SUBPIXEL for b in es.b]
+    inc = es.incl
     inv_area = 1.0 / Float64(dr.abs(A))
     x0u, y0u = UInt32(x0), UInt32(y0)
     dr.eval(front, bw, bh, x0u, y0u, base, sx, sy, inc, zw, inv_area)

@@ -31,14 +31,44 @@ def snap(win_xy: np.ndarray) -> np.ndarray:
     return np.rint(win_xy.astype(np.float64) * SUBPIXEL).astype(np.int64)
 
 
-def _edge_coeffs(X: np.ndarray, Y: np.ndarray):
-    """Edge k (opposite vertex k, counter-clockwise) as E_k(p) = a_k·px + b_k·py + c_k, (T, 3) each."""
-    i, j = (1, 2, 0), (2, 0, 1)
-    xa, ya, xb, yb = X[:, i], Y[:, i], X[:, j], Y[:, j]
-    a = -(yb - ya)
-    b = xb - xa
-    c = (yb - ya) * xa - (xb - xa) * ya
-    return a, b, c
+@dataclass(frozen=True)
+class EdgeSetup:
+    """Snapped triangles' integer edge functions, counter-clockwise, with the top-left bias.
+
+    ``area2`` : twice the signed snapped area (> 0: counter-clockwise in y-up window space, a
+    front face); ``a``, ``b``, ``c``, ``incl`` : 3-lists, edge k (opposite vertex k) as
+    E_k(p) = a_k·px + b_k·py + c_k in 1/256 px units, signs flipped for clockwise triangles so that
+    inside <=> E_k + incl_k > 0 for every k; ``incl_k`` is 1 on a left or bottom edge (top-left rule).
+    """
+
+    area2: object
+    a: list
+    b: list
+    c: list
+    incl: list
+
+
+def edge_setup(X, Y, ops) -> EdgeSetup:
+    """The triangle setup both backends share: orientation and the top-left rule (module notes).
+
+    X, Y : 3-lists of integer arrays (numpy int64 or Dr.Jit Int64), the snapped corners in
+    1/256 px; ``ops``: :func:`compare.heuristic.arrays.ops_for` of them.
+    """
+    A = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+    one, zero = A * 0 + 1, A * 0
+    # Flip every clockwise triangle's edge functions (E/A, so the weights and depth, are unchanged).
+    sgn = ops.where(A > 0, one, -one)
+    a, b, c, incl = [], [], [], []
+    for i, j in ((1, 2), (2, 0), (0, 1)):
+        ak = -(Y[j] - Y[i]) * sgn
+        bk = (X[j] - X[i]) * sgn
+        a.append(ak)
+        b.append(bk)
+        c.append(((Y[j] - Y[i]) * X[i] - (X[j] - X[i]) * Y[i]) * sgn)
+        # y-up window space: a CCW edge runs along (dx, dy) = (b, -a); it owns the centres on it
+        # if it is a left edge (dy < 0) or a bottom edge (dy == 0, dx > 0).
+        incl.append(ops.where((-ak < 0) | ((ak == 0) & (bk > 0)), one, zero))
+    return EdgeSetup(area2=A, a=a, b=b, c=c, incl=incl)
 
 
 def signed_area2(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
@@ -79,15 +109,9 @@ def setup_triangles(win: np.ndarray, width: int, height: int) -> TriangleSetup:
         raise ValueError(f"too many triangles ({win.shape[0]}); at most {1 << _TRI_BITS}")
     XY = snap(win[..., :2])
     X, Y = XY[..., 0], XY[..., 1]
-    A = signed_area2(X, Y)
-    s = np.sign(A)
-    # Make every triangle counter-clockwise for the inclusion test by flipping the sign of its
-    # edge functions (E/A, and so the barycentrics and depth, is unchanged).
-    a, b, c = _edge_coeffs(X, Y)
-    a, b, c = a * s[:, None], b * s[:, None], c * s[:, None]
-    # Top-left rule in y-up window space: a CCW edge runs along (dx, dy) = (b, -a); it owns the
-    # centres on it if it is a left edge (dy < 0) or a bottom edge (dy == 0, dx > 0).
-    incl = ((-a < 0) | ((a == 0) & (b > 0))).astype(np.int64)
+    es = edge_setup([X[:, k] for k in range(3)], [Y[:, k] for k in range(3)], ops_for(X))
+    A = es.area2
+    a, b, c, incl = (np.stack(v, axis=1) for v in (es.a, es.b, es.c, es.incl))
     half = SUBPIXEL // 2
     x0 = -((-(X.min(1) - half)) // SUBPIXEL)        # ceil((xmin - 1/2) px): first centre >= xmin
     x1 = (X.max(1) - half) // SUBPIXEL
