@@ -1,6 +1,7 @@
 """The scene the reference renders: scaled by a power of two to a size Mitsuba's ray offsets suit.
 
-Mitsuba offsets every spawned ray by ε·(1 + max|p|) (``math::RayEpsilon``, relative to the
+Mitsuba offsets every spawned ray along the normal by ε·(1 + max|p|) (``Interaction::offset_p``
+in ``include/mitsuba/render/interaction.h``, ε = ``math::RayEpsilon``: relative to the
 coordinates' magnitude *plus one*): for a scene of size 10⁻⁶ the offset is ~10² times the scene,
 so contact shadows vanish (docs/stability.md, "Scale invariance of the reference"). The image
 does not depend on the unit of length: every length times k, the attenuation coefficients
