@@ -152,15 +152,20 @@ def test_cancelling_windings_and_zero_area_faces(tmp_path):
 
     from compare.core.errors import NumericalWarning
     from compare.scene.geometry_cache import GeometryCache
-    from compare.scene.model import SceneObject
+    from compare.scene.meshes import scene_meshes
+    from compare.scene.model import Material, Scene, SceneObject
 
     obj_file = tmp_path / "wound.obj"
     obj_file.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 2 0\n"
                         "f 1 2 3\nf 1 4 3\nf 1 3 5\n", encoding="utf-8")
     obj = SceneObject(shape="mesh", file=obj_file, normals="angle")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        _, _, f, dropped = GeometryCache().world_mesh(obj, key="objects[0].file")
+    _, _, f, dropped, zero_normals = GeometryCache().world_mesh(obj, key="objects[0].file")
     assert dropped == 1 and f.shape == (2, 3)          # (0,0), (1,1), (2,2) are collinear
-    msgs = [str(w.message) for w in caught if issubclass(w.category, NumericalWarning)]
-    assert len(msgs) == 1 and "2 drawn vertices have a zero normal" in msgs[0]
+    assert zero_normals == 2                           # vertices 1 and 3: +z and -z cancel
+    scene = Scene(name="w", objects=(obj,), materials=(Material(),))
+    for _ in range(2):                                 # warned on every call, cached or not
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            scene_meshes(scene, cache=GeometryCache())
+        msgs = [str(w.message) for w in caught if issubclass(w.category, NumericalWarning)]
+        assert len(msgs) == 1 and "objects[0].file: 2 drawn vertices have a zero normal" in msgs[0]

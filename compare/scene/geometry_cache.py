@@ -27,7 +27,6 @@ from __future__ import annotations
 import hashlib
 import os
 import threading
-import warnings
 from collections import OrderedDict
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -35,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from compare.core.errors import NumericalWarning, SceneError
+from compare.core.errors import SceneError
 from compare.scene import geometry
 from compare.scene.meshfile import MeshData, read_mesh_bytes
 
@@ -73,18 +72,13 @@ def _nbytes(value) -> int:
     return int(sum(a.nbytes for a in value if isinstance(a, np.ndarray)))
 
 
-def _warn_zero_normals(normals: np.ndarray, faces: np.ndarray, file, key) -> None:
-    """Warn where drawn vertices have a zero normal: a file's zero normal, or computed normals of
+def zero_normal_vertices(normals: np.ndarray, faces: np.ndarray) -> int:
+    """How many drawn vertices have a zero normal: a file's zero normal, or computed normals of
     faces with opposite windings that cancel. OpenGL lights such a vertex with n·l = 0 (ambient
     and emission only), a patch the user may not expect (docs/stability.md)."""
     used = np.zeros(len(normals), dtype=bool)
     used[faces.ravel()] = True
-    n = int(np.count_nonzero(used & ~normals.any(axis=1)))
-    if n:
-        where = f"{file}: {key}" if file is not None else str(key)
-        warnings.warn(f"{where}: {n} drawn vertices have a zero normal (a zero normal in the file, or "
-                      "faces of opposite winding that cancel): lit by ambient and emission only",
-                      NumericalWarning, stacklevel=4)
+    return int(np.count_nonzero(used & ~normals.any(axis=1)))
 
 
 class GeometryCache:
@@ -216,9 +210,10 @@ class GeometryCache:
 
     def world_mesh(self, obj, tessellation: int | None = None, *, file: object = None,
                    key: str | None = None):
-        """(positions, normals, faces, dropped) of ``obj`` in world space, as
+        """(positions, normals, faces, dropped, zero_normals) of ``obj`` in world space, as
         :func:`compare.scene.meshes.object_mesh`: the faces of zero float64 area in the local
-        frame (:func:`compare.scene.geometry.zero_area_faces`) are left out, ``dropped`` counts them.
+        frame (:func:`compare.scene.geometry.zero_area_faces`) are left out, ``dropped`` counts
+        them; ``zero_normals`` counts the drawn vertices with a zero normal (:func:`zero_normal_vertices`).
 
         Raises
         ------
@@ -240,9 +235,8 @@ class GeometryCache:
                              file=file, key=key if obj.shape == "mesh" else key and key.rsplit(".", 1)[0])
         pw, nw = geometry.place(obj, p, n)
         faces = np.ascontiguousarray(f[~flat] if dropped else f, dtype=np.int32)
-        _warn_zero_normals(nw, faces, file, key if obj.shape == "mesh" else key and key.rsplit(".", 1)[0])
         _readonly(pw, nw, faces)
-        out = (pw, nw, faces, dropped)
+        out = (pw, nw, faces, dropped, zero_normal_vertices(nw, faces))
         with self._lock:
             self.stats.meshes_built += 1
             self._put(wk, out)

@@ -6,10 +6,12 @@ keeps what was built. This module is the entry point the renderers use.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
+from compare.core.errors import NumericalWarning
 from compare.scene.geometry_cache import GeometryCache, default_cache
 from compare.scene.model import Scene
 
@@ -69,7 +71,15 @@ def object_mesh(scene: Scene, index: int, tessellation: int | None = None, *,
     """
     cache = default_cache() if cache is None else cache
     obj = scene.objects[index]
-    pw, nw, f, dropped = cache.world_mesh(obj, tessellation, file=scene.source, key=f"objects[{index}].file")
+    pw, nw, f, dropped, zero_normals = cache.world_mesh(obj, tessellation, file=scene.source,
+                                                        key=f"objects[{index}].file")
+    if zero_normals:
+        # on every call, not once per build: what a caller records must not depend on the cache
+        key = f"objects[{index}].file" if obj.shape == "mesh" else f"objects[{index}]"
+        where = f"{scene.source}: {key}" if scene.source is not None else key
+        warnings.warn(f"{where}: {zero_normals} drawn vertices have a zero normal (a zero normal in the "
+                      "file, or faces of opposite winding that cancel): lit by ambient and emission only",
+                      NumericalWarning, stacklevel=3)
     return TriangleMesh(positions=pw, normals=nw, faces=f, object_index=index, dropped_faces=dropped)
 
 

@@ -23,6 +23,7 @@ verdict; they are never replaced in any image that is stored.
 
 from __future__ import annotations
 
+import re
 import tempfile
 import time
 import warnings
@@ -156,8 +157,13 @@ def _skip_perturbation(path: tuple[str, ...]) -> bool:
     return path[-1] == "spot_cutoff_deg" or path in (("fog", "start"), ("fog", "end"))
 
 
+#: The study's temporary case directories (``tempfile.TemporaryDirectory(prefix="stability-<case>-")``):
+#: left out of recorded messages, which then do not depend on where or when the case ran.
+_CASE_DIR = re.compile(r"\S*/stability-[^/\s]+/")
+
+
 def _record_warnings(caught: list[warnings.WarningMessage]) -> list[str]:
-    return sorted({f"{w.category.__name__}: {w.message}" for w in caught})
+    return sorted({_CASE_DIR.sub("", f"{w.category.__name__}: {w.message}") for w in caught})
 
 
 def _load(path: Path):
@@ -173,10 +179,12 @@ def _dropped_faces(scene) -> int:
     """Faces of zero float64 area the mesh builder leaves out of ``scene`` (0 if it cannot build)."""
     from compare.scene.meshes import scene_meshes
 
-    try:
-        return sum(m.dropped_faces for m in scene_meshes(scene))
-    except CompareError:
-        return 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")      # a cache miss repeats a warning the renders recorded
+        try:
+            return sum(m.dropped_faces for m in scene_meshes(scene))
+        except CompareError:
+            return 0
 
 
 def _heuristic(scene, perturbed, control, shadings: tuple[str, ...],
@@ -420,8 +428,9 @@ def run_case(item: dict[str, Any]) -> dict[str, Any]:
             control = None
             if case.control:
                 control = _load(write_case(get_case(case.control), tmp_path / "control"))
-            rec["dropped_faces"] = _dropped_faces(scene)
             rec["heuristic"] = _heuristic(scene, perturbed, control, tuple(item["shadings"]), case.referred)
+            # after the renders: they built the meshes and recorded the builder's warnings
+            rec["dropped_faces"] = _dropped_faces(scene)
             rec["gl"] = _gl(scene) if item.get("gl", True) else GLCheck(outcome="not_run")
             spp = tuple(item.get("spp", ()))
             seed, cache, cache_dir = int(item.get("seed", 0)), bool(item.get("cache", True)), item.get("cache_dir")
