@@ -63,3 +63,16 @@ def test_float64_input_runs_the_reference():
     Lab_1, Lab_2 = _random_pairs(rng, n=100)
     a, b = delta_E_CIE2000_split_fast(Lab_1, Lab_2), delta_E_CIE2000_split(Lab_1, Lab_2)
     assert all(np.array_equal(getattr(a, k), getattr(b, k)) for k in ("delta_E", "dL", "dC", "dH"))
+
+
+def test_the_fused_kernel_does_not_overflow_where_the_numpy_reference_does_not():
+    """Scene-referred highlights reach C* ~ 1e6: C'⁷ overflows float32 above 3.2e5, so the kernel
+    writes the ratio as the numpy reference does; both agree there (and stay finite)."""
+    from compare.metrics.ciede2000_jit import delta_E_CIE2000_split_fast
+    from compare.metrics.delta_e import delta_E_CIE2000_split
+    Lab_1 = np.array([[[60.0, 4.0e5, -2.0e5], [50.0, 1.0e6, 3.0e5]]], np.float32)
+    Lab_2 = np.array([[[61.0, 4.1e5, -2.1e5], [52.0, 1.1e6, 3.0e5]]], np.float32)
+    fast = delta_E_CIE2000_split_fast(Lab_1, Lab_2).delta_E
+    ref = delta_E_CIE2000_split(Lab_1, Lab_2).delta_E
+    assert np.isfinite(fast).all() and np.isfinite(ref).all()
+    np.testing.assert_allclose(fast, ref, rtol=1e-4)        # float32 transcendental differences

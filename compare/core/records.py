@@ -423,6 +423,10 @@ class PairStats:
     pixels: int = 0
     coverage_changed: int = 0
     nonfinite_excluded: int = 0
+    #: pixels whose ΔE00 is non-finite although both renders are finite there (a metric defect)
+    nonfinite_metric: int = 0
+    #: fraction of the compared pixels with ΔE00 > 5 (the scale cases' criterion)
+    frac_above_5: float | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -434,6 +438,9 @@ class HeuristicCheck:
     nonfinite_f32: int = 0
     nonfinite_f64: int = 0
     nonfinite_perturbed: int | None = None
+    #: smallest and largest float32 framebuffer value (a clamped render must lie in [0, 1])
+    framebuffer_min: float | None = None
+    framebuffer_max: float | None = None
     f32_vs_f64: PairStats | None = None
     perturbation: PairStats | None = None
     vs_control: PairStats | None = None
@@ -490,6 +497,10 @@ class StabilityCaseRecord:
     heuristic: dict[str, HeuristicCheck] = field(default_factory=dict)
     gl: GLCheck | None = None
     reference: ReferenceCheck | None = None
+    #: faces of zero float64 area the mesh builder left out (compare.scene.geometry.zero_area_faces)
+    dropped_faces: int = 0
+    #: the reference against the control case's reference (scale cases), None where not run
+    reference_vs_control: PairStats | None = None
     verdict: str
     reason: str
     wall_s: float

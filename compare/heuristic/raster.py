@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from compare.heuristic.arrays import ops_for
+
 SUBPIXEL = 256                 # llvmpipe FIXED_ORDER 8
 _CHUNK = 1 << 21               # candidate fragments per array operation (~100 MB of temporaries)
 _TRI_BITS = 31
@@ -29,14 +31,44 @@ def snap(win_xy: np.ndarray) -> np.ndarray:
     return np.rint(win_xy.astype(np.float64) * SUBPIXEL).astype(np.int64)
 
 
-def _edge_coeffs(X: np.ndarray, Y: np.ndarray):
-    """Edge k (opposite vertex k, counter-clockwise) as E_k(p) = a_k·px + b_k·py + c_k, (T, 3) each."""
-    i, j = (1, 2, 0), (2, 0, 1)
-    xa, ya, xb, yb = X[:, i], Y[:, i], X[:, j], Y[:, j]
-    a = -(yb - ya)
-    b = xb - xa
-    c = (yb - ya) * xa - (xb - xa) * ya
-    return a, b, c
+@dataclass(frozen=True)
+class EdgeSetup:
+    """Snapped triangles' integer edge functions, counter-clockwise, with the top-left bias.
+
+    ``area2`` : twice the signed snapped area (> 0: counter-clockwise in y-up window space, a
+    front face); ``a``, ``b``, ``c``, ``incl`` : 3-lists, edge k (opposite vertex k) as
+    E_k(p) = a_k·px + b_k·py + c_k in 1/256 px units, signs flipped for clockwise triangles so that
+    inside <=> E_k + incl_k > 0 for every k; ``incl_k`` is 1 on a left or bottom edge (top-left rule).
+    """
+
+    area2: object
+    a: list
+    b: list
+    c: list
+    incl: list
+
+
+def edge_setup(X, Y, ops) -> EdgeSetup:
+    """The triangle setup both backends share: orientation and the top-left rule (module notes).
+
+    X, Y : 3-lists of integer arrays (numpy int64 or Dr.Jit Int64), the snapped corners in
+    1/256 px; ``ops``: :func:`compare.heuristic.arrays.ops_for` of them.
+    """
+    A = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+    one, zero = A * 0 + 1, A * 0
+    # Flip every clockwise triangle's edge functions (E/A, so the weights and depth, are unchanged).
+    sgn = ops.where(A > 0, one, -one)
+    a, b, c, incl = [], [], [], []
+    for i, j in ((1, 2), (2, 0), (0, 1)):
+        ak = -(Y[j] - Y[i]) * sgn
+        bk = (X[j] - X[i]) * sgn
+        a.append(ak)
+        b.append(bk)
+        c.append(((Y[j] - Y[i]) * X[i] - (X[j] - X[i]) * Y[i]) * sgn)
+        # y-up window space: a CCW edge runs along (dx, dy) = (b, -a); it owns the centres on it
+        # if it is a left edge (dy < 0) or a bottom edge (dy == 0, dx > 0).
+        incl.append(ops.where((-ak < 0) | ((ak == 0) & (bk > 0)), one, zero))
+    return EdgeSetup(area2=A, a=a, b=b, c=c, incl=incl)
 
 
 def signed_area2(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
@@ -77,15 +109,9 @@ def setup_triangles(win: np.ndarray, width: int, height: int) -> TriangleSetup:
         raise ValueError(f"too many triangles ({win.shape[0]}); at most {1 << _TRI_BITS}")
     XY = snap(win[..., :2])
     X, Y = XY[..., 0], XY[..., 1]
-    A = signed_area2(X, Y)
-    s = np.sign(A)
-    # Make every triangle counter-clockwise for the inclusion test by flipping the sign of its
-    # edge functions (E/A, and so the barycentrics and depth, is unchanged).
-    a, b, c = _edge_coeffs(X, Y)
-    a, b, c = a * s[:, None], b * s[:, None], c * s[:, None]
-    # Top-left rule in y-up window space: a CCW edge runs along (dx, dy) = (b, -a); it owns the
-    # centres on it if it is a left edge (dy < 0) or a bottom edge (dy == 0, dx > 0).
-    incl = ((-a < 0) | ((a == 0) & (b > 0))).astype(np.int64)
+    es = edge_setup([X[:, k] for k in range(3)], [Y[:, k] for k in range(3)], ops_for(X))
+    A = es.area2
+    a, b, c, incl = (np.stack(v, axis=1) for v in (es.a, es.b, es.c, es.incl))
     half = SUBPIXEL // 2
     x0 = -((-(X.min(1) - half)) // SUBPIXEL)        # ceil((xmin - 1/2) px): first centre >= xmin
     x1 = (X.max(1) - half) // SUBPIXEL
@@ -153,12 +179,64 @@ def rasterize(win: np.ndarray, width: int, height: int) -> np.ndarray:
     return tri.reshape(height, width)
 
 
-def barycentrics(win: np.ndarray, tri: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-    """Screen-space barycentrics (λ0, λ1, λ2) of pixel centres in their triangles.
+#: The float barycentrics of an unsnapped triangle are used where their error from the 1/256 px
+#: snapping is below about 1/64: each corner moves by up to 1/512 px per axis, which changes an
+#: edge value by up to ~ L_max / 256 (L_max the longest edge, px) against twice the area A2, so
+#: the weights err by ~ L_max / (256 |A2|). Above 1/64 (a triangle thinner than 1/4 px, such as a
+#: collinear sliver that snapping gave an area) the float weights are E / A2 with A2 ≈ 0 and
+#: reach ±10¹¹; there the exact weights of the snapped triangle are used (docs/stability.md).
+SNAP_WEIGHT_ERROR = 1.0 / 64.0
 
-    Coverage is decided on snapped positions, but attributes are interpolated from the unsnapped
-    window positions, as llvmpipe's float plane equations do (snapped barycentrics differ from
-    Mesa's by up to ~2e-4 in colour on 4 px triangles; unsnapped ones agree to ~1e-5).
+
+def pixel_weights(X, Y, PX, PY, ops):
+    """Screen-space barycentrics (λ0, λ1, λ2) of pixel centres, never outside the snapped triangle.
+
+    Attributes are interpolated from the *unsnapped* window positions, as llvmpipe's float plane
+    equations do (snapped weights differ from Mesa's by up to ~2e-4 in colour on 4 px triangles,
+    unsnapped ones agree to ~1e-5), except where the snapping error of those weights exceeds
+    :data:`SNAP_WEIGHT_ERROR`, where the exact weights of the snapped triangle (the one coverage
+    was decided on) are used. Negative weights (a centre the snapped triangle covers and the
+    unsnapped one does not) are set to 0, so that every colour is a convex combination of its
+    triangle's vertex colours: a clamped framebuffer is in [0, 1] by construction. Written once
+    for both backends (``ops``: :func:`compare.heuristic.arrays.ops_for`).
+
+    Parameters
+    ----------
+    X, Y : 3-lists of (N,) float64 window coordinates (px, y up) of each pixel's triangle's corners.
+    PX, PY : (N,) float64 pixel centres (px + 0.5, py + 0.5).
+    ops : the array namespace of the arrays.
+
+    Returns
+    -------
+    3-list of (N,) float64 weights ≥ 0, not normalised (their sum is 1 up to the clipped
+    negatives; :func:`perspective_weights` normalises).
+    """
+    sub = float(SUBPIXEL)
+    edges = ((1, 2), (2, 0), (0, 1))
+
+    def edge_values(x, y, px, py):
+        e = [(x[j] - x[i]) * (py - y[i]) - (y[j] - y[i]) * (px - x[i]) for i, j in edges]
+        a2 = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0])
+        return e, a2
+
+    E, A2 = edge_values(X, Y, PX, PY)
+    longest2 = None
+    for i, j in edges:
+        dx, dy = X[j] - X[i], Y[j] - Y[i]
+        d2 = dx * dx + dy * dy
+        longest2 = d2 if longest2 is None else ops.maximum(longest2, d2)
+    # L_max / (256 |A2|) > SNAP_WEIGHT_ERROR without a square root or a division
+    bound = SUBPIXEL * SNAP_WEIGHT_ERROR
+    use_snapped = longest2 > (bound * bound) * (A2 * A2)
+    # integers below 2^41 (positions below 2^20 subpixels): exact in float64
+    Es, A2s = edge_values([ops.rint(x * sub) for x in X], [ops.rint(y * sub) for y in Y], PX * sub, PY * sub)
+    A2u = ops.where(use_snapped, A2s, A2)
+    inv = ops.divide(1.0, ops.where(A2u != 0, A2u, 1.0))
+    return [ops.maximum(ops.where(use_snapped, es, e) * inv, 0.0) for e, es in zip(E, Es)]
+
+
+def barycentrics(win: np.ndarray, tri: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """Screen-space barycentrics of pixel centres in their triangles (numpy; see :func:`pixel_weights`).
 
     Parameters
     ----------
@@ -167,15 +245,15 @@ def barycentrics(win: np.ndarray, tri: np.ndarray, px: np.ndarray, py: np.ndarra
 
     Returns
     -------
-    (N, 3) float64 weights summing to 1.
+    (N, 3) float64 weights in [0, 1] summing to 1.
     """
     w = win[tri][..., :2].astype(np.float64)
-    X, Y = w[..., 0], w[..., 1]
-    a, b, c = _edge_coeffs(X, Y)
-    PX = (px + 0.5)[:, None]
-    PY = (py + 0.5)[:, None]
-    E = a * PX + b * PY + c
-    return E / signed_area2(X, Y)[:, None]
+    X = [w[:, k, 0] for k in range(3)]
+    Y = [w[:, k, 1] for k in range(3)]
+    PX = px.astype(np.float64) + 0.5
+    PY = py.astype(np.float64) + 0.5
+    lam = np.stack(pixel_weights(X, Y, PX, PY, ops_for(PX)), axis=1)
+    return lam / lam.sum(axis=1, keepdims=True)
 
 
 def perspective_weights(lam: np.ndarray, w: np.ndarray) -> np.ndarray:

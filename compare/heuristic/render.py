@@ -24,11 +24,12 @@ from compare.core.colour import SRGB_TO_XYZ, srgb_decode, srgb_encode
 from compare.core.errors import InputError, NumericalWarning, RenderError
 from compare.core.llvm import FIX_HINT, drjit_llvm_usable
 from compare.core.result import RenderResult
+from compare.scene.features import has_specular_term
 from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS, Scene
 from compare.scene.schema import tessellation_range
 
 from .clip import clip_faces
-from .fog import apply_fog, fog_factor
+from .fog import apply_fog, fog_factor, gl_fog_state
 from .lighting import EyeLight, PointMaterial, light_points
 from .raster import barycentrics, perspective_weights, rasterize, signed_area2, snap
 from .transform import apply, look_at, normal_matrix, perspective, viewport
@@ -166,11 +167,6 @@ def _backend(name: str) -> str:
     return name
 
 
-def _has_specular(scene: Scene) -> bool:
-    lit = any(c != 0 for L in scene.lights for c in L.specular)
-    return lit and any(c != 0 for i in range(len(scene.objects)) for c in scene.object_material(i).specular)
-
-
 def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear",
                      specular: str | None = None, tessellation: int | None = None,
                      dtype: str = "float32", clamp: bool = True, meshes=None,
@@ -214,6 +210,8 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     (:class:`NumericalWarning`), never replaced. From the Dr.Jit backend the three arrays are
     views of the pixel kernel's packed (H, W, 4) buffers (a 16-byte pixel stride, not
     C-contiguous): a contiguous copy would cost as much as the kernel that wrote them.
+    ``extras["dropped_faces"]``: the faces of zero float64 area left out of the meshes
+    (:func:`compare.scene.geometry.zero_area_faces`).
     """
     _check_args(shading, workflow, specular, dtype, tessellation, scene.objects)
     backend = _backend(backend)
@@ -235,6 +233,7 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     if non_finite is None:
         non_finite = 0 if np.isfinite(fb).all() else int((~np.isfinite(fb)).any(axis=-1).sum())
     extras["non_finite"] = non_finite
+    extras["dropped_faces"] = sum(int(getattr(m, "dropped_faces", 0)) for m in meshes)
     extras["prepare_s"] = t_start - t_prepare
     if non_finite:
         warnings.warn(f"render_heuristic({scene.name}): {non_finite} pixels have non-finite values",
@@ -242,7 +241,7 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     left_out = {}
     if not scene.fog.enabled:
         left_out["fog"] = "scene has no fog"
-    if not _has_specular(scene):
+    if not has_specular_term(scene):
         left_out["specular"] = "every Ks (or every light's specular) is 0"
     return RenderResult(
         framebuffer=fb, object_id=oid, xyz=xyz, wall_s=wall,
@@ -370,14 +369,15 @@ def build_frame(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dt
     Ne = apply(normal_matrix(view).astype(dtype), soup.normals.astype(dtype), 3)
     clip = apply(proj.astype(dtype), Pe, 4)
     win_v, w_v, tri, parent, B = assemble(clip, soup.faces, W, H)
+    fog, fog_color = gl_fog_state(scene.fog, enc(scene.fog.color), dtype)
     light_kw = {"scene_ambient": enc(lm.ambient).astype(dtype), "local_viewer": lm.local_viewer,
-                    "specular": specular if _has_specular(scene) else None,
+                    "specular": specular if has_specular_term(scene) else None,
                     "separate_specular": lm.separate_specular, "clamp": clamp}
     return Frame(W=W, H=H, dtype=dtype, shading=shading, Pe=Pe, Ne=Ne, vertex_object=soup.vertex_object,
                  faces=soup.faces, win_v=win_v, w_v=w_v, tri=tri, parent=parent, bary=B,
                  mats=material_table(scene, enc, dtype), lights=eye_lights(scene, view, enc, dtype),
                  light_kw=light_kw, two_sided=lm.two_sided, separate_specular=lm.separate_specular,
-                 fog=scene.fog, fog_color=enc(scene.fog.color).astype(dtype),
+                 fog=fog, fog_color=fog_color,
                  background=enc(scene.background).astype(np.float32))
 
 

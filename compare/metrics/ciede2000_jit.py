@@ -31,12 +31,23 @@ from compare.core.llvm import drjit_llvm_usable
 from compare.metrics.delta_e import CIE2000Split, delta_E_CIE2000_split
 from compare.metrics.lab import WHITE_XYZ_LAB, XYZ_to_Lab_shared
 
-_25_7 = 25.0 ** 7
-
 
 def _pow7(x):
     x2 = x * x
     return x2 * x2 * x2 * x
+
+
+def _sqrt_c7_ratio(dr, C):
+    """√(C⁷ / (C⁷ + 25⁷)) as √(1 / (1 + (25/C)⁷)): no C⁷, which overflows float32 above
+    C ≈ 3.2·10⁵ (the form of :func:`compare.metrics.delta_e.delta_E_CIE2000_split`; (25/C)⁷ = inf
+    at C = 0 gives 0, the limit)."""
+    return dr.sqrt(1.0 / (1.0 + _pow7(25.0 / C)))
+
+
+def _s_l_excess(dr, L_bar):
+    """(L̄′ − 50)² / √(20 + (L̄′ − 50)²) as |d| / √(1 + 20/d²), without d² (overflow at 1.8·10¹⁹)."""
+    d = dr.abs(L_bar - 50.0)
+    return d / dr.sqrt(1.0 + 20.0 / (d * d))
 
 
 def _hue_deg(dr, b, a):
@@ -49,18 +60,17 @@ def _hue_deg(dr, b, a):
 def _split_kernel(dr, L_1, a_1, b_1, L_2, a_2, b_2, k_L: float):
     """The equations of :func:`compare.metrics.delta_e.delta_E_CIE2000_split` on Dr.Jit arrays."""
     C_bar_ab = (dr.sqrt(a_1 * a_1 + b_1 * b_1) + dr.sqrt(a_2 * a_2 + b_2 * b_2)) * 0.5
-    C7 = _pow7(C_bar_ab)
-    G = 1.5 - 0.5 * dr.sqrt(C7 / (C7 + _25_7))                     # 1 + G of eq. 4
+    G = 1.5 - 0.5 * _sqrt_c7_ratio(dr, C_bar_ab)                   # 1 + G of eq. 4
     a_p_1, a_p_2 = G * a_1, G * a_2
     C_p_1 = dr.sqrt(a_p_1 * a_p_1 + b_1 * b_1)
     C_p_2 = dr.sqrt(a_p_2 * a_p_2 + b_2 * b_2)
     h_p_1, h_p_2 = _hue_deg(dr, b_1, a_p_1), _hue_deg(dr, b_2, a_p_2)
-    C_p_1_m_2 = C_p_1 * C_p_2
-    achromatic = C_p_1_m_2 == 0
+    # √(C'1 C'2) as √C'1 √C'2: the product overflows float32 at C' ≈ 1.8·10¹⁹
+    achromatic = (C_p_1 == 0) | (C_p_2 == 0)
     dh = h_p_2 - h_p_1
     dh = dr.select(dh > 180, dh - 360.0, dr.select(dh < -180, dh + 360.0, dh))
     dh = dr.select(achromatic, 0.0, dh)
-    delta_H_p = 2.0 * dr.sqrt(C_p_1_m_2) * dr.sin(dh * 0.5 * (math.pi / 180.0))
+    delta_H_p = 2.0 * dr.sqrt(C_p_1) * dr.sqrt(C_p_2) * dr.sin(dh * 0.5 * (math.pi / 180.0))
     L_bar_p = (L_1 + L_2) * 0.5
     C_bar_p = (C_p_1 + C_p_2) * 0.5
     h_sum = h_p_1 + h_p_2
@@ -70,13 +80,11 @@ def _split_kernel(dr, L_1, a_1, b_1, L_2, a_2, b_2, k_L: float):
     h_r = h_bar_p * (math.pi / 180.0)
     T = (1.0 - 0.17 * dr.cos(h_r - math.radians(30)) + 0.24 * dr.cos(2.0 * h_r)
          + 0.32 * dr.cos(3.0 * h_r + math.radians(6)) - 0.20 * dr.cos(4.0 * h_r - math.radians(63)))
-    L_m_50_2 = dr.square(L_bar_p - 50.0)
-    S_L = 1.0 + 0.015 * L_m_50_2 / dr.sqrt(20.0 + L_m_50_2)
+    S_L = 1.0 + 0.015 * _s_l_excess(dr, L_bar_p)
     S_C = 1.0 + 0.045 * C_bar_p
     S_H = 1.0 + 0.015 * C_bar_p * T
     delta_theta = 30.0 * dr.exp(-dr.square((h_bar_p - 275.0) / 25.0))
-    C_bar_p_7 = _pow7(C_bar_p)
-    R_C = 2.0 * dr.sqrt(C_bar_p_7 / (C_bar_p_7 + _25_7))
+    R_C = 2.0 * _sqrt_c7_ratio(dr, C_bar_p)
     R_T = -dr.sin(2.0 * delta_theta * (math.pi / 180.0)) * R_C
     dL = (L_2 - L_1) / (k_L * S_L)
     dC = (C_p_2 - C_p_1) / S_C

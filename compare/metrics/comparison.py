@@ -78,7 +78,9 @@ class Comparison:
         ``{"reference": {...}, "test": {...}}`` over-range / out-of-gamut / L* > 100 counts and
         fractions (:class:`compare.metrics.lab.GamutCounts`).
     non_finite
-        ``{"reference": n, "test": n, "excluded": n}`` pixels with a non-finite channel.
+        ``{"reference": n, "test": n, "metric": n, "excluded": n}``: pixels with a non-finite
+        channel in either input, pixels whose colour difference is non-finite although both
+        inputs are finite, and the union of both (excluded from every statistic).
     notes
         Human-readable notes (what was skipped and why, CIELAB extrapolation, ...).
     parameters
@@ -268,8 +270,9 @@ def compare_images(reference, test, *, method: str = "CIE 2000", referred: str =
             _check_image(f"reference_halves ({hname})", h, ref_xyz.shape)
     valid, non_finite = _non_finite(ref_xyz, test_xyz, notes)
     halves = _usable_halves(halves, valid, noise_floor, notes)
-    masks = region_masks(ref_id, test_id, valid)
     seam = _colour_seam(ref_xyz, test_xyz, referred, method, halves)
+    valid = _count_metric_non_finite(seam.delta_e, valid, non_finite, notes)
+    masks = region_masks(ref_id, test_id, valid)
     if referred == "scene" and (seam.ref_gamut.l_star_over_100 or seam.test_gamut.l_star_over_100):
         notes.append(f"scene-referred: {seam.ref_gamut.l_star_over_100} reference and "
                      f"{seam.test_gamut.l_star_over_100} test pixels have L* > 100, where CIELAB is "
@@ -309,6 +312,7 @@ def _non_finite(ref_xyz: np.ndarray, test_xyz: np.ndarray, notes: list[str]) -> 
     valid = ref_ok & test_ok
     non_finite = {"reference": int(ref_ok.size - np.count_nonzero(ref_ok)),
                   "test": int(test_ok.size - np.count_nonzero(test_ok)),
+                  "metric": 0,
                   "excluded": int(valid.size - np.count_nonzero(valid))}
     if non_finite["excluded"]:
         warnings.warn(f"non-finite pixels: {non_finite['reference']} in the reference, "
@@ -316,6 +320,35 @@ def _non_finite(ref_xyz: np.ndarray, test_xyz: np.ndarray, notes: list[str]) -> 
                       "from every statistic (not replaced)", NumericalWarning, stacklevel=3)
         notes.append(f"{non_finite['excluded']} pixels with non-finite values excluded; maps are NaN there")
     return valid, non_finite
+
+
+def _count_metric_non_finite(dE: np.ndarray, valid: np.ndarray, non_finite: dict[str, int],
+                             notes: list[str]) -> np.ndarray:
+    """Count the ΔE values that are non-finite although both inputs are finite, and exclude them.
+
+    dE : (H, W) ΔE map; valid : (H, W) bool, both inputs finite. ``non_finite["metric"]`` and
+    ``["excluded"]`` grow by their number (a warning and a note say so); returns the narrowed
+    mask. The metric is written not to overflow (compare.metrics.delta_e), so a count here is
+    a defect to report, never a value to hide.
+    """
+    bad = valid & ~np.isfinite(dE)
+    n = int(np.count_nonzero(bad))
+    if not n:
+        return valid
+    non_finite["metric"] += n
+    non_finite["excluded"] += n
+    warnings.warn(f"{n} pixels with finite inputs have a non-finite colour difference; excluded "
+                  "from every statistic (not replaced)", NumericalWarning, stacklevel=3)
+    notes.append(f"{n} pixels with a non-finite colour difference excluded; maps are NaN there")
+    return valid & ~bad
+
+def _unpack(name: str, x, object_id) -> tuple[np.ndarray, np.ndarray | None, NoiseFloor | None]:
+    if isinstance(x, RenderResult):
+        if object_id is not None:
+            raise InputError(f"{name} is a RenderResult: its object_id is used; do not pass "
+                             f"{name}_object_id as well")
+        return np.asarray(x.xyz), np.asarray(x.object_id), x.noise_floor
+    return np.asarray(x), (None if object_id is None else np.asarray(object_id)), None
 
 
 def _usable_halves(halves, valid: np.ndarray, noise_floor, notes: list[str]):

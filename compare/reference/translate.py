@@ -38,7 +38,10 @@ from typing import Any
 import numpy as np
 
 from compare.core.errors import RenderError
+from compare.heuristic.lighting import attenuation
 from compare.scene.model import Light, Scene
+
+from .unit_scale import unit_scaled
 
 #: Bump whenever a rule changes what the reference renders (it is part of the cache key).
 TRANSLATION_VERSION = "1"
@@ -166,7 +169,7 @@ def attenuation_scale(scene: Scene, light: Light) -> tuple[float, str | None]:
     if k0 == 0.0 and k1 == 0.0:
         return 1.0 / k2, None
     d = reference_distance(scene, light)
-    att = k0 + k1 * d + k2 * d * d
+    att = 1.0 / float(attenuation(d, (k0, k1, k2)))
     note = (f"attenuation (k0, k1, k2) = ({k0:g}, {k1:g}, {k2:g}) has no physical counterpart: "
             f"the reference is inverse-square, equal to OpenGL at d_ref = {d:.6g}; the falloff "
             "difference elsewhere is measured")
@@ -409,6 +412,7 @@ def plan_scene(scene: Scene, *, tessellation: int | None = None) -> Plan:
         default None means analytic spheres and :data:`FINE_TESSELLATION` for other curves.
     """
     from compare.scene.features import scene_features
+    scene, unit_scale = unit_scaled(scene)       # the same image at a size Mitsuba's offsets suit
     features = scene_features(scene)
     notes: dict[str, str] = {}
     integrator, why = choose_integrator(scene)
@@ -450,6 +454,10 @@ def plan_scene(scene: Scene, *, tessellation: int | None = None) -> Plan:
                 notes[f"lights[{i}].ambient"] = (
                     "per-light ambient of an attenuated or spot light varies with position in "
                     "OpenGL; a constant environment cannot express it: left out")
+    if (env < 0).any():
+        notes["light_model.ambient"] = (
+            f"the ambient sum {tuple(float(c) for c in env)} has negative components: OpenGL "
+            "subtracts them, no environment emits negative radiance: clipped to 0 in the reference")
     env = np.maximum(env, 0.0)
     env_rgb = tuple(float(c) for c in env)
     has_env = features.has_ambient and max(env_rgb) > 0
@@ -520,6 +528,8 @@ def plan_scene(scene: Scene, *, tessellation: int | None = None) -> Plan:
             f"lights[{i}]": reference_distance(scene, li) for i, li in enumerate(scene.lights)
             if li.is_positional and li.is_attenuated},
     }
+    if unit_scale != 1.0:
+        settings["unit_scale"] = unit_scale      # absent at 1: the plans of such scenes are unchanged
     left = {k: v for k, v in features.left_out.items() if not k.startswith("sweep.")}
     left.update(notes)
     return Plan(scene_dict=d, integrator=integrator, max_depth=max_depth, shape_ids=shape_ids,

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from compare.core.errors import SceneError
 from compare.scene import geometry
 from compare.scene.meshfile import MeshData, read_mesh_bytes
 
@@ -69,6 +70,15 @@ def _nbytes(value) -> int:
     if isinstance(value, MeshData):
         return value.nbytes
     return int(sum(a.nbytes for a in value if isinstance(a, np.ndarray)))
+
+
+def zero_normal_vertices(normals: np.ndarray, faces: np.ndarray) -> int:
+    """How many drawn vertices have a zero normal: a file's zero normal, or computed normals of
+    faces with opposite windings that cancel. OpenGL lights such a vertex with n·l = 0 (ambient
+    and emission only), a patch the user may not expect (docs/stability.md)."""
+    used = np.zeros(len(normals), dtype=bool)
+    used[faces.ravel()] = True
+    return int(np.count_nonzero(used & ~normals.any(axis=1)))
 
 
 class GeometryCache:
@@ -200,7 +210,16 @@ class GeometryCache:
 
     def world_mesh(self, obj, tessellation: int | None = None, *, file: object = None,
                    key: str | None = None):
-        """(positions, normals, faces) of ``obj`` in world space, as :func:`compare.scene.meshes.object_mesh`."""
+        """(positions, normals, faces, dropped, zero_normals) of ``obj`` in world space, as
+        :func:`compare.scene.meshes.object_mesh`: the faces of zero float64 area in the local
+        frame (:func:`compare.scene.geometry.zero_area_faces`) are left out, ``dropped`` counts
+        them; ``zero_normals`` counts the drawn vertices with a zero normal (:func:`zero_normal_vertices`).
+
+        Raises
+        ------
+        SceneError
+            Every face of the object has zero area (nothing would be drawn).
+        """
         lk = self._local_key(obj, tessellation, file, key)
         wk = ("world", lk, tuple(obj.center), tuple(obj.rotation_deg), tuple(obj.scale))
         with self._lock:
@@ -209,9 +228,15 @@ class GeometryCache:
                 self.stats.mesh_hits += 1
                 return got
         p, n, f = self.local_mesh(obj, tessellation, file=file, key=key)
+        flat = geometry.zero_area_faces(p, f)
+        dropped = int(np.count_nonzero(flat))
+        if dropped and dropped == len(f):
+            raise SceneError(f"every one of the {dropped} faces has zero area in float64 (nothing to draw)",
+                             file=file, key=key if obj.shape == "mesh" else key and key.rsplit(".", 1)[0])
         pw, nw = geometry.place(obj, p, n)
-        out = (pw, nw, np.ascontiguousarray(f, dtype=np.int32))
-        _readonly(*out)
+        faces = np.ascontiguousarray(f[~flat] if dropped else f, dtype=np.int32)
+        _readonly(pw, nw, faces)
+        out = (pw, nw, faces, dropped, zero_normal_vertices(nw, faces))
         with self._lock:
             self.stats.meshes_built += 1
             self._put(wk, out)
