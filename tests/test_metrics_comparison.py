@@ -216,14 +216,15 @@ def test_non_finite_colour_differences_are_counted(monkeypatch):
     """Were the metric to return NaN at a pixel whose inputs are finite, the pixel is counted in
     non_finite["metric"], excluded from the statistics and NaN in the maps."""
     import compare.metrics.comparison as cmp_mod
-    from compare.metrics.delta_e import delta_E_CIE2000_split as real
+    from compare.metrics.ciede2000_jit import lab_delta_E_CIE2000_fast as real
 
     def poisoned(a, b):
-        s = real(a, b)
-        s.delta_E[3, 4] = np.nan
-        return s
+        Lab_1, Lab_2, s = real(a, b)
+        delta_e = np.array(s.delta_E)            # the kernel's map may be a read-only view
+        delta_e[3, 4] = np.nan
+        return Lab_1, Lab_2, type(s)(**{**vars(s), "delta_E": delta_e})
 
-    monkeypatch.setattr(cmp_mod, "delta_E_CIE2000_split", poisoned)
+    monkeypatch.setattr(cmp_mod, "lab_delta_E_CIE2000_fast", poisoned)
     rgb, ids = _scene()
     with pytest.warns(NumericalWarning, match="non-finite colour difference"):
         c = compare_images(_result(rgb, ids, "reference"), _result(rgb * 1.05, ids), flip=False)
