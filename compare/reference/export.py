@@ -121,47 +121,55 @@ class _Writer:
             raise InputError(f"export: cannot write parameter {name!r} = {v!r}")
 
     def obj(self, depth: int, name: str | None, d: dict, ident: str | None = None) -> None:
+        """One plugin dict as XML: a transform, a reference, a colour or spectrum value, a mesh
+        written as PLY, or a plugin element with its parameters."""
         t = d.get("type")
         attr = (f" name={quoteattr(name)}" if name else "") + (f" id={quoteattr(ident)}" if ident else "")
         if "__transform__" in d:
-            m = np.asarray(d["__transform__"], dtype=np.float64)
-            self.emit(depth, f"<transform{attr}>")
-            self.emit(depth + 1, f'<matrix value="{" ".join(_num(x) for x in m.ravel())}"/>')
-            self.emit(depth, "</transform>")
-            return
-        if t == "ref":
-            self.emit(depth, f"<ref{attr if name else ''} id={quoteattr(d['id'])}/>"
-                      if name else f"<ref id={quoteattr(d['id'])}/>")
-            return
-        if t == "rgb":
+            self._transform(depth, attr, d["__transform__"])
+        elif t == "ref":
+            self.emit(depth, f"<ref{attr} id={quoteattr(d['id'])}/>" if name else f"<ref id={quoteattr(d['id'])}/>")
+        elif t == "rgb":
             self.emit(depth, f'<rgb{attr} value="{", ".join(_num(c) for c in d["value"])}"/>')
-            return
-        if t == "irregular":
-            wl = [float(x) for x in d["wavelengths"].split(",")]
-            vals = [float(x) for x in d["values"].split(",")]
-            pairs = ", ".join(f"{w:g}:{_num(v)}" for w, v in zip(wl, vals))
-            self.emit(depth, f'<spectrum{attr} value="{pairs}"/>')
-            return
-        if t == "glspot" and not self.exact_spot:
-            d, note = spot_as_native(d)
-            self.notes.append(note)
-            self.comment(depth, note)
-            t = "spot"
-        if t == "__mesh__":
-            rel = Path("meshes") / f"{ident or name}.ply"
-            _write_ply(self.out_dir / rel, np.asarray(d["positions"]), d.get("normals"),
-                       np.asarray(d["faces"]))
-            self.emit(depth, f'<shape type="ply"{attr}>')
-            self.emit(depth + 1, f'<string name="filename" value="{rel.as_posix()}"/>')
-            if d.get("normals") is None:
-                self.emit(depth + 1, '<boolean name="face_normals" value="true"/>')
-            for k, v in d.items():
-                if k in ("interior", "exterior"):
-                    self.value(depth + 1, k, v)
-                elif k in ("bsdf", "emitter"):
-                    self.obj(depth + 1, None, v)
-            self.emit(depth, "</shape>")
-            return
+        elif t == "irregular":
+            self._spectrum(depth, attr, d)
+        elif t == "__mesh__":
+            self._mesh(depth, attr, ident or name, d)
+        else:
+            if t == "glspot" and not self.exact_spot:
+                d, note = spot_as_native(d)
+                self.notes.append(note)
+                self.comment(depth, note)
+                t = "spot"
+            self._plugin(depth, attr, t, d)
+
+    def _transform(self, depth: int, attr: str, matrix) -> None:
+        m = np.asarray(matrix, dtype=np.float64)
+        self.emit(depth, f"<transform{attr}>")
+        self.emit(depth + 1, f'<matrix value="{" ".join(_num(x) for x in m.ravel())}"/>')
+        self.emit(depth, "</transform>")
+
+    def _spectrum(self, depth: int, attr: str, d: dict) -> None:
+        wl = [float(x) for x in d["wavelengths"].split(",")]
+        vals = [float(x) for x in d["values"].split(",")]
+        pairs = ", ".join(f"{w:g}:{_num(v)}" for w, v in zip(wl, vals))
+        self.emit(depth, f'<spectrum{attr} value="{pairs}"/>')
+
+    def _mesh(self, depth: int, attr: str, stem: str, d: dict) -> None:
+        rel = Path("meshes") / f"{stem}.ply"
+        _write_ply(self.out_dir / rel, np.asarray(d["positions"]), d.get("normals"), np.asarray(d["faces"]))
+        self.emit(depth, f'<shape type="ply"{attr}>')
+        self.emit(depth + 1, f'<string name="filename" value="{rel.as_posix()}"/>')
+        if d.get("normals") is None:
+            self.emit(depth + 1, '<boolean name="face_normals" value="true"/>')
+        for k, v in d.items():
+            if k in ("interior", "exterior"):
+                self.value(depth + 1, k, v)
+            elif k in ("bsdf", "emitter"):
+                self.obj(depth + 1, None, v)
+        self.emit(depth, "</shape>")
+
+    def _plugin(self, depth: int, attr: str, t: str, d: dict) -> None:
         tag = TAGS.get(t)
         if tag is None:
             raise InputError(f"export: no XML tag for plugin type {t!r}")

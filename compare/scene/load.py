@@ -293,45 +293,46 @@ def _spectral_rgb(c: _Ctx, key: str, v: Any, fn: Callable[[], tuple]) -> tuple[f
 # ------------------------------------------------------------------------------------------------
 # Sections
 
+def _positive_vector(c: _Ctx, key: str, f: Field, v: Any) -> tuple[float, ...]:
+    out = _vec(c, key, v, f.n, lo=0.0, what=f"finite numbers in (0, {MAX_LENGTH:g}]")
+    if min(out) <= 0.0:
+        raise c.fail(key, v, f"a list of {f.n} finite numbers > 0")
+    return out
+
+
+def _cutoff(c: _Ctx, key: str, f: Field, v: Any) -> float:
+    x = _finite_float(v)
+    if x is None or not (0 <= x <= 90 or x == 180):
+        raise c.fail(key, v, "a number in [0, 90] or exactly 180")
+    return x
+
+
+#: Schema kind -> its check ``(ctx, key path, schema row, value) -> the checked value``.
+_CHECKS: dict[str, Callable[[_Ctx, str, Field, Any], Any]] = {
+    "number": lambda c, key, f, v: _number(c, key, v, f.lo, f.hi, lo_open=f.lo_open, hi_open=f.hi_open),
+    "integer": lambda c, key, f, v: _integer(c, key, v, int(f.lo), int(f.hi)),
+    "bool": lambda c, key, f, v: _bool(c, key, v),
+    "choice": lambda c, key, f, v: _choice(c, key, v, f.choices),
+    "string": lambda c, key, f, v: _string(c, key, v),
+    "name": lambda c, key, f, v: _name(c, key, v),
+    "point": lambda c, key, f, v: _point(c, key, v),
+    "direction": lambda c, key, f, v: _direction(c, key, v),
+    "reflectance": lambda c, key, f, v: _reflectance(c, key, v),
+    "light_colour": lambda c, key, f, v: _light_colour(c, key, v),
+    "vector": lambda c, key, f, v: _vec(c, key, v, f.n, lo=f.lo, hi=f.hi,
+                                        what=f"finite numbers in [{_fmt(f.lo)}, {_fmt(f.hi)}]"),
+    "positive_vector": _positive_vector,
+    "cutoff": _cutoff,
+    "list": lambda c, key, f, v: _values(c, key, v, lambda kk, x: _check(c, kk, f.item, x)),
+}
+
+
 def _check(c: _Ctx, key: str, f: Field, v: Any) -> Any:
     """The value ``v`` of key path ``key`` checked as the schema row ``f`` says."""
-    k = f.kind
-    if k == "number":
-        return _number(c, key, v, f.lo, f.hi, lo_open=f.lo_open, hi_open=f.hi_open)  # type: ignore[arg-type]
-    if k == "integer":
-        return _integer(c, key, v, int(f.lo), int(f.hi))  # type: ignore[arg-type]
-    if k == "bool":
-        return _bool(c, key, v)
-    if k == "choice":
-        return _choice(c, key, v, f.choices)
-    if k == "string":
-        return _string(c, key, v)
-    if k == "name":
-        return _name(c, key, v)
-    if k == "point":
-        return _point(c, key, v)
-    if k == "direction":
-        return _direction(c, key, v)
-    if k == "reflectance":
-        return _reflectance(c, key, v)
-    if k == "light_colour":
-        return _light_colour(c, key, v)
-    if k == "vector":
-        return _vec(c, key, v, f.n, lo=f.lo, hi=f.hi,  # type: ignore[arg-type]
-                    what=f"finite numbers in [{_fmt(f.lo)}, {_fmt(f.hi)}]")  # type: ignore[arg-type]
-    if k == "positive_vector":
-        out = _vec(c, key, v, f.n, lo=0.0, what=f"finite numbers in (0, {MAX_LENGTH:g}]")
-        if min(out) <= 0.0:
-            raise c.fail(key, v, f"a list of {f.n} finite numbers > 0")
-        return out
-    if k == "cutoff":
-        x = _finite_float(v)
-        if x is None or not (0 <= x <= 90 or x == 180):
-            raise c.fail(key, v, "a number in [0, 90] or exactly 180")
-        return x
-    if k == "list":
-        return _values(c, key, v, lambda kk, x: _check(c, kk, f.item, x))  # type: ignore[arg-type]
-    raise AssertionError(f"schema kind {k!r} of {key} has no check")
+    check = _CHECKS.get(f.kind)
+    if check is None:
+        raise AssertionError(f"schema kind {f.kind!r} of {key} has no check")
+    return check(c, key, f, v)
 
 
 def _fields(c: _Ctx, prefix: str, d: dict, fields: tuple[Field, ...], *, applies: str | None = None,

@@ -110,8 +110,8 @@ class PlyHeader:
 # ------------------------------------------------------------------------------------------------
 # Header
 
-def parse_ply_header(data: bytes) -> PlyHeader:
-    """The header of a PLY file held in ``data``; raises ``_Bad`` with the reason."""
+def _header_lines(data: bytes) -> tuple[list[str], int]:
+    """The header's lines (``ply`` to ``end_header``) and the offset of the body."""
     if not data.startswith(b"ply") or data[3:4] not in (b"\n", b"\r"):
         raise _Bad("not a PLY file (no 'ply' magic line)")
     end = -1
@@ -127,9 +127,26 @@ def parse_ply_header(data: bytes) -> PlyHeader:
     if end < 0:
         raise _Bad("no 'end_header' line")
     try:
-        lines = data[:end].decode("ascii").splitlines()
+        return data[:end].decode("ascii").splitlines(), end
     except UnicodeDecodeError:
         raise _Bad("the header is not ASCII text") from None
+
+
+def _header_property(words: list[str], where: str) -> PlyProperty:
+    """``property <type> <name>`` or ``property list <count type> <item type> <name>``."""
+    if len(words) == 3 and words[1] in PLY_TYPES:
+        return PlyProperty(words[2], PLY_TYPES[words[1]])
+    if len(words) == 5 and words[1] == "list" and words[2] in PLY_TYPES and words[3] in PLY_TYPES:
+        if PLY_TYPES[words[2]][0] == "f":
+            raise _Bad(f"{where}: a list length must have an integer type, got {words[2]!r}")
+        return PlyProperty(words[4], PLY_TYPES[words[3]], PLY_TYPES[words[2]])
+    raise _Bad(f"{where}: expected 'property <type> <name>' or 'property list <count type> "
+               f"<item type> <name>' with types among {', '.join(PLY_TYPES)}")
+
+
+def parse_ply_header(data: bytes) -> PlyHeader:
+    """The header of a PLY file held in ``data``; raises ``_Bad`` with the reason."""
+    lines, end = _header_lines(data)
     fmt = None
     elements: list[list] = []
     for lineno, raw in enumerate(lines[1:-1], 2):
@@ -149,15 +166,7 @@ def parse_ply_header(data: bytes) -> PlyHeader:
         elif words[0] == "property":
             if not elements:
                 raise _Bad(f"{where}: a property before any element")
-            if len(words) == 3 and words[1] in PLY_TYPES:
-                prop = PlyProperty(words[2], PLY_TYPES[words[1]])
-            elif len(words) == 5 and words[1] == "list" and words[2] in PLY_TYPES and words[3] in PLY_TYPES:
-                if PLY_TYPES[words[2]][0] == "f":
-                    raise _Bad(f"{where}: a list length must have an integer type, got {words[2]!r}")
-                prop = PlyProperty(words[4], PLY_TYPES[words[3]], PLY_TYPES[words[2]])
-            else:
-                raise _Bad(f"{where}: expected 'property <type> <name>' or 'property list <count type> "
-                           f"<item type> <name>' with types among {', '.join(PLY_TYPES)}")
+            prop = _header_property(words, where)
             if any(p.name == prop.name for p in elements[-1][2]):
                 raise _Bad(f"{where}: property {prop.name!r} declared twice")
             elements[-1][2].append(prop)

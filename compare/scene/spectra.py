@@ -105,6 +105,47 @@ def named_spectrum_role(name: str) -> str:
 # --------------------------------------------------------------------------------------------
 # Validation
 
+def _validate_named(spec: SpectrumSpec, role: str | None) -> None:
+    if not spec.name:
+        raise InputError("named spectrum: 'name' is missing")
+    got = named_spectrum_role(spec.name)
+    if role is not None and got != role:
+        raise InputError(
+            f"spectrum {spec.name!r} is an {got} spectrum and cannot be used as {role}: "
+            "lights take illuminants / light sources, materials take ColorChecker patches "
+            "or sampled values")
+
+
+def _validate_monochromatic(spec: SpectrumSpec, role: str | None) -> None:
+    w = spec.wavelength_nm
+    if w is None or not np.isfinite(w) or not (LAMBDA_MIN_NM <= w <= LAMBDA_MAX_NM):
+        raise InputError(
+            f"monochromatic spectrum: wavelength_nm = {w!r} must be in "
+            f"[{LAMBDA_MIN_NM:g}, {LAMBDA_MAX_NM:g}] nm")
+    if role == "reflectance":
+        raise InputError("a monochromatic line is an emission spectrum, not a reflectance")
+
+
+def _validate_sampled(spec: SpectrumSpec, role: str | None) -> None:
+    wl = np.asarray(spec.wavelengths_nm, dtype=np.float64)
+    v = np.asarray(spec.values, dtype=np.float64)
+    if wl.ndim != 1 or wl.size < 2 or wl.shape != v.shape:
+        raise InputError(
+            "sampled spectrum: wavelengths_nm and values must be two lists of equal length "
+            f">= 2 (got {wl.size} and {v.size})")
+    if not (np.all(np.isfinite(wl)) and np.all(np.isfinite(v))):
+        raise InputError("sampled spectrum: wavelengths_nm and values must be finite")
+    if wl[0] < LAMBDA_MIN_NM or wl[-1] > LAMBDA_MAX_NM or np.any(np.diff(wl) <= 0):
+        raise InputError(
+            "sampled spectrum: wavelengths_nm must be strictly increasing within "
+            f"[{LAMBDA_MIN_NM:g}, {LAMBDA_MAX_NM:g}] nm (got {wl[0]:g}..{wl[-1]:g})")
+    if np.any(v < 0):
+        raise InputError(f"sampled spectrum: values must be >= 0 (min {v.min():g})")
+    if role == "reflectance" and np.any(v > 1):
+        raise InputError(
+            f"sampled reflectance: values must be in [0, 1] (max {v.max():g})")
+
+
 def validate_spectrum(spec: SpectrumSpec, role: str | None = None) -> None:
     """Check a spectrum specification; raise :class:`InputError` naming the allowed range.
 
@@ -121,44 +162,11 @@ def validate_spectrum(spec: SpectrumSpec, role: str | None = None) -> None:
         raise InputError(f"spectrum role {role!r}: allowed {ROLES}")
     if not isinstance(spec, SpectrumSpec):
         raise InputError(f"expected a SpectrumSpec, got {type(spec).__name__}")
-    if spec.kind == "named":
-        if not spec.name:
-            raise InputError("named spectrum: 'name' is missing")
-        got = named_spectrum_role(spec.name)
-        if role is not None and got != role:
-            raise InputError(
-                f"spectrum {spec.name!r} is an {got} spectrum and cannot be used as {role}: "
-                "lights take illuminants / light sources, materials take ColorChecker patches "
-                "or sampled values")
-    elif spec.kind == "monochromatic":
-        w = spec.wavelength_nm
-        if w is None or not np.isfinite(w) or not (LAMBDA_MIN_NM <= w <= LAMBDA_MAX_NM):
-            raise InputError(
-                f"monochromatic spectrum: wavelength_nm = {w!r} must be in "
-                f"[{LAMBDA_MIN_NM:g}, {LAMBDA_MAX_NM:g}] nm")
-        if role == "reflectance":
-            raise InputError("a monochromatic line is an emission spectrum, not a reflectance")
-    elif spec.kind == "sampled":
-        wl = np.asarray(spec.wavelengths_nm, dtype=np.float64)
-        v = np.asarray(spec.values, dtype=np.float64)
-        if wl.ndim != 1 or wl.size < 2 or wl.shape != v.shape:
-            raise InputError(
-                "sampled spectrum: wavelengths_nm and values must be two lists of equal length "
-                f">= 2 (got {wl.size} and {v.size})")
-        if not (np.all(np.isfinite(wl)) and np.all(np.isfinite(v))):
-            raise InputError("sampled spectrum: wavelengths_nm and values must be finite")
-        if wl[0] < LAMBDA_MIN_NM or wl[-1] > LAMBDA_MAX_NM or np.any(np.diff(wl) <= 0):
-            raise InputError(
-                "sampled spectrum: wavelengths_nm must be strictly increasing within "
-                f"[{LAMBDA_MIN_NM:g}, {LAMBDA_MAX_NM:g}] nm (got {wl[0]:g}..{wl[-1]:g})")
-        if np.any(v < 0):
-            raise InputError(f"sampled spectrum: values must be >= 0 (min {v.min():g})")
-        if role == "reflectance" and np.any(v > 1):
-            raise InputError(
-                f"sampled reflectance: values must be in [0, 1] (max {v.max():g})")
-    else:
+    checks = {"named": _validate_named, "monochromatic": _validate_monochromatic, "sampled": _validate_sampled}
+    if spec.kind not in checks:
         raise InputError(
             f"spectrum kind {spec.kind!r}: allowed 'named', 'monochromatic', 'sampled'")
+    checks[spec.kind](spec, role)
     if role == "emission" and _y_integral(*spectrum_samples(spec)) <= 0:
         raise InputError("emission spectrum has zero luminance in 360..830 nm")
 

@@ -27,6 +27,7 @@ import re
 import tempfile
 import time
 import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -299,6 +300,101 @@ def _heuristic_bounds(shading: str, h: dict[str, Any]) -> list[str]:
     return out
 
 
+@dataclass
+class _Findings:
+    """What :func:`verdict` gathers from a case's record: problems (make it unstable) and facts."""
+
+    problems: list[str] = field(default_factory=list)
+    facts: list[str] = field(default_factory=list)
+    nonfinite: int = 0
+    f32_max: float = 0.0
+    pert_max: float = 0.0
+    control_max: float | None = None
+
+
+def _heuristic_findings(case: StabilityCase, rec: dict[str, Any], out: _Findings) -> None:
+    """Each shading's non-finite count, float32-vs-float64 ΔE, perturbation and control response."""
+    for shading, h in rec["heuristic"].items():
+        if h["outcome"] != "ok":
+            out.problems.append(f"heuristic {shading} raised {h['reason']}")
+            continue
+        out.nonfinite += h["nonfinite_f32"] + h["nonfinite_f64"] + (h["nonfinite_perturbed"] or 0)
+        out.problems += _heuristic_bounds(shading, h)
+        m = h["f32_vs_f64"]["max"]
+        if m is not None:
+            out.f32_max = max(out.f32_max, m)
+            if m > F32_DE:
+                out.problems.append(f"{shading}: f32 vs f64 ΔE00 max {m:.3g} > {F32_DE}")
+        p = h["perturbation"] or {}
+        if p and p["outcome"] != "ok":
+            out.problems.append(f"{shading}: perturbed input failed: {p['reason']}")
+        elif p.get("max") is not None:
+            out.pert_max = max(out.pert_max, p["max"])
+            if p["max"] > JUMP_DE:
+                out.problems.append(f"{shading}: 1e-6 perturbation moves ΔE00 by {p['max']:.3g} (jump)")
+        c = h["vs_control"] or {}
+        if c.get("max") is not None:
+            out.control_max = max(out.control_max or 0.0, c["max"])
+            if c["max"] > F32_DE:
+                out.problems.append(f"{shading}: ΔE00 max {c['max']:.3g} against the control case {case.control}")
+
+
+def _scale_findings(case: StabilityCase, rec: dict[str, Any], out: _Findings) -> None:
+    """Dropped faces, and the reference against its control case (a scaled scene)."""
+    if rec.get("dropped_faces"):
+        out.facts.append(f"{rec['dropped_faces']} zero-area faces dropped at load")
+    rvc = rec.get("reference_vs_control") or {}
+    if rvc.get("frac_above_5") is not None:
+        out.facts.append(f"reference vs {case.control}: {100 * rvc['frac_above_5']:.2f} % of pixels above "
+                         f"5 ΔE00 (max {rvc['max']:.3g})")
+        if rvc["frac_above_5"] > SCALE_FRAC_ABOVE_5:
+            out.problems.append(f"reference differs from {case.control} by > 5 ΔE00 on "
+                                f"{100 * rvc['frac_above_5']:.2f} % of pixels (allowed "
+                                f"{100 * SCALE_FRAC_ABOVE_5:g} %)")
+    elif rvc and rvc.get("outcome") not in (None, "ok", "unavailable"):
+        out.problems.append(f"reference vs control failed: {rvc['reason']}")
+
+
+def _mesa_facts(rec: dict[str, Any], out: _Findings) -> None:
+    gl = rec["gl"]
+    if gl["nonfinite"] is None:
+        return
+    vs = gl["vs_heuristic"] or {}
+    if vs.get("max") is not None:
+        out.facts.append(f"Mesa: {gl['nonfinite']} non-finite, vs heuristic ΔE00 max {vs['max']:.3g}"
+                         + (" (differs from the oracle)" if vs["max"] > MESA_DE else ""))
+    else:
+        out.facts.append(f"Mesa: {gl['nonfinite']} non-finite")
+
+
+def _reference_findings(ref: dict[str, Any], out: _Findings) -> None:
+    """The reference's outcome and the slope of its noise against spp."""
+    if ref["outcome"] == "not_run":
+        out.facts.append("reference not run")
+    elif ref["outcome"] == "unavailable":
+        out.facts.append(f"reference unavailable ({ref['reason']})")
+    elif ref["outcome"] != "ok":
+        out.problems.append(f"reference raised {ref['reason']}")
+    elif ref["slope"] is None:
+        out.facts.append("reference noise-free (no slope)")
+    else:
+        slope = ref["slope"]
+        out.facts.append(f"reference slope {slope:.2f}")
+        if slope > MIN_SLOPE:
+            out.problems.append(f"reference noise falls as spp^{slope:.2f}, slower than spp^{MIN_SLOPE}")
+
+
+def _diagnosis(out: _Findings) -> None:
+    """Why an unstable case is unstable: the model's own discontinuity, or precision loss."""
+    if out.pert_max > JUMP_DE and out.f32_max <= F32_DE:
+        # float32 and float64 agree, yet a 1e-6 change of the input moves the image: the lighting
+        # model itself is discontinuous or singular at this input (e.g. the n·l > 0 gate of a
+        # specular term that is 1 for shininess 0), which no precision can fix.
+        out.problems.append("float32 = float64 here, so the jump is the model's own discontinuity at this input")
+    elif out.f32_max > F32_DE:
+        out.problems.append("float32 and float64 disagree: precision loss at this input")
+
+
 def verdict(case: StabilityCase, rec: dict[str, Any]) -> tuple[str, str]:
     """The case's verdict (``"stable"``, ``"unstable"``, ``"rejected (invalid input)"``) and reason.
 
@@ -311,91 +407,28 @@ def verdict(case: StabilityCase, rec: dict[str, Any]) -> tuple[str, str]:
         return "rejected (invalid input)", rec["load_error"]
     if case.expect_valid is False:
         return "unstable", "invalid input was accepted by the loader (it must be rejected with a clear error)"
-    problems: list[str] = []
-    facts: list[str] = []
-    nonfinite = 0
-    f32_max = 0.0
-    pert_max = 0.0
-    control_max: float | None = None
-    for shading, h in rec["heuristic"].items():
-        if h["outcome"] != "ok":
-            problems.append(f"heuristic {shading} raised {h['reason']}")
-            continue
-        nonfinite += h["nonfinite_f32"] + h["nonfinite_f64"] + (h["nonfinite_perturbed"] or 0)
-        problems += _heuristic_bounds(shading, h)
-        m = h["f32_vs_f64"]["max"]
-        if m is not None:
-            f32_max = max(f32_max, m)
-            if m > F32_DE:
-                problems.append(f"{shading}: f32 vs f64 ΔE00 max {m:.3g} > {F32_DE}")
-        p = h["perturbation"] or {}
-        if p and p["outcome"] != "ok":
-            problems.append(f"{shading}: perturbed input failed: {p['reason']}")
-        elif p.get("max") is not None:
-            pert_max = max(pert_max, p["max"])
-            if p["max"] > JUMP_DE:
-                problems.append(f"{shading}: 1e-6 perturbation moves ΔE00 by {p['max']:.3g} (jump)")
-        c = h["vs_control"] or {}
-        if c.get("max") is not None:
-            control_max = max(control_max or 0.0, c["max"])
-            if c["max"] > F32_DE:
-                problems.append(f"{shading}: ΔE00 max {c['max']:.3g} against the control case {case.control}")
+    out = _Findings()
+    _heuristic_findings(case, rec, out)
     ref = rec["reference"]
     if ref["outcome"] == "ok":
-        nonfinite += ref["nonfinite"]
-    if rec.get("dropped_faces"):
-        facts.append(f"{rec['dropped_faces']} zero-area faces dropped at load")
-    rvc = rec.get("reference_vs_control") or {}
-    if rvc.get("frac_above_5") is not None:
-        facts.append(f"reference vs {case.control}: {100 * rvc['frac_above_5']:.2f} % of pixels above "
-                     f"5 ΔE00 (max {rvc['max']:.3g})")
-        if rvc["frac_above_5"] > SCALE_FRAC_ABOVE_5:
-            problems.append(f"reference differs from {case.control} by > 5 ΔE00 on "
-                            f"{100 * rvc['frac_above_5']:.2f} % of pixels (allowed {100 * SCALE_FRAC_ABOVE_5:g} %)")
-    elif rvc and rvc.get("outcome") not in (None, "ok", "unavailable"):
-        problems.append(f"reference vs control failed: {rvc['reason']}")
-    if nonfinite:
-        problems.insert(0, f"{nonfinite} non-finite pixels")
-    facts.append(f"{nonfinite} non-finite")
-    facts.append(f"f32 vs f64 ΔE00 max {f32_max:.3g}")
-    facts.append(f"perturbation response {pert_max:.3g} ({'jump' if pert_max > JUMP_DE else 'smooth'})")
-    gl = rec["gl"]
-    if gl["nonfinite"] is not None:
-        vs = gl["vs_heuristic"] or {}
-        if vs.get("max") is not None:
-            facts.append(f"Mesa: {gl['nonfinite']} non-finite, vs heuristic ΔE00 max {vs['max']:.3g}"
-                         + (" (differs from the oracle)" if vs["max"] > MESA_DE else ""))
-        else:
-            facts.append(f"Mesa: {gl['nonfinite']} non-finite")
+        out.nonfinite += ref["nonfinite"]
+    _scale_findings(case, rec, out)
+    if out.nonfinite:
+        out.problems.insert(0, f"{out.nonfinite} non-finite pixels")
+    out.facts.append(f"{out.nonfinite} non-finite")
+    out.facts.append(f"f32 vs f64 ΔE00 max {out.f32_max:.3g}")
+    out.facts.append(f"perturbation response {out.pert_max:.3g} ({'jump' if out.pert_max > JUMP_DE else 'smooth'})")
+    _mesa_facts(rec, out)
     if rec["perturbation_load_error"]:
-        facts.append(f"perturbed file rejected by the loader, no perturbation response "
-                     f"({rec['perturbation_load_error']})")
-    if control_max is not None:
-        facts.append(f"vs {case.control} ΔE00 max {control_max:.3g}")
-    if ref["outcome"] == "not_run":
-        facts.append("reference not run")
-    elif ref["outcome"] == "unavailable":
-        facts.append(f"reference unavailable ({ref['reason']})")
-    elif ref["outcome"] != "ok":
-        problems.append(f"reference raised {ref['reason']}")
-    else:
-        slope = ref["slope"]
-        if slope is None:
-            facts.append("reference noise-free (no slope)")
-        else:
-            facts.append(f"reference slope {slope:.2f}")
-            if slope > MIN_SLOPE:
-                problems.append(f"reference noise falls as spp^{slope:.2f}, slower than spp^{MIN_SLOPE}")
-    if pert_max > JUMP_DE and f32_max <= F32_DE:
-        # float32 and float64 agree, yet a 1e-6 change of the input moves the image: the lighting
-        # model itself is discontinuous or singular at this input (e.g. the n·l > 0 gate of a
-        # specular term that is 1 for shininess 0), which no precision can fix.
-        problems.append("float32 = float64 here, so the jump is the model's own discontinuity at this input")
-    elif f32_max > F32_DE:
-        problems.append("float32 and float64 disagree: precision loss at this input")
-    reason = "; ".join(facts)
-    if problems:
-        return "unstable", "; ".join(problems) + " — " + reason
+        out.facts.append(f"perturbed file rejected by the loader, no perturbation response "
+                         f"({rec['perturbation_load_error']})")
+    if out.control_max is not None:
+        out.facts.append(f"vs {case.control} ΔE00 max {out.control_max:.3g}")
+    _reference_findings(ref, out)
+    _diagnosis(out)
+    reason = "; ".join(out.facts)
+    if out.problems:
+        return "unstable", "; ".join(out.problems) + " — " + reason
     return "stable", reason
 
 
