@@ -69,7 +69,8 @@ def test_editing_a_module_the_reference_imports_changes_its_key(path, package_co
     assert before != after
 
 
-@pytest.mark.parametrize("path", ["heuristic/lighting.py", "report/page.py", "gl/render.py"])
+# (the heuristic is in the reference's closure: the model step's plugins call its OpenGL kernels)
+@pytest.mark.parametrize("path", ["experiment/tasks.py", "report/page.py", "gl/render.py"])
 def test_a_module_the_reference_never_imports_keeps_its_key(path, package_copy):
     # the closure is computed, not the whole package: editing the heuristic or the page
     # must not throw away every converged reference

@@ -156,7 +156,8 @@ def test_cancelling_windings_and_zero_area_faces(tmp_path):
     from compare.scene.model import Material, Scene, SceneObject
 
     obj_file = tmp_path / "wound.obj"
-    obj_file.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 2 0\n"
+    # one smoothing group: the faces share their vertices (without it an OBJ is drawn flat)
+    obj_file.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 2 0\ns 1\n"
                         "f 1 2 3\nf 1 4 3\nf 1 3 5\n", encoding="utf-8")
     obj = SceneObject(shape="mesh", file=obj_file, normals="angle")
     _, _, f, dropped, zero_normals = GeometryCache().world_mesh(obj, key="objects[0].file")
