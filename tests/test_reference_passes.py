@@ -150,3 +150,41 @@ def test_lower_ladder_steps_pass_on_their_unused_budget(monkeypatch):
     lower = [n for n in seen if n != rendered_step(sc, "global")]
     assert seen[rendered_step(sc, "global")] == 15.0 and not skip["model"]
     assert [seen[n] for n in lower] == [10.0 + 9.0 * i for i in range(len(lower))]
+
+
+class SlowingRenderer(SimulatedRenderer):
+    """A :class:`SimulatedRenderer` whose rate triples at ``slow_at`` s (another job starts on
+    the machine mid-pass): a pass predicted from the rate before it no longer fits."""
+
+    def __init__(self, *args, slow_at: float, **kw):
+        super().__init__(*args, **kw)
+        self.slow_at = slow_at
+
+    def __call__(self, n, seed):
+        if self.now >= self.slow_at:
+            self.rate = 3 * self.base_rate
+        return super().__call__(n, seed)
+
+
+@pytest.mark.parametrize("slow_at", [6.0, 12.0, 17.0])
+def test_a_pass_that_no_longer_fits_is_split_and_the_budget_holds(slow_at):
+    # Each call pair is predicted from the one before it, so a pass whose rate tripled after it
+    # started is cut before the pair that would overrun: the render ends within the budget plus
+    # at most one call pair at the new rate (2 calls x 64 spp x 6e-3 s = 0.77 s, 4 % of 20 s),
+    # well inside the 10 % the budget allows.
+    r = SlowingRenderer(sigma=50.0, exponent=0.5, rate=2e-3, compile_s=0.5, slow_at=slow_at)
+    r.base_rate = r.rate
+    res = _run(r, accumulate=True, chunk_spp=64)
+    assert r.now <= 20.0 * 1.04, (r.now, res.stop_reason)
+    assert res.stop_reason.startswith("time budget 20 s")
+    assert r.now >= 0.75 * 20.0
+    assert res.spp_per_half == sum(p.spp_per_half for p in res.passes)
+
+
+def test_the_stop_reason_says_a_pass_was_split():
+    # Rate triples at 12 s during the large third pass (16, then 256, then 16x more): the pass
+    # is split and the reason says after how many of its call pairs.
+    r = SlowingRenderer(sigma=50.0, exponent=0.5, rate=2e-3, compile_s=0.5, slow_at=12.0)
+    r.base_rate = r.rate
+    res = _run(r, accumulate=True, chunk_spp=64)
+    assert "split after" in res.stop_reason, [(p.spp_per_half, p.seconds) for p in res.passes]

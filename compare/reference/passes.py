@@ -77,28 +77,32 @@ def noise_floor(a_xyz: np.ndarray, b_xyz: np.ndarray, mask: np.ndarray | None) -
 
 @dataclass
 class PassLog:
-    """One pass: spp per half rendered in it, spp per half in the estimate after it (equal
-    unless passes accumulate), seconds (both halves, synchronised), noise floor after it."""
+    """One pass: spp per half rendered in it (an adaptive pass: its pixel-samples / pixels, the
+    full-frame equivalent), spp per half in the estimate after it (equal unless passes
+    accumulate; with adaptive passes the mean over pixels), seconds (both halves,
+    synchronised), noise floor after it."""
 
     index: int
-    spp_per_half: int
+    spp_per_half: float
     seconds: float
     mean: float
     p95: float
     total_spp_per_half: int = 0
     call_spp: int = 0                   # spp of each render call of the pass (its kernel)
     new_kernel: bool = False            # the pass compiled a kernel (a call size not seen before)
+    kind: str = ""                      # "fresh", "add" or "adaptive" (only the noisy tiles)
 
 
 @dataclass
 class PassesResult:
     half_a: np.ndarray                  # (H, W, C) float32 film of half A
     half_b: np.ndarray
-    spp_per_half: int                   # samples per pixel in each half of the estimate
+    spp_per_half: int                   # samples per pixel in each half (mean over pixels)
     noise: NoiseFloor
     passes: list[PassLog] = field(default_factory=list)
     stop_reason: str = ""
     excluded_nonfinite: int = 0
+    spp_map: np.ndarray | None = None   # (H, W) int64 samples per pixel in each half
 
 
 def chunk_spp_for(pixels: int) -> int:
@@ -273,8 +277,244 @@ def fill_pass_size(remaining_s: float, model: PassCostModel, *, accumulate: bool
     return 0
 
 
+#: Pixel-samples (pixels x spp) of one adaptive render call, per half: the size of the
+#: fixed-size calls of accumulating passes (:func:`chunk_spp_for`), so a call takes about as long.
+ADAPTIVE_CALL_SAMPLES = 1 << 23
+
+
+@dataclass
+class HalfSums:
+    """Per-pixel sums of the samples of the two independent halves, and their count.
+
+    Every pixel has its own sample count (equal in both halves, so each pixel's halves stay
+    independent estimates of the same mean at the same count); the estimate of each half is
+    its per-pixel mean, sum / count.
+
+    Attributes
+    ----------
+    sum_a, sum_b
+        (P, C) float64 sums of the film values of the samples of half A / B (P = H·W pixels).
+    count
+        (P,) float64 samples per pixel in each half.
+    shape
+        (H, W, C) of the film.
+    """
+
+    sum_a: np.ndarray
+    sum_b: np.ndarray
+    count: np.ndarray
+    shape: tuple[int, ...]
+
+    @classmethod
+    def of_films(cls, film_a: np.ndarray, film_b: np.ndarray, n: float) -> HalfSums:
+        """Sums of two uniform films of ``n`` spp per pixel each."""
+        shape = tuple(np.shape(film_a))
+        p, c = int(np.prod(shape[:2])), shape[2]
+        fa = np.asarray(film_a, np.float64).reshape(p, c)
+        fb = np.asarray(film_b, np.float64).reshape(p, c)
+        return cls(fa * n, fb * n, np.full(p, float(n)), shape)
+
+    def add_films(self, film_a: np.ndarray, film_b: np.ndarray, n: float) -> None:
+        """Add a uniform pass of ``n`` spp per pixel to each half."""
+        p, c = self.sum_a.shape
+        self.sum_a += np.asarray(film_a, np.float64).reshape(p, c) * n
+        self.sum_b += np.asarray(film_b, np.float64).reshape(p, c) * n
+        self.count += n
+
+    def add_sums(self, sums_a: np.ndarray, sums_b: np.ndarray, counts: np.ndarray) -> None:
+        """Add per-pixel sums of the same pixels and counts (``counts`` (P,)) to each half."""
+        self.sum_a += sums_a
+        self.sum_b += sums_b
+        self.count += counts
+
+    def halves(self) -> tuple[np.ndarray, np.ndarray]:
+        """The (H, W, C) float32 per-pixel means of half A and half B."""
+        n = np.maximum(self.count, 1.0)[:, None]
+        return ((self.sum_a / n).reshape(self.shape).astype(np.float32),
+                (self.sum_b / n).reshape(self.shape).astype(np.float32))
+
+    def count_map(self) -> np.ndarray:
+        """(H, W) int64 samples per pixel in each half."""
+        return np.rint(self.count).astype(np.int64).reshape(self.shape[:2])
+
+    @property
+    def mean_count(self) -> float:
+        return float(self.count.mean())
+
+
+@dataclass
+class _Pass:
+    """What a pass renders: ``kind`` "fresh" (replaces the estimate), "add" (uniform, added) or
+    "adaptive" (only the pixels in ``pixels``, :mod:`.adaptive`); ``n`` spp per half (for
+    "adaptive", the full-frame equivalent: pixel-samples / pixels)."""
+
+    kind: str
+    n: float
+    chunk: int = 0
+    pixels: np.ndarray | None = None        # adaptive: (M,) flat pixel indices, one slot each
+    slot_spp: int = 0
+
+
+@dataclass
+class _State:
+    """What the loop knows between passes."""
+
+    logs: list[PassLog] = field(default_factory=list)
+    compiled: set[int] = field(default_factory=set)   # mi.render call sizes compiled
+    slot_kernel: bool = False                          # the adaptive renderer has compiled
+    sums: HalfSums | None = None
+    noise: NoiseFloor | None = None
+    bad: int = 0
+    pixels: int = 0
+    overhead: float = 0.0
+    filling: bool = False
+
+    @property
+    def total(self) -> int:
+        return 0 if self.sums is None else round(self.sums.mean_count)
+
+
+def run_pairs_within(samples: list[int], execute: Callable[[int, int], None], *,
+                     deadline: float | None, first_s: float, clock: Callable[[], float],
+                     batch: int = 1) -> int:
+    """Run the pairs of render calls of a pass (one call per half each) in batches of ``batch``
+    while each batch is predicted to end by ``deadline``; returns how many pairs ran.
+
+    The first batch is predicted to take ``first_s`` (the fitted cost model); each later one
+    the seconds per sample the batch before it measured, times its samples (the cost model
+    refitted after every batch: a machine whose load rose mid-pass is seen at once).
+
+    Parameters
+    ----------
+    samples
+        Pixel-samples per half of each pair (length = pairs in the pass).
+    execute
+        ``execute(i, j)`` renders and accumulates pairs ``i..j-1``.
+    deadline
+        Clock time the last batch must end by (None: no time budget).
+    """
+    done, rate = 0, None
+    while done < len(samples):
+        stop = min(done + max(batch, 1), len(samples))
+        s = float(sum(samples[done:stop]))
+        predicted = first_s if rate is None else rate * s
+        if deadline is not None and clock() + predicted > deadline:
+            break
+        ts = clock()
+        execute(done, stop)
+        rate = (clock() - ts) / max(s, 1.0)
+        done = stop
+    return done
+
+
 def _serial_calls(render: Callable[[int, int], np.ndarray]):
     return lambda calls: [render(n, s) for n, s in calls]
+
+
+def _plan_uniform(st: _State, *, accumulate: bool, target: float | None, cap: int | None,
+                  chunk_spp: int, max_time_s: float | None, remaining: float) -> _Pass | str:
+    """The next full-frame pass, or the stop reason (the rules of the module docstring)."""
+    room = None if cap is None else cap - st.total               # spp per half a cap leaves
+    noise, total, compiled = st.noise, st.total, st.compiled
+    model = fit_pass_cost(st.logs, st.overhead)
+    kind = "add"
+    if accumulate:
+        want = next_accumulated_count(total, noise.p95, target or 0.0,
+                                      cap if cap is not None else 1 << 40, chunk_spp)
+    elif (not st.filling and 4 * total * st.pixels <= MAX_CALL_SAMPLES
+          and (cap is None or 4 * total <= cap)):
+        # a fresh pass replaces the estimate: 4x, or more where the noise measured so far
+        # falls too slowly to reach the target at 4x
+        kind = "fresh"
+        want = next_fresh_count(st.logs, target, st.pixels, cap)
+        if max_time_s is not None:
+            while want > 4 * total and model.predict(want, want not in compiled) > remaining:
+                want //= LD_BASE
+    else:
+        st.filling = True
+        want = max((s for s in compiled if room is None or s <= room), default=0)
+    if want <= 0:
+        return "spp budget reached"
+    if max_time_s is not None:
+        new = _call_size(want, accumulate and not st.filling, chunk_spp) not in compiled
+        if model.predict(want, new) > remaining:
+            fill = fill_pass_size(remaining, model, accumulate=accumulate, chunk=chunk_spp,
+                                  compiled=compiled, largest=max(compiled), room=room)
+            if fill <= 0:
+                return (f"time budget {max_time_s:g} s: no pass fits the remaining "
+                        f"{max(remaining, 0):.3g} s")
+            if not accumulate:
+                st.filling = True
+            kind, want = "add", fill
+    return _Pass(kind, want, chunk_spp if accumulate else want)
+
+
+def _render_uniform(st: _State, p: _Pass, k: int, seed: int, calls_fn, *, deadline, first_s,
+                    clock, batch_all: bool) -> tuple[int, int]:
+    """Render the full-frame pass ``p`` as pairs of calls into ``st.sums``; (pairs run, pairs)."""
+    base = 2 * (int(seed) * 1000 + k)
+    n = int(p.n)
+    ca, cb = pass_calls(n, base, p.chunk), pass_calls(n, base + 1, p.chunk)
+    size = ca[0][0]
+    fresh = p.kind == "fresh" or st.sums is None
+    parts: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def execute(i: int, j: int) -> None:
+        films = calls_fn([c for pair in zip(ca[i:j], cb[i:j]) for c in pair])
+        parts.extend(zip(films[0::2], films[1::2]))
+        if not fresh:          # added passes accumulate call by call, in call order
+            for fa, fb in parts[i:j]:
+                st.sums.add_films(fa, fb, size)
+
+    pixels = st.pixels or 1
+    done = run_pairs_within([size * pixels] * len(ca), execute, deadline=deadline, first_s=first_s,
+                            clock=clock, batch=len(ca) if batch_all else 1)
+    if fresh and done:
+        na = mean_of_calls([fa for fa, _ in parts])
+        nb = mean_of_calls([fb for _, fb in parts])
+        st.sums = HalfSums.of_films(na, nb, size * done)
+    return done, len(ca)
+
+
+def _render_adaptive(st: _State, p: _Pass, k: int, seed: int, render_pixels, *, deadline,
+                     first_s, clock) -> tuple[int, int]:
+    """Render the adaptive pass ``p`` (its pixel slots, both halves) into ``st.sums``."""
+    per_call = max(1, ADAPTIVE_CALL_SAMPLES // p.slot_spp)
+    chunks = [p.pixels[i:i + per_call] for i in range(0, len(p.pixels), per_call)]
+    base = 2 * (int(seed) * 1000 + k)
+
+    def execute(i: int, j: int) -> None:
+        for c in range(i, j):
+            sa, na = render_pixels(chunks[c], p.slot_spp, base * 4096 + c)
+            sb, nb = render_pixels(chunks[c], p.slot_spp, (base + 1) * 4096 + c)
+            if not np.array_equal(na, nb):
+                raise AssertionError("adaptive halves got different sample counts")
+            st.sums.add_sums(sa, sb, na)
+
+    done = run_pairs_within([len(c) * p.slot_spp for c in chunks], execute, deadline=deadline,
+                            first_s=first_s, clock=clock)
+    st.slot_kernel = True
+    return done, len(chunks)
+
+
+def _plan_adaptive(st: _State, *, target: float, cap: int | None, mask, tile: int,
+                   slot_spp: int) -> _Pass | str:
+    """The next adaptive pass (pixel slots where the noise is), or the stop reason."""
+    from compare.reference.adaptive import allocate_extra, slot_order
+    counts = st.sums.count_map()
+    extra = allocate_extra(counts, st.noise.map, mask, target, tile=tile, step=slot_spp,
+                           cap=cap)
+    if not extra.any():
+        return "spp budget reached"
+    pixels = slot_order(extra, slot_spp)
+    return _Pass("adaptive", float(extra.sum()) / extra.size, pixels=pixels, slot_spp=slot_spp)
+
+
+def _measure(st: _State, to_xyz, mask, clock) -> None:
+    a, b = st.sums.halves()
+    tn = clock()
+    st.noise, st.bad = noise_floor(to_xyz(a), to_xyz(b), mask)
+    st.overhead = clock() - tn
 
 
 def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | None,
@@ -283,6 +523,8 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                fixed_spp: int | None = None, progress: bool = False,
                accumulate: bool = False, chunk_spp: int = CHUNK_SPP,
                render_calls: Callable[[list[tuple[int, int]]], list[np.ndarray]] | None = None,
+               render_pixels: Callable[[np.ndarray, int, int], tuple[np.ndarray, np.ndarray]] | None = None,
+               adaptive_tile: int = 16, adaptive_after_spp: int = 64,
                clock: Callable[[], float] = time.perf_counter) -> PassesResult:
     """Render passes until the noise target or a budget is reached, using the time budget.
 
@@ -300,28 +542,34 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
         Stop when the p95 noise floor is <= this (ΔE00). None: no target (budget only).
     max_spp
         Cap on total spp (both halves), or None for none (then ``max_time_s`` ends the render;
-        with neither, :data:`DEFAULT_MAX_SPP` applies).
+        with neither, :data:`DEFAULT_MAX_SPP` applies). With adaptive passes, a cap per pixel.
     max_time_s
         Budget of wall time. A pass predicted (:func:`fit_pass_cost`) to end after it is not
-        started; the largest pass that still fits is rendered instead (:func:`fill_pass_size`),
-        so the render stops only when no pass fits what is left.
+        started; the largest pass that still fits is rendered instead (:func:`fill_pass_size`);
+        a pass's calls are rendered in pairs (one per half), each predicted from the one
+        before it, and the pass is cut short (split) before a pair that would end past the
+        budget (:func:`run_pairs_within`): the render ends within the budget, and the stop
+        reason says which rule ended it.
     fixed_spp
         Render exactly one pass with this total spp (rounded to 2 x a power of 4).
     accumulate
         False (``ldsampler``): each pass renders both halves afresh at 4x the previous count
-        (16, 64, 256 ...): randomised QMC converges faster than n^-1/2, so one big pass beats
-        the average of small ones. When the next 4x pass does not fit the time (or one call's
-        size), passes of the sizes already rendered are **added** to the estimate, weighted by
-        sample count. True (``multijitter``, path tracing, n^-1/2): each pass adds new samples
-        to the halves (weighted by count), its size predicted from the measured p95 by
-        :func:`next_accumulated_count`, so little work is thrown away.
+        (16, 64, 256 ...); when the next one does not fit, passes of the sizes already rendered
+        are **added**, weighted by sample count. True (``multijitter``, path tracing): each
+        pass adds samples, its size predicted from the measured p95
+        (:func:`next_accumulated_count`).
     chunk_spp
         Accumulating passes are rendered in calls of this many spp (:func:`chunk_spp_for`).
     render_calls
         ``render_calls([(spp, seed), ...]) -> [film, ...]`` in the same order: renders a
-        pass's independent calls at once (e.g. on a Dask cluster). Default: ``render`` in turn.
-        The halves are accumulated in call order, so the image does not depend on where the
-        calls ran.
+        pass's independent calls at once (e.g. on a Dask cluster); a pass is then one batch
+        (it is split only between passes). Default: ``render`` in turn.
+    render_pixels
+        ``render_pixels(pixels, spp, seed) -> (sums (P, C) float64, counts (P,))``: ``spp``
+        samples in each of the (M,) flat pixel indices (a pixel may repeat), summed per pixel.
+        Given with ``accumulate``, once the estimate has ``adaptive_after_spp`` spp per half,
+        further passes render only the tiles of ``adaptive_tile`` px whose noise is above the
+        target, in proportion to their need (:mod:`.adaptive`).
     clock
         Seconds now (a test can drive the time budget with a simulated clock).
     """
@@ -335,96 +583,76 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
         first = nearest_power_of_4(fixed_spp / 2)
     else:
         first = START_SPP_PER_HALF if cap is None else min(START_SPP_PER_HALF, power_of_4_at_most(cap))
-    logs: list[PassLog] = []
+    adaptive = accumulate and render_pixels is not None and noise_target_p95 is not None
+    st = _State()
     bar = tqdm(desc="reference", unit="pass", file=sys.stderr, disable=not progress, leave=False)
-    a = b = None
-    noise = None
-    bad = 0
-    total = 0
-    n = first
-    filling = False                   # ldsampler: adding passes of rendered sizes to the estimate
-    compiled: set[int] = set()        # call sizes whose kernel this render has compiled
-    pixels = 0
-    overhead = 0.0
     reason = "spp budget reached"
     try:
         k = 0
         while True:
-            if k > 0:
-                if noise_target_p95 is not None and noise.p95 <= noise_target_p95:
-                    reason = f"noise target p95 <= {noise_target_p95:g} reached"
-                    break
-                room = None if cap is None else cap - total       # spp per half a cap leaves
-                if accumulate:
-                    want = next_accumulated_count(total, noise.p95, noise_target_p95 or 0.0,
-                                                  cap if cap is not None else 1 << 40, chunk_spp)
-                elif (not filling and 4 * total * pixels <= MAX_CALL_SAMPLES
-                      and (cap is None or 4 * total <= cap)):
-                    # a fresh pass replaces the estimate: 4x, or more where the noise measured
-                    # so far falls too slowly to reach the target at 4x
-                    want = next_fresh_count(logs, noise_target_p95, pixels, cap)
-                    if max_time_s is not None:
-                        model = fit_pass_cost(logs, overhead)
-                        remaining = max_time_s - (clock() - t0)
-                        while want > 4 * total and model.predict(want, want not in compiled) > remaining:
-                            want //= LD_BASE
-                else:
-                    filling = True
-                    want = max((s for s in compiled if room is None or s <= room), default=0)
-                if want <= 0:
-                    reason = "spp budget reached"
-                    break
-                if max_time_s is not None:
-                    model = fit_pass_cost(logs, overhead)
-                    remaining = max_time_s - (clock() - t0)
-                    new = _call_size(want, accumulate and not filling, chunk_spp) not in compiled
-                    if model.predict(want, new) > remaining:
-                        fill = fill_pass_size(remaining, model, accumulate=accumulate, chunk=chunk_spp,
-                                              compiled=compiled, largest=max(compiled), room=room)
-                        if fill <= 0:
-                            reason = (f"time budget {max_time_s:g} s: no pass fits the remaining "
-                                      f"{max(remaining, 0):.3g} s")
-                            break
-                        if not accumulate:
-                            filling = True
-                        want = fill
-                n = want
-            ts = clock()
-            base = 2 * (int(seed) * 1000 + k)
-            chunk = chunk_spp if accumulate else n        # fresh/filling ldsampler passes: one call
-            ca, cb = pass_calls(n, base, chunk), pass_calls(n, base + 1, chunk)
-            films = calls_fn(ca + cb)
-            na, nb = mean_of_calls(films[:len(ca)]), mean_of_calls(films[len(ca):])
-            dt = clock() - ts
-            size = ca[0][0]
-            new_kernel = size not in compiled
-            compiled.add(size)
-            pixels = int(np.prod(np.shape(na)[:2]))
-            if (accumulate or filling) and a is not None:
-                w = total / (total + n)
-                a, b = w * a + (1 - w) * na, w * b + (1 - w) * nb
-                total += n
+            # the first pass always runs (it measures the cost); later ones end by the deadline,
+            # which leaves time for the noise statistic after the last
+            deadline = None if max_time_s is None or k == 0 else t0 + max_time_s - st.overhead
+            remaining = 0.0 if max_time_s is None else t0 + max_time_s - st.overhead - clock()
+            if k == 0:
+                p = _Pass("fresh", first, chunk_spp if accumulate else first)
+            elif noise_target_p95 is not None and st.noise.p95 <= noise_target_p95:
+                reason = f"noise target p95 <= {noise_target_p95:g} reached"
+                break
+            elif adaptive and st.total >= adaptive_after_spp:
+                p = _plan_adaptive(st, target=noise_target_p95, cap=cap, mask=mask,
+                                   tile=adaptive_tile, slot_spp=START_SPP_PER_HALF)
             else:
-                a, b, total = na, nb, n
-            tn = clock()
-            noise, bad = noise_floor(to_xyz(a), to_xyz(b), mask)
-            overhead = clock() - tn
-            logs.append(PassLog(k, n, dt, noise.mean, noise.p95, total, size, new_kernel))
+                p = _plan_uniform(st, accumulate=accumulate, target=noise_target_p95, cap=cap,
+                                  chunk_spp=chunk_spp, max_time_s=max_time_s, remaining=remaining)
+            if isinstance(p, str):
+                reason = p
+                break
+            model = fit_pass_cost(st.logs, st.overhead) if st.logs else None
+            ts = clock()
+            if p.kind == "adaptive":
+                first_s = 0.0 if model is None else model.predict(
+                    min(p.n, ADAPTIVE_CALL_SAMPLES / max(st.pixels, 1)), not st.slot_kernel)
+                done, of = _render_adaptive(st, p, k, seed, render_pixels, deadline=deadline,
+                                            first_s=first_s, clock=clock)
+                size, new_kernel = p.slot_spp, not st.slot_kernel
+            else:
+                size = pass_calls(int(p.n), 0, p.chunk)[0][0]
+                new_kernel = size not in st.compiled
+                first_s = 0.0 if model is None else model.predict(size, new_kernel)
+                done, of = _render_uniform(st, p, k, seed, calls_fn, deadline=deadline,
+                                           first_s=first_s, clock=clock,
+                                           batch_all=render_calls is not None)
+                st.compiled.add(size)
+                st.pixels = int(np.prod(st.sums.shape[:2])) if st.sums is not None else 0
+            dt = clock() - ts
+            if done == 0:
+                reason = (f"time budget {max_time_s:g} s: no pass fits the remaining "
+                          f"{max(remaining, 0):.3g} s")
+                break
+            n_done = p.n * done / of if p.kind == "adaptive" else int(p.n) * done // of
+            _measure(st, to_xyz, mask, clock)
+            st.logs.append(PassLog(k, n_done, dt, st.noise.mean, st.noise.p95, st.total, size,
+                                   new_kernel, p.kind))
             if fixed_spp is not None:
                 reason = "fixed spp"
                 break
-            elapsed = clock() - t0
-            bar.set_postfix_str(f"pass {k + 1}, {2 * total} spp, p95 {noise.p95:.3g}, "
-                                f"{elapsed:.1f} s elapsed")
+            if done < of:
+                reason = (f"time budget {max_time_s:g} s: pass {k + 1} split after {done} of {of} "
+                          "call pairs (the next was predicted to end past the budget)")
+                break
+            bar.set_postfix_str(f"pass {k + 1}, {2 * st.total} spp, p95 {st.noise.p95:.3g}, "
+                                f"{clock() - t0:.1f} s elapsed")
             bar.update(1)
             k += 1
     finally:
         bar.close()
-    if bad:
-        warnings.warn(f"reference: {bad} covered pixels are non-finite in a half (excluded from "
+    if st.bad:
+        warnings.warn(f"reference: {st.bad} covered pixels are non-finite in a half (excluded from "
                       "the noise statistics, kept in the image)", NumericalWarning, stacklevel=2)
-    return PassesResult(np.asarray(a, np.float32), np.asarray(b, np.float32), total, noise, logs,
-                        reason, bad)
+    a, b = st.sums.halves()
+    return PassesResult(a, b, st.total, st.noise, st.logs, reason, st.bad,
+                        spp_map=st.sums.count_map())
 
 
 def _call_size(n: int, chunked: bool, chunk: int) -> int:

@@ -64,6 +64,19 @@ def _composite(film: np.ndarray, plan, coverage, miss_tr) -> np.ndarray:
     return xyz.astype(np.float32)
 
 
+#: Seconds of a render's budget kept for what follows the passes (compositing, the result).
+TAIL_RESERVE_S = 0.1
+
+
+def _passes_budget(max_time_s: float | None, setup_s: float) -> float | None:
+    """The passes' share of a render's time budget: what the scene's setup (load, object ids,
+    coverage) left, less :data:`TAIL_RESERVE_S`, so the render as a whole holds its budget
+    (the first pass always runs, so a budget the setup used up still gives one pass)."""
+    if max_time_s is None:
+        return None
+    return max(max_time_s - setup_s - TAIL_RESERVE_S, 1e-3)
+
+
 def _check_request(spp, max_time_s, noise_target_p95) -> None:
     if spp is not None and (not isinstance(spp, (int, np.integer)) or spp < MIN_REFERENCE_SPP):
         raise InputError(f"render_reference: spp = {spp!r} must be an integer >= {MIN_REFERENCE_SPP} "
@@ -128,7 +141,6 @@ def render_reference(scene: Scene, *, up_to: str = "global", spp: int | None = N
         ``passes``, ``stop_reason``, ``half_a_xyz``, ``half_b_xyz``, ``nonfinite``, ``cache``,
         ``ladder_step``.
     """
-    from compare.reference.ladder import render_step
     return render_step(scene, up_to, spp=spp, seed=seed, noise_target_p95=noise_target_p95,
                        max_time_s=max_time_s, cache=cache, cache_dir=cache_dir, progress=progress,
                        tessellation=tessellation, selector=selector, scheduler=scheduler)
@@ -214,7 +226,8 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
                  remote_render_calls(mapper, SceneJob(scene, step, tessellation, choice.variant)))
         res = run_passes(render, mask=oid >= 0, to_xyz=lambda f: _composite(f, plan, coverage, miss_tr),
                          seed=seed, noise_target_p95=None if fixed else target, max_spp=budget,
-                         max_time_s=max_time_s, fixed_spp=fixed, progress=progress,
+                         max_time_s=_passes_budget(max_time_s, time.perf_counter() - t0),
+                         fixed_spp=fixed, progress=progress,
                          accumulate=plan.settings["sampler"] == "multijitter",
                          chunk_spp=chunk_spp_for(W * H), render_calls=calls)
     a = _composite(res.half_a, plan, coverage, miss_tr)
