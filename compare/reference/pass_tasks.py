@@ -62,6 +62,27 @@ def render_call(task: tuple[SceneJob, int, int]) -> np.ndarray:
     return out
 
 
+def render_pixels_call(task: tuple[SceneJob, np.ndarray, int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """One adaptive call on a worker: ``(job, pixels, spp, seed) -> (sums, counts)``
+    (:func:`.pixel_render.make_pixel_renderer`)."""
+    import mitsuba as mi
+
+    from compare.reference.pixel_render import make_pixel_renderer
+    job, pixels, n, seed = task
+    mscene = _worker_scene(job)
+    renderers = _WORKER_HOLDER.setdefault("pixel_renderers", {})
+    if id(mscene) not in renderers:
+        renderers.clear()              # one at a time: a renderer holds its scene
+        renderers[id(mscene)] = make_pixel_renderer(mi, mscene)
+    return renderers[id(mscene)](pixels, int(n), int(seed))
+
+
+def remote_render_pixel_calls(mapper: Callable, job: SceneJob):
+    """``render_pixel_calls`` for :func:`.passes.run_passes`: each ``(pixels, spp, seed)`` call
+    of an adaptive pass as a task of ``mapper``, results in call order."""
+    return lambda calls: mapper(render_pixels_call, [(job, p, int(n), int(s)) for p, n, s in calls])
+
+
 def remote_render_calls(mapper: Callable, job: SceneJob) -> Callable[[list[tuple[int, int]]], list[np.ndarray]]:
     """``render_calls`` for :func:`.passes.run_passes` that runs each call as a task of ``mapper``
     (:func:`compare.core.distributed.task_mapper`)."""

@@ -277,9 +277,10 @@ def fill_pass_size(remaining_s: float, model: PassCostModel, *, accumulate: bool
     return 0
 
 
-#: Pixel-samples (pixels x spp) of one adaptive render call, per half: the size of the
-#: fixed-size calls of accumulating passes (:func:`chunk_spp_for`), so a call takes about as long.
-ADAPTIVE_CALL_SAMPLES = 1 << 23
+#: Pixel-samples (pixels x spp) of one adaptive render call, per half: 2^19, about 0.2–1.5 s of
+#: path tracing here, so a pass cut short by the budget wastes little of it, while the per-call
+#: cost (tracing the integrator, tens of ms) stays small.
+ADAPTIVE_CALL_SAMPLES = 1 << 19
 
 
 @dataclass
@@ -476,36 +477,50 @@ def _render_uniform(st: _State, p: _Pass, k: int, seed: int, calls_fn, *, deadli
     return done, len(ca)
 
 
-def _render_adaptive(st: _State, p: _Pass, k: int, seed: int, render_pixels, *, deadline,
-                     first_s, clock) -> tuple[int, int]:
+def _render_adaptive(st: _State, p: _Pass, k: int, seed: int, pixel_calls, *, deadline,
+                     first_s, clock, batch_all: bool) -> tuple[int, int]:
     """Render the adaptive pass ``p`` (its pixel slots, both halves) into ``st.sums``."""
     per_call = max(1, ADAPTIVE_CALL_SAMPLES // p.slot_spp)
     chunks = [p.pixels[i:i + per_call] for i in range(0, len(p.pixels), per_call)]
     base = 2 * (int(seed) * 1000 + k)
 
     def execute(i: int, j: int) -> None:
-        for c in range(i, j):
-            sa, na = render_pixels(chunks[c], p.slot_spp, base * 4096 + c)
-            sb, nb = render_pixels(chunks[c], p.slot_spp, (base + 1) * 4096 + c)
+        calls = [(chunks[c], p.slot_spp, (base + h) * 4096 + c) for c in range(i, j) for h in (0, 1)]
+        out = pixel_calls(calls)
+        for (sa, na), (sb, nb) in zip(out[0::2], out[1::2]):   # in call order: same image anywhere
             if not np.array_equal(na, nb):
                 raise AssertionError("adaptive halves got different sample counts")
             st.sums.add_sums(sa, sb, na)
 
     done = run_pairs_within([len(c) * p.slot_spp for c in chunks], execute, deadline=deadline,
-                            first_s=first_s, clock=clock)
+                            first_s=first_s, clock=clock, batch=len(chunks) if batch_all else 1)
     st.slot_kernel = True
     return done, len(chunks)
 
 
 def _plan_adaptive(st: _State, *, target: float, cap: int | None, mask, tile: int,
-                   slot_spp: int) -> _Pass | str:
-    """The next adaptive pass (pixel slots where the noise is), or the stop reason."""
-    from compare.reference.adaptive import allocate_extra, slot_order
-    counts = st.sums.count_map()
-    extra = allocate_extra(counts, st.noise.map, mask, target, tile=tile, step=slot_spp,
-                           cap=cap)
+                   slot_spp: int, max_time_s: float | None, remaining: float) -> _Pass | str:
+    """The next adaptive pass (pixel slots where the noise is), or the stop reason.
+
+    Its size (pixel-samples per half) follows the accumulating rule (the total the measured p95
+    needs, at most :data:`.adaptive.GROWTH` x the current total), less where the time left
+    allows less; :func:`.adaptive.allocate_extra` spreads it over the noisy tiles.
+    """
+    from compare.reference.adaptive import GROWTH, allocate_extra, slot_order
+    total = st.sums.mean_count
+    want = min(max(total * (st.noise.p95 / target) ** 2 * 1.2, 2 * total), GROWTH * total) - total
+    if max_time_s is not None:
+        model = fit_pass_cost(st.logs, st.overhead)
+        compile_s = 0.0 if st.slot_kernel else model.compile_s
+        want = min(want, (remaining - model.overhead_s - compile_s) / max(model.rate, 1e-12))
+        if want * st.pixels < slot_spp:
+            return (f"time budget {max_time_s:g} s: no pass fits the remaining "
+                    f"{max(remaining, 0):.3g} s")
+    extra = allocate_extra(st.sums.count_map(), st.noise.map, mask, target,
+                           budget=want * st.pixels, tile=tile, step=slot_spp, cap=cap)
     if not extra.any():
-        return "spp budget reached"
+        return ("spp budget reached" if max_time_s is None or want >= 1 else
+                f"time budget {max_time_s:g} s: no pass fits the remaining {max(remaining, 0):.3g} s")
     pixels = slot_order(extra, slot_spp)
     return _Pass("adaptive", float(extra.sum()) / extra.size, pixels=pixels, slot_spp=slot_spp)
 
@@ -524,7 +539,8 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                accumulate: bool = False, chunk_spp: int = CHUNK_SPP,
                render_calls: Callable[[list[tuple[int, int]]], list[np.ndarray]] | None = None,
                render_pixels: Callable[[np.ndarray, int, int], tuple[np.ndarray, np.ndarray]] | None = None,
-               adaptive_tile: int = 16, adaptive_after_spp: int = 64,
+               render_pixel_calls: Callable[[list], list] | None = None,
+               adaptive_tile: int = 8, adaptive_after_spp: int = 16,
                clock: Callable[[], float] = time.perf_counter) -> PassesResult:
     """Render passes until the noise target or a budget is reached, using the time budget.
 
@@ -570,6 +586,10 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
         Given with ``accumulate``, once the estimate has ``adaptive_after_spp`` spp per half,
         further passes render only the tiles of ``adaptive_tile`` px whose noise is above the
         target, in proportion to their need (:mod:`.adaptive`).
+    render_pixel_calls
+        ``render_pixel_calls([(pixels, spp, seed), ...]) -> [(sums, counts), ...]``: the
+        adaptive calls of a pass at once (Dask), as ``render_calls``; default ``render_pixels``
+        in turn.
     clock
         Seconds now (a test can drive the time budget with a simulated clock).
     """
@@ -583,7 +603,9 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
         first = nearest_power_of_4(fixed_spp / 2)
     else:
         first = START_SPP_PER_HALF if cap is None else min(START_SPP_PER_HALF, power_of_4_at_most(cap))
-    adaptive = accumulate and render_pixels is not None and noise_target_p95 is not None
+    pixel_calls = render_pixel_calls or (None if render_pixels is None else
+                                         (lambda calls: [render_pixels(*c) for c in calls]))
+    adaptive = accumulate and pixel_calls is not None and noise_target_p95 is not None
     st = _State()
     bar = tqdm(desc="reference", unit="pass", file=sys.stderr, disable=not progress, leave=False)
     reason = "spp budget reached"
@@ -601,7 +623,8 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                 break
             elif adaptive and st.total >= adaptive_after_spp:
                 p = _plan_adaptive(st, target=noise_target_p95, cap=cap, mask=mask,
-                                   tile=adaptive_tile, slot_spp=START_SPP_PER_HALF)
+                                   tile=adaptive_tile, slot_spp=START_SPP_PER_HALF,
+                                   max_time_s=max_time_s, remaining=remaining)
             else:
                 p = _plan_uniform(st, accumulate=accumulate, target=noise_target_p95, cap=cap,
                                   chunk_spp=chunk_spp, max_time_s=max_time_s, remaining=remaining)
@@ -613,8 +636,9 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
             if p.kind == "adaptive":
                 first_s = 0.0 if model is None else model.predict(
                     min(p.n, ADAPTIVE_CALL_SAMPLES / max(st.pixels, 1)), not st.slot_kernel)
-                done, of = _render_adaptive(st, p, k, seed, render_pixels, deadline=deadline,
-                                            first_s=first_s, clock=clock)
+                done, of = _render_adaptive(st, p, k, seed, pixel_calls, deadline=deadline,
+                                            first_s=first_s, clock=clock,
+                                            batch_all=render_pixel_calls is not None)
                 size, new_kernel = p.slot_spp, not st.slot_kernel
             else:
                 size = pass_calls(int(p.n), 0, p.chunk)[0][0]

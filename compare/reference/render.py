@@ -64,6 +64,8 @@ def _composite(film: np.ndarray, plan, coverage, miss_tr) -> np.ndarray:
     return xyz.astype(np.float32)
 
 
+#: Path-traced steps render adaptive passes (samples where the noise is, :mod:`.adaptive`).
+ADAPTIVE_SAMPLING = True
 #: Seconds of a render's budget kept for what follows the passes (compositing, the result).
 TAIL_RESERVE_S = 0.1
 
@@ -219,17 +221,25 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
         dr.sync_thread()
         return out
 
+    accumulate = plan.settings["sampler"] == "multijitter"
+    adaptive = accumulate and ADAPTIVE_SAMPLING
+    pixels_fn = pixel_calls = None
+    if adaptive and scheduler is None:
+        from compare.reference.pixel_render import make_pixel_renderer
+        pixels_fn = make_pixel_renderer(mi, mscene)
     from compare.core.distributed import task_mapper
-    from compare.reference.pass_tasks import SceneJob, remote_render_calls
+    from compare.reference.pass_tasks import SceneJob, remote_render_calls, remote_render_pixel_calls
     with task_mapper(scheduler) as mapper:
-        calls = (None if scheduler is None else
-                 remote_render_calls(mapper, SceneJob(scene, step, tessellation, choice.variant)))
+        job = SceneJob(scene, step, tessellation, choice.variant)
+        calls = None if scheduler is None else remote_render_calls(mapper, job)
+        if adaptive and scheduler is not None:
+            pixel_calls = remote_render_pixel_calls(mapper, job)
         res = run_passes(render, mask=oid >= 0, to_xyz=lambda f: _composite(f, plan, coverage, miss_tr),
                          seed=seed, noise_target_p95=None if fixed else target, max_spp=budget,
                          max_time_s=_passes_budget(max_time_s, time.perf_counter() - t0),
                          fixed_spp=fixed, progress=progress,
-                         accumulate=plan.settings["sampler"] == "multijitter",
-                         chunk_spp=chunk_spp_for(W * H), render_calls=calls)
+                         accumulate=accumulate, chunk_spp=chunk_spp_for(W * H), render_calls=calls,
+                         render_pixels=pixels_fn, render_pixel_calls=pixel_calls)
     a = _composite(res.half_a, plan, coverage, miss_tr)
     b = _composite(res.half_b, plan, coverage, miss_tr)
     xyz = (0.5 * (a + b)).astype(np.float32)
@@ -252,6 +262,8 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
                 "passes": [vars(p) for p in res.passes], "stop_reason": res.stop_reason,
                 "half_a_xyz": a, "half_b_xyz": b, "nonfinite": nonfinite,
                 "noise_excluded_nonfinite": res.excluded_nonfinite, "cache": cache_note,
+                # (H, W) int total samples per pixel (both halves): uneven after adaptive passes
+                "spp_map": 2 * res.spp_map,
                 "ladder_step": step})
     if cache:
         rcache.store(cdir, key, result)

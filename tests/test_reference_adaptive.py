@@ -1,0 +1,197 @@
+"""Adaptive passes (samples where the noise is): allocation, unbiasedness, the budget, and the
+pixel renderer against stock ``mi.render``.
+
+The statistical tests use a stand-in renderer whose samples are skewed like a path tracer's
+(fireflies): each sample is base·X with X ~ Gamma(k, 1/k) (mean 1, relative variance 1/k), so
+the sum of s samples of a pixel is base·Gamma(s·k, 1/k) exactly, drawn in one call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from compare.reference.adaptive import allocate_extra, slot_order, tile_p95
+from compare.reference.passes import run_passes
+
+
+class GammaRenderer:
+    """Stand-in renderer: per-pixel shape ``k`` (H, W) (small k: a noisy pixel), base 0.4 grey
+    (one draw for the three channels: luminance noise); a simulated clock advances ``rate`` s
+    per pixel-sample."""
+
+    def __init__(self, k: np.ndarray, rate: float = 1e-7):
+        self.k = k
+        self.base = 0.4
+        self.now = 0.0
+        self.rate = rate
+        self.samples = 0
+
+    def clock(self) -> float:
+        return self.now
+
+    def film(self, n: int, seed: int) -> np.ndarray:
+        g = np.random.default_rng(seed)
+        draw = g.gamma(n * self.k, 1.0 / self.k) / n
+        self.now += self.rate * n * self.k.size
+        self.samples += n * self.k.size
+        return np.repeat(self.base * draw[..., None], 3, axis=-1).astype(np.float32)
+
+    def pixels(self, pixels: np.ndarray, spp: int, seed: int):
+        g = np.random.default_rng(seed)
+        p = self.k.size
+        k = self.k.ravel()[pixels]
+        draws = self.base * g.gamma(spp * k, 1.0 / k)
+        sums = np.repeat(np.bincount(pixels, draws, p)[:, None], 3, axis=-1)
+        self.now += self.rate * spp * len(pixels)
+        self.samples += spp * len(pixels)
+        return sums, np.bincount(pixels, minlength=p).astype(np.float64) * spp
+
+
+def _k_map(size: int = 32) -> np.ndarray:
+    """A quarter of the image 64x noisier than the rest (relative variance 1/100 vs 1/6400 per
+    sample: about 200 and 3 spp per half reach p95 ΔE00 0.5 on this grey)."""
+    k = np.full((size, size), 6400.0)
+    k[: size // 2, : size // 2] = 100.0
+    return k
+
+
+def _run(r: GammaRenderer, adaptive: bool, seed: int, **kw):
+    args = {"mask": None, "to_xyz": lambda f: f, "seed": seed, "noise_target_p95": 0.5,
+            "max_spp": None, "max_time_s": None, "accumulate": True, "chunk_spp": 64,
+            "render_pixels": r.pixels if adaptive else None, "clock": r.clock}
+    args.update(kw)
+    return run_passes(r.film, **args)
+
+
+def test_allocation_goes_to_the_noisy_tiles_in_proportion_to_need():
+    counts = np.full((16, 16), 64)
+    de = np.full((16, 16), 0.3)               # below the target 0.5: nothing more
+    de[:8, :8] = 1.0                          # (1/0.5)^2 = 4x the samples: +3n, capped at +3n
+    de[8:, 8:] = 0.7                          # (0.7/0.5)^2·1.2 = 2.35x: +1.35n, rounded up to 16s
+    extra = allocate_extra(counts, de, None, 0.5, tile=8, step=16)
+    assert (extra[8:, :8] == 0).all() and (extra[:8, 8:] == 0).all()
+    assert (extra[:8, :8] == 192).all()
+    assert (extra[8:, 8:] == 16 * np.ceil(64 * (0.7 / 0.5) ** 2 * 1.2 / 16 - 4)).all()
+    # A budget too small for both: the noisiest tile is brought down first.
+    small = allocate_extra(counts, de, None, 0.5, tile=8, step=16, budget=64 * 64)
+    assert small[:8, :8].min() > 0 and small[8:, 8:].max() == 0 and small.sum() <= 64 * 64
+    # Rounds: every noisy pixel's first slot comes before any pixel's second.
+    order = slot_order(extra, 16)
+    assert len(order) == extra.sum() // 16
+    first = order[: np.count_nonzero(extra)]
+    assert len(set(first.tolist())) == len(first)
+
+
+def test_tile_p95_ignores_uncovered_and_nonfinite_pixels():
+    de = np.arange(64, dtype=float).reshape(8, 8)
+    mask = np.zeros((8, 8), bool)
+    mask[:4, :4] = True
+    de[0, 0] = np.nan
+    q = tile_p95(de, mask, tile=4)
+    assert q[0, 0] == pytest.approx(np.percentile(de[:4, :4].ravel()[1:], 95))
+    assert np.isnan(q[1, 1]) and np.isnan(q[0, 1])
+
+
+def test_adaptive_passes_spend_samples_where_the_noise_is_and_reach_the_target_sooner():
+    # The same stand-in, plain vs adaptive, until p95 <= 0.5: the plain passes render every
+    # pixel at the count the noisy quarter needs (n), the adaptive ones leave the clean three
+    # quarters at the 16-spp pilot, which already meets the target there: samples in the ratio
+    # (0.25·n + 0.75·16) / n, 0.44 at n = 64; the bound 0.5 allows for the passes' rounding.
+    plain, adapt = GammaRenderer(_k_map()), GammaRenderer(_k_map())
+    rp, ra = _run(plain, False, 1), _run(adapt, True, 1)
+    assert rp.stop_reason.startswith("noise target") and ra.stop_reason.startswith("noise target")
+    m = ra.spp_map
+    assert m[:16, :16].mean() > 3 * m[16:, 16:].mean()
+    assert adapt.samples < 0.5 * plain.samples, (adapt.samples, plain.samples)
+    assert any(p.kind == "adaptive" for p in ra.passes)
+
+
+def test_adaptive_estimate_is_unbiased():
+    # 48 independent adaptive renders of a stand-in whose noisy quarter is strongly skewed
+    # (Gamma shape 1 per sample: fireflies), capped at 1024 spp: the per-pixel mean with its own
+    # count, averaged over the quarter, must match the true value 0.4 within 4 standard errors
+    # (SE from the spread of the 48 renders' averages, about 0.05 %; 4 SE: a false alarm rate
+    # of 6e-5). That quarter is where an allocation driven by a pixel's own samples would give
+    # fireflies more samples and dilute them (a bias); the same check against the plain
+    # estimator gives its reference spread.
+    k = np.full((16, 16), 6400.0)
+    k[:8, :8] = 1.0
+    rel = {True: [], False: []}
+    for seed in range(48):
+        for adaptive in (True, False):
+            res = _run(GammaRenderer(k), adaptive, seed, max_spp=1024)
+            est = 0.5 * (res.half_a + res.half_b)
+            rel[adaptive].append(est[:8, :8].mean() / 0.4 - 1)
+            if adaptive:
+                assert res.spp_map[:8, :8].min() > res.spp_map[8:, 8:].max()
+    for adaptive, values in rel.items():
+        v = np.array(values)
+        se = v.std(ddof=1) / np.sqrt(len(v))
+        assert abs(v.mean()) < 4 * se, (adaptive, v.mean(), se)
+
+
+def test_adaptive_budget_holds_and_the_reason_says_so():
+    # Target out of reach: adaptive passes fill the budget and end within it (the simulated
+    # clock is exact for this renderer, so the only slack is the prediction of a call pair).
+    r = GammaRenderer(_k_map(64), rate=2e-6)
+    res = _run(r, True, 1, noise_target_p95=1e-3, max_time_s=20.0)
+    assert res.stop_reason.startswith("time budget 20 s")
+    assert 0.75 * 20 <= r.now <= 20.0 * 1.02, (r.now, res.stop_reason)
+
+
+# ------------------------------------------------------------------- the pixel renderer, Mitsuba
+
+def _small_cornell(px: int):
+    import dataclasses
+    from pathlib import Path
+
+    from compare.scene.load import load_scene
+    sc = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "cornell_box.toml")
+    return dataclasses.replace(sc, image=dataclasses.replace(sc.image, width=px, height=px))
+
+
+@pytest.mark.reference
+def test_pixel_renderer_agrees_with_stock_mitsuba_render():
+    # The same loaded cornell_box (path, multijitter) at 16 px: 8 calls of 64 spp through
+    # mi.render and 8 through the pixel renderer (every pixel one slot of 64 spp). The image
+    # means of X, Y, Z and alpha must agree within 4 standard errors of their difference (SE
+    # from the spread of the 8 calls of each). Per-pixel counts are what was asked.
+    import mitsuba as mi
+
+    from compare.reference import VariantSelector
+    from compare.reference.pixel_render import make_pixel_renderer
+    from compare.reference.steps import plan_step
+    from compare.reference.translate import build_scene_dict
+    mi.set_variant(VariantSelector().choice().variant)
+    sc = _small_cornell(16)
+    mscene = mi.load_dict(build_scene_dict(mi, plan_step(sc, "global"), 16))
+    assert "path" in str(mscene.integrator()).lower()
+    render_pixels = make_pixel_renderer(mi, mscene)
+    every = np.arange(16 * 16)
+    stock = np.array([np.array(mi.render(mscene, spp=64, seed=s))[..., :4].reshape(-1, 4).mean(0)
+                      for s in range(8)])
+    mine = []
+    for s in range(8):
+        sums, counts = render_pixels(every, 64, 100 + s)
+        assert (counts == 64).all()
+        mine.append((sums / counts[:, None]).mean(0))
+    mine = np.array(mine)
+    se = np.sqrt(stock.var(0, ddof=1) / 8 + mine.var(0, ddof=1) / 8)
+    assert (np.abs(stock.mean(0) - mine.mean(0)) < 4 * se + 1e-7).all(), (stock.mean(0), mine.mean(0), se)
+    # a pixel listed twice gets twice the samples, the others none
+    sums, counts = render_pixels(np.array([3, 3, 7]), 16, 5)
+    assert counts[3] == 32 and counts[7] == 16 and counts.sum() == 48 and (sums[counts == 0] == 0).all()
+
+
+@pytest.mark.reference
+def test_a_path_traced_reference_records_its_sample_count_map():
+    from compare.reference import VariantSelector, render_reference
+    r = render_reference(_small_cornell(24), selector=VariantSelector(), cache=False,
+                         noise_target_p95=0.5, max_time_s=4.0)
+    m = np.asarray(r.extras["spp_map"])
+    assert m.shape == (24, 24) and m.min() >= 32
+    assert r.wall_s <= 4.0 * 1.1, (r.wall_s, r.extras["stop_reason"])
+    kinds = [p["kind"] for p in r.extras["passes"]]
+    assert kinds[0] == "fresh" and (len(kinds) == 1 or "adaptive" in kinds)
+    assert r.spp == 2 * round(m.mean() / 2)
