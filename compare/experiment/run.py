@@ -118,7 +118,11 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     ref_files = {"image": f"{rel}/reference/image.exr"}
     nf = ref.noise_floor
     if nf is not None and nf.map is not None:
-        write_maps(sdir / "reference" / "noise_floor.exr", {"noise_floor": nf.map},
+        maps = {"noise_floor": nf.map}
+        if (spp_map := (ref.extras or {}).get("spp_map")) is not None:
+            import numpy as np
+            maps["spp"] = np.asarray(spp_map, np.float32)        # samples per pixel, both halves
+        write_maps(sdir / "reference" / "noise_floor.exr", maps,
                    image_meta(scene.name, "noise_floor", spp=ref.spp))
         ref_files["noise_floor"] = f"{rel}/reference/noise_floor.exr"
 

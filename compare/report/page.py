@@ -246,6 +246,11 @@ def _cards(s: dict, load: _Loader, feats: list[dict]) -> tuple[list[dict], dict[
             rp.append(("noise floor ΔE00 (half vs half)",
                        image(figures.map_png(nf["noise_floor"]), f"{name}: reference noise floor map, "
                              f"ΔE00 on a fixed 0-10 scale{_nonfinite_note(nf['noise_floor'])}", "px", w, h)))
+        if nf is not None and "spp" in nf and np.ptp(nf["spp"]) > 0:     # adaptive passes ran
+            top = float(np.max(nf["spp"]))
+            rp.append(("samples per pixel",
+                       image(figures.map_png(nf["spp"], vmax=top), f"{name}: reference samples per "
+                             f"pixel (both halves), 0 to {top:.0f} on this map's own scale", "px", w, h)))
         cards.append({"title": "reference", "subtitle": f"{fmt(ref.get('spp'))} spp · {fmt_s(ref.get('wall_s'))}",
                       "parts": rp})
     hist_maps: dict[str, np.ndarray] = {}

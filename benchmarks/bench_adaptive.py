@@ -1,0 +1,127 @@
+"""Path-traced references at equal wall time: adaptive passes, plain passes, stock Mitsuba.
+
+A benchmark, not a test. For each path-traced scene, in one run, each given the same wall time T:
+
+* **adaptive**: ``render_reference`` as shipped (path-traced steps: a 16-spp pilot, then only
+  the tiles whose half-vs-half noise is above the target, compare/reference/adaptive.py);
+* **plain**: the same with adaptive passes switched off (every pass renders the whole frame:
+  the reference before adaptive passes);
+* **stock**: Mitsuba's ``mi.load_file`` of the project's own XML export (``python -m compare
+  export``: the same integrator, sampler and scene) and ``mi.render`` of two independent halves:
+  16 spp each to measure the rate, then one call each of the spp that fills the rest of T (a
+  user who knows the time: no passes, no stop rule).
+
+Each reports the p95 (and mean) ΔE00 between its two halves over the covered pixels (the noise
+floor; the estimate's own error is about half of it), its spp and wall time. "Time to 0.5" is
+extrapolated from the p95 at T with the Monte Carlo rate, T·(p95/0.5)², and labelled so. The
+three are timed warm (one short warm-up render of each first, which pays kernel compiles).
+
+Usage: ``python benchmarks/bench_adaptive.py [--size 128] [--time 20]
+[--scenes cornell_box,...] [--json out.json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_SCENES = ("cornell_box", "shininess_ladder", "emissive_neighbours", "ambient_occlusion")
+
+
+def _sized(scene, size):
+    h = max(8, round(size * scene.image.height / scene.image.width))
+    return replace(scene, image=replace(scene.image, width=size, height=h))
+
+
+def run_ours(scene, seconds, adaptive):
+    from compare.reference import render as engine
+    engine.ADAPTIVE_SAMPLING = adaptive
+    try:
+        engine.render_reference(scene, cache=False, max_time_s=2.0)            # warm-up
+        r = engine.render_reference(scene, cache=False, max_time_s=seconds, noise_target_p95=0.5)
+    finally:
+        engine.ADAPTIVE_SAMPLING = True
+    m = np.asarray(r.extras["spp_map"])
+    return {"p95": r.noise_floor.p95, "mean": r.noise_floor.mean, "spp": int(r.spp),
+            "spp_min": int(m.min()), "spp_max": int(m.max()), "wall_s": r.wall_s,
+            "stop_reason": r.extras["stop_reason"], "mask": r.object_id >= 0}
+
+
+def run_stock(scene, seconds, mask):
+    """``mi.render`` of the XML export: two halves that fill ``seconds``."""
+    import drjit as dr
+    import mitsuba as mi
+
+    from compare.reference.export import export_mitsuba_xml
+    from compare.reference.passes import noise_floor
+    with tempfile.TemporaryDirectory() as tmp:
+        ms = mi.load_file(str(export_mitsuba_xml(scene, tmp, spp=16)))
+
+    def render(n, seed):
+        out = np.array(mi.render(ms, spp=n, seed=seed), dtype=np.float32)
+        dr.sync_thread()
+        return out[..., :3]
+
+    render(16, 99999)                                                   # warm-up
+    # A user who knows the time: a 16-spp pass of each half measures the rate, then one call
+    # per half of the spp that fills the rest (less 1 s for the new count's kernel compile).
+    t0 = time.perf_counter()
+    a, b = render(16, 1), render(16, 2)
+    rate = (time.perf_counter() - t0) / 16
+    n = int((seconds - (time.perf_counter() - t0) - 1.0) / rate) // 16 * 16
+    spp = 16
+    if n >= 16:
+        a = (16 * a + n * render(n, 3)) / (16 + n)
+        b = (16 * b + n * render(n, 4)) / (16 + n)
+        spp += n
+    nf, _ = noise_floor(a, b, mask)
+    return {"p95": nf.p95, "mean": nf.mean, "spp": 2 * spp, "wall_s": time.perf_counter() - t0}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--size", type=int, default=128, help="image width in pixels (height keeps the aspect)")
+    ap.add_argument("--time", type=float, default=20.0, help="wall seconds each render gets")
+    ap.add_argument("--scenes", default=",".join(DEFAULT_SCENES))
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    from compare.scene.load import load_scene
+    rows = []
+    print(f"load average at start: {os.getloadavg()}; {platform.processor() or platform.machine()}")
+    print("\n| scene | size | T s | adaptive p95 (mean) | plain p95 (mean) | stock path p95 (mean) "
+          "| adaptive spp (min–max) | plain spp | stock spp | stock / adaptive p95 | "
+          "time to 0.5, extrapolated: adaptive / plain / stock s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for name in args.scenes.split(","):
+        sc = _sized(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
+        ad = run_ours(sc, args.time, True)
+        pl = run_ours(sc, args.time, False)
+        st = run_stock(sc, args.time, ad.pop("mask"))
+        pl.pop("mask")
+        row = {"scene": name, "size": [sc.image.width, sc.image.height], "time_s": args.time,
+               "adaptive": ad, "plain": pl, "stock": st}
+        rows.append(row)
+        ext = [args.time * (r["p95"] / 0.5) ** 2 for r in (ad, pl, st)]
+        print(f"| {name} | {sc.image.width}×{sc.image.height} | {args.time:g} | {ad['p95']:.2f} "
+              f"({ad['mean']:.2f}) | {pl['p95']:.2f} ({pl['mean']:.2f}) | {st['p95']:.2f} "
+              f"({st['mean']:.2f}) | {ad['spp']} ({ad['spp_min']}–{ad['spp_max']}) | {pl['spp']} | "
+              f"{st['spp']} | {st['p95'] / ad['p95']:.2f} | {ext[0]:.0f} / {ext[1]:.0f} / {ext[2]:.0f} |",
+              flush=True)
+    print(f"\nload average at end: {os.getloadavg()}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"rows": rows, "load_end": os.getloadavg()}, indent=1,
+                                              default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
