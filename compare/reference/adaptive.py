@@ -150,3 +150,41 @@ def slot_order(extra: np.ndarray, step: int) -> np.ndarray:
     slots = (extra.ravel() // step).astype(np.int64)
     rounds = [np.flatnonzero(slots > r) for r in range(int(slots.max(initial=0)))]
     return np.concatenate(rounds) if rounds else np.zeros(0, np.int64)
+
+
+#: Least predicted gain (:func:`expected_gain`) for a pass to go adaptive. The pixel renderer's
+#: 16-spp slots are stratified sets of 16 where the plain passes' calls are sets of hundreds: on
+#: a smooth integrand the same samples then have more variance (ambient_occlusion, 64x48, 256
+#: spp per pixel: 8.2e-6 against 5.1e-6), so where the noise is spread evenly adaptive passes
+#: lose. Measured at 128 px, 20 s (gain at the pilot -> p95 adaptive vs plain):
+#: ambient_occlusion 1.01 -> 1.30 vs 0.80; emissive_neighbours 1.03 -> 1.45 vs 1.54;
+#: cornell_box 1.27 -> 4.78 vs 5.43; shininess_ladder 0.6-0.8 -> 3.75 vs 4.27 (the estimate is
+#: conservative where tiles' p95 exceed the image's). 1.1 keeps the first two plain.
+MIN_GAIN = 1.1
+
+
+def expected_gain(counts: np.ndarray, de: np.ndarray, mask: np.ndarray | None, target: float,
+                  tile: int = TILE_PX) -> float:
+    """Samples a plain pass would need to bring the image's p95 to ``target``, over what the
+    tiles need, both over the covered tiles only (Monte Carlo rate n^-1/2).
+
+    Plain: every covered tile to n̄·(p95/target)² (the image's p95 sets the count); adaptive:
+    each tile to max(n_t, n_t·(q_t/target)²). Uncovered tiles are left out of both (their
+    samples are cheap in a plain pass, so skipping them is no gain worth counting).
+
+    Returns
+    -------
+    float ≥ 0 (NaN-free; 1.0 where nothing is covered).
+    """
+    q = tile_p95(de, mask, tile)
+    m = np.ones(de.shape, bool) if mask is None or not mask.any() else mask.astype(bool)
+    vals = de[m & np.isfinite(de)]
+    n = _tiles(counts.astype(np.float64), tile, np.nan)
+    n = np.nanmin(np.where(np.isfinite(n), n, np.inf), axis=-1)
+    cov = np.isfinite(q) & np.isfinite(n)
+    if not cov.any() or vals.size == 0:
+        return 1.0
+    p95 = float(np.percentile(vals, 95))
+    plain = float(n[cov].mean()) * max(p95 / target, 1.0) ** 2
+    tiles = float(np.maximum(n[cov], n[cov] * (q[cov] / target) ** 2).mean())
+    return plain / tiles if tiles > 0 else 1.0

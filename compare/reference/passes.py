@@ -277,10 +277,10 @@ def fill_pass_size(remaining_s: float, model: PassCostModel, *, accumulate: bool
     return 0
 
 
-#: Pixel-samples (pixels x spp) of one adaptive render call, per half: 2^19, about 0.2–1.5 s of
+#: Pixel-samples (pixels x spp) of one adaptive render call, per half: 2^21, about 0.7–1.5 s of
 #: path tracing here, so a pass cut short by the budget wastes little of it, while the per-call
 #: cost (tracing the integrator, tens of ms) stays small.
-ADAPTIVE_CALL_SAMPLES = 1 << 19
+ADAPTIVE_CALL_SAMPLES = 1 << 21
 
 
 @dataclass
@@ -525,6 +525,12 @@ def _plan_adaptive(st: _State, *, target: float, cap: int | None, mask, tile: in
     return _Pass("adaptive", float(extra.sum()) / extra.size, pixels=pixels, slot_spp=slot_spp)
 
 
+def _adaptive_pays(st: _State, mask, target: float, tile: int) -> bool:
+    """Whether the next pass should be adaptive (:func:`.adaptive.expected_gain`)."""
+    from compare.reference.adaptive import MIN_GAIN, expected_gain
+    return expected_gain(st.sums.count_map(), st.noise.map, mask, target, tile) >= MIN_GAIN
+
+
 def _measure(st: _State, to_xyz, mask, clock) -> None:
     a, b = st.sums.halves()
     tn = clock()
@@ -621,7 +627,8 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
             elif noise_target_p95 is not None and st.noise.p95 <= noise_target_p95:
                 reason = f"noise target p95 <= {noise_target_p95:g} reached"
                 break
-            elif adaptive and st.total >= adaptive_after_spp:
+            elif adaptive and st.total >= adaptive_after_spp and _adaptive_pays(st, mask, noise_target_p95,
+                                                                                 adaptive_tile):
                 p = _plan_adaptive(st, target=noise_target_p95, cap=cap, mask=mask,
                                    tile=adaptive_tile, slot_spp=START_SPP_PER_HALF,
                                    max_time_s=max_time_s, remaining=remaining)

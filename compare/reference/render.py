@@ -222,7 +222,8 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
         return out
 
     accumulate = plan.settings["sampler"] == "multijitter"
-    adaptive = accumulate and ADAPTIVE_SAMPLING
+    # the pixel renderer needs a JIT variant (wide arrays); scalar renders whole frames
+    adaptive = accumulate and ADAPTIVE_SAMPLING and not choice.variant.startswith("scalar")
     pixels_fn = pixel_calls = None
     if adaptive and scheduler is None:
         from compare.reference.pixel_render import make_pixel_renderer
