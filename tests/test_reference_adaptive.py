@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from compare.reference.adaptive import allocate_extra, slot_order, tile_p95
+from compare.reference.adaptive import MIN_GAIN, allocate_extra, expected_gain, slot_order, tile_p95
 from compare.reference.passes import run_passes
 
 
@@ -81,6 +81,18 @@ def test_allocation_goes_to_the_noisy_tiles_in_proportion_to_need():
     assert len(order) == extra.sum() // 16
     first = order[: np.count_nonzero(extra)]
     assert len(set(first.tolist())) == len(first)
+
+
+def test_expected_gain_of_even_and_uneven_noise():
+    # Even noise: every tile needs what the image needs, gain 1 (plain passes are kept). A
+    # quarter at ΔE 2, the rest at 0.25, target 0.5: plain needs n·16 everywhere, the tiles
+    # 0.25·16n + 0.75·n: gain 16 / 4.75 = 3.37.
+    counts = np.full((16, 16), 64)
+    assert expected_gain(counts, np.full((16, 16), 2.0), None, 0.5, tile=8) == pytest.approx(1.0)
+    de = np.full((16, 16), 0.25)
+    de[:8, :8] = 2.0
+    g = expected_gain(counts, de, None, 0.5, tile=8)
+    assert g == pytest.approx(16 / 4.75) and g >= MIN_GAIN
 
 
 def test_tile_p95_ignores_uncovered_and_nonfinite_pixels():
