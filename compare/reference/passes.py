@@ -369,6 +369,7 @@ class _State:
     pixels: int = 0
     overhead: float = 0.0
     filling: bool = False
+    sample_rate: float = 0.0          # seconds per pixel-sample per half, the last pass
 
     @property
     def total(self) -> int:
@@ -479,8 +480,17 @@ def _render_uniform(st: _State, p: _Pass, k: int, seed: int, calls_fn, *, deadli
 
 def _render_adaptive(st: _State, p: _Pass, k: int, seed: int, pixel_calls, *, deadline,
                      first_s, clock, batch_all: bool) -> tuple[int, int]:
-    """Render the adaptive pass ``p`` (its pixel slots, both halves) into ``st.sums``."""
-    per_call = max(1, ADAPTIVE_CALL_SAMPLES // p.slot_spp)
+    """Render the adaptive pass ``p`` (its pixel slots, both halves) into ``st.sums``.
+
+    Calls hold :data:`ADAPTIVE_CALL_SAMPLES` pixel-samples, fewer where the time left at the
+    last pass's rate would not fit one pair of that size (down to 2^16): the pass's end is then
+    cut finer instead of left unused.
+    """
+    call = ADAPTIVE_CALL_SAMPLES
+    if deadline is not None and st.sample_rate > 0:
+        fits = 0.9 * (deadline - clock() - (first_s if not st.slot_kernel else 0.0)) / (2 * st.sample_rate)
+        call = int(min(call, max(fits, 1 << 16)))
+    per_call = max(1, call // p.slot_spp)
     chunks = [p.pixels[i:i + per_call] for i in range(0, len(p.pixels), per_call)]
     base = 2 * (int(seed) * 1000 + k)
 
@@ -643,6 +653,8 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
             if p.kind == "adaptive":
                 first_s = 0.0 if model is None else model.predict(
                     min(p.n, ADAPTIVE_CALL_SAMPLES / max(st.pixels, 1)), not st.slot_kernel)
+                if st.slot_kernel and st.sample_rate > 0:        # measured, not the model's
+                    first_s = 2 * st.sample_rate * min(len(p.pixels) * p.slot_spp, ADAPTIVE_CALL_SAMPLES)
                 done, of = _render_adaptive(st, p, k, seed, pixel_calls, deadline=deadline,
                                             first_s=first_s, clock=clock,
                                             batch_all=render_pixel_calls is not None)
@@ -662,6 +674,8 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                           f"{max(remaining, 0):.3g} s")
                 break
             n_done = p.n * done / of if p.kind == "adaptive" else int(p.n) * done // of
+            if not new_kernel and n_done > 0:
+                st.sample_rate = dt / (2 * n_done * max(st.pixels, 1))
             _measure(st, to_xyz, mask, clock)
             st.logs.append(PassLog(k, n_done, dt, st.noise.mean, st.noise.p95, st.total, size,
                                    new_kernel, p.kind))
