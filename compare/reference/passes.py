@@ -492,6 +492,8 @@ def _render_adaptive(st: _State, p: _Pass, k: int, seed: int, pixel_calls, *, de
         call = int(min(call, max(fits, 1 << 16)))
     per_call = max(1, call // p.slot_spp)
     chunks = [p.pixels[i:i + per_call] for i in range(0, len(p.pixels), per_call)]
+    if st.slot_kernel and st.sample_rate > 0 and chunks:      # measured, not the model's
+        first_s = 2 * st.sample_rate * len(chunks[0]) * p.slot_spp
     base = 2 * (int(seed) * 1000 + k)
 
     def execute(i: int, j: int) -> None:
@@ -653,8 +655,6 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
             if p.kind == "adaptive":
                 first_s = 0.0 if model is None else model.predict(
                     min(p.n, ADAPTIVE_CALL_SAMPLES / max(st.pixels, 1)), not st.slot_kernel)
-                if st.slot_kernel and st.sample_rate > 0:        # measured, not the model's
-                    first_s = 2 * st.sample_rate * min(len(p.pixels) * p.slot_spp, ADAPTIVE_CALL_SAMPLES)
                 done, of = _render_adaptive(st, p, k, seed, pixel_calls, deadline=deadline,
                                             first_s=first_s, clock=clock,
                                             batch_all=render_pixel_calls is not None)
