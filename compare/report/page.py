@@ -298,6 +298,13 @@ def _reference_card(s: dict, load: _Loader) -> dict | None:
                    load.file_image(pngs[-1], figures.map_png(nf["noise_floor"]),
                                    f"{name}: reference noise floor map, ΔE00 on a fixed 0-10 scale"
                                    f"{_nonfinite_note(nf['noise_floor'])}", "px", w, h)))
+    if nf is not None and "spp" in nf and np.ptp(nf["spp"]) > 0:     # adaptive passes ran
+        top = float(np.max(nf["spp"]))
+        pngs.append(_png_path(nf_rel, "spp"))
+        rp.append(("samples per pixel",
+                   load.file_image(pngs[-1], figures.map_png(nf["spp"], vmax=top),
+                                   f"{name}: reference samples per pixel (both halves), 0 to {top:.0f} on "
+                                   "this map's own scale", "px", w, h)))
     cached = " · cached" if ref.get("cached") else ""
     return {"title": "reference", "badges": ["reference"], "parts": rp,
             "subtitle": f"{fmt(ref.get('spp'))} spp · {fmt_s(ref.get('wall_s'))}{cached}",
