@@ -88,33 +88,10 @@ def _encoding_study(scene, axes, *, seed: int, left_out: dict[str, str]):
     return encoding_study_record(img.framebuffer, seed=seed, left_out=left_out, source=source)
 
 
-def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: bool,
-               scheduler: str | None, progress: bool, cancel=None) -> SceneRecord:
-    from compare.metrics import compare_images
-    from compare.reference import render_reference
-    from compare.scene.features import scene_features, sweep_axes
-
-    stage: dict[str, float] = {}
-    scene = quick_scene(scene, exp)
-    feats = scene_features(scene)
-    axes = sweep_axes(scene)
-    sdir, rel = root / scene.name, scene.name
-    left_out = dict(feats.left_out)
-
-    # --- the effect ladder, rendered once (cached); its global step is the converged reference ---
-    t0 = time.perf_counter()
-    seed = int(scene.reference.seed) + int(exp.seed)
-    ref_budget_s = exp.reference_time_budget(scene.reference.max_time_s)
-    # the reference passes go to the scheduler too (the same image bit for bit)
-    steps = ladder.render_ladder(scene, seed=seed, max_time_s=ref_budget_s, cache=cache, progress=progress,
-                                 scheduler=scheduler,
-                                 step_max_time_s=exp.step_time_budget(scene.reference.max_time_s))
-    ref = ladder.headline_result(steps)
-    stage["reference_s"] = time.perf_counter() - t0
-    checkpoint(cancel)
-    left_out.update({f"reference.{k}": v for k, v in (ref.left_out or {}).items()})
+def _write_reference(ref, sdir: Path, rel: str, scene_name: str, seed: int) -> dict[str, str]:
+    """The headline reference's image and noise-floor (and samples-per-pixel) maps as EXR."""
     write_image(sdir / "reference" / "image.exr", ref,
-                image_meta(scene.name, "reference", spp=ref.spp, seed=seed, variant=ref.variant or "",
+                image_meta(scene_name, "reference", spp=ref.spp, seed=seed, variant=ref.variant or "",
                            integrator=ref.integrator or ""), with_id=True)
     ref_files = {"image": f"{rel}/reference/image.exr"}
     nf = ref.noise_floor
@@ -123,20 +100,20 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         if (spp_map := (ref.extras or {}).get("spp_map")) is not None:
             import numpy as np
             maps["spp"] = np.asarray(spp_map, np.float32)        # samples per pixel, both halves
-        write_maps(sdir / "reference" / "noise_floor.exr", maps,
-                   image_meta(scene.name, "noise_floor", spp=ref.spp))
+        write_maps(sdir / "reference" / "noise_floor.exr", maps, image_meta(scene_name, "noise_floor", spp=ref.spp))
         ref_files["noise_floor"] = f"{rel}/reference/noise_floor.exr"
+    return ref_files
 
-    # --- the ladder's images and the error budget between its steps ---
-    t0 = time.perf_counter()
-    ladder_rec = ladder.step_records(steps, sdir, rel, scene.name, headline_files=ref_files)
-    budget_rec, step_sum = ladder.scene_budget(steps, sdir=sdir, rel=rel, scene_name=scene.name)
-    model = ladder.slim(steps[0].result)
-    left_out.update({f"ladder.{s.name}": s.reason for s in steps if not s.rendered})
-    stage["ladder_s"] = time.perf_counter() - t0
 
-    # --- reference convergence: independent renders at increasing spp ---
-    t0 = time.perf_counter()
+def _convergence(scene, ref, seed: int, sdir: Path, rel: str, *, cache: bool, cancel
+                 ) -> tuple[list[ConvergenceLevel], list]:
+    """The reference at increasing spp (independent renders), each compared with the converged one.
+
+    Returns the levels and their render results (for the cache notes).
+    """
+    from compare.metrics import compare_images
+    from compare.reference import render_reference
+
     convergence: list[ConvergenceLevel] = []
     levels = [s for s in reference_levels(scene) if ref.spp is None or s < ref.spp]
     seen_spp: set[int] = set()
@@ -158,7 +135,7 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
             continue
         seen_spp.add(r.spp)
         spp = int(r.spp or spp)
-        cmp = compare_images(ref, r, noise_floor=nf, banding=False, flip=False)
+        cmp = compare_images(ref, r, noise_floor=ref.noise_floor, banding=False, flip=False)
         lrel = f"{rel}/reference/spp{spp}"
         meta = image_meta(scene.name, "reference_level", spp=spp, seed=lseed)
         write_image(sdir / "reference" / f"spp{spp}" / "image.exr", r, meta)
@@ -168,10 +145,14 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
             spp=spp, seed=lseed, wall_s=_reference_wall_s(timed), wall_s_total=float(timed.wall_s),
             stats=rec["stats"], split=rec["split"],
             files={"image": f"{lrel}/image.exr", "delta_e": f"{lrel}/maps.exr"}))
-    stage["convergence_s"] = time.perf_counter() - t0
+    return convergence, level_results
 
-    # --- heuristic (and GL) variants ---
-    t0 = time.perf_counter()
+
+def _variants(scene, axes, ref, exp: ExperimentSettings, sdir: Path, rel: str, *, model, step_sum,
+              cache: bool, scheduler: str | None, progress: bool, cancel, left_out: dict[str, str]
+              ) -> list[VariantRecord]:
+    """Every heuristic (and GL) variant of the sweep, rendered, timed and compared (cached on
+    disk); a variant that could not run is recorded in ``left_out``."""
     variants = plan_variants(scene, axes, include_gl=exp.include_gl)
     vcache = None
     if cache:
@@ -192,15 +173,71 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
             outcomes.append(map_tasks(variant_task, [it])[0])
     else:
         outcomes = map_tasks(variant_task, items, scheduler=scheduler)
-    stage["variants_s"] = time.perf_counter() - t0
-    checkpoint(cancel)
-    out_variants: list[VariantRecord] = []
+    out: list[VariantRecord] = []
     for o in outcomes:
         if o.outcome == "ok":
-            out_variants.append(o.record)
+            out.append(o.record)
         else:
             what = {"unavailable": "unavailable", "refused": "refused these settings"}[o.outcome]
             left_out[f"variant.{o.id}"] = f"{o.renderer} renderer {what}: {o.reason}"
+    return out
+
+
+def _reference_record(ref, seed: int, budget_s, convergence, files) -> ReferenceRecord:
+    extras, nf = ref.extras, ref.noise_floor
+    return ReferenceRecord(
+        spp=ref.spp, seed=seed, max_time_s=budget_s, stop_reason=extras.get("stop_reason"),
+        variant=ref.variant, integrator=ref.integrator, wall_s=_reference_wall_s(ref),
+        wall_s_total=float(ref.wall_s),
+        noise_floor=NoiseFloorRecord(mean=nf.mean if nf else None, p95=nf.p95 if nf else None),
+        settings=jsonable(ref.settings), cached=bool((extras.get("cache") or {}).get("hit", False)),
+        pass_times_s=jsonable(extras.get("pass_times_s")), convergence=convergence, files=files)
+
+
+def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: bool,
+               scheduler: str | None, progress: bool, cancel=None) -> SceneRecord:
+    """One scene of a run: its ladder (the headline reference on top), the reference's
+    convergence, every variant of its sweep, the encoding study, and their record."""
+    from compare.scene.features import scene_features, sweep_axes
+
+    stage: dict[str, float] = {}
+    scene = quick_scene(scene, exp)
+    feats = scene_features(scene)
+    axes = sweep_axes(scene)
+    sdir, rel = root / scene.name, scene.name
+    left_out = dict(feats.left_out)
+
+    # --- the effect ladder, rendered once (cached); its global step is the converged reference ---
+    t0 = time.perf_counter()
+    seed = int(scene.reference.seed) + int(exp.seed)
+    ref_budget_s = exp.reference_time_budget(scene.reference.max_time_s)
+    # the reference passes go to the scheduler too (the same image bit for bit)
+    steps = ladder.render_ladder(scene, seed=seed, max_time_s=ref_budget_s, cache=cache, progress=progress,
+                                 scheduler=scheduler,
+                                 step_max_time_s=exp.step_time_budget(scene.reference.max_time_s))
+    ref = ladder.headline_result(steps)
+    stage["reference_s"] = time.perf_counter() - t0
+    checkpoint(cancel)
+    left_out.update({f"reference.{k}": v for k, v in (ref.left_out or {}).items()})
+    ref_files = _write_reference(ref, sdir, rel, scene.name, seed)
+
+    # --- the ladder's images and the error budget between its steps ---
+    t0 = time.perf_counter()
+    ladder_rec = ladder.step_records(steps, sdir, rel, scene.name, headline_files=ref_files)
+    budget_rec, step_sum = ladder.scene_budget(steps, sdir=sdir, rel=rel, scene_name=scene.name)
+    model = ladder.slim(steps[0].result)
+    left_out.update({f"ladder.{s.name}": s.reason for s in steps if not s.rendered})
+    stage["ladder_s"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    convergence, level_results = _convergence(scene, ref, seed, sdir, rel, cache=cache, cancel=cancel)
+    stage["convergence_s"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    out_variants = _variants(scene, axes, ref, exp, sdir, rel, model=model, step_sum=step_sum, cache=cache,
+                             scheduler=scheduler, progress=progress, cancel=cancel, left_out=left_out)
+    stage["variants_s"] = time.perf_counter() - t0
+    checkpoint(cancel)
     for c in convergence:
         out_variants.append(VariantRecord(id=f"reference-spp{c.spp}", renderer="reference",
                                           settings={"spp": c.spp, "seed": c.seed}, wall_s=c.wall_s,
@@ -216,7 +253,6 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
     if stop.startswith("time budget"):
         left_out["reference.converged"] = (f"the reference stopped at {ref.spp} spp before its noise "
                                            f"target ({stop}); its noise floor is in every table")
-    extras = ref.extras
     notes = cache_notes([s.result for s in steps if s.rendered and s.result is not None] + level_results,
                         out_variants)
     return SceneRecord(
@@ -226,13 +262,7 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
         features={k: v for k, v in feats.as_dict().items() if k != "left_out"},
         sweep_axes={k: list(v) for k, v in axes.items()},
         left_out=left_out,
-        reference=ReferenceRecord(
-            spp=ref.spp, seed=seed, max_time_s=ref_budget_s, stop_reason=extras.get("stop_reason"),
-            variant=ref.variant, integrator=ref.integrator, wall_s=_reference_wall_s(ref),
-            wall_s_total=float(ref.wall_s),
-            noise_floor=NoiseFloorRecord(mean=nf.mean if nf else None, p95=nf.p95 if nf else None),
-            settings=jsonable(ref.settings), cached=bool((extras.get("cache") or {}).get("hit", False)),
-            pass_times_s=jsonable(extras.get("pass_times_s")), convergence=convergence, files=ref_files),
+        reference=_reference_record(ref, seed, ref_budget_s, convergence, ref_files),
         variants=out_variants,
         encoding_study=enc,
         stage_s=stage,
