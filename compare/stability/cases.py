@@ -268,10 +268,10 @@ def _mesh_scene(name: str, description: str) -> dict[str, Any]:
 # ----------------------------------------------------------------------------- the cases
 
 
-def _cases() -> list[StabilityCase]:
-    sph = _sphere_scene
-    pl = _plane_scene
-    cases: list[StabilityCase] = [
+def _stiff_cases() -> list[StabilityCase]:
+    """The stiff and extreme inputs of the first study (docs/stability.md)."""
+    sph, pl = _sphere_scene, _plane_scene
+    return [
         StabilityCase("baseline", "an ordinary lit plastic sphere (the control case)",
                       sph("baseline", "control")),
         StabilityCase("shininess_0", "shininess exactly 0 with Ks > 0: specular term 1 wherever n·l > 0",
@@ -333,7 +333,13 @@ def _cases() -> list[StabilityCase]:
                       _with(_with(_with(sph("near_black", ""), "lights.0.diffuse", [1e-4, 1e-4, 1e-4]),
                                   "lights.0.specular", [1e-4, 1e-4, 1e-4]),
                             "light_model.ambient", [0.0, 0.0, 0.0])),
-        # ---- where the first study did not look
+    ]
+
+
+def _unwatched_cases() -> list[StabilityCase]:
+    """Where the first study did not look: degenerate meshes, underflow, overflow, scale."""
+    sph, pl = _sphere_scene, _plane_scene
+    return [
         StabilityCase("collinear_slivers", "60 exactly collinear triangles (dropped at load) and 400 slivers "
                       "of float area ~1e-7 px² that snapping gives pixels: the clamped framebuffer stays in [0, 1]",
                       _sliver_scene("collinear_slivers", ""), files={"slivers.obj": _sliver_obj()}),
@@ -364,7 +370,13 @@ def _cases() -> list[StabilityCase]:
                       "[0, 1] (Mesa's value: the fog blends towards (1, 0.5, 0.25))",
                       _with(_fog(sph("fog_colour_above_1", ""), mode="exp", density=0.3),
                             "fog.color", [2.0, 0.5, 0.25])),
-        # ---- invalid input: the loader must reject these with a message naming the key
+    ]
+
+
+def _invalid_cases() -> list[StabilityCase]:
+    """Invalid input: the loader must reject each with a message naming the key."""
+    sph, pl = _sphere_scene, _plane_scene
+    return [
         StabilityCase("invalid_spot_cutoff_120", "spot cutoff 120° (OpenGL allows [0, 90] or 180)",
                       _spot(pl("invalid_spot_cutoff_120", ""), 120.0, 0.0), expect_valid=False),
         StabilityCase("invalid_negative_shininess", "shininess -1 (must be >= 0)",
@@ -374,6 +386,10 @@ def _cases() -> list[StabilityCase]:
                       _with(sph("invalid_nan_colour", ""), "lights.0.diffuse", [math.nan, 1.0, 1.0]),
                       expect_valid=False),
     ]
+
+
+def _cases() -> list[StabilityCase]:
+    cases = _stiff_cases() + _unwatched_cases() + _invalid_cases()
     for c in cases:
         c.document["description"] = c.description
     return cases
