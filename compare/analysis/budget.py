@@ -47,10 +47,12 @@ HEURISTIC = "heuristic"
 EFFECTS: dict[str, str] = {
     "model": "spectral vs RGB products (and the translation)",
     "brdf": "lobe normalisation",
+    "coating": "Fresnel and coating",
     "lights": "light falloff / ambient / emitters",
-    "fog": "fog",
+    "fog": "fog distance and per-pixel fog",
     "shadows": "shadows",
     "global": "interreflection",
+    "scattering": "scattering fog",
 }
 
 

@@ -27,6 +27,7 @@ from compare.commands.options import (
     apply_cache_dir,
     progress_enabled,
 )
+from compare.reference.ladder import HEADLINE_STEP, STEP_NAMES
 
 RENDERERS = ("heuristic", "gl", "reference")
 
@@ -52,9 +53,9 @@ def add_parser(sub) -> None:
     add_seed(p, "reference: sampler seed (default: the scene's)")
     add_cache(p)
     add_progress(p)
-    p.add_argument("--up-to", default="global", metavar="STEP",
+    p.add_argument("--up-to", default=HEADLINE_STEP, metavar="STEP",
                    help="reference: the effect-ladder step to render, one of "
-                        "model, brdf, lights, fog, shadows, global (default: global)")
+                        f"{', '.join(STEP_NAMES)} (default: {HEADLINE_STEP}, the headline)")
     p.add_argument("--out", default="renders", help="output folder (default: renders)")
     p.set_defaults(func=run)
 
@@ -100,12 +101,12 @@ def run(args) -> int:
     if args.renderer == "reference":
         from compare.reference.ladder import check_step
         check_step(args.up_to)
-    elif args.up_to != "global":
+    elif args.up_to != HEADLINE_STEP:
         raise InputError(f"--up-to {args.up_to}: only the reference renderer has ladder steps")
     scene = load_scene(path)
     result = _render(scene, args)
     stem = f"{scene.name}-{args.renderer}"
-    if args.renderer == "reference" and args.up_to != "global":
+    if args.renderer == "reference" and args.up_to != HEADLINE_STEP:
         stem += f"-{args.up_to}"
     if args.renderer != "reference":
         stem += f"-{args.shading}-{args.workflow}"

@@ -10,7 +10,7 @@ import hashlib
 from collections.abc import Iterable
 from pathlib import Path
 
-PACKAGE_ROOT = Path(__file__).resolve().parent
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]     # compare/, not compare/core/
 
 
 def source_fingerprint(parts: Iterable[str] = ("",)) -> str:

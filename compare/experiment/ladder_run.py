@@ -27,9 +27,7 @@ from compare.core.records import (
 )
 from compare.experiment.images import image_meta, write_image, write_maps
 from compare.experiment.stats_records import normalise_stats
-
-#: The step whose image is the headline reference.
-HEADLINE_STEP = "global"
+from compare.reference.ladder import HEADLINE_STEP
 
 
 def render_ladder(scene, **kwargs) -> tuple:
@@ -40,7 +38,8 @@ def render_ladder(scene, **kwargs) -> tuple:
 
 
 def headline_result(steps) -> Any:
-    """The ``global`` step's result: the reference of the headline comparisons."""
+    """The headline step's result (:data:`~compare.reference.ladder.HEADLINE_STEP`, or the
+    image standing for it): the reference of the headline comparisons."""
     for s in steps:
         if s.name == HEADLINE_STEP:
             return s.result
@@ -70,10 +69,12 @@ def step_records(steps, sdir: Path, rel: str, scene_name: str, *,
                  headline_files: dict[str, str]) -> list[LadderStepRecord]:
     """Write each rendered step's image (and noise floor) as EXR; the steps' summary records.
 
-    The ``global`` step's files are the reference's (``headline_files``), not written twice. A
+    The headline image's step's files are the reference's (``headline_files``), not written twice. A
     step that is not rendered has no files and ``same_as`` names the step whose image it is.
     """
     out, last_rendered = [], None
+    # the rendered step whose image is the headline (the headline step, or the one standing for it)
+    head = headline_result(steps) if any(s.name == HEADLINE_STEP for s in steps) else None
     for s in steps:
         if not s.rendered:
             out.append(LadderStepRecord(name=s.name, rendered=False, reason=s.reason,
@@ -84,7 +85,7 @@ def step_records(steps, sdir: Path, rel: str, scene_name: str, *,
         last_rendered = s.name
         r, nf = s.result, s.result.noise_floor
         extras = r.extras if isinstance(r.extras, dict) else {}
-        if s.name == HEADLINE_STEP:
+        if s.result is head:
             files = dict(headline_files)
         else:
             base = sdir / "ladder" / s.name

@@ -140,8 +140,11 @@ def register_ladder_direct(mi) -> None:
                 if role == "a":
                     L += dr.select(ok, ka * weight * dr.inv_pi, 0.0)
                     continue
+                # roles select lobes by type, not by component index (roughplastic lists its
+                # glossy coating first, blendbsdf and gl_blinn their diffuse part)
                 c = mi.BSDFContext()
-                c.component = {"ds": ctx.component, "d": 0, "s": 1}[role]
+                c.type_mask = {"ds": ctx.type_mask, "d": +mi.BSDFFlags.Diffuse,
+                               "s": mi.BSDFFlags.Glossy | mi.BSDFFlags.Delta}[role]
                 f = bsdf.eval(c, si, si.to_local(ds.d), ok)
                 L += dr.select(ok, f * weight, 0.0)
             return L

@@ -96,8 +96,8 @@ def register_gl_material(mi) -> None:
             if self.two_sided:
                 back = dr.dot(si.n, si.to_world(si.wi)) < 0
                 n_z = dr.select(back, -1.0, 1.0)
-            want_d = ctx.component in (0, 0xFFFFFFFF)
-            want_s = ctx.component in (1, 0xFFFFFFFF) and self.ks is not None
+            want_d = ctx.is_enabled(flags.DiffuseReflection, 0)
+            want_s = ctx.is_enabled(flags.GlossyReflection, 1) and self.ks is not None
             val = mi.Spectrum(0.0)
             if want_d and self.kd is not None:
                 val += self.kd.eval(si, active) * dr.maximum(n_z * wo.z, 0.0)

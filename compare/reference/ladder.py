@@ -2,12 +2,22 @@
 
 ``model``   the heuristic's own equation (OpenGL lights, attenuation, spot factor, unnormalised
             lobe, Ka·ambient, emission, no visibility, OpenGL's fog blend), evaluated spectrally;
-``brdf``    energy-conserving microfacet lobe instead of the unnormalised one;
+``brdf``    energy-conserving microfacet lobe instead of the unnormalised one (a Fresnel-free
+            conductor of albedo Ks);
+``coating`` Fresnel: the physical material, a diffuse base under a rough dielectric coating
+            (a metal: a conductor with a complex index);
 ``lights``  physical emitters: inverse-square falloff, ambient as an environment, emission as
             area lights that light their neighbours;
-``fog``     a homogeneous participating medium on every path (scenes with fog);
+``fog``     OpenGL's fog blend evaluated on the true rays: a closed-form medium of source
+            radiance C_fog on every path (scenes with fog);
 ``shadows`` visibility of lights and environment;
-``global``  interreflection: full light transport (the headline reference).
+``global``  interreflection: full light transport (in a closed scene ambient is dropped here:
+            it stood for this light);
+``scattering`` scattering fog: the medium scatters the scene's own light (stock ``volpath``);
+            the headline reference of a fog scene.
+
+The headline reference is :data:`HEADLINE_STEP`, or the step below it that stands for it
+(``global`` in a scene without fog).
 
 A step whose effect a scene cannot show is not rendered: it equals the step before, and its
 ``reason`` says why.
@@ -20,7 +30,10 @@ from dataclasses import dataclass
 from compare.core.result import RenderResult
 
 #: The steps in order; each adds one effect to the one before.
-STEP_NAMES: tuple[str, ...] = ("model", "brdf", "lights", "fog", "shadows", "global")
+STEP_NAMES: tuple[str, ...] = ("model", "brdf", "coating", "lights", "fog", "shadows", "global",
+                               "scattering")
+#: The last step: its image (or the one standing for it) is the headline reference.
+HEADLINE_STEP = STEP_NAMES[-1]
 
 
 @dataclass(frozen=True)

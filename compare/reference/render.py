@@ -19,7 +19,7 @@ from compare.core.colour import linear_srgb_to_xyz, xyz_to_linear_srgb
 from compare.core.errors import CacheError, InputError, NumericalWarning, RenderError
 from compare.core.fingerprint import source_fingerprint
 from compare.core.result import RenderResult
-from compare.reference.ladder import STEP_NAMES, LadderStep, check_step
+from compare.reference.ladder import HEADLINE_STEP, STEP_NAMES, LadderStep, check_step
 from compare.reference.variant import VariantSelector
 from compare.scene.model import Scene
 
@@ -74,7 +74,7 @@ def _check_request(spp, max_time_s, noise_target_p95) -> None:
         raise InputError(f"render_reference: noise_target_p95 = {noise_target_p95!r} must be > 0")
 
 
-def render_reference(scene: Scene, *, up_to: str = "global", spp: int | None = None,
+def render_reference(scene: Scene, *, up_to: str = HEADLINE_STEP, spp: int | None = None,
                      seed: int | None = None, noise_target_p95: float | None = None,
                      max_time_s: float | None = None, cache: bool = True,
                      cache_dir: str | Path | None = None, progress: bool = False,
@@ -88,8 +88,9 @@ def render_reference(scene: Scene, *, up_to: str = "global", spp: int | None = N
     scene
         A validated scene (colours linear sRGB).
     up_to
-        The ladder step (:data:`.ladder.STEP_NAMES`) whose image is returned: ``"global"`` (the
-        default) is the full-transport reference; lower steps take effects away
+        The ladder step (:data:`.ladder.STEP_NAMES`) whose image is returned: the default
+        :data:`.ladder.HEADLINE_STEP` is the headline reference (``scattering``, or ``global``
+        standing for it in a scene without fog); lower steps take effects away
         (docs/reference.md). A step the scene cannot show returns the step below it; only the
         step whose image is returned is rendered (each step is an independent render, see
         :func:`.ladder.reference_ladder` for all of them).
@@ -261,7 +262,7 @@ def render_step(scene, name: str, **kwargs) -> RenderResult:
     return render_plan(scene, rendered_step(scene, name), **kwargs)
 
 
-def reference_ladder(scene, *, up_to: str = "global", step_max_time_s: float | None = None,
+def reference_ladder(scene, *, up_to: str = HEADLINE_STEP, step_max_time_s: float | None = None,
                      **kwargs) -> tuple[LadderStep, ...]:
     """Every step of ``scene``'s ladder up to ``up_to``, in order.
 
@@ -269,13 +270,13 @@ def reference_ladder(scene, *, up_to: str = "global", step_max_time_s: float | N
     step's own budget). A step the scene cannot show is not rendered: its ``result`` is the
     previous step's (the same object) and ``reason`` says why; each rendered step has its own
     passes, noise floor and cache entry. ``step_max_time_s`` is the time budget of each step
-    below the headline (``global``, or the step that stands for it), default ``max_time_s``:
+    below the headline (:data:`.ladder.HEADLINE_STEP`, or the step that stands for it), default ``max_time_s``:
     those steps are not path traced and converge in a fraction of the headline's time; what
     one of them leaves unused (it reached its target) goes to the next lower step.
     """
     from compare.reference.steps import PATH_TRACED_STEPS, step_skip_reasons
     skip = step_skip_reasons(scene)
-    headline = rendered_step(scene, "global")
+    headline = rendered_step(scene, HEADLINE_STEP)
     carry = 0.0
     steps: list[LadderStep] = []
     for name in STEP_NAMES[: STEP_NAMES.index(check_step(up_to)) + 1]:

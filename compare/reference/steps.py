@@ -10,15 +10,21 @@ model      ``gl_blinn`` BSDFs (OpenGL's Kd, Ks·lobe, Ka, Ke), OpenGL's lights (
            k0/k1/k2 and the spot factor, ``directional``), global and per-light ambient as
            tagged emitters, ``ladder_direct`` with ``lighting = "gl"``, no visibility, OpenGL's
            fog blend on the camera ray
-brdf       as model, the BSDFs the headline translation's (Lambert + energy-conserving Beckmann
-           lobe) wrapped in ``gl_attributes`` to keep OpenGL's Ka and Ke
+brdf       as model, the BSDFs Lambert + energy-conserving, Fresnel-free Beckmann conductor lobe
+           wrapped in ``gl_attributes`` to keep OpenGL's Ka and Ke
+coating    as brdf with the headline translation's BSDFs (``roughplastic``: Fresnel and coating;
+           metals a conductor with a complex index)
 lights     the headline translation's emitters and BSDFs (inverse square, ambient environment,
            area emitters), ``ladder_direct`` with ``lighting = "physical"``, no visibility,
            OpenGL's fog blend still on the camera ray
 fog        lights with the fog blend replaced by a homogeneous medium in closed form (σt, the
            box, source radiance C_fog)
 shadows    fog scenes: fog + visibility; others: the headline plan with Mitsuba's ``direct``
-global     the headline plan (``path``/``volpath``/``direct``)
+global     the headline plan (``path``/``direct``); fog scenes: ``ladder_path`` with the fog
+           step's closed-form medium; ambient dropped in a closed scene (it stood for the
+           interreflection computed here, :mod:`compare.scene.enclosure`)
+scattering fog scenes: the headline plan, stock ``volpath`` with the scattering medium
+           (:mod:`.scattering_fog`), ambient as in global
 =========  =================================================================================
 
 :func:`step_skip_reasons` says which steps a scene cannot show (they are not rendered).
@@ -38,10 +44,21 @@ from compare.scene.model import Scene
 
 from .direct_light import ROLE_SEP
 from .ladder import STEP_NAMES
-from .translate import Plan, _clip01, _emitter_value, _rgb, _scene_bounds, _spectrum, fog_sigma_t, plan_scene
+from .scattering_fog import plan_scattering
+from .translate import (
+    Plan,
+    _clip01,
+    _emitter_value,
+    _rgb,
+    _scene_bounds,
+    _spectrum,
+    fog_sigma_t,
+    plan_bsdf,
+    plan_scene,
+)
 
 #: Steps whose estimator traces paths (Monte Carlo noise ~ n^-1/2); the others converge fast.
-PATH_TRACED_STEPS = ("global",)
+PATH_TRACED_STEPS = ("global", "scattering")
 #: BSDF-sampled environment directions per sample where visibility is tested: occluded ambient
 #: light is the slow part of the shadows step (measured, load 3.5: ambient_occlusion reaches
 #: p95 0.5 in 36 s with 4 against 61 s with 1; cornell_box 47 s against 57 s); without
@@ -70,6 +87,8 @@ def step_skip_reasons(scene: Scene) -> dict[str, str]:
     if not f.has_specular:
         out["brdf"] = ("no specular term (every Ks is 0 or no light has a specular colour): the "
                        "lobe's normalisation cannot show")
+        out["coating"] = ("no specular term (every Ks is 0 or no light has a specular colour): "
+                          "a Lambertian surface has no coating to show")
     why = []
     for i, li in enumerate(scene.lights):
         k0, k1, _ = (float(k) for k in li.attenuation)
@@ -91,6 +110,8 @@ def step_skip_reasons(scene: Scene) -> dict[str, str]:
         reason = f.left_out.get("interreflection", "no object can see another")
         out["shadows"] = f"no occluder: {reason}"
         out["global"] = f"nothing can see anything else: {reason}"
+    if not f.has_fog:
+        out["scattering"] = f.left_out.get("fog", "scene has no fog")
     return out
 
 
@@ -301,11 +322,31 @@ def plan_brdf(scene: Scene, base: Plan) -> Plan:
         if ".material." in k or k.endswith(".specular_lobe"):
             notes[k] = v
 
+    f = scene_features(scene)
+    lobe_notes: dict[str, str] = {}
+
+    def wrap(i: int, _headline: dict) -> dict:
+        physical, _ = plan_bsdf(scene, i, f.has_specular, lobe_notes, lobe="conductor")
+        return {"type": "gl_attributes", "bsdf": physical, **gl_material_props(scene, i)}
+    d = _gl_scene(scene, base, wrap, notes)
+    notes.update(lobe_notes)
+    notes["brdf.fresnel"] = "no Fresnel term: the lobe's albedo is Ks at every angle (the coating step adds it)"
+    integ = {"type": "ladder_direct", "lighting": "gl", **_eye_props(scene), **_gl_fog_props(scene)}
+    return _direct_plan(scene, base, d, integ, "brdf", notes)
+
+
+def plan_coating(scene: Scene, base: Plan) -> Plan:
+    """``coating``: the brdf step with the headline's materials (Fresnel, coating, metals)."""
+    notes = _gl_notes(scene)
+    for k, v in base.left_out.items():
+        if ".material." in k or k.endswith(".specular_lobe"):
+            notes[k] = v
+
     def wrap(i: int, physical: dict) -> dict:
         return {"type": "gl_attributes", "bsdf": physical, **gl_material_props(scene, i)}
     d = _gl_scene(scene, base, wrap, notes)
     integ = {"type": "ladder_direct", "lighting": "gl", **_eye_props(scene), **_gl_fog_props(scene)}
-    return _direct_plan(scene, base, d, integ, "brdf", notes)
+    return _direct_plan(scene, base, d, integ, "coating", notes)
 
 
 # --------------------------------------------------------------------------------------------
@@ -323,7 +364,13 @@ def plan_lights(scene: Scene, base: Plan) -> Plan:
     # OpenGL's fog blend stays on the camera ray until the fog step replaces it by the medium,
     # so that this step changes the emitters only.
     integ = {"type": "ladder_direct", "lighting": "physical", **_eye_props(scene), **_gl_fog_props(scene)}
-    return _direct_plan(scene, base, d, integ, "lights", notes)
+    distances = base.settings.get("point_reference_distance") or {}
+    if distances:
+        notes["lights.attenuation_distance"] = (
+            "k0/k1 attenuation matched to inverse square at " + ", ".join(
+                f"{k}: d_ref = {v:.4g}" for k, v in distances.items()) + " (equal there only)")
+    return _direct_plan(scene, base, d, integ, "lights", notes,
+                        {"attenuation_reference_distance": dict(distances)})
 
 
 def fog_medium(scene: Scene, base: Plan) -> dict:
@@ -349,9 +396,8 @@ def plan_fog(scene: Scene, base: Plan, *, visibility: bool = False) -> Plan:
                                 "ray only")
     if scene.fog.mode != "exp":
         notes["fog.mode"] = med["rule"]
-    if scene.fog.albedo > 0:
-        notes["fog.albedo"] = ("the closed-form medium does not scatter the scene's lights: "
-                               f"fog.albedo = {scene.fog.albedo:g} is not used")
+    notes["fog.scattering"] = ("the closed-form medium does not scatter the scene's lights (the "
+                               "scattering step does)")
     if not visibility:
         notes["visibility"] = "not tested in this step (no shadows)"
     integ = {"type": "ladder_direct", "lighting": "physical", "visibility": bool(visibility),
@@ -386,17 +432,36 @@ def plan_shadows_stock(scene: Scene, base: Plan) -> Plan:
     return replace(base, scene_dict=d, integrator="direct", max_depth=None, settings=settings)
 
 
+def without_computed_ambient(scene: Scene, plan: Plan) -> Plan:
+    """``plan`` with the ambient environment dropped where it stood for interreflection.
+
+    A path-traced plan computes the light surfaces send each other; in a closed scene OpenGL's
+    ambient term stood for exactly that light, so keeping it would count it twice
+    (:func:`compare.scene.enclosure.ambient_role`). An open scene keeps it: there it is sky light.
+    The decision is recorded in ``settings["ambient_role"]`` and, when dropped, ``left_out``.
+    """
+    from compare.scene.enclosure import ambient_role
+    d = plan.scene_dict
+    if "ambient_environment" not in d:
+        return plan
+    role, why = ambient_role(scene)
+    settings = dict(plan.settings, ambient_role=role, ambient_role_reason=why)
+    if role != "interreflection":
+        return replace(plan, settings=settings)
+    d = {k: v for k, v in d.items() if k != "ambient_environment"}
+    left = {k: v for k, v in plan.left_out.items() if k != "ambient.model"}
+    left["ambient"] = (f"{why}; the path-traced reference computes that light, so the ambient "
+                       "environment is dropped (never both)")
+    settings["environment_rgb"] = [0.0, 0.0, 0.0]
+    return replace(plan, scene_dict=d, environment_rgb=(0.0, 0.0, 0.0), settings=settings, left_out=left)
+
+
 def plan_global(scene: Scene, base: Plan) -> Plan:
-    """``global``: the headline translation; for a fog scene the fog step's closed-form medium
-    (with its fog-colour source) under full transport (``ladder_path``), so that the ladder's
-    last step adds interreflection only."""
+    """``global``: the headline translation (interreflection); for a fog scene the fog step's
+    closed-form medium (with its fog-colour source) under full transport (``ladder_path``), so
+    that this step adds interreflection only and ``scattering`` the fog's physics."""
     if not scene_features(scene).has_fog:
-        return base
-    if scene.reference.integrator == "volpath":
-        # asked for by name: Mitsuba's volpath with the absorbing medium of the translation
-        return replace(base, left_out=dict(base.left_out, **{
-            "fog.source": ("reference.integrator = 'volpath': Mitsuba's absorbing medium, without "
-                           "the fog step's fog-colour source (distant objects fade to black)")}))
+        return without_computed_ambient(scene, base)
     d = _without_fog(copy.copy(base.scene_dict))
     med = fog_medium(scene, base)
     notes = _physical_notes(base)
@@ -406,9 +471,8 @@ def plan_global(scene: Scene, base: Plan) -> Plan:
                                 "the medium's fog-colour radiance); OpenGL fogs the camera ray only")
     if scene.fog.mode != "exp":
         notes["fog.mode"] = med["rule"]
-    if scene.fog.albedo > 0:
-        notes["fog.albedo"] = ("the closed-form medium does not scatter the scene's lights: "
-                               f"fog.albedo = {scene.fog.albedo:g} is not used")
+    notes["fog.scattering"] = ("the closed-form medium does not scatter the scene's lights (the "
+                               "scattering step does)")
     integ = {"type": "ladder_path", "max_depth": int(base.max_depth or 8),
              "sigma_t": float(med["sigma_t"]), "box_min": med["box_min"], "box_max": med["box_max"],
              **_fog_colour(scene), **_eye_props(scene)}
@@ -421,8 +485,14 @@ def plan_global(scene: Scene, base: Plan) -> Plan:
                     fog={**med, "source_rgb": [float(c) for c in scene.fog.color]})
     left = {k: v for k, v in base.left_out.items() if not k.startswith("fog.")}
     left.update(notes)
-    return replace(base, scene_dict=d, integrator="ladder_path", compositing=compositing,
+    plan = replace(base, scene_dict=d, integrator="ladder_path", compositing=compositing,
                    environment_rgb=(0.0, 0.0, 0.0), settings=settings, left_out=left)
+    return without_computed_ambient(scene, plan)
+
+
+def plan_scattering_step(scene: Scene, base: Plan) -> Plan:
+    """``scattering``: stock ``volpath`` through the scattering medium (:mod:`.scattering_fog`)."""
+    return without_computed_ambient(scene, plan_scattering(scene, base))
 
 
 def plan_step(scene: Scene, step: str, *, tessellation: int | None = None) -> Plan:
@@ -444,6 +514,7 @@ def plan_step(scene: Scene, step: str, *, tessellation: int | None = None) -> Pl
         With ``settings["ladder_step"] = step``.
     """
     base = plan_scene(scene, tessellation=tessellation)
-    plan = {"model": plan_model, "brdf": plan_brdf, "lights": plan_lights, "fog": plan_fog,
-            "shadows": plan_shadows, "global": plan_global}[step](scene, base)
+    plan = {"model": plan_model, "brdf": plan_brdf, "coating": plan_coating, "lights": plan_lights,
+            "fog": plan_fog, "shadows": plan_shadows, "global": plan_global,
+            "scattering": plan_scattering_step}[step](scene, base)
     return replace(plan, settings=dict(plan.settings, ladder_step=step))

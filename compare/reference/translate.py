@@ -19,13 +19,15 @@ directional ``Ld``       ``directional``, irradiance E = π·Ld (Lambert Kd give
 point, k2 only           ``point``, intensity I = π·Ld/k2 (exact inverse square)
 point with k0/k1         ``point``, I = π·Ld·d_ref²/(k0 + k1·d_ref + k2·d_ref²): equal at d_ref
 spot                     ``glspot``: I·cos^e(θ)/d² with the hard cutoff, attenuation as point
-Kd, Ks, q                ``blendbsdf(diffuse Kd/(1-w), roughconductor beckmann α=√(2/(q+2)) Ks/w)``
-                         with w = max Ks/(max Kd + max Ks); Ks = 0: ``diffuse``
+Kd, Ks, q                ``roughplastic`` (Kd under a Beckmann coating α=√(2/(q+2)), Fresnel of
+                         index 1.49, :mod:`.coating`); ``materials.metal``: ``roughconductor``
+                         with a complex index fitted to Ks; Ks = 0: ``diffuse``
 global + light ambient   hidden ``constant`` environment of radiance = ambient
 emission Ke              ``area`` emitter, radiance Ke
-fog                      ``volpath`` + ``homogeneous`` σt (exp: density; exp2/linear: matched);
-                         the export's form: renders replace it by the closed-form medium of
-                         :mod:`.steps` (``ladder_direct``/``ladder_path``)
+fog                      ``volpath`` + a scattering ``homogeneous`` medium (σt: exp density,
+                         exp2/linear matched; albedo ``fog.albedo`` or the fog colour; isotropic
+                         or HG phase) in the scene's box, :mod:`.scattering_fog`; the ladder's
+                         lower fog steps replace it by the closed-form medium of :mod:`.steps`
 =======================  =========================================================================
 """
 
@@ -41,7 +43,7 @@ from compare.core.errors import RenderError
 from compare.scene.model import Light, Scene
 
 #: Bump whenever a rule changes what the reference renders (it is part of the cache key).
-TRANSLATION_VERSION = "1"
+TRANSLATION_VERSION = "2"
 #: path/volpath depth when the scene does not set ``reference.max_depth``. Mitsuba counts path
 #: segments (2 is direct light only), so 8 allows 7 bounces: a 0.5-albedo scene loses the
 #: 0.5^7 ≈ 0.8 % of its light that needs more.
@@ -242,51 +244,94 @@ def plan_light(scene: Scene, index: int, notes: dict) -> dict | None:
             "cutoff_deg": float(li.spot_cutoff_deg), "intensity": value}
 
 
-def plan_bsdf(scene: Scene, index: int, has_specular: bool, notes: dict) -> tuple[dict, dict]:
-    """BSDF of object ``index`` and a record of the weights (for ``settings``)."""
+def _material_weights(scene: Scene, index: int, has_specular: bool, notes: dict) -> dict:
+    """Kd, Ks (clipped to [0, 1]) and the Blinn exponent of object ``index``'s material."""
     from compare.scene import spectra
     m = scene.object_material(index)
     key = f"objects[{index}].material"
+    out: dict[str, Any] = {"spectrum": None}
     if m.reflectance_spectrum is not None:
-        wl, kd_v = spectra.spectrum_samples(m.reflectance_spectrum)
-        kd_max = float(kd_v.max())
+        out["spectrum"] = spectra.spectrum_samples(m.reflectance_spectrum)
+        out["kd_max"] = float(out["spectrum"][1].max())
     else:
-        kd_rgb = _clip01(m.diffuse)
-        if kd_rgb != tuple(float(c) for c in m.diffuse):
+        out["kd_rgb"] = _clip01(m.diffuse)
+        if out["kd_rgb"] != tuple(float(c) for c in m.diffuse):
             notes[f"{key}.diffuse"] = f"Kd {tuple(m.diffuse)} clipped to [0, 1] (a reflectance)"
-        kd_max = max(kd_rgb)
-    ks_rgb = _clip01(m.specular) if has_specular else (0.0, 0.0, 0.0)
-    if has_specular and ks_rgb != tuple(float(c) for c in m.specular):
+        out["kd_max"] = max(out["kd_rgb"])
+    out["ks_rgb"] = _clip01(m.specular) if has_specular else (0.0, 0.0, 0.0)
+    if has_specular and out["ks_rgb"] != tuple(float(c) for c in m.specular):
         notes[f"{key}.specular"] = f"Ks {tuple(m.specular)} clipped to [0, 1] (a reflectance)"
-    ks_max = max(ks_rgb)
+    out["ks_max"] = max(out["ks_rgb"])
+    q = float(m.shininess)
+    if scene.light_model.specular == "phong":
+        q = 4.0 * q          # (r·v)^n ≈ (n·h)^(4n) near the peak (docs/mitsuba.md §2)
+    out["q"] = q
+    return out
+
+
+def _diffuse_texture(w: dict, factor: float) -> dict:
+    if w["spectrum"] is not None:
+        wl, kd_v = w["spectrum"]
+        return _spectrum(wl, kd_v * factor)
+    return _rgb([c * factor for c in w["kd_rgb"]])
+
+
+def _conductor_lobe(w: dict, notes: dict, key: str) -> tuple[dict, dict]:
+    """The ``brdf`` step's material: Lambert Kd blended with a Fresnel-free Beckmann conductor
+    of albedo Ks (the lobe's normalisation only), both scaled to conserve energy."""
+    kd_max, ks_max, ks_rgb, q = w["kd_max"], w["ks_max"], w["ks_rgb"], w["q"]
     energy = 1.0
     if kd_max + ks_max > 1.0:
         energy = 1.0 / (kd_max + ks_max)
         notes[f"{key}.energy"] = (
             f"max Kd + max Ks = {kd_max + ks_max:.4g} > 1 reflects more than it receives; the "
             f"reference scales both by {energy:.4g} (energy conservation); the difference is measured")
-    q = float(m.shininess)
-    if scene.light_model.specular == "phong":
-        q = 4.0 * q          # (r·v)^n ≈ (n·h)^(4n) near the peak (docs/mitsuba.md §2)
-    w = ks_max / (kd_max + ks_max) if ks_max > 0 else 0.0
-    record = {"kd_max": kd_max, "ks_max": ks_max, "weight": w, "energy_scale": energy,
-              "alpha": blinn_alpha(q) if ks_max > 0 else None, "blinn_exponent": q}
+    wt = ks_max / (kd_max + ks_max)
+    record = {"model": "conductor lobe", "weight": wt, "energy_scale": energy}
+    cond = {"type": "roughconductor", "distribution": "beckmann", "alpha": blinn_alpha(q),
+            "specular_reflectance": _rgb([c * energy / wt for c in ks_rgb])}
+    if kd_max == 0.0:
+        return cond, record
+    return {"type": "blendbsdf", "weight": wt,
+            "a": {"type": "diffuse", "reflectance": _diffuse_texture(w, energy / (1.0 - wt))},
+            "b": cond}, record
 
-    def diffuse_part(factor: float) -> dict:
-        if m.reflectance_spectrum is not None:
-            return {"type": "diffuse", "reflectance": _spectrum(wl, kd_v * factor)}
-        return {"type": "diffuse", "reflectance": _rgb([c * factor for c in kd_rgb])}
 
-    if ks_max == 0.0:
+def _fresnel_material(scene: Scene, index: int, w: dict, notes: dict, key: str) -> tuple[dict, dict]:
+    """The headline material: a metal's conductor with a complex index, else ``roughplastic``."""
+    from .coating import COATING_IOR, metal_bsdf, plastic_bsdf
+    alpha = blinn_alpha(w["q"])
+    if scene.object_material(index).metal:
+        if w["kd_max"] > 0:
+            notes[f"{key}.metal_diffuse"] = (f"a metal has no diffuse base: Kd (max {w['kd_max']:.3g}) "
+                                             "is left out")
+        bsdf, rec = metal_bsdf(w["ks_rgb"], alpha)
+        return bsdf, {"model": "metal (rough conductor, complex index)", **rec}
+    return (plastic_bsdf(_diffuse_texture(w, 1.0), w["ks_rgb"], alpha),
+            {"model": "roughplastic", "int_ior": COATING_IOR})
+
+
+def plan_bsdf(scene: Scene, index: int, has_specular: bool, notes: dict, *,
+              lobe: str = "fresnel") -> tuple[dict, dict]:
+    """BSDF of object ``index`` and a record of its parameters (for ``settings``).
+
+    ``lobe = "fresnel"`` (the headline): :mod:`.coating`'s plastic (or metal); ``"conductor"``
+    (the ``brdf`` step): the Fresnel-free conductor lobe. Ks = 0: plain ``diffuse`` for both.
+    """
+    m = scene.object_material(index)
+    key = f"objects[{index}].material"
+    w = _material_weights(scene, index, has_specular, notes)
+    record = {"kd_max": w["kd_max"], "ks_max": w["ks_max"], "blinn_exponent": w["q"],
+              "alpha": blinn_alpha(w["q"]) if w["ks_max"] > 0 else None}
+    if w["ks_max"] == 0.0:
         if not has_specular or not m.has_specular:
             notes.setdefault(f"{key}.specular_lobe", "Ks = 0 (or no specular light): plain diffuse")
-        bsdf = diffuse_part(energy)
+        bsdf, rec = {"type": "diffuse", "reflectance": _diffuse_texture(w, 1.0)}, {"model": "diffuse"}
+    elif lobe == "conductor":
+        bsdf, rec = _conductor_lobe(w, notes, key)
     else:
-        cond = {"type": "roughconductor", "distribution": "beckmann", "alpha": blinn_alpha(q),
-                "specular_reflectance": _rgb([c * energy / w for c in ks_rgb])}
-        bsdf = cond if kd_max == 0.0 else {
-            "type": "blendbsdf", "weight": w,
-            "a": diffuse_part(energy / (1.0 - w)), "b": cond}
+        bsdf, rec = _fresnel_material(scene, index, w, notes, key)
+    record.update(rec)
     obj = scene.objects[index]
     if scene.light_model.two_sided or obj.shape in ("plane", "mesh"):
         bsdf = {"type": "twosided", "bsdf": bsdf}
@@ -463,17 +508,18 @@ def plan_scene(scene: Scene, *, tessellation: int | None = None) -> Plan:
         sigma, rule = fog_sigma_t(scene)
         lo, hi = _scene_bounds(scene, shapes)
         centre, half = (lo + hi) / 2, (hi - lo) / 2 * 1.05 + 1e-3 * max(float(np.max(hi - lo)), 1.0)
-        d["fog"] = {"type": "homogeneous", "sigma_t": sigma, "albedo": float(scene.fog.albedo)}
+        from .scattering_fog import scattering_medium
+        d["fog"], medium_rec = scattering_medium(scene, sigma)
         m = np.diag([*half, 1.0])
         m[:3, 3] = centre
         shapes["fog_boundary"] = {"type": "cube", "to_world": transform(m),
                                   "bsdf": {"type": "null"},
                                   "interior": {"type": "ref", "id": "fog"}}
-        fog_rec = {"sigma_t": sigma, "rule": rule, "albedo": float(scene.fog.albedo),
+        fog_rec = {"sigma_t": sigma, "rule": rule, **medium_rec,
                    "boundary_half_extent": half.tolist()}
         notes["fog.color"] = (
             "OpenGL blends towards a constant fog colour; the medium attenuates along the ray and "
-            f"in-scatters the scene's own lights (albedo {scene.fog.albedo:g}): measured")
+            f"in-scatters the scene's own lights ({medium_rec['albedo_rule']}): measured")
         notes["fog.distance"] = (
             f"OpenGL uses {scene.fog.distance} distance, the medium the ray length; the light's "
             "path to the surface is attenuated too: measured")

@@ -15,7 +15,7 @@ import numpy as np
 
 from compare.analysis.budget import EFFECTS
 from compare.core.textfmt import fmt, fmt_s
-from compare.reference.ladder import STEP_NAMES
+from compare.reference.ladder import HEADLINE_STEP, STEP_NAMES
 from compare.report import figures
 from compare.report.html import image
 
@@ -86,6 +86,11 @@ def largest_effect(scene: dict, variant: dict | None) -> str | None:
     return f"{e} {fmt(m)}"
 
 
+def _fog_ladder(scene: dict) -> bool:
+    """Whether the scene's ladder renders its headline step (else ``global`` stands for it)."""
+    return any(st["name"] == HEADLINE_STEP and st["rendered"] for st in scene.get("ladder") or [])
+
+
 def step_cards(scene: dict, load) -> list[dict]:
     """One card per ladder step in order: its image, or what it equals and why when not rendered."""
     name = scene["name"]
@@ -93,7 +98,7 @@ def step_cards(scene: dict, load) -> list[dict]:
     cards = []
     for st in scene.get("ladder") or []:
         if not st["rendered"]:
-            headline = ", the headline reference" if st["name"] == "global" else ""
+            headline = ", the headline reference" if st["name"] == HEADLINE_STEP else ""
             cards.append({"title": st["name"], "parts": [],
                           "subtitle": f"not rendered: the same image as {st['same_as']}{headline} "
                                       f"({st['reason']})"})
@@ -102,7 +107,8 @@ def step_cards(scene: dict, load) -> list[dict]:
         parts = [] if xyz is None else [("image", image(figures.image_png(xyz),
                                                         f"{name}: ladder step {st['name']}", "px", w, h))]
         nf = st.get("noise_floor") or {}
-        cards.append({"title": st["name"] + (" (headline reference)" if st["name"] == "global" else ""),
+        top = st["name"] == HEADLINE_STEP or (st["name"] == "global" and not _fog_ladder(scene))
+        cards.append({"title": st["name"] + (" (headline reference)" if top else ""),
                       "parts": parts,
                       "subtitle": f"{fmt(st.get('spp'))} spp · {fmt_s(st.get('wall_s'))} · noise floor p95 "
                                   f"{fmt(nf.get('p95'))}" + (" · path traced" if st.get("path_traced") else "")})

@@ -152,6 +152,7 @@ class Material:
     emission: Vec3 = S.default("materials", "emission")
     shininess: float = S.default("materials", "shininess")
     reflectance_spectrum: SpectrumSpec | None = None
+    metal: bool = S.default("materials", "metal")
 
     @property
     def has_specular(self) -> bool:
@@ -211,7 +212,8 @@ class Fog:
 
     ``distance`` is OpenGL's default ``"eye_z"`` (|z_eye|, interpolated) or ``"radial"``
     (Euclidean eye distance, evaluated per fragment). ``albedo`` is the single-scattering albedo
-    of the reference's homogeneous medium (0 = absorbing only); the heuristic ignores it.
+    of the reference's scattering medium (0 = absorbing only; None = the fog colour) and
+    ``phase_g`` its Henyey–Greenstein asymmetry (0 = isotropic); the heuristic ignores both.
     """
 
     mode: FogMode = S.default("fog", "mode")
@@ -220,7 +222,8 @@ class Fog:
     start: float = S.default("fog", "start")
     end: float = S.default("fog", "end")
     distance: FogDistance = S.default("fog", "distance")
-    albedo: float = S.default("fog", "albedo")
+    albedo: float | None = S.default("fog", "albedo")
+    phase_g: float = S.default("fog", "phase_g")
 
     @property
     def enabled(self) -> bool:
@@ -249,6 +252,7 @@ class ReferenceSettings:
     max_depth: int | None = S.default("reference", "max_depth")
     seed: int = S.default("reference", "seed")
     point_reference_distance: float | None = S.default("reference", "point_reference_distance")
+    ambient: Literal["auto", "environment", "interreflection"] = S.default("reference", "ambient")
 
 
 @dataclass(frozen=True)

@@ -187,6 +187,9 @@ MATERIAL = (
     Field("shininess", "number", 0.0, 0.0, MAX_SHININESS, help="OpenGL stops at 128, larger is an extension"),
     Field("reflectance_spectrum", "spectrum", None, doc_type="spectrum",
           help="a reflectance, e.g. `\"ColorChecker N Ohta:dark skin\"`, or an inline table with values in [0, 1]"),
+    Field("metal", "bool", False,
+          help="the reference's physical material: a rough conductor with a complex index (Fresnel from "
+               "Ks), not a dielectric coating over Kd"),
 )
 
 OBJECT = (
@@ -234,8 +237,11 @@ FOG = (
           help="`linear`"),
     Field("distance", "choice", "eye_z", choices=("eye_z", "radial"),
           help="`eye_z` (OpenGL's default, c = |z_eye|) or `radial` (Euclidean eye distance)"),
-    Field("albedo", "number", 0.0, 0.0, 1.0,
-          help="single-scattering albedo of the reference's medium (the heuristic ignores it)"),
+    Field("albedo", "number", None, 0.0, 1.0, doc_default="derived: the fog colour",
+          help="single-scattering albedo of the reference's scattering medium (the heuristic ignores it); "
+               "unset: the fog colour, clipped to [0, 1], per channel"),
+    Field("phase_g", "number", 0.0, -0.99, 0.99,
+          help="Henyey–Greenstein asymmetry of the reference's medium: 0 = isotropic, > 0 forward scattering"),
 )
 
 
@@ -266,6 +272,9 @@ REFERENCE = (
     Field("seed", "integer", 0, 0, MAX_SEED, doc_range="[0, 2³¹ − 1]", help="sampler seed"),
     _pos("point_reference_distance", None, "where k0/k1 point lights are matched to inverse square",
          doc_default="derived"),
+    Field("ambient", "choice", "auto", choices=("auto", "environment", "interreflection"),
+          help="what OpenGL's ambient stands for in the path-traced steps: `environment` (sky light, kept), "
+               "`interreflection` (dropped once interreflection is computed), `auto`: from the geometry"),
 )
 
 #: Section name (as in the file: ``""`` is the top level) -> its fields.
