@@ -55,11 +55,13 @@ def test_irradiance_and_intensity_calibration():
 
 
 def test_blend_weights_conserve_energy_and_match_blinn():
-    from compare.reference.translate import blinn_alpha, plan_scene
+    """The brdf step's conductor lobe (the headline's material is the coating, below)."""
+    from compare.reference.translate import blinn_alpha, plan_bsdf
     m = Material(name="m", ambient=(0, 0, 0), diffuse=(0.6, 0.3, 0.1), specular=(0.3, 0.3, 0.3),
                  shininess=30.0)
-    p = plan_scene(scene(materials=(m,), lights=(Light(kind="directional", direction=(0, 0, -1)),)))
-    b = p.scene_dict["object_0"]["bsdf"]
+    sc = scene(materials=(m,), lights=(Light(kind="directional", direction=(0, 0, -1)),))
+    notes: dict = {}
+    b, _ = plan_bsdf(sc, 0, True, notes, lobe="conductor")
     assert b["type"] == "blendbsdf"
     w = b["weight"]
     assert w == pytest.approx(0.3 / 0.9)
@@ -71,9 +73,26 @@ def test_blend_weights_conserve_energy_and_match_blinn():
     # Kd + Ks > 1: both scaled by 1/(max Kd + max Ks), recorded.
     hot = Material(name="m", ambient=(0, 0, 0), diffuse=(0.9, 0.9, 0.9), specular=(0.6, 0.6, 0.6),
                    shininess=10.0)
-    p = plan_scene(scene(materials=(hot,), lights=(Light(kind="directional", direction=(0, 0, -1)),)))
-    rec = p.settings["bsdfs"]["object_0"]
-    assert rec["energy_scale"] == pytest.approx(1 / 1.5) and "objects[0].material.energy" in p.left_out
+    sc = scene(materials=(hot,), lights=(Light(kind="directional", direction=(0, 0, -1)),))
+    notes = {}
+    _, rec = plan_bsdf(sc, 0, True, notes, lobe="conductor")
+    assert rec["energy_scale"] == pytest.approx(1 / 1.5) and "objects[0].material.energy" in notes
+
+
+def test_headline_material_is_a_coated_plastic_or_a_metal():
+    from compare.reference.coating import COATING_IOR
+    from compare.reference.translate import blinn_alpha, plan_scene
+    m = Material(name="m", ambient=(0, 0, 0), diffuse=(0.6, 0.3, 0.1), specular=(0.3, 0.3, 0.3),
+                 shininess=30.0)
+    light = (Light(kind="directional", direction=(0, 0, -1)),)
+    b = plan_scene(scene(materials=(m,), lights=light)).scene_dict["object_0"]["bsdf"]
+    assert b["type"] == "roughplastic" and b["distribution"] == "beckmann"
+    assert b["alpha"] == blinn_alpha(30.0) and b["int_ior"] == COATING_IOR
+    assert b["diffuse_reflectance"]["value"] == [0.6, 0.3, 0.1]
+    metal = Material(name="m", diffuse=(0, 0, 0), specular=(0.9, 0.6, 0.3), shininess=30.0, metal=True)
+    b = plan_scene(scene(materials=(metal,), lights=light)).scene_dict["object_0"]["bsdf"]
+    assert b["type"] == "roughconductor" and b["k"] > 0
+    np.testing.assert_allclose(b["specular_reflectance"]["value"], (1.0, 0.6 / 0.9, 0.3 / 0.9))
 
 
 def test_fog_sigma_matches_opengl_at_the_reference_depth():

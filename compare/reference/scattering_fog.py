@@ -26,10 +26,9 @@ every emitter including the ``glspot`` plugin and the ambient environment lighti
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 from compare.scene.model import Scene
-
-from .translate import Plan, _clip01, _rgb
 
 
 def fog_albedo(scene: Scene) -> tuple[dict | float, str]:
@@ -37,8 +36,8 @@ def fog_albedo(scene: Scene) -> tuple[dict | float, str]:
     fog = scene.fog
     if fog.albedo is not None:
         return float(fog.albedo), f"fog.albedo = {fog.albedo:g} (the scene's)"
-    rgb = _clip01(fog.color)
-    return _rgb(rgb), (f"fog.albedo unset: the fog colour {tuple(round(c, 4) for c in rgb)} as the "
+    rgb = tuple(min(max(float(c), 0.0), 1.0) for c in fog.color)
+    return {"type": "rgb", "value": list(rgb)}, (f"fog.albedo unset: the fog colour {tuple(round(c, 4) for c in rgb)} as the "
                        "single-scattering albedo, per channel")
 
 
@@ -75,10 +74,10 @@ def scattering_notes(scene: Scene, rule: str) -> dict[str, str]:
     return notes
 
 
-def plan_scattering(scene: Scene, base: Plan) -> Plan:
+def plan_scattering(scene: Scene, base: Any) -> Any:
     """``scattering``: the headline translation's ``volpath`` with the scattering medium.
 
-    ``base`` is :func:`.translate.plan_scene`'s plan of a fog scene (its medium already the
+    ``base`` is :func:`.translate.plan_scene`'s :class:`~.translate.Plan` of a fog scene (its medium already the
     scattering one); the step only records what it includes and leaves out.
     """
     fog = dict(base.settings.get("fog") or {})

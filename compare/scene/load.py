@@ -252,7 +252,7 @@ def _spectrum(c: _Ctx, key: str, v: Any, role: str) -> SpectrumSpec:
         spec = SpectrumSpec(kind="sampled", wavelengths_nm=wl_f, values=vals_f)
     else:
         raise c.fail(key, v, "a spectrum name, 'mono:<nm>' or a table {wavelengths_nm, values}")
-    from compare import spectra  # lazy: colour-science datasets load on first use
+    from compare.scene import spectra  # lazy: colour-science datasets load on first use
     try:
         with np.errstate(all="ignore"):    # a non-finite result is refused below, with its key
             spectra.validate_spectrum(spec, role)
