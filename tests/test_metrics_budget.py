@@ -76,7 +76,7 @@ def test_each_term_is_named_by_the_effect_of_its_upper_step_and_measures_that_pa
                                       "fog-shadows", "shadows-global"]
     assert [t.effect for t in terms] == [
         "spectral vs RGB products (and the translation)", "lobe normalisation",
-        "light falloff / ambient / emitters", "fog", "shadows", "interreflection"]
+        "light falloff / ambient / emitters", "fog distance and per-pixel fog", "shadows", "interreflection"]
     chain = [47.0, *values.values()]
     for t, (L1, L2) in zip(terms, itertools.pairwise(chain), strict=True):
         st = t.comparison.stats["all"]

@@ -75,7 +75,9 @@ def test_ladder_has_every_step_in_order_and_skips_with_reasons(selector):
     # one diffuse convex sphere under a directional light: nothing above the model can show
     for prev, s in itertools.pairwise(ladder):
         assert not s.rendered and s.result is prev.result and s.reason
-    assert "specular" in ladder[1].reason and "fog" in ladder[3].reason
+    by_name = {s.name: s for s in ladder}
+    assert "specular" in by_name["brdf"].reason and "specular" in by_name["coating"].reason
+    assert "fog" in by_name["fog"].reason and "fog" in by_name["scattering"].reason
     assert not any(s.path_traced for s in ladder)
 
 
@@ -96,7 +98,7 @@ def test_render_reference_up_to_renders_that_step_and_caches_it_apart(selector, 
     # the default is the headline reference; one sphere cannot shadow itself, so the lights
     # step stands for shadows and global
     assert render_reference(scene, **kw).settings["ladder_step"] == "lights"
-    with pytest.raises(InputError, match="model, brdf, lights, fog, shadows, global"):
+    with pytest.raises(InputError, match="model, brdf, coating, lights, fog, shadows, global, scattering"):
         render_reference(scene, up_to="colour", **kw)
 
 
@@ -105,7 +107,7 @@ def test_render_cli_refuses_an_unknown_step(tmp_path, capsys):
     rc = main(["render", str(ROOT / "scenes" / "diffuse_sphere.toml"), "--renderer", "reference",
                "--up-to", "nope", "--out", str(tmp_path)])
     assert rc == 2
-    assert "model, brdf, lights, fog, shadows, global" in capsys.readouterr().err
+    assert "model, brdf, coating, lights, fog, shadows, global, scattering" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
 
 
@@ -232,15 +234,22 @@ def _seed_means(scene, name, selector, seeds, spp):
     return np.array(out)
 
 
-def _stock_direct_means(scene, selector, seeds, spp):
-    """As :func:`_seed_means`, rendered by Mitsuba's own ``direct`` integrator (no fog)."""
+def _stock_direct_means(scene, selector, seeds, spp, lobe="fresnel"):
+    """As :func:`_seed_means`, rendered by Mitsuba's own ``direct`` integrator (no fog), with
+    the headline's materials or (``lobe="conductor"``) the brdf step's conductor lobe."""
     import mitsuba as mi
 
     from compare.reference.object_ids import object_id_map
     from compare.reference.steps import plan_shadows_stock
-    from compare.reference.translate import build_scene_dict, plan_scene
+    from compare.reference.translate import build_scene_dict, plan_bsdf, plan_scene
     mi.set_variant(selector.choice().variant)
-    plan = plan_shadows_stock(scene, plan_scene(scene))
+    base = plan_scene(scene)
+    if lobe != "fresnel":
+        d = dict(base.scene_dict)
+        for sid, i in base.shape_ids.items():
+            d[sid] = dict(d[sid], bsdf=plan_bsdf(scene, i, True, {}, lobe=lobe)[0])
+        base = dataclasses.replace(base, scene_dict=d)
+    plan = plan_shadows_stock(scene, base)
     mscene = mi.load_dict(build_scene_dict(mi, plan, spp))
     W, H = scene.image.width, scene.image.height
     m = interior(object_id_map(mi, mscene, plan.shape_ids, W, H) >= 0)
@@ -330,12 +339,16 @@ def test_fog_scene_global_path_tracer_agrees_with_stock_path(selector):
                          objects=objs)
     foggy = dataclasses.replace(scene, fog=Fog(mode="exp", density=1e-7, color=(0.0, 0.0, 0.0)))
     seeds = range(6)
-    ours = _seed_means(foggy, "global", selector, seeds, 16)
-    stock = _seed_means(scene, "global", selector, seeds, 16)
+    # 64 spp: the coated spheres' glossy interreflection has a heavy-tailed per-image mean at
+    # 16 spp (stock path's 6-seed mean measured 0.6 % low there, agreeing at 64)
+    ours = _seed_means(foggy, "global", selector, seeds, 64)
+    stock = _seed_means(scene, "global", selector, seeds, 64)
     direct = _seed_means(scene, "shadows", selector, seeds, 16)
     assert step(foggy, "global", selector, spp=4).integrator == "ladder_path"
     assert _agree(ours, stock)
-    assert stock.mean() > direct.mean() * 1.01      # interreflection is there to be found
+    # interreflection is there to be found: +0.57 % measured between the coated spheres, the
+    # means' standard errors are ≤ 0.05 %, so 0.3 % is > 5 standard errors from both
+    assert stock.mean() > direct.mean() * 1.003
 
 
 def test_fog_scene_global_reaches_the_fog_colour_far_away(selector):
@@ -463,4 +476,21 @@ def test_brdf_step_plugins_agree_with_stock_direct_on_a_glossy_sphere(selector):
     light = Light(kind="point", position=(2.0, 1.5, 3.0), attenuation=(0.0, 0.0, 0.25))
     scene = sphere_scene([light], mat, px=16)
     seeds = range(6)
-    assert _agree(_seed_means(scene, "brdf", selector, seeds, 8), _stock_direct_means(scene, selector, seeds, 16))
+    assert _agree(_seed_means(scene, "brdf", selector, seeds, 8),
+                  _stock_direct_means(scene, selector, seeds, 16, lobe="conductor"))
+
+
+def test_coating_step_agrees_with_stock_roughplastic_under_stock_direct(selector):
+    # The coating step (gl_attributes around the headline's roughplastic, OpenGL's lights by
+    # ladder_direct "gl") on the glossy sphere of the brdf test: with no ambient and no emission
+    # it is the physical image of a coated plastic, so Mitsuba's direct with its own
+    # roughplastic must agree within 4 standard errors; the Fresnel-weighted coating reflects
+    # far less than the conductor lobe of albedo Ks (a coating of index 1.49 reflects 4 % at
+    # normal incidence), so the two steps must differ.
+    mat = Material(name="g", ambient=(0, 0, 0), diffuse=(0.4, 0.4, 0.4), specular=(0.4, 0.4, 0.4), shininess=40.0)
+    light = Light(kind="point", position=(2.0, 1.5, 3.0), attenuation=(0.0, 0.0, 0.25))
+    scene = sphere_scene([light], mat, px=16)
+    seeds = range(6)
+    coating = _seed_means(scene, "coating", selector, seeds, 8)
+    assert _agree(coating, _stock_direct_means(scene, selector, seeds, 16))
+    assert coating.mean() < 0.9 * _seed_means(scene, "brdf", selector, seeds, 8).mean()
