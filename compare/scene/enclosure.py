@@ -21,7 +21,7 @@ from compare.scene.model import Scene
 #: A scene is closed when its visible surfaces see less open sky than this, on average (cosine
 #: weighted). Half is the neutral point: more than half of the light a surface receives from a
 #: uniform surrounding then comes from other surfaces, not from the sky. The suite's scenes lie
-#: far from it (floors under a few spheres see ≥ 0.85; a Cornell box with an open front ≈ 0.1).
+#: far from it (floors under a few spheres see ≥ 0.85; the Cornell box with its open front 0.26).
 CLOSED_BELOW = 0.5
 #: Tessellation of curved shapes for the probe: the covered solid angle of a 16-segment sphere
 #: is within 2 % of the exact sphere's (area of the inscribed polyhedron).
@@ -33,7 +33,8 @@ def _triangles(scene: Scene) -> np.ndarray:
     from compare.scene import meshes
     tris = []
     for i, obj in enumerate(scene.objects):
-        t = None if obj.shape in ("mesh", "plane", "box") else PROBE_TESSELLATION
+        # flat shapes are exact with one cell per face; a mesh is its own
+        t = None if obj.shape == "mesh" else 1 if obj.shape in ("plane", "box") else PROBE_TESSELLATION
         m = meshes.object_mesh(scene, i, t)
         tris.append(m.positions[m.faces])
     return np.concatenate(tris) if tris else np.zeros((0, 3, 3))
