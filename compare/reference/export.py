@@ -34,7 +34,7 @@ TAGS = {
     "constant": "emitter", "area": "emitter",
     "sphere": "shape", "cube": "shape", "ply": "shape",
     "diffuse": "bsdf", "blendbsdf": "bsdf", "roughconductor": "bsdf", "twosided": "bsdf",
-    "null": "bsdf", "homogeneous": "medium",
+    "null": "bsdf", "roughplastic": "bsdf", "homogeneous": "medium", "isotropic": "phase", "hg": "phase",
 }
 POINT_KEYS = ("position", "center")
 

@@ -86,9 +86,14 @@ def largest_effect(scene: dict, variant: dict | None) -> str | None:
     return f"{e} {fmt(m)}"
 
 
-def _fog_ladder(scene: dict) -> bool:
-    """Whether the scene's ladder renders its headline step (else ``global`` stands for it)."""
-    return any(st["name"] == HEADLINE_STEP and st["rendered"] for st in scene.get("ladder") or [])
+def _headline_names(scene: dict) -> set[str]:
+    """Steps whose card is the headline reference: the ladder's last step and, when that one is
+    not rendered (a scene without fog), ``global`` that stands for it."""
+    ladder = scene.get("ladder") or []
+    if not ladder:
+        return set()
+    last = ladder[-1]
+    return {last["name"]} | ({"global"} if last["name"] == HEADLINE_STEP and not last["rendered"] else set())
 
 
 def step_cards(scene: dict, load) -> list[dict]:
@@ -96,9 +101,10 @@ def step_cards(scene: dict, load) -> list[dict]:
     name = scene["name"]
     w, h = scene["image"]["width"], scene["image"]["height"]
     cards = []
+    headlines = _headline_names(scene)
     for st in scene.get("ladder") or []:
         if not st["rendered"]:
-            headline = ", the headline reference" if st["name"] == HEADLINE_STEP else ""
+            headline = ", the headline reference" if st["name"] in headlines else ""
             cards.append({"title": st["name"], "parts": [],
                           "subtitle": f"not rendered: the same image as {st['same_as']}{headline} "
                                       f"({st['reason']})"})
@@ -107,8 +113,7 @@ def step_cards(scene: dict, load) -> list[dict]:
         parts = [] if xyz is None else [("image", image(figures.image_png(xyz),
                                                         f"{name}: ladder step {st['name']}", "px", w, h))]
         nf = st.get("noise_floor") or {}
-        top = st["name"] == HEADLINE_STEP or (st["name"] == "global" and not _fog_ladder(scene))
-        cards.append({"title": st["name"] + (" (headline reference)" if top else ""),
+        cards.append({"title": st["name"] + (" (headline reference)" if st["name"] in headlines else ""),
                       "parts": parts,
                       "subtitle": f"{fmt(st.get('spp'))} spp · {fmt_s(st.get('wall_s'))} · noise floor p95 "
                                   f"{fmt(nf.get('p95'))}" + (" · path traced" if st.get("path_traced") else "")})

@@ -196,8 +196,9 @@ def error_time_png(points: Sequence[dict], convergence: Sequence[dict], *, noise
 
 
 #: Fixed colour of each error-budget effect (in ladder order), the same on every page: tab10's
-#: first six, distinct in hue and lightness. Keys are :data:`compare.analysis.budget.EFFECTS`.
-BUDGET_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
+#: ten, distinct in hue and lightness. Keys are :data:`compare.analysis.budget.EFFECTS`.
+BUDGET_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+                  "#bcbd22", "#17becf")
 
 
 def budget_segments(rows: Sequence[dict], effects: Sequence[str]) -> list[list[tuple[float, float]]]:
