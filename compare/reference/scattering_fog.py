@@ -69,6 +69,9 @@ def scattering_notes(scene: Scene, rule: str) -> dict[str, str]:
         "fog.extent": ("the medium fills the scene's bounding box (camera, objects, positional lights, "
                        "+5 %); OpenGL's fog has no extent beyond the fragments it draws"),
     }
+    near = float(scene.camera.near)
+    notes["fog.near"] = (f"camera rays start on the near plane ({near:g} from the eye): the medium in "
+                         f"front of it is skipped, a transmittance of exp(−σt·{near:g}/cos φ)")
     if scene.fog.mode != "exp":
         notes["fog.mode"] = rule
     return notes
