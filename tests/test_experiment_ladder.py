@@ -18,7 +18,8 @@ pytestmark = pytest.mark.reference
 SCENE = small_sweep_scene("ladder_run")
 
 #: The stand-in's steps: XYZ scale of the real full reference (None: not rendered).
-STAND_IN = {"model": 0.8, "brdf": None, "lights": 0.9, "fog": None, "shadows": None, "global": 1.0}
+STAND_IN = {"model": 0.8, "brdf": None, "coating": None, "lights": 0.9, "fog": None, "shadows": None,
+            "global": 1.0, "scattering": None}
 
 
 def _stand_in_ladder(scene, **kwargs):
@@ -47,7 +48,7 @@ def _xyz(path):
 def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch):
     import jsonschema
 
-    import compare.reference.ladder as ladder_mod
+    import compare.reference.render as ladder_mod
     from compare.analysis.budget import triangle_excess
     from compare.core.imageio import read_exr
     from compare.experiment.run import run_scenes
@@ -68,7 +69,7 @@ def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch):
     assert [st["name"] for st in sc["ladder"]] == list(STEP_NAMES)
     assert [n for n, st in lad.items() if st["rendered"]] == ["model", "lights", "global"]
     assert {n: st["same_as"] for n, st in lad.items() if not st["rendered"]} == {
-        "brdf": "model", "fog": "lights", "shadows": "lights"}
+        "brdf": "model", "coating": "model", "fog": "lights", "shadows": "lights", "scattering": "global"}
     assert sc["left_out"]["ladder.fog"] == "stand-in skips fog"
     assert lad["global"]["files"] == sc["reference"]["files"]          # the headline reference
     ref_xyz, _ = _xyz(out / sc["reference"]["files"]["image"])
@@ -81,7 +82,7 @@ def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch):
     # the terms between steps, named by the effect of their upper step
     terms = sc["budget"]["terms"]
     assert [(t["key"], t["effect"], t["skipped"]) for t in terms] == [
-        ("model-lights", "light falloff / ambient / emitters", ["brdf"]),
+        ("model-lights", "light falloff / ambient / emitters", ["brdf", "coating"]),
         ("lights-global", "interreflection", ["fog", "shadows"])]
     step_maps = []
     for t, (a, b) in zip(terms, [(model_xyz, lights_xyz), (lights_xyz, ref_xyz)], strict=True):
@@ -116,7 +117,7 @@ def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch):
 
 
 def test_a_cached_variant_keeps_its_budget(tmp_path, monkeypatch):
-    import compare.reference.ladder as ladder_mod
+    import compare.reference.render as ladder_mod
     from compare.experiment.run import run_scenes
 
     monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))

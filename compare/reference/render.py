@@ -129,7 +129,6 @@ def render_reference(scene: Scene, *, up_to: str = HEADLINE_STEP, spp: int | Non
         ``passes``, ``stop_reason``, ``half_a_xyz``, ``half_b_xyz``, ``nonfinite``, ``cache``,
         ``ladder_step``.
     """
-    from compare.reference.ladder import render_step
     return render_step(scene, up_to, spp=spp, seed=seed, noise_target_p95=noise_target_p95,
                        max_time_s=max_time_s, cache=cache, cache_dir=cache_dir, progress=progress,
                        tessellation=tessellation, selector=selector, scheduler=scheduler)
