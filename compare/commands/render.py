@@ -27,7 +27,6 @@ from compare.commands.options import (
     apply_cache_dir,
     progress_enabled,
 )
-from compare.reference.ladder import HEADLINE_STEP, STEP_NAMES
 
 RENDERERS = ("heuristic", "gl", "reference")
 
@@ -53,9 +52,9 @@ def add_parser(sub) -> None:
     add_seed(p, "reference: sampler seed (default: the scene's)")
     add_cache(p)
     add_progress(p)
-    p.add_argument("--up-to", default=HEADLINE_STEP, metavar="STEP",
-                   help="reference: the effect-ladder step to render, one of "
-                        f"{', '.join(STEP_NAMES)} (default: {HEADLINE_STEP}, the headline)")
+    p.add_argument("--up-to", default=None, metavar="STEP",
+                   help="reference: the effect-ladder step to render, one of model, brdf, coating, "
+                        "lights, fog, shadows, global, scattering (default: the headline reference)")
     p.add_argument("--out", default="renders", help="output folder (default: renders)")
     p.set_defaults(func=run)
 
@@ -99,14 +98,15 @@ def run(args) -> int:
     # --spp and --tessellation ranges are argparse's (compare.commands.options); the per-shape
     # tessellation bound (3 for curved shapes) is checked by the renderer, before any write
     if args.renderer == "reference":
-        from compare.reference.ladder import check_step
-        check_step(args.up_to)
-    elif args.up_to != HEADLINE_STEP:
+        from compare.reference.ladder import HEADLINE_STEP, check_step
+        args.up_to = check_step(args.up_to or HEADLINE_STEP)
+        headline = args.up_to == HEADLINE_STEP
+    elif args.up_to is not None:
         raise InputError(f"--up-to {args.up_to}: only the reference renderer has ladder steps")
     scene = load_scene(path)
     result = _render(scene, args)
     stem = f"{scene.name}-{args.renderer}"
-    if args.renderer == "reference" and args.up_to != HEADLINE_STEP:
+    if args.renderer == "reference" and not headline:
         stem += f"-{args.up_to}"
     if args.renderer != "reference":
         stem += f"-{args.shading}-{args.workflow}"

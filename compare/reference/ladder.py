@@ -26,8 +26,10 @@ A step whose effect a scene cannot show is not rendered: it equals the step befo
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from compare.core.result import RenderResult
+if TYPE_CHECKING:      # the names alone: the command line's --help imports this module
+    from compare.core.result import RenderResult
 
 #: The steps in order; each adds one effect to the one before.
 STEP_NAMES: tuple[str, ...] = ("model", "brdf", "coating", "lights", "fog", "shadows", "global",

@@ -283,11 +283,14 @@ def reference_ladder(scene, *, up_to: str = HEADLINE_STEP, step_max_time_s: floa
             prev = steps[-1]
             steps.append(LadderStep(name, False, prev.result, skip[name], prev.path_traced))
             continue
-        # the step that stands for global (the headline) keeps the headline's budget; a lower
+        # the step that stands for the headline keeps the headline's budget; a lower direct-light
         # step also gets what the lower steps before it left of theirs (they stopped at their
-        # target), so the scene's total stays the sum of its budgets
+        # target), so the scene's total stays the sum of its budgets. A path-traced lower step
+        # (a fog scene's global) gets its own budget only: it would spend any carry without
+        # reaching its target, and the main job's time bound counts on it
         lower = name != headline and step_max_time_s is not None
-        kw = {**kwargs, "max_time_s": step_max_time_s + carry} if lower else kwargs
+        own = name in PATH_TRACED_STEPS
+        kw = {**kwargs, "max_time_s": step_max_time_s + (0.0 if own else carry)} if lower else kwargs
         result = render_plan(scene, name, **kw)
         if lower:
             carry = max(0.0, kw["max_time_s"] - float(result.wall_s))
