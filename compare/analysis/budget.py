@@ -67,10 +67,12 @@ EFFECTS: dict[str, str] = {
     # the single link heuristic -> model of an image whose settings are unknown (error_budget)
     "model": "spectral vs RGB products (and the translation)",
     "brdf": "lobe normalisation",
+    "coating": "Fresnel and coating",
     "lights": "light falloff / ambient / emitters",
-    "fog": "fog",
+    "fog": "fog distance and per-pixel fog",
     "shadows": "shadows",
     "global": "interreflection",
+    "scattering": "scattering fog",
 }
 
 

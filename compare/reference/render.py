@@ -19,7 +19,7 @@ from compare.core.colour import linear_srgb_to_xyz, xyz_to_linear_srgb
 from compare.core.errors import CacheError, InputError, NumericalWarning, RenderError
 from compare.core.fingerprint import closure_fingerprint
 from compare.core.result import RenderResult
-from compare.reference.ladder import STEP_NAMES, LadderStep, check_step
+from compare.reference.ladder import HEADLINE_STEP, STEP_NAMES, LadderStep, check_step
 from compare.reference.variant import VariantSelector
 from compare.scene.model import Scene
 
@@ -96,7 +96,7 @@ def _check_request(spp, max_time_s, noise_target_p95) -> None:
         raise InputError(f"render_reference: noise_target_p95 = {noise_target_p95!r} must be > 0")
 
 
-def render_reference(scene: Scene, *, up_to: str = "global", spp: int | None = None,
+def render_reference(scene: Scene, *, up_to: str = HEADLINE_STEP, spp: int | None = None,
                      seed: int | None = None, noise_target_p95: float | None = None,
                      max_time_s: float | None = None, cache: bool = True,
                      cache_dir: str | Path | None = None, progress: bool = False,
@@ -110,8 +110,9 @@ def render_reference(scene: Scene, *, up_to: str = "global", spp: int | None = N
     scene
         A validated scene (colours linear sRGB).
     up_to
-        The ladder step (:data:`.ladder.STEP_NAMES`) whose image is returned: ``"global"`` (the
-        default) is the full-transport reference; lower steps take effects away
+        The ladder step (:data:`.ladder.STEP_NAMES`) whose image is returned: the default
+        :data:`.ladder.HEADLINE_STEP` is the headline reference (``scattering``, or ``global``
+        standing for it in a scene without fog); lower steps take effects away
         (docs/reference.md). A step the scene cannot show returns the step below it; only the
         step whose image is returned is rendered (each step is an independent render, see
         :func:`.ladder.reference_ladder` for all of them).
@@ -294,7 +295,7 @@ def render_step(scene, name: str, **kwargs) -> RenderResult:
     return render_plan(scene, rendered_step(scene, name), **kwargs)
 
 
-def reference_ladder(scene, *, up_to: str = "global", step_max_time_s: float | None = None,
+def reference_ladder(scene, *, up_to: str = HEADLINE_STEP, step_max_time_s: float | None = None,
                      **kwargs) -> tuple[LadderStep, ...]:
     """Every step of ``scene``'s ladder up to ``up_to``, in order.
 
@@ -302,13 +303,13 @@ def reference_ladder(scene, *, up_to: str = "global", step_max_time_s: float | N
     step's own budget). A step the scene cannot show is not rendered: its ``result`` is the
     previous step's (the same object) and ``reason`` says why; each rendered step has its own
     passes, noise floor and cache entry. ``step_max_time_s`` is the time budget of each step
-    below the headline (``global``, or the step that stands for it), default ``max_time_s``:
+    below the headline (:data:`.ladder.HEADLINE_STEP`, or the step that stands for it), default ``max_time_s``:
     those steps are not path traced and converge in a fraction of the headline's time; what
     one of them leaves unused (it reached its target) goes to the next lower step.
     """
     from compare.reference.steps import PATH_TRACED_STEPS, step_skip_reasons
     skip = step_skip_reasons(scene)
-    headline = rendered_step(scene, "global")
+    headline = rendered_step(scene, HEADLINE_STEP)
     carry = 0.0
     steps: list[LadderStep] = []
     for name in STEP_NAMES[: STEP_NAMES.index(check_step(up_to)) + 1]:
@@ -316,11 +317,14 @@ def reference_ladder(scene, *, up_to: str = "global", step_max_time_s: float | N
             prev = steps[-1]
             steps.append(LadderStep(name, False, prev.result, skip[name], prev.path_traced))
             continue
-        # the step that stands for global (the headline) keeps the headline's budget; a lower
+        # the step that stands for the headline keeps the headline's budget; a lower direct-light
         # step also gets what the lower steps before it left of theirs (they stopped at their
-        # target), so the scene's total stays the sum of its budgets
+        # target), so the scene's total stays the sum of its budgets. A path-traced lower step
+        # (a fog scene's global) gets its own budget only: it would spend any carry without
+        # reaching its target, and the main job's time bound counts on it
         lower = name != headline and step_max_time_s is not None
-        kw = {**kwargs, "max_time_s": step_max_time_s + carry} if lower else kwargs
+        own = name in PATH_TRACED_STEPS
+        kw = {**kwargs, "max_time_s": step_max_time_s + (0.0 if own else carry)} if lower else kwargs
         result = render_plan(scene, name, **kw)
         if lower:
             carry = max(0.0, kw["max_time_s"] - float(result.wall_s))

@@ -18,6 +18,7 @@ import numpy as np
 
 from compare.analysis.heuristic_chain import HEURISTIC_LINKS
 from compare.core.textfmt import fmt, fmt_s
+from compare.reference.ladder import HEADLINE_STEP
 from compare.report import figures
 from compare.report.html import image
 
@@ -191,14 +192,25 @@ def link_cards(terms: list[dict], load, name: str, what: str, w: int | None, h: 
     return cards
 
 
+def _headline_names(scene: dict) -> set[str]:
+    """Steps whose card is the headline reference: the ladder's last step and, when that one is
+    not rendered (a scene without fog), ``global`` that stands for it."""
+    ladder = scene.get("ladder") or []
+    if not ladder:
+        return set()
+    last = ladder[-1]
+    return {last["name"]} | ({"global"} if last["name"] == HEADLINE_STEP and not last["rendered"] else set())
+
+
 def step_cards(scene: dict, load) -> list[dict]:
     """One card per ladder step in order: its image, or what it equals and why when not rendered."""
     name = scene["name"]
     w, h = scene["image"]["width"], scene["image"]["height"]
     cards = []
+    headlines = _headline_names(scene)
     for st in scene.get("ladder") or []:
         if not st["rendered"]:
-            headline = ", the headline reference" if st["name"] == "global" else ""
+            headline = ", the headline reference" if st["name"] in headlines else ""
             cards.append({"title": st["name"], "parts": [],
                           "subtitle": f"not rendered: the same image as {st['same_as']}{headline} "
                                       f"({st['reason']})"})
@@ -207,7 +219,7 @@ def step_cards(scene: dict, load) -> list[dict]:
         parts = [] if xyz is None else [("image", image(figures.image_png(xyz),
                                                         f"{name}: ladder step {st['name']}", "px", w, h))]
         nf = st.get("noise_floor") or {}
-        cards.append({"title": st["name"] + (" (headline reference)" if st["name"] == "global" else ""),
+        cards.append({"title": st["name"] + (" (headline reference)" if st["name"] in headlines else ""),
                       "parts": parts,
                       "subtitle": f"{fmt(st.get('spp'))} spp · {fmt_s(st.get('wall_s'))} · noise floor p95 "
                                   f"{fmt(nf.get('p95'))}" + (" · path traced" if st.get("path_traced") else "")})
