@@ -93,8 +93,9 @@ def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch):
         assert t["stats"]["all"]["mean"] == pytest.approx(cmp.stats["all"]["mean"], rel=1e-6)
         assert t["group"] == "physical"
         # the link's own map, written once per scene
+        # recomputed from the step images read back through their RGB EXRs (a float32 round trip)
         np.testing.assert_allclose(read_exr(out / t["files"]["delta_e"])[0]["delta_e"], cmp.maps["delta_e"],
-                                   atol=1e-6)
+                                   atol=1e-5)
         step_maps.append(cmp.maps["delta_e"])
 
     # each heuristic variant's own links: its heuristic shortcuts, then the spectral link to model

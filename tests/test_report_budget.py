@@ -181,5 +181,7 @@ def test_the_chart_draws_each_taken_link_as_its_own_bar_and_no_bar_for_an_absent
     assert bars[0] == ([-0.4 + 0.8 / 6], [2.4], [""])                   # the Phong row takes none
     assert bars[1][0] == pytest.approx([0.0, 1.0]) and bars[1][1] == [0.3, 0.2]   # centred in each row
     assert bars[2][2] == ["//", ""]                                      # not resolved: hatched
+    from compare.report.figures import BUDGET_COLOURS
+    too_many = [f"l{i}" for i in range(len(BUDGET_COLOURS) + 1)]
     with pytest.raises(ValueError, match="at most"):
-        budget_links_png([], rows, list("abcdefg"), list("abcdefg"))
+        budget_links_png([], rows, too_many, too_many)
