@@ -50,7 +50,7 @@ def _xyz(path):
 def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch):
     import jsonschema
 
-    import compare.reference.render as ladder_mod
+    import compare.experiment.ladder_run as ladder_mod
     from compare.analysis.budget import triangle_excess
     from compare.core.imageio import read_exr
     from compare.experiment.run import run_scenes
@@ -145,7 +145,7 @@ def test_run_writes_the_ladder_and_its_budget(tmp_path, monkeypatch):
 
 
 def test_a_cached_variant_keeps_its_budget(tmp_path, monkeypatch):
-    import compare.reference.render as ladder_mod
+    import compare.experiment.ladder_run as ladder_mod
     from compare.experiment.run import run_scenes
 
     monkeypatch.setenv("COMPARE_CACHE_DIR", str(tmp_path / "cache"))

@@ -78,7 +78,13 @@ def _file_size_limit(n_bytes: int):
     return limit
 
 
-def test_file_size_limit_is_an_environment_fault_and_keeps_the_report(scene, previous, tmp_path):
+def test_file_size_limit_is_an_environment_fault_and_keeps_the_report(scene, previous, tmp_path,
+                                                                     tmp_path_factory):
+    # Dr.Jit writes each new kernel to its own cache (under $HOME) and says so on stderr when the
+    # limit stops it: a run without the limit first compiles them, so the line below is ours alone
+    warm = _cli(["run", str(scene), "--out", str(tmp_path_factory.mktemp("warm") / "out"), "--quick",
+                 "--no-progress", "--no-cache"])
+    assert warm.returncode == 0, warm.stderr
     # 4 kB: the scene loads and the staging folder is made, the first EXR (> 4 kB) fails (EFBIG)
     r = _cli(["run", str(scene), "--out", str(previous), "--quick", "--no-progress", "--no-cache"],
              preexec=_file_size_limit(4096))

@@ -48,8 +48,8 @@ def test_the_estimate_bounds_the_measured_peak(tmp_path):
     assert r.returncode == 0, r.stderr
     got = json.loads(r.stdout.splitlines()[-1])
     # an upper bound (its coefficients are rounded up from measured peaks) that is not loose: it
-    # lay 16-32 % above the peaks of the runs it was fitted to; 1.6x leaves room for another
-    # machine's libraries
+    # lay 16-50 % above the peaks of the runs it was fitted to (cached and uncached kernels);
+    # 1.6x leaves room for another machine's libraries
     assert got["peak"] <= got["estimate"] <= 1.6 * got["peak"], got
 
 

@@ -81,7 +81,7 @@ def test_experiment_variants_are_timed_by_their_render_time_with_preparation_apa
     from dataclasses import replace
     from pathlib import Path
 
-    import compare.heuristic
+    import compare.experiment.tasks
     from compare.experiment.plan import Variant
     from compare.experiment.tasks import variant_task
     from compare.scene.load import load_scene
@@ -93,7 +93,7 @@ def test_experiment_variants_are_timed_by_their_render_time_with_preparation_apa
     def render(scene, **kw):          # the real render, with a known render time
         return replace(real(scene, **kw), wall_s=next(scripted))
 
-    monkeypatch.setattr(compare.heuristic, "render_heuristic", render)
+    monkeypatch.setattr(compare.experiment.tasks, "render_heuristic", render)
     scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "ply_mesh.toml")
     scene = replace(scene, image=ImageSpec(32, 24))
     ref = real(scene, backend="numpy", dtype="float64")

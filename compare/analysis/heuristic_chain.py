@@ -30,6 +30,7 @@ import numpy as np
 
 from compare.core.errors import InputError
 from compare.core.result import RenderResult
+from compare.heuristic import render_heuristic
 from compare.scene.model import ImageSpec, Scene
 
 #: Segments of the fine tessellation: a sphere of radius r px polygonised with n segments around
@@ -179,7 +180,6 @@ def render_chain_image(scene: Scene, settings: dict[str, Any], *, backend: str =
     are the middle samples' (k odd: the pixel centres). The framebuffer is the XYZ's linear sRGB
     only for k = 1; for k > 1 it is the block mean of the float framebuffer (linear workflow).
     """
-    from compare.heuristic import render_heuristic
     s = dict(settings)
     k = int(s.pop("area_samples"))
     if k == 1:

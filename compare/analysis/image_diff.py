@@ -15,7 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from compare.core.colour import xyz_to_linear_srgb
 from compare.core.errors import InputError
+from compare.metrics.cambi import cambi
+from compare.metrics.comparison import compare_images
 
 
 @dataclass(frozen=True)
@@ -61,8 +64,6 @@ def check_pair(reference: np.ndarray, test: np.ndarray, names: tuple[str, str]) 
 
 
 def _cambi(test_xyz: np.ndarray, bits: int) -> dict:
-    from compare.core.colour import xyz_to_linear_srgb
-    from compare.metrics.cambi import cambi
     r = cambi(np.clip(xyz_to_linear_srgb(test_xyz), 0.0, 1.0), enc_bitdepth=max(6, min(bits, 16)))
     return {"score": r.score, "unavailable": r.unavailable, "settings": dict(r.settings)}
 
@@ -93,7 +94,6 @@ def diff_images(reference: np.ndarray, test: np.ndarray, *, test_bits: int | Non
     InputError
         Sizes differ, a wrong shape, a bad ``referred``.
     """
-    from compare.metrics.comparison import compare_images
     check_pair(reference, test, names)
     notes: list[str] = []
     measure_banding = test_bits is not None and reference_converged

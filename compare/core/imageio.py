@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.core.colour import linear_srgb_to_xyz
 from compare.core.errors import CacheError, InputError
 
 
@@ -171,7 +172,6 @@ def image_xyz(channels: dict[str, np.ndarray]) -> np.ndarray:
     :data:`SRGB_CHROMATICITIES`; converted with :data:`compare.core.colour.SRGB_TO_XYZ`) and the
     older ``X, Y, Z``. :class:`CacheError` when the channels are neither.
     """
-    from compare.core.colour import linear_srgb_to_xyz
     if all(c in channels for c in "RGB"):
         rgb = np.stack([channels[c] for c in "RGB"], axis=-1).astype(np.float64)
         return linear_srgb_to_xyz(rgb).astype(np.float32)

@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from compare.core.colour import xyz_to_linear_srgb
+from compare.core.imageio import SRGB_CHROMATICITIES, write_exr
 from compare.core.jsonutil import jsonable
 from compare.experiment.summary_file import SCHEMA_VERSION
 
@@ -29,8 +31,6 @@ def image_meta(scene_name: str, what: str, **extra: Any) -> dict[str, str]:
 def write_image(path: Path, result, meta: dict[str, str], with_id: bool = False) -> None:
     """``result``'s image as an EXR at ``path``: linear sRGB, unclamped float32 (out-of-gamut
     values stay negative, highlights above 1), converted from its XYZ with the colour seam's matrix."""
-    from compare.core.colour import xyz_to_linear_srgb
-    from compare.core.imageio import SRGB_CHROMATICITIES, write_exr
     xyz = np.asarray(result.xyz, dtype=np.float64)
     rgb = xyz_to_linear_srgb(xyz).astype(np.float32)
     ch = {"R": rgb[..., 0], "G": rgb[..., 1], "B": rgb[..., 2]}

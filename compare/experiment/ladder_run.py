@@ -1,6 +1,6 @@
 """The effect ladder in a run: render it once per scene, write its images, record the budget.
 
-The runner asks :func:`compare.reference.ladder.reference_ladder` for a scene's steps (cached on
+The runner asks :func:`compare.reference.render.reference_ladder` for a scene's steps (cached on
 disk like every reference render); the ``global`` step is the headline reference of every other
 figure. Each rendered step's image is written as EXR, and the error budget
 (:mod:`compare.analysis.budget`) is recorded in two parts: the terms between steps, a property of
@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from compare.analysis.budget import heuristic_terms, link_group, step_terms, triangle_excess
 from compare.core.jsonutil import jsonable
 from compare.core.records import (
     BudgetRecord,
@@ -28,12 +29,12 @@ from compare.core.records import (
 from compare.experiment.images import image_meta, write_image, write_maps
 from compare.experiment.stats_records import normalise_stats
 from compare.reference.ladder import HEADLINE_STEP
+from compare.reference.render import reference_ladder
 
 
 def render_ladder(scene, **kwargs) -> tuple:
-    """Every step of ``scene``'s ladder (:func:`compare.reference.ladder.reference_ladder`,
+    """Every step of ``scene``'s ladder (:func:`compare.reference.render.reference_ladder`,
     keyword arguments as :func:`compare.render_reference`), each rendered step cached on disk."""
-    from compare.reference.render import reference_ladder
     return tuple(reference_ladder(scene, **kwargs))
 
 
@@ -109,7 +110,6 @@ def step_records(steps, sdir: Path, rel: str, scene_name: str, *,
 def term_record(term, triangle: TriangleRecord | None = None, *,
                 files: dict[str, str] | None = None) -> BudgetTermRecord:
     """The record of a :class:`compare.analysis.budget.BudgetTerm`: pair, effect, group, statistics."""
-    from compare.analysis.budget import link_group
     cmp = term.comparison
     st = normalise_stats(cmp.stats)
     split = {k: (st.get("all") or {}).get(f"mean_abs_{k}") for k in ("dL", "dC", "dH")}
@@ -127,7 +127,6 @@ def scene_budget(steps, *, sdir: Path | None = None, rel: str | None = None,
     With ``sdir`` (the scene's output directory) and ``rel`` (its path in the report), each
     link's ΔE00 map is written to ``ladder/<key>/delta_e.exr`` and named in its record's ``files``.
     """
-    from compare.analysis.budget import step_terms
     terms = step_terms(steps)
     total, records = None, []
     for t in terms:
@@ -179,7 +178,6 @@ def variant_budget(scene, settings: dict, model, heuristic, headline_delta_e: np
         each link's (H, W) ΔE00 map by channel name (:func:`link_channel`), written beside the
         variant's other maps.
     """
-    from compare.analysis.budget import heuristic_terms, triangle_excess
     terms = heuristic_terms(scene, settings, heuristic, model, cache=chain_cache)
     maps = {link_channel(t.target): t.comparison.maps["delta_e"] for t in terms}
     chain = list(maps.values()) + ([] if step_sum is None else [step_sum])

@@ -10,10 +10,13 @@ process, serial scheduler, 2-core Xeon VM, Mitsuba ``llvm_ad_spectral``)::
 
     peak = BASE + PIXEL * pixels + VARIANT_PIXEL * pixels * variants + TRIANGLE * triangles
 
-Measured: 64², 256², 512² images (393, 438, 615 MB peak) give 0.7-0.86 kB per pixel over the
-base; a 128² image with a sphere of 0.26 M and 1.05 M triangles 0.3-0.4 kB per triangle; a third
-variant at 256² 5.5 MB (84 B per pixel). Each coefficient is rounded up, so the estimate lies
-above every measured peak by at most about a third (tests/test_memory.py measures it again).
+Measured with the error budget's heuristic chain (its 5 x 5 supersampled image) and the fused
+CIEDE2000 kernel: 64², 256², 384² images (426, 545, 752 MB peak with Dr.Jit's kernels cached) give
+1.2-2.3 kB per pixel over the base; compiling kernels not yet cached adds up to 165 MB (a
+160² run: 522 MB warm, 686 MB cold); a 128² image with a sphere of 0.26 M and 1.05 M triangles
+0.3-0.4 kB per triangle; a third variant at 256² 5.5 MB (84 B per pixel). Each coefficient is
+rounded up, so the estimate lies above every measured peak by at most about half
+(tests/test_memory.py measures it again).
 """
 
 from __future__ import annotations
@@ -22,13 +25,16 @@ import os
 from dataclasses import dataclass
 
 from compare.core.errors import InputError
+from compare.scene.geometry import triangle_count
+from compare.scene.geometry_cache import default_cache
 
 #: Resident memory before the first pixel: the interpreter, numpy, Mitsuba and its LLVM JIT
-#: (the smallest run measured: 393 MB), rounded up.
-BASE_BYTES = 450 << 20
+#: compiling the run's kernels (the smallest run measured: 426 MB warm, ~590 MB cold), rounded up.
+BASE_BYTES = 600 << 20
 #: Per pixel of the scene's image: the reference's halves, films and noise map, the ΔE00, Lab
-#: and banding maps of the comparison (float64 temporaries), the EXR writes (0.86 kB measured).
-PIXEL_BYTES = 1000
+#: and banding maps of the comparison (float64 temporaries), the budget chain's supersampled
+#: heuristic image, the EXR writes (2.3 kB measured at 384²).
+PIXEL_BYTES = 2000
 #: Per pixel and variant: what the runner keeps of each variant while the scene runs (84 B measured).
 VARIANT_PIXEL_BYTES = 100
 #: Per triangle of the largest tessellation swept: positions, normals, clip-space and raster
@@ -58,8 +64,6 @@ class MemoryEstimate:
 
 def scene_triangles(scene, tessellation: int | None = None) -> int:
     """Triangles of ``scene``'s meshes with every built-in shape at ``tessellation`` (None: its own)."""
-    from compare.scene.geometry import triangle_count
-    from compare.scene.geometry_cache import default_cache
 
     n = 0
     for o in scene.objects:

@@ -24,6 +24,8 @@ import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
+from compare.core.errors import InputError
+
 #: Prefixes of the sibling directories used by :func:`publish_dir` (hidden, never a report).
 STAGING_PREFIX = ".staging-"
 OLD_PREFIX = ".old-"
@@ -39,7 +41,6 @@ def check_out_dir(out_dir: Path) -> None:
         ``out_dir`` exists (or is a dangling symbolic link) and is not a directory: a report
         would silently replace the user's file.
     """
-    from compare.core.errors import InputError
 
     out_dir = Path(out_dir)
     if out_dir.is_symlink() and not out_dir.exists():

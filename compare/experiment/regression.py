@@ -34,9 +34,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from compare.core.errors import InputError
+from compare.core.errors import CacheError, InputError, SceneError, shorten
+from compare.core.imageio import atomic_write_text, read_exr, write_png
+from compare.core.provenance import provenance
 from compare.core.records import CheckRecord, MovedRow, from_json, to_json
 from compare.core.textfmt import fmt
+from compare.experiment.plan import ExperimentSettings
+from compare.experiment.run import run_scenes
+from compare.report.check_page import check_html
+from compare.report.figures import map_rgb8
+from compare.scene import files
+from compare.scene.load import load_scene
 
 SCHEMA_VERSION = 1
 KIND = "compare-baseline"
@@ -145,7 +153,6 @@ def build_baseline(summary: dict[str, Any], baseline_dir: Path, *,
 
     Tolerances marked ``"source": "user"`` in ``previous`` are carried over.
     """
-    from compare.core.provenance import provenance
 
     user: dict[tuple[str, str, str, str], dict[str, Any]] = {}
     for sc in (previous or {}).get("scenes", []):
@@ -196,7 +203,6 @@ def dump_baseline(doc: Any, level: int = 0) -> str:
 def write_baseline(summary: dict[str, Any], path: str | os.PathLike, *,
                    previous: dict[str, Any] | None = None) -> dict[str, Any]:
     """Write the baseline of ``summary`` to ``path`` (atomically) and return it."""
-    from compare.core.imageio import atomic_write_text
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -216,8 +222,6 @@ def _refuse_constant(name: str) -> float:
 
 def _parse_baseline(path: Path) -> Any:
     """The JSON document of ``path``; InputError for anything that is not a regular file of JSON."""
-    from compare.core.errors import SceneError, shorten
-    from compare.scene import files
 
     try:
         raw = files.read_bytes(path, what="baseline file", max_bytes=MAX_BASELINE_BYTES)
@@ -279,8 +283,6 @@ def scene_paths(baseline: dict[str, Any], baseline_path: Path) -> list[Path]:
             raise InputError(f"{baseline_path}: $.scenes[{i}].file: cannot be opened ({exc})") from None
         if not found and (p.exists() or p.is_symlink()):
             # there, but a directory, a FIFO or a device: say which (the loader would refuse it too)
-            from compare.core.errors import SceneError
-            from compare.scene import files
             try:
                 files.regular_file(p, what="scene file", max_bytes=files.MAX_SCENE_BYTES)
             except SceneError as exc:
@@ -338,9 +340,6 @@ def moved_table(moved: list[MovedRow] | tuple[MovedRow, ...]) -> str:
 
 def _write_moved_maps(moved: list[MovedRow], run_dir: Path, out_dir: Path) -> None:
     """A PNG of the ΔE00 map (the report's fixed 0-10 magma scale) of every variant that moved."""
-    from compare.core.errors import CacheError
-    from compare.core.imageio import read_exr, write_png
-    from compare.report.figures import map_rgb8
 
     done = set()
     for m in moved:
@@ -386,9 +385,6 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
     CheckResult
         ``exit_code`` 0 when everything holds, 1 when something moved.
     """
-    from compare.core.imageio import atomic_write_text
-    from compare.experiment.plan import ExperimentSettings
-    from compare.experiment.run import run_scenes
 
     baseline_path = Path(baseline_path)
     baseline = read_baseline(baseline_path)
@@ -419,7 +415,6 @@ def check_against_baseline(baseline_path: str | os.PathLike, *, out_dir: str | o
     if moved:
         atomic_write_text(out_dir / "moved.txt", moved_table(moved))
         _write_moved_maps(moved, run_dir, out_dir)
-    from compare.report.check_page import check_html
     atomic_write_text(out_dir / "index.html", check_html(report, out_dir))
     return CheckResult(exit_code=1 if moved else 0, moved=tuple(moved), checked=checked, summary=summary,
                        out_dir=out_dir, notes=tuple(notes))
@@ -437,7 +432,6 @@ def _check_errors(doc: Any) -> list:
 
 def write_check(record: CheckRecord, path: Path) -> None:
     """Validate ``record`` against ``check.schema.json`` and write it atomically to ``path``."""
-    from compare.core.imageio import atomic_write_text
     doc = to_json(record)
     errors = _check_errors(doc)
     if errors:        # a writer bug, not a user's input: keep its traceback
@@ -481,7 +475,6 @@ def check_not_vacuous(baseline: dict[str, Any], baseline_path: Path, paths: list
         raise InputError(f"{baseline_path}: the baseline holds no statistics to compare (no variants or "
                          "empty statistics); a check of nothing cannot pass. Re-create it with "
                          "--update-baseline --scenes FILE ...")
-    from compare.scene.load import load_scene
     for sc, p in zip(baseline["scenes"], paths):
         name = load_scene(p).name
         if name != sc["name"]:

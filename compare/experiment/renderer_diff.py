@@ -11,12 +11,14 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+from compare.analysis.image_diff import diff_images
+from compare.reference.render import render_reference
+from compare.scene.load import load_scene
+
 
 def reference_at_size(scene_path: str | Path, width: int, height: int, *, spp: int | None = None,
                       cache_dir: str | Path | None = None):
     """The scene's reference :class:`~compare.core.result.RenderResult` at ``width`` x ``height``."""
-    from compare.reference.render import render_reference
-    from compare.scene.load import load_scene
     scene = load_scene(scene_path)
     scene = replace(scene, image=replace(scene.image, width=int(width), height=int(height)))
     return render_reference(scene, spp=spp, cache_dir=cache_dir)
@@ -25,7 +27,6 @@ def reference_at_size(scene_path: str | Path, width: int, height: int, *, spp: i
 def diff_against_reference(scene_path: str | Path, image, *, referred: str = "display", spp: int | None = None,
                            cache_dir: str | Path | None = None, cambi: bool = True):
     """(ImageDiff, the reference RenderResult) of an image file read by :func:`compare.core.image_files.read_image`."""
-    from compare.analysis.image_diff import diff_images
     h, w = image.xyz.shape[:2]
     ref = reference_at_size(scene_path, w, h, spp=spp, cache_dir=cache_dir)
     halves = (ref.extras.get("half_a_xyz"), ref.extras.get("half_b_xyz"))

@@ -23,6 +23,8 @@ from pathlib import Path
 from typing import Any
 
 from compare.analysis.heuristic_chain import ChainCache
+from compare.core.diskcache import remove_stale_tmp
+from compare.core.distributed import map_tasks, scheduler_session
 from compare.core.errors import CompareError, InputError, io_operation
 from compare.core.jsonutil import jsonable
 from compare.core.records import (
@@ -39,10 +41,26 @@ from compare.experiment import ladder_run as ladder
 from compare.experiment import summary_file as record
 from compare.experiment import variant_cache
 from compare.experiment.images import image_meta, write_image, write_maps
-from compare.experiment.plan import ExperimentSettings, plan_variants, quick_scene, reference_levels
+from compare.experiment.memory import check_memory_budget, estimate_scene_peak
+from compare.experiment.plan import (
+    DEFAULT_SHADING,
+    DEFAULT_WORKFLOW,
+    ExperimentSettings,
+    plan_variants,
+    quick_scene,
+    reference_levels,
+)
 from compare.experiment.publish import check_out_dir, publish_dir, recover_dir, staging_dir
 from compare.experiment.stats_records import comparison_record
-from compare.experiment.tasks import encoding_study_record, variant_task
+from compare.experiment.tasks import CACHE_NOTE_PREFIX, encoding_study_record, variant_task
+from compare.heuristic.render import render_heuristic
+from compare.metrics import compare_images
+from compare.reference import render_reference
+from compare.reference.reference_cache import default_cache_dir
+from compare.report import write_report
+from compare.scene import files
+from compare.scene.features import scene_features, sweep_axes
+from compare.scene.load import load_scene
 
 
 def checkpoint(cancel) -> None:
@@ -75,8 +93,6 @@ def _reference_wall_s(r) -> float:
 
 def _encoding_study(scene, axes, *, seed: int, left_out: dict[str, str]):
     """The encoding study of the scene's default heuristic variant (float32 framebuffer)."""
-    from compare.experiment.plan import DEFAULT_SHADING, DEFAULT_WORKFLOW
-    from compare.heuristic.render import render_heuristic
     shadings = tuple(axes.get("shading") or (DEFAULT_SHADING,))
     shading = DEFAULT_SHADING if DEFAULT_SHADING in shadings else shadings[0]
     source = f"heuristic {shading}/linear float framebuffer"
@@ -111,8 +127,6 @@ def _convergence(scene, ref, seed: int, sdir: Path, rel: str, *, cache: bool, ca
 
     Returns the levels and their render results (for the cache notes).
     """
-    from compare.metrics import compare_images
-    from compare.reference import render_reference
 
     convergence: list[ConvergenceLevel] = []
     levels = [s for s in reference_levels(scene) if ref.spp is None or s < ref.spp]
@@ -156,7 +170,6 @@ def _variants(scene, axes, ref, exp: ExperimentSettings, sdir: Path, rel: str, *
     variants = plan_variants(scene, axes, include_gl=exp.include_gl)
     vcache = None
     if cache:
-        from compare.reference.reference_cache import default_cache_dir
         vcache = str(default_cache_dir() / "variants")
     code = variant_cache.code_fingerprint()
     # the budget's heuristic chain: images and links the scene's variants share, made once
@@ -165,7 +178,6 @@ def _variants(scene, axes, ref, exp: ExperimentSettings, sdir: Path, rel: str, *
               "repeats": exp.repeats, "dir": str(sdir), "rel": rel, "cache_dir": vcache,
               "code": code, "model": model, "step_delta_e_sum": step_sum,
               "chain_cache": chain_cache} for v in variants]
-    from compare.core.distributed import map_tasks
     if scheduler is None:
         outcomes = []
         for it in _progress(items, len(items), f"{scene.name}: variants", progress):
@@ -198,7 +210,6 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
                scheduler: str | None, progress: bool, cancel=None) -> SceneRecord:
     """One scene of a run: its ladder (the headline reference on top), the reference's
     convergence, every variant of its sweep, the encoding study, and their record."""
-    from compare.scene.features import scene_features, sweep_axes
 
     stage: dict[str, float] = {}
     scene = quick_scene(scene, exp)
@@ -275,7 +286,6 @@ def _run_scene(scene, file: str, exp: ExperimentSettings, root: Path, *, cache: 
 def cache_notes(results, variants) -> list[str]:
     """One line per invalid cache entry this scene met (each said once): the reference renders'
     (``extras["cache"]``) and the variants' (their notes), for the page's notes."""
-    from compare.experiment.tasks import CACHE_NOTE_PREFIX
 
     notes: list[str] = []
     for r in results:
@@ -312,8 +322,6 @@ def _sweep_cache_temporaries() -> None:
     A write sweeps its own directory too, but a fully warm run writes nothing: without this the
     leftovers of a killed run would stay until some later miss.
     """
-    from compare.core.diskcache import remove_stale_tmp
-    from compare.reference.reference_cache import default_cache_dir
     root = default_cache_dir()
     for d in (root, root / "variants"):
         remove_stale_tmp(d)
@@ -321,7 +329,6 @@ def _sweep_cache_temporaries() -> None:
 
 def _memory_estimate(scene, exp: ExperimentSettings):
     """The estimated peak of ``scene``'s run as it will run (after ``--quick``)."""
-    from compare.experiment.memory import estimate_scene_peak
     from compare.scene.features import sweep_axes
 
     scene = quick_scene(scene, exp)
@@ -372,15 +379,11 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     dict
         The summary (the content of ``summary.json``, see docs/report.md).
     """
-    from compare.core.distributed import scheduler_session
-    from compare.report import write_report
-    from compare.scene.load import load_scene
 
     exp = settings or ExperimentSettings(quick=quick)
     paths = [Path(p) for p in paths]
     if not paths:
         raise InputError("run: no scene files given")
-    from compare.scene import files
     out_dir = Path(out_dir)
     check_out_dir(out_dir)
     for p in paths:              # every path before any scene is parsed: says what a bad one is
@@ -390,7 +393,6 @@ def run_scenes(paths: Iterable[str | os.PathLike], *, quick: bool = False, out_d
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise InputError(f"scene names must be unique (they name the output folders): {dup}")
-    from compare.experiment.memory import check_memory_budget
     check_memory_budget([_memory_estimate(s, exp) for s in scenes], memory_budget)
     with io_operation("recover the report folder's leftovers"):
         recover_dir(out_dir)

@@ -15,6 +15,7 @@ from typing import Any
 
 from compare.analysis.heuristic_chain import HEURISTIC_LINKS
 from compare.core.errors import InputError
+from compare.core.imageio import atomic_write_text
 from compare.core.provenance import provenance
 from compare.core.records import SceneRecord, Summary, from_json
 from compare.reference.ladder import STEP_NAMES
@@ -160,7 +161,6 @@ def summary_long_csv(summary: dict[str, Any]) -> str:
 def write_summary(out_dir: Path, summary: dict[str, Any]) -> None:
     """Validate, then write ``summary.json``, ``summary.csv`` and ``summary_long.csv``
     atomically into ``out_dir``."""
-    from compare.core.imageio import atomic_write_text
 
     validate_summary(summary)
     out_dir = Path(out_dir)

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from compare.core.colour import xyz_to_linear_srgb
 from compare.core.errors import CompareError, InputError
 from compare.core.jsonutil import jsonable
 from compare.core.records import EncodingRecord, EncodingStudyRecord, VariantOutcome, VariantRecord
@@ -21,6 +22,10 @@ from compare.experiment import variant_cache
 from compare.experiment.images import image_meta, write_image, write_maps
 from compare.experiment.ladder_run import variant_budget
 from compare.experiment.stats_records import comparison_record, normalise_stats
+from compare.heuristic import render_heuristic
+from compare.metrics import compare_images, encoding_study
+from compare.metrics.cambi import cambi
+from compare.metrics.encoding import get_encoding
 
 
 def _render_s(result) -> float:
@@ -43,7 +48,6 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
     with the variant's record, ``unavailable`` when the GL stack is missing, ``refused`` when
     the renderer rejects the settings (with the renderer's message as ``reason``).
     """
-    from compare.metrics import compare_images
 
     scene, v, reference = item["scene"], item["variant"], item["reference"]
     vdir, rel = Path(item["dir"]) / v.id, f"{item['rel']}/{v.id}"
@@ -64,7 +68,6 @@ def variant_task(item: dict[str, Any]) -> VariantOutcome:
             return VariantOutcome(id=v.id, renderer=v.renderer, outcome="unavailable",
                                   reason=f"{type(exc).__name__}: {exc}")
     else:
-        from compare.heuristic import render_heuristic
         calls = []
 
         def fn():
@@ -138,9 +141,6 @@ STUDY_CAMBI_MLC = 5
 def display_cambi(xyz) -> dict[str, Any]:
     """CAMBI (max_log_contrast :data:`STUDY_CAMBI_MLC`) of an image's 8-bit sRGB display
     encoding, as ``{"score", "unavailable", "settings"}``; no score for non-finite pixels."""
-    from compare.core.colour import xyz_to_linear_srgb
-    from compare.metrics.cambi import cambi
-    from compare.metrics.encoding import get_encoding
     lin = xyz_to_linear_srgb(np.asarray(xyz, dtype=np.float64))
     if not np.isfinite(lin).all():
         return {"score": None, "unavailable": "the image has non-finite pixels", "settings": {}}
@@ -167,9 +167,6 @@ def encoding_study_record(linear_rgb, *, seed: int, left_out: dict[str, str], so
         Score each encoding with CAMBI (:mod:`compare.metrics.cambi`); when ffmpeg's libvmaf is
         missing the score is null and the reason is kept.
     """
-    from compare.metrics import encoding_study
-    from compare.metrics.cambi import cambi
-    from compare.metrics.encoding import get_encoding
     rgb = np.asarray(linear_rgb, dtype=np.float64)
     try:
         figs = encoding_study(rgb, seed=seed)

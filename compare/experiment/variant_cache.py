@@ -19,8 +19,11 @@ import numpy as np
 
 from compare.core import diskcache as store_
 from compare.core.errors import CacheError
+from compare.core.fingerprint import closure_fingerprint
+from compare.core.imageio import read_exr
 from compare.core.provenance import machine, package_versions
 from compare.core.records import BudgetTermRecord, VariantRecord, to_json
+from compare.experiment.summary_file import load_schema
 
 FILES = ("image.exr", "maps.exr")
 
@@ -36,7 +39,6 @@ def code_fingerprint(root: Path | None = None) -> str:
     Part of the variant cache key: any change to the code a variant's measurement runs
     invalidates every cached variant result (:func:`compare.core.fingerprint.closure_fingerprint`).
     """
-    from compare.core.fingerprint import closure_fingerprint
     return closure_fingerprint(VARIANT_SOURCES, root)
 
 
@@ -74,7 +76,6 @@ def variant_cache_key(item: dict[str, Any]) -> str:
 
 def record_schema() -> dict[str, Any]:
     """The summary schema's ``variant`` definition, as a schema of its own."""
-    from compare.experiment.summary_file import load_schema
     summary = load_schema()
     return {"$schema": summary.get("$schema"), "$defs": summary["$defs"], "$ref": "#/$defs/variant"}
 
@@ -86,7 +87,6 @@ def load(root: Path, key: str, vdir: Path) -> tuple[VariantRecord | None, str | 
     (:func:`compare.core.diskcache.read_entry`'s checks, or an EXR that does not read back): the caller
     re-measures and the new entry replaces it.
     """
-    from compare.core.imageio import read_exr
     try:
         entry = store_.read_entry(Path(root), key, record_schema(), required_files=FILES)
         if entry is None:

@@ -21,6 +21,10 @@ import numpy as np
 
 from compare.core.errors import InputError, RenderError
 from compare.core.result import RenderResult
+from compare.heuristic.render import _check_args, display_xyz, workflow_encoder
+from compare.heuristic.transform import look_at, perspective
+from compare.scene.features import has_specular_term
+from compare.scene.meshes import scene_meshes
 from compare.scene.model import Scene
 
 from .context import FloatContext
@@ -192,9 +196,6 @@ def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear
     (H, W) int32 from a second, unlit pass, ``xyz`` as the heuristic renderer computes it, and
     ``extras["path"]`` ("fixed-function" or "glsl") with ``extras["glsl_reasons"]``.
     """
-    from compare.heuristic.render import _check_args, display_xyz, workflow_encoder
-    from compare.heuristic.transform import look_at, perspective
-    from compare.scene.features import has_specular_term
     if dtype != "float32":
         raise InputError(f"dtype={dtype!r}: the GL backend computes in float32 (allowed: float32)")
     _check_args(shading, workflow, specular, "float32", tessellation)
@@ -203,7 +204,6 @@ def render_gl(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear
         raise InputError(f"{len(scene.lights)} lights: OpenGL has at most {MAX_LIGHTS} (GL_MAX_LIGHTS)")
     t_prepare = time.perf_counter()
     if meshes is None:
-        from compare.scene.meshes import scene_meshes
         meshes = scene_meshes(scene, tessellation)
     meshes = tuple(meshes)
     prepare_s = time.perf_counter() - t_prepare          # geometry: not part of wall_s

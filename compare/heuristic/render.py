@@ -25,6 +25,7 @@ from compare.core.errors import InputError, NumericalWarning, RenderError
 from compare.core.llvm import FIX_HINT, drjit_llvm_usable
 from compare.core.result import RenderResult
 from compare.scene.features import has_specular_term
+from compare.scene.meshes import scene_meshes
 from compare.scene.model import SHADING_MODES, SPECULAR_MODELS, WORKFLOWS, Scene
 from compare.scene.schema import tessellation_range
 
@@ -217,7 +218,6 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     backend = _backend(backend)
     t_prepare = time.perf_counter()
     if meshes is None:
-        from compare.scene.meshes import scene_meshes
         meshes = scene_meshes(scene, tessellation, cache=geometry_cache)
     soup = concat_meshes(meshes)
     t_start = time.perf_counter()

@@ -16,6 +16,7 @@ import colour
 import numpy as np
 
 from compare.core.errors import InputError
+from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz
 
 
 @dataclass(frozen=True)
@@ -219,7 +220,6 @@ def delta_E_CIE2000_XYZ(xyz_reference: np.ndarray, xyz_test: np.ndarray, referre
     numpy.ndarray
         (...) float64 ΔE00 (Sharma et al. 2005), NaN where an input pixel is non-finite.
     """
-    from compare.metrics.lab import XYZ_to_Lab_shared, prepare_xyz
     Lab_1 = XYZ_to_Lab_shared(prepare_xyz(xyz_reference, referred)[0])
     Lab_2 = XYZ_to_Lab_shared(prepare_xyz(xyz_test, referred)[0])
     return np.asarray(delta_E_CIE2000(Lab_1, Lab_2), dtype=np.float64)

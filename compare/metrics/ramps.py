@@ -26,6 +26,7 @@ import numpy as np
 
 from compare.core.colour import srgb_decode
 from compare.core.errors import InputError
+from compare.metrics.cambi import cambi
 from compare.metrics.encoding import Encoding, get_encoding
 
 #: Frame size of the committed CAMBI scores (full HD, CAMBI's window is ~32 px there).
@@ -133,7 +134,6 @@ def cambi_scores(cases: list[RampCase] | None = None, size: tuple[int, int] = CA
     Returns case name -> {column: score or None}; None where CAMBI is unavailable (the
     reason is in the :class:`compare.metrics.cambi.CambiResult`, checked by the caller).
     """
-    from compare.metrics.cambi import cambi
 
     out = {}
     for case in cases or ramp_set():

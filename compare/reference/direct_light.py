@@ -44,6 +44,7 @@ colour is composited afterwards, as for the stock integrators.
 from __future__ import annotations
 
 from compare.heuristic.fog import fog_factor
+from compare.reference.gl_material import AMBIENT, EMISSION
 
 ROLE_SEP = "__gl_"
 ROLES = ("ds", "d", "s", "a", "env")
@@ -61,7 +62,6 @@ def register_ladder_direct(mi) -> None:
     """Register ``ladder_direct`` and ``ladder_path`` for the current variant."""
     import drjit as dr
 
-    from compare.reference.gl_material import AMBIENT, EMISSION
 
     def vec(props, name, default):
         return [float(c) for c in props[name]] if name in props else list(default)

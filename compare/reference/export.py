@@ -24,6 +24,8 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from compare.core.errors import InputError
+from compare.core.imageio import atomic_write_text
+from compare.reference.translate import TRANSLATION_VERSION, look_at_matrix, plan_scene
 from compare.scene.model import Scene
 
 TAGS = {
@@ -53,7 +55,6 @@ def spot_as_native(em: dict) -> tuple[dict, str]:
         beam = min(max(2.0 * half - cutoff, 0.0), cutoff)
     pos = np.asarray(em["position"], dtype=np.float64)
     axis = np.asarray(em["axis"], dtype=np.float64)
-    from compare.reference.translate import look_at_matrix
     up = np.array([0.0, 1.0, 0.0]) if abs(axis[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
     m = look_at_matrix(pos, pos + axis, up)
     note = (f"glspot (cos^{e:g} profile, hard cutoff {cutoff:g} deg) written as Mitsuba's linear "
@@ -204,8 +205,6 @@ def export_mitsuba_xml(scene: Scene, out_dir: str | Path, *, spp: int = 256,
     tessellation
         As for :func:`compare.reference.render_reference`.
     """
-    from compare.core.imageio import atomic_write_text
-    from compare.reference.translate import TRANSLATION_VERSION, plan_scene
     if not isinstance(spp, int) or spp < 1:
         raise InputError(f"export: spp = {spp!r} must be a positive integer")
     out = Path(out_dir)

@@ -17,6 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from compare.reference.pixel_render import make_pixel_renderer
+from compare.reference.steps import plan_step
+from compare.reference.translate import build_scene_dict, plan_fingerprint
 from compare.scene.model import Scene
 
 #: Loaded scenes a worker keeps (a ladder has up to six steps per scene).
@@ -38,8 +41,6 @@ def _worker_scene(job: SceneJob):
     """The loaded Mitsuba scene of ``job`` in this worker process (built on first use)."""
     import mitsuba as mi
 
-    from compare.reference.steps import plan_step
-    from compare.reference.translate import build_scene_dict, plan_fingerprint
     mi.set_variant(job.variant)
     plan = plan_step(job.scene, job.step, tessellation=job.tessellation)
     key = f"{job.variant}:{job.step}:{plan_fingerprint(plan)}"
@@ -67,7 +68,6 @@ def render_pixels_call(task: tuple[SceneJob, np.ndarray, int, int]) -> tuple[np.
     (:func:`.pixel_render.make_pixel_renderer`)."""
     import mitsuba as mi
 
-    from compare.reference.pixel_render import make_pixel_renderer
     job, pixels, n, seed = task
     mscene = _worker_scene(job)
     renderers = _WORKER_HOLDER.setdefault("pixel_renderers", {})

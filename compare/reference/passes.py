@@ -32,6 +32,7 @@ import numpy as np
 from compare.core.errors import NumericalWarning
 from compare.core.result import NoiseFloor
 from compare.metrics.delta_e import delta_E_CIE2000_XYZ
+from compare.reference.adaptive import GROWTH, MIN_GAIN, allocate_extra, expected_gain, slot_order
 
 #: ``ldsampler`` rounds every sample count up to a power of 4 (measured, Mitsuba 3.9.1); the
 #: same counts (squares) suit ``multijitter``, used for path/volpath.
@@ -518,7 +519,6 @@ def _plan_adaptive(st: _State, *, target: float, cap: int | None, mask, tile: in
     needs, at most :data:`.adaptive.GROWTH` x the current total), less where the time left
     allows less; :func:`.adaptive.allocate_extra` spreads it over the noisy tiles.
     """
-    from compare.reference.adaptive import GROWTH, allocate_extra, slot_order
     total = st.sums.mean_count
     want = min(max(total * (st.noise.p95 / target) ** 2 * 1.2, 2 * total), GROWTH * total) - total
     if max_time_s is not None:
@@ -539,7 +539,6 @@ def _plan_adaptive(st: _State, *, target: float, cap: int | None, mask, tile: in
 
 def _adaptive_pays(st: _State, mask, target: float, tile: int) -> bool:
     """Whether the next pass should be adaptive (:func:`.adaptive.expected_gain`)."""
-    from compare.reference.adaptive import MIN_GAIN, expected_gain
     return expected_gain(st.sums.count_map(), st.noise.map, mask, target, tile) >= MIN_GAIN
 
 

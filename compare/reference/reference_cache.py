@@ -22,8 +22,10 @@ from typing import Any
 import numpy as np
 
 from compare.core import diskcache as store_
+from compare.core.colour import xyz_to_linear_srgb
 from compare.core.diskcache import default_cache_dir
 from compare.core.errors import CacheError
+from compare.core.imageio import read_exr, write_exr
 from compare.core.jsonutil import jsonable
 from compare.core.result import NoiseFloor, RenderResult
 
@@ -58,7 +60,6 @@ def cache_key(parts: dict[str, Any]) -> str:
 
 def store(cache_dir: Path, key: str, result: RenderResult) -> bool:
     """Write ``result`` as entry ``key`` (atomically: a complete entry or none)."""
-    from compare.core.imageio import write_exr
 
     ch = {c: result.xyz[..., i] for i, c in enumerate("XYZ")}
     for name, pre in (("half_a_xyz", "A"), ("half_b_xyz", "B")):
@@ -82,8 +83,6 @@ def store(cache_dir: Path, key: str, result: RenderResult) -> bool:
 
 def load(cache_dir: Path, key: str) -> RenderResult | None:
     """The cached result, None if absent; :class:`CacheError` if the entry cannot be trusted."""
-    from compare.core.colour import xyz_to_linear_srgb
-    from compare.core.imageio import read_exr
 
     entry = store_.read_entry(Path(cache_dir), key, RECORD_SCHEMA, required_files=(IMAGE,))
     if entry is None:

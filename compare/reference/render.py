@@ -16,10 +16,18 @@ import numpy as np
 
 from compare.core.bounds import MIN_REFERENCE_SPP
 from compare.core.colour import linear_srgb_to_xyz, xyz_to_linear_srgb
+from compare.core.distributed import task_mapper
 from compare.core.errors import CacheError, InputError, NumericalWarning, RenderError
 from compare.core.fingerprint import closure_fingerprint
 from compare.core.result import RenderResult
+from compare.reference import reference_cache as rcache
 from compare.reference.ladder import HEADLINE_STEP, STEP_NAMES, LadderStep, check_step
+from compare.reference.object_ids import coverage_maps, object_id_map
+from compare.reference.pass_tasks import SceneJob, remote_render_calls, remote_render_pixel_calls
+from compare.reference.passes import DEFAULT_MAX_SPP, DEFAULT_NOISE_TARGET_P95, chunk_spp_for, run_passes
+from compare.reference.pixel_render import make_pixel_renderer
+from compare.reference.steps import PATH_TRACED_STEPS, plan_step, step_skip_reasons
+from compare.reference.translate import TRANSLATION_VERSION, build_scene_dict, plan_fingerprint
 from compare.reference.variant import VariantSelector
 from compare.scene.model import Scene
 
@@ -166,11 +174,6 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
 
     Parameters as :func:`render_reference`; this is its engine: translate, passes, cache.
     """
-    from compare.reference import reference_cache as rcache
-    from compare.reference.object_ids import coverage_maps, object_id_map
-    from compare.reference.passes import DEFAULT_MAX_SPP, DEFAULT_NOISE_TARGET_P95, chunk_spp_for, run_passes
-    from compare.reference.steps import plan_step
-    from compare.reference.translate import TRANSLATION_VERSION, build_scene_dict, plan_fingerprint
 
     if not isinstance(scene, Scene):
         raise InputError(f"render_reference: expected a Scene, got {type(scene).__name__}")
@@ -234,10 +237,7 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
     adaptive = accumulate and ADAPTIVE_SAMPLING and not choice.variant.startswith("scalar")
     pixels_fn = pixel_calls = None
     if adaptive and scheduler is None:
-        from compare.reference.pixel_render import make_pixel_renderer
         pixels_fn = make_pixel_renderer(mi, mscene)
-    from compare.core.distributed import task_mapper
-    from compare.reference.pass_tasks import SceneJob, remote_render_calls, remote_render_pixel_calls
     with task_mapper(scheduler) as mapper:
         job = SceneJob(scene, step, tessellation, choice.variant)
         calls = None if scheduler is None else remote_render_calls(mapper, job)
@@ -282,7 +282,6 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
 def rendered_step(scene, name: str) -> str:
     """The step whose image stands for ``name``: itself, or the nearest step below it that the
     scene can show (``model`` always can)."""
-    from compare.reference.steps import step_skip_reasons
     skip = step_skip_reasons(scene)
     i = STEP_NAMES.index(check_step(name))
     while i > 0 and skip[STEP_NAMES[i]]:
@@ -307,7 +306,6 @@ def reference_ladder(scene, *, up_to: str = HEADLINE_STEP, step_max_time_s: floa
     those steps are not path traced and converge in a fraction of the headline's time; what
     one of them leaves unused (it reached its target) goes to the next lower step.
     """
-    from compare.reference.steps import PATH_TRACED_STEPS, step_skip_reasons
     skip = step_skip_reasons(scene)
     headline = rendered_step(scene, HEADLINE_STEP)
     carry = 0.0

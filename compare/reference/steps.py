@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from compare.scene import spectra
+from compare.scene.enclosure import ambient_role
 from compare.scene.features import scene_features
 from compare.scene.model import Scene
 
@@ -256,7 +258,6 @@ def gl_material_props(scene: Scene, index: int) -> dict:
 
 def gl_blinn_bsdf(scene: Scene, index: int, has_specular: bool) -> dict:
     """The ``gl_blinn`` description of object ``index`` (OpenGL's own terms)."""
-    from compare.scene import spectra
     m = scene.object_material(index)
     lm = scene.light_model
     if m.reflectance_spectrum is not None:
@@ -441,7 +442,6 @@ def without_computed_ambient(scene: Scene, plan: Plan) -> Plan:
     (:func:`compare.scene.enclosure.ambient_role`). An open scene keeps it: there it is sky light.
     The decision is recorded in ``settings["ambient_role"]`` and, when dropped, ``left_out``.
     """
-    from compare.scene.enclosure import ambient_role
     d = plan.scene_dict
     if "ambient_environment" not in d:
         return plan

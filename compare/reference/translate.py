@@ -41,6 +41,11 @@ import numpy as np
 
 from compare.core.errors import RenderError
 from compare.heuristic.lighting import attenuation
+from compare.reference.direct_light import register_ladder_direct
+from compare.reference.gl_material import register_gl_material
+from compare.reference.spot import register_glspot
+from compare.scene import meshes, spectra
+from compare.scene.features import scene_features
 from compare.scene.model import Light, Scene
 
 from .unit_scale import unit_scaled
@@ -180,7 +185,6 @@ def attenuation_scale(scene: Scene, light: Light) -> tuple[float, str | None]:
 
 def _emitter_value(light: Light, scale: float, notes: dict, key: str) -> dict:
     """π·scale times the light's spectrum (Y = luminance) or its diffuse RGB (D65-based)."""
-    from compare.scene import spectra
     if light.spectrum is not None:
         wl, v = spectra.emission_samples(light.spectrum, light.luminance)
         grid, xyz_bar = spectra._cmfs()
@@ -253,7 +257,6 @@ def plan_light(scene: Scene, index: int, notes: dict) -> dict | None:
 
 def _material_weights(scene: Scene, index: int, has_specular: bool, notes: dict) -> dict:
     """Kd, Ks (clipped to [0, 1]) and the Blinn exponent of object ``index``'s material."""
-    from compare.scene import spectra
     m = scene.object_material(index)
     key = f"objects[{index}].material"
     out: dict[str, Any] = {"spectrum": None}
@@ -353,7 +356,6 @@ def _uniform_scale(obj) -> float | None:
 
 def plan_shape(scene: Scene, index: int, tessellation: int | None, notes: dict) -> tuple[dict, dict]:
     """Exact geometry: an analytic sphere where possible, else the heuristic's own mesh."""
-    from compare.scene import meshes
     obj = scene.objects[index]
     s = _uniform_scale(obj)
     if obj.shape == "sphere" and s is not None and tessellation is None:
@@ -414,7 +416,6 @@ def fog_sigma_t(scene: Scene) -> tuple[float, str]:
 
 def choose_integrator(scene: Scene) -> tuple[str, str]:
     """``direct`` / ``path`` / ``volpath`` from what the scene needs, and why."""
-    from compare.scene.features import scene_features
     f = scene_features(scene)
     forced = scene.reference.integrator
     if forced != "auto":
@@ -456,7 +457,6 @@ def plan_scene(scene: Scene, *, tessellation: int | None = None) -> Plan:
         Use this tessellation for every object instead of exact geometry (a study option); the
         default None means analytic spheres and :data:`FINE_TESSELLATION` for other curves.
     """
-    from compare.scene.features import scene_features
     scene, unit_scale = unit_scaled(scene)       # the same image at a size Mitsuba's offsets suit
     features = scene_features(scene)
     notes: dict[str, str] = {}
@@ -620,9 +620,6 @@ def build_value(mi, value, name: str = ""):
 
 def build_scene_dict(mi, plan: Plan, spp: int) -> dict:
     """The ``mi.load_dict`` input for ``plan`` with the sampler set to ``spp`` per pixel."""
-    from compare.reference.direct_light import register_ladder_direct
-    from compare.reference.gl_material import register_gl_material
-    from compare.reference.spot import register_glspot
     register_glspot(mi)
     register_gl_material(mi)
     register_ladder_direct(mi)

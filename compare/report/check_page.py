@@ -10,11 +10,11 @@ from pathlib import Path
 
 from compare.core.records import CheckRecord
 from compare.core.textfmt import fmt
+from compare.report.html import image, render
 
 
 def check_html(report: CheckRecord, out_dir: Path) -> str:
     """The page for the check record ``report`` (maps read from ``out_dir/moved/``)."""
-    from compare.report.html import image, render
 
     moved = report.moved
     rows = [[m.scene, m.variant, m.mask, m.statistic, fmt(m.baseline, 4), fmt(m.new, 4),

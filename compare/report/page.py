@@ -13,11 +13,21 @@ from typing import Any
 
 import numpy as np
 
+from compare.core.colour import xyz_to_linear_srgb
+from compare.core.errors import CacheError
+from compare.core.imageio import atomic_write_bytes, atomic_write_text, image_xyz, read_exr
 from compare.core.textfmt import fmt, fmt_s
 from compare.report import figures
 from compare.report.budget_section import ladder_context
 from compare.report.html import Markup, anchor, image, render
-from compare.report.summary_section import resolved_mark, summary_context
+from compare.report.summary_section import (
+    best_resolved_variant,
+    default_variant,
+    resolved_mark,
+    summary_context,
+    worst_variant,
+)
+from compare.report.viewer import ViewerImage, payload_script, viewer_context, viewer_script
 
 #: At most this many heuristic variants get image cards (the table lists all of them).
 MAX_FEATURED = 8
@@ -85,8 +95,6 @@ class _Loader:
                                img.get("width"), img.get("height"))
 
     def channels(self, rel: str | None) -> dict[str, np.ndarray] | None:
-        from compare.core.errors import CacheError
-        from compare.core.imageio import read_exr
         if not rel:
             return None
         if rel not in self.cache:
@@ -97,8 +105,6 @@ class _Loader:
         return self.cache[rel]
 
     def xyz(self, rel: str | None) -> np.ndarray | None:
-        from compare.core.errors import CacheError
-        from compare.core.imageio import image_xyz
         ch = self.channels(rel)
         if ch is None:
             return None
@@ -264,7 +270,6 @@ def _file_links(files: dict, rels: list[str]) -> list[tuple[str, str]]:
 def variant_roles(variants: list[dict]) -> dict[str, list[str]]:
     """Variant id -> its roles on the page: ``default``, ``best`` (lowest resolved mean),
     ``worst``, ``Pareto`` (front of time vs mean ΔE00), ``GL`` (the OpenGL oracle)."""
-    from compare.report.summary_section import best_resolved_variant, default_variant, worst_variant
     scene = {"variants": variants}
     roles: dict[str, list[str]] = {}
     for role, v in (("default", default_variant(scene)), ("best", best_resolved_variant(scene)),
@@ -374,8 +379,6 @@ def scene_viewer(s: dict, load: _Loader, feats: list[dict]) -> dict[str, Any] | 
     """The scene's image viewer: the reference, the featured variants and the rendered ladder
     steps; its data is a script file beside the page (``<scene>/viewer-data.js``), loaded when
     the scene is opened."""
-    from compare.core.colour import xyz_to_linear_srgb
-    from compare.report.viewer import ViewerImage, payload_script, viewer_context
     ref = s["reference"]
     images: list[ViewerImage] = []
 
@@ -544,7 +547,6 @@ def provenance_rows(summary: dict[str, Any]) -> dict[str, list[list[str]]]:
 
 def _build(summary: dict[str, Any], out_dir: Path) -> tuple[str, dict[str, bytes]]:
     """The page's HTML and the files it references beside itself (relative path -> bytes)."""
-    from compare.report.viewer import viewer_script
     load = _Loader(Path(out_dir))
     scenes = summary.get("scenes", [])
     toc = [("summary", "Summary"), *((anchor(s["name"]), s["name"]) for s in scenes), ("provenance", "Provenance")]
@@ -572,7 +574,6 @@ def write_report(summary: dict[str, Any], out_dir: str | Path) -> Path:
     page references them, lazily. Returns the path of the page. Every file is written atomically
     (a reader never sees half a page).
     """
-    from compare.core.imageio import atomic_write_bytes, atomic_write_text
     out_dir = Path(out_dir)
     path = out_dir / "index.html"
     html, assets = _build(summary, out_dir)

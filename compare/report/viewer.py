@@ -33,6 +33,8 @@ import numpy as np
 
 from compare.core.colour import D65_XYZ, SRGB_TO_XYZ
 from compare.core.errors import InputError
+from compare.report.figures import CMAP
+from compare.report.html import render
 
 VIEWER_JS = Path(__file__).resolve().parent / "viewer.js"
 #: The ΔE00 maps' colour map and fixed scale, shared with the page's static maps.
@@ -70,7 +72,6 @@ def colour_map_lut() -> list[list[int]]:
     """The ΔE maps' colour map (:data:`compare.report.figures.CMAP`) as 256 RGB triples 0-255."""
     from matplotlib import colormaps
 
-    from compare.report.figures import CMAP
     rgba = colormaps[CMAP](np.linspace(0.0, 1.0, 256), bytes=True)
     return [[int(c) for c in row[:3]] for row in rgba]
 
@@ -176,6 +177,5 @@ def viewer_page(title: str, viewers: Sequence[dict[str, Any]], intro: str = "") 
     """A page of its own with ``viewers`` (contexts of :func:`viewer_context`), data inline."""
     from markupsafe import Markup
 
-    from compare.report.html import render
     return render("viewer_page.html.j2", title=title, meta=intro, toc=[], viewers=viewers,
                   viewer_js=Markup(viewer_script()))

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from compare.scene import meshes
 from compare.scene.model import Scene
 
 #: A scene is closed when its visible surfaces see less open sky than this, on average (cosine
@@ -30,7 +31,6 @@ PROBE_TESSELLATION = 16
 
 def _triangles(scene: Scene) -> np.ndarray:
     """(T, 3, 3) float64 world-space triangles of every object at the probe's tessellation."""
-    from compare.scene import meshes
     tris = []
     for i, obj in enumerate(scene.objects):
         # flat shapes are exact with one cell per face; a mesh is its own

@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from compare.scene.geometry import rotation_matrix
 from compare.scene.model import Scene
 
 #: Shapes whose every face is flat, with per-face vertex normals (see :mod:`compare.scene.geometry`).
@@ -117,7 +118,6 @@ def _camera_inside(scene: Scene, i: int) -> bool:
 
 def _coplanar_planes(scene: Scene, idx: list[int]) -> bool:
     """True when all objects ``idx`` are planes lying in one common plane (they cannot see each other)."""
-    from compare.scene.geometry import rotation_matrix
 
     planes = []
     for i in idx:

@@ -35,8 +35,8 @@ from typing import Any
 import numpy as np
 
 from compare.core.errors import SceneError
-from compare.scene import geometry
-from compare.scene.meshfile import MeshData, read_mesh_bytes
+from compare.scene import files, geometry
+from compare.scene.meshfile import MeshData, check_mesh_path, read_mesh_bytes
 
 #: Room for a mesh of a few million triangles (its parsed file, local and world arrays take
 #: ~100-150 bytes per triangle, float64 vertices) and for the suite's scenes many times over; an
@@ -140,7 +140,6 @@ class GeometryCache:
         The file is checked and read by :mod:`compare.scene.files` (a regular file of at most
         ``MAX_MESH_BYTES``, never blocking on a FIFO or device); its problems are SceneErrors.
         """
-        from compare.scene import files
         p = Path(os.path.abspath(path))
         st = files.regular_file(p, what="mesh file", max_bytes=files.MAX_MESH_BYTES, file=file, key=key)
         sig = (st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino, st.st_dev)
@@ -162,12 +161,10 @@ class GeometryCache:
         SceneError
             As :func:`compare.scene.meshfile.read_mesh_file`.
         """
-        from compare.scene.meshfile import check_mesh_path
         p = check_mesh_path(path, file=file, key=key)
         return self._mesh_file(p, file, key)[1]
 
     def _mesh_file(self, p: Path, file, key) -> tuple[str, MeshData]:
-        from compare.scene import files
         digest, data = self.file_digest(p, file=file, key=key)
         ck = ("file", digest, p.suffix.lower())
         with self._lock:
@@ -247,7 +244,6 @@ class GeometryCache:
         shape_only = replace(obj, material="", color=None, name="", center=(0.0, 0.0, 0.0),
                              rotation_deg=(0.0, 0.0, 0.0), scale=(1.0, 1.0, 1.0))
         if obj.shape == "mesh":
-            from compare.scene.meshfile import check_mesh_path
             p = check_mesh_path(obj.file, file=file, key=key)
             digest = self.file_digest(p, file=file, key=key)[0]
             return ("local", replace(shape_only, file=None, tessellation=0), digest, p.suffix.lower())

@@ -31,8 +31,10 @@ import numpy as np
 
 from compare.core.colour import srgb_decode
 from compare.core.errors import InputError, SceneError
-from compare.scene import files, meshfile
+from compare.scene import files, meshfile, spectra
 from compare.scene import schema as S
+from compare.scene.geometry import triangle_count
+from compare.scene.geometry_cache import default_cache
 from compare.scene.model import (
     Camera,
     Fog,
@@ -46,6 +48,7 @@ from compare.scene.model import (
     SpectrumSpec,
     Sweep,
 )
+from compare.scene.obj_scene import import_obj
 from compare.scene.schema import (  # noqa: F401 - the bounds, importable from the loader as before
     MAX_COLOUR,
     MAX_FAR_OVER_NEAR,
@@ -267,7 +270,6 @@ def _spectrum(c: _Ctx, key: str, v: Any, role: str) -> SpectrumSpec:
         spec = SpectrumSpec(kind="sampled", wavelengths_nm=wl_f, values=vals_f)
     else:
         raise c.fail(key, v, "a spectrum name, 'mono:<nm>' or a table {wavelengths_nm, values}")
-    from compare.scene import spectra  # lazy: colour-science datasets load on first use
     try:
         with np.errstate(all="ignore"):    # a non-finite result is refused below, with its key
             spectra.validate_spectrum(spec, role)
@@ -409,7 +411,6 @@ def _light(c: _Ctx, i: int, d: Any) -> tuple[Light, set[str]]:
                              "(they are derived from the spectrum)")
         spec = _spectrum(c, k("spectrum"), d["spectrum"], "emission")
         lum = _fields(c, key, d, S.LIGHT, applies=kind)["luminance"]
-        from compare.scene import spectra
         rgb = _spectral_rgb(c, k("spectrum"), d["spectrum"], lambda: spectra.emission_linear_srgb(spec, lum))
         kw.update(spectrum=spec, luminance=lum, diffuse=rgb, specular=rgb)
     return Light(**kw), colour_keys
@@ -429,7 +430,6 @@ def _material(c: _Ctx, i: int, d: Any) -> tuple[Material, set[str]]:
                              "reflectance_spectrum (they are derived from the spectrum)")
         rk = f"{key}.reflectance_spectrum"
         spec = _spectrum(c, rk, d["reflectance_spectrum"], "reflectance")
-        from compare.scene import spectra
         rgb = _spectral_rgb(c, rk, d["reflectance_spectrum"], lambda: spectra.reflectance_linear_srgb(spec))
         kw.update(reflectance_spectrum=spec, ambient=rgb, diffuse=rgb)
     return Material(**kw), colour_keys
@@ -474,7 +474,6 @@ def _mesh_part(c: _Ctx, key: str, kw: dict) -> None:
     which = "group" if group is not None else "usemtl"
     if kw["file"].suffix.lower() != ".obj":
         raise c.fail(f"{key}.{which}", kw[which], "no group/usemtl on a PLY mesh (OBJ files only)")
-    from compare.scene.geometry_cache import default_cache
     md = default_cache().mesh_file(kw["file"], file=c.file, key=f"{key}.file")
     if not md.part_faces(group, usemtl).any():
         have = sorted({g if which == "group" else str(m) for g, m in md.parts})
@@ -487,7 +486,6 @@ def _mesh_file(c: _Ctx, key: str, v: Any) -> Path:
     rel = _string(c, key, v)
     files.check_path_length(Path(rel), what="mesh file", file=c.file, key=key)
     path = c.base_dir / rel
-    from compare.scene.geometry_cache import default_cache
     # Parse now so a missing or corrupt file fails at load, before any output is written. The
     # path is checked first (length, kind, size; a PLY's header): the reader must never open
     # a FIFO, a device or a directory, nor allocate what a lying header claims. The parsed mesh
@@ -536,8 +534,6 @@ def _reference(c: _Ctx, d: Any) -> ReferenceSettings:
 
 def _check_triangles(c: _Ctx, objects: list[SceneObject], sweep: Sweep) -> None:
     """Refuse scenes whose tessellated meshes would exhaust memory (like a 10^5 x 10^5 image)."""
-    from compare.scene.geometry import triangle_count
-    from compare.scene.geometry_cache import default_cache
 
     def total(t: int | None) -> tuple[int, int]:
         n = 0
@@ -724,7 +720,6 @@ def load_scene(path: str | Path) -> Scene:
     """
     p = Path(path)
     if p.suffix.lower() == ".obj":
-        from compare.scene.obj_scene import import_obj
         return scene_document(import_obj(p).document, p)
     raw = files.read_bytes(p, what="scene file", max_bytes=files.MAX_SCENE_BYTES)
     try:

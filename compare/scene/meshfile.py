@@ -28,6 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from compare.core.errors import SceneError
+from compare.scene import files
+from compare.scene.obj import ObjSyntaxError, parse_obj
+from compare.scene.obj_vertices import split_vertices
 
 # PLY scalar type names -> numpy type codes (byte order added per file)
 PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
@@ -381,8 +384,6 @@ def read_obj(data: bytes):
     :func:`compare.scene.obj_vertices.split_vertices` (OBJ normals belong to face corners, and
     smoothing groups decide which faces share a vertex normal).
     """
-    from compare.scene.obj import ObjSyntaxError, parse_obj
-    from compare.scene.obj_vertices import split_vertices
     try:
         geo = parse_obj(data)
     except ObjSyntaxError as exc:
@@ -433,7 +434,6 @@ def normalise_rows(v: np.ndarray) -> np.ndarray:
 def check_mesh_path(path: str | Path, *, file: object = None, key: str | None = None) -> Path:
     """``path`` as a Path if it names a ``.ply`` or ``.obj`` file that is a regular file, else a SceneError
     (:func:`compare.scene.files.regular_file`: missing, a directory, a FIFO, a device, too large)."""
-    from compare.scene import files
     p = Path(path)
     if p.suffix.lower() not in (".ply", ".obj"):
         raise SceneError(f"got {str(p)!r}, expected a .ply or .obj file", file=file, key=key)
@@ -461,7 +461,6 @@ def read_mesh_file(path: str | Path, *, file: object = None, key: str | None = N
     SceneError
         Missing, unreadable or corrupt file, non-finite coordinates, indices out of range, no faces.
     """
-    from compare.scene import files
     p = check_mesh_path(path, file=file, key=key)
     data = files.read_bytes(p, what="mesh file", max_bytes=files.MAX_MESH_BYTES, file=file, key=key)
     return read_mesh_bytes(data, p, file=file, key=key)
@@ -525,7 +524,6 @@ def check_ply_header(path: Path, *, file: object = None, key: str | None = None)
     A header the parser refuses (a malformed line, a missing ``end_header``) is left to the reader,
     which gives the parser's message.
     """
-    from compare.scene import files
 
     size = files.regular_file(path, what="mesh file", max_bytes=files.MAX_MESH_BYTES, file=file, key=key).st_size
     head = files.read_bytes(path, what="mesh file", max_bytes=files.MAX_MESH_BYTES, file=file, key=key,

@@ -45,7 +45,9 @@ import numpy as np
 from compare.core.errors import SceneError
 from compare.scene import files
 from compare.scene import schema as S
+from compare.scene.geometry_cache import default_cache
 from compare.scene.meshfile import MeshData
+from compare.scene.mtl import MtlError, parse_mtl, split_names
 
 
 @dataclass(frozen=True)
@@ -68,7 +70,6 @@ def _slug(name: str, used: set[str], fallback: str) -> str:
 
 def _read_mtl(obj_path: Path, mesh: MeshData, notes: list[str]) -> dict:
     """The materials of the first existing library each ``mtllib`` statement names."""
-    from compare.scene.mtl import MtlError, parse_mtl, split_names
     out: dict = {}
     for statement in mesh.obj_mtllibs:
         names = [statement.strip()] + split_names(statement)
@@ -181,7 +182,6 @@ def import_obj(path: str | Path, *, mesh_path: str | None = None) -> ImportedSce
     SceneError
         The OBJ or an MTL is unreadable or malformed (naming the file, the line and the statement).
     """
-    from compare.scene.geometry_cache import default_cache
     p = Path(path)
     mesh = default_cache().mesh_file(p, file=p)
     notes: list[str] = []

@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from compare.core.errors import InputError
+
 #: Image side of every case: large enough for a sphere, a plane and a silhouette band, small
 #: enough for ~25 cases x (4 heuristic + 3 reference renders) in about a minute on 2 cores.
 SIZE = 40
@@ -405,7 +407,6 @@ def case_names() -> tuple[str, ...]:
 
 def get_case(name: str) -> StabilityCase:
     """Return the case called ``name``; :class:`compare.core.errors.InputError` lists the valid names."""
-    from compare.core.errors import InputError
 
     for c in CASES:
         if c.name == name:

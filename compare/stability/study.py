@@ -34,7 +34,9 @@ from typing import Any
 import numpy as np
 
 from compare.core.bounds import STABILITY_SHADINGS, STABILITY_SPP
-from compare.core.errors import CompareError, ReferenceUnavailableError, SceneError
+from compare.core.distributed import map_tasks
+from compare.core.errors import CompareError, InputError, ReferenceUnavailableError, SceneError
+from compare.core.provenance import provenance
 from compare.core.records import (
     GLCheck,
     HeuristicCheck,
@@ -45,7 +47,11 @@ from compare.core.records import (
     StabilityStudyRecord,
     to_json,
 )
+from compare.heuristic import render_heuristic
 from compare.metrics.delta_e import delta_E_CIE2000_XYZ
+from compare.reference import render_reference
+from compare.scene.load import load_scene
+from compare.scene.meshes import scene_meshes
 from compare.stability.cases import CASES, StabilityCase, get_case, perturb_document, write_case
 
 #: 2: explicit ``outcome``/``reason`` fields instead of marker keys (compare.core.records).
@@ -168,7 +174,6 @@ def _record_warnings(caught: list[warnings.WarningMessage]) -> list[str]:
 
 
 def _load(path: Path):
-    from compare.scene.load import load_scene
 
     return load_scene(path)
 
@@ -178,7 +183,6 @@ def _load(path: Path):
 
 def _dropped_faces(scene) -> int:
     """Faces of zero float64 area the mesh builder leaves out of ``scene`` (0 if it cannot build)."""
-    from compare.scene.meshes import scene_meshes
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")      # a cache miss repeats a warning the renders recorded
@@ -190,7 +194,6 @@ def _dropped_faces(scene) -> int:
 
 def _heuristic(scene, perturbed, control, shadings: tuple[str, ...],
                referred: str = "display") -> dict[str, HeuristicCheck]:
-    from compare.heuristic import render_heuristic
 
     out: dict[str, HeuristicCheck] = {}
     for shading in shadings:
@@ -248,7 +251,6 @@ def _gl(scene) -> GLCheck:
 def _reference_vs_control(scene, control, spp: int, seed: int, cache: bool,
                           cache_dir: str | None) -> PairStats:
     """The reference of ``scene`` against the reference of its ``control`` (same spp and seed)."""
-    from compare.reference import render_reference
 
     kw = {"spp": spp, "seed": seed, "noise_target_p95": None, "cache": cache, "cache_dir": cache_dir,
           "progress": False}
@@ -264,7 +266,6 @@ def _reference_vs_control(scene, control, spp: int, seed: int, cache: bool,
 
 def _reference(scene, spp_levels: tuple[int, ...], seed: int, cache: bool,
                cache_dir: str | None) -> ReferenceCheck:
-    from compare.reference import render_reference
 
     levels: list[ReferenceLevel] = []
     with warnings.catch_warnings(record=True) as caught:
@@ -514,8 +515,6 @@ def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tupl
         ``{"schema_version", "provenance", "settings", "thresholds", "cases": [...], "counts"}``;
         each case has ``verdict`` and ``reason``.
     """
-    from compare.core.distributed import map_tasks
-    from compare.core.errors import InputError
 
     selected = [c.name for c in CASES] if not names else [get_case(n).name for n in names]
     spp = tuple(int(s) for s in spp)
@@ -523,7 +522,6 @@ def run_stability(names: list[str] | tuple[str, ...] | None = None, *, spp: tupl
         raise InputError(f"--spp levels must be strictly increasing integers >= 2, got {list(spp)}")
     items = [{"name": n, "spp": spp, "seed": seed, "shadings": tuple(shadings), "cache": cache,
               "cache_dir": cache_dir, "gl": gl} for n in selected]
-    from compare.core.provenance import provenance
 
     started = time.time()
     t0 = time.perf_counter()
