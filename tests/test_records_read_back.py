@@ -12,6 +12,7 @@ from pathlib import Path
 
 import jsonschema
 import pytest
+from test_records import _resolve
 
 from compare.core.errors import InputError
 from compare.core.records import (
@@ -26,13 +27,6 @@ from compare.core.records import (
 from compare.experiment.regression import CHECK_SCHEMA, CHECK_SCHEMA_VERSION, read_check, write_check
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _resolve(schema: dict, pointer: str) -> dict:
-    node = schema
-    for part in [p for p in pointer.split("/") if p]:
-        node = node[part]
-    return node
 
 
 @pytest.mark.parametrize("cls", list(CHECK_SCHEMA_DEFS), ids=lambda c: c.__name__)

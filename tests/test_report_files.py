@@ -9,7 +9,6 @@ import re
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from compare.core.colour import SRGB_TO_XYZ, linear_srgb_to_xyz
 from compare.core.imageio import SRGB_CHROMATICITIES, image_xyz, read_exr
@@ -94,7 +93,7 @@ def test_long_csv_has_one_row_per_variant_mask_statistic_with_the_json_names():
 def test_the_pandas_example_of_the_docs_runs(tmp_path):
     import subprocess
     import sys
-    pytest.importorskip("pandas")
+
     from compare.experiment.summary_file import summary_long_csv
     (tmp_path / "summary_long.csv").write_text(summary_long_csv(_summary()))
     code = re.search(r"run by tests/test_report_files.py.*?```python\n(.*?)```", DOC.read_text(),

@@ -342,14 +342,6 @@ def _count_metric_non_finite(dE: np.ndarray, valid: np.ndarray, non_finite: dict
     notes.append(f"{n} pixels with a non-finite colour difference excluded; maps are NaN there")
     return valid & ~bad
 
-def _unpack(name: str, x, object_id) -> tuple[np.ndarray, np.ndarray | None, NoiseFloor | None]:
-    if isinstance(x, RenderResult):
-        if object_id is not None:
-            raise InputError(f"{name} is a RenderResult: its object_id is used; do not pass "
-                             f"{name}_object_id as well")
-        return np.asarray(x.xyz), np.asarray(x.object_id), x.noise_floor
-    return np.asarray(x), (None if object_id is None else np.asarray(object_id)), None
-
 
 def _usable_halves(halves, valid: np.ndarray, noise_floor, notes: list[str]):
     """The reference halves if they serve for the floor and intervals, else None (with a note)."""
