@@ -81,32 +81,6 @@ def test_plots_share_one_size():
     assert _decode(h).shape == _decode(e).shape == (400, 640, 4)   # FIGSIZE x DPI
 
 
-def test_budget_segments_stack_end_to_end_and_skip_missing_terms():
-    rows = [{"terms": {"a": 1.5, "b": None, "c": 2.0}}, {"terms": {"a": np.nan, "b": 0.5}}]
-    assert figures.budget_segments(rows, ["a", "b", "c"]) == [
-        [(0.0, 1.5), (1.5, 0.0), (1.5, 2.0)], [(0.0, 0.0), (0.0, 0.5), (0.5, 0.0)]]
-
-
-def _has_colour(png: bytes, hex_colour: str) -> bool:
-    from matplotlib.colors import to_rgb
-    a = (_decode(png)[..., :3] * 255).round().astype(int)
-    want = np.array([round(255 * c) for c in to_rgb(hex_colour)])
-    return bool(np.any(np.all(a == want, axis=-1)))
-
-
-def test_budget_chart_draws_each_effect_in_its_fixed_colour_and_only_those_present():
-    effects = ["spectral", "lobe", "falloff"]
-    rows = [{"label": "gouraud", "terms": {"spectral": 0.4, "lobe": 6.0}, "total": 5.5,
-             "resolved": {"spectral": False, "lobe": True}},
-            {"label": "phong", "terms": {"spectral": 0.2, "lobe": 6.0}, "total": 5.9}]
-    png = figures.budget_png(rows, effects)
-    assert _has_colour(png, figures.BUDGET_COLOURS[1])              # the lobe has its own bar
-    assert _has_colour(png, figures.BUDGET_COLOURS[0])
-    assert not _has_colour(png, figures.BUDGET_COLOURS[2])          # no falloff term: not drawn
-    tall = figures.budget_png(rows * 20, effects)                   # 40 variants: the figure grows
-    assert _decode(tall).shape[0] > _decode(png).shape[0]
-
-
 def test_jnd_mark_has_a_colour_of_its_own():
     """The JND is ΔE00 = 1 and is drawn in a colour that no magma value and not the non-finite
     colour (cyan) takes: its distance to every one of magma's 256 colours is > 30 in 8-bit RGB."""

@@ -12,7 +12,7 @@ its choice every time and restores nothing; code that uses Mitsuba itself must s
 variant afterwards.
 """
 
-import importlib
+from compare.core.lazy import lazy_exports
 
 #: Public name -> its module, imported on first use: ``compare.reference.ladder`` (the step names,
 #: which the command line's help needs) must not pull in numpy or the renderer.
@@ -31,11 +31,4 @@ __all__ = ["REFERENCE_SOURCES", "VariantSelector", "default_selector", "referenc
            "render_reference", "render_step", "rendered_step"]
 
 
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'compare.reference' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
