@@ -219,19 +219,54 @@ def register_ladder_direct(mi) -> None:
                     f"gl_fog={self.gl_fog}, sigma_t={self.sigma_t}]")
 
     class LadderPath(LadderDirect):
-        """Full transport with the closed-form medium (the ``global`` step of a fog scene).
+        """Full transport: the ``global`` step's path tracer (with the closed-form medium in a fog scene).
 
         A path tracer with ``max_depth`` counted as Mitsuba does (path segments: 2 is direct
-        light only). At every surface interaction every non-environment emitter is sampled with
-        a shadow ray (next-event estimation) and the BSDF is sampled to continue; an emitter
-        hit by a continued path adds nothing (next-event estimation already counted it), the
-        environment is seen only by continued paths that escape. Every segment passes through
-        the medium in closed form (T·L + (1 − T)·C_fog), the camera segment from the eye.
+        light only). At every surface interaction **every** non-environment emitter is sampled
+        with a shadow ray (next-event estimation), and the BSDF is sampled to continue; an
+        emitter hit by a continued path adds nothing (next-event estimation already counted
+        it) unless the path got there through a Dirac (delta) lobe, which next-event estimation
+        cannot see; the environment is seen only by continued paths that escape, so under a
+        constant environment a Lambertian surface's sky light is estimated by cosine-weighted
+        sampling, the density the integrand itself has. Stock ``path`` instead picks one
+        emitter per vertex at random and samples a constant environment uniformly over the
+        sphere with multiple importance sampling (Veach 1997, ch. 9), which for the suite's
+        point lights plus sky lowers nothing and adds the choice's variance
+        (docs/reference.md §5 has the measurements). Past ``rr_depth`` segments a path
+        continues with probability q = min(max(β), 0.95) and its weight is divided by q
+        (Russian roulette as Mitsuba's ``path``: unbiased, fewer long paths in closed scenes).
+        Every segment passes through the medium in closed form (T·L + (1 − T)·C_fog), the
+        camera segment from the eye.
         """
 
         def __init__(self, props):
             LadderDirect.__init__(self, props)
             self.max_depth = int(props.get("max_depth", 8))
+            self.rr_depth = int(props.get("rr_depth", 5))
+
+        def _next_event(self, scene, sampler, si, bsdf, emitters, beta, hit):
+            """β·f·Le·T from every emitter in ``emitters`` to ``si`` (one shadow ray each)."""
+            ctx = mi.BSDFContext()
+            L = mi.Spectrum(0.0)
+            for emitter in emitters:
+                ds, weight = emitter.sample_direction(si, sampler.next_2d(hit), hit)
+                ok = hit & (ds.pdf > 0)
+                ok &= ~scene.ray_test(si.spawn_ray_to(ds.p), ok)
+                f = bsdf.eval(ctx, si, si.to_local(ds.d), ok)
+                tl = self._transmittance(dr.minimum(ds.dist, self._exit_distance(si.p, ds.d)))
+                L += dr.select(ok, beta * f * weight * tl, 0.0)
+            return L
+
+        def _escaped(self, env, d, si, escaped):
+            """Radiance of the environment emitters along ``d`` where the path escaped."""
+            incoming = mi.Spectrum(0.0)
+            if env:
+                esi = dr.zeros(mi.SurfaceInteraction3f)
+                esi.wi = -d
+                esi.wavelengths = si.wavelengths
+                for e in env:
+                    incoming += dr.select(escaped, e.eval(esi, escaped), 0.0)
+            return incoming
 
         def sample(self, scene, sampler, ray, medium=None, active=True):
             ctx = mi.BSDFContext()
@@ -245,18 +280,18 @@ def register_ladder_direct(mi) -> None:
             L = dr.select(hit, self._fog_colour(si, hit) * (1.0 - T), 0.0)
             beta = mi.Spectrum(T)
             L += dr.select(hit, beta * si.emitter(scene).eval(si, hit), 0.0)
-            for _ in range(max(self.max_depth - 1, 0)):
+            for depth in range(1, max(self.max_depth, 1)):
                 bsdf = si.bsdf(ray)
-                for emitter in others:
-                    ds, weight = emitter.sample_direction(si, sampler.next_2d(hit), hit)
-                    ok = hit & (ds.pdf > 0)
-                    ok &= ~scene.ray_test(si.spawn_ray_to(ds.p), ok)
-                    f = bsdf.eval(ctx, si, si.to_local(ds.d), ok)
-                    tl = self._transmittance(dr.minimum(ds.dist, self._exit_distance(si.p, ds.d)))
-                    L += dr.select(ok, beta * f * weight * tl, 0.0)
+                L += self._next_event(scene, sampler, si, bsdf, others, beta, hit)
                 bs, bw = bsdf.sample(ctx, si, sampler.next_1d(hit), sampler.next_2d(hit), hit)
                 alive = hit & (bs.pdf > 0) & dr.any(bw != 0)
                 beta = dr.select(alive, beta * bw, 0.0)
+                if depth >= self.rr_depth:
+                    q = dr.minimum(dr.max(beta), 0.95)
+                    survive = sampler.next_1d(alive) < q
+                    alive &= survive
+                    beta = dr.select(alive, beta / dr.maximum(q, 1e-30), 0.0)
+                delta = mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta)
                 d = si.to_world(bs.wo)
                 p = mi.Point3f(si.p)
                 ray = si.spawn_ray(d)
@@ -265,15 +300,11 @@ def register_ladder_direct(mi) -> None:
                 escaped = alive & ~si.is_valid()
                 s = dr.select(hit, dr.norm(si.p - p), self._exit_distance(p, d)) \
                     if self.sigma_t > 0.0 else mi.Float(0.0)
-                incoming = mi.Spectrum(0.0)
-                if env:
-                    esi = dr.zeros(mi.SurfaceInteraction3f)
-                    esi.wi = -d
-                    esi.wavelengths = si.wavelengths
-                    for e in env:
-                        incoming += dr.select(escaped, e.eval(esi, escaped), 0.0)
+                incoming = self._escaped(env, d, si, escaped)
+                T = self._transmittance(s) if self.sigma_t > 0.0 else mi.Float(1.0)
+                # an emitter reached through a Dirac lobe: next-event estimation could not sample it
+                incoming += dr.select(hit & delta, si.emitter(scene).eval(si, hit & delta), 0.0)
                 if self.sigma_t > 0.0:
-                    T = self._transmittance(s)
                     L += dr.select(alive, beta * (self._fog_colour(si, alive) * (1.0 - T) + incoming * T), 0.0)
                     beta *= T
                 else:
@@ -281,7 +312,7 @@ def register_ladder_direct(mi) -> None:
             return dr.select(valid, L, 0.0), valid, []
 
         def to_string(self):
-            return f"LadderPath[max_depth={self.max_depth}, sigma_t={self.sigma_t}]"
+            return f"LadderPath[max_depth={self.max_depth}, rr_depth={self.rr_depth}, sigma_t={self.sigma_t}]"
 
     mi.register_integrator("ladder_direct", lambda props: LadderDirect(props))
     mi.register_integrator("ladder_path", lambda props: LadderPath(props))

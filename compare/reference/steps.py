@@ -20,7 +20,7 @@ lights     the headline translation's emitters and BSDFs (inverse square, ambien
 fog        lights with the fog blend replaced by a homogeneous medium in closed form (σt, the
            box, source radiance C_fog)
 shadows    fog scenes: fog + visibility; others: the headline plan with Mitsuba's ``direct``
-global     the headline plan (``path``/``direct``); fog scenes: ``ladder_path`` with the fog
+global     the headline plan (``direct``; path tracing by ``ladder_path``); fog scenes: ``ladder_path`` with the fog
            step's closed-form medium; ambient dropped in a closed scene (it stood for the
            interreflection computed here, :mod:`compare.scene.enclosure`)
 scattering fog scenes: the headline plan, stock ``volpath`` with the scattering medium
@@ -67,6 +67,8 @@ PATH_TRACED_STEPS = ("global", "scattering")
 #: p95 0.5 in 36 s with 4 against 61 s with 1; cornell_box 47 s against 57 s); without
 #: visibility a Lambertian surface's estimate has no variance and 1 is enough.
 SHADOW_ENVIRONMENT_SAMPLES = 4
+#: Path segments after which ``ladder_path`` plays Russian roulette (Mitsuba's ``path`` default).
+PATH_RR_DEPTH = 5
 
 
 def _tiny(values) -> bool:
@@ -457,12 +459,40 @@ def without_computed_ambient(scene: Scene, plan: Plan) -> Plan:
     return replace(plan, scene_dict=d, environment_rgb=(0.0, 0.0, 0.0), settings=settings, left_out=left)
 
 
+def _ladder_path_plan(scene: Scene, base: Plan) -> Plan:
+    """The headline's path-traced plan with the project's ``ladder_path`` for Mitsuba's ``path``.
+
+    The same scene, BSDFs, emitters, sampler and depth; the estimator samples every light at
+    every vertex and the environment by BSDF sampling (:mod:`.direct_light`), which reaches a
+    given noise floor in a fraction of stock ``path``'s time where the environment or several
+    lights matter (docs/reference.md §5). A camera ray that misses returns 0 with alpha 0, so
+    the background is composited by film alpha (no ray-cast coverage needed). The export
+    (:mod:`.export`) keeps stock ``path``, which estimates the same image.
+    """
+    d = dict(base.scene_dict)
+    integ = {"type": "ladder_path", "max_depth": int(base.max_depth or 8),
+             "rr_depth": PATH_RR_DEPTH, **_eye_props(scene)}
+    d["integrator"] = integ
+    compositing = _compositing(scene)
+    settings = dict(base.settings)
+    settings.update(integrator="ladder_path", compositing=compositing,
+                    integrator_reason=("path tracing (light reaches the camera after more than one "
+                                       "bounce): ladder_path, every light sampled at every vertex, the "
+                                       "environment by BSDF sampling; stock path in the export"),
+                    ladder_integrator={k: v for k, v in integ.items() if not isinstance(v, dict)},
+                    environment_rgb=[0.0, 0.0, 0.0])
+    return replace(base, scene_dict=d, integrator="ladder_path", compositing=compositing,
+                   environment_rgb=(0.0, 0.0, 0.0), settings=settings)
+
+
 def plan_global(scene: Scene, base: Plan) -> Plan:
     """``global``: the headline translation (interreflection); for a fog scene the fog step's
     closed-form medium (with its fog-colour source) under full transport (``ladder_path``), so
     that this step adds interreflection only and ``scattering`` the fog's physics."""
     if not scene_features(scene).has_fog:
-        return without_computed_ambient(scene, base)
+        if base.integrator != "path":
+            return without_computed_ambient(scene, base)
+        return without_computed_ambient(scene, _ladder_path_plan(scene, base))
     d = _without_fog(copy.copy(base.scene_dict))
     med = fog_medium(scene, base)
     notes = _physical_notes(base)
