@@ -1,8 +1,11 @@
 """Write the translated scene as a Mitsuba 3 XML file, to open the same scene in Mitsuba itself.
 
-The XML is generated from the same :class:`~compare.reference.translate.Plan` that
-:func:`compare.reference.render_reference` renders, with three differences, each written into
-the file as a comment:
+The XML is generated from the headline's :class:`~compare.reference.translate.Plan` (the
+headline translation, its ambient environment dropped in a closed scene as the ``global`` step
+drops it) with stock Mitsuba integrators: ``path`` where :func:`compare.reference.render_reference`
+path-traces with the project's ``ladder_path`` (an estimator of the same image, faster to
+converge, tested against ``path``), ``volpath`` for fog. Three more differences, each written
+into the file as a comment:
 
 -   Meshes are written beside the XML as binary PLY files (``meshes/object_<i>.ply``, positions
     and the heuristic's vertex normals) and loaded with Mitsuba's ``ply`` plugin.
@@ -25,6 +28,7 @@ import numpy as np
 
 from compare.core.errors import InputError
 from compare.core.imageio import atomic_write_text
+from compare.reference.steps import without_computed_ambient
 from compare.reference.translate import TRANSLATION_VERSION, look_at_matrix, plan_scene
 from compare.scene.model import Scene
 
@@ -209,7 +213,9 @@ def export_mitsuba_xml(scene: Scene, out_dir: str | Path, *, spp: int = 256,
         raise InputError(f"export: spp = {spp!r} must be a positive integer")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    plan = plan_scene(scene, tessellation=tessellation)
+    # the headline's stock estimator: in a closed scene the ambient environment stood for the
+    # interreflection the path tracer computes, so it is dropped there as in the headline
+    plan = without_computed_ambient(scene, plan_scene(scene, tessellation=tessellation))
     w = _Writer(out, exact_spot)
     w.emit(0, '<scene version="3.0.0">')
     w.comment(1, f"scene {scene.name!r}, compare translation version {TRANSLATION_VERSION}; "
