@@ -91,6 +91,14 @@ def _reference_wall_s(r) -> float:
     return float(r.wall_s)
 
 
+def _render_s(r) -> float:
+    """A convergence level's render time: its passes less the kernels they compiled (each
+    distinct sample count compiles its own kernel, 0.2-1.7 s here, which a longer render
+    would not pay again), measured by Dr.Jit's kernel history during the render; a cached
+    level keeps the times of the render that made it."""
+    return max(_reference_wall_s(r) - float(r.extras.get("compile_s") or 0.0), 0.0)
+
+
 def _encoding_study(scene, axes, *, seed: int, left_out: dict[str, str]):
     """The encoding study of the scene's default heuristic variant (float32 framebuffer)."""
     shadings = tuple(axes.get("shading") or (DEFAULT_SHADING,))
@@ -137,12 +145,6 @@ def _convergence(scene, ref, seed: int, sdir: Path, rel: str, *, cache: bool, ca
         checkpoint(cancel)
         r = render_reference(scene, spp=spp, seed=lseed, cache=cache, progress=False)
         level_results.append(r)
-        # Each distinct sample count compiles its own Mitsuba kernel (0.2-1.3 s here), and a
-        # cached result carries the pass times of its first, compiling, render. So the level is
-        # timed on a second, uncached render with the same seed (the same image), whose kernel
-        # the first call has compiled in this process.
-        checkpoint(cancel)
-        timed = render_reference(scene, spp=spp, seed=lseed, cache=False, progress=False)
         # the renderer rounds spp (e.g. to 2 x a power of 4): keep distinct levels below the
         # converged reference only
         if (ref.spp is not None and r.spp is not None and r.spp >= ref.spp) or r.spp in seen_spp:
@@ -156,7 +158,7 @@ def _convergence(scene, ref, seed: int, sdir: Path, rel: str, *, cache: bool, ca
         write_maps(sdir / "reference" / f"spp{spp}" / "maps.exr", cmp.maps, meta)
         rec = comparison_record(cmp)
         convergence.append(ConvergenceLevel(
-            spp=spp, seed=lseed, wall_s=_reference_wall_s(timed), wall_s_total=float(timed.wall_s),
+            spp=spp, seed=lseed, wall_s=_render_s(r), wall_s_total=float(r.wall_s),
             stats=rec["stats"], split=rec["split"],
             files={"image": f"{lrel}/image.exr", "delta_e": f"{lrel}/maps.exr"}))
     return convergence, level_results

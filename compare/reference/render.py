@@ -85,6 +85,12 @@ ADAPTIVE_SAMPLING = True
 TAIL_RESERVE_S = 0.1
 
 
+def kernel_compile_s(history: list[dict]) -> float:
+    """Seconds of code generation and back-end compilation in Dr.Jit kernel-history entries
+    (``codegen_time``, ``backend_time``, in ms; absent where a kernel came from the cache)."""
+    return sum(float(k.get("codegen_time", 0.0)) + float(k.get("backend_time", 0.0)) for k in history) / 1000.0
+
+
 def _passes_budget(max_time_s: float | None, setup_s: float) -> float | None:
     """The passes' share of a render's time budget: what the scene's setup (load, object ids,
     coverage) left, less :data:`TAIL_RESERVE_S`, so the render as a whole holds its budget
@@ -156,6 +162,7 @@ def render_reference(scene: Scene, *, up_to: str = HEADLINE_STEP, spp: int | Non
         ``framebuffer`` its linear sRGB (may be negative: out of gamut); ``object_id`` at pixel
         centres; ``spp``, ``noise_floor``, ``variant``, ``integrator``, ``left_out``;
         ``settings["ladder_step"]`` the step rendered; ``extras``: ``pass_times_s``,
+        ``compile_s`` (of the pass time, kernel compilation: Dr.Jit's kernel history),
         ``passes``, ``stop_reason``, ``half_a_xyz``, ``half_b_xyz``, ``nonfinite``, ``cache``,
         ``ladder_step``.
     """
@@ -243,12 +250,18 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
         calls = None if scheduler is None else remote_render_calls(mapper, job)
         if adaptive and scheduler is not None:
             pixel_calls = remote_render_pixel_calls(mapper, job)
-        res = run_passes(render, mask=oid >= 0, to_xyz=lambda f: _composite(f, plan, coverage, miss_tr),
-                         seed=seed, noise_target_p95=None if fixed else target, max_spp=budget,
-                         max_time_s=_passes_budget(max_time_s, time.perf_counter() - t0),
-                         fixed_spp=fixed, progress=progress,
-                         accumulate=accumulate, chunk_spp=chunk_spp_for(W * H), render_calls=calls,
-                         render_pixels=pixels_fn, render_pixel_calls=pixel_calls)
+        # Dr.Jit's kernel history gives the seconds spent compiling kernels during the passes
+        # (a sample count or a pixel layout not seen before), so a render's time can be told
+        # apart from its compiles without rendering it twice
+        with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
+            dr.kernel_history()                     # drop entries from before this render
+            res = run_passes(render, mask=oid >= 0, to_xyz=lambda f: _composite(f, plan, coverage, miss_tr),
+                             seed=seed, noise_target_p95=None if fixed else target, max_spp=budget,
+                             max_time_s=_passes_budget(max_time_s, time.perf_counter() - t0),
+                             fixed_spp=fixed, progress=progress,
+                             accumulate=accumulate, chunk_spp=chunk_spp_for(W * H), render_calls=calls,
+                             render_pixels=pixels_fn, render_pixel_calls=pixel_calls)
+            compile_s = kernel_compile_s(dr.kernel_history())
     a = _composite(res.half_a, plan, coverage, miss_tr)
     b = _composite(res.half_b, plan, coverage, miss_tr)
     xyz = (0.5 * (a + b)).astype(np.float32)
@@ -267,7 +280,7 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
         framebuffer=xyz_to_linear_srgb(xyz).astype(np.float32), object_id=oid.astype(np.int32),
         xyz=xyz, wall_s=wall, settings=settings, renderer="reference", spp=2 * res.spp_per_half,
         noise_floor=res.noise, variant=choice.variant, integrator=plan.integrator, left_out=left,
-        extras={"pass_times_s": [p.seconds for p in res.passes],
+        extras={"pass_times_s": [p.seconds for p in res.passes], "compile_s": compile_s,
                 "passes": [vars(p) for p in res.passes], "stop_reason": res.stop_reason,
                 "half_a_xyz": a, "half_b_xyz": b, "nonfinite": nonfinite,
                 "noise_excluded_nonfinite": res.excluded_nonfinite, "cache": cache_note,
