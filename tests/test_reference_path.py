@@ -2,8 +2,8 @@
 
 Both are unbiased estimators of the same light transport, so their means agree within their
 Monte Carlo errors, region by region: the images are cut into blocks and every block's mean
-over independent renders is compared with a z-test (the standard error of each side measured
-from its own renders). A bias that lives in one part of the image, such as an emitter seen
+over independent renders is compared with Welch's t-test (the standard error of each side
+measured from its own renders). A bias that lives in one part of the image, such as an emitter seen
 only in a mirror (reached through a Dirac lobe, which next-event estimation cannot sample),
 shows there even when the image mean hides it.
 
@@ -27,12 +27,14 @@ from compare.scene.model import ImageSpec
 pytestmark = pytest.mark.reference
 
 ROOT = Path(__file__).resolve().parents[1]
-SEEDS = 6
-#: 16 blocks per image: the largest |z| of 16 independent standard normals exceeds 4.5 with
-#: probability 16·6.8e-6 ≈ 1e-4 (a false alarm once in ten thousand runs), while a missing
-#: mirror image of the emitter (tens of standard errors in its blocks) cannot pass.
+SEEDS = 12
 BLOCKS = 4
-Z_MAX = 4.5
+#: Family-wise false-alarm rate of one comparison (all blocks): each block's |t| is compared
+#: with Student's t quantile at α/(2·blocks) for its Welch–Satterthwaite degrees of freedom
+#: (the standard errors come from twelve renders a side, so the normal quantile would be too
+#: tight). At 22 degrees of freedom the bound is about 5.0; a missing mirror image of the emitter
+#: or Russian roulette without its 1/q weight sit at 9-40 standard errors.
+FAMILY_ALPHA = 1e-3
 SHAPE_TYPES = ("sphere", "rectangle", "cube", "disk", "cylinder", "ply", "obj", "serialized")
 
 
@@ -88,11 +90,16 @@ def _renders(mi, scene_dict: dict, spp: int, seed0: int) -> np.ndarray:
 def _assert_same_image(mi, ours: dict, stock: dict, spp: int, what: str) -> None:
     a = _renders(mi, ours, spp, 0)
     b = _renders(mi, stock, spp, 1000)
-    se = np.sqrt(a.var(axis=0, ddof=1) / SEEDS + b.var(axis=0, ddof=1) / SEEDS)
+    from scipy import stats
+    va, vb = a.var(axis=0, ddof=1) / SEEDS, b.var(axis=0, ddof=1) / SEEDS
+    se = np.sqrt(va + vb)
     diff = a.mean(axis=0) - b.mean(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dof = (va + vb) ** 2 / (va ** 2 / (SEEDS - 1) + vb ** 2 / (SEEDS - 1))
+    bound = stats.t.ppf(1.0 - FAMILY_ALPHA / (2 * diff.size), np.where(np.isfinite(dof), dof, SEEDS - 1))
     # a block without noise on both sides (no light there) must agree to float rounding
     z = np.where(se > 0, diff / np.maximum(se, 1e-30), np.where(np.abs(diff) < 1e-6, 0.0, np.inf))
-    assert float(np.abs(z).max()) <= Z_MAX, f"{what}: block z-scores {np.round(z, 2)}"
+    assert bool((np.abs(z) <= bound).all()), f"{what}: block t {np.round(z, 2)}, bounds {np.round(bound, 1)}"
     # the test has power: the blocks' relative standard error is small against the effects
     # it must see (a missing bounce or emitter changes a block by tens of percent)
     lit = b.mean(axis=0) > 1e-3
@@ -109,9 +116,14 @@ def _suite_dicts(mi, name: str, width: int, spp: int) -> tuple[dict, dict]:
     assert plan.integrator == "ladder_path"
     assert plan_scene(scene).integrator == "path"
     ours = build_scene_dict(mi, plan, spp)
-    # stock path on the same plan, emitters seen directly shown (as ladder_path shows them)
-    stock = dict(ours, integrator={"type": "path", "max_depth": int(plan.max_depth),
-                                   "hide_emitters": False})
+    # stock path on the same plan, emitters seen directly shown (as ladder_path shows them),
+    # with the export's sampler: stock path under ldsampler is itself off on the
+    # ambient-occlusion scene (image mean 0.37774 ± 0.00011 against 0.37854 ± 0.00010 under
+    # multijitter, 24 renders of 64 spp; ladder_path gives 0.37855 / 0.37854 / 0.37862 under
+    # ldsampler / multijitter / independent)
+    sensor = dict(ours["sensor"], sampler=dict(ours["sensor"]["sampler"], type="multijitter"))
+    stock = dict(ours, sensor=sensor, integrator={"type": "path", "max_depth": int(plan.max_depth),
+                                                  "hide_emitters": False})
     return ours, stock
 
 

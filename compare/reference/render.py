@@ -79,10 +79,24 @@ def _composite(film: np.ndarray, plan, coverage, miss_tr) -> np.ndarray:
     return xyz.astype(np.float32)
 
 
+#: Integrators whose passes accumulate (Monte Carlo path tracing, :func:`.passes.run_passes`).
+PATH_TRACERS = ("path", "volpath", "ladder_path")
 #: Path-traced steps render adaptive passes (samples where the noise is, :mod:`.adaptive`).
 ADAPTIVE_SAMPLING = True
 #: Seconds of a render's budget kept for what follows the passes (compositing, the result).
 TAIL_RESERVE_S = 0.1
+
+
+#: Most spp of one ``ldsampler`` render call of a path tracer: one large low-discrepancy set
+#: gains nothing in many dimensions and loses at the largest (Cornell box, 32², 4096 spp per
+#: half: p95 1.82 in one call, 1.66 in sixteen calls of 256, 1.55 in sixty-four of 64).
+LD_PATH_CHUNK_MAX = 256
+
+
+def _chunk_spp(plan, pixels: int) -> int:
+    """Spp of one render call of an accumulating pass (:func:`.passes.chunk_spp_for`)."""
+    chunk = chunk_spp_for(pixels)
+    return min(chunk, LD_PATH_CHUNK_MAX) if plan.settings.get("sampler") == "ldsampler" else chunk
 
 
 def kernel_compile_s(history: list[dict]) -> float:
@@ -239,7 +253,9 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
         dr.sync_thread()
         return out
 
-    accumulate = plan.settings["sampler"] == "multijitter"
+    # path tracing converges as n^-1/2 whatever the sampler: its passes add up (direct light
+    # under ldsampler converges faster, so its passes are rendered afresh, larger)
+    accumulate = plan.integrator in PATH_TRACERS
     # the pixel renderer needs a JIT variant (wide arrays); scalar renders whole frames
     adaptive = accumulate and ADAPTIVE_SAMPLING and not choice.variant.startswith("scalar")
     pixels_fn = pixel_calls = None
@@ -259,7 +275,7 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
                              seed=seed, noise_target_p95=None if fixed else target, max_spp=budget,
                              max_time_s=_passes_budget(max_time_s, time.perf_counter() - t0),
                              fixed_spp=fixed, progress=progress,
-                             accumulate=accumulate, chunk_spp=chunk_spp_for(W * H), render_calls=calls,
+                             accumulate=accumulate, chunk_spp=_chunk_spp(plan, W * H), render_calls=calls,
                              render_pixels=pixels_fn, render_pixel_calls=pixel_calls)
             compile_s = kernel_compile_s(dr.kernel_history())
     a = _composite(res.half_a, plan, coverage, miss_tr)

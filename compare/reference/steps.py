@@ -462,20 +462,25 @@ def without_computed_ambient(scene: Scene, plan: Plan) -> Plan:
 def _ladder_path_plan(scene: Scene, base: Plan) -> Plan:
     """The headline's path-traced plan with the project's ``ladder_path`` for Mitsuba's ``path``.
 
-    The same scene, BSDFs, emitters, sampler and depth; the estimator samples every light at
+    The same scene, BSDFs, emitters and depth; the estimator samples every light at
     every vertex and the environment by BSDF sampling (:mod:`.direct_light`), which reaches a
     given noise floor in a fraction of stock ``path``'s time where the environment or several
     lights matter (docs/reference.md §5). A camera ray that misses returns 0 with alpha 0, so
     the background is composited by film alpha (no ray-cast coverage needed). The export
-    (:mod:`.export`) keeps stock ``path``, which estimates the same image.
+    (:mod:`.export`) keeps stock ``path``, which estimates the same image. The sampler is
+    ``ldsampler``: the passes add many render calls of 16–64 spp, and its randomised point sets
+    keep their advantage when combined so (ambient_occlusion, 96 px, 256 spp in sixteen calls of
+    16: p95 0.63, in one call 0.63) where ``multijitter``'s stratification is lost (2.40 against
+    0.58), docs/reference.md §4.
     """
     d = dict(base.scene_dict)
+    _ldsampler(d)
     integ = {"type": "ladder_path", "max_depth": int(base.max_depth or 8),
              "rr_depth": PATH_RR_DEPTH, **_eye_props(scene)}
     d["integrator"] = integ
     compositing = _compositing(scene)
     settings = dict(base.settings)
-    settings.update(integrator="ladder_path", compositing=compositing,
+    settings.update(integrator="ladder_path", compositing=compositing, sampler="ldsampler",
                     integrator_reason=("path tracing (light reaches the camera after more than one "
                                        "bounce): ladder_path, every light sampled at every vertex, the "
                                        "environment by BSDF sampling; stock path in the export"),
@@ -508,9 +513,10 @@ def plan_global(scene: Scene, base: Plan) -> Plan:
              "sigma_t": float(med["sigma_t"]), "box_min": med["box_min"], "box_max": med["box_max"],
              **_fog_colour(scene), **_eye_props(scene)}
     d["integrator"] = integ
+    _ldsampler(d)
     compositing = _compositing(scene)
     settings = dict(base.settings)
-    settings.update(integrator="ladder_path", compositing=compositing,
+    settings.update(integrator="ladder_path", compositing=compositing, sampler="ldsampler",
                     integrator_reason="fog scene: full transport through the closed-form medium",
                     ladder_integrator={k: v for k, v in integ.items() if not isinstance(v, dict)},
                     fog={**med, "source_rgb": [float(c) for c in scene.fog.color]})
