@@ -1,20 +1,22 @@
-"""Path-traced references at equal wall time: adaptive passes, plain passes, stock Mitsuba.
+"""Path-traced references at equal wall time: shipped, plain passes, the previous round, stock Mitsuba.
 
 A benchmark, not a test. For each path-traced scene, in one run, each given the same wall time T:
 
-* **adaptive**: ``render_reference`` as shipped (path-traced steps: a 16-spp pilot, then only
-  the tiles whose half-vs-half noise is above the target, compare/reference/adaptive.py);
-* **plain**: the same with adaptive passes switched off (every pass renders the whole frame:
-  the reference before adaptive passes);
+* **shipped**: ``render_reference`` as shipped (``ladder_path`` under ``ldsampler``; a 16-spp
+  pilot, then only the tiles whose half-vs-half noise is above the target where that is
+  predicted to pay, compare/reference/adaptive.py);
+* **plain**: the same with adaptive passes switched off (every pass renders the whole frame);
+* **before**: the previous round's reference (Mitsuba's ``path`` under ``multijitter`` in the
+  same passes, adaptive);
 * **stock**: Mitsuba's ``mi.load_file`` of the project's own XML export (``python -m compare
-  export``: the same integrator, sampler and scene) and ``mi.render`` of two independent halves:
-  16 spp each to measure the rate, then one call each of the spp that fills the rest of T (a
-  user who knows the time: no passes, no stop rule).
+  export``: stock ``path``, ``multijitter``, the same scene) and ``mi.render`` of two
+  independent halves: 16 spp each to measure the rate, then one call each of the spp that
+  fills the rest of T (a user who knows the time: no passes, no stop rule).
 
 Each reports the p95 (and mean) ΔE00 between its two halves over the covered pixels (the noise
 floor; the estimate's own error is about half of it), its spp and wall time. "Time to 0.5" is
 extrapolated from the p95 at T with the Monte Carlo rate, T·(p95/0.5)², and labelled so. The
-three are timed warm (one short warm-up render of each first, which pays kernel compiles).
+four are timed warm (one short warm-up render of each first, which pays kernel compiles).
 
 Usage: ``python benchmarks/bench_adaptive.py [--size 128] [--time 20]
 [--scenes cornell_box,...] [--json out.json]``
@@ -42,18 +44,26 @@ def _sized(scene, size):
     return replace(scene, image=replace(scene.image, width=size, height=h))
 
 
-def run_ours(scene, seconds, adaptive):
+def run_ours(scene, seconds, adaptive, estimator="ladder_path"):
+    """``render_reference`` at ``seconds``; ``estimator="stock path"`` renders the headline as
+    the previous round did (Mitsuba's ``path`` under ``multijitter`` in the same passes)."""
     from compare.reference import render as engine
+    from compare.reference import steps
+    keep = steps._ladder_path_plan
     engine.ADAPTIVE_SAMPLING = adaptive
+    if estimator == "stock path":
+        steps._ladder_path_plan = lambda scene, base: base
     try:
         engine.render_reference(scene, cache=False, max_time_s=2.0)            # warm-up
         r = engine.render_reference(scene, cache=False, max_time_s=seconds, noise_target_p95=0.5)
     finally:
         engine.ADAPTIVE_SAMPLING = True
+        steps._ladder_path_plan = keep
     m = np.asarray(r.extras["spp_map"])
     return {"p95": r.noise_floor.p95, "mean": r.noise_floor.mean, "spp": int(r.spp),
             "spp_min": int(m.min()), "spp_max": int(m.max()), "wall_s": r.wall_s,
-            "stop_reason": r.extras["stop_reason"], "mask": r.object_id >= 0}
+            "stop_reason": r.extras["stop_reason"], "mask": r.object_id >= 0,
+            "integrator": r.integrator, "sampler": r.settings.get("sampler")}
 
 
 def run_stock(scene, seconds, mask):
@@ -97,25 +107,30 @@ def main(argv=None) -> int:
     from compare.scene.load import load_scene
     rows = []
     print(f"load average at start: {os.getloadavg()}; {platform.processor() or platform.machine()}")
-    print("\n| scene | size | T s | adaptive p95 (mean) | plain p95 (mean) | stock path p95 (mean) "
-          "| adaptive spp (min–max) | plain spp | stock spp | stock / adaptive p95 | "
-          "time to 0.5, extrapolated: adaptive / plain / stock s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("\n| scene | size | T s | shipped p95 (mean) | plain p95 (mean) | before p95 (mean) "
+          "| stock path p95 (mean) | shipped spp (min–max) | plain spp | before spp | stock spp "
+          "| stock / shipped p95 | time to 0.5, extrapolated: shipped / plain / before / stock s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in args.scenes.split(","):
         sc = _sized(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
         ad = run_ours(sc, args.time, True)
         pl = run_ours(sc, args.time, False)
+        bf = run_ours(sc, args.time, True, estimator="stock path")
         st = run_stock(sc, args.time, ad.pop("mask"))
         pl.pop("mask")
+        bf.pop("mask")
         row = {"scene": name, "size": [sc.image.width, sc.image.height], "time_s": args.time,
-               "adaptive": ad, "plain": pl, "stock": st}
+               "shipped": ad, "plain": pl, "before": bf, "stock": st}
         rows.append(row)
-        ext = [args.time * (r["p95"] / 0.5) ** 2 for r in (ad, pl, st)]
+        ext = [args.time * (r["p95"] / 0.5) ** 2 for r in (ad, pl, bf, st)]
         print(f"| {name} | {sc.image.width}×{sc.image.height} | {args.time:g} | {ad['p95']:.2f} "
-              f"({ad['mean']:.2f}) | {pl['p95']:.2f} ({pl['mean']:.2f}) | {st['p95']:.2f} "
-              f"({st['mean']:.2f}) | {ad['spp']} ({ad['spp_min']}–{ad['spp_max']}) | {pl['spp']} | "
-              f"{st['spp']} | {st['p95'] / ad['p95']:.2f} | {ext[0]:.0f} / {ext[1]:.0f} / {ext[2]:.0f} |",
+              f"({ad['mean']:.2f}) | {pl['p95']:.2f} ({pl['mean']:.2f}) | {bf['p95']:.2f} "
+              f"({bf['mean']:.2f}) | {st['p95']:.2f} ({st['mean']:.2f}) | {ad['spp']} "
+              f"({ad['spp_min']}–{ad['spp_max']}) | {pl['spp']} | {bf['spp']} | {st['spp']} | "
+              f"{st['p95'] / ad['p95']:.2f} | {ext[0]:.0f} / {ext[1]:.0f} / {ext[2]:.0f} / {ext[3]:.0f} |",
               flush=True)
+        print(f"  wall s: shipped {ad['wall_s']:.1f}, plain {pl['wall_s']:.1f}, before {bf['wall_s']:.1f}, "
+              f"stock {st['wall_s']:.1f}; stop: shipped {ad['stop_reason']!r}", flush=True)
     print(f"\nload average at end: {os.getloadavg()}")
     if args.json:
         Path(args.json).write_text(json.dumps({"rows": rows, "load_end": os.getloadavg()}, indent=1,
