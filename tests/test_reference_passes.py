@@ -188,3 +188,16 @@ def test_the_stop_reason_says_a_pass_was_split():
     r.base_rate = r.rate
     res = _run(r, accumulate=True, chunk_spp=64)
     assert "split after" in res.stop_reason, [(p.spp_per_half, p.seconds) for p in res.passes]
+
+
+@pytest.mark.parametrize("exponent", [0.75, 1.5])
+def test_fill_passes_never_raise_the_noise(exponent):
+    # At a fast quasi-Monte Carlo rate a small pass has far more variance per sample than the
+    # estimate it joins; weighted by count it would raise the noise (r^(1-2α) < 2 + r fails),
+    # so it is not rendered. Each later pass's p95 must stay at or below the last fresh one's,
+    # within the p95's own sampling spread on 256 pixels (±10 % at ~3 standard errors).
+    r = SimulatedRenderer(sigma=3.0, exponent=exponent, rate=4e-3, compile_s=1.0)
+    res = _run(r, noise_target_p95=1e-6)
+    fresh = [i for i, p in enumerate(res.passes) if p.kind == "fresh"]
+    last = res.passes[fresh[-1]].p95
+    assert all(p.p95 <= 1.1 * last for p in res.passes[fresh[-1]:]), [(p.kind, p.spp_per_half, p.p95) for p in res.passes]

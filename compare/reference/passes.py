@@ -160,17 +160,47 @@ def next_fresh_count(logs: list[PassLog], target: float | None, pixels: int, cap
     """
     last = logs[-1].spp_per_half
     want = 4 * last
-    fresh = [p for p in logs if p.total_spp_per_half == p.spp_per_half]
-    if target and len(fresh) >= 2:
-        p, q = fresh[-2], fresh[-1]
-        if q.spp_per_half > p.spp_per_half and 0 < q.p95 < p.p95 and q.p95 > target:
-            alpha = math.log(p.p95 / q.p95) / math.log(q.spp_per_half / p.spp_per_half)
-            need = q.spp_per_half * (q.p95 / target) ** (1.0 / alpha)
-            while want < need and want < 64 * last:
-                want *= LD_BASE
+    alpha = qmc_rate(logs)
+    if target and alpha is not None and logs[-1].p95 > target:
+        q = logs[-1]
+        need = q.spp_per_half * (q.p95 / target) ** (1.0 / alpha)
+        while want < need and want < 64 * last:
+            want *= LD_BASE
     while want > 4 * last and (want * pixels > MAX_CALL_SAMPLES or (cap is not None and want > cap)):
         want //= LD_BASE
     return want
+
+
+def qmc_rate(logs: list[PassLog]) -> float | None:
+    """α of p95 ∝ n^-α fitted to the last two fresh passes (None: fewer, or no decrease)."""
+    fresh = [p for p in logs if p.total_spp_per_half == p.spp_per_half]
+    if len(fresh) < 2:
+        return None
+    p, q = fresh[-2], fresh[-1]
+    if not (q.spp_per_half > p.spp_per_half and 0 < q.p95 < p.p95):
+        return None
+    return math.log(p.p95 / q.p95) / math.log(q.spp_per_half / p.spp_per_half)
+
+
+#: The rate assumed for a fill pass before two fresh passes have measured one (randomised QMC
+#: on shadow and occlusion noise, the slowest measured here).
+DEFAULT_QMC_RATE = 0.75
+
+
+def fill_lowers_noise(m: float, total: float, alpha: float) -> bool:
+    """Whether adding an independent pass of ``m`` spp to an estimate of ``total``, weighted by
+    sample count, lowers its variance, when one pass of n has variance ∝ n^-2α.
+
+    Variance after = (N²·v(N) + m²·v(m)) / (N + m)² < v(N) ⟺ r^(1−2α) < 2 + r with r = m/N.
+    Always true at the Monte Carlo rate (α = 1/2); at α = 0.75 a pass of a sixteenth of the
+    estimate raises it (4 > 2.06), so a fast-converging quasi-Monte Carlo estimate must not be
+    filled with small passes (a 16-spp pass added to 256 took a line-spectrum scene's p95 from
+    1.83 to 5.66).
+    """
+    if m <= 0 or total <= 0:
+        return m > 0
+    r = m / total
+    return r ** (1.0 - 2.0 * alpha) < 2.0 + r
 
 
 def pass_calls(n: int, seed: int, chunk: int) -> list[tuple[int, int]]:
@@ -245,14 +275,17 @@ def fit_pass_cost(logs: list[PassLog], overhead_s: float = 0.0) -> PassCostModel
 
 
 def fill_pass_size(remaining_s: float, model: PassCostModel, *, accumulate: bool, chunk: int,
-                   compiled: set[int], largest: int, room: int | None) -> int:
+                   compiled: set[int], largest: int, room: int | None,
+                   total: int = 0, alpha: float | None = None) -> int:
     """Spp per half of the largest pass that fits ``remaining_s``, or 0 if none does.
 
     Candidates: for accumulating passes, whole multiples of ``chunk`` (rendered as calls of
     ``chunk``), then the call sizes already compiled; for ``ldsampler``, the powers of 4 up to
     ``largest`` (the last fresh pass; the next one did not fit), a size not compiled yet with its
     compile time.
-    ``room`` is what a user's spp cap leaves (None: no cap).
+    ``room`` is what a user's spp cap leaves (None: no cap). For ``ldsampler``, a size that
+    would raise the noise of the estimate of ``total`` spp at the measured rate ``alpha``
+    (:func:`fill_lowers_noise`; default :data:`DEFAULT_QMC_RATE`) is not a candidate.
     """
     cands: list[tuple[int, bool]] = []
     if accumulate:
@@ -267,8 +300,10 @@ def fill_pass_size(remaining_s: float, model: PassCostModel, *, accumulate: bool
         # every power of 4 up to the last fresh pass (one that skipped ahead left some sizes
         # uncompiled: they pay their compile), the larger the better for randomised QMC
         k = LD_BASE ** math.floor(math.log(max(largest, LD_BASE), LD_BASE) + 1e-9)
+        rate = DEFAULT_QMC_RATE if alpha is None else alpha
         while k >= START_SPP_PER_HALF:
-            cands.append((k, k not in compiled))
+            if fill_lowers_noise(k, total, rate):
+                cands.append((k, k not in compiled))
             k //= LD_BASE
     for n, new in cands:
         if room is not None and n > room:
@@ -442,7 +477,8 @@ def _plan_uniform(st: _State, *, accumulate: bool, target: float | None, cap: in
         new = _call_size(want, accumulate and not st.filling, chunk_spp) not in compiled
         if model.predict(want, new) > remaining:
             fill = fill_pass_size(remaining, model, accumulate=accumulate, chunk=chunk_spp,
-                                  compiled=compiled, largest=max(compiled), room=room)
+                                  compiled=compiled, largest=max(compiled), room=room,
+                                  total=total, alpha=qmc_rate(st.logs))
             if fill <= 0:
                 return (f"time budget {max_time_s:g} s: no pass fits the remaining "
                         f"{max(remaining, 0):.3g} s")
