@@ -56,6 +56,7 @@ from compare.experiment.tasks import CACHE_NOTE_PREFIX, encoding_study_record, v
 from compare.heuristic.render import render_heuristic
 from compare.metrics import compare_images
 from compare.reference import render_reference
+from compare.reference.passes import nearest_power_of_4
 from compare.reference.reference_cache import default_cache_dir
 from compare.report import write_report
 from compare.scene import files
@@ -89,6 +90,10 @@ def _reference_wall_s(r) -> float:
     if passes:
         return float(sum(passes))
     return float(r.wall_s)
+
+
+#: A convergence level has at most 1/LEVEL_SHARE of the reference's samples.
+LEVEL_SHARE = 4
 
 
 def _render_s(r) -> float:
@@ -137,7 +142,11 @@ def _convergence(scene, ref, seed: int, sdir: Path, rel: str, *, cache: bool, ca
     """
 
     convergence: list[ConvergenceLevel] = []
-    levels = [s for s in reference_levels(scene) if ref.spp is None or s < ref.spp]
+    # a level's ΔE against the reference measures the level's own error only where the
+    # reference has several times its samples (at a quarter, the reference's noise is a fifth
+    # of the difference's variance); levels closer to it are not rendered
+    levels = [s for s in reference_levels(scene)
+              if ref.spp is None or LEVEL_SHARE * 2 * nearest_power_of_4(s / 2) <= ref.spp]
     seen_spp: set[int] = set()
     level_results = []
     for i, spp in enumerate(levels):
