@@ -79,8 +79,9 @@ class MesaDraw:
         from OpenGL import GL, arrays, osmesa
 
         from compare.gl.render import _draw_meshes, _setup_lit
-        from compare.heuristic.render import _has_specular, workflow_encoder
+        from compare.heuristic.render import workflow_encoder
         from compare.heuristic.transform import look_at, perspective
+        from compare.scene.features import has_specular_term
         self.GL, self.osmesa, self._draw_meshes = GL, osmesa, _draw_meshes
         W, H = scene.image.width, scene.image.height
         cam = scene.camera
@@ -94,7 +95,7 @@ class MesaDraw:
                      np.ascontiguousarray(mesh.faces, dtype=np.uint32), 0)]
         self.set_material = _setup_lit(GL, scene, view, proj, workflow_encoder("linear"), shading=shading,
                                        specular="blinn", clamp=True, use_glsl=shading == "phong",
-                                       has_spec=_has_specular(scene))
+                                       has_spec=has_specular_term(scene))
 
     def draw(self):
         GL = self.GL

@@ -40,7 +40,8 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+# this checkout's package first (an installed one may be another checkout's), then the helpers here
+sys.path[:0] = [str(Path(__file__).resolve().parent.parent), str(Path(__file__).resolve().parent)]
 
 import numpy as np
 from bench_heuristic_vs_mesa import MesaDraw, latlong_sphere, ply_scene_file

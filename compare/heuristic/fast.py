@@ -347,41 +347,121 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     dr.eval(zbuf)
     dr.sync_thread()
     stamps["raster"] = time.perf_counter()
-    inputs = _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, param,
+    inputs = _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, mtab, mshin, lkw, param,
                            front_tri, None if fr.shading == "phong" else (front, back), tflat)
     outs, stamps = _outputs(fr, dr, Float, Int32, UInt32, UInt64, zbuf, inputs, stamps)
     stamps["raster_stats"] = raster_stats
     return outs, stamps
 
 
-def _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, param, front_tri, vertex_colours,
+class _QuadTable:
+    """Per-element attributes interleaved in 4-wide packets, for packet gathers.
+
+    ``channels`` (C arrays of one Dr.Jit type, each (n,)) are stored as ceil(C/4) quads per element
+    in one (n·4·Q,) buffer; :meth:`fetch` reads an element's quads with Q packet gathers (one
+    vector load and a transpose each) instead of C scalar gathers. The values are the stored ones
+    bit for bit: only the memory layout differs.
+    """
+
+    def __init__(self, dr, quad_type, channels):
+        from drjit.llvm import UInt32
+        self.quad_type, self.count = quad_type, len(channels)
+        self.quads = -(-self.count // 4)
+        value_type = type(channels[0])
+        n = dr.width(channels[0])
+        padded = list(channels) + [dr.zeros(value_type, n)] * (4 * self.quads - self.count)
+        self.buffer = dr.empty(value_type, 4 * self.quads * n)
+        i = dr.arange(UInt32, n) * self.quads
+        for q in range(self.quads):
+            dr.scatter(self.buffer, quad_type(*padded[4 * q:4 * q + 4]), i + q)
+
+    def fetch(self, dr, index):
+        """The C channels (a list) of the elements at ``index`` (UInt32)."""
+        out = []
+        for q in range(self.quads):
+            quad = dr.gather(self.quad_type, self.buffer, index * self.quads + q)
+            out.extend(quad[k] for k in range(4))
+        return out[:self.count]
+
+
+def _vertex_channels(fr, Pe, Ne, vertex_colours):
+    """Names and arrays of the per-vertex attributes the pixel kernel interpolates (``interp``)
+    and, for flat shading, those it reads at the provoking vertex (``flat``)."""
+    radial = fr.fog.enabled and fr.fog.distance == "radial"
+    interp = {}
+    if fr.shading == "phong" or radial:
+        interp.update({f"P{i}": Pe[i] for i in range(3)})
+    elif fr.fog.enabled:
+        interp["P2"] = Pe[2]
+    if fr.shading == "phong":
+        interp.update({f"N{i}": Ne[i] for i in range(3)})
+    flat = {}
+    if vertex_colours is not None:
+        front, back = vertex_colours
+        sides = {"f": front, "b": back} if fr.two_sided else {"f": front}
+        target = flat if fr.shading == "flat" else interp
+        for side, (prim, sec) in sides.items():
+            target.update({f"{side}p{i}": prim[i] for i in range(3)})
+            if fr.separate_specular:
+                target.update({f"{side}s{i}": sec[i] for i in range(3)})
+    return interp, flat
+
+
+def _tables(dr, FT, channels):
+    """A :class:`_QuadTable` of the named ``channels`` (None when there are none) and their names."""
+    from drjit.llvm import Array4f, Array4f64, Float
+    if not channels:
+        return None, ()
+    quad = Array4f if FT is Float else Array4f64
+    return _QuadTable(dr, quad, list(channels.values())), tuple(channels)
+
+
+def _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, mtab, mshin, lkw, param, front_tri, vertex_colours,
                   tv):
     """The per-frame arrays the pixel kernel gathers from (made once, outside the kernel), and the
     function that shades one covered pixel from its depth-buffer key (None: no triangle left
-    after clipping, nothing to gather from)."""
+    after clipping, nothing to gather from).
+
+    The attributes read together are packed in quads (:class:`_QuadTable`): per output triangle its
+    corners and orientation, per corner its window x, y and 1/w, per vertex what the shading
+    mode interpolates, per object its material (Phong shading)."""
     if fr.tri.shape[0] == 0:
         return None
+    from drjit.llvm import Array4f64, Array4u
     FT = _types(fr.dtype)
-    wx = Float64(_np(fr.win_v[:, 0], np.float64))
-    wy = Float64(_np(fr.win_v[:, 1], np.float64))
-    inv_w = Float64(_np(1.0 / fr.w_v.astype(np.float64), np.float64))
+    T = fr.tri.shape[0]
+    ti = dr.arange(UInt32, T) * 3
+    tri_table = _QuadTable(dr, Array4u, [dr.gather(UInt32, tv, ti + k) for k in range(3)]
+                           + [dr.select(front_tri, UInt32(1), UInt32(0))])
+    corner_table = _QuadTable(dr, Array4f64, [Float64(_np(fr.win_v[:, 0], np.float64)),
+                                              Float64(_np(fr.win_v[:, 1], np.float64)),
+                                              Float64(_np(1.0 / fr.w_v.astype(np.float64), np.float64))])
     Bf = None if fr.bary is None else Float64(_np(fr.bary, np.float64))
     parents = None if fr.bary is None else UInt32(_np(fr.parent, np.uint32))
     faces = None if fr.bary is None else UInt32(_np(fr.faces, np.uint32))
-    if vertex_colours is not None:
-        front, back = vertex_colours
+    interp_ch, flat_ch = _vertex_channels(fr, Pe, Ne, vertex_colours)
+    interp_table, interp_names = _tables(dr, FT, interp_ch)
+    flat_table, flat_names = _tables(dr, FT, flat_ch)
+    mat_table = None
+    if fr.shading == "phong":
+        mat_table, _ = _tables(dr, FT, {f"m{j}{i}": c[i] for j, c in enumerate(mtab) for i in range(3)}
+                               | {"shininess": mshin})
+    dr.eval(tri_table.buffer, corner_table.buffer, *(t.buffer for t in (interp_table, flat_table, mat_table)
+                                                     if t is not None))
     ops = DrJitOps()
 
     def shade(key, px, py):
         """Colour (3-tuple of FT) and object id of covered pixels (px, py: window pixel, y up)."""
         t = UInt32(key & ((1 << _TRI_BITS) - 1))
         PX, PY = Float64(px) + 0.5, Float64(py) + 0.5
-        corner = [dr.gather(UInt32, tv, t * 3 + k) for k in range(3)]
-        X = [dr.gather(Float64, wx, corner[k]) for k in range(3)]
-        Y = [dr.gather(Float64, wy, corner[k]) for k in range(3)]
+        c0, c1, c2, front_bits = tri_table.fetch(dr, t)
+        corner = [c0, c1, c2]
+        cw = [corner_table.fetch(dr, corner[k]) for k in range(3)]
+        X = [cw[k][0] for k in range(3)]
+        Y = [cw[k][1] for k in range(3)]
         # two divisions per pixel (float64 division is slow): 1/area there, 1/w per vertex in numpy
         lam = pixel_weights(X, Y, PX, PY, ops)
-        q = [lam[k] * dr.gather(Float64, inv_w, corner[k]) for k in range(3)]
+        q = [lam[k] * cw[k][2] for k in range(3)]
         inv_qs = 1.0 / (q[0] + q[1] + q[2])
         wts = [qk * inv_qs for qk in q]
         if Bf is not None:
@@ -392,36 +472,38 @@ def _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, pa
         else:
             parent = dr.gather(UInt32, parents, t)
             vid = [dr.gather(UInt32, faces, parent * 3 + j) for j in range(3)]
-        is_front = dr.gather(Bool, front_tri, t)
+        is_front = front_bits != 0
+        at = [{} if interp_table is None else dict(zip(interp_names, interp_table.fetch(dr, vid[j])))
+              for j in range(3)]
 
-        def interp(a):
-            return tuple(sum(pw[j] * dr.gather(FT, a[i], vid[j]) for j in range(3)) for i in range(3))
-
-        def interp1(a):
-            return sum(pw[j] * dr.gather(FT, a, vid[j]) for j in range(3))
+        def interp(prefix):
+            return tuple(sum(pw[j] * at[j][f"{prefix}{i}"] for j in range(3)) for i in range(3))
 
         # eye position: all of it for per-fragment lighting or radial fog, only z for eye-z fog
         if fr.shading == "phong" or (fr.fog.enabled and fr.fog.distance == "radial"):
-            P_px = interp(Pe)
+            P_px = interp("P")
         else:
-            P_px = (None, None, interp1(Pe[2]) if fr.fog.enabled else None)
+            P_px = (None, None, sum(pw[j] * at[j]["P2"] for j in range(3)) if fr.fog.enabled else None)
         obj = dr.gather(UInt32, vobj, vid[0])
         if fr.shading == "phong":
-            n_px = interp(Ne)
+            n_px = interp("N")
             if fr.two_sided:
                 n_px = tuple(dr.select(is_front, c, -c) for c in n_px)
-            prim, sec = light_vec(P_px, n_px, material(obj), fr.lights, **lkw)
+            m = mat_table.fetch(dr, obj)
+            mat = VecMaterial(*(tuple(m[3 * j:3 * j + 3]) for j in range(4)), m[12])
+            prim, sec = light_vec(P_px, n_px, mat, fr.lights, **lkw)
         else:
-            def pick(fc, bc):
+            def pick(name):
+                if fr.shading == "flat":      # provoking vertex: the last (GL_LAST_VERTEX_CONVENTION)
+                    last = dict(zip(flat_names, flat_table.fetch(dr, vid[2])))
+                    fc = tuple(last[f"f{name}{i}"] for i in range(3))
+                    bc = tuple(last[f"b{name}{i}"] for i in range(3)) if fr.two_sided else fc
+                else:
+                    fc = interp(f"f{name}")
+                    bc = interp(f"b{name}") if fr.two_sided else fc
                 return tuple(dr.select(is_front, f, b) for f, b in zip(fc, bc)) if fr.two_sided else fc
-            if fr.shading == "flat":      # provoking vertex: the last (GL_LAST_VERTEX_CONVENTION)
-                prim = pick(tuple(dr.gather(FT, c, vid[2]) for c in front[0]),
-                            tuple(dr.gather(FT, c, vid[2]) for c in back[0]))
-                sec = pick(tuple(dr.gather(FT, c, vid[2]) for c in front[1]),
-                           tuple(dr.gather(FT, c, vid[2]) for c in back[1]))
-            else:
-                prim = pick(interp(front[0]), interp(back[0]))
-                sec = pick(interp(front[1]), interp(back[1]))
+            prim = pick("p")
+            sec = pick("s") if fr.separate_specular else None
         col = tuple(p + s for p, s in zip(prim, sec)) if fr.separate_specular else prim
         fog = fr.fog
         if fog.enabled:
