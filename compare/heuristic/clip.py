@@ -69,6 +69,9 @@ def classify_faces(clip_v: np.ndarray, faces: np.ndarray):
     bits = (z + w < 0).view(np.uint8).copy()
     for k, d in enumerate((g - x, g + x, g - y, g + y), 1):
         bits |= (d < 0).view(np.uint8) << k
+    if not bits.any():                 # the common case: every vertex inside, no per-face gather
+        inside = np.ones(len(faces), dtype=bool)
+        return inside, ~inside, ~inside
     b = bits[faces]
     any_out = b[:, 0] | b[:, 1] | b[:, 2]
     all_out = b[:, 0] & b[:, 1] & b[:, 2]

@@ -287,8 +287,11 @@ def assemble(clip: np.ndarray, faces: np.ndarray, width: int, height: int):
     vp = viewport(width, height)
     scale, offset = vp.diagonal()[:3].astype(clip.dtype), vp[:3, 3].astype(clip.dtype)
     keep, xc, xp, xb = clip_faces(clip, faces)
+    win_v = np.empty((len(clip), 3), dtype=clip.dtype)
+    w = np.ascontiguousarray(clip[:, 3])
     with np.errstate(divide="ignore", invalid="ignore"):   # vertices behind the eye: only in clipped faces
-        win_v = clip[:, :3] / clip[:, 3:4] * scale + offset
+        for k in range(3):          # per column: the same operations as x / w * s + o, without strided reads
+            win_v[:, k] = np.ascontiguousarray(clip[:, k]) / w * scale[k] + offset[k]
     w_v = clip[:, 3]
     # the common case, every face inside: the faces themselves, no copy
     tri, parent = (faces, keep) if len(keep) == len(faces) else (faces[keep], keep)
