@@ -119,7 +119,8 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
         if name == "back" and len(tris):
             t = UInt32(_np(tris, np.uint32))
             g = lambda a, T=UInt32, t=t: dr.gather(T, a, t)
-            hidden, tiles = _hidden(dr, zbuf, width, height, g(x0u), g(y0u), g(bw), g(bh),
+            region = _frame_region(win_v, width, height)
+            hidden, tiles = _hidden(dr, zbuf, width, region, g(x0u), g(y0u), g(bw), g(bh),
                                     [g(z, Float64) for z in zw])
             keep = ~np.asarray(hidden).astype(bool)
             stats["back_faces_skipped"] = int(len(tris) - keep.sum())
@@ -140,10 +141,38 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
 TILE_LEVELS = (8, 32, 128)
 
 
-def _tile_max(dr, src, sw, sh, f):
-    """Maximum over f x f blocks of a (sh, sw) UInt64 array (row-major); the edge blocks repeat
-    the last row/column (which leaves the maximum unchanged). Returns (array, width, height)."""
+def _frame_region(win_v, width, height):
+    """The frame rectangle the hidden-face test needs: the bounding box of every window-space
+    corner (a superset of every triangle's pixel bounding box: a corner row that belongs to no
+    output triangle can only enlarge it), widened by a pixel for the rounding of the snapped
+    bounds, clipped to the frame, its corner moved down to a multiple of the coarsest tile side
+    (so that every level's tiles stay aligned with the frame's); the whole frame when a corner is
+    not finite. Returns (x, y, width, height) in px.
+
+    The pyramid is built over this rectangle only: at partial coverage most of the frame holds
+    no triangle, and a maximum over fewer pixels is no larger, so the test stays exact (every
+    fragment lies inside it).
+    """
+    # per column: a reduction over axis 0 of the strided (V, 2) view costs ~40x more
+    lo = np.array([win_v[:, k].min() for k in range(2)])
+    hi = np.array([win_v[:, k].max() for k in range(2)])
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        return 0, 0, width, height
+    step = TILE_LEVELS[-1]
+    x0, y0 = (max(int(np.floor(v)) - 1, 0) // step * step for v in lo)
+    x1 = min(int(np.ceil(hi[0])) + 1, width - 1)
+    y1 = min(int(np.ceil(hi[1])) + 1, height - 1)
+    if x1 < x0 or y1 < y0:
+        return 0, 0, width, height
+    return x0, y0, x1 - x0 + 1, y1 - y0 + 1
+
+
+def _tile_max(dr, src, sw, sh, f, base=0, stride=None):
+    """Maximum over f x f blocks of a (sh, sw) UInt64 array (row-major: element (y, x) at
+    ``base + y·stride + x``, stride sw by default); the edge blocks repeat the last row/column
+    (which leaves the maximum unchanged). Returns (array, width, height)."""
     from drjit.llvm import UInt32, UInt64
+    stride = sw if stride is None else stride
     tw, th = -(-sw // f), -(-sh // f)
     i = dr.arange(UInt32, tw * th)
     ty = i // tw
@@ -153,19 +182,21 @@ def _tile_max(dr, src, sw, sh, f):
         yy = dr.minimum(ty * f + dy, sh - 1)
         for dx in range(f):
             xx = dr.minimum(tx * f + dx, sw - 1)
-            v = dr.gather(UInt64, src, yy * sw + xx)
+            v = dr.gather(UInt64, src, base + yy * stride + xx)
             m = v if m is None else dr.maximum(m, v)
     dr.eval(m)
     return m, tw, th
 
 
-def _hidden(dr, zbuf, width, height, x0u, y0u, bw, bh, zw):
+def _hidden(dr, zbuf, width, region, x0u, y0u, bw, bh, zw):
     """Triangles none of whose fragments can pass the depth test against ``zbuf`` (a Bool per
     triangle given by its bounding box and vertex depths).
 
     Hierarchical-z: a maximum pyramid of the depth keys over 8, 32 and 128 px tiles; a triangle
     whose bounding box (bw x bh px from x0u, y0u) fits in a level's tile spans at most 2 x 2 of its
-    tiles. Returns (hidden, the finest level as (side, maxima, tiles per row, tile rows)).
+    tiles. The pyramid covers ``region`` (x, y, w, h px, :func:`_frame_region`) of the (·, width)
+    frame. Returns (hidden, the finest level as (side, maxima, tiles per row, tile rows, region x,
+    region y)).
     Its fragments' keys are at least ``lb << 31`` with lb the float32 bits of a lower bound
     of its window depth (the smallest vertex depth less 1e-12, far more than the float64 rounding
     of the interpolation, rounded down to float32, >= 0). If that is >= the maximum key of those
@@ -173,12 +204,16 @@ def _hidden(dr, zbuf, width, height, x0u, y0u, bw, bh, zw):
     skip is exact. Larger triangles are never skipped.
     """
     from drjit.llvm import Bool, Float, Float64, UInt32, UInt64
-    levels, src, sw, sh = [], zbuf, width, height
+    rx, ry, sw, sh = region
+    levels, src = [], zbuf
     prev = 1
     for side in TILE_LEVELS:
-        src, sw, sh = _tile_max(dr, src, sw, sh, side // prev)
+        first = prev == 1
+        src, sw, sh = _tile_max(dr, src, sw, sh, side // prev, base=ry * width + rx if first else 0,
+                                stride=width if first else None)
         levels.append((side, src, sw, sh))
         prev = side
+    x0u, y0u = x0u - rx, y0u - ry                            # region coordinates (x0u >= rx, y0u >= ry)
     zmin = dr.maximum(dr.minimum(dr.minimum(zw[0], zw[1]), zw[2]) - 1e-12, 0.0)
     zf = Float(zmin)                                         # round to nearest, then one step down
     bits = dr.reinterpret_array(UInt32, zf)
@@ -197,14 +232,14 @@ def _hidden(dr, zbuf, width, height, x0u, y0u, bw, bh, zw):
                                   dr.gather(UInt64, tmax, ty1 * tw + tx1, active=fits)))
         hidden |= fits & (lb >= m)
     dr.eval(hidden)
-    return hidden, levels[0]
+    return hidden, (*levels[0], rx, ry)
 
 
 def _rows(dr, tris, heights, zbuf, zread, width, setup):
     """Walk the bounding-box rows of triangles ``tris`` (one thread per row), atomically keeping
     the minimum (depth bits << 31 | triangle) per pixel in ``zbuf``; see :func:`rasterize_drjit`.
-    ``zread``: None, or (side, maxima, tiles per row, tile rows) of a depth-key maximum over
-    side x side px tiles that fragments must be below to try the atomic."""
+    ``zread``: None, or (side, maxima, tiles per row, tile rows, x, y of the tiled region) of a
+    depth-key maximum over side x side px tiles that fragments must be below to try the atomic."""
     from drjit.llvm import Float, Float64, Int64, UInt32, UInt64
     bw, x0u, y0u, base, sx, sy, inc, zw, inv_area = setup
     R = int(heights.sum())
@@ -224,9 +259,9 @@ def _rows(dr, tris, heights, zbuf, zread, width, setup):
     row_x0 = dr.gather(UInt32, x0u, t)
     row_pix = row_y * width + row_x0
     if zread is not None:
-        side, tiles, tw, _ = zread
+        side, tiles, tw, _, rx, ry = zread
         shift = side.bit_length() - 1                    # side is a power of two
-        row_tile = (row_y >> shift) * tw
+        row_tile = ((row_y - ry) >> shift) * tw
     tid = UInt64(t)
     # A triangle is convex, so its pixels on a row form one span: bound it per edge from
     # e + sx·ox > 0 (float64 quotients, widened by one pixel for their rounding; every pixel in
@@ -256,7 +291,7 @@ def _rows(dr, tris, heights, zbuf, zread, width, setup):
         key = (UInt64(dr.reinterpret_array(UInt32, zf)) << _TRI_BITS) | tid
         pix = row_pix + ox
         if zread is not None:
-            ok &= key < dr.gather(UInt64, tiles, row_tile + ((row_x0 + ox) >> shift), active=ok)
+            ok &= key < dr.gather(UInt64, tiles, row_tile + ((row_x0 + ox - rx) >> shift), active=ok)
         # Direct atomics: the default (Expand) mode clears and reduces a private copy of the
         # depth buffer per thread, which costs more than the conflicts it avoids here
         dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, pix, active=ok, mode=dr.ReduceMode.Direct)
