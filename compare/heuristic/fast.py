@@ -170,19 +170,30 @@ def _frame_region(win_v, width, height):
 def _tile_max(dr, src, sw, sh, f, base=0, stride=None):
     """Maximum over f x f blocks of a (sh, sw) UInt64 array (row-major: element (y, x) at
     ``base + y·stride + x``, stride sw by default); the edge blocks repeat the last row/column
-    (which leaves the maximum unchanged). Returns (array, width, height)."""
-    from drjit.llvm import UInt32, UInt64
+    (which leaves the maximum unchanged). Returns (array, width, height).
+
+    Where every block row is an aligned run of ``f`` elements inside its array row (base and
+    stride multiples of f, the last block ending inside the row), each is read as one packet of
+    f values (one vector load instead of f gathers; a last block may then take in up to f - 1
+    elements right of the array, which can only raise its maximum: the hidden-face test using it
+    stays exact).
+    """
+    from drjit.llvm import ArrayXu64, UInt32, UInt64
     stride = sw if stride is None else stride
     tw, th = -(-sw // f), -(-sh // f)
     i = dr.arange(UInt32, tw * th)
     ty = i // tw
     tx = i - ty * tw
+    packets = f in (2, 4, 8, 16) and base % f == 0 and stride % f == 0 and base % stride + tw * f <= stride
     m = None
     for dy in range(f):
         yy = dr.minimum(ty * f + dy, sh - 1)
-        for dx in range(f):
-            xx = dr.minimum(tx * f + dx, sw - 1)
-            v = dr.gather(UInt64, src, base + yy * stride + xx)
+        if packets:
+            row = dr.gather(ArrayXu64, src, (base + yy * stride) // f + tx, shape=(f, tw * th))
+            vals = [row[dx] for dx in range(f)]
+        else:
+            vals = [dr.gather(UInt64, src, base + yy * stride + dr.minimum(tx * f + dx, sw - 1)) for dx in range(f)]
+        for v in vals:
             m = v if m is None else dr.maximum(m, v)
     dr.eval(m)
     return m, tw, th
