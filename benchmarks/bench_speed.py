@@ -14,7 +14,11 @@ distance (the near plane always in front of the sphere, so nothing is clipped):
 Each case: two warm-up calls of each renderer, then ``--repeats`` rounds, each timing one
 ``render_heuristic`` call and then one Mesa ``glClear`` + draw + ``glFinish`` (the float buffer
 copied out by OSMesa), so both see the same load. Reported: the median of each side, the ratio
-of the medians and the median of the per-round ratios.
+of the medians, the median of the per-round ratios, and where the heuristic's call goes (the
+median over the rounds of each step in ``extras``: ``vertex_s`` the numpy vertex stage and
+clipping, ``lighting_s`` per-vertex lighting, ``raster_s`` visibility, ``shade_s`` the
+full-frame pixel kernel with the outputs; "rest" is the call less those: argument checks, the
+geometry-cache look-up, result packaging).
 
 Part 2, comparison. A render-like pair (:func:`bench_metrics.make_pair`) at each ``--sizes``
 (W×H), timed in interleaved rounds: colour-science's ``XYZ_to_Lab`` of both images and
@@ -48,6 +52,10 @@ from bench_heuristic_vs_mesa import MesaDraw, latlong_sphere, ply_scene_file
 
 #: camera distance (sphere of radius 1, fov_y 45°) and near plane for each coverage
 COVERAGES = {"small": (10.0, 0.5), "partial": (3.2, 0.5), "full": (1.5, 0.3)}
+#: the heuristic's steps reported per case (``extras`` keys), in pipeline order
+STEPS = ("vertex_s", "lighting_s", "raster_s", "shade_s", "rest_s", "prepare_s")
+#: a load average above this (on 2 cores) means the machine was not quiet
+QUIET_LOAD = 1.5
 
 
 def _load() -> str:
@@ -85,10 +93,11 @@ def renderer_case(scene, shading: str, repeats: int) -> dict:
     """One grid cell: ``render_heuristic`` (geometry from the cache) vs one Mesa frame."""
     from compare.heuristic import render_heuristic
     from compare.scene.meshes import object_mesh
-    last = {}
+    last, steps = {}, []
 
     def ours():
         last["r"] = render_heuristic(scene, shading=shading)
+        steps.append({k: v for k, v in last["r"].extras.items() if k.endswith("_s")})
 
     mesa = MesaDraw(scene, object_mesh(scene, 0), shading)
     try:
@@ -97,11 +106,14 @@ def renderer_case(scene, shading: str, repeats: int) -> dict:
         mesa.close()
     r = last["r"]
     h, m = statistics.median(t["heuristic"]), statistics.median(t["mesa"])
+    timed = steps[-len(t["heuristic"]):]                  # the rounds, not the warm-up calls
+    step_ms = {k: 1e3 * statistics.median(s[k] for s in timed) for k in timed[0]}
+    inside = sum(step_ms.get(k, 0.0) for k in ("vertex_s", "lighting_s", "raster_s", "shade_s"))
+    step_ms["rest_s"] = 1e3 * h - inside - step_ms.get("prepare_s", 0.0)
     return {"heuristic_ms": 1e3 * h, "mesa_ms": 1e3 * m, "ratio": h / m,
             "paired_ratio": statistics.median(a / b for a, b in zip(t["heuristic"], t["mesa"])),
             "coverage_fraction": float((r.object_id >= 0).mean()),
-            "steps_ms": {k: 1e3 * v for k, v in r.extras.items() if k.endswith("_s")},
-            "load": os.getloadavg()[0]}
+            "steps_ms": step_ms, "load": os.getloadavg()[0]}
 
 
 def renderer_grid(args) -> list[dict]:
@@ -115,10 +127,12 @@ def renderer_grid(args) -> list[dict]:
                     row = renderer_case(scene, shading, args.repeats)
                     row.update(triangles=n, coverage=cov, shading=shading)
                     rows.append(row)
+                    st = row["steps_ms"]
                     print(f"{n:>7,} tris {cov:7s} ({row['coverage_fraction']:4.0%}) {shading:7s} "
                           f"heuristic {row['heuristic_ms']:6.1f} ms  Mesa {row['mesa_ms']:6.1f} ms  "
-                          f"ratio {row['ratio']:.2f} (per round {row['paired_ratio']:.2f})  "
-                          f"load {row['load']:.1f}", flush=True)
+                          f"ratio {row['ratio']:.2f} (per round {row['paired_ratio']:.2f})  steps ms: "
+                          + " ".join(f"{k[:-2]} {st.get(k, 0.0):.1f}" for k in STEPS)
+                          + f"  load {row['load']:.1f}", flush=True)
     print(f"renderers, load average after: {_load()}", flush=True)
     return rows
 
@@ -173,6 +187,28 @@ def comparison_sizes(args) -> list[dict]:
     return rows
 
 
+def markdown(out: dict) -> str:
+    """The run's tables in Markdown (renderers with the heuristic's steps; comparison vs colour-science)."""
+    lines = []
+    if out.get("renderers"):
+        lines += ["| triangles | coverage | shading | heuristic ms | Mesa ms | ratio (per round) | "
+                  + " | ".join(k[:-2] for k in STEPS) + " | load |",
+                  "|---" * (7 + len(STEPS)) + "|"]
+        for r in out["renderers"]:
+            st = r["steps_ms"]
+            lines.append(f"| {r['triangles']:,} | {r['coverage']} ({r['coverage_fraction']:.0%}) | {r['shading']} | "
+                         f"{r['heuristic_ms']:.1f} | {r['mesa_ms']:.1f} | **{r['ratio']:.2f}** ({r['paired_ratio']:.2f}) | "
+                         + " | ".join(f"{st.get(k, 0.0):.1f}" for k in STEPS) + f" | {r['load']:.1f} |")
+    if out.get("comparison"):
+        keys = list(out["comparison"][0]["median_s"])
+        lines += ["", "| size | " + " | ".join(f"{k} ms (× colour)" for k in keys) + " | load |",
+                  "|---" * (len(keys) + 2) + "|"]
+        for r in out["comparison"]:
+            lines.append(f"| {r['size']} | " + " | ".join(
+                f"{1e3 * r['median_s'][k]:.0f} ({r['vs_colour'][k]:.2f})" for k in keys) + f" | {r['load']:.1f} |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
@@ -180,9 +216,9 @@ def main(argv=None) -> int:
     ap.add_argument("--size", type=int, default=1024)
     ap.add_argument("--repeats", type=int, default=9, help="interleaved rounds per renderer case")
     ap.add_argument("--comparison-repeats", type=int, default=5, help="interleaved rounds per image size")
-    ap.add_argument("--triangles", type=int, nargs="+", default=[4096, 262144])
+    ap.add_argument("--triangles", type=int, nargs="+", default=[4096, 65536, 262144])
     ap.add_argument("--coverage", nargs="+", default=list(COVERAGES), choices=list(COVERAGES))
-    ap.add_argument("--shading", nargs="+", default=["gouraud", "phong"])
+    ap.add_argument("--shading", nargs="+", default=["flat", "gouraud", "phong"])
     ap.add_argument("--sizes", nargs="+", default=["512x384", "1024x768", "2048x1536"])
     ap.add_argument("--no-flip", action="store_true", help="leave out the FLIP package and FLIP in compare_images")
     ap.add_argument("--only", choices=("renderers", "comparison"), default=None)
@@ -192,6 +228,8 @@ def main(argv=None) -> int:
         args.repeats = 5
         args.comparison_repeats = 3
         args.coverage = ["partial", "full"]
+        args.triangles = [4096, 262144]
+        args.shading = ["gouraud", "phong"]
         args.sizes = ["1024x768"]
     print(f"machine: {os.cpu_count()} cores, {os.uname().machine}; uptime: {os.popen('uptime').read().strip()}",
           flush=True)
@@ -201,6 +239,11 @@ def main(argv=None) -> int:
     if args.only != "renderers":
         out["comparison"] = comparison_sizes(args)
     print(f"uptime: {os.popen('uptime').read().strip()}")
+    print()
+    print(markdown(out))
+    loads = [r["load"] for part in out.values() for r in part]
+    if loads and max(loads) > QUIET_LOAD:
+        print(f"\nNOT a quiet machine: load average up to {max(loads):.1f} (> {QUIET_LOAD}) during the run")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=1)

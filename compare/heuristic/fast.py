@@ -56,19 +56,25 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
 
     Returns
     -------
-    zbuf : (width·height,) UInt64 keys (depth bits << 31 | triangle), ``_EMPTY`` where uncovered
-    (pixel index = y·width + x, window y up); front : (T,) Bool, counter-clockwise on the snapped grid;
+    zbuf : (rw·rh,) UInt64 keys (depth bits << 31 | triangle), ``_EMPTY`` where uncovered, over
+    the rectangle ``region`` = (rx, ry, rw, rh) of :func:`_frame_region` (pixel (x, y), window y
+    up, at (y - ry)·rw + x - rx; every pixel outside it is uncovered); front : (T,) Bool,
+    counter-clockwise on the snapped grid;
     stats : rows walked per pass and back faces skipped (ints); tflat : (3T,) UInt32 ``tri`` as
-    given to the kernels (row-major), for the pixel stage to gather from.
+    given to the kernels (row-major), for the pixel stage to gather from; region : the depth
+    buffer's (rx, ry, rw, rh) px.
     """
     import drjit as dr
     from drjit.llvm import Bool, Float64, Int64, UInt32, UInt64
 
     T = tri.shape[0]
-    zbuf = dr.full(UInt64, int(_EMPTY), width * height)
     stats = {"front_rows": 0, "back_rows": 0, "back_faces_skipped": 0}
     if T == 0:
-        return zbuf, Bool(), stats, UInt32()
+        return dr.full(UInt64, int(_EMPTY), 1), Bool(), stats, UInt32(), (0, 0, 1, 1)
+    # the depth buffer covers the triangles' rectangle only: its clear, the hidden-face pyramid and
+    # the pixel kernel's reads then scale with the object's extent on screen, not with the frame
+    region = _frame_region(win_v, width, height)
+    zbuf = dr.full(UInt64, int(_EMPTY), region[2] * region[3])
     if T >= 1 << _TRI_BITS:
         raise ValueError(f"too many triangles ({T}); at most {1 << _TRI_BITS}")
     wv = [Float64(_np(win_v[:, i], np.float64)) for i in range(3)]
@@ -119,8 +125,7 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
         if name == "back" and len(tris):
             t = UInt32(_np(tris, np.uint32))
             g = lambda a, T=UInt32, t=t: dr.gather(T, a, t)
-            region = _frame_region(win_v, width, height)
-            hidden, tiles = _hidden(dr, zbuf, width, region, g(x0u), g(y0u), g(bw), g(bh),
+            hidden, tiles = _hidden(dr, zbuf, region, g(x0u), g(y0u), g(bw), g(bh),
                                     [g(z, Float64) for z in zw])
             keep = ~np.asarray(hidden).astype(bool)
             stats["back_faces_skipped"] = int(len(tris) - keep.sum())
@@ -131,9 +136,9 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
         # back-face fragments skip the atomic where the key is >= the maximum of their 8 x 8 px
         # tile (exact: such a fragment cannot pass GL_LESS; a 1/64-size array stays in cache)
         zread = None if group is front_np else tiles
-        _rows(dr, tris.astype(np.uint32), bh_np[tris], zbuf, zread, width,
+        _rows(dr, tris.astype(np.uint32), bh_np[tris], zbuf, zread, region,
               (bw, x0u, y0u, base, sx, sy, inc, zw, inv_area))
-    return zbuf, front, stats, tflat
+    return zbuf, front, stats, tflat, region
 
 
 #: Tile sides (px) of the depth-buffer maximum pyramid: each level is the maximum over
@@ -142,29 +147,26 @@ TILE_LEVELS = (8, 32, 128)
 
 
 def _frame_region(win_v, width, height):
-    """The frame rectangle the hidden-face test needs: the bounding box of every window-space
+    """The rectangle of the frame the depth buffer covers: the bounding box of every window-space
     corner (a superset of every triangle's pixel bounding box: a corner row that belongs to no
     output triangle can only enlarge it), widened by a pixel for the rounding of the snapped
-    bounds, clipped to the frame, its corner moved down to a multiple of the coarsest tile side
-    (so that every level's tiles stay aligned with the frame's); the whole frame when a corner is
-    not finite. Returns (x, y, width, height) in px.
+    bounds, clipped to the frame; the whole frame when a corner is not finite. Its width is
+    rounded up to a multiple of 8 (the pyramid's packet reads; columns right of the frame stay
+    empty). Returns (x, y, width, height) in px.
 
-    The pyramid is built over this rectangle only: at partial coverage most of the frame holds
-    no triangle, and a maximum over fewer pixels is no larger, so the test stays exact (every
-    fragment lies inside it).
+    Every fragment lies inside it, so a depth buffer over it holds the same keys; the
+    hidden-face pyramid built over it has maxima no larger than over the frame, so that test
+    stays exact.
     """
     # per column: a reduction over axis 0 of the strided (V, 2) view costs ~40x more
     lo = np.array([win_v[:, k].min() for k in range(2)])
     hi = np.array([win_v[:, k].max() for k in range(2)])
-    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-        return 0, 0, width, height
-    step = TILE_LEVELS[-1]
-    x0, y0 = (max(int(np.floor(v)) - 1, 0) // step * step for v in lo)
-    x1 = min(int(np.ceil(hi[0])) + 1, width - 1)
-    y1 = min(int(np.ceil(hi[1])) + 1, height - 1)
-    if x1 < x0 or y1 < y0:
-        return 0, 0, width, height
-    return x0, y0, x1 - x0 + 1, y1 - y0 + 1
+    x0, y0, x1, y1 = 0, 0, width - 1, height - 1
+    if np.isfinite(lo).all() and np.isfinite(hi).all():
+        x0, y0 = (min(max(int(np.floor(v)) - 1, 0), n - 1) for v, n in zip(lo, (width, height)))
+        x1 = max(min(int(np.ceil(hi[0])) + 1, width - 1), x0)
+        y1 = max(min(int(np.ceil(hi[1])) + 1, height - 1), y0)
+    return x0, y0, -(-(x1 - x0 + 1) // 8) * 8, y1 - y0 + 1
 
 
 def _tile_max(dr, src, sw, sh, f, base=0, stride=None):
@@ -199,14 +201,14 @@ def _tile_max(dr, src, sw, sh, f, base=0, stride=None):
     return m, tw, th
 
 
-def _hidden(dr, zbuf, width, region, x0u, y0u, bw, bh, zw):
+def _hidden(dr, zbuf, region, x0u, y0u, bw, bh, zw):
     """Triangles none of whose fragments can pass the depth test against ``zbuf`` (a Bool per
     triangle given by its bounding box and vertex depths).
 
     Hierarchical-z: a maximum pyramid of the depth keys over 8, 32 and 128 px tiles; a triangle
     whose bounding box (bw x bh px from x0u, y0u) fits in a level's tile spans at most 2 x 2 of its
-    tiles. The pyramid covers ``region`` (x, y, w, h px, :func:`_frame_region`) of the (·, width)
-    frame. Returns (hidden, the finest level as (side, maxima, tiles per row, tile rows, region x,
+    tiles. The pyramid covers ``region`` (x, y, w, h px, :func:`_frame_region`), the depth
+    buffer's rectangle. Returns (hidden, the finest level as (side, maxima, tiles per row, tile rows, region x,
     region y)).
     Its fragments' keys are at least ``lb << 31`` with lb the float32 bits of a lower bound
     of its window depth (the smallest vertex depth less 1e-12, far more than the float64 rounding
@@ -219,9 +221,7 @@ def _hidden(dr, zbuf, width, region, x0u, y0u, bw, bh, zw):
     levels, src = [], zbuf
     prev = 1
     for side in TILE_LEVELS:
-        first = prev == 1
-        src, sw, sh = _tile_max(dr, src, sw, sh, side // prev, base=ry * width + rx if first else 0,
-                                stride=width if first else None)
+        src, sw, sh = _tile_max(dr, src, sw, sh, side // prev)
         levels.append((side, src, sw, sh))
         prev = side
     x0u, y0u = x0u - rx, y0u - ry                            # region coordinates (x0u >= rx, y0u >= ry)
@@ -246,11 +246,12 @@ def _hidden(dr, zbuf, width, region, x0u, y0u, bw, bh, zw):
     return hidden, (*levels[0], rx, ry)
 
 
-def _rows(dr, tris, heights, zbuf, zread, width, setup):
+def _rows(dr, tris, heights, zbuf, zread, region, setup):
     """Walk the bounding-box rows of triangles ``tris`` (one thread per row), atomically keeping
     the minimum (depth bits << 31 | triangle) per pixel in ``zbuf``; see :func:`rasterize_drjit`.
     ``zread``: None, or (side, maxima, tiles per row, tile rows, x, y of the tiled region) of a
-    depth-key maximum over side x side px tiles that fragments must be below to try the atomic."""
+    depth-key maximum over side x side px tiles that fragments must be below to try the atomic.
+    ``region``: the depth buffer's rectangle (x, y, w, h px)."""
     from drjit.llvm import Float, Float64, Int64, UInt32, UInt64
     bw, x0u, y0u, base, sx, sy, inc, zw, inv_area = setup
     R = int(heights.sum())
@@ -268,9 +269,10 @@ def _rows(dr, tris, heights, zbuf, zread, width, setup):
     bwt = dr.gather(UInt32, bw, t)
     row_y = dr.gather(UInt32, y0u, t) + oy
     row_x0 = dr.gather(UInt32, x0u, t)
-    row_pix = row_y * width + row_x0
+    rx, ry, rw, _ = region
+    row_pix = (row_y - ry) * rw + (row_x0 - rx)
     if zread is not None:
-        side, tiles, tw, _, rx, ry = zread
+        side, tiles, tw = zread[:3]
         shift = side.bit_length() - 1                    # side is a power of two
         row_tile = ((row_y - ry) >> shift) * tw
     tid = UInt64(t)
@@ -389,13 +391,13 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     dr.sync_thread()                               # kernels run asynchronously: wait, then stamp
     stamps = {"lighting": time.perf_counter()}     # wall time at the end of each evaluated step
 
-    zbuf, front_tri, raster_stats, tflat = rasterize_drjit(fr.win_v, fr.tri, W, H)
+    zbuf, front_tri, raster_stats, tflat, region = rasterize_drjit(fr.win_v, fr.tri, W, H)
     dr.eval(zbuf)
     dr.sync_thread()
     stamps["raster"] = time.perf_counter()
     inputs = _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, mtab, mshin, lkw, param,
                            front_tri, None if fr.shading == "phong" else (front, back), tflat)
-    outs, stamps = _outputs(fr, dr, Float, Int32, UInt32, UInt64, zbuf, inputs, stamps)
+    outs, stamps = _outputs(fr, dr, Float, Int32, UInt32, UInt64, (zbuf, region), inputs, stamps)
     stamps["raster_stats"] = raster_stats
     return outs, stamps
 
@@ -598,7 +600,9 @@ def _outputs(fr, dr, Float, Int32, UInt32, UInt64, zbuf, shade, stamps):
     i = dr.arange(UInt32, N)
     y = i // W                                         # window y is up
     x = i - y * W
-    key = dr.gather(UInt64, zbuf, i)
+    zbuf, (rx, ry, rw, rh) = zbuf
+    inside = (x >= rx) & (x < rx + rw) & (y >= ry) & (y < ry + rh)
+    key = dr.select(inside, dr.gather(UInt64, zbuf, (y - ry) * rw + (x - rx), active=inside), int(_EMPTY))
     covered = key != int(_EMPTY)
 
     def covered_fn(key, x, y):
