@@ -37,6 +37,7 @@ class RenderResult:
         background.
     xyz
         (H, W, 3) float32 CIE 1931 XYZ, display white Y = 1 (the colour seam, docs/design.md §6).
+        None only where the caller left it out (``render_heuristic(..., xyz=False)``).
     wall_s
         Wall time of the render in seconds (one call; timing studies repeat calls).
     settings
@@ -53,7 +54,7 @@ class RenderResult:
 
     framebuffer: np.ndarray
     object_id: np.ndarray
-    xyz: np.ndarray
+    xyz: np.ndarray | None
     wall_s: float
     settings: dict[str, Any]
     renderer: str = "heuristic"

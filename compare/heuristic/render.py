@@ -171,7 +171,8 @@ def _backend(name: str) -> str:
 def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = "linear",
                      specular: str | None = None, tessellation: int | None = None,
                      dtype: str = "float32", clamp: bool = True, meshes=None,
-                     backend: str = "auto", geometry_cache=None, kernel_timing: bool = False) -> RenderResult:
+                     backend: str = "auto", geometry_cache=None, kernel_timing: bool = False,
+                     xyz: bool = True) -> RenderResult:
     """Render ``scene`` as OpenGL 2.1 fixed function would (GL 2.1 spec §2.11-§3.10; docs/heuristic.md).
 
     Parameters
@@ -198,6 +199,9 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     backend : "numpy" (reference implementation), "drjit" (the same kernels fused by Dr.Jit LLVM,
         multi-threaded) or "auto" (Dr.Jit when its LLVM backend is usable, else numpy). Both give the same coverage
         and colours to float rounding (tests/test_heuristic_backends.py).
+    xyz : False leaves out the XYZ image (``xyz`` is None, ``left_out["xyz"]`` says so): a caller
+        that needs only the frame a GL draw gives (framebuffer and ids) saves the pass that writes
+        it (a quarter to a half of a 1024² call at partial coverage).
 
     Returns
     -------
@@ -215,6 +219,8 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     (:func:`compare.scene.geometry.zero_area_faces`).
     """
     _check_args(shading, workflow, specular, dtype, tessellation, scene.objects)
+    if not isinstance(xyz, bool):
+        raise InputError(f"xyz={xyz!r}: allowed True or False")
     backend = _backend(backend)
     t_prepare = time.perf_counter()
     if meshes is None:
@@ -224,10 +230,10 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     fb, oid, extras = _render(scene, soup, shading=shading, workflow=workflow,
                               specular=specular or scene.light_model.specular,
                               dtype=np.dtype(dtype).type, clamp=clamp, backend=backend,
-                              kernel_timing=kernel_timing)
-    xyz = extras.pop("xyz", None)
-    if xyz is None:
-        xyz = display_xyz(fb, workflow, clamp)
+                              kernel_timing=kernel_timing, want_xyz=xyz)
+    xyz_image = extras.pop("xyz", None)
+    if xyz and xyz_image is None:
+        xyz_image = display_xyz(fb, workflow, clamp)
     wall = time.perf_counter() - t_start
     non_finite = extras.get("non_finite")      # the Dr.Jit shading kernel counts them itself
     if non_finite is None:
@@ -238,13 +244,13 @@ def render_heuristic(scene: Scene, *, shading: str = "gouraud", workflow: str = 
     if non_finite:
         warnings.warn(f"render_heuristic({scene.name}): {non_finite} pixels have non-finite values",
                       NumericalWarning, stacklevel=2)
-    left_out = {}
+    left_out = {} if xyz else {"xyz": "not asked for (xyz=False)"}
     if not scene.fog.enabled:
         left_out["fog"] = "scene has no fog"
     if not has_specular_term(scene):
         left_out["specular"] = "every Ks (or every light's specular) is 0"
     return RenderResult(
-        framebuffer=fb, object_id=oid, xyz=xyz, wall_s=wall,
+        framebuffer=fb, object_id=oid, xyz=xyz_image, wall_s=wall,
         settings={"shading": shading, "workflow": workflow, "specular": specular or scene.light_model.specular,
                       "tessellation": tessellation, "dtype": dtype, "clamp": clamp},
         renderer="heuristic", left_out=left_out, extras=extras)
@@ -385,7 +391,7 @@ def build_frame(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dt
 
 
 def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype, clamp, backend,
-            kernel_timing=False):
+            kernel_timing=False, want_xyz=True):
     W, H = scene.image.width, scene.image.height
     extras: dict = {"n_triangles": len(soup.faces), "backend": backend}
     if len(soup.faces) == 0:
@@ -399,7 +405,7 @@ def _render(scene: Scene, soup: MeshSoup, *, shading, workflow, specular, dtype,
     t1 = time.perf_counter()
     if backend == "drjit":
         from .fast import shade_frame_drjit
-        fr = replace(fr, xyz_matrix=SRGB_TO_XYZ if workflow == "linear" else None)
+        fr = replace(fr, xyz_matrix=SRGB_TO_XYZ if workflow == "linear" and want_xyz else None)
         fb, oid, more = shade_frame_drjit(fr, kernel_timing=kernel_timing)
         extras.update(more)
     else:
