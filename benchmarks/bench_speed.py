@@ -12,8 +12,9 @@ distance (the near plane always in front of the sphere, so nothing is clipped):
 * ``full``: eye at 1.5 (every pixel covered).
 
 Each case: two warm-up calls of each renderer, then ``--repeats`` rounds, each timing one
-``render_heuristic`` call and then one Mesa ``glClear`` + draw + ``glFinish`` (the float buffer
-copied out by OSMesa), so both see the same load. Reported: the median of each side, the ratio
+``render_heuristic`` call, one with ``xyz=False`` (the frame a GL draw gives: framebuffer and ids,
+no XYZ image) and then one Mesa ``glClear`` + draw + ``glFinish`` (the float buffer copied out by
+OSMesa), so all see the same load. Reported: the median of each side, the ratio
 of the medians, the median of the per-round ratios, and where the heuristic's call goes (the
 median over the rounds of each step in ``extras``: ``vertex_s`` the numpy vertex stage and
 clipping, ``lighting_s`` per-vertex lighting, ``raster_s`` visibility, ``shade_s`` the
@@ -99,19 +100,24 @@ def renderer_case(scene, shading: str, repeats: int) -> dict:
         last["r"] = render_heuristic(scene, shading=shading)
         steps.append({k: v for k, v in last["r"].extras.items() if k.endswith("_s")})
 
+    def frame_only():           # what a GL draw gives: framebuffer and ids, no XYZ image
+        render_heuristic(scene, shading=shading, xyz=False)
+
     mesa = MesaDraw(scene, object_mesh(scene, 0), shading)
     try:
-        t = _rounds({"heuristic": ours, "mesa": mesa.draw}, repeats)
+        t = _rounds({"heuristic": ours, "frame_only": frame_only, "mesa": mesa.draw}, repeats)
     finally:
         mesa.close()
     r = last["r"]
-    h, m = statistics.median(t["heuristic"]), statistics.median(t["mesa"])
+    h, m, f = (statistics.median(t[k]) for k in ("heuristic", "mesa", "frame_only"))
     timed = steps[-len(t["heuristic"]):]                  # the rounds, not the warm-up calls
     step_ms = {k: 1e3 * statistics.median(s[k] for s in timed) for k in timed[0]}
     inside = sum(step_ms.get(k, 0.0) for k in ("vertex_s", "lighting_s", "raster_s", "shade_s"))
     step_ms["rest_s"] = 1e3 * h - inside - step_ms.get("prepare_s", 0.0)
     return {"heuristic_ms": 1e3 * h, "mesa_ms": 1e3 * m, "ratio": h / m,
             "paired_ratio": statistics.median(a / b for a, b in zip(t["heuristic"], t["mesa"])),
+            "frame_only_ms": 1e3 * f, "frame_only_ratio": f / m,
+            "frame_only_paired_ratio": statistics.median(a / b for a, b in zip(t["frame_only"], t["mesa"])),
             "coverage_fraction": float((r.object_id >= 0).mean()),
             "steps_ms": step_ms, "load": os.getloadavg()[0]}
 
@@ -130,7 +136,8 @@ def renderer_grid(args) -> list[dict]:
                     st = row["steps_ms"]
                     print(f"{n:>7,} tris {cov:7s} ({row['coverage_fraction']:4.0%}) {shading:7s} "
                           f"heuristic {row['heuristic_ms']:6.1f} ms  Mesa {row['mesa_ms']:6.1f} ms  "
-                          f"ratio {row['ratio']:.2f} (per round {row['paired_ratio']:.2f})  steps ms: "
+                          f"ratio {row['ratio']:.2f} (per round {row['paired_ratio']:.2f}), without XYZ "
+                          f"{row['frame_only_ms']:.1f} ms ratio {row['frame_only_ratio']:.2f}  steps ms: "
                           + " ".join(f"{k[:-2]} {st.get(k, 0.0):.1f}" for k in STEPS)
                           + f"  load {row['load']:.1f}", flush=True)
     print(f"renderers, load average after: {_load()}", flush=True)
@@ -192,12 +199,13 @@ def markdown(out: dict) -> str:
     lines = []
     if out.get("renderers"):
         lines += ["| triangles | coverage | shading | heuristic ms | Mesa ms | ratio (per round) | "
-                  + " | ".join(k[:-2] for k in STEPS) + " | load |",
-                  "|---" * (7 + len(STEPS)) + "|"]
+                  "without XYZ ms | ratio (per round) | " + " | ".join(k[:-2] for k in STEPS) + " | load |",
+                  "|---" * (9 + len(STEPS)) + "|"]
         for r in out["renderers"]:
             st = r["steps_ms"]
             lines.append(f"| {r['triangles']:,} | {r['coverage']} ({r['coverage_fraction']:.0%}) | {r['shading']} | "
                          f"{r['heuristic_ms']:.1f} | {r['mesa_ms']:.1f} | **{r['ratio']:.2f}** ({r['paired_ratio']:.2f}) | "
+                         f"{r['frame_only_ms']:.1f} | **{r['frame_only_ratio']:.2f}** ({r['frame_only_paired_ratio']:.2f}) | "
                          + " | ".join(f"{st.get(k, 0.0):.1f}" for k in STEPS) + f" | {r['load']:.1f} |")
     if out.get("comparison"):
         keys = list(out["comparison"][0]["median_s"])
