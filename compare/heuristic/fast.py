@@ -56,19 +56,25 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
 
     Returns
     -------
-    zbuf : (width·height,) UInt64 keys (depth bits << 31 | triangle), ``_EMPTY`` where uncovered
-    (pixel index = y·width + x, window y up); front : (T,) Bool, counter-clockwise on the snapped grid;
+    zbuf : (rw·rh,) UInt64 keys (depth bits << 31 | triangle), ``_EMPTY`` where uncovered, over
+    the rectangle ``region`` = (rx, ry, rw, rh) of :func:`_frame_region` (pixel (x, y), window y
+    up, at (y - ry)·rw + x - rx; every pixel outside it is uncovered); front : (T,) Bool,
+    counter-clockwise on the snapped grid;
     stats : rows walked per pass and back faces skipped (ints); tflat : (3T,) UInt32 ``tri`` as
-    given to the kernels (row-major), for the pixel stage to gather from.
+    given to the kernels (row-major), for the pixel stage to gather from; region : the depth
+    buffer's (rx, ry, rw, rh) px.
     """
     import drjit as dr
     from drjit.llvm import Bool, Float64, Int64, UInt32, UInt64
 
     T = tri.shape[0]
-    zbuf = dr.full(UInt64, int(_EMPTY), width * height)
     stats = {"front_rows": 0, "back_rows": 0, "back_faces_skipped": 0}
     if T == 0:
-        return zbuf, Bool(), stats, UInt32()
+        return dr.full(UInt64, int(_EMPTY), 1), Bool(), stats, UInt32(), (0, 0, 1, 1)
+    # the depth buffer covers the triangles' rectangle only: its clear, the hidden-face pyramid and
+    # the pixel kernel's reads then scale with the object's extent on screen, not with the frame
+    region = _frame_region(win_v, width, height)
+    zbuf = dr.full(UInt64, int(_EMPTY), region[2] * region[3])
     if T >= 1 << _TRI_BITS:
         raise ValueError(f"too many triangles ({T}); at most {1 << _TRI_BITS}")
     wv = [Float64(_np(win_v[:, i], np.float64)) for i in range(3)]
@@ -119,7 +125,7 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
         if name == "back" and len(tris):
             t = UInt32(_np(tris, np.uint32))
             g = lambda a, T=UInt32, t=t: dr.gather(T, a, t)
-            hidden, tiles = _hidden(dr, zbuf, width, height, g(x0u), g(y0u), g(bw), g(bh),
+            hidden, tiles = _hidden(dr, zbuf, region, g(x0u), g(y0u), g(bw), g(bh),
                                     [g(z, Float64) for z in zw])
             keep = ~np.asarray(hidden).astype(bool)
             stats["back_faces_skipped"] = int(len(tris) - keep.sum())
@@ -130,9 +136,9 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
         # back-face fragments skip the atomic where the key is >= the maximum of their 8 x 8 px
         # tile (exact: such a fragment cannot pass GL_LESS; a 1/64-size array stays in cache)
         zread = None if group is front_np else tiles
-        _rows(dr, tris.astype(np.uint32), bh_np[tris], zbuf, zread, width,
+        _rows(dr, tris.astype(np.uint32), bh_np[tris], zbuf, zread, region,
               (bw, x0u, y0u, base, sx, sy, inc, zw, inv_area))
-    return zbuf, front, stats, tflat
+    return zbuf, front, stats, tflat, region
 
 
 #: Tile sides (px) of the depth-buffer maximum pyramid: each level is the maximum over
@@ -140,32 +146,70 @@ def rasterize_drjit(win_v: np.ndarray, tri: np.ndarray, width: int, height: int)
 TILE_LEVELS = (8, 32, 128)
 
 
-def _tile_max(dr, src, sw, sh, f):
-    """Maximum over f x f blocks of a (sh, sw) UInt64 array (row-major); the edge blocks repeat
-    the last row/column (which leaves the maximum unchanged). Returns (array, width, height)."""
-    from drjit.llvm import UInt32, UInt64
+def _frame_region(win_v, width, height):
+    """The rectangle of the frame the depth buffer covers: the bounding box of every window-space
+    corner (a superset of every triangle's pixel bounding box: a corner row that belongs to no
+    output triangle can only enlarge it), widened by a pixel for the rounding of the snapped
+    bounds, clipped to the frame; the whole frame when a corner is not finite. Its width is
+    rounded up to a multiple of 8 (the pyramid's packet reads; columns right of the frame stay
+    empty). Returns (x, y, width, height) in px.
+
+    Every fragment lies inside it, so a depth buffer over it holds the same keys; the
+    hidden-face pyramid built over it has maxima no larger than over the frame, so that test
+    stays exact.
+    """
+    # per column: a reduction over axis 0 of the strided (V, 2) view costs ~40x more
+    lo = np.array([win_v[:, k].min() for k in range(2)])
+    hi = np.array([win_v[:, k].max() for k in range(2)])
+    x0, y0, x1, y1 = 0, 0, width - 1, height - 1
+    if np.isfinite(lo).all() and np.isfinite(hi).all():
+        x0, y0 = (min(max(int(np.floor(v)) - 1, 0), n - 1) for v, n in zip(lo, (width, height)))
+        x1 = max(min(int(np.ceil(hi[0])) + 1, width - 1), x0)
+        y1 = max(min(int(np.ceil(hi[1])) + 1, height - 1), y0)
+    return x0, y0, -(-(x1 - x0 + 1) // 8) * 8, y1 - y0 + 1
+
+
+def _tile_max(dr, src, sw, sh, f, base=0, stride=None):
+    """Maximum over f x f blocks of a (sh, sw) UInt64 array (row-major: element (y, x) at
+    ``base + y·stride + x``, stride sw by default); the edge blocks repeat the last row/column
+    (which leaves the maximum unchanged). Returns (array, width, height).
+
+    Where every block row is an aligned run of ``f`` elements inside its array row (base and
+    stride multiples of f, the last block ending inside the row), each is read as one packet of
+    f values (one vector load instead of f gathers; a last block may then take in up to f - 1
+    elements right of the array, which can only raise its maximum: the hidden-face test using it
+    stays exact).
+    """
+    from drjit.llvm import ArrayXu64, UInt32, UInt64
+    stride = sw if stride is None else stride
     tw, th = -(-sw // f), -(-sh // f)
     i = dr.arange(UInt32, tw * th)
     ty = i // tw
     tx = i - ty * tw
+    packets = f in (2, 4, 8, 16) and base % f == 0 and stride % f == 0 and base % stride + tw * f <= stride
     m = None
     for dy in range(f):
         yy = dr.minimum(ty * f + dy, sh - 1)
-        for dx in range(f):
-            xx = dr.minimum(tx * f + dx, sw - 1)
-            v = dr.gather(UInt64, src, yy * sw + xx)
+        if packets:
+            row = dr.gather(ArrayXu64, src, (base + yy * stride) // f + tx, shape=(f, tw * th))
+            vals = [row[dx] for dx in range(f)]
+        else:
+            vals = [dr.gather(UInt64, src, base + yy * stride + dr.minimum(tx * f + dx, sw - 1)) for dx in range(f)]
+        for v in vals:
             m = v if m is None else dr.maximum(m, v)
     dr.eval(m)
     return m, tw, th
 
 
-def _hidden(dr, zbuf, width, height, x0u, y0u, bw, bh, zw):
+def _hidden(dr, zbuf, region, x0u, y0u, bw, bh, zw):
     """Triangles none of whose fragments can pass the depth test against ``zbuf`` (a Bool per
     triangle given by its bounding box and vertex depths).
 
     Hierarchical-z: a maximum pyramid of the depth keys over 8, 32 and 128 px tiles; a triangle
     whose bounding box (bw x bh px from x0u, y0u) fits in a level's tile spans at most 2 x 2 of its
-    tiles. Returns (hidden, the finest level as (side, maxima, tiles per row, tile rows)).
+    tiles. The pyramid covers ``region`` (x, y, w, h px, :func:`_frame_region`), the depth
+    buffer's rectangle. Returns (hidden, the finest level as (side, maxima, tiles per row, tile rows, region x,
+    region y)).
     Its fragments' keys are at least ``lb << 31`` with lb the float32 bits of a lower bound
     of its window depth (the smallest vertex depth less 1e-12, far more than the float64 rounding
     of the interpolation, rounded down to float32, >= 0). If that is >= the maximum key of those
@@ -173,12 +217,14 @@ def _hidden(dr, zbuf, width, height, x0u, y0u, bw, bh, zw):
     skip is exact. Larger triangles are never skipped.
     """
     from drjit.llvm import Bool, Float, Float64, UInt32, UInt64
-    levels, src, sw, sh = [], zbuf, width, height
+    rx, ry, sw, sh = region
+    levels, src = [], zbuf
     prev = 1
     for side in TILE_LEVELS:
         src, sw, sh = _tile_max(dr, src, sw, sh, side // prev)
         levels.append((side, src, sw, sh))
         prev = side
+    x0u, y0u = x0u - rx, y0u - ry                            # region coordinates (x0u >= rx, y0u >= ry)
     zmin = dr.maximum(dr.minimum(dr.minimum(zw[0], zw[1]), zw[2]) - 1e-12, 0.0)
     zf = Float(zmin)                                         # round to nearest, then one step down
     bits = dr.reinterpret_array(UInt32, zf)
@@ -197,14 +243,15 @@ def _hidden(dr, zbuf, width, height, x0u, y0u, bw, bh, zw):
                                   dr.gather(UInt64, tmax, ty1 * tw + tx1, active=fits)))
         hidden |= fits & (lb >= m)
     dr.eval(hidden)
-    return hidden, levels[0]
+    return hidden, (*levels[0], rx, ry)
 
 
-def _rows(dr, tris, heights, zbuf, zread, width, setup):
+def _rows(dr, tris, heights, zbuf, zread, region, setup):
     """Walk the bounding-box rows of triangles ``tris`` (one thread per row), atomically keeping
     the minimum (depth bits << 31 | triangle) per pixel in ``zbuf``; see :func:`rasterize_drjit`.
-    ``zread``: None, or (side, maxima, tiles per row, tile rows) of a depth-key maximum over
-    side x side px tiles that fragments must be below to try the atomic."""
+    ``zread``: None, or (side, maxima, tiles per row, tile rows, x, y of the tiled region) of a
+    depth-key maximum over side x side px tiles that fragments must be below to try the atomic.
+    ``region``: the depth buffer's rectangle (x, y, w, h px)."""
     from drjit.llvm import Float, Float64, Int64, UInt32, UInt64
     bw, x0u, y0u, base, sx, sy, inc, zw, inv_area = setup
     R = int(heights.sum())
@@ -222,11 +269,12 @@ def _rows(dr, tris, heights, zbuf, zread, width, setup):
     bwt = dr.gather(UInt32, bw, t)
     row_y = dr.gather(UInt32, y0u, t) + oy
     row_x0 = dr.gather(UInt32, x0u, t)
-    row_pix = row_y * width + row_x0
+    rx, ry, rw, _ = region
+    row_pix = (row_y - ry) * rw + (row_x0 - rx)
     if zread is not None:
-        side, tiles, tw, _ = zread
+        side, tiles, tw = zread[:3]
         shift = side.bit_length() - 1                    # side is a power of two
-        row_tile = (row_y >> shift) * tw
+        row_tile = ((row_y - ry) >> shift) * tw
     tid = UInt64(t)
     # A triangle is convex, so its pixels on a row form one span: bound it per edge from
     # e + sx·ox > 0 (float64 quotients, widened by one pixel for their rounding; every pixel in
@@ -256,7 +304,7 @@ def _rows(dr, tris, heights, zbuf, zread, width, setup):
         key = (UInt64(dr.reinterpret_array(UInt32, zf)) << _TRI_BITS) | tid
         pix = row_pix + ox
         if zread is not None:
-            ok &= key < dr.gather(UInt64, tiles, row_tile + ((row_x0 + ox) >> shift), active=ok)
+            ok &= key < dr.gather(UInt64, tiles, row_tile + ((row_x0 + ox - rx) >> shift), active=ok)
         # Direct atomics: the default (Expand) mode clears and reduces a private copy of the
         # depth buffer per thread, which costs more than the conflicts it avoids here
         dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, pix, active=ok, mode=dr.ReduceMode.Direct)
@@ -343,45 +391,125 @@ def _shade(fr, dr, Bool, Float, Float64, Int32, UInt32, UInt64):
     dr.sync_thread()                               # kernels run asynchronously: wait, then stamp
     stamps = {"lighting": time.perf_counter()}     # wall time at the end of each evaluated step
 
-    zbuf, front_tri, raster_stats, tflat = rasterize_drjit(fr.win_v, fr.tri, W, H)
+    zbuf, front_tri, raster_stats, tflat, region = rasterize_drjit(fr.win_v, fr.tri, W, H)
     dr.eval(zbuf)
     dr.sync_thread()
     stamps["raster"] = time.perf_counter()
-    inputs = _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, param,
+    inputs = _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, mtab, mshin, lkw, param,
                            front_tri, None if fr.shading == "phong" else (front, back), tflat)
-    outs, stamps = _outputs(fr, dr, Float, Int32, UInt32, UInt64, zbuf, inputs, stamps)
+    outs, stamps = _outputs(fr, dr, Float, Int32, UInt32, UInt64, (zbuf, region), inputs, stamps)
     stamps["raster_stats"] = raster_stats
     return outs, stamps
 
 
-def _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, param, front_tri, vertex_colours,
+class _QuadTable:
+    """Per-element attributes interleaved in 4-wide packets, for packet gathers.
+
+    ``channels`` (C arrays of one Dr.Jit type, each (n,)) are stored as ceil(C/4) quads per element
+    in one (n·4·Q,) buffer; :meth:`fetch` reads an element's quads with Q packet gathers (one
+    vector load and a transpose each) instead of C scalar gathers. The values are the stored ones
+    bit for bit: only the memory layout differs.
+    """
+
+    def __init__(self, dr, quad_type, channels):
+        from drjit.llvm import UInt32
+        self.quad_type, self.count = quad_type, len(channels)
+        self.quads = -(-self.count // 4)
+        value_type = type(channels[0])
+        n = dr.width(channels[0])
+        padded = list(channels) + [dr.zeros(value_type, n)] * (4 * self.quads - self.count)
+        self.buffer = dr.empty(value_type, 4 * self.quads * n)
+        i = dr.arange(UInt32, n) * self.quads
+        for q in range(self.quads):
+            dr.scatter(self.buffer, quad_type(*padded[4 * q:4 * q + 4]), i + q)
+
+    def fetch(self, dr, index):
+        """The C channels (a list) of the elements at ``index`` (UInt32)."""
+        out = []
+        for q in range(self.quads):
+            quad = dr.gather(self.quad_type, self.buffer, index * self.quads + q)
+            out.extend(quad[k] for k in range(4))
+        return out[:self.count]
+
+
+def _vertex_channels(fr, Pe, Ne, vertex_colours):
+    """Names and arrays of the per-vertex attributes the pixel kernel interpolates (``interp``)
+    and, for flat shading, those it reads at the provoking vertex (``flat``)."""
+    radial = fr.fog.enabled and fr.fog.distance == "radial"
+    interp = {}
+    if fr.shading == "phong" or radial:
+        interp.update({f"P{i}": Pe[i] for i in range(3)})
+    elif fr.fog.enabled:
+        interp["P2"] = Pe[2]
+    if fr.shading == "phong":
+        interp.update({f"N{i}": Ne[i] for i in range(3)})
+    flat = {}
+    if vertex_colours is not None:
+        front, back = vertex_colours
+        sides = {"f": front, "b": back} if fr.two_sided else {"f": front}
+        target = flat if fr.shading == "flat" else interp
+        for side, (prim, sec) in sides.items():
+            target.update({f"{side}p{i}": prim[i] for i in range(3)})
+            if fr.separate_specular:
+                target.update({f"{side}s{i}": sec[i] for i in range(3)})
+    return interp, flat
+
+
+def _tables(dr, FT, channels):
+    """A :class:`_QuadTable` of the named ``channels`` (None when there are none) and their names."""
+    from drjit.llvm import Array4f, Array4f64, Float
+    if not channels:
+        return None, ()
+    quad = Array4f if FT is Float else Array4f64
+    return _QuadTable(dr, quad, list(channels.values())), tuple(channels)
+
+
+def _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, mtab, mshin, lkw, param, front_tri, vertex_colours,
                   tv):
     """The per-frame arrays the pixel kernel gathers from (made once, outside the kernel), and the
     function that shades one covered pixel from its depth-buffer key (None: no triangle left
-    after clipping, nothing to gather from)."""
+    after clipping, nothing to gather from).
+
+    The attributes read together are packed in quads (:class:`_QuadTable`): per output triangle its
+    corners and orientation, per corner its window x, y and 1/w, per vertex what the shading
+    mode interpolates, per object its material (Phong shading)."""
     if fr.tri.shape[0] == 0:
         return None
+    from drjit.llvm import Array4f64, Array4u
     FT = _types(fr.dtype)
-    wx = Float64(_np(fr.win_v[:, 0], np.float64))
-    wy = Float64(_np(fr.win_v[:, 1], np.float64))
-    inv_w = Float64(_np(1.0 / fr.w_v.astype(np.float64), np.float64))
+    T = fr.tri.shape[0]
+    ti = dr.arange(UInt32, T) * 3
+    tri_table = _QuadTable(dr, Array4u, [dr.gather(UInt32, tv, ti + k) for k in range(3)]
+                           + [dr.select(front_tri, UInt32(1), UInt32(0))])
+    corner_table = _QuadTable(dr, Array4f64, [Float64(_np(fr.win_v[:, 0], np.float64)),
+                                              Float64(_np(fr.win_v[:, 1], np.float64)),
+                                              Float64(_np(1.0 / fr.w_v.astype(np.float64), np.float64))])
     Bf = None if fr.bary is None else Float64(_np(fr.bary, np.float64))
     parents = None if fr.bary is None else UInt32(_np(fr.parent, np.uint32))
     faces = None if fr.bary is None else UInt32(_np(fr.faces, np.uint32))
-    if vertex_colours is not None:
-        front, back = vertex_colours
+    interp_ch, flat_ch = _vertex_channels(fr, Pe, Ne, vertex_colours)
+    interp_table, interp_names = _tables(dr, FT, interp_ch)
+    flat_table, flat_names = _tables(dr, FT, flat_ch)
+    mat_table = None
+    if fr.shading == "phong":
+        mat_table, _ = _tables(dr, FT, {f"m{j}{i}": c[i] for j, c in enumerate(mtab) for i in range(3)}
+                               | {"shininess": mshin})
+    dr.eval(tri_table.buffer, corner_table.buffer, *(t.buffer for t in (interp_table, flat_table, mat_table)
+                                                     if t is not None))
     ops = DrJitOps()
 
     def shade(key, px, py):
         """Colour (3-tuple of FT) and object id of covered pixels (px, py: window pixel, y up)."""
         t = UInt32(key & ((1 << _TRI_BITS) - 1))
         PX, PY = Float64(px) + 0.5, Float64(py) + 0.5
-        corner = [dr.gather(UInt32, tv, t * 3 + k) for k in range(3)]
-        X = [dr.gather(Float64, wx, corner[k]) for k in range(3)]
-        Y = [dr.gather(Float64, wy, corner[k]) for k in range(3)]
+        c0, c1, c2, front_bits = tri_table.fetch(dr, t)
+        corner = [c0, c1, c2]
+        cw = [corner_table.fetch(dr, corner[k]) for k in range(3)]
+        X = [cw[k][0] for k in range(3)]
+        Y = [cw[k][1] for k in range(3)]
         # two divisions per pixel (float64 division is slow): 1/area there, 1/w per vertex in numpy
         lam = pixel_weights(X, Y, PX, PY, ops)
-        q = [lam[k] * dr.gather(Float64, inv_w, corner[k]) for k in range(3)]
+        q = [lam[k] * cw[k][2] for k in range(3)]
         inv_qs = 1.0 / (q[0] + q[1] + q[2])
         wts = [qk * inv_qs for qk in q]
         if Bf is not None:
@@ -392,36 +520,38 @@ def _pixel_inputs(fr, dr, Bool, Float64, UInt32, Pe, Ne, vobj, material, lkw, pa
         else:
             parent = dr.gather(UInt32, parents, t)
             vid = [dr.gather(UInt32, faces, parent * 3 + j) for j in range(3)]
-        is_front = dr.gather(Bool, front_tri, t)
+        is_front = front_bits != 0
+        at = [{} if interp_table is None else dict(zip(interp_names, interp_table.fetch(dr, vid[j])))
+              for j in range(3)]
 
-        def interp(a):
-            return tuple(sum(pw[j] * dr.gather(FT, a[i], vid[j]) for j in range(3)) for i in range(3))
-
-        def interp1(a):
-            return sum(pw[j] * dr.gather(FT, a, vid[j]) for j in range(3))
+        def interp(prefix):
+            return tuple(sum(pw[j] * at[j][f"{prefix}{i}"] for j in range(3)) for i in range(3))
 
         # eye position: all of it for per-fragment lighting or radial fog, only z for eye-z fog
         if fr.shading == "phong" or (fr.fog.enabled and fr.fog.distance == "radial"):
-            P_px = interp(Pe)
+            P_px = interp("P")
         else:
-            P_px = (None, None, interp1(Pe[2]) if fr.fog.enabled else None)
+            P_px = (None, None, sum(pw[j] * at[j]["P2"] for j in range(3)) if fr.fog.enabled else None)
         obj = dr.gather(UInt32, vobj, vid[0])
         if fr.shading == "phong":
-            n_px = interp(Ne)
+            n_px = interp("N")
             if fr.two_sided:
                 n_px = tuple(dr.select(is_front, c, -c) for c in n_px)
-            prim, sec = light_vec(P_px, n_px, material(obj), fr.lights, **lkw)
+            m = mat_table.fetch(dr, obj)
+            mat = VecMaterial(*(tuple(m[3 * j:3 * j + 3]) for j in range(4)), m[12])
+            prim, sec = light_vec(P_px, n_px, mat, fr.lights, **lkw)
         else:
-            def pick(fc, bc):
+            def pick(name):
+                if fr.shading == "flat":      # provoking vertex: the last (GL_LAST_VERTEX_CONVENTION)
+                    last = dict(zip(flat_names, flat_table.fetch(dr, vid[2])))
+                    fc = tuple(last[f"f{name}{i}"] for i in range(3))
+                    bc = tuple(last[f"b{name}{i}"] for i in range(3)) if fr.two_sided else fc
+                else:
+                    fc = interp(f"f{name}")
+                    bc = interp(f"b{name}") if fr.two_sided else fc
                 return tuple(dr.select(is_front, f, b) for f, b in zip(fc, bc)) if fr.two_sided else fc
-            if fr.shading == "flat":      # provoking vertex: the last (GL_LAST_VERTEX_CONVENTION)
-                prim = pick(tuple(dr.gather(FT, c, vid[2]) for c in front[0]),
-                            tuple(dr.gather(FT, c, vid[2]) for c in back[0]))
-                sec = pick(tuple(dr.gather(FT, c, vid[2]) for c in front[1]),
-                           tuple(dr.gather(FT, c, vid[2]) for c in back[1]))
-            else:
-                prim = pick(interp(front[0]), interp(back[0]))
-                sec = pick(interp(front[1]), interp(back[1]))
+            prim = pick("p")
+            sec = pick("s") if fr.separate_specular else None
         col = tuple(p + s for p, s in zip(prim, sec)) if fr.separate_specular else prim
         fog = fr.fog
         if fog.enabled:
@@ -470,7 +600,9 @@ def _outputs(fr, dr, Float, Int32, UInt32, UInt64, zbuf, shade, stamps):
     i = dr.arange(UInt32, N)
     y = i // W                                         # window y is up
     x = i - y * W
-    key = dr.gather(UInt64, zbuf, i)
+    zbuf, (rx, ry, rw, rh) = zbuf
+    inside = (x >= rx) & (x < rx + rw) & (y >= ry) & (y < ry + rh)
+    key = dr.select(inside, dr.gather(UInt64, zbuf, (y - ry) * rw + (x - rx), active=inside), int(_EMPTY))
     covered = key != int(_EMPTY)
 
     def covered_fn(key, x, y):
