@@ -25,7 +25,7 @@ from compare.scene.model import Camera, Fog, ImageSpec, Light, LightModel, Mater
 pytestmark = pytest.mark.reference
 
 ROOT = Path(__file__).resolve().parents[1]
-PATH_TRACED = ("path", "volpath", "ladder_path")
+PATH_TRACED = ("path", "volpath", "ladder_path", "fog_path")
 
 
 @pytest.fixture(scope="module")
@@ -121,7 +121,7 @@ def test_every_fog_scene_headline_is_linear_in_its_emitters(selector, name):
     scene = _small(load_scene(ROOT / "scenes" / f"{name}.toml"), 24)
     assert rendered_step(scene, "scattering") == "scattering"
     full = _render(scene, "scattering", selector, 8)
-    assert full.integrator == "volpath"
+    assert full.integrator == "fog_path"
     half = _render(scaled_emitters(scene, 0.5, fog_colour=False), "scattering", selector, 8)
     _assert_halves(full.xyz, half.xyz, name)
 

@@ -78,13 +78,58 @@ def scattering_notes(scene: Scene, rule: str) -> dict[str, str]:
 
 
 def plan_scattering(scene: Scene, base: Any) -> Any:
-    """``scattering``: the headline translation's ``volpath`` with the scattering medium.
+    """``scattering`` rendered by stock ``volpath`` with the scattering medium.
 
     ``base`` is :func:`.translate.plan_scene`'s :class:`~.translate.Plan` of a fog scene (its medium already the
-    scattering one); the step only records what it includes and leaves out.
+    scattering one); the step only records what it includes and leaves out. This is what the
+    XML export writes and what :func:`closed_form_plan` is checked against.
     """
     fog = dict(base.settings.get("fog") or {})
     left = {k: v for k, v in base.left_out.items() if not k.startswith("fog.")}
     left.update(scattering_notes(scene, str(fog.get("rule", ""))))
     settings = dict(base.settings, integrator_reason="fog scene: stock volpath through the scattering medium")
     return replace(base, settings=settings, left_out=left)
+
+
+#: Why the ``scattering`` step renders with ``fog_path`` (recorded in its settings).
+FOG_PATH_REASON = (
+    "fog scene: the scattering medium is homogeneous in a box, so fog_path evaluates "
+    "transmittance in closed form on every segment and shadow ray and estimates both the "
+    "surface and the medium's in-scattering on every segment (stock volpath's free-flight and "
+    "ratio-tracking events are 0 or 1); same physics, lower variance (docs/reference.md)")
+#: What the XML export writes instead of the Python plugin (recorded in ``left_out``).
+FOG_PATH_EXPORT_NOTE = (
+    "fog_path is a Python plugin of this project: the XML export writes the stock equivalent, "
+    "volpath with the same homogeneous medium as the interior of a null-BSDF box (the same "
+    "image in expectation, noisier)")
+
+
+def closed_form_integrator(medium: dict, box_min, box_max, max_depth: int) -> dict:
+    """The ``fog_path`` integrator description of a ``homogeneous`` medium dict in a box."""
+    phase = medium["phase"]
+    return {"type": "fog_path", "max_depth": int(max_depth), "sigma_t": float(medium["sigma_t"]),
+            "albedo": medium["albedo"], "phase_g": float(phase.get("g", 0.0)),
+            "box_min": [float(c) for c in box_min], "box_max": [float(c) for c in box_max],
+            "hide_environment": True}
+
+
+def closed_form_plan(scene: Scene, stock: Any, box_min, box_max) -> Any:
+    """``scattering`` rendered by ``fog_path`` (:mod:`.fog_path`): the stock plan's medium in
+    closed form.
+
+    ``stock`` is :func:`plan_scattering`'s plan; ``box_min``/``box_max`` the medium's box (the
+    bounds of the ``fog_boundary`` shape). The box shape, the medium and the sensor's medium
+    leave the scene (the integrator holds them), the camera's own view of the environment is
+    hidden and the background composited behind the film's alpha (the coverage per sample).
+    """
+    d = {k: v for k, v in stock.scene_dict.items() if k not in ("fog", "fog_boundary")}
+    d["sensor"] = {k: v for k, v in stock.scene_dict["sensor"].items() if k != "medium"}
+    integ = closed_form_integrator(stock.scene_dict["fog"], box_min, box_max, int(stock.max_depth or 8))
+    d["integrator"] = integ
+    compositing = "film_alpha" if any(c != 0 for c in stock.background_rgb) else "none"
+    settings = dict(stock.settings, integrator="fog_path", integrator_reason=FOG_PATH_REASON,
+                    compositing=compositing, exported_as="volpath",
+                    ladder_integrator={k: v for k, v in integ.items() if not isinstance(v, dict)})
+    left = dict(stock.left_out, **{"scattering.export": FOG_PATH_EXPORT_NOTE})
+    return replace(stock, scene_dict=d, integrator="fog_path", compositing=compositing,
+                   settings=settings, left_out=left)

@@ -23,8 +23,9 @@ shadows    fog scenes: fog + visibility; others: the headline plan with Mitsuba'
 global     the headline plan (``path``/``direct``); fog scenes: ``ladder_path`` with the fog
            step's closed-form medium; ambient dropped in a closed scene (it stood for the
            interreflection computed here, :mod:`compare.scene.enclosure`)
-scattering fog scenes: the headline plan, stock ``volpath`` with the scattering medium
-           (:mod:`.scattering_fog`), ambient as in global
+scattering fog scenes: the headline plan's scattering medium (:mod:`.scattering_fog`) rendered
+           by ``fog_path`` (:mod:`.fog_path`: closed-form transmittance, both events on
+           every segment); the export writes stock ``volpath``; ambient as in global
 =========  =================================================================================
 
 :func:`step_skip_reasons` says which steps a scene cannot show (they are not rendered).
@@ -46,7 +47,7 @@ from compare.scene.model import Scene
 
 from .direct_light import ROLE_SEP
 from .ladder import STEP_NAMES
-from .scattering_fog import plan_scattering
+from .scattering_fog import closed_form_plan, plan_scattering
 from .translate import (
     Plan,
     _clip01,
@@ -491,9 +492,24 @@ def plan_global(scene: Scene, base: Plan) -> Plan:
     return without_computed_ambient(scene, plan)
 
 
-def plan_scattering_step(scene: Scene, base: Plan) -> Plan:
-    """``scattering``: stock ``volpath`` through the scattering medium (:mod:`.scattering_fog`)."""
-    return without_computed_ambient(scene, plan_scattering(scene, base))
+def plan_scattering_step(scene: Scene, base: Plan, *, stock: bool = False) -> Plan:
+    """``scattering``: the scattering medium (:mod:`.scattering_fog`) rendered by ``fog_path``
+    in closed form, or with ``stock=True`` by stock ``volpath`` (the XML export's integrator,
+    the estimator ``fog_path`` is checked against)."""
+    plan = plan_scattering(scene, base)
+    if not stock:
+        med = fog_medium(scene, base)
+        plan = closed_form_plan(scene, plan, med["box_min"], med["box_max"])
+    return without_computed_ambient(scene, plan)
+
+
+def plan_scattering_stock(scene: Scene, *, tessellation: int | None = None) -> Plan:
+    """The ``scattering`` step's plan with stock ``volpath`` (benchmarks and tests compare it
+    with the step's ``fog_path``)."""
+    scene, unit_scale = unit_scaled(scene)
+    plan = plan_scattering_step(scene, plan_scene(scene, tessellation=tessellation), stock=True)
+    extra = {"unit_scale": unit_scale} if unit_scale != 1.0 else {}
+    return replace(plan, settings=dict(plan.settings, ladder_step="scattering", **extra))
 
 
 def plan_step(scene: Scene, step: str, *, tessellation: int | None = None) -> Plan:

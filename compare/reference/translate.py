@@ -42,6 +42,7 @@ import numpy as np
 from compare.core.errors import RenderError
 from compare.heuristic.lighting import attenuation
 from compare.reference.direct_light import register_ladder_direct
+from compare.reference.fog_path import register_fog_path
 from compare.reference.gl_material import register_gl_material
 from compare.reference.spot import register_glspot
 from compare.scene import meshes, spectra
@@ -623,6 +624,7 @@ def build_scene_dict(mi, plan: Plan, spp: int) -> dict:
     register_glspot(mi)
     register_gl_material(mi)
     register_ladder_direct(mi)
+    register_fog_path(mi)
     d = build_value(mi, plan.scene_dict)
     d["sensor"]["sampler"]["sample_count"] = int(spp)
     return d

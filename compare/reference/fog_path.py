@@ -1,0 +1,293 @@
+"""``fog_path``: a path tracer for one homogeneous medium in an axis-aligned box, in closed form.
+
+Stock ``volpath`` estimates a homogeneous medium with binary events: on every path segment the
+free-flight distance either scatters in the medium or reaches the surface, and a shadow ray's
+ratio/delta tracking with majorant σt returns a transmittance of 0 or 1. For a homogeneous
+medium each of those has a closed form, and this integrator uses them (same physics, same
+light transport, lower variance):
+
+* **transmittance** exp(−σt·ℓ) on every segment and shadow ray, ℓ the segment's length inside
+  the medium's box (a slab test; the box is no shape of the scene, so ``ray_intersect`` and
+  ``ray_test`` see only real surfaces);
+* on every path segment of surface distance t_s, **both** events: the surface, weighted by
+  T(t_s), and the medium's in-scattering from one distance t in the part of the segment inside
+  the box, drawn from the truncated exponential pdf σt·e^(−σt·t)/(1 − T) (forced, or
+  truncated, free-flight sampling: Pharr, Jakob & Humphreys, *Physically Based Rendering*,
+  3rd ed. §15.2, and Kulla & Fajardo 2012 §3), whose weight T(t)·σs/pdf is the constant
+  albedo·(1 − T); next-event estimation at both;
+* the path continues from one of the two, the medium with probability
+  P = ā(1 − T)/(ā(1 − T) + T) (ā the albedo's mean over the path's wavelengths; P = 1 where
+  the segment escapes), the continued throughput divided by P or 1 − P, so the estimator
+  stays unbiased; Russian roulette as ``volpath`` (after ``rr_depth`` scattering events,
+  survival probability min(max β, 0.95));
+* emitters: every emitter of the scene is sampled once at every vertex (delta lights by
+  next-event estimation only); an emitter that is not a delta light (the environment, area
+  emitters) is also found by the scattered ray, with the balance heuristic between the two as
+  in Mitsuba's ``path`` integrator (Veach 1997, §9.2);
+* phase function isotropic or Henyey & Greenstein (1941), sampled exactly (PBRT §15.2.3);
+* depth counted as ``volpath`` counts it: every surface or medium scattering event is one, the
+  camera ray's segment is depth 0, next-event estimation at event k needs k + 1 < max_depth.
+
+Properties
+----------
+``max_depth`` (int, default 8), ``rr_depth`` (int, default 5): as ``volpath``.
+``sigma_t`` (float ≥ 0, 1/scene unit), ``albedo`` (a texture or float in [0, 1]: the
+single-scattering albedo, an RGB reflectance upsampled to a spectrum as the ``homogeneous``
+medium does), ``phase_g`` (float in (−1, 1), 0 isotropic), ``box_min``/``box_max``
+(3 floats, the medium's extent).
+``hide_environment`` (bool): the camera ray's own view of the environment is not counted and
+the film's alpha is the camera ray's coverage (the background is composited afterwards);
+light the environment sends into the medium or onto surfaces is counted.
+"""
+
+from __future__ import annotations
+
+import math
+
+#: |g| below which the Henyey–Greenstein inversion loses precision (cancellation in
+#: (1 + g² − s²)/2g): such a lobe is sampled uniformly and weighted by its value (unbiased).
+HG_ISOTROPIC_BELOW = 1e-3
+#: σt·ℓ below which 1 − e^(−x) is taken from its series (float32 1 − e^(−x) loses its digits).
+SERIES_BELOW = 1e-4
+
+
+def _jit():
+    """Mitsuba and Dr.Jit, imported when a plugin runs (the active variant's types)."""
+    import drjit
+    import mitsuba
+    return mitsuba, drjit
+
+
+def one_minus_exp(x):
+    """1 − e^(−x) for x ≥ 0, precise for small x."""
+    _, dr = _jit()
+    return dr.select(x < SERIES_BELOW, x * (1.0 - 0.5 * x), 1.0 - dr.exp(-x))
+
+
+def hg_value(g: float, cos_theta):
+    """Henyey–Greenstein phase value (1/sr) at cos θ = d_in · d_out (propagation directions)."""
+    mi, dr = _jit()
+    if g == 0.0:
+        return mi.Float(1.0 / (4.0 * math.pi))
+    denom = dr.maximum(1.0 + g * g - 2.0 * g * cos_theta, 1e-12)
+    return (1.0 - g * g) / (4.0 * math.pi * denom * dr.sqrt(denom))
+
+
+def hg_sample(g: float, d_in, u):
+    """A direction from the lobe around ``d_in`` and its weight value/pdf (1 when exact)."""
+    mi, dr = _jit()
+    if abs(g) < HG_ISOTROPIC_BELOW:
+        d = mi.warp.square_to_uniform_sphere(u)
+        return d, hg_value(g, dr.dot(d_in, d)) * (4.0 * math.pi)
+    s = (1.0 - g * g) / (1.0 - g + 2.0 * g * u.x)
+    cos_t = dr.clip((1.0 + g * g - s * s) / (2.0 * g), -1.0, 1.0)
+    sin_t = dr.sqrt(dr.maximum(1.0 - cos_t * cos_t, 0.0))
+    phi = 2.0 * math.pi * u.y
+    local = mi.Vector3f(sin_t * dr.cos(phi), sin_t * dr.sin(phi), cos_t)
+    return mi.Frame3f(d_in).to_world(local), mi.Float(1.0)
+
+
+class FogPathEstimator:
+    """The estimator's methods (copied into the registered integrator class, which holds the
+    properties: ``max_depth``, ``rr_depth``, ``sigma_t``, ``g``, ``box_min``, ``box_max``,
+    ``hide_environment``, ``albedo``)."""
+
+    # -- closed-form medium -------------------------------------------------------
+
+    def box_interval(self, o, d, tmax):
+        """(a, b): the part 0 ≤ a ≤ t ≤ b ≤ tmax of o + t·d inside the box (b ≤ a: none)."""
+        mi, dr = _jit()
+        a, b = mi.Float(0.0), mi.Float(tmax)
+        for k in range(3):
+            lo, hi = self.box_min[k], self.box_max[k]
+            flat = d[k] == 0.0
+            inv = dr.rcp(dr.select(flat, 1.0, d[k]))
+            t0, t1 = (lo - o[k]) * inv, (hi - o[k]) * inv
+            inside = (o[k] >= lo) & (o[k] <= hi)
+            near = dr.select(flat, dr.select(inside, -dr.inf, dr.inf), dr.minimum(t0, t1))
+            far = dr.select(flat, dr.select(inside, dr.inf, -dr.inf), dr.maximum(t0, t1))
+            a, b = dr.maximum(a, near), dr.minimum(b, far)
+        return a, b
+
+    def optical_depth(self, o, d, tmax):
+        """σt·ℓ of the segment o + t·d, 0 ≤ t ≤ tmax (ℓ its length inside the box)."""
+        _, dr = _jit()
+        a, b = self.box_interval(o, d, tmax)
+        return self.sigma_t * dr.maximum(b - a, 0.0)
+
+    def albedo_of(self, wavelengths):
+        mi, dr = _jit()
+        if self.albedo is None:
+            return mi.Spectrum(0.0)
+        si = dr.zeros(mi.SurfaceInteraction3f)
+        si.wavelengths = wavelengths
+        return self.albedo.eval(si)
+
+    # -- next-event estimation ------------------------------------------------------
+
+    def nee(self, scene, sampler, it, shadow_from, scatter, active):
+        """Σ over emitters of one light sample: f·L·T/pdf, MIS-weighted for non-delta ones.
+
+        ``scatter(d, active) -> (value, pdf)``: the BSDF·cos or phase value toward world
+        direction d and the solid-angle pdf of sampling d by it; ``shadow_from(p)``: the
+        shadow ray toward point p.
+        """
+        mi, dr = _jit()
+        total = mi.Spectrum(0.0)
+        for emitter in scene.emitters():
+            ds, weight = emitter.sample_direction(it, sampler.next_2d(active), active)
+            ok = active & (ds.pdf > 0.0)
+            shadow = shadow_from(ds.p)
+            ok &= ~scene.ray_test(shadow, ok)
+            value, pdf = scatter(ds.d, ok)
+            mis = dr.select(ds.delta, 1.0, ds.pdf / dr.maximum(ds.pdf + pdf, 1e-30))
+            tr = dr.exp(-self.optical_depth(shadow.o, shadow.d, shadow.maxt))
+            total += dr.select(ok, value * weight * (mis * tr), 0.0)
+        return total
+
+    def emission(self, scene, si, prev_p, prev_pdf, prev_delta, depth, active):
+        """Emitted radiance where the segment ends (surface or environment), balance-weighted
+        against the previous vertex's next-event estimation."""
+        mi, dr = _jit()
+        emitter = si.emitter(scene, active)
+        ok = active & (emitter != None)     # a Dr.Jit pointer array: "is not None" would not vectorise
+        if self.hide_environment:
+            ok &= si.is_valid() | (depth > 0)
+        ref = dr.zeros(mi.Interaction3f)
+        ref.p, ref.time, ref.wavelengths = prev_p, si.time, si.wavelengths
+        ds = mi.DirectionSample3f(scene, si, ref)
+        em_pdf = emitter.pdf_direction(ref, ds, ok & ~prev_delta)
+        mis = dr.select(prev_delta, 1.0, prev_pdf / dr.maximum(prev_pdf + em_pdf, 1e-30))
+        return dr.select(ok, emitter.eval(si, ok) * mis, 0.0)
+
+    # -- one path segment -----------------------------------------------------------
+
+    def segment(self, scene, sampler, ray, state, albedo):
+        """Trace one segment: both events' light, then one event continues the path."""
+        mi, dr = _jit()
+        beta, L, depth, active, valid, prev_p, prev_pdf, prev_delta = state
+        ctx = mi.BSDFContext()
+        si = scene.ray_intersect(ray, active)
+        hit = active & si.is_valid()
+        valid |= hit & (depth == 0)
+        a, b = self.box_interval(ray.o, ray.d, dr.select(hit, si.t, ray.maxt))
+        ell = dr.maximum(b - a, 0.0)
+        tau = self.sigma_t * ell
+        T = dr.exp(-tau)
+        one_m_T = one_minus_exp(tau)
+        L += beta * T * self.emission(scene, si, prev_p, prev_pdf, prev_delta, depth, active)
+        more = active & (depth + 1 < self.max_depth)
+
+        # the medium: one distance from σt e^(−σt t)/(1 − T) on [a, b]
+        w_med = albedo * one_m_T
+        in_medium = more & (dr.mean(w_med) > 0.0)
+        u = sampler.next_1d(in_medium) * one_m_T
+        t_med = a - dr.select(u < SERIES_BELOW, -u * (1.0 + 0.5 * u), dr.log(1.0 - u)) / max(self.sigma_t, 1e-30)
+        t_med = dr.clip(t_med, a, dr.maximum(b, a))
+        p_med = ray(t_med)
+        mit = dr.zeros(mi.Interaction3f)
+        mit.p, mit.time, mit.wavelengths = p_med, ray.time, ray.wavelengths
+
+        def phase(d, ok):
+            v = hg_value(self.g, dr.dot(ray.d, d))
+            return mi.Spectrum(v), v
+        L += beta * w_med * self.nee(scene, sampler, mit, mit.spawn_ray_to, phase, in_medium)
+
+        # the surface
+        bsdf = si.bsdf(ray)
+        smooth = hit & more & mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
+
+        def surface(d, ok):
+            return bsdf.eval_pdf(ctx, si, si.to_local(d), ok)
+        L += beta * T * self.nee(scene, sampler, si, si.spawn_ray_to, surface, smooth)
+
+        # continue from one of them
+        s_med = dr.mean(w_med)
+        s_surf = dr.select(hit, T, 0.0)
+        p_m = dr.select(in_medium, s_med / dr.maximum(s_med + s_surf, 1e-30), 0.0)
+        go_med = sampler.next_1d(more) < p_m
+        d_med, w_phase = hg_sample(self.g, ray.d, sampler.next_2d(in_medium))
+        bs, bw = bsdf.sample(ctx, si, sampler.next_1d(hit & more), sampler.next_2d(hit & more), hit & more)
+        surf_ray = si.spawn_ray(si.to_world(bs.wo))
+        go_surf = hit & more & ~go_med & (bs.pdf > 0.0)
+        go_med &= in_medium
+        beta = dr.select(go_med, beta * w_med * (w_phase / dr.maximum(p_m, 1e-30)),
+                         beta * T * bw / dr.maximum(1.0 - p_m, 1e-30))
+        prev_pdf = dr.select(go_med, hg_value(self.g, dr.dot(ray.d, d_med)), bs.pdf)
+        prev_delta = dr.select(go_med, False, mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta))
+        prev_p = dr.select(go_med, p_med, si.p)
+        o = dr.select(go_med, p_med, surf_ray.o)
+        d = dr.select(go_med, d_med, surf_ray.d)
+        active = (go_med | go_surf) & dr.any(beta != 0.0)
+        new_ray = mi.Ray3f(o, d, dr.largest(mi.Float), ray.time, ray.wavelengths)
+        return new_ray, (beta, L, depth + 1, active, valid, prev_p, prev_pdf, prev_delta)
+
+    def russian_roulette(self, sampler, beta, depth, active):
+        """``volpath``'s rule: after rr_depth events survive with min(max β, 0.95)."""
+        _, dr = _jit()
+        q = dr.minimum(dr.max(beta), 0.95)
+        rr = active & (depth > self.rr_depth)
+        active &= (sampler.next_1d(active) < q) | ~rr
+        return dr.select(rr, beta / dr.maximum(q, 1e-30), beta), active
+
+    # -- the estimator --------------------------------------------------------------
+
+    def sample(self, scene, sampler, ray, medium=None, active=True):
+        mi, dr = _jit()
+        albedo = self.albedo_of(ray.wavelengths) if self.sigma_t > 0.0 else mi.Spectrum(0.0)
+        state0 = (mi.Spectrum(1.0), mi.Spectrum(0.0), mi.UInt32(0), mi.Bool(active), mi.Bool(False),
+                  mi.Point3f(ray.o), mi.Float(0.0), mi.Bool(True))
+        ray0 = mi.Ray3f(ray)
+
+        def cond(sampler, o, d, maxt, *state):
+            return state[3]
+
+        def body(sampler, o, d, maxt, *state):
+            beta, L, depth, active = state[:4]
+            beta, active = self.russian_roulette(sampler, beta, depth, active)
+            r = mi.Ray3f(o, d, maxt, ray0.time, ray0.wavelengths)
+            r, state = self.segment(scene, sampler, r, (beta, L, depth, active, *state[4:]), albedo)
+            return (sampler, r.o, r.d, r.maxt, *state)
+
+        out = dr.while_loop(state=(sampler, ray0.o, ray0.d, ray0.maxt, *state0), cond=cond, body=body,
+                            labels=("sampler", "o", "d", "maxt", "beta", "L", "depth", "active",
+                                    "valid", "prev_p", "prev_pdf", "prev_delta"))
+        L, valid = out[5], out[8]
+        if not self.hide_environment:
+            valid = mi.Bool(active)
+        return L, valid, []
+
+    def aov_names(self):
+        return []
+
+    def to_string(self):
+        return (f"FogPath[max_depth={self.max_depth}, sigma_t={self.sigma_t}, g={self.g}, "
+                f"box={self.box_min}..{self.box_max}]")
+
+
+def register_fog_path(mi) -> None:
+    """Register the ``fog_path`` integrator for the current variant."""
+
+    class FogPath(mi.SamplingIntegrator):
+        def __init__(self, props):
+            mi.SamplingIntegrator.__init__(self, props)
+            self.max_depth = int(props.get("max_depth", 8))
+            self.rr_depth = int(props.get("rr_depth", 5))
+            self.sigma_t = float(props.get("sigma_t", 0.0))
+            self.g = float(props.get("phase_g", 0.0))
+            self.box_min = [float(c) for c in props.get("box_min", [0.0, 0.0, 0.0])]
+            self.box_max = [float(c) for c in props.get("box_max", [0.0, 0.0, 0.0])]
+            self.hide_environment = bool(props.get("hide_environment", False))
+            self.albedo = props.get_texture("albedo") if "albedo" in props else None
+            if not (math.isfinite(self.sigma_t) and self.sigma_t >= 0.0):
+                raise ValueError(f"fog_path: sigma_t = {self.sigma_t!r} must be finite and >= 0")
+            if not -1.0 < self.g < 1.0:
+                raise ValueError(f"fog_path: phase_g = {self.g!r} must lie in (-1, 1)")
+            if self.max_depth < 1:
+                raise ValueError(f"fog_path: max_depth = {self.max_depth} must be >= 1")
+
+    # nanobind classes take one base: the estimator's methods are copied in
+    for name, method in vars(FogPathEstimator).items():
+        if callable(method) and not name.startswith("__"):
+            setattr(FogPath, name, method)
+    mi.register_integrator("fog_path", lambda props: FogPath(props))

@@ -1,0 +1,205 @@
+"""``fog_path`` (closed-form homogeneous medium) against independent estimators and closed forms.
+
+* statistical agreement with stock Mitsuba ``volpath`` on a small fog scene (directional and
+  point light, the environment, an RGB albedo, a Henyey–Greenstein phase), per channel and per
+  image quadrant;
+* σt → 0 is stock ``path``; albedo 0 (a pure absorber) is the project's closed-form absorbing
+  medium under full transport (``ladder_path`` with a black fog colour);
+* single scattering of a point light along one ray equals the numerical quadrature of its
+  integral (isotropic and forward-scattering phase, light ahead of and behind the ray);
+* extreme σt gives finite images (non-finite values are counted);
+* the ``scattering`` step's plan uses it, without the box shape, and records the stock
+  integrator the export writes.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+pytestmark = pytest.mark.reference
+
+W, H = 24, 16
+LO, HI = np.array([-4.2, -0.1, -6.3]), np.array([4.2, 1.6, 4.3])       # the medium's box
+
+
+@pytest.fixture(scope="module")
+def mi():
+    import mitsuba
+
+    from compare.reference import VariantSelector
+    from compare.reference.direct_light import register_ladder_direct
+    from compare.reference.fog_path import register_fog_path
+    mitsuba.set_variant(VariantSelector().choice().variant)
+    register_fog_path(mitsuba)
+    register_ladder_direct(mitsuba)
+    return mitsuba
+
+
+def _scene(mi, integrator: dict, *, medium: dict | None = None, env: float = 0.0) -> dict:
+    """A floor, a blue ball, a directional and a point light; ``medium`` fills the box."""
+    T = mi.ScalarTransform4f
+    d = {
+        "type": "scene", "integrator": integrator,
+        "sensor": {"type": "perspective", "fov": 45.0, "fov_axis": "y", "near_clip": 1e-3,
+                   "far_clip": 100.0,
+                   "to_world": T().look_at(origin=[0, 1, 4], target=[0, 0.4, -3], up=[0, 1, 0]),
+                   "sampler": {"type": "independent"},
+                   "film": {"type": "hdrfilm", "width": W, "height": H, "pixel_format": "xyza",
+                            "component_format": "float32", "rfilter": {"type": "box"}}},
+        "floor": {"type": "rectangle",
+                  "to_world": T().translate([0, 0, -2]).rotate([1, 0, 0], -90).scale([4, 4, 1]),
+                  "bsdf": {"type": "twosided", "bsdf": {"type": "diffuse",
+                                                         "reflectance": {"type": "rgb", "value": [0.5] * 3}}}},
+        "ball": {"type": "sphere", "center": [0.5, 0.5, -2.0], "radius": 0.5,
+                 "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.15, 0.25, 0.5]}}},
+        "sun": {"type": "directional", "direction": (np.array([-0.3, -1, -0.4]) / math.sqrt(1.25)).tolist(),
+                "irradiance": {"type": "rgb", "value": [math.pi * 0.6] * 3}},
+        "lamp": {"type": "point", "position": [2.5, 1.5, 1.0],
+                 "intensity": {"type": "rgb", "value": [math.pi * 1.2] * 3}},
+    }
+    if env:
+        d["sky"] = {"type": "constant", "radiance": {"type": "rgb", "value": [env, env, 1.2 * env]}}
+    if medium is not None:
+        d["fog"] = medium
+        d["sensor"]["medium"] = {"type": "ref", "id": "fog"}
+        d["bounds"] = {"type": "cube", "to_world": T().translate(((LO + HI) / 2).tolist()).scale(((HI - LO) / 2).tolist()),
+                       "bsdf": {"type": "null"}, "interior": {"type": "ref", "id": "fog"}}
+    return d
+
+
+def _fog_path(sigma_t: float, albedo, g: float = 0.0, max_depth: int = 8) -> dict:
+    return {"type": "fog_path", "max_depth": max_depth, "sigma_t": sigma_t, "albedo": albedo,
+            "phase_g": g, "box_min": LO.tolist(), "box_max": HI.tolist(), "hide_environment": True}
+
+
+def _renders(mi, d: dict, spp: int, seeds) -> np.ndarray:
+    """(n_seeds, H, W, 3) XYZ of independent renders."""
+    scene = mi.load_dict(d)
+    return np.array([np.array(mi.render(scene, spp=spp, seed=s))[..., :3] for s in seeds], dtype=np.float64)
+
+
+def _regions(img: np.ndarray) -> np.ndarray:
+    """(n, 4, 3): each render's mean per image quadrant and channel."""
+    n = img.shape[0]
+    q = img.reshape(n, 2, H // 2, 2, W // 2, 3).mean(axis=(2, 4))
+    return q.reshape(n, 4, 3)
+
+
+def _z(a: np.ndarray, b: np.ndarray, atol: float = 0.0) -> np.ndarray:
+    """|z|-scores of the difference of the per-region means of two sets of independent renders,
+    beyond an allowed absolute difference ``atol`` (inf where the difference exceeds it and
+    neither estimator has variance)."""
+    ra, rb = _regions(a), _regions(b)
+    se = np.sqrt(ra.var(axis=0, ddof=1) / len(ra) + rb.var(axis=0, ddof=1) / len(rb))
+    excess = np.maximum(np.abs(ra.mean(axis=0) - rb.mean(axis=0)) - atol, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(excess > 0, excess / se, 0.0)
+
+
+# 12 region-channel z-scores from 10 renders each (a t-distribution with about 18 degrees of
+# freedom): |z| <= 4.5 fails an unbiased pair with probability about 3e-3 over all 12 (t_18 tail
+# 2.8e-4 each); a bias of a few per cent of a region's mean shows as |z| of tens here.
+Z_MAX = 4.5
+
+
+def test_agrees_with_stock_volpath(mi):
+    albedo = {"type": "rgb", "value": [0.9, 0.8, 0.6]}
+    medium = {"type": "homogeneous", "sigma_t": 0.3, "albedo": albedo, "phase": {"type": "hg", "g": 0.5}}
+    stock_integ = {"type": "volpath", "max_depth": 8, "hide_emitters": True}
+    stock = _renders(mi, _scene(mi, stock_integ, medium=medium, env=0.3), 64, range(10))
+    ours = _renders(mi, _scene(mi, _fog_path(0.3, albedo, 0.5), env=0.3), 16, range(100, 110))
+    z = _z(ours, stock)
+    assert z.max() <= Z_MAX, z
+    # and the medium shows: without its in-scattering the image is far darker
+    assert _regions(ours).mean() > 1.2 * _regions(_renders(mi, _scene(mi, _fog_path(0.3, 0.0), env=0.3),
+                                                            4, range(2))).mean()
+
+
+def test_vanishing_medium_is_stock_path(mi):
+    ours = _renders(mi, _scene(mi, _fog_path(1e-7, 0.8), env=0.3), 16, range(10))
+    stock = _renders(mi, _scene(mi, {"type": "path", "max_depth": 8, "hide_emitters": True}, env=0.3),
+                     16, range(100, 110))
+    # the medium's own light at σt = 1e-7 is below σt·ℓ·L ≈ 1e-7·11·1 (ℓ the box's diagonal,
+    # L ≲ 1 the brightest radiance here): 1e-5 allows it with room and hides no visible bias
+    assert _z(ours, stock, atol=1e-5).max() <= Z_MAX
+
+
+def test_pure_absorber_is_the_closed_form_absorbing_medium(mi):
+    # ladder_path with no fog colour: every segment attenuated by exp(−σt·ℓ), nothing scattered
+    # (its camera segment starts at the eye; the near plane is 1e-3 away: a factor 1 − 4e-4).
+    closed = {"type": "ladder_path", "max_depth": 8, "sigma_t": 0.4, "box_min": LO.tolist(),
+              "box_max": HI.tolist(), "eye": [0.0, 1.0, 4.0], "view_axis": [0.0, -0.0854, -0.9963]}
+    ours = _renders(mi, _scene(mi, _fog_path(0.4, 0.0)), 16, range(10))
+    ref = _renders(mi, _scene(mi, closed), 16, range(100, 110))
+    assert _z(ours, ref).max() <= Z_MAX
+
+
+def _single_scattering_quadrature(o, d, light, sigma_t, albedo, g, t_max) -> float:
+    """∫₀^t_max e^(−σt·t) σs p(θ) I e^(−σt·r)/r² dt, I = 1: one scattering of a point light."""
+    o, d, light = (np.asarray(v, dtype=np.float64) for v in (o, d, light))
+
+    def f(t):
+        x = o + t * d
+        v = light - x
+        r = np.linalg.norm(v)
+        cos = float(d @ v) / r
+        p = (1 - g * g) / (4 * math.pi * (1 + g * g - 2 * g * cos) ** 1.5)
+        return math.exp(-sigma_t * (t + r)) * albedo * sigma_t * p / (r * r)
+    c = float((light - o) @ d)          # the peak: the ray's closest point to the light
+    pts = [min(max(c, 0.0), t_max)]
+    return integrate.quad(f, 0.0, t_max, points=pts, limit=400, epsabs=0, epsrel=1e-9)[0]
+
+
+@pytest.mark.parametrize("g,light", [(0.0, (1.0, 0.5, -3.0)), (0.6, (1.0, 0.5, -3.0)),
+                                     (0.6, (1.0, 0.5, 3.0))])
+def test_single_scattering_of_a_point_light_is_the_quadrature(mi, g, light):
+    import drjit as dr
+    sigma_t, albedo, n = 0.5, 0.7, 1 << 17
+    half = 20.0
+    integ = {"type": "fog_path", "max_depth": 2, "sigma_t": sigma_t, "albedo": albedo, "phase_g": g,
+             "box_min": [-half] * 3, "box_max": [half] * 3}
+    scene = mi.load_dict({"type": "scene", "integrator": integ,
+                          "lamp": {"type": "point", "position": list(light),
+                                   "intensity": {"type": "uniform", "value": 1.0}}})
+    sampler = mi.load_dict({"type": "independent"})
+    sampler.seed(7, n)
+    o, d = np.zeros(3), np.array([0.0, 0.0, -1.0])
+    ray = mi.Ray3f(dr.full(mi.Point3f, 0.0, n), mi.Vector3f(*(float(c) for c in d)))
+    ray.wavelengths = type(ray.wavelengths)(550.0)     # inside the uniform spectrum's range
+    L, _, _ = scene.integrator().sample(scene, sampler, ray)
+    y = np.array(L[0], dtype=np.float64)
+    expected = _single_scattering_quadrature(o, d, light, sigma_t, albedo, g, half)
+    se = y.std(ddof=1) / math.sqrt(n)
+    # 4.5 standard errors (2^17 lanes: the sample mean is Gaussian to well within that)
+    assert abs(y.mean() - expected) <= 4.5 * se, (y.mean(), expected, se)
+    assert se < 0.02 * expected          # the test has the power to see a 10 % error
+
+
+@pytest.mark.parametrize("sigma_t", [1e-9, 1e3, 1e30])
+def test_extreme_extinction_stays_finite(mi, sigma_t):
+    img = _renders(mi, _scene(mi, _fog_path(sigma_t, 0.8), env=0.3), 4, [0])
+    assert int((~np.isfinite(img)).sum()) == 0
+    if sigma_t >= 1e3:
+        # the camera ray ends after ~1/σt: no light reaches the eye (the box's far side is far)
+        assert float(img.max()) < 1e-3
+
+
+def test_scattering_step_plan_uses_fog_path_and_exports_volpath():
+    from compare.reference.steps import plan_scattering_stock, plan_step
+    from compare.scene.load import load_scene
+    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "fog_exp.toml")
+    plan = plan_step(scene, "scattering")
+    assert plan.integrator == "fog_path"
+    assert "fog_boundary" not in plan.scene_dict and "medium" not in plan.scene_dict["sensor"]
+    integ = plan.scene_dict["integrator"]
+    stock = plan_scattering_stock(scene)
+    assert stock.integrator == "volpath" and "fog_boundary" in stock.scene_dict
+    assert integ["sigma_t"] == stock.scene_dict["fog"]["sigma_t"]
+    assert integ["albedo"] == stock.scene_dict["fog"]["albedo"]
+    assert "fog_path" in plan.settings["integrator_reason"]
+    assert plan.settings["exported_as"] == "volpath" and "scattering.export" in plan.left_out
