@@ -63,7 +63,7 @@ def _variant_key(root):
 # metrics/delta_e.py drives the reference's noise stop rule (the halves' p95 ΔE00) and
 # scene/features.py its left-out features: neither was in the old hand-kept list of sources
 @pytest.mark.parametrize("path", ["metrics/delta_e.py", "scene/features.py", "reference/passes.py",
-                                  "core/colour.py", "reference/__init__.py"])
+                                  "core/colour.py", "reference/__init__.py", "reference/fog_path.py"])
 def test_editing_a_module_the_reference_imports_changes_its_key(path, package_copy):
     before, after = _edit(path, package_copy, _reference_key)
     assert before != after

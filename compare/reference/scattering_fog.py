@@ -119,17 +119,20 @@ def closed_form_plan(scene: Scene, stock: Any, box_min, box_max) -> Any:
 
     ``stock`` is :func:`plan_scattering`'s plan; ``box_min``/``box_max`` the medium's box (the
     bounds of the ``fog_boundary`` shape). The box shape, the medium and the sensor's medium
-    leave the scene (the integrator holds them), the camera's own view of the environment is
-    hidden and the background composited behind the film's alpha (the coverage per sample).
+    leave the scene (the integrator holds them) and the camera's own view of the environment is
+    hidden: the background is composited as for the stock plan (``raycast``: the coverage of a
+    ray grid, the same map for both halves), with no environment to take out.
     """
     d = {k: v for k, v in stock.scene_dict.items() if k not in ("fog", "fog_boundary")}
     d["sensor"] = {k: v for k, v in stock.scene_dict["sensor"].items() if k != "medium"}
     integ = closed_form_integrator(stock.scene_dict["fog"], box_min, box_max, int(stock.max_depth or 8))
     d["integrator"] = integ
-    compositing = "film_alpha" if any(c != 0 for c in stock.background_rgb) else "none"
+    # the film's alpha would be the coverage too, but per sample: it adds the silhouettes'
+    # sampling noise to each half, which the stock plan's ray-grid coverage does not
+    compositing = "raycast" if any(c != 0 for c in stock.background_rgb) else "none"
     settings = dict(stock.settings, integrator="fog_path", integrator_reason=FOG_PATH_REASON,
                     compositing=compositing, exported_as="volpath",
                     ladder_integrator={k: v for k, v in integ.items() if not isinstance(v, dict)})
     left = dict(stock.left_out, **{"scattering.export": FOG_PATH_EXPORT_NOTE})
     return replace(stock, scene_dict=d, integrator="fog_path", compositing=compositing,
-                   settings=settings, left_out=left)
+                   environment_rgb=(0.0, 0.0, 0.0), settings=settings, left_out=left)

@@ -1,0 +1,93 @@
+"""The fog scenes' headline (``scattering``) at equal wall time: ``fog_path`` against stock ``volpath``.
+
+A benchmark, not a test. For each fog scene, in one run, each integrator gets the same wall time T
+through the same engine (``render_plan``: passes of two independent halves, adaptive passes, the
+time budget, compositing, the noise rule):
+
+* **fog_path**: the ``scattering`` step as shipped (compare/reference/fog_path.py: closed-form
+  transmittance, surface and medium events on every segment);
+* **volpath**: the same step's stock plan (compare/reference/steps.py ``plan_scattering_stock``:
+  Mitsuba's ``volpath``, the medium the interior of a null-BSDF box, what the XML export
+  writes), rendered by the same engine.
+
+Each reports the p95 (and mean) ΔE00 between its two halves over the covered pixels (the noise
+floor), its spp and wall time. The noise target is set far below reach (0.05) so that both use
+the whole budget. "Time to 0.5" is extrapolated from the p95 at T with the Monte Carlo rate,
+T·(p95/0.5)², and labelled so. Both are timed warm (a 2-second render of each first pays the
+kernel compiles).
+
+Usage: ``python benchmarks/bench_fog.py [--size 128] [--time 15] [--scenes fog_exp,...]
+[--json out.json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+from dataclasses import replace
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_SCENES = ("fog_exp", "fog_exp2", "fog_linear")
+#: Far below what either reaches in the budget: both renders use the whole time.
+UNREACHED_TARGET = 0.05
+
+
+def _sized(scene, size):
+    h = max(8, round(size * scene.image.height / scene.image.width))
+    return replace(scene, image=replace(scene.image, width=size, height=h))
+
+
+def run(scene, seconds, stock: bool) -> dict:
+    """Render the ``scattering`` step with ``fog_path`` (or, ``stock``, volpath) for ``seconds``."""
+    from compare.reference import render as engine
+    from compare.reference.steps import plan_scattering_stock
+    shipped = engine.plan_step
+    if stock:
+        engine.plan_step = lambda sc, step, tessellation=None: plan_scattering_stock(sc, tessellation=tessellation)
+    try:
+        engine.render_plan(scene, "scattering", cache=False, max_time_s=2.0)      # warm-up
+        r = engine.render_plan(scene, "scattering", cache=False, max_time_s=seconds,
+                               noise_target_p95=UNREACHED_TARGET)
+    finally:
+        engine.plan_step = shipped
+    return {"integrator": r.integrator, "p95": r.noise_floor.p95, "mean": r.noise_floor.mean,
+            "spp": int(r.spp), "wall_s": r.wall_s, "stop_reason": r.extras["stop_reason"],
+            "mean_Y": float(r.xyz[..., 1].mean())}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--size", type=int, default=128, help="image width in pixels (height keeps the aspect)")
+    ap.add_argument("--time", type=float, default=15.0, help="wall seconds each render gets")
+    ap.add_argument("--scenes", default=",".join(DEFAULT_SCENES))
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    from compare.scene.load import load_scene
+    rows = []
+    print(f"load average at start: {os.getloadavg()}; {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} cores")
+    print("\n| scene | size | T s | fog_path p95 (mean) | volpath p95 (mean) | fog_path spp | volpath spp "
+          "| volpath / fog_path p95 | mean Y fog_path / volpath | time to 0.5, extrapolated: fog_path / volpath s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name in args.scenes.split(","):
+        sc = _sized(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
+        ours, stock = run(sc, args.time, False), run(sc, args.time, True)
+        rows.append({"scene": name, "size": [sc.image.width, sc.image.height], "time_s": args.time,
+                     "fog_path": ours, "volpath": stock})
+        ext = [args.time * (r["p95"] / 0.5) ** 2 for r in (ours, stock)]
+        print(f"| {name} | {sc.image.width}×{sc.image.height} | {args.time:g} | {ours['p95']:.2f} "
+              f"({ours['mean']:.2f}) | {stock['p95']:.2f} ({stock['mean']:.2f}) | {ours['spp']} | "
+              f"{stock['spp']} | {stock['p95'] / ours['p95']:.2f} | {ours['mean_Y'] / stock['mean_Y']:.4f} | "
+              f"{ext[0]:.0f} / {ext[1]:.0f} |", flush=True)
+    print(f"\nload average at end: {os.getloadavg()}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"rows": rows, "load_end": os.getloadavg()}, indent=1,
+                                              default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
