@@ -203,3 +203,15 @@ def test_scattering_step_plan_uses_fog_path_and_exports_volpath():
     assert integ["albedo"] == stock.scene_dict["fog"]["albedo"]
     assert "fog_path" in plan.settings["integrator_reason"]
     assert plan.settings["exported_as"] == "volpath" and "scattering.export" in plan.left_out
+
+
+def test_a_scene_that_forces_volpath_keeps_it_in_the_scattering_step():
+    import dataclasses as dc
+
+    from compare.reference.steps import plan_step
+    from compare.scene.load import load_scene
+    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "fog_exp.toml")
+    forced = dc.replace(scene, reference=dc.replace(scene.reference, integrator="volpath"))
+    plan = plan_step(forced, "scattering")
+    assert plan.integrator == "volpath" and "fog_boundary" in plan.scene_dict
+    assert "scene file" in plan.settings["integrator_reason"]

@@ -18,7 +18,8 @@ light transport, lower variance):
 * the path continues from one of the two: the phase function and the BSDF are both sampled,
   and the medium is chosen with probability P = w_m/(w_m + w_s), w_m = ā(1 − T)·(phase
   weight) and w_s = T·(mean BSDF weight) the two continued throughputs (ā the albedo's mean
-  over the path's wavelengths; P = 1 where the segment escapes); the continued throughput is
+  over the path's wavelengths); where a segment after the camera's escapes, w_s = T and the
+  path ends with probability 1 − P (the escape as an event); the continued throughput is
   divided by P or 1 − P, so the estimator stays unbiased given the two samples (a one-sample
   choice between two estimators, Veach 1997 §9.2.4); Russian roulette as ``volpath`` (after
   ``rr_depth`` scattering events, survival probability min(max β, 0.95));
@@ -210,6 +211,10 @@ class FogPathEstimator:
         # fog_exp: 1.5x the efficiency of choosing by ā(1 − T) against T alone)
         s_med = dr.mean(w_med) * w_phase
         s_surf = dr.select(hit & (bs.pdf > 0.0), T * dr.mean(bw), 0.0)
+        # a later segment that escapes ends the path with probability T/(w_m + T) (Russian
+        # roulette on the escape; measured on fog_exp: the same noise on covered pixels in 60 %
+        # of the time); the camera segment always continues (the sky's pixels keep their noise)
+        s_surf = dr.select(hit | (depth == 0), s_surf, T)
         p_m = dr.select(in_medium, s_med / dr.maximum(s_med + s_surf, 1e-30), 0.0)
         go_med = sampler.next_1d(more) < p_m
         surf_ray = si.spawn_ray(si.to_world(bs.wo))

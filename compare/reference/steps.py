@@ -495,9 +495,14 @@ def plan_global(scene: Scene, base: Plan) -> Plan:
 def plan_scattering_step(scene: Scene, base: Plan, *, stock: bool = False) -> Plan:
     """``scattering``: the scattering medium (:mod:`.scattering_fog`) rendered by ``fog_path``
     in closed form, or with ``stock=True`` by stock ``volpath`` (the XML export's integrator,
-    the estimator ``fog_path`` is checked against)."""
+    the estimator ``fog_path`` is checked against; also where the scene file forces
+    ``reference.integrator = "volpath"``)."""
     plan = plan_scattering(scene, base)
-    if not stock:
+    if scene.reference.integrator == "volpath" and not stock:
+        plan = replace(plan, settings=dict(plan.settings, integrator_reason=(
+            "reference.integrator = 'volpath' in the scene file: stock volpath through the "
+            "scattering medium")))
+    elif not stock:
         med = fog_medium(scene, base)
         plan = closed_form_plan(scene, plan, med["box_min"], med["box_max"])
     return without_computed_ambient(scene, plan)
