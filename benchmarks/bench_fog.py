@@ -16,8 +16,12 @@ the whole budget. "Time to 0.5" is extrapolated from the p95 at T with the Monte
 T·(p95/0.5)², and labelled so. Both are timed warm (a 2-second render of each first pays the
 kernel compiles).
 
-Usage: ``python benchmarks/bench_fog.py [--size 128] [--time 15] [--scenes fog_exp,...]
-[--json out.json]``
+With ``--repeats N`` the two are run N times, interleaved, and the run with the median p95 is
+shown (the shared machine's load drifts; a column also gives the p95 ratio scaled to equal spp,
+p95 ∝ spp^(−1/2), which depends less on the load).
+
+Usage: ``python benchmarks/bench_fog.py [--size 128] [--time 15] [--repeats 1]
+[--scenes fog_exp,...] [--json out.json]``
 """
 
 from __future__ import annotations
@@ -58,11 +62,17 @@ def run(scene, seconds, stock: bool) -> dict:
             "mean_Y": float(r.xyz[..., 1].mean())}
 
 
+def _median_run(runs: list[dict]) -> dict:
+    """The run with the median p95 (the lower middle one of an even count)."""
+    return sorted(runs, key=lambda r: r["p95"])[(len(runs) - 1) // 2]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--size", type=int, default=128, help="image width in pixels (height keeps the aspect)")
     ap.add_argument("--time", type=float, default=15.0, help="wall seconds each render gets")
     ap.add_argument("--scenes", default=",".join(DEFAULT_SCENES))
+    ap.add_argument("--repeats", type=int, default=1, help="interleaved runs of each; the median p95 is shown")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     from compare.scene.load import load_scene
@@ -70,18 +80,25 @@ def main(argv=None) -> int:
     print(f"load average at start: {os.getloadavg()}; {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} cores")
     print("\n| scene | size | T s | fog_path p95 (mean) | volpath p95 (mean) | fog_path spp | volpath spp "
-          "| volpath / fog_path p95 | mean Y fog_path / volpath | time to 0.5, extrapolated: fog_path / volpath s |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| volpath / fog_path p95 | the same at equal spp | mean Y fog_path / volpath "
+          "| time to 0.5, extrapolated: fog_path / volpath s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name in args.scenes.split(","):
         sc = _sized(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
-        ours, stock = run(sc, args.time, False), run(sc, args.time, True)
+        runs = {"fog_path": [], "volpath": []}
+        for _ in range(args.repeats):          # interleaved: both see the same drift of the load
+            runs["fog_path"].append(run(sc, args.time, False))
+            runs["volpath"].append(run(sc, args.time, True))
+        ours, stock = (_median_run(runs[k]) for k in ("fog_path", "volpath"))
         rows.append({"scene": name, "size": [sc.image.width, sc.image.height], "time_s": args.time,
-                     "fog_path": ours, "volpath": stock})
+                     "fog_path": ours, "volpath": stock, "runs": runs})
         ext = [args.time * (r["p95"] / 0.5) ** 2 for r in (ours, stock)]
+        # p95 ∝ spp^(−1/2) (Monte Carlo): the ratio the two would have at the same sample count
+        per_sample = stock["p95"] / ours["p95"] * (stock["spp"] / ours["spp"]) ** 0.5
         print(f"| {name} | {sc.image.width}×{sc.image.height} | {args.time:g} | {ours['p95']:.2f} "
               f"({ours['mean']:.2f}) | {stock['p95']:.2f} ({stock['mean']:.2f}) | {ours['spp']} | "
-              f"{stock['spp']} | {stock['p95'] / ours['p95']:.2f} | {ours['mean_Y'] / stock['mean_Y']:.4f} | "
-              f"{ext[0]:.0f} / {ext[1]:.0f} |", flush=True)
+              f"{stock['spp']} | {stock['p95'] / ours['p95']:.2f} | {per_sample:.2f} | "
+              f"{ours['mean_Y'] / stock['mean_Y']:.4f} | {ext[0]:.0f} / {ext[1]:.0f} |", flush=True)
     print(f"\nload average at end: {os.getloadavg()}")
     if args.json:
         Path(args.json).write_text(json.dumps({"rows": rows, "load_end": os.getloadavg()}, indent=1,
