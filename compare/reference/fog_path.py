@@ -119,6 +119,7 @@ class FogPathEstimator:
         return self.sigma_t * dr.maximum(b - a, 0.0)
 
     def albedo_of(self, wavelengths):
+        """The single-scattering albedo at the path's wavelengths (a Spectrum in [0, 1])."""
         mi, dr = _jit()
         if self.albedo is None:
             return mi.Spectrum(0.0)

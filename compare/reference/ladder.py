@@ -13,8 +13,8 @@
 ``shadows`` visibility of lights and environment;
 ``global``  interreflection: full light transport (in a closed scene ambient is dropped here:
             it stood for this light);
-``scattering`` scattering fog: the medium scatters the scene's own light (stock ``volpath``);
-            the headline reference of a fog scene.
+``scattering`` scattering fog: the medium scatters the scene's own light (``fog_path``: the
+            homogeneous medium in closed form); the headline reference of a fog scene.
 
 The headline reference is :data:`HEADLINE_STEP`, or the step below it that stands for it
 (``global`` in a scene without fog).
