@@ -215,3 +215,21 @@ def test_a_scene_that_forces_volpath_keeps_it_in_the_scattering_step():
     plan = plan_step(forced, "scattering")
     assert plan.integrator == "volpath" and "fog_boundary" in plan.scene_dict
     assert "scene file" in plan.settings["integrator_reason"]
+
+
+def test_a_scalar_variant_renders_the_scattering_step_with_stock_volpath():
+    # fog_path is a JIT plugin; the scalar fallback keeps the step, with volpath
+    import dataclasses as dc
+
+    from compare.reference import VariantSelector, render_plan
+    from compare.scene.load import load_scene
+    from compare.scene.model import ImageSpec
+    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "fog_exp.toml")
+    scene = dc.replace(scene, image=ImageSpec(6, 4))
+    import mitsuba
+    try:
+        r = render_plan(scene, "scattering", spp=2, cache=False, selector=VariantSelector(prefer="scalar_spectral"))
+    finally:
+        mitsuba.set_variant(VariantSelector().choice().variant)     # as the other tests expect
+    assert r.integrator == "volpath" and "scalar" in r.settings["integrator_reason"]
+    assert int(r.extras["nonfinite"]) == 0

@@ -293,6 +293,9 @@ def register_fog_path(mi) -> None:
                 raise ValueError(f"fog_path: sigma_t = {self.sigma_t!r} must be finite and >= 0")
             if not -1.0 < self.g < 1.0:
                 raise ValueError(f"fog_path: phase_g = {self.g!r} must lie in (-1, 1)")
+            if mi.variant().startswith("scalar"):
+                raise ValueError("fog_path needs a JIT variant (llvm_* or cuda_*), not "
+                                 f"{mi.variant()}: render the medium with volpath there")
             if self.max_depth < 1:
                 raise ValueError(f"fog_path: max_depth = {self.max_depth} must be >= 1")
 

@@ -498,22 +498,26 @@ def plan_scattering_step(scene: Scene, base: Plan, *, stock: bool = False) -> Pl
     the estimator ``fog_path`` is checked against; also where the scene file forces
     ``reference.integrator = "volpath"``)."""
     plan = plan_scattering(scene, base)
-    if scene.reference.integrator == "volpath" and not stock:
+    closed_form = not stock and "fog" in plan.scene_dict   # no medium: a step the scene cannot show
+    if closed_form and scene.reference.integrator == "volpath":
         plan = replace(plan, settings=dict(plan.settings, integrator_reason=(
             "reference.integrator = 'volpath' in the scene file: stock volpath through the "
             "scattering medium")))
-    elif not stock:
+    elif closed_form:
         med = fog_medium(scene, base)
         plan = closed_form_plan(scene, plan, med["box_min"], med["box_max"])
     return without_computed_ambient(scene, plan)
 
 
-def plan_scattering_stock(scene: Scene, *, tessellation: int | None = None) -> Plan:
+def plan_scattering_stock(scene: Scene, *, tessellation: int | None = None,
+                          reason: str | None = None) -> Plan:
     """The ``scattering`` step's plan with stock ``volpath`` (benchmarks and tests compare it
-    with the step's ``fog_path``)."""
+    with the step's ``fog_path``; scalar variants render it), ``reason`` its integrator_reason."""
     scene, unit_scale = unit_scaled(scene)
     plan = plan_scattering_step(scene, plan_scene(scene, tessellation=tessellation), stock=True)
     extra = {"unit_scale": unit_scale} if unit_scale != 1.0 else {}
+    if reason is not None:
+        extra["integrator_reason"] = reason
     return replace(plan, settings=dict(plan.settings, ladder_step="scattering", **extra))
 
 
