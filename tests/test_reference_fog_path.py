@@ -72,9 +72,12 @@ def _scene(mi, integrator: dict, *, medium: dict | None = None, env: float = 0.0
     return d
 
 
-def _fog_path(sigma_t: float, albedo, g: float = 0.0, max_depth: int = 8) -> dict:
-    return {"type": "fog_path", "max_depth": max_depth, "sigma_t": sigma_t, "albedo": albedo,
-            "phase_g": g, "box_min": LO.tolist(), "box_max": HI.tolist(), "hide_environment": True}
+def _fog_path(sigma_t: float, albedo, g: float = 0.0, max_depth: int = 8, equiangular=()) -> dict:
+    d = {"type": "fog_path", "max_depth": max_depth, "sigma_t": sigma_t, "albedo": albedo,
+         "phase_g": g, "box_min": LO.tolist(), "box_max": HI.tolist(), "hide_environment": True}
+    if equiangular:
+        d["equiangular_points"] = " ".join(repr(float(c)) for p in equiangular for c in p)
+    return d
 
 
 def _renders(mi, d: dict, spp: int, seeds) -> np.ndarray:
@@ -107,12 +110,14 @@ def _z(a: np.ndarray, b: np.ndarray, atol: float = 0.0) -> np.ndarray:
 Z_MAX = 4.5
 
 
-def test_agrees_with_stock_volpath(mi):
+@pytest.mark.parametrize("equiangular", [(), ((2.5, 1.5, 1.0),)], ids=["exponential", "equiangular"])
+def test_agrees_with_stock_volpath(mi, equiangular):
     albedo = {"type": "rgb", "value": [0.9, 0.8, 0.6]}
     medium = {"type": "homogeneous", "sigma_t": 0.3, "albedo": albedo, "phase": {"type": "hg", "g": 0.5}}
     stock_integ = {"type": "volpath", "max_depth": 8, "hide_emitters": True}
     stock = _renders(mi, _scene(mi, stock_integ, medium=medium, env=0.3), 64, range(10))
-    ours = _renders(mi, _scene(mi, _fog_path(0.3, albedo, 0.5), env=0.3), 16, range(100, 110))
+    ours = _renders(mi, _scene(mi, _fog_path(0.3, albedo, 0.5, equiangular=equiangular), env=0.3), 16,
+                    range(100, 110))
     z = _z(ours, stock)
     assert z.max() <= Z_MAX, z
     # and the medium shows: without its in-scattering the image is far darker
@@ -155,14 +160,17 @@ def _single_scattering_quadrature(o, d, light, sigma_t, albedo, g, t_max) -> flo
     return integrate.quad(f, 0.0, t_max, points=pts, limit=400, epsabs=0, epsrel=1e-9)[0]
 
 
-@pytest.mark.parametrize("g,light", [(0.0, (1.0, 0.5, -3.0)), (0.6, (1.0, 0.5, -3.0)),
-                                     (0.6, (1.0, 0.5, 3.0))])
-def test_single_scattering_of_a_point_light_is_the_quadrature(mi, g, light):
+@pytest.mark.parametrize("g,light,equiangular", [(0.0, (1.0, 0.5, -3.0), False), (0.6, (1.0, 0.5, -3.0), False),
+                                                 (0.6, (1.0, 0.5, 3.0), False), (0.6, (1.0, 0.5, -3.0), True),
+                                                 (0.0, (0.1, 0.0, -3.0), False), (0.0, (0.1, 0.0, -3.0), True)])
+def test_single_scattering_of_a_point_light_is_the_quadrature(mi, g, light, equiangular):
     import drjit as dr
     sigma_t, albedo, n = 0.5, 0.7, 1 << 17
     half = 20.0
     integ = {"type": "fog_path", "max_depth": 2, "sigma_t": sigma_t, "albedo": albedo, "phase_g": g,
              "box_min": [-half] * 3, "box_max": [half] * 3}
+    if equiangular:
+        integ["equiangular_points"] = " ".join(repr(float(c)) for c in light)
     scene = mi.load_dict({"type": "scene", "integrator": integ,
                           "lamp": {"type": "point", "position": list(light),
                                    "intensity": {"type": "uniform", "value": 1.0}}})

@@ -38,6 +38,10 @@ Properties
 single-scattering albedo, an RGB reflectance upsampled to a spectrum as the ``homogeneous``
 medium does), ``phase_g`` (float in (−1, 1), 0 isotropic), ``box_min``/``box_max``
 (3 floats, the medium's extent).
+``equiangular_points`` (string "x y z x y z ...", default none): points (point or spot
+lights) toward which half of the medium distances are drawn by equiangular sampling (Kulla &
+Fajardo 2012), combined with the exponential by one-sample MIS; off in every plan (measured
+no gain on the suite's scenes, docs/reference.md §10).
 ``hide_environment`` (bool): the camera ray's own view of the environment is not counted and
 the film's alpha is the camera ray's coverage (the background is composited afterwards);
 light the environment sends into the medium or onto surfaces is counted.
@@ -127,6 +131,49 @@ class FogPathEstimator:
         si.wavelengths = wavelengths
         return self.albedo.eval(si)
 
+    def medium_distance(self, sampler, ray, a, b, one_m_T, albedo, active):
+        """One distance t in [a, b] and its weight e^(−σt(t − a))·σs/pdf(t) (a Spectrum).
+
+        Without ``equiangular_points``: the truncated exponential σt e^(−σt(t − a))/(1 − T),
+        weight albedo·(1 − T). With them: one-sample MIS (the balance heuristic, Veach 1997
+        §9.2.4) of that pdf and equiangular sampling toward each point (Kulla & Fajardo 2012,
+        eq. 6), half the samples to the exponential and the rest shared by the points.
+        """
+        mi, dr = _jit()
+        sig = max(self.sigma_t, 1e-30)
+        u = sampler.next_1d(active) * one_m_T
+        t_exp = a - dr.select(u < SERIES_BELOW, -u * (1.0 + 0.5 * u), dr.log(1.0 - u)) / sig
+        t_exp = dr.clip(t_exp, a, dr.maximum(b, a))
+        if not self.equiangular_points:
+            return t_exp, albedo * one_m_T
+        k = len(self.equiangular_points)
+        pick = sampler.next_1d(active) * (2 * k)            # [0, 1): exponential, [1 + i, 2 + i): point i
+        u_eq = sampler.next_1d(active)
+        t, pdf_eq = mi.Float(t_exp), []
+        for i, c in enumerate(self.equiangular_points):
+            delta, dist, th_a, th_b = self.equiangular_frame(ray, c, a, b)
+            t_i = dr.clip(delta + dist * dr.tan(th_a + u_eq * (th_b - th_a)), a, dr.maximum(b, a))
+            chosen = (pick >= k + i) & (pick < k + i + 1)
+            t = dr.select(chosen, t_i, t)
+            pdf_eq.append((delta, dist, th_a, th_b))
+        t = dr.select(pick < k, t_exp, t)
+        decay = dr.exp(-self.sigma_t * (t - a))
+        pdf = 0.5 * sig * decay / dr.maximum(one_m_T, 1e-30)
+        for delta, dist, th_a, th_b in pdf_eq:
+            width = dr.maximum(th_b - th_a, 1e-12)
+            pdf += (0.5 / k) * dist / (width * (dist * dist + (t - delta) ** 2))
+        return t, albedo * (self.sigma_t * decay / dr.maximum(pdf, 1e-30))
+
+    def equiangular_frame(self, ray, c, a, b):
+        """Δ (ray distance of the point nearest to c), D (c's distance from the ray) and the
+        angles of a and b seen from c, atan((t − Δ)/D) (Kulla & Fajardo 2012 §4)."""
+        mi, dr = _jit()
+        to_c = mi.Vector3f(c[0], c[1], c[2]) - ray.o
+        delta = dr.dot(to_c, ray.d)
+        # a light on the ray itself: D = 0 has no angles; a floor far below the scene's size
+        dist = dr.maximum(dr.norm(to_c - delta * ray.d), 1e-4)
+        return delta, dist, dr.atan((a - delta) / dist), dr.atan((b - delta) / dist)
+
     # -- next-event estimation ------------------------------------------------------
 
     def nee(self, scene, sampler, it, shadow_from, scatter, active):
@@ -182,12 +229,9 @@ class FogPathEstimator:
         L += beta * T * self.emission(scene, si, prev_p, prev_pdf, prev_delta, depth, active)
         more = active & (depth + 1 < self.max_depth)
 
-        # the medium: one distance from σt e^(−σt t)/(1 − T) on [a, b]
-        w_med = albedo * one_m_T
-        in_medium = more & (dr.mean(w_med) > 0.0)
-        u = sampler.next_1d(in_medium) * one_m_T
-        t_med = a - dr.select(u < SERIES_BELOW, -u * (1.0 + 0.5 * u), dr.log(1.0 - u)) / max(self.sigma_t, 1e-30)
-        t_med = dr.clip(t_med, a, dr.maximum(b, a))
+        # the medium: one distance on [a, b] and its weight T(t − a)·σs/pdf
+        in_medium = more & (dr.mean(albedo * one_m_T) > 0.0)
+        t_med, w_med = self.medium_distance(sampler, ray, a, b, one_m_T, albedo, in_medium)
         p_med = ray(t_med)
         mit = dr.zeros(mi.Interaction3f)
         mit.p, mit.time, mit.wavelengths = p_med, ray.time, ray.wavelengths
@@ -288,6 +332,9 @@ def register_fog_path(mi) -> None:
             self.box_min = [float(c) for c in props.get("box_min", [0.0, 0.0, 0.0])]
             self.box_max = [float(c) for c in props.get("box_max", [0.0, 0.0, 0.0])]
             self.hide_environment = bool(props.get("hide_environment", False))
+            # a string "x y z x y z ...": a Properties value cannot be a list of any length
+            flat = [float(c) for c in str(props.get("equiangular_points", "")).split()]
+            self.equiangular_points = [flat[i:i + 3] for i in range(0, len(flat) - 2, 3)]
             self.albedo = props.get_texture("albedo") if "albedo" in props else None
             if not (math.isfinite(self.sigma_t) and self.sigma_t >= 0.0):
                 raise ValueError(f"fog_path: sigma_t = {self.sigma_t!r} must be finite and >= 0")
