@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from compare.reference.pixel_render import make_pixel_renderer
-from compare.reference.steps import plan_step
+from compare.reference.steps import for_variant, plan_step
 from compare.reference.translate import build_scene_dict, plan_fingerprint
 from compare.scene.model import Scene
 
@@ -42,7 +42,8 @@ def _worker_scene(job: SceneJob):
     import mitsuba as mi
 
     mi.set_variant(job.variant)
-    plan = plan_step(job.scene, job.step, tessellation=job.tessellation)
+    plan = for_variant(plan_step(job.scene, job.step, tessellation=job.tessellation), job.scene,
+                       job.variant, tessellation=job.tessellation)
     key = f"{job.variant}:{job.step}:{plan_fingerprint(plan)}"
     scenes = _WORKER_HOLDER.setdefault("scenes", {})
     if key not in scenes:

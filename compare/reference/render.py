@@ -26,7 +26,7 @@ from compare.reference.object_ids import coverage_maps, object_id_map
 from compare.reference.pass_tasks import SceneJob, remote_render_calls, remote_render_pixel_calls
 from compare.reference.passes import DEFAULT_MAX_SPP, DEFAULT_NOISE_TARGET_P95, chunk_spp_for, run_passes
 from compare.reference.pixel_render import make_pixel_renderer
-from compare.reference.steps import PATH_TRACED_STEPS, plan_scattering_stock, plan_step, step_skip_reasons
+from compare.reference.steps import PATH_TRACED_STEPS, for_variant, plan_step, step_skip_reasons
 from compare.reference.translate import TRANSLATION_VERSION, build_scene_dict, plan_fingerprint
 from compare.reference.variant import VariantSelector
 from compare.scene.model import Scene
@@ -79,9 +79,6 @@ def _composite(film: np.ndarray, plan, coverage, miss_tr) -> np.ndarray:
     return xyz.astype(np.float32)
 
 
-#: Why a scalar variant renders the scattering step with stock volpath.
-SCALAR_FOG_REASON = ("fog scene on a scalar variant: fog_path needs a JIT variant (llvm_/cuda_), "
-                     "so stock volpath renders the scattering medium")
 #: Path-traced steps render adaptive passes (samples where the noise is, :mod:`.adaptive`).
 ADAPTIVE_SAMPLING = True
 #: Seconds of a render's budget kept for what follows the passes (compositing, the result).
@@ -194,9 +191,8 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
     choice = (selector or default_selector()).choice()
     import mitsuba as mi
     mi.set_variant(choice.variant)
-    plan = plan_step(scene, step, tessellation=tessellation)
-    if plan.integrator == "fog_path" and choice.variant.startswith("scalar"):
-        plan = plan_scattering_stock(scene, tessellation=tessellation, reason=SCALAR_FOG_REASON)
+    plan = for_variant(plan_step(scene, step, tessellation=tessellation), scene, choice.variant,
+                       tessellation=tessellation)
     request = {"fixed_spp": fixed, "target_p95": None if fixed else target,
                "max_spp": None if fixed else budget, "max_time_s": None if fixed else max_time_s,
                "seed": seed}

@@ -113,7 +113,7 @@ def closed_form_integrator(medium: dict, box_min, box_max, max_depth: int) -> di
             "hide_environment": True}
 
 
-def closed_form_plan(scene: Scene, stock: Any, box_min, box_max) -> Any:
+def closed_form_plan(stock: Any, box_min, box_max) -> Any:
     """``scattering`` rendered by ``fog_path`` (:mod:`.fog_path`): the stock plan's medium in
     closed form.
 

@@ -505,7 +505,7 @@ def plan_scattering_step(scene: Scene, base: Plan, *, stock: bool = False) -> Pl
             "scattering medium")))
     elif closed_form:
         med = fog_medium(scene, base)
-        plan = closed_form_plan(scene, plan, med["box_min"], med["box_max"])
+        plan = closed_form_plan(plan, med["box_min"], med["box_max"])
     return without_computed_ambient(scene, plan)
 
 
@@ -519,6 +519,19 @@ def plan_scattering_stock(scene: Scene, *, tessellation: int | None = None,
     if reason is not None:
         extra["integrator_reason"] = reason
     return replace(plan, settings=dict(plan.settings, ladder_step="scattering", **extra))
+
+
+#: Why a scalar variant renders the scattering step with stock volpath.
+SCALAR_FOG_REASON = ("fog scene on a scalar variant: fog_path needs a JIT variant (llvm_/cuda_), "
+                     "so stock volpath renders the scattering medium")
+
+
+def for_variant(plan: Plan, scene: Scene, variant: str, *, tessellation: int | None = None) -> Plan:
+    """``plan``, or where the variant cannot run it (``fog_path`` on a scalar variant) the
+    stock ``volpath`` plan of the same step."""
+    if plan.integrator == "fog_path" and variant.startswith("scalar"):
+        return plan_scattering_stock(scene, tessellation=tessellation, reason=SCALAR_FOG_REASON)
+    return plan
 
 
 def plan_step(scene: Scene, step: str, *, tessellation: int | None = None) -> Plan:
