@@ -80,7 +80,7 @@ def _composite(film: np.ndarray, plan, coverage, miss_tr) -> np.ndarray:
 
 
 #: Integrators whose passes accumulate (Monte Carlo path tracing, :func:`.passes.run_passes`).
-PATH_TRACERS = ("path", "volpath", "ladder_path")
+PATH_TRACERS = ("path", "volpath", "ladder_path", "fog_path")
 #: Path-traced steps render adaptive passes (samples where the noise is, :mod:`.adaptive`).
 ADAPTIVE_SAMPLING = True
 #: Seconds of a render's budget kept for what follows the passes (compositing, the result).

@@ -125,13 +125,17 @@ def closed_form_plan(stock: Any, box_min, box_max) -> Any:
     """
     d = {k: v for k, v in stock.scene_dict.items() if k not in ("fog", "fog_boundary")}
     d["sensor"] = {k: v for k, v in stock.scene_dict["sensor"].items() if k != "medium"}
+    # ldsampler: its randomised sets keep their advantage over the passes' many small calls
+    # (fog_exp, 96 px, 256 spp per half in sixteen calls of 16: p95 1.39 against 2.27 for
+    # multijitter; in calls of 64 1.44 against 1.41), docs/reference.md §5
+    d["sensor"]["sampler"] = dict(d["sensor"]["sampler"], type="ldsampler")
     integ = closed_form_integrator(stock.scene_dict["fog"], box_min, box_max, int(stock.max_depth or 8))
     d["integrator"] = integ
     # the film's alpha would be the coverage too, but per sample: it adds the silhouettes'
     # sampling noise to each half, which the stock plan's ray-grid coverage does not
     compositing = "raycast" if any(c != 0 for c in stock.background_rgb) else "none"
     settings = dict(stock.settings, integrator="fog_path", integrator_reason=FOG_PATH_REASON,
-                    compositing=compositing, exported_as="volpath",
+                    compositing=compositing, exported_as="volpath", sampler="ldsampler",
                     ladder_integrator={k: v for k, v in integ.items() if not isinstance(v, dict)})
     left = dict(stock.left_out, **{"scattering.export": FOG_PATH_EXPORT_NOTE})
     return replace(stock, scene_dict=d, integrator="fog_path", compositing=compositing,
