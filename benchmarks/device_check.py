@@ -6,7 +6,8 @@ Run on a machine with a CUDA GPU (it exits with status 3 and says why where none
 
 For each scene and each variant, in one run: the variant the probe picks by default (it must be
 ``cuda_ad_spectral`` on such a machine), then one warm-up render and one timed render of the
-``global`` step at ``--spp`` total spp (two halves), no cache. It prints the wall time of each,
+headline step (``ladder_path``; ``fog_path`` for the fog scene, both Python plugins) at
+``--spp`` total spp (two halves), no cache. It prints the wall time of each,
 the speed-up, and whether the two variants agree within noise: the p95 ΔE00 between the two
 variants' images must not exceed the larger of their own half-vs-half p95 floors by more than
 half again (two independent estimates differ by about the noise floor: each floor compares
@@ -28,7 +29,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 SCENES = ("cornell_box", "shininess_ladder", "emissive_neighbours", "ambient_occlusion",
-          "phong_vs_blinn", "spot_light")
+          "phong_vs_blinn", "spot_light", "fog_exp")
 
 
 def _render(scene, variant: str, spp: int):
