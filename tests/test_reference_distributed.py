@@ -42,7 +42,7 @@ def serial():
 
 
 def _assert_identical(a, b):
-    assert a.integrator == "ladder_path" and len(a.extras["passes"]) >= 2
+    assert a.integrator in ("path", "ladder_path") and len(a.extras["passes"]) >= 2
     assert a.spp == b.spp and [p["spp_per_half"] for p in a.extras["passes"]] == \
         [p["spp_per_half"] for p in b.extras["passes"]]
     for k in ("half_a_xyz", "half_b_xyz"):

@@ -128,7 +128,7 @@ def test_cost_model_separates_compile_from_rate():
 
 def test_lower_ladder_steps_pass_on_their_unused_budget(monkeypatch):
     # A stand-in render_plan that takes 1 s per step: each lower step gets the base budget plus
-    # what the steps before it left; the headline keeps its own budget.
+    # what the steps before it left, up to CARRY_SHARE of its own; the headline keeps its own.
     from pathlib import Path
 
     from compare.reference import render as reference_render
@@ -149,7 +149,14 @@ def test_lower_ladder_steps_pass_on_their_unused_budget(monkeypatch):
     skip = step_skip_reasons(sc)
     lower = [n for n in seen if n != rendered_step(sc, "global")]
     assert seen[rendered_step(sc, "global")] == 15.0 and not skip["model"]
-    assert [seen[n] for n in lower] == [10.0 + 9.0 * i for i in range(len(lower))]
+    from compare.reference.render import CARRY_SHARE
+    carry, want = 0.0, []
+    for _ in lower:
+        budget = 10.0 + min(carry, CARRY_SHARE * 10.0)
+        want.append(budget)
+        carry = budget - 1.0
+    assert [seen[n] for n in lower] == want
+    assert max(want) == 10.0 * (1 + CARRY_SHARE) and len(lower) >= 3
 
 
 class SlowingRenderer(SimulatedRenderer):

@@ -107,14 +107,20 @@ def _assert_same_image(mi, ours: dict, stock: dict, spp: int, what: str) -> None
 
 
 def _suite_dicts(mi, name: str, width: int, spp: int) -> tuple[dict, dict]:
-    from compare.reference.steps import plan_step
+    from compare.reference.steps import _ladder_path_plan, path_estimators_differ, plan_step
     from compare.reference.translate import build_scene_dict, plan_scene
+    from compare.reference.unit_scale import unit_scaled
     scene = load_scene(ROOT / "scenes" / f"{name}.toml")
     h = max(8, round(width * scene.image.height / scene.image.width))
     scene = dc.replace(scene, image=ImageSpec(width, h))
     plan = plan_step(scene, "global")
-    assert plan.integrator == "ladder_path"
     assert plan_scene(scene).integrator == "path"
+    if plan.integrator == "path":
+        # the step keeps stock path where the two are the same estimator (one delta light,
+        # no environment, no area emitter); ladder_path must still agree with it there
+        assert not path_estimators_differ(plan.scene_dict)
+        plan = _ladder_path_plan(unit_scaled(scene)[0], plan)
+    assert plan.integrator == "ladder_path"
     ours = build_scene_dict(mi, plan, spp)
     # stock path on the same plan, emitters seen directly shown (as ladder_path shows them),
     # with the export's sampler: stock path under ldsampler is itself off on the

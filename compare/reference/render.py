@@ -24,7 +24,13 @@ from compare.reference import reference_cache as rcache
 from compare.reference.ladder import HEADLINE_STEP, STEP_NAMES, LadderStep, check_step
 from compare.reference.object_ids import coverage_maps, object_id_map
 from compare.reference.pass_tasks import SceneJob, remote_render_calls, remote_render_pixel_calls
-from compare.reference.passes import DEFAULT_MAX_SPP, DEFAULT_NOISE_TARGET_P95, chunk_spp_for, run_passes
+from compare.reference.passes import (
+    DEFAULT_MAX_SPP,
+    DEFAULT_NOISE_TARGET_P95,
+    chunk_spp_for,
+    power_of_4_at_most,
+    run_passes,
+)
 from compare.reference.pixel_render import make_pixel_renderer
 from compare.reference.steps import PATH_TRACED_STEPS, for_variant, plan_step, step_skip_reasons
 from compare.reference.translate import TRANSLATION_VERSION, build_scene_dict, plan_fingerprint
@@ -79,6 +85,10 @@ def _composite(film: np.ndarray, plan, coverage, miss_tr) -> np.ndarray:
     return xyz.astype(np.float32)
 
 
+#: Most a lower ladder step may add to its own budget from what the steps before it left: the
+#: shadows step of an environment-lit scene otherwise took 25 s of the main job beside its
+#: headline's 15 (ambient_occlusion, cornell_box).
+CARRY_SHARE = 0.5
 #: Integrators whose passes accumulate (Monte Carlo path tracing, :func:`.passes.run_passes`).
 PATH_TRACERS = ("path", "volpath", "ladder_path", "fog_path")
 #: Path-traced steps render adaptive passes (samples where the noise is, :mod:`.adaptive`).
@@ -91,12 +101,23 @@ TAIL_RESERVE_S = 0.1
 #: gains nothing in many dimensions and loses at the largest (Cornell box, 32², 4096 spp per
 #: half: p95 1.82 in one call, 1.66 in sixteen calls of 256, 1.55 in sixty-four of 64).
 LD_PATH_CHUNK_MAX = 256
+#: Pixel-samples of one ``ldsampler`` render call of a path tracer (as the adaptive calls).
+LD_PATH_CALL_SAMPLES = 1 << 21
 
 
 def _chunk_spp(plan, pixels: int) -> int:
-    """Spp of one render call of an accumulating pass (:func:`.passes.chunk_spp_for`)."""
-    chunk = chunk_spp_for(pixels)
-    return min(chunk, LD_PATH_CHUNK_MAX) if plan.settings.get("sampler") == "ldsampler" else chunk
+    """Spp of one render call of an accumulating pass.
+
+    ``multijitter`` (stock path tracers): :func:`.passes.chunk_spp_for`, large calls, whose
+    stratification it needs. ``ldsampler`` (the project's path tracers): the power of 4 that
+    holds about :data:`LD_PATH_CALL_SAMPLES` (16 at the suite's 256 px, the pilot pass's own
+    count, so no kernel is compiled for the chunks; a pass then ends close to the time budget),
+    within [16, :data:`LD_PATH_CHUNK_MAX`]: its sets of 16 lose little (ambient_occlusion,
+    96 px: p95 0.63 from sixteen calls of 16 against 0.63 from one of 256).
+    """
+    if plan.settings.get("sampler") != "ldsampler":
+        return chunk_spp_for(pixels)
+    return int(min(max(power_of_4_at_most(LD_PATH_CALL_SAMPLES / max(pixels, 1)), 16), LD_PATH_CHUNK_MAX))
 
 
 def kernel_compile_s(history: list[dict]) -> float:
@@ -334,7 +355,8 @@ def reference_ladder(scene, *, up_to: str = HEADLINE_STEP, step_max_time_s: floa
     passes, noise floor and cache entry. ``step_max_time_s`` is the time budget of each step
     below the headline (:data:`.ladder.HEADLINE_STEP`, or the step that stands for it), default ``max_time_s``:
     those steps are not path traced and converge in a fraction of the headline's time; what
-    one of them leaves unused (it reached its target) goes to the next lower step.
+    one of them leaves unused (it reached its target) goes to the next lower step, up to
+    :data:`CARRY_SHARE` of a step's own budget.
     """
     skip = step_skip_reasons(scene)
     headline = rendered_step(scene, HEADLINE_STEP)
@@ -352,7 +374,8 @@ def reference_ladder(scene, *, up_to: str = HEADLINE_STEP, step_max_time_s: floa
         # reaching its target, and the main job's time bound counts on it
         lower = name != headline and step_max_time_s is not None
         own = name in PATH_TRACED_STEPS
-        kw = {**kwargs, "max_time_s": step_max_time_s + (0.0 if own else carry)} if lower else kwargs
+        extra = 0.0 if own else min(carry, CARRY_SHARE * step_max_time_s) if lower else 0.0
+        kw = {**kwargs, "max_time_s": step_max_time_s + extra} if lower else kwargs
         result = render_plan(scene, name, **kw)
         if lower:
             carry = max(0.0, kw["max_time_s"] - float(result.wall_s))

@@ -20,7 +20,8 @@ lights     the headline translation's emitters and BSDFs (inverse square, ambien
 fog        lights with the fog blend replaced by a homogeneous medium in closed form (σt, the
            box, source radiance C_fog)
 shadows    fog scenes: fog + visibility; others: the headline plan with Mitsuba's ``direct``
-global     the headline plan (``direct``; path tracing by ``ladder_path``); fog scenes: ``ladder_path`` with the fog
+global     the headline plan (``direct``; path tracing by ``ladder_path`` where it differs from stock
+           ``path``: an environment, an area emitter or several lights); fog scenes: ``ladder_path`` with the fog
            step's closed-form medium; ambient dropped in a closed scene (it stood for the
            interreflection computed here, :mod:`compare.scene.enclosure`)
 scattering fog scenes: the headline plan's scattering medium (:mod:`.scattering_fog`) rendered
@@ -460,6 +461,27 @@ def without_computed_ambient(scene: Scene, plan: Plan) -> Plan:
     return replace(plan, scene_dict=d, environment_rgb=(0.0, 0.0, 0.0), settings=settings, left_out=left)
 
 
+DELTA_EMITTERS = ("point", "spot", "glspot", "directional")
+ENVIRONMENT_EMITTERS = ("constant", "envmap")
+
+
+def path_estimators_differ(scene_dict: dict) -> bool:
+    """Whether ``ladder_path`` and stock ``path`` are different estimators for this scene: where
+    it has an environment, an area emitter or more than one emitter. With one delta light and
+    nothing else both send one shadow ray to it at every vertex and sample the BSDF to go on,
+    and stock ``path``'s compiled kernel is the faster (Cornell box, 128², 64 spp, warm: 0.62 s
+    against 0.70 s)."""
+    delta = env = area = 0
+    for value in scene_dict.values():
+        if not isinstance(value, dict):
+            continue
+        kind = value.get("type")
+        delta += kind in DELTA_EMITTERS
+        env += kind in ENVIRONMENT_EMITTERS
+        area += "emitter" in value
+    return bool(env or area or delta > 1)
+
+
 def _ladder_path_plan(scene: Scene, base: Plan) -> Plan:
     """The headline's path-traced plan with the project's ``ladder_path`` for Mitsuba's ``path``.
 
@@ -496,9 +518,10 @@ def plan_global(scene: Scene, base: Plan) -> Plan:
     closed-form medium (with its fog-colour source) under full transport (``ladder_path``), so
     that this step adds interreflection only and ``scattering`` the fog's physics."""
     if not scene_features(scene).has_fog:
-        if base.integrator != "path":
-            return without_computed_ambient(scene, base)
-        return without_computed_ambient(scene, _ladder_path_plan(scene, base))
+        plan = without_computed_ambient(scene, base)
+        if plan.integrator != "path" or not path_estimators_differ(plan.scene_dict):
+            return plan
+        return _ladder_path_plan(scene, plan)
     d = _without_fog(copy.copy(base.scene_dict))
     med = fog_medium(scene, base)
     notes = _physical_notes(base)

@@ -267,7 +267,7 @@ SWEEP = (
     _list("specular", (), Field("specular", "choice", choices=SPECULAR_MODELS), "specular models",
           doc_default="`[]` (the light model's)"),
     _list("workflow", WORKFLOWS, Field("workflow", "choice", choices=WORKFLOWS), "colour workflows"),
-    _list("reference_spp", (4, 16, 64), Field("reference_spp", "integer", lo=1, hi=MAX_SPP),
+    _list("reference_spp", (16, 64, 256), Field("reference_spp", "integer", lo=1, hi=MAX_SPP),
           "reference convergence levels"),
 )
 
