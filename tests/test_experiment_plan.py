@@ -82,7 +82,12 @@ def test_a_scene_budget_replaces_the_headline_budget_in_a_full_run_and_caps_a_qu
     # a path-traced scene that needs longer to bound its intervals may ask for it ...
     assert full.reference_time_budget(45.0) == 45.0
     assert full.reference_time_budget(3.0) == 3.0
-    # ... but never in a quick run, and never for the lower steps (they converge without it)
-    assert quick.reference_time_budget(45.0) == quick.quick_reference_max_time_s
-    assert quick.reference_time_budget(1.0) == 1.0
+    # ... but never beyond a quick run's own budget, and never for the lower steps (they
+    # converge without it)
+    capped = ExperimentSettings(quick=True, quick_reference_max_time_s=5.0)
+    assert capped.reference_time_budget(45.0) == 5.0
+    assert capped.reference_time_budget(1.0) == 1.0
     assert full.step_time_budget(45.0) == full.reference_step_max_time_s
+    # a quick run (the regression check) has no clock of its own: its renders end by their spp
+    # cap, the same on every machine
+    assert quick.reference_time_budget(None) is None and quick.step_time_budget(None) is None

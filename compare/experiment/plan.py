@@ -64,9 +64,13 @@ class ExperimentSettings:
     seed: int = 0
     include_gl: bool = True
     reference_max_time_s: float | None = 15.0
-    quick_reference_max_time_s: float | None = 5.0
+    # --quick renders end by their spp cap (or noise target), never by the clock: the regression
+    # check needs the same reference images on every machine, and a pass cut by the time a
+    # kernel took to compile there would move its statistics (quick images take well under a
+    # second per step once compiled)
+    quick_reference_max_time_s: float | None = None
     reference_step_max_time_s: float | None = 10.0
-    quick_reference_step_max_time_s: float | None = 2.0
+    quick_reference_step_max_time_s: float | None = None
 
     def reference_time_budget(self, scene_max_time_s: float | None) -> float | None:
         """The converged reference's time budget, seconds (None: no limit)."""
