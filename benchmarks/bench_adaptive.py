@@ -25,23 +25,18 @@ Usage: ``python benchmarks/bench_adaptive.py [--size 128] [--time 20]
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import tempfile
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from common import sized_scene, write_rows
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_SCENES = ("cornell_box", "shininess_ladder", "emissive_neighbours", "ambient_occlusion")
 
-
-def _sized(scene, size):
-    h = max(8, round(size * scene.image.height / scene.image.width))
-    return replace(scene, image=replace(scene.image, width=size, height=h))
 
 
 def run_ours(scene, seconds, adaptive, estimator="ladder_path"):
@@ -112,7 +107,7 @@ def main(argv=None) -> int:
           "| stock / shipped p95 | time to 0.5, extrapolated: shipped / plain / before / stock s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in args.scenes.split(","):
-        sc = _sized(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
+        sc = sized_scene(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
         ad = run_ours(sc, args.time, True)
         pl = run_ours(sc, args.time, False)
         bf = run_ours(sc, args.time, True, estimator="stock path")
@@ -133,8 +128,7 @@ def main(argv=None) -> int:
               f"stock {st['wall_s']:.1f}; stop: shipped {ad['stop_reason']!r}", flush=True)
     print(f"\nload average at end: {os.getloadavg()}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"rows": rows, "load_end": os.getloadavg()}, indent=1,
-                                              default=float))
+        write_rows(args.json, rows)
     return 0
 
 

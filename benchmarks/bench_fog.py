@@ -27,21 +27,17 @@ Usage: ``python benchmarks/bench_fog.py [--size 128] [--time 15] [--repeats 1]
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
-from dataclasses import replace
 from pathlib import Path
+
+from common import sized_scene, write_rows
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_SCENES = ("fog_exp", "fog_exp2", "fog_linear")
 #: Far below what either reaches in the budget: both renders use the whole time.
 UNREACHED_TARGET = 0.05
 
-
-def _sized(scene, size):
-    h = max(8, round(size * scene.image.height / scene.image.width))
-    return replace(scene, image=replace(scene.image, width=size, height=h))
 
 
 def run(scene, seconds, stock: bool) -> dict:
@@ -84,7 +80,7 @@ def main(argv=None) -> int:
           "| time to 0.5, extrapolated: fog_path / volpath s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name in args.scenes.split(","):
-        sc = _sized(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
+        sc = sized_scene(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
         runs = {"fog_path": [], "volpath": []}
         for _ in range(args.repeats):          # interleaved: both see the same drift of the load
             runs["fog_path"].append(run(sc, args.time, False))
@@ -101,8 +97,7 @@ def main(argv=None) -> int:
               f"{ours['mean_Y'] / stock['mean_Y']:.4f} | {ext[0]:.0f} / {ext[1]:.0f} |", flush=True)
     print(f"\nload average at end: {os.getloadavg()}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"rows": rows, "load_end": os.getloadavg()}, indent=1,
-                                              default=float))
+        write_rows(args.json, rows)
     return 0
 
 

@@ -28,19 +28,15 @@ import argparse
 import json
 import platform
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from common import sized_scene
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_SCENES = ("diffuse_sphere", "point_attenuation", "colorchecker_illuminant_a",
                   "spot_light", "cornell_box", "fog_exp")
 
-
-def _sized(scene, size):
-    h = max(8, round(size * scene.image.height / scene.image.width))
-    return replace(scene, image=replace(scene.image, width=size, height=h))
 
 
 def run_ours(scene, target, cap, selector):
@@ -138,7 +134,7 @@ def main(argv=None) -> int:
           "defaults: spp, p95, time to target, known spp, Msamples/s | speed-up (to target / known spp, equal noise) |")
     print("|---|---|---|---|")
     for name in args.scenes.split(","):
-        scene = _sized(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
+        scene = sized_scene(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
         ours = run_ours(scene, args.target, 2 * args.cap, sel)
         dflt = run_defaults(scene, args.target, args.cap, sel)
         r1 = dflt["time_to_target_s"] / ours["time_to_target_s"]

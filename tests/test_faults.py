@@ -7,12 +7,12 @@ from __future__ import annotations
 import json
 import os
 import resource
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from _permissions import permission_bound_prefix
 from _scenes import small_sweep_scene
 
 from compare.cli import EXIT_BAD_INPUT, EXIT_ENVIRONMENT, main
@@ -95,16 +95,13 @@ def test_file_size_limit_is_an_environment_fault_and_keeps_the_report(scene, pre
     assert sorted(p.name for p in previous.iterdir()) == ["index.html"] and _siblings(tmp_path) == []
 
 
-#: Root ignores permission bits through these capabilities; without them it meets them as anyone.
-DROP_ROOT_OVERRIDES = ["setpriv", "--bounding-set=-dac_override,-dac_read_search,-fowner", "--"]
-
-
-@pytest.mark.skipif(os.geteuid() != 0 or shutil.which("setpriv") is None,
-                    reason="meets a permission as root without its override capabilities (setpriv)")
+@pytest.mark.skipif(permission_bound_prefix() is None,
+                    reason="running as root without setpriv: root ignores the permission bits "
+                           "this test needs to bind")
 def test_unwritable_out_parent_is_an_environment_fault(scene, previous, tmp_path):
     os.chmod(tmp_path, 0o555)                         # the report's folder: no new entries in it
     try:
-        r = subprocess.run([*DROP_ROOT_OVERRIDES, sys.executable, "-m", "compare", "run", str(scene),
+        r = subprocess.run([*permission_bound_prefix(), sys.executable, "-m", "compare", "run", str(scene),
                             "--out", str(previous), "--quick", "--no-progress", "--no-cache"],
                            capture_output=True, text=True, cwd=REPO, timeout=300, check=False)
     finally:

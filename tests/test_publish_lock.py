@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 import textwrap
 
 import pytest
+from _permissions import permission_bound_prefix
 
 from compare.experiment.publish import OLD_PREFIX, recover_dir
 
@@ -88,8 +88,6 @@ PUBLISH = textwrap.dedent("""
     publish_dir(new, out)
 """)
 
-#: Root ignores permission bits through these capabilities; without them it meets them as anyone.
-DROP_ROOT_OVERRIDES = ["setpriv", "--bounding-set=-dac_override,-dac_read_search", "--"]
 
 
 def test_publish_removes_a_read_only_old_report(tmp_path):
@@ -99,7 +97,7 @@ def test_publish_removes_a_read_only_old_report(tmp_path):
     os.chmod(out / "sub", 0o555)                  # its entries cannot be unlinked as they are
     os.chmod(out, 0o555)
     # as root, permission bits bind only without the override capabilities
-    drop = DROP_ROOT_OVERRIDES if os.geteuid() == 0 and shutil.which("setpriv") else []
+    drop = permission_bound_prefix() or []
     r = subprocess.run([*drop, sys.executable, "-c", PUBLISH, str(out)], capture_output=True, text=True,
                        env={**os.environ, "PYTHONPATH": os.getcwd()}, timeout=60, check=False)
     assert r.returncode == 0, r.stderr

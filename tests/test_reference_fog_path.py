@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _mitsuba_scenes import floor_ball_and_lights
 from scipy import integrate
 
 pytestmark = pytest.mark.reference
@@ -51,16 +52,7 @@ def _scene(mi, integrator: dict, *, medium: dict | None = None, env: float = 0.0
                    "sampler": {"type": "independent"},
                    "film": {"type": "hdrfilm", "width": W, "height": H, "pixel_format": "xyza",
                             "component_format": "float32", "rfilter": {"type": "box"}}},
-        "floor": {"type": "rectangle",
-                  "to_world": T().translate([0, 0, -2]).rotate([1, 0, 0], -90).scale([4, 4, 1]),
-                  "bsdf": {"type": "twosided", "bsdf": {"type": "diffuse",
-                                                         "reflectance": {"type": "rgb", "value": [0.5] * 3}}}},
-        "ball": {"type": "sphere", "center": [0.5, 0.5, -2.0], "radius": 0.5,
-                 "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.15, 0.25, 0.5]}}},
-        "sun": {"type": "directional", "direction": (np.array([-0.3, -1, -0.4]) / math.sqrt(1.25)).tolist(),
-                "irradiance": {"type": "rgb", "value": [math.pi * 0.6] * 3}},
-        "lamp": {"type": "point", "position": [2.5, 1.5, 1.0],
-                 "intensity": {"type": "rgb", "value": [math.pi * 1.2] * 3}},
+        **floor_ball_and_lights(mi),
     }
     if env:
         d["sky"] = {"type": "constant", "radiance": {"type": "rgb", "value": [env, env, 1.2 * env]}}

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _mitsuba_scenes import floor_ball_and_lights
 
 from compare.scene.load import load_scene
 from compare.scene.model import Camera, Fog, ImageSpec, Light, LightModel, Material, Scene, SceneObject
@@ -154,7 +155,6 @@ def _stock_volpath_dict(mi, spp: int) -> dict:
     lo, hi = np.array([-4.0, 0.0, -6.0]), np.array([4.0, 1.5, 4.0])      # floor, lamp, eye
     centre, half = (lo + hi) / 2, (hi - lo) / 2 * 1.05 + 1e-3 * 10.0
     medium = {"type": "homogeneous", "sigma_t": 0.15, "albedo": 0.8, "phase": {"type": "isotropic"}}
-    grey = {"type": "rgb", "value": [0.5, 0.5, 0.5]}
     return {
         "type": "scene", "integrator": {"type": "volpath", "max_depth": 8}, "fog": medium,
         "sensor": {"type": "perspective", "fov": 45.0, "fov_axis": "y", "near_clip": 0.1, "far_clip": 100.0,
@@ -165,15 +165,7 @@ def _stock_volpath_dict(mi, spp: int) -> dict:
                             "component_format": "float32", "rfilter": {"type": "box"}}},
         "bounds": {"type": "cube", "to_world": T().translate(centre.tolist()).scale(half.tolist()),
                    "bsdf": {"type": "null"}, "interior": {"type": "ref", "id": "fog"}},
-        "floor": {"type": "rectangle",
-                  "to_world": T().translate([0, 0, -2]).rotate([1, 0, 0], -90).scale([4, 4, 1]),
-                  "bsdf": {"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": grey}}},
-        "ball": {"type": "sphere", "center": [0.5, 0.5, -2.0], "radius": 0.5,
-                 "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.15, 0.25, 0.5]}}},
-        "sun": {"type": "directional", "direction": (np.array([-0.3, -1, -0.4]) / math.sqrt(1.25)).tolist(),
-                "irradiance": {"type": "rgb", "value": [math.pi * 0.6] * 3}},
-        "lamp": {"type": "point", "position": [2.5, 1.5, 1.0],
-                 "intensity": {"type": "rgb", "value": [math.pi * 1.2] * 3}},
+        **floor_ball_and_lights(mi),
     }
 
 

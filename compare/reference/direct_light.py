@@ -142,22 +142,39 @@ def register_ladder_direct(mi) -> None:
                 L += dr.select(ok, f * weight, 0.0)
             return L
 
-        def _physical_terms(self, scene, sampler, si, bsdf, active):
+        def _next_event(self, scene, sampler, si, bsdf, emitters, active, visibility):
+            """f·Le·T from every emitter in ``emitters`` to ``si``, one sample each (with a
+            shadow ray where ``visibility``; T through the medium where there is one)."""
             ctx = mi.BSDFContext()
-            L = si.emitter(scene).eval(si, active)
-            env = [e for e in scene.emitters() if e.is_environment()]
-            for emitter in scene.emitters():
-                if emitter.is_environment():
-                    continue
+            L = mi.Spectrum(0.0)
+            for emitter in emitters:
                 ds, weight = emitter.sample_direction(si, sampler.next_2d(active), active)
                 ok = active & (ds.pdf > 0)
-                if self.visibility:
+                if visibility:
                     ok &= ~scene.ray_test(si.spawn_ray_to(ds.p), ok)
                 f = bsdf.eval(ctx, si, si.to_local(ds.d), ok)
                 contrib = f * weight
                 if self.sigma_t > 0.0:
                     contrib *= self._transmittance(dr.minimum(ds.dist, self._exit_distance(si.p, ds.d)))
                 L += dr.select(ok, contrib, 0.0)
+            return L
+
+        def _escaped(self, env, d, si, active):
+            """Radiance of the environment emitters ``env`` seen along ``d`` where ``active``."""
+            incoming = mi.Spectrum(0.0)
+            if env:
+                esi = dr.zeros(mi.SurfaceInteraction3f)
+                esi.wi = -d
+                esi.wavelengths = si.wavelengths
+                for e in env:
+                    incoming += dr.select(active, e.eval(esi, active), 0.0)
+            return incoming
+
+        def _physical_terms(self, scene, sampler, si, bsdf, active):
+            L = si.emitter(scene).eval(si, active)
+            env = [e for e in scene.emitters() if e.is_environment()]
+            others = [e for e in scene.emitters() if not e.is_environment()]
+            L += self._next_event(scene, sampler, si, bsdf, others, active, self.visibility)
             if env or self.sigma_t > 0.0:
                 n = self.environment_samples
                 for _ in range(n):
@@ -170,20 +187,13 @@ def register_ladder_direct(mi) -> None:
             bs, bw = bsdf.sample(ctx, si, sampler.next_1d(active), sampler.next_2d(active), active)
             d = si.to_world(bs.wo)
             ok = active & (bs.pdf > 0) & ~mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta)
-            incoming = mi.Spectrum(0.0)
             seen = mi.Bool(True)
             s = self._exit_distance(si.p, d) if self.sigma_t > 0.0 else mi.Float(dr.inf)
             if self.visibility:
                 hit = scene.ray_intersect(si.spawn_ray(d), ok)
                 seen = ~hit.is_valid()
                 s = dr.select(seen, s, dr.minimum(hit.t, s))
-            if env:
-                esi = dr.zeros(mi.SurfaceInteraction3f)
-                esi.wi = -d
-                esi.wavelengths = si.wavelengths
-                for e in env:
-                    incoming += dr.select(seen, e.eval(esi, ok), 0.0)
-            incoming = self._through_medium(incoming, s, si, ok)
+            incoming = self._through_medium(self._escaped(env, d, si, ok & seen), s, si, ok)
             return dr.select(ok, bw * incoming, 0.0)
 
         # -- the estimator --------------------------------------------------------------
@@ -244,30 +254,6 @@ def register_ladder_direct(mi) -> None:
             self.max_depth = int(props.get("max_depth", 8))
             self.rr_depth = int(props.get("rr_depth", 5))
 
-        def _next_event(self, scene, sampler, si, bsdf, emitters, beta, hit):
-            """β·f·Le·T from every emitter in ``emitters`` to ``si`` (one shadow ray each)."""
-            ctx = mi.BSDFContext()
-            L = mi.Spectrum(0.0)
-            for emitter in emitters:
-                ds, weight = emitter.sample_direction(si, sampler.next_2d(hit), hit)
-                ok = hit & (ds.pdf > 0)
-                ok &= ~scene.ray_test(si.spawn_ray_to(ds.p), ok)
-                f = bsdf.eval(ctx, si, si.to_local(ds.d), ok)
-                tl = self._transmittance(dr.minimum(ds.dist, self._exit_distance(si.p, ds.d)))
-                L += dr.select(ok, beta * f * weight * tl, 0.0)
-            return L
-
-        def _escaped(self, env, d, si, escaped):
-            """Radiance of the environment emitters along ``d`` where the path escaped."""
-            incoming = mi.Spectrum(0.0)
-            if env:
-                esi = dr.zeros(mi.SurfaceInteraction3f)
-                esi.wi = -d
-                esi.wavelengths = si.wavelengths
-                for e in env:
-                    incoming += dr.select(escaped, e.eval(esi, escaped), 0.0)
-            return incoming
-
         def sample(self, scene, sampler, ray, medium=None, active=True):
             ctx = mi.BSDFContext()
             env = [e for e in scene.emitters() if e.is_environment()]
@@ -282,7 +268,7 @@ def register_ladder_direct(mi) -> None:
             L += dr.select(hit, beta * si.emitter(scene).eval(si, hit), 0.0)
             for depth in range(1, max(self.max_depth, 1)):
                 bsdf = si.bsdf(ray)
-                L += self._next_event(scene, sampler, si, bsdf, others, beta, hit)
+                L += beta * self._next_event(scene, sampler, si, bsdf, others, hit, True)
                 bs, bw = bsdf.sample(ctx, si, sampler.next_1d(hit), sampler.next_2d(hit), hit)
                 alive = hit & (bs.pdf > 0) & dr.any(bw != 0)
                 beta = dr.select(alive, beta * bw, 0.0)

@@ -374,8 +374,10 @@ def reference_ladder(scene, *, up_to: str = HEADLINE_STEP, step_max_time_s: floa
         # reaching its target, and the main job's time bound counts on it
         lower = name != headline and step_max_time_s is not None
         own = name in PATH_TRACED_STEPS
-        extra = 0.0 if own else min(carry, CARRY_SHARE * step_max_time_s) if lower else 0.0
-        kw = {**kwargs, "max_time_s": step_max_time_s + extra} if lower else kwargs
+        kw = kwargs
+        if lower:
+            extra = 0.0 if own else min(carry, CARRY_SHARE * step_max_time_s)
+            kw = {**kwargs, "max_time_s": step_max_time_s + extra}
         result = render_plan(scene, name, **kw)
         if lower:
             carry = max(0.0, kw["max_time_s"] - float(result.wall_s))

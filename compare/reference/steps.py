@@ -496,21 +496,33 @@ def _ladder_path_plan(scene: Scene, base: Plan) -> Plan:
     16: p95 0.63, in one call 0.63) where ``multijitter``'s stratification is lost (2.40 against
     0.58), docs/reference.md §4.
     """
-    d = dict(base.scene_dict)
+    return _with_ladder_path(scene, base, dict(base.scene_dict), reason=PATH_REASON)
+
+
+#: Why a path-traced headline renders with ``ladder_path`` (recorded in its settings).
+PATH_REASON = ("path tracing (light reaches the camera after more than one bounce): ladder_path, "
+               "every light sampled at every vertex, the environment by BSDF sampling; stock path "
+               "in the export")
+
+
+def _with_ladder_path(scene: Scene, base: Plan, d: dict, *, reason: str, medium: dict | None = None,
+                      settings: dict | None = None, left_out: dict | None = None) -> Plan:
+    """``base`` rendered by ``ladder_path`` (``ldsampler``, film alpha) over the scene dict ``d``;
+    ``medium`` the closed-form medium's integrator properties, ``settings`` and ``left_out``
+    what the plan adds to or keeps of the base's."""
     _ldsampler(d)
-    integ = {"type": "ladder_path", "max_depth": int(base.max_depth or 8),
-             "rr_depth": PATH_RR_DEPTH, **_eye_props(scene)}
+    integ = {"type": "ladder_path", "max_depth": int(base.max_depth or 8), "rr_depth": PATH_RR_DEPTH,
+             **(medium or {}), **_eye_props(scene)}
     d["integrator"] = integ
     compositing = _compositing(scene)
-    settings = dict(base.settings)
-    settings.update(integrator="ladder_path", compositing=compositing, sampler="ldsampler",
-                    integrator_reason=("path tracing (light reaches the camera after more than one "
-                                       "bounce): ladder_path, every light sampled at every vertex, the "
-                                       "environment by BSDF sampling; stock path in the export"),
-                    ladder_integrator={k: v for k, v in integ.items() if not isinstance(v, dict)},
-                    environment_rgb=[0.0, 0.0, 0.0])
+    merged = dict(base.settings)
+    merged.update(integrator="ladder_path", compositing=compositing, sampler="ldsampler",
+                  integrator_reason=reason, environment_rgb=[0.0, 0.0, 0.0],
+                  ladder_integrator={k: v for k, v in integ.items() if not isinstance(v, dict)},
+                  **(settings or {}))
     return replace(base, scene_dict=d, integrator="ladder_path", compositing=compositing,
-                   environment_rgb=(0.0, 0.0, 0.0), settings=settings)
+                   environment_rgb=(0.0, 0.0, 0.0), settings=merged,
+                   left_out=base.left_out if left_out is None else left_out)
 
 
 def plan_global(scene: Scene, base: Plan) -> Plan:
@@ -533,21 +545,13 @@ def plan_global(scene: Scene, base: Plan) -> Plan:
         notes["fog.mode"] = med["rule"]
     notes["fog.scattering"] = ("the closed-form medium does not scatter the scene's lights (the "
                                "scattering step does)")
-    integ = {"type": "ladder_path", "max_depth": int(base.max_depth or 8),
-             "sigma_t": float(med["sigma_t"]), "box_min": med["box_min"], "box_max": med["box_max"],
-             **_fog_colour(scene), **_eye_props(scene)}
-    d["integrator"] = integ
-    _ldsampler(d)
-    compositing = _compositing(scene)
-    settings = dict(base.settings)
-    settings.update(integrator="ladder_path", compositing=compositing, sampler="ldsampler",
-                    integrator_reason="fog scene: full transport through the closed-form medium",
-                    ladder_integrator={k: v for k, v in integ.items() if not isinstance(v, dict)},
-                    fog={**med, "source_rgb": [float(c) for c in scene.fog.color]})
     left = {k: v for k, v in base.left_out.items() if not k.startswith("fog.")}
     left.update(notes)
-    plan = replace(base, scene_dict=d, integrator="ladder_path", compositing=compositing,
-                   environment_rgb=(0.0, 0.0, 0.0), settings=settings, left_out=left)
+    medium = {"sigma_t": float(med["sigma_t"]), "box_min": med["box_min"], "box_max": med["box_max"],
+              **_fog_colour(scene)}
+    plan = _with_ladder_path(scene, base, d, reason="fog scene: full transport through the closed-form medium",
+                             medium=medium, left_out=left,
+                             settings={"fog": {**med, "source_rgb": [float(c) for c in scene.fog.color]}})
     return without_computed_ambient(scene, plan)
 
 
