@@ -48,11 +48,13 @@ def mi_variant():
 
 
 def _block_means(img: np.ndarray) -> np.ndarray:
-    """(B·B,) mean luminance Y of each block of an (H, W, C) XYZ(A) film."""
+    """(3·B·B,) mean of each colour channel over each block of an (H, W, C) film: the colour
+    as well as the light, since ``ladder_path`` evaluates its own wavelengths and hands the film
+    their colour (a wrong weight or matching function shows in X or Z before Y)."""
     h, w = img.shape[:2]
     ys, xs = h // BLOCKS, w // BLOCKS
-    y = img[: ys * BLOCKS, : xs * BLOCKS, 1]
-    return y.reshape(BLOCKS, ys, BLOCKS, xs).mean(axis=(1, 3)).ravel()
+    c = img[: ys * BLOCKS, : xs * BLOCKS, :3]
+    return c.reshape(BLOCKS, ys, BLOCKS, xs, 3).mean(axis=(1, 3)).ravel()
 
 
 def _seen_environment(mi, scene_dict: dict) -> dict | None:
@@ -107,20 +109,17 @@ def _assert_same_image(mi, ours: dict, stock: dict, spp: int, what: str) -> None
 
 
 def _suite_dicts(mi, name: str, width: int, spp: int) -> tuple[dict, dict]:
-    from compare.reference.steps import _ladder_path_plan, path_estimators_differ, plan_step
+    from compare.reference.steps import plan_step
     from compare.reference.translate import build_scene_dict, plan_scene
-    from compare.reference.unit_scale import unit_scaled
     scene = load_scene(ROOT / "scenes" / f"{name}.toml")
     h = max(8, round(width * scene.image.height / scene.image.width))
     scene = dc.replace(scene, image=ImageSpec(width, h))
     plan = plan_step(scene, "global")
     assert plan_scene(scene).integrator == "path"
-    if plan.integrator == "path":
-        # the step keeps stock path where the two are the same estimator (one delta light,
-        # no environment, no area emitter); ladder_path must still agree with it there
-        assert not path_estimators_differ(plan.scene_dict)
-        plan = _ladder_path_plan(unit_scaled(scene)[0], plan)
     assert plan.integrator == "ladder_path"
+    props = plan.scene_dict["integrator"]
+    # the shipped estimator: light-path vertices and two wavelength sets
+    assert props["light_vertex"] and props["wavelength_sets"] == 2
     ours = build_scene_dict(mi, plan, spp)
     # stock path on the same plan, emitters seen directly shown (as ladder_path shows them),
     # with the export's sampler: stock path under ldsampler is itself off on the
@@ -133,7 +132,7 @@ def _suite_dicts(mi, name: str, width: int, spp: int) -> tuple[dict, dict]:
     return ours, stock
 
 
-@pytest.mark.parametrize("name", ["cornell_box", "ambient_occlusion", "emissive_neighbours"])
+@pytest.mark.parametrize("name", ["cornell_box", "ambient_occlusion", "emissive_neighbours", "spot_light"])
 def test_ladder_path_agrees_with_stock_path_on_suite_scenes(mi_variant, name):
     ours, stock = _suite_dicts(mi_variant, name, 24, 64)
     _assert_same_image(mi_variant, ours, stock, 64, name)
@@ -166,6 +165,7 @@ def test_ladder_path_sees_an_emitter_in_a_mirror(mi_variant):
     # estimation cannot sample it, so the continued path must count it.
     from compare.reference.direct_light import register_ladder_direct
     register_ladder_direct(mi_variant)
-    ours = _mirror_box(mi_variant, {"type": "ladder_path", "max_depth": 6, "eye": [0, 2.2, 3.0]})
+    ours = _mirror_box(mi_variant, {"type": "ladder_path", "max_depth": 6, "eye": [0, 2.2, 3.0],
+                                    "light_vertex": True, "wavelength_sets": 2})
     stock = _mirror_box(mi_variant, {"type": "path", "max_depth": 6, "hide_emitters": False})
     _assert_same_image(mi_variant, ours, stock, 64, "mirror box")

@@ -63,6 +63,17 @@ def register_ladder_direct(mi) -> None:
     import drjit as dr
 
 
+    def is_light_vertex_source(emitter) -> bool:
+        """Point-like emitters (``point``, ``spot``): the light-vertex connection starts there."""
+        flags = emitter.flags()
+        return bool(mi.has_flag(flags, mi.EmitterFlags.DeltaPosition))
+
+    def light_vertex_pdf_area(n, d, dist, n_sources):
+        """Area density at a surface point (geometric normal ``n``) of the light-vertex
+        strategy's first hit: a source chosen uniformly of ``n_sources``, a direction uniform
+        on the sphere (1/4π), converted by |cos θ|/dist² (Veach 1997, eq. 8.10)."""
+        return dr.abs(dr.dot(n, d)) / (4.0 * dr.pi * n_sources * dr.square(dist))
+
     def vec(props, name, default):
         return [float(c) for c in props[name]] if name in props else list(default)
 
@@ -145,19 +156,42 @@ def register_ladder_direct(mi) -> None:
         def _next_event(self, scene, sampler, si, bsdf, emitters, active, visibility):
             """f·Le·T from every emitter in ``emitters`` to ``si``, one sample each (with a
             shadow ray where ``visibility``; T through the medium where there is one)."""
+            return self._next_event_sets(scene, sampler, [si], bsdf, emitters, active, visibility)[0]
+
+        def _next_event_sets(self, scene, sampler, sis, bsdf, emitters, active, visibility, mis=None):
+            """:meth:`_next_event` at one surface point seen at several wavelength sets.
+
+            ``sis`` are the same interaction with different ``wavelengths`` (the first one's
+            samples place the light; the emitters sample positions independently of the
+            wavelengths, so every set shares the point and its shadow ray). ``mis``, where given,
+            is ``(pdf_area, connectable, n_sources)``: the area density at the point of the BSDF
+            sample that reached it, and where a light-vertex connection could also have made the
+            path (not at the first hit, not after a Dirac lobe); there the light of a point-like
+            emitter is weighted against that connection by the balance heuristic
+            (:meth:`LadderPath._connect`). Returns one spectrum per set."""
             ctx = mi.BSDFContext()
-            L = mi.Spectrum(0.0)
+            out = [mi.Spectrum(0.0) for _ in sis]
+            si = sis[0]
             for emitter in emitters:
-                ds, weight = emitter.sample_direction(si, sampler.next_2d(active), active)
+                sample = sampler.next_2d(active)
+                ds, weight = emitter.sample_direction(si, sample, active)
                 ok = active & (ds.pdf > 0)
                 if visibility:
                     ok &= ~scene.ray_test(si.spawn_ray_to(ds.p), ok)
-                f = bsdf.eval(ctx, si, si.to_local(ds.d), ok)
-                contrib = f * weight
+                scale = mi.Float(1.0)
                 if self.sigma_t > 0.0:
-                    contrib *= self._transmittance(dr.minimum(ds.dist, self._exit_distance(si.p, ds.d)))
-                L += dr.select(ok, contrib, 0.0)
-            return L
+                    scale *= self._transmittance(dr.minimum(ds.dist, self._exit_distance(si.p, ds.d)))
+                if mis is not None and is_light_vertex_source(emitter):
+                    pdf_bsdf, connectable, n_sources = mis
+                    pdf_light = light_vertex_pdf_area(si.n, ds.d, ds.dist, n_sources)
+                    scale *= dr.select(connectable, pdf_bsdf / dr.maximum(pdf_bsdf + pdf_light, 1e-30), 1.0)
+                wo = si.to_local(ds.d)
+                for k, sik in enumerate(sis):
+                    if k > 0:
+                        _, weight = emitter.sample_direction(sik, sample, ok)
+                    f = bsdf.eval(ctx, sik, wo, ok)
+                    out[k] += dr.select(ok, f * weight * scale, 0.0)
+            return out
 
         def _escaped(self, env, d, si, active):
             """Radiance of the environment emitters ``env`` seen along ``d`` where ``active``."""
@@ -253,50 +287,254 @@ def register_ladder_direct(mi) -> None:
             LadderDirect.__init__(self, props)
             self.max_depth = int(props.get("max_depth", 8))
             self.rr_depth = int(props.get("rr_depth", 5))
+            self.light_vertex = bool(props.get("light_vertex", False))
+            self.wavelength_sets = max(int(props.get("wavelength_sets", 1)), 1)
+
+        # -- wavelengths ------------------------------------------------------------------
+
+        def _wavelength_sets(self, scene, sampler, wavelengths, active):
+            """The wavelength sets a path is evaluated at, with their weights (1/pdf).
+
+            One set: the camera ray's own (weight None: the film applies it). K > 1 sets: 4K
+            wavelengths stratified over the sensor's wavelength distribution, set k from the
+            sample (u + k/4K) mod 1 (the sensor shifts each by 1/4 for its four lanes), so a path
+            carries 4K wavelengths instead of 4. Geometry (intersections, BSDF and emitter
+            sampling) is shared by the sets; only spectral values are evaluated per set."""
+            if self.wavelength_sets == 1:
+                return [wavelengths], None
+            sensor = scene.sensors()[0]
+            K = self.wavelength_sets
+            u = sampler.next_1d(active)
+            origin = dr.zeros(mi.SurfaceInteraction3f)
+            lams, weights = [], []
+            for k in range(K):
+                uk = u + k / (4.0 * K)
+                lam, w = sensor.sample_wavelengths(origin, dr.select(uk >= 1.0, uk - 1.0, uk), active)
+                lams.append(lam)
+                weights.append(w)
+            return lams, weights
+
+        def _to_film(self, L, lams, weights, wavelengths):
+            """The spectrum at the camera ray's ``wavelengths`` that the film turns into the
+            mean of the sets' XYZ.
+
+            The film is linear: it adds ``mi.spectrum_to_xyz(weight₀·s, λ₀)`` = A·(weight₀·s),
+            A the 3×4 matrix of the colour matching functions at the ray's four wavelengths (a
+            mean over them). The sets' estimate is t = mean_k spectrum_to_xyz(weight_k·L_k,
+            λ_k); the least-norm solution u = Aᵀ(AAᵀ)⁻¹t of A·u = t gives s = u/weight₀, which
+            the film turns into t exactly, so the image is the sets' unbiased estimate with the
+            film, its alpha and its pixel filter unchanged. AAᵀ is invertible whenever the four
+            stratified wavelengths see three independent matching-function values (always,
+            since each quarter of the distribution is sampled once; a singular one is counted
+            as non-finite by the caller)."""
+            t = mi.Color3f(0.0)
+            for Lk, lam, w in zip(L, lams, weights):
+                t += mi.spectrum_to_xyz(Lk * w, lam)
+            t *= 1.0 / len(L)
+            cols = []
+            for i in range(4):
+                e = mi.Spectrum(0.0)
+                e[i] = 1.0
+                cols.append(mi.spectrum_to_xyz(e, wavelengths))
+            M = mi.Matrix3f(0.0)
+            for r in range(3):
+                for c in range(3):
+                    M[r, c] = cols[0][r] * cols[0][c] + cols[1][r] * cols[1][c] \
+                        + cols[2][r] * cols[2][c] + cols[3][r] * cols[3][c]
+            v = dr.rcp(M) @ t
+            w0 = 1.0 / mi.pdf_rgb_spectrum(wavelengths)
+            out = mi.Spectrum(0.0)
+            for i in range(4):
+                out[i] = dr.dot(cols[i], v) / w0[i]
+            return out
+
+        @staticmethod
+        def _at(si, lams):
+            """``si`` once per wavelength set (the first is ``si`` itself when it carries it)."""
+            out = []
+            for lam in lams:
+                sik = mi.SurfaceInteraction3f(si)
+                sik.wavelengths = lam
+                out.append(sik)
+            return out
+
+        # -- the light-vertex connection --------------------------------------------------
+
+        def _light_vertex(self, scene, sampler, sources, lams, active):
+            """One vertex of a light path: a source chosen uniformly, a direction uniform on
+            the sphere, the first surface hit.
+
+            Returns
+            -------
+            tuple
+                ``(si, valid, Li, d_light, pdf_area)``: the hit; where there is one; the
+                source's radiance arriving there per wavelength set (I·spot/r², a list of
+                spectra); the unit direction from the hit to the source (world); the hit's area
+                density under this strategy (:func:`light_vertex_pdf_area`).
+            """
+            n = len(sources)
+            pick = dr.minimum(mi.UInt32(sampler.next_1d(active) * n), n - 1)
+            origin = dr.zeros(mi.Interaction3f)
+            origin.wavelengths = lams[0]
+            pos = mi.Point3f(0.0)
+            for k, e in enumerate(sources):
+                ds, _ = e.sample_direction(origin, mi.Point2f(0.5), active & (pick == k))
+                pos = dr.select(pick == k, ds.p, pos)
+            d = mi.warp.square_to_uniform_sphere(sampler.next_2d(active))
+            si = scene.ray_intersect(mi.Ray3f(pos, d, 0.0, lams[0]), active)
+            ok = active & si.is_valid()
+            Li = [mi.Spectrum(0.0) for _ in lams]
+            d_light = mi.Vector3f(0.0)
+            dist = mi.Float(1.0)
+            sis = self._at(si, lams)
+            for k, e in enumerate(sources):
+                m = ok & (pick == k)
+                ds, _ = e.sample_direction(si, mi.Point2f(0.5), m)
+                d_light = dr.select(m, ds.d, d_light)
+                dist = dr.select(m, ds.dist, dist)
+                for j, sij in enumerate(sis):
+                    _, w = e.sample_direction(sij, mi.Point2f(0.5), m)
+                    Li[j] = dr.select(m, w, Li[j])
+            return si, ok, Li, d_light, light_vertex_pdf_area(si.n, d_light, dist, n)
+
+        def _connect(self, scene, sis, bsdf, y, active):
+            """The light-vertex connection at eye vertex ``sis`` (one per wavelength set): the
+            path eye → x → y → source.
+
+            Weighted by the balance heuristic against the other way to make the same path, BSDF
+            sampling at x then next-event estimation at y (Veach 1997, §10.2: the s = 2
+            strategies of bidirectional path tracing; Keller 1997's instant radiosity, one
+            virtual light per sample and no clamp). Both strategies sample y, so their densities
+            are compared in area measure; the weighted contribution
+            f_x·cos_y/r²·f_y·Li / (p_light + p_bsdf·cos_y/r²) stays finite where either density
+            vanishes (a connection close to y is left to BSDF sampling, whose density there
+            grows as 1/r²). Returns one contribution per set (spectra, to be multiplied by the
+            path throughput)."""
+            ctx = mi.BSDFContext()
+            y_si, y_ok, Li, d_light, pdf_light = y
+            si = sis[0]
+            v = y_si.p - si.p
+            r2 = dr.squared_norm(v)
+            w = v * dr.rsqrt(dr.maximum(r2, 1e-30))
+            cos_y = dr.abs(dr.dot(y_si.n, w))
+            ok = active & y_ok & (r2 > 0) & (cos_y > 0)
+            wo = si.to_local(w)
+            pdf_bsdf = bsdf.pdf(ctx, si, wo, ok)
+            ok &= ~scene.ray_test(si.spawn_ray_to(y_si.p), ok)
+            g = cos_y / dr.maximum(r2, 1e-30)
+            scale = g / dr.maximum(pdf_light + pdf_bsdf * g, 1e-30)
+            y_bsdf = y_si.bsdf()
+            y_wo = y_si.to_local(d_light)
+            out = []
+            for k, sik in enumerate(sis):
+                y_view = mi.SurfaceInteraction3f(y_si)
+                y_view.wi = y_si.to_local(-w)
+                y_view.wavelengths = sik.wavelengths
+                f_x = bsdf.eval(ctx, sik, wo, ok)
+                f_y = y_bsdf.eval(ctx, y_view, y_wo, ok)
+                out.append(dr.select(ok, f_x * f_y * Li[k] * scale, 0.0))
+            return out
+
+        # -- the estimator ----------------------------------------------------------------
 
         def sample(self, scene, sampler, ray, medium=None, active=True):
-            ctx = mi.BSDFContext()
             env = [e for e in scene.emitters() if e.is_environment()]
             others = [e for e in scene.emitters() if not e.is_environment()]
-            si = scene.ray_intersect(ray, active)
-            valid = mi.Bool(active) & si.is_valid()
-            hit = mi.Bool(valid)
-            # camera segment, from the eye (rays start on the near plane)
-            T = self._transmittance(dr.norm(si.p - mi.Point3f(*self.eye)))
-            L = dr.select(hit, self._fog_colour(si, hit) * (1.0 - T), 0.0)
-            beta = mi.Spectrum(T)
-            L += dr.select(hit, beta * si.emitter(scene).eval(si, hit), 0.0)
-            for depth in range(1, max(self.max_depth, 1)):
-                bsdf = si.bsdf(ray)
-                L += beta * self._next_event(scene, sampler, si, bsdf, others, hit, True)
-                bs, bw = bsdf.sample(ctx, si, sampler.next_1d(hit), sampler.next_2d(hit), hit)
-                alive = hit & (bs.pdf > 0) & dr.any(bw != 0)
-                beta = dr.select(alive, beta * bw, 0.0)
-                if depth >= self.rr_depth:
-                    q = dr.minimum(dr.max(beta), 0.95)
-                    survive = sampler.next_1d(alive) < q
-                    alive &= survive
-                    beta = dr.select(alive, beta / dr.maximum(q, 1e-30), 0.0)
-                delta = mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta)
-                d = si.to_world(bs.wo)
-                p = mi.Point3f(si.p)
-                ray = si.spawn_ray(d)
-                si = scene.ray_intersect(ray, alive)
-                hit = alive & si.is_valid()
-                escaped = alive & ~si.is_valid()
-                s = dr.select(hit, dr.norm(si.p - p), self._exit_distance(p, d)) \
-                    if self.sigma_t > 0.0 else mi.Float(0.0)
-                incoming = self._escaped(env, d, si, escaped)
-                T = self._transmittance(s) if self.sigma_t > 0.0 else mi.Float(1.0)
-                # an emitter reached through a Dirac lobe: next-event estimation could not sample it
-                incoming += dr.select(hit & delta, si.emitter(scene).eval(si, hit & delta), 0.0)
-                if self.sigma_t > 0.0:
-                    L += dr.select(alive, beta * (self._fog_colour(si, alive) * (1.0 - T) + incoming * T), 0.0)
-                    beta *= T
-                else:
-                    L += dr.select(alive, beta * incoming, 0.0)
-            return dr.select(valid, L, 0.0), valid, []
+            wavelengths = ray.wavelengths
+            active = mi.Bool(active)
+            lams, lam_weights = self._wavelength_sets(scene, sampler, wavelengths, active)
+            K = len(lams)
+            sources = [e for e in others if is_light_vertex_source(e)] \
+                if self.light_vertex and self.sigma_t <= 0.0 else []
+            y = self._light_vertex(scene, sampler, sources, lams, active) if sources else None
+            # one symbolic loop iteration per path segment: the kernel holds one segment's code
+            # whatever max_depth is (unrolled, the Cornell box's kernel compiled for 7 s)
+            state = (sampler, mi.Point3f(ray.o), mi.Vector3f(ray.d), mi.Float(ray.maxt),
+                     mi.Point3f(ray.o), mi.UInt32(1), active, mi.Bool(False), mi.Float(0.0),
+                     mi.Bool(True), tuple(mi.Spectrum(1.0) for _ in range(K)),
+                     tuple(mi.Spectrum(0.0) for _ in range(K)))
 
+            def cond(sampler, o, d, maxt, prev_p, v, active, *rest):
+                return active
+
+            def body(*state):
+                return self._segment(scene, state, env, others, sources, y, lams, wavelengths)
+
+            out = dr.while_loop(state=state, cond=cond, body=body,
+                                labels=("sampler", "o", "d", "maxt", "prev_p", "v", "active", "valid",
+                                        "prev_pdf", "prev_delta", "beta", "L"))
+            valid, L = out[7], list(out[11])
+            result = L[0] if lam_weights is None else self._to_film(L, lams, lam_weights, wavelengths)
+            return dr.select(valid, result, 0.0), valid, []
+
+        def _segment(self, scene, state, env, others, sources, y, lams, wavelengths):
+            """One path segment (ending at vertex v, the camera ray's hit being v = 1) and, where
+            the path may go on, the work at its vertex: next-event estimation, the light-vertex
+            connection, the BSDF sample that continues it, Russian roulette. ``state`` is the
+            loop's (sampler, o, d, maxt, prev_p, v, active, valid, prev_pdf, prev_delta, beta,
+            L), beta and L one spectrum per wavelength set."""
+            sampler, o, d, maxt, prev_p, v, active, valid, prev_pdf, prev_delta, beta, L = state
+            beta, L = list(beta), list(L)
+            ctx = mi.BSDFContext()
+            sets = range(len(lams))
+            first = v == 1
+            si = scene.ray_intersect(mi.Ray3f(o, d, maxt, 0.0, wavelengths), active)
+            hit = active & si.is_valid()
+            valid |= hit & first
+            escaped = active & ~si.is_valid() & ~first
+            sis = self._at(si, lams)
+            if self.sigma_t > 0.0:
+                # the camera segment from the eye (rays start on the near plane); later ones from
+                # the previous vertex to the hit or to the medium box's boundary
+                s = dr.select(first, dr.norm(si.p - mi.Point3f(*self.eye)),
+                              dr.select(hit, dr.norm(si.p - prev_p), self._exit_distance(prev_p, d)))
+                T = self._transmittance(s)
+                seen = dr.select(first, hit, active)
+                for k in sets:
+                    L[k] += dr.select(seen, beta[k] * self._fog_colour(sis[k], seen) * (1.0 - T), 0.0)
+                    beta[k] = beta[k] * T
+            # emission: seen by the camera, or reached through a Dirac lobe, which next-event
+            # estimation cannot sample; the environment where a continued path escapes
+            lit = hit & (first | prev_delta)
+            for k in sets:
+                L[k] += dr.select(lit, beta[k] * sis[k].emitter(scene).eval(sis[k], lit), 0.0)
+                L[k] += dr.select(escaped, beta[k] * self._escaped(env, d, sis[k], escaped), 0.0)
+            more = hit & (v < self.max_depth)
+            bsdf = si.bsdf()
+            mis = None
+            if sources:
+                pdf_area = prev_pdf * dr.abs(dr.dot(si.n, d)) / dr.maximum(dr.square(si.t), 1e-30)
+                mis = (pdf_area, ~first & ~prev_delta, len(sources))
+            nee = self._next_event_sets(scene, sampler, sis, bsdf, others, more, True, mis)
+            for k in sets:
+                L[k] += beta[k] * nee[k]
+            if sources:
+                conn = self._connect(scene, sis, bsdf, y, more & (v + 1 < self.max_depth))
+                for k in sets:
+                    L[k] += beta[k] * conn[k]
+            u1, u2 = sampler.next_1d(more), sampler.next_2d(more)
+            bs, bw = bsdf.sample(ctx, sis[0], u1, u2, more)
+            # the same sample numbers give the same direction at every set (no dispersion in the
+            # project's BSDFs); only the weight f·cos/pdf differs
+            bws = [bw] + [bsdf.sample(ctx, sis[k], u1, u2, more)[1] for k in sets if k > 0]
+            alive = more & (bs.pdf > 0)
+            nonzero = mi.Bool(False)
+            for k in sets:
+                beta[k] = dr.select(alive, beta[k] * bws[k], 0.0)
+                nonzero |= dr.any(beta[k] != 0)
+            alive &= nonzero
+            roulette = alive & (v >= self.rr_depth)
+            top = mi.Float(0.0)
+            for k in sets:
+                top = dr.maximum(top, dr.max(beta[k]))
+            q = dr.minimum(top, 0.95)
+            alive &= ~roulette | (sampler.next_1d(roulette) < q)
+            for k in sets:
+                beta[k] = dr.select(roulette, beta[k] / dr.maximum(q, 1e-30), beta[k])
+            new_ray = si.spawn_ray(si.to_world(bs.wo))
+            delta = mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta)
+            return (sampler, new_ray.o, new_ray.d, mi.Float(new_ray.maxt), mi.Point3f(si.p), v + 1,
+                    alive, valid, bs.pdf, delta, tuple(beta), tuple(L))
         def to_string(self):
             return f"LadderPath[max_depth={self.max_depth}, rr_depth={self.rr_depth}, sigma_t={self.sigma_t}]"
 

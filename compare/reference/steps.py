@@ -20,8 +20,8 @@ lights     the headline translation's emitters and BSDFs (inverse square, ambien
 fog        lights with the fog blend replaced by a homogeneous medium in closed form (σt, the
            box, source radiance C_fog)
 shadows    fog scenes: fog + visibility; others: the headline plan with Mitsuba's ``direct``
-global     the headline plan (``direct``; path tracing by ``ladder_path`` where it differs from stock
-           ``path``: an environment, an area emitter or several lights); fog scenes: ``ladder_path`` with the fog
+global     the headline plan (``direct``; path tracing by ``ladder_path``: every light at every
+           vertex, light-path vertices, two wavelength sets); fog scenes: ``ladder_path`` with the fog
            step's closed-form medium; ambient dropped in a closed scene (it stood for the
            interreflection computed here, :mod:`compare.scene.enclosure`)
 scattering fog scenes: the headline plan's scattering medium (:mod:`.scattering_fog`) rendered
@@ -71,6 +71,12 @@ PATH_TRACED_STEPS = ("global", "scattering")
 SHADOW_ENVIRONMENT_SAMPLES = 4
 #: Path segments after which ``ladder_path`` plays Russian roulette (Mitsuba's ``path`` default).
 PATH_RR_DEPTH = 5
+#: Wavelength sets a ``ladder_path`` path is evaluated at (4 wavelengths each): colour noise from
+#: sampling wavelengths is most of the half-vs-half ΔE00 of the path-traced headlines (measured,
+#: 128 px, 64 spp, equal time against one set: p95 1.31 → 0.83 ambient_occlusion, 1.09 → 0.62
+#: emissive_neighbours, 3.54 → 1.78 phong_vs_blinn; three sets no better at equal time, four
+#: slower than their samples pay), docs/reference.md §5.
+PATH_WAVELENGTH_SETS = 2
 
 
 def _tiny(values) -> bool:
@@ -461,34 +467,14 @@ def without_computed_ambient(scene: Scene, plan: Plan) -> Plan:
     return replace(plan, scene_dict=d, environment_rgb=(0.0, 0.0, 0.0), settings=settings, left_out=left)
 
 
-DELTA_EMITTERS = ("point", "spot", "glspot", "directional")
-ENVIRONMENT_EMITTERS = ("constant", "envmap")
-
-
-def path_estimators_differ(scene_dict: dict) -> bool:
-    """Whether ``ladder_path`` and stock ``path`` are different estimators for this scene: where
-    it has an environment, an area emitter or more than one emitter. With one delta light and
-    nothing else both send one shadow ray to it at every vertex and sample the BSDF to go on,
-    and stock ``path``'s compiled kernel is the faster (Cornell box, 128², 64 spp, warm: 0.62 s
-    against 0.70 s)."""
-    delta = env = area = 0
-    for value in scene_dict.values():
-        if not isinstance(value, dict):
-            continue
-        kind = value.get("type")
-        delta += kind in DELTA_EMITTERS
-        env += kind in ENVIRONMENT_EMITTERS
-        area += "emitter" in value
-    return bool(env or area or delta > 1)
-
-
 def _ladder_path_plan(scene: Scene, base: Plan) -> Plan:
     """The headline's path-traced plan with the project's ``ladder_path`` for Mitsuba's ``path``.
 
-    The same scene, BSDFs, emitters and depth; the estimator samples every light at
-    every vertex and the environment by BSDF sampling (:mod:`.direct_light`), which reaches a
-    given noise floor in a fraction of stock ``path``'s time where the environment or several
-    lights matter (docs/reference.md §5). A camera ray that misses returns 0 with alpha 0, so
+    The same scene, BSDFs, emitters and depth; the estimator samples every light at every
+    vertex, the environment by BSDF sampling, the light of point-like lights also through a
+    light-path vertex (weighted by multiple importance), and evaluates every path at
+    :data:`PATH_WAVELENGTH_SETS` sets of wavelengths (:mod:`.direct_light`), which reaches a
+    given noise floor in a fraction of stock ``path``'s time (docs/reference.md §5). A camera ray that misses returns 0 with alpha 0, so
     the background is composited by film alpha (no ray-cast coverage needed). The export
     (:mod:`.export`) keeps stock ``path``, which estimates the same image. The sampler is
     ``ldsampler``: the passes add many render calls of 16–64 spp, and its randomised point sets
@@ -501,8 +487,9 @@ def _ladder_path_plan(scene: Scene, base: Plan) -> Plan:
 
 #: Why a path-traced headline renders with ``ladder_path`` (recorded in its settings).
 PATH_REASON = ("path tracing (light reaches the camera after more than one bounce): ladder_path, "
-               "every light sampled at every vertex, the environment by BSDF sampling; stock path "
-               "in the export")
+               "every light sampled at every vertex, the environment by BSDF sampling, point "
+               "lights also through a light-path vertex, two wavelength sets per path; stock "
+               "path in the export")
 
 
 def _with_ladder_path(scene: Scene, base: Plan, d: dict, *, reason: str, medium: dict | None = None,
@@ -512,6 +499,7 @@ def _with_ladder_path(scene: Scene, base: Plan, d: dict, *, reason: str, medium:
     what the plan adds to or keeps of the base's."""
     _ldsampler(d)
     integ = {"type": "ladder_path", "max_depth": int(base.max_depth or 8), "rr_depth": PATH_RR_DEPTH,
+             "wavelength_sets": PATH_WAVELENGTH_SETS, "light_vertex": True,
              **(medium or {}), **_eye_props(scene)}
     d["integrator"] = integ
     compositing = _compositing(scene)
@@ -531,7 +519,7 @@ def plan_global(scene: Scene, base: Plan) -> Plan:
     that this step adds interreflection only and ``scattering`` the fog's physics."""
     if not scene_features(scene).has_fog:
         plan = without_computed_ambient(scene, base)
-        if plan.integrator != "path" or not path_estimators_differ(plan.scene_dict):
+        if plan.integrator != "path":
             return plan
         return _ladder_path_plan(scene, plan)
     d = _without_fog(copy.copy(base.scene_dict))
