@@ -77,6 +77,11 @@ PATH_RR_DEPTH = 5
 #: emissive_neighbours, 3.54 → 1.78 phong_vs_blinn; three sets no better at equal time, four
 #: slower than their samples pay), docs/reference.md §5.
 PATH_WAVELENGTH_SETS = 2
+#: The same for ``ladder_direct``: its estimate of delta lights has no noise but the pixel's area
+#: and the wavelengths, so most of its half-vs-half ΔE00 is colour (measured, 128 px, 64 spp, equal
+#: time, one set → two: colorchecker under illuminant A 1.19 → 0.44, diffuse_sphere 0.52 → 0.31,
+#: ambient_occlusion's shadows step 2.15 → 1.41, spot_light's lights step 0.168 → 0.167).
+DIRECT_WAVELENGTH_SETS = 2
 
 
 def _tiny(values) -> bool:
@@ -146,10 +151,78 @@ def _compositing(scene: Scene) -> str:
     return "film_alpha" if any(c != 0 for c in scene.background) else "none"
 
 
+#: Nodes of the emission density between the spectra's own (nm): the colour matching
+#: functions' shape between a smooth spectrum's nodes.
+EMISSION_DENSITY_STEP_NM = 5.0
+#: :func:`_spikiness` below which the sensor's wavelength distribution is kept: a smooth
+#: illuminant gains nothing from the mixture and loses the sensor's stratification
+#: (colorchecker under illuminant A, 64 spp, equal time: p95 0.44 sensor-only against 0.72
+#: mixed); lines and fluorescent lamps are far above it (wright_guild_primaries 35 → 1.7 at
+#: equal spp, colorchecker_fluorescent 2.3 → 0.59).
+SPIKY_EMISSION = 0.1
+
+
+def emission_density(scene: Scene) -> np.ndarray | None:
+    """(N, 2) nodes (nm, 1/nm) of the density ``ladder_direct`` and ``ladder_path`` draw every
+    other wavelength set from: the mean over the lights with a spectrum of their own of
+    S(λ)·(x̄ + ȳ + z̄)(λ), each normalised to unit integral over 360–830 nm (piecewise linear).
+
+    The matching functions keep the density where the light can be seen: a line is found by
+    every sample of this density, a smooth illuminant is sampled about as the sensor samples
+    (illuminant A without them puts a third of its samples past 700 nm and measured 1.7× the
+    sensor's noise). None where no light has a spectrum of its own (RGB lights are upsampled
+    smoothly: the sensor's distribution suits them)."""
+    curves = []
+    for li in scene.lights:
+        if li.spectrum is not None:
+            curves.append(spectra.spectrum_samples(li.spectrum))
+    if not curves:
+        return None
+    fine = np.arange(spectra.LAMBDA_MIN_NM, spectra.LAMBDA_MAX_NM + 0.5, EMISSION_DENSITY_STEP_NM)
+    grid = np.unique(np.concatenate([fine, *[wl for wl, _ in curves]]))
+    weight = spectra.cmf_sum(grid)
+    dens = []
+    for wl, v in curves:
+        d = np.interp(grid, wl, v, left=0.0, right=0.0) * weight
+        area = float(np.trapezoid(d, grid))
+        if area > 0.0:
+            dens.append(d / area)
+    if not dens:
+        return None
+    if max(_spikiness(wl, v) for wl, v in curves) < SPIKY_EMISSION:
+        return None
+    return np.column_stack([grid, np.mean(dens, axis=0)])
+
+
+def _spikiness(wl: np.ndarray, v: np.ndarray) -> float:
+    """Largest departure of a spectrum (1 nm grid) from its own 21 nm running mean, over its
+    peak: about 0.75 for a 10 nm line, 0.6 for FL2's mercury lines, near 0 for a smooth
+    illuminant."""
+    g = np.arange(spectra.LAMBDA_MIN_NM, spectra.LAMBDA_MAX_NM + 0.5, 1.0)
+    d = np.interp(g, wl, v, left=0.0, right=0.0)
+    peak = float(d.max())
+    if peak <= 0.0:
+        return 0.0
+    smooth = np.convolve(np.pad(d, 10, mode="edge"), np.ones(21) / 21.0, mode="valid")
+    return float(np.max(np.abs(d - smooth))) / peak
+
+
+def _wavelength_props(scene: Scene, sets: int) -> dict:
+    """The integrator properties of ``sets`` wavelength sets, every other one drawn from the
+    scene's emission spectra where it has some (:func:`emission_density`)."""
+    dens = emission_density(scene)
+    if dens is None:
+        return {"wavelength_sets": sets} if sets > 1 else {}
+    return {"wavelength_sets": max(sets, 2),
+            "wavelength_emission": " ".join(f"{w:.6g} {v:.6g}" for w, v in dens)}
+
+
 def _direct_plan(scene: Scene, base: Plan, d: dict, integrator: dict, step: str,
                  notes: dict[str, str], extra: dict[str, Any] | None = None) -> Plan:
-    """A plan rendered by ``ladder_direct`` (ldsampler, film alpha = coverage)."""
+    """A plan rendered by ``ladder_direct`` (ldsampler, film alpha = coverage, two wavelength
+    sets: :data:`DIRECT_WAVELENGTH_SETS`)."""
     _ldsampler(d)
+    integrator = {**integrator, **_wavelength_props(scene, DIRECT_WAVELENGTH_SETS)}
     d["integrator"] = integrator
     compositing = _compositing(scene)
     settings = dict(base.settings)
@@ -499,7 +572,7 @@ def _with_ladder_path(scene: Scene, base: Plan, d: dict, *, reason: str, medium:
     what the plan adds to or keeps of the base's."""
     _ldsampler(d)
     integ = {"type": "ladder_path", "max_depth": int(base.max_depth or 8), "rr_depth": PATH_RR_DEPTH,
-             "wavelength_sets": PATH_WAVELENGTH_SETS, "light_vertex": True,
+             **_wavelength_props(scene, PATH_WAVELENGTH_SETS), "light_vertex": True,
              **(medium or {}), **_eye_props(scene)}
     d["integrator"] = integ
     compositing = _compositing(scene)

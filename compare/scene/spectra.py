@@ -47,6 +47,13 @@ CIE_1931_PRIMARIES_NM = (700.0, 546.1, 435.8)
 ROLES = ("emission", "reflectance")
 
 
+def cmf_sum(wavelengths_nm: np.ndarray) -> np.ndarray:
+    """x̄ + ȳ + z̄ of the CIE 1931 2° observer at ``wavelengths_nm`` (linear between the 1 nm
+    table's entries, 0 outside 360–830 nm): how much a wavelength can add to a colour."""
+    wl, xyz = _cmfs()
+    return np.interp(np.asarray(wavelengths_nm, np.float64), wl, xyz.sum(axis=1), left=0.0, right=0.0)
+
+
 # --------------------------------------------------------------------------------------------
 # Tables (colour-science is imported lazily: it is slow to import and only this module needs it)
 
