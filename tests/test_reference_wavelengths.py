@@ -1,6 +1,6 @@
 """Wavelength sets estimate the image the camera ray's own wavelengths estimate.
 
-``ladder_direct`` and ``ladder_path`` evaluate every path at two sets of four wavelengths, drawn
+``ladder_path`` evaluates every path at two sets of four wavelengths (``ladder_direct`` at one or two), drawn
 from the sensor's distribution or, where a light has a line spectrum, from a mixture of it and
 the emission, and hand the film the sets' colour through a spectrum at the ray's own four
 wavelengths. Each of those steps could bias the colour (a weight that is not 1/pdf, a lane of
@@ -62,14 +62,15 @@ def _emission_props() -> dict:
     return {"wavelength_emission": " ".join(f"{w:g} {x:g}" for w, x in zip(wl, v))}
 
 
-@pytest.mark.parametrize("sets", ["sensor", "emission"])
-def test_ladder_direct_wavelength_sets_agree_with_one_set(mi_variant, sets):
+@pytest.mark.parametrize("sets,count", [("sensor", 2), ("emission", 2), ("emission", 1)])
+def test_ladder_direct_wavelength_sets_agree_with_one_set(mi_variant, sets, count):
+    # the plans use one set from the emission mixture where a light has a line spectrum
     base = {"type": "ladder_direct", "lighting": "physical", "visibility": True}
-    props = {"wavelength_sets": 2, **(_emission_props() if sets == "emission" else {})}
+    props = {"wavelength_sets": count, **(_emission_props() if sets == "emission" else {})}
     # the line is found by one sensor sample in tens: the plain side needs many samples for its
     # block means' relative error to stay small (the power check of _assert_same_image)
     _assert_same_image(mi_variant, _scene(mi_variant, {**base, **props}), _scene(mi_variant, base),
-                       256, f"ladder_direct, two sets ({sets})")
+                       256, f"ladder_direct, {count} set(s) ({sets})")
 
 
 def test_ladder_path_with_the_emission_mixture_agrees_with_stock_path(mi_variant):

@@ -45,6 +45,12 @@ from __future__ import annotations
 
 from compare.heuristic.fog import fog_factor
 from compare.reference.gl_material import AMBIENT, EMISSION
+from compare.reference.wavelength_sets import (
+    at_wavelengths,
+    film_spectrum,
+    sample_wavelength_sets,
+    wavelength_props,
+)
 
 ROLE_SEP = "__gl_"
 ROLES = ("ds", "d", "s", "a", "env")
@@ -74,24 +80,6 @@ def register_ladder_direct(mi) -> None:
         on the sphere (1/4π), converted by |cos θ|/dist² (Veach 1997, eq. 8.10)."""
         return dr.abs(dr.dot(n, d)) / (4.0 * dr.pi * n_sources * dr.square(dist))
 
-    def wavelength_mixture(nodes_nm, density):
-        """Half the sensor's wavelength density and half the scene's emission density
-        (``nodes_nm``/``density``, piecewise linear, any scale), tabulated on a 1 nm grid plus
-        the emission's nodes: the distribution the wavelength sets are stratified in where the
-        lights have spectra of their own. Lines of a few nanometres get half of the samples
-        (the sensor's density alone finds them once in tens); a smooth illuminant's mixture is
-        close to the sensor's own. The weights are 1/pdf of this tabulation itself, so its
-        resolution changes the noise, never the mean."""
-        import numpy as np
-        lo, hi = float(mi.MI_CIE_MIN), float(mi.MI_CIE_MAX)
-        grid = np.unique(np.concatenate([np.arange(lo, hi + 0.5, 1.0), np.clip(nodes_nm, lo, hi)]))
-        sensor = np.array(mi.pdf_rgb_spectrum(mi.Float(grid)), dtype=np.float64)
-        emit = np.interp(grid, nodes_nm, density, left=0.0, right=0.0)
-        mix = 0.5 * sensor / np.trapezoid(sensor, grid)
-        if np.trapezoid(emit, grid) > 0:
-            mix += 0.5 * emit / np.trapezoid(emit, grid)
-        return mi.IrregularContinuousDistribution(grid.tolist(), mix.tolist())
-
     def vec(props, name, default):
         return [float(c) for c in props[name]] if name in props else list(default)
 
@@ -113,89 +101,20 @@ def register_ladder_direct(mi) -> None:
             self.view_axis = vec(props, "view_axis", (0, 0, -1))
             self.fog_color = props.get_emissive_texture("fog_color") \
                 if "fog_color" in props else None
-            self.wavelength_sets = max(int(props.get("wavelength_sets", 1)), 1)
-            # "λ v λ v ...": a Properties value cannot be a list of any length
-            flat = [float(c) for c in str(props.get("wavelength_emission", "")).split()]
-            self.wavelength_distribution = wavelength_mixture(flat[0::2], flat[1::2]) \
-                if len(flat) >= 4 else None
+            self.wavelength_sets, self.wavelength_distribution = wavelength_props(mi, props)
 
         # -- wavelengths ------------------------------------------------------------------
 
         def _wavelength_sets(self, sampler, wavelengths, active):
-            """The wavelength sets a path is evaluated at, with their weights 1/pdf.
-
-            One set and no emission density: the camera ray's own (weight None: the film
-            applies it). Otherwise K sets of four wavelengths each (a path carries 4K instead
-            of 4), 4K wavelengths stratified in one distribution: set k from (u + k/4K) mod 1,
-            shifted by 1/4 per lane. The distribution is the sensor's (Mitsuba's
-            ``sample_rgb_spectrum``, the default sensor's), or with ``wavelength_emission``
-            :func:`wavelength_mixture`. One stratified set in one density keeps the
-            stratification that two sets combined by multiple importance would lose (measured
-            on the colorchecker under illuminant A, 64 spp: p95 0.34 against 0.81)."""
-            K = self.wavelength_sets
-            mix = self.wavelength_distribution
-            if K == 1 and mix is None:
-                return [wavelengths], None
-            u = sampler.next_1d(active)
-            lams, weights = [], []
-            for k in range(K):
-                lam, pdf = mi.Spectrum(0.0), mi.Spectrum(0.0)
-                for i in range(4):
-                    ui = u + (k + i * K) / (4.0 * K)
-                    ui = ui - dr.floor(ui)
-                    if mix is None:
-                        lam[i] = mi.sample_rgb_spectrum(ui)[0]
-                    else:
-                        lam[i], pdf[i] = mix.sample_pdf(ui)
-                if mix is None:
-                    pdf = mi.pdf_rgb_spectrum(lam)
-                lams.append(lam)
-                weights.append(dr.select(pdf > 0, dr.rcp(pdf), 0.0))
-            return lams, weights
+            return sample_wavelength_sets(mi, sampler, wavelengths, active, self.wavelength_sets,
+                                          self.wavelength_distribution)
 
         def _to_film(self, L, lams, weights, wavelengths):
-            """The spectrum at the camera ray's ``wavelengths`` that the film turns into the
-            mean of the sets' XYZ.
-
-            The film is linear: it adds ``mi.spectrum_to_xyz(weight₀·s, λ₀)`` = A·(weight₀·s),
-            A the 3×4 matrix of the colour matching functions at the ray's four wavelengths (a
-            mean over them). The sets' estimate is t = mean_k spectrum_to_xyz(weight_k·L_k,
-            λ_k); the least-norm solution u = Aᵀ(AAᵀ)⁻¹t of A·u = t gives s = u/weight₀, which
-            the film turns into t exactly, so the image is the sets' unbiased estimate with the
-            film, its alpha and its pixel filter unchanged. AAᵀ is invertible whenever the four
-            stratified wavelengths see three independent matching-function values (always,
-            since each quarter of the distribution is sampled once; a singular one is counted
-            as non-finite by the caller)."""
-            t = mi.Color3f(0.0)
-            for Lk, lam, w in zip(L, lams, weights):
-                t += mi.spectrum_to_xyz(Lk * w, lam)
-            t *= 1.0 / len(L)
-            cols = []
-            for i in range(4):
-                e = mi.Spectrum(0.0)
-                e[i] = 1.0
-                cols.append(mi.spectrum_to_xyz(e, wavelengths))
-            M = mi.Matrix3f(0.0)
-            for r in range(3):
-                for c in range(3):
-                    M[r, c] = cols[0][r] * cols[0][c] + cols[1][r] * cols[1][c] \
-                        + cols[2][r] * cols[2][c] + cols[3][r] * cols[3][c]
-            v = dr.rcp(M) @ t
-            w0 = 1.0 / mi.pdf_rgb_spectrum(wavelengths)
-            out = mi.Spectrum(0.0)
-            for i in range(4):
-                out[i] = dr.dot(cols[i], v) / w0[i]
-            return out
+            return film_spectrum(mi, L, lams, weights, wavelengths)
 
         @staticmethod
         def _at(si, lams):
-            """``si`` once per wavelength set (the first is ``si`` itself when it carries it)."""
-            out = []
-            for lam in lams:
-                sik = mi.SurfaceInteraction3f(si)
-                sik.wavelengths = lam
-                out.append(sik)
-            return out
+            return at_wavelengths(mi, si, lams)
 
         # -- pieces ---------------------------------------------------------------------
 

@@ -77,11 +77,13 @@ PATH_RR_DEPTH = 5
 #: emissive_neighbours, 3.54 → 1.78 phong_vs_blinn; three sets no better at equal time, four
 #: slower than their samples pay), docs/reference.md §5.
 PATH_WAVELENGTH_SETS = 2
-#: The same for ``ladder_direct``: its estimate of delta lights has no noise but the pixel's area
-#: and the wavelengths, so most of its half-vs-half ΔE00 is colour (measured, 128 px, 64 spp, equal
-#: time, one set → two: colorchecker under illuminant A 1.19 → 0.44, diffuse_sphere 0.52 → 0.31,
-#: ambient_occlusion's shadows step 2.15 → 1.41, spot_light's lights step 0.168 → 0.167).
-DIRECT_WAVELENGTH_SETS = 2
+#: The same for ``ladder_direct``: one set (the camera ray's four wavelengths, or four from the
+#: emission mixture where a light has a line spectrum). Two lower its noise at equal time in one
+#: call (128 px, 64 spp: colorchecker under illuminant A 1.19 → 0.44, diffuse_sphere 0.52 → 0.31),
+#: but its kernel is twice the size, and the main job compiles one per step and scene: with two
+#: the cold main job took 10 min 55 s, while the direct steps reach their target within budget
+#: with one.
+DIRECT_WAVELENGTH_SETS = 1
 
 
 def _tiny(values) -> bool:
@@ -213,7 +215,7 @@ def _wavelength_props(scene: Scene, sets: int) -> dict:
     dens = emission_density(scene)
     if dens is None:
         return {"wavelength_sets": sets} if sets > 1 else {}
-    return {"wavelength_sets": max(sets, 2),
+    return {"wavelength_sets": sets,
             "wavelength_emission": " ".join(f"{w:.6g} {v:.6g}" for w, v in dens)}
 
 
