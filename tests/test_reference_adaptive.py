@@ -197,8 +197,10 @@ def test_pixel_renderer_agrees_with_stock_mitsuba_render():
 
 
 @pytest.mark.reference
-def test_a_path_traced_reference_records_its_sample_count_map():
+def test_a_path_traced_reference_records_its_sample_count_map(monkeypatch):
     from compare.reference import VariantSelector, render_reference
+    from compare.reference import render as engine
+    monkeypatch.setattr(engine, "ADAPTIVE_SAMPLING", True)      # off by default, tested on
     r = render_reference(_small_cornell(24), selector=VariantSelector(), cache=False,
                          noise_target_p95=0.5, max_time_s=4.0)
     m = np.asarray(r.extras["spp_map"])

@@ -573,9 +573,25 @@ def _plan_adaptive(st: _State, *, target: float, cap: int | None, mask, tile: in
     return _Pass("adaptive", float(extra.sum()) / extra.size, pixels=pixels, slot_spp=slot_spp)
 
 
-def _adaptive_pays(st: _State, mask, target: float, tile: int) -> bool:
-    """Whether the next pass should be adaptive (:func:`.adaptive.expected_gain`)."""
-    return expected_gain(st.sums.count_map(), st.noise.map, mask, target, tile) >= MIN_GAIN
+def _adaptive_pays(st: _State, mask, target: float, tile: int, remaining: float | None) -> bool:
+    """Whether the next pass should be adaptive (:func:`.adaptive.expected_gain`).
+
+    The gain G must reach :data:`.adaptive.MIN_GAIN`, and under a time budget the time it saves,
+    about ``remaining``·(1 − 1/G), must exceed the compilation of the slot kernel where it is
+    not compiled yet (the first pass's measured compile time: the slot kernel holds the same
+    integrator). Measured in the main job (256 px, 15 s) without this rule: spot_light spent
+    8 s of its 15 on a first adaptive pass and stopped at p95 1.11 after 92 spp. The rule is
+    not enough on its own (the gain estimated from a 16-spp pilot is itself noisy: with it
+    spot_light still went adaptive, p95 0.63–0.72 after 252–348 spp), which is why the
+    reference renders plain passes by default (``render.ADAPTIVE_SAMPLING``).
+    """
+    gain = expected_gain(st.sums.count_map(), st.noise.map, mask, target, tile)
+    if gain < MIN_GAIN:
+        return False
+    if remaining is None or st.slot_kernel or not st.logs:
+        return True
+    compile_s = fit_pass_cost(st.logs, st.overhead).compile_s
+    return remaining * (1.0 - 1.0 / gain) > compile_s
 
 
 def _measure(st: _State, to_xyz, mask, clock) -> None:
@@ -674,8 +690,8 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
             elif noise_target_p95 is not None and st.noise.p95 <= noise_target_p95:
                 reason = f"noise target p95 <= {noise_target_p95:g} reached"
                 break
-            elif adaptive and st.total >= adaptive_after_spp and _adaptive_pays(st, mask, noise_target_p95,
-                                                                                 adaptive_tile):
+            elif adaptive and st.total >= adaptive_after_spp and _adaptive_pays(
+                    st, mask, noise_target_p95, adaptive_tile, None if max_time_s is None else remaining):
                 p = _plan_adaptive(st, target=noise_target_p95, cap=cap, mask=mask,
                                    tile=adaptive_tile, slot_spp=START_SPP_PER_HALF,
                                    max_time_s=max_time_s, remaining=remaining)
