@@ -1,11 +1,11 @@
-"""Path-traced references at equal wall time: adaptive passes, shipped, the previous estimator, stock Mitsuba.
+"""Path-traced references at equal wall time: adaptive passes, plain passes, the previous estimator, stock Mitsuba.
 
 A benchmark, not a test. For each path-traced scene, in one run, each given the same wall time T:
 
-* **adaptive**: ``render_reference`` with adaptive passes on (``ladder_path`` under
+* **adaptive**: ``render_reference`` with adaptive passes on, as shipped (``ladder_path`` under
   ``ldsampler``; a 16-spp pilot, then only the tiles whose half-vs-half noise is above the
   target where that is predicted to pay, compare/reference/adaptive.py);
-* **shipped**: as shipped, adaptive passes off (every pass renders the whole frame);
+* **plain**: the same with adaptive passes off (every pass renders the whole frame);
 * **before**: the reference before ``ladder_path`` (Mitsuba's ``path`` under ``multijitter`` in
   the same passes, adaptive);
 * **stock**: Mitsuba's ``mi.load_file`` of the project's own XML export (``python -m compare
@@ -103,9 +103,9 @@ def main(argv=None) -> int:
     from compare.scene.load import load_scene
     rows = []
     print(f"load average at start: {os.getloadavg()}; {platform.processor() or platform.machine()}")
-    print("\n| scene | size | T s | adaptive p95 (mean) | shipped p95 (mean) | before p95 (mean) "
-          "| stock path p95 (mean) | adaptive spp (min–max) | shipped spp | before spp | stock spp "
-          "| stock / shipped p95 | time to 0.5, extrapolated: adaptive / shipped / before / stock s |")
+    print("\n| scene | size | T s | adaptive p95 (mean) | plain p95 (mean) | before p95 (mean) "
+          "| stock path p95 (mean) | adaptive spp (min–max) | plain spp | before spp | stock spp "
+          "| stock / plain p95 | time to 0.5, extrapolated: adaptive / plain / before / stock s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in args.scenes.split(","):
         sc = sized_scene(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
@@ -116,7 +116,7 @@ def main(argv=None) -> int:
         pl.pop("mask")
         bf.pop("mask")
         row = {"scene": name, "size": [sc.image.width, sc.image.height], "time_s": args.time,
-               "adaptive": ad, "shipped": pl, "before": bf, "stock": st}
+               "adaptive": ad, "plain": pl, "before": bf, "stock": st}
         rows.append(row)
         ext = [args.time * (r["p95"] / 0.5) ** 2 for r in (ad, pl, bf, st)]
         print(f"| {name} | {sc.image.width}×{sc.image.height} | {args.time:g} | {ad['p95']:.2f} "
@@ -125,8 +125,8 @@ def main(argv=None) -> int:
               f"({ad['spp_min']}–{ad['spp_max']}) | {pl['spp']} | {bf['spp']} | {st['spp']} | "
               f"{st['p95'] / pl['p95']:.2f} | {ext[0]:.0f} / {ext[1]:.0f} / {ext[2]:.0f} / {ext[3]:.0f} |",
               flush=True)
-        print(f"  wall s: adaptive {ad['wall_s']:.1f}, shipped {pl['wall_s']:.1f}, before {bf['wall_s']:.1f}, "
-              f"stock {st['wall_s']:.1f}; stop: shipped {pl['stop_reason']!r}", flush=True)
+        print(f"  wall s: adaptive {ad['wall_s']:.1f}, plain {pl['wall_s']:.1f}, before {bf['wall_s']:.1f}, "
+              f"stock {st['wall_s']:.1f}; stop: plain {pl['stop_reason']!r}", flush=True)
     print(f"\nload average at end: {os.getloadavg()}")
     if args.json:
         write_rows(args.json, rows)

@@ -578,12 +578,11 @@ def _adaptive_pays(st: _State, mask, target: float, tile: int, remaining: float 
 
     The gain G must reach :data:`.adaptive.MIN_GAIN`, and under a time budget the time it saves,
     about ``remaining``·(1 − 1/G), must exceed the compilation of the slot kernel where it is
-    not compiled yet (the first pass's measured compile time: the slot kernel holds the same
-    integrator). Measured in the main job (256 px, 15 s) without this rule: spot_light spent
-    8 s of its 15 on a first adaptive pass and stopped at p95 1.11 after 92 spp. The rule is
-    not enough on its own (the gain estimated from a 16-spp pilot is itself noisy: with it
-    spot_light still went adaptive, p95 0.63–0.72 after 252–348 spp), which is why the
-    reference renders plain passes by default (``render.ADAPTIVE_SAMPLING``).
+    not compiled yet (estimated by the first pass's, :func:`fit_pass_cost`: the slot kernel
+    holds the same integrator). Measured in the main job (256 px, 15 s, cold) without this
+    rule: spot_light spent 8 s of its 15 on a first adaptive pass and stopped at p95 1.11 after
+    92 spp (0.46 after 736 spp plain): at gain 1.13 with 12 s left it saves about 1.4 s, less
+    than its 2.4 s compilation.
     """
     gain = expected_gain(st.sums.count_map(), st.noise.map, mask, target, tile)
     if gain < MIN_GAIN:

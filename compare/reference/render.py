@@ -91,13 +91,12 @@ def _composite(film: np.ndarray, plan, coverage, miss_tr) -> np.ndarray:
 CARRY_SHARE = 0.5
 #: Integrators whose passes accumulate (Monte Carlo path tracing, :func:`.passes.run_passes`).
 PATH_TRACERS = ("path", "volpath", "ladder_path", "fog_path")
-#: Whether path-traced steps render adaptive passes (samples where the noise is, :mod:`.adaptive`).
-#: Off: with ``ladder_path``'s light-path vertices and wavelength sets the noise is spread
-#: evenly and the slot kernel's own compilation (2–3 s) is paid inside the budget; measured at
-#: 128 px, 15 s, plain passes reached p95 0.5 sooner on every path-traced scene of the suite
-#: (shininess_ladder 3.9 against 7.0 s, emissive_neighbours 1.5 against 4.9 s) and matched the
-#: adaptive ones on the Cornell box (3.04 against 3.13), benchmarks/README.md.
-ADAPTIVE_SAMPLING = False
+#: Whether path-traced steps render adaptive passes (samples where the noise is, :mod:`.adaptive`),
+#: behind their gate (:func:`.passes._adaptive_pays`). Where the noise sits in part of the image
+#: they pay (fog_exp, 256 px, 15 s: p95 1.23–1.44 with them against 1.53–1.59 plain; the Cornell
+#: box in the main job 2.92–3.12 against 3.59); where it is spread evenly their kernel's
+#: compilation is lost time (benchmarks/README.md), which the gate weighs.
+ADAPTIVE_SAMPLING = True
 #: Seconds of a render's budget kept for what follows the passes (compositing, the result).
 TAIL_RESERVE_S = 0.1
 
