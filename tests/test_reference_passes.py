@@ -126,6 +126,14 @@ def test_cost_model_separates_compile_from_rate():
     assert m == PassCostModel(pytest.approx(1e-3), pytest.approx(1.0), 0.01)
 
 
+def test_cost_model_of_two_different_kernels_is_the_cheaper_pass():
+    # A pilot (16 spp, 2 s with its compile) and an adaptive pass that compiled the slot kernel
+    # (9 spp, 4.9 s): no slope between two kernels; each time/spp over-estimates the rate, the
+    # pilot's least. Taking the adaptive pass's 0.54 s/spp once ended a render with 8 s unused.
+    logs = [PassLog(0, 16, 2.0, 0, 0, 16, 16, True, "fresh"), PassLog(1, 9, 4.9, 0, 0, 25, 16, True, "adaptive")]
+    assert fit_pass_cost(logs).rate == pytest.approx(2.0 / 16)
+
+
 def test_lower_ladder_steps_pass_on_their_unused_budget(monkeypatch):
     # A stand-in render_plan that takes 1 s per step: each lower step gets the base budget plus
     # what the steps before it left, up to CARRY_SHARE of its own; the headline keeps its own.

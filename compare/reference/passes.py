@@ -265,13 +265,17 @@ def fit_pass_cost(logs: list[PassLog], overhead_s: float = 0.0) -> PassCostModel
         rate = warm[-1].seconds / warm[-1].spp_per_half
         compile_s = max(0.0, cold[-1].seconds - rate * cold[-1].spp_per_half) if cold else DEFAULT_COMPILE_S
         return PassCostModel(rate, compile_s, overhead_s)
-    if len(cold) >= 2 and cold[-1].spp_per_half != cold[-2].spp_per_half:
+    same_kernel = len(cold) >= 2 and (cold[-1].kind == "adaptive") == (cold[-2].kind == "adaptive")
+    if same_kernel and cold[-1].spp_per_half != cold[-2].spp_per_half:
         p, q = cold[-2], cold[-1]
         slope = (q.seconds - p.seconds) / (q.spp_per_half - p.spp_per_half)
         if slope > 0:
             return PassCostModel(slope, max(0.0, q.seconds - slope * q.spp_per_half), overhead_s)
-    last = logs[-1]
-    return PassCostModel(last.seconds / max(last.spp_per_half, 1), DEFAULT_COMPILE_S, overhead_s)
+    # every pass so far compiled a kernel (the pilot's, the adaptive slots' one): each one's
+    # seconds/spp over-estimates the rate, the lowest the least (taking the last instead, a
+    # 9-spp adaptive pass that compiled for 3 s once stopped phong_vs_blinn with 8 s left)
+    best = min(cold or logs, key=lambda p: p.seconds / max(p.spp_per_half, 1))
+    return PassCostModel(best.seconds / max(best.spp_per_half, 1), DEFAULT_COMPILE_S, overhead_s)
 
 
 def fill_pass_size(remaining_s: float, model: PassCostModel, *, accumulate: bool, chunk: int,
@@ -578,18 +582,20 @@ def _adaptive_pays(st: _State, mask, target: float, tile: int, remaining: float 
 
     The gain G must reach :data:`.adaptive.MIN_GAIN`, and under a time budget the time it saves,
     about ``remaining``·(1 − 1/G), must exceed the compilation of the slot kernel where it is
-    not compiled yet (estimated by the first pass's, :func:`fit_pass_cost`: the slot kernel
-    holds the same integrator). Measured in the main job (256 px, 15 s, cold) without this
-    rule: spot_light spent 8 s of its 15 on a first adaptive pass and stopped at p95 1.11 after
-    92 spp (0.46 after 736 spp plain): at gain 1.13 with 12 s left it saves about 1.4 s, less
-    than its 2.4 s compilation.
+    not compiled yet. Until a pass has reused a kernel that compilation is bounded by the first
+    pass's whole time (it compiled the same integrator), afterwards :func:`fit_pass_cost`
+    separates it. Measured in the main job (256 px, 15 s, cold) without this rule: spot_light
+    spent 8 s of its 15 on a first adaptive pass and stopped at p95 1.11 after 92 spp (0.46
+    after 736 spp plain): at gain 1.13 with 12 s left it saves about 1.4 s, less than its 2.7 s
+    pilot.
     """
     gain = expected_gain(st.sums.count_map(), st.noise.map, mask, target, tile)
     if gain < MIN_GAIN:
         return False
     if remaining is None or st.slot_kernel or not st.logs:
         return True
-    compile_s = fit_pass_cost(st.logs, st.overhead).compile_s
+    warm = any(not p.new_kernel for p in st.logs)
+    compile_s = fit_pass_cost(st.logs, st.overhead).compile_s if warm else st.logs[0].seconds
     return remaining * (1.0 - 1.0 / gain) > compile_s
 
 
