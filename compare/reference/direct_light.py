@@ -35,7 +35,13 @@ integrator does all of them, chosen by properties:
 
 ``ladder_path`` extends it to full transport (next-event estimation with shadow rays at every
 bounce, BSDF sampling to continue, the same closed-form medium on every segment): the ``global``
-step of a fog scene, whose ``fog`` and ``shadows`` steps use that medium.
+step of every path-traced scene, and of a fog scene, whose ``fog`` and ``shadows`` steps use
+that medium. ``light_vertex`` adds a light-path vertex per sample for point and spot lights,
+connected to every camera vertex under the balance heuristic.
+
+``wavelength_sets``, ``wavelength_emission`` (both integrators): a path evaluated at that many
+sets of four wavelengths, stratified in the sensor's distribution or in a mixture with the
+scene's emission (:mod:`.wavelength_sets`).
 
 A miss returns 0 with ``valid = False``: the film's alpha is the coverage and the background
 colour is composited afterwards, as for the stock integrators.
@@ -312,7 +318,9 @@ def register_ladder_direct(mi) -> None:
         continues with probability q = min(max(β), 0.95) and its weight is divided by q
         (Russian roulette as Mitsuba's ``path``: unbiased, fewer long paths in closed scenes).
         Every segment passes through the medium in closed form (T·L + (1 − T)·C_fog), the
-        camera segment from the eye.
+        camera segment from the eye. With ``light_vertex`` (no medium), point and spot lights
+        are also reached through a light-path vertex (:meth:`_connect`); with
+        ``wavelength_sets`` every path carries that many sets of four wavelengths.
         """
 
         def __init__(self, props):
