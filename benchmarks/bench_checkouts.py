@@ -20,6 +20,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from common import write_rows
+
 HERE = Path(__file__).resolve().parent
 
 WORKER = r"""
@@ -105,8 +107,7 @@ def main(argv=None) -> int:
         new.close()
     print(f"uptime: {os.popen('uptime').read().strip()}")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
+        write_rows(args.json, rows)
     return 0
 
 

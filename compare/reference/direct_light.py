@@ -109,18 +109,10 @@ def register_ladder_direct(mi) -> None:
                 if "fog_color" in props else None
             self.wavelength_sets, self.wavelength_distribution = wavelength_props(mi, props)
 
-        # -- wavelengths ------------------------------------------------------------------
-
         def _wavelength_sets(self, sampler, wavelengths, active):
+            """This integrator's wavelength sets (:func:`.wavelength_sets.sample_wavelength_sets`)."""
             return sample_wavelength_sets(mi, sampler, wavelengths, active, self.wavelength_sets,
                                           self.wavelength_distribution)
-
-        def _to_film(self, L, lams, weights, wavelengths):
-            return film_spectrum(mi, L, lams, weights, wavelengths)
-
-        @staticmethod
-        def _at(si, lams):
-            return at_wavelengths(mi, si, lams)
 
         # -- pieces ---------------------------------------------------------------------
 
@@ -266,9 +258,9 @@ def register_ladder_direct(mi) -> None:
             # every set replays the same sample numbers (a clone of the sampler's state), so the
             # sets see the same light samples and differ only in their wavelengths
             samplers = [sampler] + [sampler.clone() for _ in lams[1:]]
-            sis = [si] if lam_weights is None else self._at(si, lams)
+            sis = [si] if lam_weights is None else at_wavelengths(mi, si, lams)
             L = [self._one_set(scene, smp, sik, bsdf, valid) for smp, sik in zip(samplers, sis)]
-            out = L[0] if lam_weights is None else self._to_film(L, lams, lam_weights, ray.wavelengths)
+            out = L[0] if lam_weights is None else film_spectrum(mi, L, lams, lam_weights, ray.wavelengths)
             return dr.select(valid, out, 0.0), valid, []
 
         def _one_set(self, scene, sampler, si, bsdf, valid):
@@ -357,13 +349,15 @@ def register_ladder_direct(mi) -> None:
             Li = [mi.Spectrum(0.0) for _ in lams]
             d_light = mi.Vector3f(0.0)
             dist = mi.Float(1.0)
-            sis = self._at(si, lams)
+            # the hit carries set 0's wavelengths (the ray's): only the other sets are evaluated again
+            others = at_wavelengths(mi, si, lams[1:])
             for k, e in enumerate(sources):
                 m = ok & (pick == k)
-                ds, _ = e.sample_direction(si, mi.Point2f(0.5), m)
+                ds, w = e.sample_direction(si, mi.Point2f(0.5), m)
                 d_light = dr.select(m, ds.d, d_light)
                 dist = dr.select(m, ds.dist, dist)
-                for j, sij in enumerate(sis):
+                Li[0] = dr.select(m, w, Li[0])
+                for j, sij in enumerate(others, start=1):
                     _, w = e.sample_direction(sij, mi.Point2f(0.5), m)
                     Li[j] = dr.select(m, w, Li[j])
             return si, ok, Li, d_light, light_vertex_pdf_area(si.n, d_light, dist, n)
@@ -396,14 +390,13 @@ def register_ladder_direct(mi) -> None:
             scale = g / dr.maximum(pdf_light + pdf_bsdf * g, 1e-30)
             y_bsdf = y_si.bsdf()
             y_wo = y_si.to_local(d_light)
+            y_view = mi.SurfaceInteraction3f(y_si)      # y seen from x
+            y_view.wi = y_si.to_local(-w)
             out = []
-            for k, sik in enumerate(sis):
-                y_view = mi.SurfaceInteraction3f(y_si)
-                y_view.wi = y_si.to_local(-w)
-                y_view.wavelengths = sik.wavelengths
+            for sik, yk, Lik in zip(sis, at_wavelengths(mi, y_view, [sk.wavelengths for sk in sis]), Li):
                 f_x = bsdf.eval(ctx, sik, wo, ok)
-                f_y = y_bsdf.eval(ctx, y_view, y_wo, ok)
-                out.append(dr.select(ok, f_x * f_y * Li[k] * scale, 0.0))
+                f_y = y_bsdf.eval(ctx, yk, y_wo, ok)
+                out.append(dr.select(ok, f_x * f_y * Lik * scale, 0.0))
             return out
 
         # -- the estimator ----------------------------------------------------------------
@@ -435,7 +428,7 @@ def register_ladder_direct(mi) -> None:
                                 labels=("sampler", "o", "d", "maxt", "prev_p", "v", "active", "valid",
                                         "prev_pdf", "prev_delta", "beta", "L"))
             valid, L = out[7], list(out[11])
-            result = L[0] if lam_weights is None else self._to_film(L, lams, lam_weights, wavelengths)
+            result = L[0] if lam_weights is None else film_spectrum(mi, L, lams, lam_weights, wavelengths)
             return dr.select(valid, result, 0.0), valid, []
 
         def _segment(self, scene, state, env, others, sources, y, lams, wavelengths):
@@ -453,7 +446,7 @@ def register_ladder_direct(mi) -> None:
             hit = active & si.is_valid()
             valid |= hit & first
             escaped = active & ~si.is_valid() & ~first
-            sis = self._at(si, lams)
+            sis = at_wavelengths(mi, si, lams)
             if self.sigma_t > 0.0:
                 # the camera segment from the eye (rays start on the near plane); later ones from
                 # the previous vertex to the hit or to the medium box's boundary

@@ -165,20 +165,19 @@ SPIKY_EMISSION = 0.1
 
 
 def emission_density(scene: Scene) -> np.ndarray | None:
-    """(N, 2) nodes (nm, 1/nm) of the density ``ladder_direct`` and ``ladder_path`` draw every
-    other wavelength set from: the mean over the lights with a spectrum of their own of
-    S(λ)·(x̄ + ȳ + z̄)(λ), each normalised to unit integral over 360–830 nm (piecewise linear).
+    """(N, 2) nodes (nm, 1/nm) of the emission half of the wavelength mixture
+    (:func:`.wavelength_sets.wavelength_mixture`): the mean over the lights with a spectrum of
+    their own of S(λ)·(x̄ + ȳ + z̄)(λ), each normalised to unit integral over 360–830 nm
+    (piecewise linear).
 
     The matching functions keep the density where the light can be seen: a line is found by
     every sample of this density, a smooth illuminant is sampled about as the sensor samples
     (illuminant A without them puts a third of its samples past 700 nm and measured 1.7× the
     sensor's noise). None where no light has a spectrum of its own (RGB lights are upsampled
-    smoothly: the sensor's distribution suits them)."""
-    curves = []
-    for li in scene.lights:
-        if li.spectrum is not None:
-            curves.append(spectra.spectrum_samples(li.spectrum))
-    if not curves:
+    smoothly: the sensor's distribution suits them) or none of them is spiky
+    (:data:`SPIKY_EMISSION`)."""
+    curves = [spectra.spectrum_samples(li.spectrum) for li in scene.lights if li.spectrum is not None]
+    if not curves or max(_spikiness(wl, v) for wl, v in curves) < SPIKY_EMISSION:
         return None
     fine = np.arange(spectra.LAMBDA_MIN_NM, spectra.LAMBDA_MAX_NM + 0.5, EMISSION_DENSITY_STEP_NM)
     grid = np.unique(np.concatenate([fine, *[wl for wl, _ in curves]]))
@@ -190,8 +189,6 @@ def emission_density(scene: Scene) -> np.ndarray | None:
         if area > 0.0:
             dens.append(d / area)
     if not dens:
-        return None
-    if max(_spikiness(wl, v) for wl, v in curves) < SPIKY_EMISSION:
         return None
     return np.column_stack([grid, np.mean(dens, axis=0)])
 
@@ -210,8 +207,8 @@ def _spikiness(wl: np.ndarray, v: np.ndarray) -> float:
 
 
 def _wavelength_props(scene: Scene, sets: int) -> dict:
-    """The integrator properties of ``sets`` wavelength sets, every other one drawn from the
-    scene's emission spectra where it has some (:func:`emission_density`)."""
+    """The integrator properties of ``sets`` wavelength sets, stratified in the mixture with the
+    scene's emission where a light's spectrum is spiky (:func:`emission_density`)."""
     dens = emission_density(scene)
     if dens is None:
         return {"wavelength_sets": sets} if sets > 1 else {}
@@ -221,8 +218,8 @@ def _wavelength_props(scene: Scene, sets: int) -> dict:
 
 def _direct_plan(scene: Scene, base: Plan, d: dict, integrator: dict, step: str,
                  notes: dict[str, str], extra: dict[str, Any] | None = None) -> Plan:
-    """A plan rendered by ``ladder_direct`` (ldsampler, film alpha = coverage, two wavelength
-    sets: :data:`DIRECT_WAVELENGTH_SETS`)."""
+    """A plan rendered by ``ladder_direct`` (ldsampler, film alpha = coverage,
+    :data:`DIRECT_WAVELENGTH_SETS` wavelength sets)."""
     _ldsampler(d)
     integrator = {**integrator, **_wavelength_props(scene, DIRECT_WAVELENGTH_SETS)}
     d["integrator"] = integrator
