@@ -197,15 +197,24 @@ def test_pixel_renderer_agrees_with_stock_mitsuba_render():
 
 
 @pytest.mark.reference
-def test_a_path_traced_reference_records_its_sample_count_map(monkeypatch):
+def test_a_path_traced_reference_records_its_sample_count_map():
+    # Capped by spp, not by the clock: whether a pass goes adaptive then depends on the noise
+    # only (under a time budget the gate also weighs the slot kernel's compilation, which a
+    # cold kernel cache makes longer than a 4-s budget can repay).
     from compare.reference import VariantSelector, render_reference
-    from compare.reference import render as engine
-    monkeypatch.setattr(engine, "ADAPTIVE_SAMPLING", True)      # off by default, tested on
     r = render_reference(_small_cornell(24), selector=VariantSelector(), cache=False,
-                         noise_target_p95=0.5, max_time_s=4.0)
+                         noise_target_p95=0.5, spp=512)
     m = np.asarray(r.extras["spp_map"])
     assert m.shape == (24, 24) and m.min() >= 32
-    assert r.wall_s <= 4.0 * 1.1, (r.wall_s, r.extras["stop_reason"])
     kinds = [p["kind"] for p in r.extras["passes"]]
-    assert kinds[0] == "fresh" and (len(kinds) == 1 or "adaptive" in kinds)
+    assert kinds[0] == "fresh" and "adaptive" in kinds
+    assert m.min() < m.max()                    # the map is per pixel, not one count
     assert r.spp == 2 * round(m.mean() / 2)
+
+
+@pytest.mark.reference
+def test_a_small_path_traced_reference_keeps_its_time_budget():
+    from compare.reference import VariantSelector, render_reference
+    r = render_reference(_small_cornell(24), selector=VariantSelector(), cache=False,
+                         noise_target_p95=0.5, max_time_s=4.0)
+    assert r.wall_s <= 4.0 * 1.1, (r.wall_s, r.extras["stop_reason"], r.extras["pass_times_s"])
