@@ -6,6 +6,8 @@ time budget, compositing, the noise rule):
 
 * **fog_path**: the ``scattering`` step as shipped (compare/reference/fog_path.py: closed-form
   transmittance, surface and medium events on every segment);
+* **choice**: the same with the camera segment continued by a one-sample choice between its
+  medium and surface events (``split_camera`` false), as every segment was before the split;
 * **volpath**: the same step's stock plan (compare/reference/steps.py ``plan_scattering_stock``:
   Mitsuba's ``volpath``, the medium the interior of a null-BSDF box, what the XML export
   writes), rendered by the same engine.
@@ -40,13 +42,24 @@ UNREACHED_TARGET = 0.05
 
 
 
-def run(scene, seconds, stock: bool) -> dict:
-    """Render the ``scattering`` step with ``fog_path`` (or, ``stock``, volpath) for ``seconds``."""
+def _one_sample_choice(plan):
+    """The shipped plan with ``fog_path``'s camera segment continued by a one-sample choice."""
+    from dataclasses import replace
+    d = dict(plan.scene_dict)
+    d["integrator"] = dict(d["integrator"], split_camera=False)
+    return replace(plan, scene_dict=d)
+
+
+def run(scene, seconds, kind: str) -> dict:
+    """Render the ``scattering`` step for ``seconds`` with ``fog_path`` as shipped (``kind``
+    "fog_path"), with its camera segment's one-sample choice ("choice") or stock ``volpath``."""
     from compare.reference import render as engine
     from compare.reference.steps import plan_scattering_stock
     shipped = engine.plan_step
-    if stock:
+    if kind == "volpath":
         engine.plan_step = lambda sc, step, tessellation=None: plan_scattering_stock(sc, tessellation=tessellation)
+    elif kind == "choice":
+        engine.plan_step = lambda sc, step, tessellation=None: _one_sample_choice(shipped(sc, step, tessellation=tessellation))
     try:
         engine.render_plan(scene, "scattering", cache=False, max_time_s=2.0)      # warm-up
         r = engine.render_plan(scene, "scattering", cache=False, max_time_s=seconds,
@@ -75,26 +88,29 @@ def main(argv=None) -> int:
     rows = []
     print(f"load average at start: {os.getloadavg()}; {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} cores")
-    print("\n| scene | size | T s | fog_path p95 (mean) | volpath p95 (mean) | fog_path spp | volpath spp "
-          "| volpath / fog_path p95 | the same at equal spp | mean Y fog_path / volpath "
-          "| time to 0.5, extrapolated: fog_path / volpath s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("\n| scene | size | T s | fog_path p95 (mean) | one-sample choice p95 (mean) | volpath p95 (mean) "
+          "| fog_path / choice / volpath spp | volpath / fog_path p95 | the same at equal spp "
+          "| choice / fog_path p95 | mean Y fog_path / volpath "
+          "| time to 0.5, extrapolated: fog_path / choice / volpath s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in args.scenes.split(","):
         sc = sized_scene(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
-        runs = {"fog_path": [], "volpath": []}
-        for _ in range(args.repeats):          # interleaved: both see the same drift of the load
-            runs["fog_path"].append(run(sc, args.time, False))
-            runs["volpath"].append(run(sc, args.time, True))
-        ours, stock = (_median_run(runs[k]) for k in ("fog_path", "volpath"))
+        kinds = ("fog_path", "choice", "volpath")
+        runs = {k: [] for k in kinds}
+        for _ in range(args.repeats):          # interleaved: all see the same drift of the load
+            for k in kinds:
+                runs[k].append(run(sc, args.time, k))
+        ours, choice, stock = (_median_run(runs[k]) for k in kinds)
         rows.append({"scene": name, "size": [sc.image.width, sc.image.height], "time_s": args.time,
-                     "fog_path": ours, "volpath": stock, "runs": runs})
-        ext = [args.time * (r["p95"] / 0.5) ** 2 for r in (ours, stock)]
+                     "fog_path": ours, "choice": choice, "volpath": stock, "runs": runs})
+        ext = [args.time * (r["p95"] / 0.5) ** 2 for r in (ours, choice, stock)]
         # p95 ∝ spp^(−1/2) (Monte Carlo): the ratio the two would have at the same sample count
         per_sample = stock["p95"] / ours["p95"] * (stock["spp"] / ours["spp"]) ** 0.5
         print(f"| {name} | {sc.image.width}×{sc.image.height} | {args.time:g} | {ours['p95']:.2f} "
-              f"({ours['mean']:.2f}) | {stock['p95']:.2f} ({stock['mean']:.2f}) | {ours['spp']} | "
-              f"{stock['spp']} | {stock['p95'] / ours['p95']:.2f} | {per_sample:.2f} | "
-              f"{ours['mean_Y'] / stock['mean_Y']:.4f} | {ext[0]:.0f} / {ext[1]:.0f} |", flush=True)
+              f"({ours['mean']:.2f}) | {choice['p95']:.2f} ({choice['mean']:.2f}) | {stock['p95']:.2f} "
+              f"({stock['mean']:.2f}) | {ours['spp']} / {choice['spp']} / {stock['spp']} | "
+              f"{stock['p95'] / ours['p95']:.2f} | {per_sample:.2f} | {choice['p95'] / ours['p95']:.2f} | "
+              f"{ours['mean_Y'] / stock['mean_Y']:.4f} | {ext[0]:.0f} / {ext[1]:.0f} / {ext[2]:.0f} |", flush=True)
     print(f"\nload average at end: {os.getloadavg()}")
     if args.json:
         write_rows(args.json, rows)

@@ -64,9 +64,11 @@ def _scene(mi, integrator: dict, *, medium: dict | None = None, env: float = 0.0
     return d
 
 
-def _fog_path(sigma_t: float, albedo, g: float = 0.0, max_depth: int = 8, equiangular=()) -> dict:
+def _fog_path(sigma_t: float, albedo, g: float = 0.0, max_depth: int = 8, equiangular=(),
+              split_camera: bool = True) -> dict:
     d = {"type": "fog_path", "max_depth": max_depth, "sigma_t": sigma_t, "albedo": albedo,
-         "phase_g": g, "box_min": LO.tolist(), "box_max": HI.tolist(), "hide_environment": True}
+         "phase_g": g, "box_min": LO.tolist(), "box_max": HI.tolist(), "hide_environment": True,
+         "split_camera": split_camera}
     if equiangular:
         d["equiangular_points"] = " ".join(repr(float(c)) for p in equiangular for c in p)
     return d
@@ -102,15 +104,23 @@ def _z(a: np.ndarray, b: np.ndarray, atol: float = 0.0) -> np.ndarray:
 Z_MAX = 4.5
 
 
-@pytest.mark.parametrize("equiangular", [(), ((2.5, 1.5, 1.0),)], ids=["exponential", "equiangular"])
-def test_agrees_with_stock_volpath(mi, equiangular):
-    albedo = {"type": "rgb", "value": [0.9, 0.8, 0.6]}
-    medium = {"type": "homogeneous", "sigma_t": 0.3, "albedo": albedo, "phase": {"type": "hg", "g": 0.5}}
+ALBEDO = {"type": "rgb", "value": [0.9, 0.8, 0.6]}
+
+
+@pytest.fixture(scope="module")
+def stock_volpath(mi):
+    """Ten independent 64-spp renders of the fog scene by stock ``volpath``."""
+    medium = {"type": "homogeneous", "sigma_t": 0.3, "albedo": ALBEDO, "phase": {"type": "hg", "g": 0.5}}
     stock_integ = {"type": "volpath", "max_depth": 8, "hide_emitters": True}
-    stock = _renders(mi, _scene(mi, stock_integ, medium=medium, env=0.3), 64, range(10))
-    ours = _renders(mi, _scene(mi, _fog_path(0.3, albedo, 0.5, equiangular=equiangular), env=0.3), 16,
-                    range(100, 110))
-    z = _z(ours, stock)
+    return _renders(mi, _scene(mi, stock_integ, medium=medium, env=0.3), 64, range(10))
+
+
+@pytest.mark.parametrize("equiangular, split_camera", [((), True), (((2.5, 1.5, 1.0),), True), ((), False)],
+                         ids=["exponential", "equiangular", "one-sample-choice"])
+def test_agrees_with_stock_volpath(mi, stock_volpath, equiangular, split_camera):
+    ours = _renders(mi, _scene(mi, _fog_path(0.3, ALBEDO, 0.5, equiangular=equiangular,
+                                             split_camera=split_camera), env=0.3), 16, range(100, 110))
+    z = _z(ours, stock_volpath)
     assert z.max() <= Z_MAX, z
     # and the medium shows: without its in-scattering the image is far darker
     assert _regions(ours).mean() > 1.2 * _regions(_renders(mi, _scene(mi, _fog_path(0.3, 0.0), env=0.3),
