@@ -7,7 +7,7 @@ time budget, compositing, the noise rule):
 * **fog_path**: the ``scattering`` step as shipped (compare/reference/fog_path.py: closed-form
   transmittance, surface and medium events on every segment);
 * **choice**: the same with the camera segment continued by a one-sample choice between its
-  medium and surface events (``split_camera`` false), as every segment was before the split;
+  medium and surface events (``split_depth`` 0), as every segment was before the split;
 * **volpath**: the same step's stock plan (compare/reference/steps.py ``plan_scattering_stock``:
   Mitsuba's ``volpath``, the medium the interior of a null-BSDF box, what the XML export
   writes), rendered by the same engine.
@@ -46,7 +46,7 @@ def _one_sample_choice(plan):
     """The shipped plan with ``fog_path``'s camera segment continued by a one-sample choice."""
     from dataclasses import replace
     d = dict(plan.scene_dict)
-    d["integrator"] = dict(d["integrator"], split_camera=False)
+    d["integrator"] = dict(d["integrator"], split_depth=0)
     return replace(plan, scene_dict=d)
 
 

@@ -23,7 +23,7 @@ light transport, lower variance):
   divided by P or 1 − P, so the estimator stays unbiased given the two samples (a one-sample
   choice between two estimators, Veach 1997 §9.2.4); Russian roulette as ``volpath`` (after
   ``rr_depth`` scattering events, survival probability min(max β, 0.95));
-* except the camera segment (with ``split_camera``, the default): where it reaches a surface,
+* except the camera segment (``split_depth`` = 1, the default): where it reaches a surface,
   the path goes on from **both** events, the medium's first and the surface's once that path
   has ended (its start waits in the loop state), each with its full throughput. This is
   splitting (Arvo & Kirk 1990, "Particle transport and image synthesis") at the one vertex
@@ -49,8 +49,10 @@ medium does), ``phase_g`` (float in (−1, 1), 0 isotropic), ``box_min``/``box_m
 lights) toward which half of the medium distances are drawn by equiangular sampling (Kulla &
 Fajardo 2012), combined with the exponential by one-sample MIS; off in every plan (measured
 no gain on the suite's scenes, docs/reference.md §10).
-``split_camera`` (bool, default true): both branches of the camera segment, as above; false
-gives the one-sample choice there too.
+``split_depth`` (int ≥ 0, default 1): the first that many segments go on from both events, as
+above (each split branch waits in a slot of the loop state, the deepest resumed first); 0 gives
+the one-sample choice everywhere. Two measured less efficient than one (fog_exp, 128 px, 64 spp
+per half: p95 1.62 against 1.88, for 1.6× the time).
 ``hide_environment`` (bool): the camera ray's own view of the environment is not counted and
 the film's alpha is the camera ray's coverage (the background is composited afterwards);
 light the environment sends into the medium or onto surfaces is counted.
@@ -225,9 +227,8 @@ class FogPathEstimator:
     def segment(self, scene, sampler, ray, state, albedo):
         """Trace one segment: both events' light, then one event continues the path.
 
-        Returns the continued ray, the state and, with ``split_camera``, the stash of the
-        camera segment's surface branch (pending where the camera segment reached a surface
-        and the medium branch goes on; None without it)."""
+        Returns the continued ray, the state and the slot of the surface branch (pending where
+        a segment before ``split_depth`` reached a surface and the medium branch goes on)."""
         mi, dr = _jit()
         beta, L, depth, active, valid, prev_p, prev_pdf, prev_delta = state
         ctx = mi.BSDFContext()
@@ -274,21 +275,19 @@ class FogPathEstimator:
         # of the time); the camera segment always continues (the sky's pixels keep their noise)
         s_surf = dr.select(hit | (depth == 0), s_surf, T)
         p_m = dr.select(in_medium, s_med / dr.maximum(s_med + s_surf, 1e-30), 0.0)
-        camera = depth == 0
-        if self.split_camera:
+        split = depth < self.split_depth
+        if self.split_depth > 0:
             # the camera segment goes on from both events, the medium's now and the surface's
-            # from the stash once that path ends: no choice, so no division by its probability
+            # from its slot once that path ends: no choice, so no division by its probability
             # (fog_exp, 128 px: 1.9x the efficiency, the choice's variance being most of the noise)
-            p_m = dr.select(camera, dr.select(in_medium, 1.0, 0.0), p_m)
+            p_m = dr.select(split, dr.select(in_medium, 1.0, 0.0), p_m)
         go_med = sampler.next_1d(more) < p_m
         surf_ray = si.spawn_ray(si.to_world(bs.wo))
         go_surf = hit & more & ~go_med & (bs.pdf > 0.0)
         go_med &= in_medium
-        stash = None
-        if self.split_camera:
-            both = camera & go_med & hit & more & (bs.pdf > 0.0)
-            stash = (both, surf_ray.o, surf_ray.d, beta * T * bw, si.p, bs.pdf,
-                     mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta))
+        both = split & go_med & hit & more & (bs.pdf > 0.0)
+        slot = (both, surf_ray.o, surf_ray.d, beta * T * bw, si.p, bs.pdf,
+                mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta))
         beta = dr.select(go_med, beta * w_med * (w_phase / dr.maximum(p_m, 1e-30)),
                          beta * T * bw / dr.maximum(1.0 - p_m, 1e-30))
         prev_pdf = dr.select(go_med, hg_value(self.g, dr.dot(ray.d, d_med)), bs.pdf)
@@ -298,30 +297,34 @@ class FogPathEstimator:
         d = dr.select(go_med, d_med, surf_ray.d)
         active = (go_med | go_surf) & dr.any(beta != 0.0)
         new_ray = mi.Ray3f(o, d, dr.largest(mi.Float), ray.time, ray.wavelengths)
-        return new_ray, (beta, L, depth + 1, active, valid, prev_p, prev_pdf, prev_delta), stash
+        return new_ray, (beta, L, depth + 1, active, valid, prev_p, prev_pdf, prev_delta), slot
 
-    def resume_stashed(self, ray, state, stash):
-        """Where a path has ended and the camera segment's surface branch waits in ``stash``,
-        go on with that branch from its first vertex (depth 1).
+    def resume_split(self, ray, state, slots):
+        """Where a path has ended and a surface branch waits in one of ``slots`` (slot k: the
+        branch split off at depth k), go on with the deepest such branch from depth k + 1.
 
         ``state`` is the loop's (beta, L, depth, active, valid, prev_p, prev_pdf, prev_delta),
-        ``stash`` (pending, o, d, beta, prev_p, prev_pdf, prev_delta) as :meth:`segment` made it.
-        Returns the next segment's origin, direction and maxt, the state and the stash."""
+        each slot (pending, o, d, beta, prev_p, prev_pdf, prev_delta) as :meth:`segment` made it.
+        Returns the next segment's origin, direction and maxt, the state and the slots."""
         mi, dr = _jit()
         beta, L, depth, active, valid, prev_p, prev_pdf, prev_delta = state
-        pending, s_o, s_d, s_beta, s_p, s_pdf, s_delta = stash
-        swap = ~active & pending
-        o = dr.select(swap, s_o, ray.o)
-        d = dr.select(swap, s_d, ray.d)
-        maxt = dr.select(swap, dr.largest(mi.Float), ray.maxt)
-        beta = dr.select(swap, s_beta, beta)
-        prev_p = dr.select(swap, s_p, prev_p)
-        prev_pdf = dr.select(swap, s_pdf, prev_pdf)
-        prev_delta = dr.select(swap, s_delta, prev_delta)
-        depth = dr.select(swap, 1, depth)
-        active = active | (swap & dr.any(s_beta != 0.0))
+        o, d, maxt = ray.o, ray.d, ray.maxt
+        out = list(slots)
+        for k in reversed(range(len(slots))):
+            pending, s_o, s_d, s_beta, s_p, s_pdf, s_delta = slots[k]
+            swap = ~active & pending
+            o = dr.select(swap, s_o, o)
+            d = dr.select(swap, s_d, d)
+            maxt = dr.select(swap, dr.largest(mi.Float), maxt)
+            beta = dr.select(swap, s_beta, beta)
+            prev_p = dr.select(swap, s_p, prev_p)
+            prev_pdf = dr.select(swap, s_pdf, prev_pdf)
+            prev_delta = dr.select(swap, s_delta, prev_delta)
+            depth = dr.select(swap, k + 1, depth)
+            active = active | (swap & dr.any(s_beta != 0.0))
+            out[k] = (pending & ~swap, s_o, s_d, s_beta, s_p, s_pdf, s_delta)
         state = (beta, L, depth, active, valid, prev_p, prev_pdf, prev_delta)
-        return o, d, maxt, state, (pending & ~swap, s_o, s_d, s_beta, s_p, s_pdf, s_delta)
+        return o, d, maxt, state, out
 
     def russian_roulette(self, sampler, beta, depth, active):
         """``volpath``'s rule: after rr_depth events survive with min(max β, 0.95)."""
@@ -338,28 +341,35 @@ class FogPathEstimator:
         albedo = self.albedo_of(ray.wavelengths) if self.sigma_t > 0.0 else mi.Spectrum(0.0)
         state0 = (mi.Spectrum(1.0), mi.Spectrum(0.0), mi.UInt32(0), mi.Bool(active), mi.Bool(False),
                   mi.Point3f(ray.o), mi.Float(0.0), mi.Bool(True))
-        stash0 = (mi.Bool(False), mi.Point3f(0.0), mi.Vector3f(0.0), mi.Spectrum(0.0), mi.Point3f(0.0),
-                  mi.Float(0.0), mi.Bool(False))
+        n_slots = self.split_depth
+        slot0 = (mi.Bool(False), mi.Point3f(0.0), mi.Vector3f(0.0), mi.Spectrum(0.0), mi.Point3f(0.0),
+                 mi.Float(0.0), mi.Bool(False))
         ray0 = mi.Ray3f(ray)
 
         def cond(sampler, o, d, maxt, *state):
-            return state[3] | state[8]
+            pending = state[3]
+            for k in range(n_slots):
+                pending = pending | state[8 + 7 * k]
+            return pending
 
         def body(sampler, o, d, maxt, *state):
             beta, L, depth, active = state[:4]
-            stored = state[8:]
+            slots = [state[8 + 7 * k:15 + 7 * k] for k in range(n_slots)]
             beta, active = self.russian_roulette(sampler, beta, depth, active)
             r = mi.Ray3f(o, d, maxt, ray0.time, ray0.wavelengths)
-            r, st, made = self.segment(scene, sampler, r, (beta, L, depth, active, *state[4:8]), albedo)
-            if made is not None:
-                stored = tuple(dr.select(made[0], m, s) for m, s in zip(made, stored))
-            o, d, maxt, st, stored = self.resume_stashed(r, st, stored)
-            return (sampler, o, d, maxt, *st, *stored)
+            r, st, slot = self.segment(scene, sampler, r, (beta, L, depth, active, *state[4:8]), albedo)
+            for k in range(n_slots):
+                put = slot[0] & (depth == k)
+                slots[k] = tuple(dr.select(put, m, s) for m, s in zip(slot, slots[k]))
+            o, d, maxt, st, slots = self.resume_split(r, st, slots)
+            return (sampler, o, d, maxt, *st, *(v for slot in slots for v in slot))
 
-        out = dr.while_loop(state=(sampler, ray0.o, ray0.d, ray0.maxt, *state0, *stash0), cond=cond, body=body,
+        slot_labels = tuple(f"slot{k}_{n}" for k in range(n_slots)
+                            for n in ("pending", "o", "d", "beta", "p", "pdf", "delta"))
+        out = dr.while_loop(state=(sampler, ray0.o, ray0.d, ray0.maxt, *state0, *(slot0 * n_slots)),
+                            cond=cond, body=body,
                             labels=("sampler", "o", "d", "maxt", "beta", "L", "depth", "active",
-                                    "valid", "prev_p", "prev_pdf", "prev_delta", "pending", "stash_o",
-                                    "stash_d", "stash_beta", "stash_p", "stash_pdf", "stash_delta"))
+                                    "valid", "prev_p", "prev_pdf", "prev_delta") + slot_labels)
         L, valid = out[5], out[8]
         if not self.hide_environment:
             valid = mi.Bool(active)
@@ -386,7 +396,7 @@ def register_fog_path(mi) -> None:
             self.box_min = [float(c) for c in props.get("box_min", [0.0, 0.0, 0.0])]
             self.box_max = [float(c) for c in props.get("box_max", [0.0, 0.0, 0.0])]
             self.hide_environment = bool(props.get("hide_environment", False))
-            self.split_camera = bool(props.get("split_camera", True))
+            self.split_depth = int(props.get("split_depth", 1))
             # a string "x y z x y z ...": a Properties value cannot be a list of any length
             flat = [float(c) for c in str(props.get("equiangular_points", "")).split()]
             self.equiangular_points = [flat[i:i + 3] for i in range(0, len(flat) - 2, 3)]
@@ -398,6 +408,8 @@ def register_fog_path(mi) -> None:
             if mi.variant().startswith("scalar"):
                 raise ValueError("fog_path needs a JIT variant (llvm_* or cuda_*), not "
                                  f"{mi.variant()}: render the medium with volpath there")
+            if self.split_depth < 0:
+                raise ValueError(f"fog_path: split_depth = {self.split_depth} must be >= 0")
             if self.max_depth < 1:
                 raise ValueError(f"fog_path: max_depth = {self.max_depth} must be >= 1")
 
