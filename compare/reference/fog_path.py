@@ -29,7 +29,7 @@ light transport, lower variance):
   splitting (Arvo & Kirk 1990, "Particle transport and image synthesis") at the one vertex
   where the choice's variance is largest: on fog_exp, of the noise a path leaves, the light
   that the medium's branch brings back from the surfaces it reaches was the largest part, and
-  9x of its variance was the choice's;
+  nine tenths of its variance was the choice's (docs/reference.md §10);
 * emitters: every emitter of the scene is sampled once at every vertex (delta lights by
   next-event estimation only); an emitter that is not a delta light (the environment, area
   emitters) is also found by the scattered ray, with the balance heuristic between the two as
