@@ -162,12 +162,11 @@ def _single_scattering_quadrature(o, d, light, sigma_t, albedo, g, t_max) -> flo
     return integrate.quad(f, 0.0, t_max, points=pts, limit=400, epsabs=0, epsrel=1e-9)[0]
 
 
-@pytest.mark.parametrize("g,light,equiangular", [(0.0, (1.0, 0.5, -3.0), False), (0.6, (1.0, 0.5, -3.0), False),
-                                                 (0.6, (1.0, 0.5, 3.0), False), (0.6, (1.0, 0.5, -3.0), True),
-                                                 (0.0, (0.1, 0.0, -3.0), False), (0.0, (0.1, 0.0, -3.0), True)])
-def test_single_scattering_of_a_point_light_is_the_quadrature(mi, g, light, equiangular):
+def _single_scattering_lanes(mi, light, g: float, equiangular: bool, n: int = 1 << 17, seed: int = 7):
+    """``fog_path``'s single scattering of a unit point light along one ray (from the origin
+    toward −z) in n independent lanes, and the quadrature of its integral."""
     import drjit as dr
-    sigma_t, albedo, n = 0.5, 0.7, 1 << 17
+    sigma_t, albedo = 0.5, 0.7
     half = 20.0
     integ = {"type": "fog_path", "max_depth": 2, "sigma_t": sigma_t, "albedo": albedo, "phase_g": g,
              "box_min": [-half] * 3, "box_max": [half] * 3}
@@ -177,17 +176,40 @@ def test_single_scattering_of_a_point_light_is_the_quadrature(mi, g, light, equi
                           "lamp": {"type": "point", "position": list(light),
                                    "intensity": {"type": "uniform", "value": 1.0}}})
     sampler = mi.load_dict({"type": "independent"})
-    sampler.seed(7, n)
+    sampler.seed(seed, n)
     o, d = np.zeros(3), np.array([0.0, 0.0, -1.0])
     ray = mi.Ray3f(dr.full(mi.Point3f, 0.0, n), mi.Vector3f(*(float(c) for c in d)))
     ray.wavelengths = type(ray.wavelengths)(550.0)     # inside the uniform spectrum's range
     L, _, _ = scene.integrator().sample(scene, sampler, ray)
     y = np.array(L[0], dtype=np.float64)
-    expected = _single_scattering_quadrature(o, d, light, sigma_t, albedo, g, half)
+    return y, _single_scattering_quadrature(o, d, light, sigma_t, albedo, g, half)
+
+
+@pytest.mark.parametrize("g,light,equiangular", [(0.0, (1.0, 0.5, -3.0), False), (0.6, (1.0, 0.5, -3.0), False),
+                                                 (0.6, (1.0, 0.5, 3.0), False), (0.6, (1.0, 0.5, -3.0), True),
+                                                 (0.0, (0.1, 0.0, -3.0), False), (0.0, (0.1, 0.0, -3.0), True)])
+def test_single_scattering_of_a_point_light_is_the_quadrature(mi, g, light, equiangular):
+    n = 1 << 17
+    y, expected = _single_scattering_lanes(mi, light, g, equiangular, n)
     se = y.std(ddof=1) / math.sqrt(n)
     # 4.5 standard errors (2^17 lanes: the sample mean is Gaussian to well within that)
     assert abs(y.mean() - expected) <= 4.5 * se, (y.mean(), expected, se)
     assert se < 0.02 * expected          # the test has the power to see a 10 % error
+
+
+def test_equiangular_sampling_bounds_the_weights_of_a_ray_passing_by_a_point_light(mi):
+    # the ray passes 0.02 from the lamp: the in-scattered light peaks as 1/(D² + s²) over a
+    # length ~D, which the exponential density (nearly flat there) samples with relative
+    # variance ~1/D; the plans' equiangular share (a tenth of the distances) caps each sample
+    # at a few times the mean. Measured (three seeds): standard error 2.4 % of the value and the
+    # largest lane 146x the mean without it, 0.72 % and 10x with it
+    n, light = 1 << 17, (0.02, 0.0, -3.0)
+    plain, expected = _single_scattering_lanes(mi, light, 0.0, False, n)
+    ours, _ = _single_scattering_lanes(mi, light, 0.0, True, n)
+    se_plain, se = (v.std(ddof=1) / math.sqrt(n) for v in (plain, ours))
+    assert abs(ours.mean() - expected) <= 4.5 * se, (ours.mean(), expected, se)
+    assert se <= 0.5 * se_plain                       # measured 0.30
+    assert ours.max() <= 20 * ours.mean() < plain.max() / 5
 
 
 @pytest.mark.parametrize("sigma_t", [1e-9, 1e3, 1e30])
@@ -213,6 +235,23 @@ def test_scattering_step_plan_uses_fog_path_and_exports_volpath():
     assert integ["albedo"] == stock.scene_dict["fog"]["albedo"]
     assert "fog_path" in plan.settings["integrator_reason"]
     assert plan.settings["exported_as"] == "volpath" and "scattering.export" in plan.left_out
+
+
+def test_the_scattering_plan_samples_distances_toward_every_positional_light(tmp_path):
+    from compare.reference.steps import plan_step
+    from compare.scene.load import load_scene
+    text = (Path(__file__).resolve().parents[1] / "scenes" / "fog_exp.toml").read_text()
+    lights = ('[[lights]]\nkind = "point"\nposition = [0.3, 1.1, -2]\ndiffuse = [1, 0.9, 0.8]\n\n'
+              '[[lights]]\nkind = "spot"\nposition = [-0.5, 1.4, -4]\nspot_direction = [0, -1, -0.3]\n'
+              'spot_cutoff_deg = 30\ndiffuse = [1, 1, 1]\n\n[[materials]]')
+    path = tmp_path / "fog_lamps.toml"
+    path.write_text(text.replace("[[materials]]", lights, 1))
+    integ = plan_step(load_scene(path), "scattering").scene_dict["integrator"]
+    points = [float(c) for c in integ["equiangular_points"].split()]
+    assert points == [0.3, 1.1, -2.0, -0.5, 1.4, -4.0]
+    # the suite's fog scenes have a directional light only: nothing to draw toward
+    plain = plan_step(load_scene(Path(__file__).resolve().parents[1] / "scenes" / "fog_exp.toml"), "scattering")
+    assert "equiangular_points" not in plain.scene_dict["integrator"]
 
 
 def test_a_scene_that_forces_volpath_keeps_it_in_the_scattering_step():

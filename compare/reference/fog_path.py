@@ -46,9 +46,11 @@ single-scattering albedo, an RGB reflectance upsampled to a spectrum as the ``ho
 medium does), ``phase_g`` (float in (−1, 1), 0 isotropic), ``box_min``/``box_max``
 (3 floats, the medium's extent).
 ``equiangular_points`` (string "x y z x y z ...", default none): points (point or spot
-lights) toward which half of the medium distances are drawn by equiangular sampling (Kulla &
-Fajardo 2012), combined with the exponential by one-sample MIS; off in every plan (measured
-no gain on the suite's scenes, docs/reference.md §10).
+lights) toward which a fraction ``equiangular_fraction`` (in (0, 1), default 0.1) of the
+medium distances is drawn by equiangular sampling (Kulla & Fajardo 2012), combined with the
+exponential by one-sample MIS. The scattering plan gives it every positional light: without
+it, a camera ray passing close to a point light has in-scattering ∝ 1/r² sampled by a density
+that does not follow it, an estimator of unbounded variance (fireflies; docs/reference.md §10).
 ``split_depth`` (int ≥ 0, default 1): the first that many segments go on from both events, as
 above (each split branch waits in a slot of the loop state, the deepest resumed first); 0 gives
 the one-sample choice everywhere. Two measured less efficient than one (fog_exp, 128 px, 64 spp
@@ -148,7 +150,8 @@ class FogPathEstimator:
         Without ``equiangular_points``: the truncated exponential σt e^(−σt(t − a))/(1 − T),
         weight albedo·(1 − T). With them: one-sample MIS (the balance heuristic, Veach 1997
         §9.2.4) of that pdf and equiangular sampling toward each point (Kulla & Fajardo 2012,
-        eq. 6), half the samples to the exponential and the rest shared by the points.
+        eq. 6), a fraction ``equiangular_fraction`` of the samples shared by the points and
+        the rest to the exponential.
         """
         mi, dr = _jit()
         sig = max(self.sigma_t, 1e-30)
@@ -158,21 +161,24 @@ class FogPathEstimator:
         if not self.equiangular_points:
             return t_exp, albedo * one_m_T
         k = len(self.equiangular_points)
-        pick = sampler.next_1d(active) * (2 * k)            # [0, 1): exponential, [1 + i, 2 + i): point i
+        f = self.equiangular_fraction
+        # [0, 1 − f): the exponential; [1 − f + i·f/k, 1 − f + (i + 1)·f/k): point i
+        pick = sampler.next_1d(active)
         u_eq = sampler.next_1d(active)
         t, pdf_eq = mi.Float(t_exp), []
         for i, c in enumerate(self.equiangular_points):
             delta, dist, th_a, th_b = self.equiangular_frame(ray, c, a, b)
             t_i = dr.clip(delta + dist * dr.tan(th_a + u_eq * (th_b - th_a)), a, dr.maximum(b, a))
-            chosen = (pick >= k + i) & (pick < k + i + 1)
+            lo = 1.0 - f + i * f / k
+            chosen = (pick >= lo) & ((pick < lo + f / k) | (i == k - 1))
             t = dr.select(chosen, t_i, t)
             pdf_eq.append((delta, dist, th_a, th_b))
-        t = dr.select(pick < k, t_exp, t)
+        t = dr.select(pick < 1.0 - f, t_exp, t)
         decay = dr.exp(-self.sigma_t * (t - a))
-        pdf = 0.5 * sig * decay / dr.maximum(one_m_T, 1e-30)
+        pdf = (1.0 - f) * sig * decay / dr.maximum(one_m_T, 1e-30)
         for delta, dist, th_a, th_b in pdf_eq:
             width = dr.maximum(th_b - th_a, 1e-12)
-            pdf += (0.5 / k) * dist / (width * (dist * dist + (t - delta) ** 2))
+            pdf += (f / k) * dist / (width * (dist * dist + (t - delta) ** 2))
         return t, albedo * (self.sigma_t * decay / dr.maximum(pdf, 1e-30))
 
     def equiangular_frame(self, ray, c, a, b):
@@ -397,6 +403,7 @@ def register_fog_path(mi) -> None:
             self.box_max = [float(c) for c in props.get("box_max", [0.0, 0.0, 0.0])]
             self.hide_environment = bool(props.get("hide_environment", False))
             self.split_depth = int(props.get("split_depth", 1))
+            self.equiangular_fraction = float(props.get("equiangular_fraction", 0.1))
             # a string "x y z x y z ...": a Properties value cannot be a list of any length
             flat = [float(c) for c in str(props.get("equiangular_points", "")).split()]
             self.equiangular_points = [flat[i:i + 3] for i in range(0, len(flat) - 2, 3)]
@@ -408,6 +415,9 @@ def register_fog_path(mi) -> None:
             if mi.variant().startswith("scalar"):
                 raise ValueError("fog_path needs a JIT variant (llvm_* or cuda_*), not "
                                  f"{mi.variant()}: render the medium with volpath there")
+            if not 0.0 < self.equiangular_fraction < 1.0:
+                raise ValueError(f"fog_path: equiangular_fraction = {self.equiangular_fraction!r} "
+                                 "must lie in (0, 1)")
             if self.split_depth < 0:
                 raise ValueError(f"fog_path: split_depth = {self.split_depth} must be >= 0")
             if self.max_depth < 1:

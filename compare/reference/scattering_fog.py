@@ -113,6 +113,16 @@ def closed_form_integrator(medium: dict, box_min, box_max, max_depth: int) -> di
             "hide_environment": True}
 
 
+def positional_lights(scene_dict: dict) -> list[list[float]]:
+    """Positions (scene units) of the point and spot emitters of a plan's scene dict, in order.
+
+    ``fog_path`` draws part of its medium distances toward them (equiangular sampling): near a
+    point light the in-scattered light grows as 1/r², which the exponential distance density
+    alone samples with unbounded variance."""
+    return [[float(c) for c in v["position"]] for v in scene_dict.values()
+            if isinstance(v, dict) and v.get("type") in ("point", "glspot") and "position" in v]
+
+
 def closed_form_plan(stock: Any, box_min, box_max) -> Any:
     """``scattering`` rendered by ``fog_path`` (:mod:`.fog_path`): the stock plan's medium in
     closed form.
@@ -130,6 +140,9 @@ def closed_form_plan(stock: Any, box_min, box_max) -> Any:
     # multijitter; in calls of 64 1.44 against 1.41), docs/reference.md §5
     d["sensor"]["sampler"] = dict(d["sensor"]["sampler"], type="ldsampler")
     integ = closed_form_integrator(stock.scene_dict["fog"], box_min, box_max, int(stock.max_depth or 8))
+    lights = positional_lights(stock.scene_dict)
+    if lights:
+        integ["equiangular_points"] = " ".join(repr(float(c)) for p in lights for c in p)
     d["integrator"] = integ
     # the film's alpha would be the coverage too, but per sample: it adds the silhouettes'
     # sampling noise to each half, which the stock plan's ray-grid coverage does not
