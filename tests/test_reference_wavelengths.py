@@ -62,25 +62,15 @@ def _emission_props() -> dict:
     return {"wavelength_emission": " ".join(f"{w:g} {x:g}" for w, x in zip(wl, v))}
 
 
-@pytest.mark.parametrize("sets,count,sky", [("sensor", 2, False), ("emission", 2, False),
-                                            ("emission", 1, False), ("sensor", 2, True)],
-                         ids=["sensor-2", "emission-2", "emission-1", "shadows-step"])
-def test_ladder_direct_wavelength_sets_agree_with_one_set(mi_variant, sets, count, sky):
-    # the plans use one set from the emission mixture where a light has a line spectrum, and two
-    # in the shadows step (shadow rays, and the sky sampled four times per sample)
-    base = {"type": "ladder_direct", "lighting": "physical", "visibility": True,
-            **({"environment_samples": 4} if sky else {})}
+@pytest.mark.parametrize("sets,count", [("sensor", 2), ("emission", 2), ("emission", 1)])
+def test_ladder_direct_wavelength_sets_agree_with_one_set(mi_variant, sets, count):
+    # the plans use one set from the emission mixture where a light has a line spectrum
+    base = {"type": "ladder_direct", "lighting": "physical", "visibility": True}
     props = {"wavelength_sets": count, **(_emission_props() if sets == "emission" else {})}
-
-    def scene(integrator):
-        d = _scene(mi_variant, integrator)
-        if sky:
-            d["sky"] = {"type": "constant", "radiance": {"type": "rgb", "value": [0.2, 0.25, 0.35]}}
-        return d
     # the line is found by one sensor sample in tens: the plain side needs many samples for its
     # block means' relative error to stay small (the power check of _assert_same_image)
-    _assert_same_image(mi_variant, scene({**base, **props}), scene(base), 256,
-                       f"ladder_direct, {count} set(s) ({sets}{', sky' if sky else ''})")
+    _assert_same_image(mi_variant, _scene(mi_variant, {**base, **props}), _scene(mi_variant, base),
+                       256, f"ladder_direct, {count} set(s) ({sets})")
 
 
 def test_ladder_path_with_the_emission_mixture_agrees_with_stock_path(mi_variant):
@@ -101,15 +91,3 @@ def test_the_mixture_finds_the_line(mi_variant):
     share = float(np.mean(np.abs(lam - 546.1) < 5.0))
     # the sensor's own density puts about 2 % there, so the share is 0.5 + 0.5·0.02
     assert 0.49 < share < 0.53, share
-
-
-@pytest.mark.parametrize("scene_name", ["ambient_occlusion", "fog_exp"])
-def test_the_shadows_step_evaluates_two_sets_and_the_other_direct_steps_one(scene_name):
-    from pathlib import Path
-
-    from compare.reference.steps import plan_step
-    from compare.scene.load import load_scene
-    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / f"{scene_name}.toml")
-    sets = {step: plan_step(scene, step).scene_dict["integrator"].get("wavelength_sets", 1)
-            for step in ("model", "lights", "shadows")}
-    assert sets == {"model": 1, "lights": 1, "shadows": 2}

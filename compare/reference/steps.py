@@ -84,12 +84,6 @@ PATH_WAVELENGTH_SETS = 2
 #: the cold main job took 10 min 55 s, while the direct steps reach their target within budget
 #: with one.
 DIRECT_WAVELENGTH_SETS = 1
-#: The ``shadows`` step's: two. With visibility tested (shadow rays, occluded sky) its noise is
-#: mostly colour, and two sets pay twice over at equal time (128 px, 64 spp per half, median of
-#: three: p95 2.16 → 1.03 ambient_occlusion, 1.68 → 0.83 cornell_box, 1.61 → 0.57
-#: coloured_lights, 0.49 → 0.26 fog_exp, for 2.0–2.7x the time); ambient_occlusion's and the
-#: Cornell box's stopped at their budget above the target with one. One kernel per scene doubles.
-SHADOW_WAVELENGTH_SETS = 2
 
 
 def _tiny(values) -> bool:
@@ -223,12 +217,11 @@ def _wavelength_props(scene: Scene, sets: int) -> dict:
 
 
 def _direct_plan(scene: Scene, base: Plan, d: dict, integrator: dict, step: str,
-                 notes: dict[str, str], extra: dict[str, Any] | None = None,
-                 wavelength_sets: int = DIRECT_WAVELENGTH_SETS) -> Plan:
+                 notes: dict[str, str], extra: dict[str, Any] | None = None) -> Plan:
     """A plan rendered by ``ladder_direct`` (ldsampler, film alpha = coverage,
-    ``wavelength_sets`` sets of four wavelengths)."""
+    :data:`DIRECT_WAVELENGTH_SETS` wavelength sets)."""
     _ldsampler(d)
-    integrator = {**integrator, **_wavelength_props(scene, wavelength_sets)}
+    integrator = {**integrator, **_wavelength_props(scene, DIRECT_WAVELENGTH_SETS)}
     d["integrator"] = integrator
     compositing = _compositing(scene)
     settings = dict(base.settings)
@@ -496,8 +489,7 @@ def plan_fog(scene: Scene, base: Plan, *, visibility: bool = False) -> Plan:
              "sigma_t": float(med["sigma_t"]), "box_min": med["box_min"], "box_max": med["box_max"],
              **_fog_colour(scene), **_eye_props(scene)}
     return _direct_plan(scene, base, d, integ, "shadows" if visibility else "fog", notes,
-                        {"fog": {**med, "source_rgb": [float(c) for c in scene.fog.color]}},
-                        SHADOW_WAVELENGTH_SETS if visibility else DIRECT_WAVELENGTH_SETS)
+                        {"fog": {**med, "source_rgb": [float(c) for c in scene.fog.color]}})
 
 
 def plan_shadows(scene: Scene, base: Plan) -> Plan:
@@ -507,8 +499,7 @@ def plan_shadows(scene: Scene, base: Plan) -> Plan:
     d = _without_fog(copy.copy(base.scene_dict))
     integ = {"type": "ladder_direct", "lighting": "physical", "visibility": True,
              "environment_samples": SHADOW_ENVIRONMENT_SAMPLES, **_eye_props(scene)}
-    return _direct_plan(scene, base, d, integ, "shadows", _physical_notes(base),
-                        wavelength_sets=SHADOW_WAVELENGTH_SETS)
+    return _direct_plan(scene, base, d, integ, "shadows", _physical_notes(base))
 
 
 def plan_shadows_stock(scene: Scene, base: Plan) -> Plan:
