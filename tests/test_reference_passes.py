@@ -168,16 +168,17 @@ def test_lower_ladder_steps_pass_on_their_unused_budget(monkeypatch):
 
 
 class SlowingRenderer(SimulatedRenderer):
-    """A :class:`SimulatedRenderer` whose rate triples at ``slow_at`` s (another job starts on
-    the machine mid-pass): a pass predicted from the rate before it no longer fits."""
+    """A :class:`SimulatedRenderer` whose rate grows ``factor`` times (3 by default) at
+    ``slow_at`` s (another job starts on the machine mid-pass): a pass predicted from the rate
+    before it no longer fits."""
 
-    def __init__(self, *args, slow_at: float, **kw):
+    def __init__(self, *args, slow_at: float, factor: float = 3.0, **kw):
         super().__init__(*args, **kw)
-        self.slow_at = slow_at
+        self.slow_at, self.factor = slow_at, factor
 
     def __call__(self, n, seed):
         if self.now >= self.slow_at:
-            self.rate = 3 * self.base_rate
+            self.rate = self.factor * self.base_rate
         return super().__call__(n, seed)
 
 
@@ -194,6 +195,21 @@ def test_a_pass_that_no_longer_fits_is_split_and_the_budget_holds(slow_at):
     assert res.stop_reason.startswith("time budget 20 s")
     assert r.now >= 0.75 * 20.0
     assert res.spp_per_half == sum(p.spp_per_half for p in res.passes)
+
+
+@pytest.mark.parametrize("rate,slow_at", [(2e-3, 4.0), (2e-3, 9.0), (3e-3, 9.0), (1e-3, 12.0)])
+def test_a_pass_that_cannot_be_split_keeps_the_budget_when_the_machine_slows(rate, slow_at):
+    # ldsampler passes render each half in one call, so none can be cut short. With the machine
+    # a quarter slower than the fitted rate from ``slow_at`` on (the main job saw a pass take
+    # 22 % longer than predicted), a last fresh pass predicted to just fit ran 8.8 % over here
+    # (rate 2e-3) before the margin; with it the render ends within 5 % of the budget (1.1 % at
+    # most over these cases), and the margin leaves little of it unused
+    r = SlowingRenderer(sigma=50.0, exponent=0.75, rate=rate, compile_s=1.0, slow_at=slow_at,
+                        factor=1.25)
+    r.base_rate = r.rate
+    res = _run(r)
+    assert r.now <= 20.0 * 1.05, (r.now, [(p.spp_per_half, p.seconds) for p in res.passes])
+    assert r.now >= 0.9 * 20.0, (r.now, res.stop_reason)
 
 
 def test_the_stop_reason_says_a_pass_was_split():

@@ -233,6 +233,12 @@ def mean_of_calls(images: list[np.ndarray]) -> np.ndarray:
 MAX_CALL_SAMPLES = 1 << 28
 #: Compile time assumed for a sample count not rendered yet, before any has been measured (s).
 DEFAULT_COMPILE_S = 1.0
+#: A pass that renders each half in one call (``ldsampler``'s fresh and fill passes) cannot be
+#: cut short, so it must be predicted to fit this many times over: a 512-spp fresh pass of the
+#: main job, predicted to fit the 8.7 s left of a 15 s budget, took 10.6 s (the machine slowed
+#: between passes), and the render ended 13 % over its budget; passes of many calls are cut
+#: between calls instead (:func:`run_pairs_within`).
+UNSPLIT_PASS_MARGIN = 1.25
 
 
 @dataclass(frozen=True)
@@ -459,6 +465,8 @@ def _plan_uniform(st: _State, *, accumulate: bool, target: float | None, cap: in
     room = None if cap is None else cap - st.total               # spp per half a cap leaves
     noise, total, compiled = st.noise, st.total, st.compiled
     model = fit_pass_cost(st.logs, st.overhead)
+    # a pass of one call per half cannot be split: it must fit with a margin
+    fits_in = remaining if accumulate else remaining / UNSPLIT_PASS_MARGIN
     kind = "add"
     if accumulate:
         want = next_accumulated_count(total, noise.p95, target or 0.0,
@@ -470,7 +478,7 @@ def _plan_uniform(st: _State, *, accumulate: bool, target: float | None, cap: in
         kind = "fresh"
         want = next_fresh_count(st.logs, target, st.pixels, cap)
         if max_time_s is not None:
-            while want > 4 * total and model.predict(want, want not in compiled) > remaining:
+            while want > 4 * total and model.predict(want, want not in compiled) > fits_in:
                 want //= LD_BASE
     else:
         st.filling = True
@@ -479,8 +487,8 @@ def _plan_uniform(st: _State, *, accumulate: bool, target: float | None, cap: in
         return "spp budget reached"
     if max_time_s is not None:
         new = _call_size(want, accumulate and not st.filling, chunk_spp) not in compiled
-        if model.predict(want, new) > remaining:
-            fill = fill_pass_size(remaining, model, accumulate=accumulate, chunk=chunk_spp,
+        if model.predict(want, new) > fits_in:
+            fill = fill_pass_size(fits_in, model, accumulate=accumulate, chunk=chunk_spp,
                                   compiled=compiled, largest=max(compiled), room=room,
                                   total=total, alpha=qmc_rate(st.logs))
             if fill <= 0:
