@@ -240,7 +240,8 @@ def test_scattering_step_plan_uses_fog_path_and_exports_volpath():
 def test_the_scattering_plan_samples_distances_toward_every_positional_light(tmp_path):
     from compare.reference.steps import plan_step
     from compare.scene.load import load_scene
-    text = (Path(__file__).resolve().parents[1] / "scenes" / "fog_exp.toml").read_text()
+    fog_exp = Path(__file__).resolve().parents[1] / "scenes" / "fog_exp.toml"
+    text = fog_exp.read_text()
     lights = ('[[lights]]\nkind = "point"\nposition = [0.3, 1.1, -2]\ndiffuse = [1, 0.9, 0.8]\n\n'
               '[[lights]]\nkind = "spot"\nposition = [-0.5, 1.4, -4]\nspot_direction = [0, -1, -0.3]\n'
               'spot_cutoff_deg = 30\ndiffuse = [1, 1, 1]\n\n[[materials]]')
@@ -250,7 +251,7 @@ def test_the_scattering_plan_samples_distances_toward_every_positional_light(tmp
     points = [float(c) for c in integ["equiangular_points"].split()]
     assert points == [0.3, 1.1, -2.0, -0.5, 1.4, -4.0]
     # the suite's fog scenes have a directional light only: nothing to draw toward
-    plain = plan_step(load_scene(Path(__file__).resolve().parents[1] / "scenes" / "fog_exp.toml"), "scattering")
+    plain = plan_step(load_scene(fog_exp), "scattering")
     assert "equiangular_points" not in plain.scene_dict["integrator"]
 
 

@@ -200,8 +200,8 @@ def test_a_pass_that_no_longer_fits_is_split_and_the_budget_holds(slow_at):
 @pytest.mark.parametrize("rate,slow_at", [(2e-3, 4.0), (2e-3, 9.0), (3e-3, 9.0), (1e-3, 12.0)])
 def test_a_pass_that_cannot_be_split_keeps_the_budget_when_the_machine_slows(rate, slow_at):
     # ldsampler passes render each half in one call, so none can be cut short. With the machine
-    # a quarter slower than the fitted rate from ``slow_at`` on (the main job saw a pass take
-    # 22 % longer than predicted), a last fresh pass predicted to just fit ran 8.8 % over here
+    # a quarter slower than the fitted rate from ``slow_at`` on (a main job's fresh pass took
+    # 28 % longer than the cost model predicted), a last fresh pass predicted to just fit ran 8.8 % over here
     # (rate 2e-3) before the margin; with it the render ends within 5 % of the budget (1.1 % at
     # most over these cases), and the margin leaves little of it unused
     r = SlowingRenderer(sigma=50.0, exponent=0.75, rate=rate, compile_s=1.0, slow_at=slow_at,

@@ -234,10 +234,11 @@ MAX_CALL_SAMPLES = 1 << 28
 #: Compile time assumed for a sample count not rendered yet, before any has been measured (s).
 DEFAULT_COMPILE_S = 1.0
 #: A pass that renders each half in one call (``ldsampler``'s fresh and fill passes) cannot be
-#: cut short, so it must be predicted to fit this many times over: a 512-spp fresh pass of the
-#: main job, predicted to fit the 8.7 s left of a 15 s budget, took 10.6 s (the machine slowed
-#: between passes), and the render ended 13 % over its budget; passes of many calls are cut
-#: between calls instead (:func:`run_pairs_within`).
+#: cut short, so it must be predicted to fit this many times over. The cost model's line through
+#: two cold passes (32 spp in 2.56 s, 128 in 3.71 s: each time part compilation) predicted 8.3 s
+#: for a main job's 512-spp fresh pass, with 8.7 s of a 15 s budget left; it took 10.6 s, and
+#: the render ended 13 % over. Passes of many calls are cut between calls instead
+#: (:func:`run_pairs_within`).
 UNSPLIT_PASS_MARGIN = 1.25
 
 
