@@ -6,6 +6,8 @@ time budget, compositing, the noise rule):
 
 * **fog_path**: the ``scattering`` step as shipped (compare/reference/fog_path.py: closed-form
   transmittance, surface and medium events on every segment);
+* **one set**: the same with one wavelength set per path (``wavelength_sets`` 1: the camera
+  ray's four wavelengths), as before the fog step had two;
 * **choice**: the same with the camera segment continued by a one-sample choice between its
   medium and surface events (``split_depth`` 0), as every segment was before the split;
 * **volpath**: the same step's stock plan (compare/reference/steps.py ``plan_scattering_stock``:
@@ -42,24 +44,29 @@ UNREACHED_TARGET = 0.05
 
 
 
-def _one_sample_choice(plan):
-    """The shipped plan with ``fog_path``'s camera segment continued by a one-sample choice."""
+#: The shipped plan's variants: integrator properties changed in it (None: stock volpath's plan).
+VARIANTS = {"fog_path": {}, "one set": {"wavelength_sets": 1}, "choice": {"split_depth": 0}, "volpath": None}
+
+
+def _changed(plan, props: dict):
+    """The shipped plan with ``props`` set on its ``fog_path`` integrator."""
     from dataclasses import replace
     d = dict(plan.scene_dict)
-    d["integrator"] = dict(d["integrator"], split_depth=0)
+    d["integrator"] = dict(d["integrator"], **props)
     return replace(plan, scene_dict=d)
 
 
 def run(scene, seconds, kind: str) -> dict:
-    """Render the ``scattering`` step for ``seconds`` with ``fog_path`` as shipped (``kind``
-    "fog_path"), with its camera segment's one-sample choice ("choice") or stock ``volpath``."""
+    """Render the ``scattering`` step for ``seconds`` with the plan variant ``kind`` of
+    :data:`VARIANTS`."""
     from compare.reference import render as engine
     from compare.reference.steps import plan_scattering_stock
     shipped = engine.plan_step
-    if kind == "volpath":
+    props = VARIANTS[kind]
+    if props is None:
         engine.plan_step = lambda sc, step, tessellation=None: plan_scattering_stock(sc, tessellation=tessellation)
-    elif kind == "choice":
-        engine.plan_step = lambda sc, step, tessellation=None: _one_sample_choice(shipped(sc, step, tessellation=tessellation))
+    elif props:
+        engine.plan_step = lambda sc, step, tessellation=None: _changed(shipped(sc, step, tessellation=tessellation), props)
     try:
         engine.render_plan(scene, "scattering", cache=False, max_time_s=2.0)      # warm-up
         r = engine.render_plan(scene, "scattering", cache=False, max_time_s=seconds,
@@ -88,29 +95,31 @@ def main(argv=None) -> int:
     rows = []
     print(f"load average at start: {os.getloadavg()}; {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} cores")
-    print("\n| scene | size | T s | fog_path p95 (mean) | one-sample choice p95 (mean) | volpath p95 (mean) "
-          "| fog_path / choice / volpath spp | volpath / fog_path p95 | the same at equal spp "
-          "| choice / fog_path p95 | mean Y fog_path / volpath "
-          "| time to 0.5, extrapolated: fog_path / choice / volpath s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    kinds = tuple(VARIANTS)
+    print("\n| scene | size | T s | " + " | ".join(f"{k} p95 (mean)" for k in kinds)
+          + " | spp (" + " / ".join(kinds) + ") | volpath / fog_path p95 | the same at equal spp "
+          "| one set / fog_path p95 | choice / fog_path p95 | mean Y fog_path / volpath "
+          "| time to 0.5, extrapolated (" + " / ".join(kinds) + ") s |")
+    print("|" + "---|" * (10 + len(kinds)))
     for name in args.scenes.split(","):
         sc = sized_scene(load_scene(REPO / "scenes" / f"{name}.toml"), args.size)
-        kinds = ("fog_path", "choice", "volpath")
         runs = {k: [] for k in kinds}
         for _ in range(args.repeats):          # interleaved: all see the same drift of the load
             for k in kinds:
                 runs[k].append(run(sc, args.time, k))
-        ours, choice, stock = (_median_run(runs[k]) for k in kinds)
+        med = {k: _median_run(runs[k]) for k in kinds}
+        ours, stock = med["fog_path"], med["volpath"]
         rows.append({"scene": name, "size": [sc.image.width, sc.image.height], "time_s": args.time,
-                     "fog_path": ours, "choice": choice, "volpath": stock, "runs": runs})
-        ext = [args.time * (r["p95"] / 0.5) ** 2 for r in (ours, choice, stock)]
+                     **med, "runs": runs})
+        ext = [args.time * (med[k]["p95"] / 0.5) ** 2 for k in kinds]
         # p95 ∝ spp^(−1/2) (Monte Carlo): the ratio the two would have at the same sample count
         per_sample = stock["p95"] / ours["p95"] * (stock["spp"] / ours["spp"]) ** 0.5
-        print(f"| {name} | {sc.image.width}×{sc.image.height} | {args.time:g} | {ours['p95']:.2f} "
-              f"({ours['mean']:.2f}) | {choice['p95']:.2f} ({choice['mean']:.2f}) | {stock['p95']:.2f} "
-              f"({stock['mean']:.2f}) | {ours['spp']} / {choice['spp']} / {stock['spp']} | "
-              f"{stock['p95'] / ours['p95']:.2f} | {per_sample:.2f} | {choice['p95'] / ours['p95']:.2f} | "
-              f"{ours['mean_Y'] / stock['mean_Y']:.4f} | {ext[0]:.0f} / {ext[1]:.0f} / {ext[2]:.0f} |", flush=True)
+        cells = " | ".join(f"{med[k]['p95']:.2f} ({med[k]['mean']:.2f})" for k in kinds)
+        print(f"| {name} | {sc.image.width}×{sc.image.height} | {args.time:g} | {cells} | "
+              + " / ".join(str(med[k]["spp"]) for k in kinds) + " | "
+              f"{stock['p95'] / ours['p95']:.2f} | {per_sample:.2f} | {med['one set']['p95'] / ours['p95']:.2f} | "
+              f"{med['choice']['p95'] / ours['p95']:.2f} | {ours['mean_Y'] / stock['mean_Y']:.4f} | "
+              + " / ".join(f"{e:.0f}" for e in ext) + " |", flush=True)
     print(f"\nload average at end: {os.getloadavg()}")
     if args.json:
         write_rows(args.json, rows)

@@ -65,10 +65,10 @@ def _scene(mi, integrator: dict, *, medium: dict | None = None, env: float = 0.0
 
 
 def _fog_path(sigma_t: float, albedo, g: float = 0.0, max_depth: int = 8, equiangular=(),
-              split_depth: int = 1) -> dict:
+              split_depth: int = 1, wavelength_sets: int = 1) -> dict:
     d = {"type": "fog_path", "max_depth": max_depth, "sigma_t": sigma_t, "albedo": albedo,
          "phase_g": g, "box_min": LO.tolist(), "box_max": HI.tolist(), "hide_environment": True,
-         "split_depth": split_depth}
+         "split_depth": split_depth, "wavelength_sets": wavelength_sets}
     if equiangular:
         d["equiangular_points"] = " ".join(repr(float(c)) for p in equiangular for c in p)
     return d
@@ -115,11 +115,13 @@ def stock_volpath(mi):
     return _renders(mi, _scene(mi, stock_integ, medium=medium, env=0.3), 64, range(10))
 
 
-@pytest.mark.parametrize("equiangular, split_depth", [((), 1), (((2.5, 1.5, 1.0),), 1), ((), 0), ((), 2)],
-                         ids=["exponential", "equiangular", "one-sample-choice", "two-splits"])
-def test_agrees_with_stock_volpath(mi, stock_volpath, equiangular, split_depth):
-    ours = _renders(mi, _scene(mi, _fog_path(0.3, ALBEDO, 0.5, equiangular=equiangular,
-                                             split_depth=split_depth), env=0.3), 16, range(100, 110))
+@pytest.mark.parametrize("equiangular, split_depth, sets",
+                         [((), 1, 1), (((2.5, 1.5, 1.0),), 1, 1), ((), 0, 1), ((), 2, 1), ((), 1, 2)],
+                         ids=["exponential", "equiangular", "one-sample-choice", "two-splits",
+                              "two-wavelength-sets"])
+def test_agrees_with_stock_volpath(mi, stock_volpath, equiangular, split_depth, sets):
+    ours = _renders(mi, _scene(mi, _fog_path(0.3, ALBEDO, 0.5, equiangular=equiangular, split_depth=split_depth,
+                                             wavelength_sets=sets), env=0.3), 16, range(100, 110))
     z = _z(ours, stock_volpath)
     assert z.max() <= Z_MAX, z
     # and the medium shows: without its in-scattering the image is far darker
@@ -235,6 +237,9 @@ def test_scattering_step_plan_uses_fog_path_and_exports_volpath():
     assert integ["albedo"] == stock.scene_dict["fog"]["albedo"]
     assert "fog_path" in plan.settings["integrator_reason"]
     assert plan.settings["exported_as"] == "volpath" and "scattering.export" in plan.left_out
+    # colour noise from the wavelengths is most of a split fog path's noise: the plan evaluates
+    # every path at more than one set of four wavelengths
+    assert integ["wavelength_sets"] > 1
 
 
 def test_the_scattering_plan_samples_distances_toward_every_positional_light(tmp_path):

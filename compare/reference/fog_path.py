@@ -64,6 +64,13 @@ from __future__ import annotations
 
 import math
 
+from compare.reference.wavelength_sets import (
+    at_wavelengths,
+    film_spectrum,
+    sample_wavelength_sets,
+    wavelength_props,
+)
+
 #: |g| below which the Henyey–Greenstein inversion loses precision (cancellation in
 #: (1 + g² − s²)/2g): such a lobe is sampled uniformly and weighted by its value (unbiased).
 HG_ISOTROPIC_BELOW = 1e-3
@@ -82,6 +89,33 @@ def one_minus_exp(x):
     """1 − e^(−x) for x ≥ 0, precise for small x."""
     _, dr = _jit()
     return dr.select(x < SERIES_BELOW, x * (1.0 - 0.5 * x), 1.0 - dr.exp(-x))
+
+
+def _select(mask, a, b):
+    """``dr.select`` over a value or a tuple of values (the per-set spectra)."""
+    _, dr = _jit()
+    if isinstance(a, tuple):
+        return tuple(dr.select(mask, x, y) for x, y in zip(a, b))
+    return dr.select(mask, a, b)
+
+
+def _lane_mean(spectrum):
+    """The mean of a Spectrum's four wavelength lanes, per path.
+
+    Not ``dr.mean``: over a Spectrum of Dr.Jit arrays it divides by the arrays' width, which
+    enters the kernel as a constant, so that every call of a different size compiled a kernel
+    of its own (2–3 s each here).
+    """
+    return (spectrum[0] + spectrum[1] + spectrum[2] + spectrum[3]) * 0.25
+
+
+def _any_nonzero(betas):
+    """Whether any wavelength set's throughput is non-zero."""
+    _, dr = _jit()
+    out = dr.any(betas[0] != 0.0)
+    for b in betas[1:]:
+        out |= dr.any(b != 0.0)
+    return out
 
 
 def hg_value(g: float, cos_theta):
@@ -144,11 +178,12 @@ class FogPathEstimator:
         si.wavelengths = wavelengths
         return self.albedo.eval(si)
 
-    def medium_distance(self, sampler, ray, a, b, one_m_T, albedo, active):
-        """One distance t in [a, b] and its weight e^(−σt(t − a))·σs/pdf(t) (a Spectrum).
+    def medium_distance(self, sampler, ray, a, b, one_m_T, active):
+        """One distance t in [a, b] and its weight e^(−σt(t − a))·σt/pdf(t) (a Float: times the
+        albedo, that is e^(−σt(t − a))·σs/pdf(t)).
 
         Without ``equiangular_points``: the truncated exponential σt e^(−σt(t − a))/(1 − T),
-        weight albedo·(1 − T). With them: one-sample MIS (the balance heuristic, Veach 1997
+        weight 1 − T. With them: one-sample MIS (the balance heuristic, Veach 1997
         §9.2.4) of that pdf and equiangular sampling toward each point (Kulla & Fajardo 2012,
         eq. 6), a fraction ``equiangular_fraction`` of the samples shared by the points and
         the rest to the exponential.
@@ -159,7 +194,7 @@ class FogPathEstimator:
         t_exp = a - dr.select(u < SERIES_BELOW, -u * (1.0 + 0.5 * u), dr.log(1.0 - u)) / sig
         t_exp = dr.clip(t_exp, a, dr.maximum(b, a))
         if not self.equiangular_points:
-            return t_exp, albedo * one_m_T
+            return t_exp, one_m_T
         k = len(self.equiangular_points)
         f = self.equiangular_fraction
         # [0, 1 − f): the exponential; [1 − f + i·f/k, 1 − f + (i + 1)·f/k): point i
@@ -179,7 +214,7 @@ class FogPathEstimator:
         for delta, dist, th_a, th_b in pdf_eq:
             width = dr.maximum(th_b - th_a, 1e-12)
             pdf += (f / k) * dist / (width * (dist * dist + (t - delta) ** 2))
-        return t, albedo * (self.sigma_t * decay / dr.maximum(pdf, 1e-30))
+        return t, self.sigma_t * decay / dr.maximum(pdf, 1e-30)
 
     def equiangular_frame(self, ray, c, a, b):
         """Δ (ray distance of the point nearest to c), D (c's distance from the ray) and the
@@ -193,30 +228,39 @@ class FogPathEstimator:
 
     # -- next-event estimation ------------------------------------------------------
 
-    def nee(self, scene, sampler, it, shadow_from, scatter, active):
-        """Σ over emitters of one light sample: f·L·T/pdf, MIS-weighted for non-delta ones.
+    def nee(self, scene, sampler, its, shadow_from, scatter, active):
+        """Σ over emitters of one light sample: f·L·T/pdf, MIS-weighted for non-delta ones,
+        at each wavelength set (a list of Spectra).
 
-        ``scatter(d, active) -> (value, pdf)``: the BSDF·cos or phase value toward world
-        direction d and the solid-angle pdf of sampling d by it; ``shadow_from(p)``: the
-        shadow ray toward point p.
+        ``its``: the interaction once per set (the first one's sample places the light: an
+        emitter samples positions independently of the wavelengths, so the sets share the
+        point and its shadow ray); ``scatter(d, active) -> (values, pdf)``: the BSDF·cos or
+        phase value per set toward world direction d and the solid-angle pdf of sampling d by
+        it; ``shadow_from(p)``: the shadow ray toward point p.
         """
         mi, dr = _jit()
-        total = mi.Spectrum(0.0)
+        total = [mi.Spectrum(0.0) for _ in its]
         for emitter in scene.emitters():
-            ds, weight = emitter.sample_direction(it, sampler.next_2d(active), active)
+            sample = sampler.next_2d(active)
+            ds, weight = emitter.sample_direction(its[0], sample, active)
             ok = active & (ds.pdf > 0.0)
             shadow = shadow_from(ds.p)
             ok &= ~scene.ray_test(shadow, ok)
-            value, pdf = scatter(ds.d, ok)
+            values, pdf = scatter(ds.d, ok)
             mis = dr.select(ds.delta, 1.0, ds.pdf / dr.maximum(ds.pdf + pdf, 1e-30))
             tr = dr.exp(-self.optical_depth(shadow.o, shadow.d, shadow.maxt))
-            total += dr.select(ok, value * weight * (mis * tr), 0.0)
+            for k, itk in enumerate(its):
+                if k > 0:
+                    _, weight = emitter.sample_direction(itk, sample, ok)
+                total[k] += dr.select(ok, values[k] * weight * (mis * tr), 0.0)
         return total
 
-    def emission(self, scene, si, prev_p, prev_pdf, prev_delta, depth, active):
+    def emission(self, scene, sis, prev_p, prev_pdf, prev_delta, depth, active):
         """Emitted radiance where the segment ends (surface or environment), balance-weighted
-        against the previous vertex's next-event estimation."""
+        against the previous vertex's next-event estimation, at each set of ``sis`` (the hit
+        once per wavelength set)."""
         mi, dr = _jit()
+        si = sis[0]
         emitter = si.emitter(scene, active)
         ok = active & (emitter != None)     # a Dr.Jit pointer array: "is not None" would not vectorise
         if self.hide_environment:
@@ -226,19 +270,25 @@ class FogPathEstimator:
         ds = mi.DirectionSample3f(scene, si, ref)
         em_pdf = emitter.pdf_direction(ref, ds, ok & ~prev_delta)
         mis = dr.select(prev_delta, 1.0, prev_pdf / dr.maximum(prev_pdf + em_pdf, 1e-30))
-        return dr.select(ok, emitter.eval(si, ok) * mis, 0.0)
+        return [dr.select(ok, emitter.eval(sik, ok) * mis, 0.0) for sik in sis]
 
     # -- one path segment -----------------------------------------------------------
 
-    def segment(self, scene, sampler, ray, state, albedo):
+    def segment(self, scene, sampler, ray, state, albedo, lams):
         """Trace one segment: both events' light, then one event continues the path.
 
+        ``albedo`` and ``lams``: the medium's albedo and the wavelengths, one per set; in
+        ``state`` beta and L are tuples of one Spectrum per set (the sets share every
+        geometric decision and differ only in the values of emitters, BSDFs and albedo).
         Returns the continued ray, the state and the slot of the surface branch (pending where
         a segment before ``split_depth`` reached a surface and the medium branch goes on)."""
         mi, dr = _jit()
         beta, L, depth, active, valid, prev_p, prev_pdf, prev_delta = state
+        beta, L = list(beta), list(L)
+        sets = range(len(lams))
         ctx = mi.BSDFContext()
         si = scene.ray_intersect(ray, active)
+        sis = at_wavelengths(mi, si, lams)
         hit = active & si.is_valid()
         valid |= hit & (depth == 0)
         a, b = self.box_interval(ray.o, ray.d, dr.select(hit, si.t, ray.maxt))
@@ -246,36 +296,51 @@ class FogPathEstimator:
         tau = self.sigma_t * ell
         T = dr.exp(-tau)
         one_m_T = one_minus_exp(tau)
-        L += beta * T * self.emission(scene, si, prev_p, prev_pdf, prev_delta, depth, active)
+        emitted = self.emission(scene, sis, prev_p, prev_pdf, prev_delta, depth, active)
+        for k in sets:
+            L[k] += beta[k] * T * emitted[k]
         more = active & (depth + 1 < self.max_depth)
 
         # the medium: one distance on [a, b] and its weight T(t − a)·σs/pdf
-        in_medium = more & (dr.mean(albedo * one_m_T) > 0.0)
-        t_med, w_med = self.medium_distance(sampler, ray, a, b, one_m_T, albedo, in_medium)
+        mean_albedo = sum(_lane_mean(alb) for alb in albedo) / len(albedo)
+        in_medium = more & (mean_albedo * one_m_T > 0.0)
+        t_med, w_dist = self.medium_distance(sampler, ray, a, b, one_m_T, in_medium)
+        w_med = [alb * w_dist for alb in albedo]
         p_med = ray(t_med)
         mit = dr.zeros(mi.Interaction3f)
         mit.p, mit.time, mit.wavelengths = p_med, ray.time, ray.wavelengths
+        mits = at_wavelengths(mi, mit, lams)
 
         def phase(d, ok):
             v = hg_value(self.g, dr.dot(ray.d, d))
-            return mi.Spectrum(v), v
-        L += beta * w_med * self.nee(scene, sampler, mit, mit.spawn_ray_to, phase, in_medium)
+            return [mi.Spectrum(v)] * len(lams), v
+        scattered = self.nee(scene, sampler, mits, mit.spawn_ray_to, phase, in_medium)
+        for k in sets:
+            L[k] += beta[k] * w_med[k] * scattered[k]
 
         # the surface
         bsdf = si.bsdf(ray)
         smooth = hit & more & mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
 
         def surface(d, ok):
-            return bsdf.eval_pdf(ctx, si, si.to_local(d), ok)
-        L += beta * T * self.nee(scene, sampler, si, si.spawn_ray_to, surface, smooth)
+            wo = si.to_local(d)
+            value, pdf = bsdf.eval_pdf(ctx, sis[0], wo, ok)
+            return [value] + [bsdf.eval(ctx, sis[k], wo, ok) for k in sets if k > 0], pdf
+        reflected = self.nee(scene, sampler, sis, si.spawn_ray_to, surface, smooth)
+        for k in sets:
+            L[k] += beta[k] * T * reflected[k]
 
         # continue from one of them
         d_med, w_phase = hg_sample(self.g, ray.d, sampler.next_2d(in_medium))
-        bs, bw = bsdf.sample(ctx, si, sampler.next_1d(hit & more), sampler.next_2d(hit & more), hit & more)
+        u1, u2 = sampler.next_1d(hit & more), sampler.next_2d(hit & more)
+        bs, bw0 = bsdf.sample(ctx, sis[0], u1, u2, hit & more)
+        # the same sample numbers give the same direction at every set (no dispersion in the
+        # project's BSDFs); only the weight f·cos/pdf differs
+        bw = [bw0] + [bsdf.sample(ctx, sis[k], u1, u2, hit & more)[1] for k in sets if k > 0]
         # the choice follows the two continued throughputs, both already sampled (measured on
         # fog_exp: 1.5x the efficiency of choosing by ā(1 − T) against T alone)
-        s_med = dr.mean(w_med) * w_phase
-        s_surf = dr.select(hit & (bs.pdf > 0.0), T * dr.mean(bw), 0.0)
+        s_med = mean_albedo * w_dist * w_phase
+        s_surf = dr.select(hit & (bs.pdf > 0.0), T * sum(_lane_mean(w) for w in bw) / len(bw), 0.0)
         # a later segment that escapes ends the path with probability T/(w_m + T) (Russian
         # roulette on the escape; measured on fog_exp: the same noise on covered pixels in 60 %
         # of the time); the camera segment always continues (the sky's pixels keep their noise)
@@ -292,18 +357,18 @@ class FogPathEstimator:
         go_surf = hit & more & ~go_med & (bs.pdf > 0.0)
         go_med &= in_medium
         both = split & go_med & hit & more & (bs.pdf > 0.0)
-        slot = (both, surf_ray.o, surf_ray.d, beta * T * bw, si.p, bs.pdf,
+        slot = (both, surf_ray.o, surf_ray.d, tuple(beta[k] * T * bw[k] for k in sets), si.p, bs.pdf,
                 mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta))
-        beta = dr.select(go_med, beta * w_med * (w_phase / dr.maximum(p_m, 1e-30)),
-                         beta * T * bw / dr.maximum(1.0 - p_m, 1e-30))
+        beta = [dr.select(go_med, beta[k] * w_med[k] * (w_phase / dr.maximum(p_m, 1e-30)),
+                          beta[k] * T * bw[k] / dr.maximum(1.0 - p_m, 1e-30)) for k in sets]
         prev_pdf = dr.select(go_med, hg_value(self.g, dr.dot(ray.d, d_med)), bs.pdf)
         prev_delta = dr.select(go_med, False, mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta))
         prev_p = dr.select(go_med, p_med, si.p)
         o = dr.select(go_med, p_med, surf_ray.o)
         d = dr.select(go_med, d_med, surf_ray.d)
-        active = (go_med | go_surf) & dr.any(beta != 0.0)
+        active = (go_med | go_surf) & _any_nonzero(beta)
         new_ray = mi.Ray3f(o, d, dr.largest(mi.Float), ray.time, ray.wavelengths)
-        return new_ray, (beta, L, depth + 1, active, valid, prev_p, prev_pdf, prev_delta), slot
+        return new_ray, (tuple(beta), tuple(L), depth + 1, active, valid, prev_p, prev_pdf, prev_delta), slot
 
     def resume_split(self, ray, state, slots):
         """Where a path has ended and a surface branch waits in one of ``slots`` (slot k: the
@@ -322,12 +387,12 @@ class FogPathEstimator:
             o = dr.select(swap, s_o, o)
             d = dr.select(swap, s_d, d)
             maxt = dr.select(swap, dr.largest(mi.Float), maxt)
-            beta = dr.select(swap, s_beta, beta)
+            beta = _select(swap, s_beta, beta)
             prev_p = dr.select(swap, s_p, prev_p)
             prev_pdf = dr.select(swap, s_pdf, prev_pdf)
             prev_delta = dr.select(swap, s_delta, prev_delta)
             depth = dr.select(swap, k + 1, depth)
-            active = active | (swap & dr.any(s_beta != 0.0))
+            active = active | (swap & _any_nonzero(s_beta))
             out[k] = (pending & ~swap, s_o, s_d, s_beta, s_p, s_pdf, s_delta)
         state = (beta, L, depth, active, valid, prev_p, prev_pdf, prev_delta)
         return o, d, maxt, state, out
@@ -335,21 +400,28 @@ class FogPathEstimator:
     def russian_roulette(self, sampler, beta, depth, active):
         """``volpath``'s rule: after rr_depth events survive with min(max β, 0.95)."""
         _, dr = _jit()
-        q = dr.minimum(dr.max(beta), 0.95)
+        top = dr.max(beta[0])
+        for b in beta[1:]:
+            top = dr.maximum(top, dr.max(b))
+        q = dr.minimum(top, 0.95)
         rr = active & (depth > self.rr_depth)
         active &= (sampler.next_1d(active) < q) | ~rr
-        return dr.select(rr, beta / dr.maximum(q, 1e-30), beta), active
+        return tuple(dr.select(rr, b / dr.maximum(q, 1e-30), b) for b in beta), active
 
     # -- the estimator --------------------------------------------------------------
 
     def sample(self, scene, sampler, ray, medium=None, active=True):
         mi, dr = _jit()
-        albedo = self.albedo_of(ray.wavelengths) if self.sigma_t > 0.0 else mi.Spectrum(0.0)
-        state0 = (mi.Spectrum(1.0), mi.Spectrum(0.0), mi.UInt32(0), mi.Bool(active), mi.Bool(False),
-                  mi.Point3f(ray.o), mi.Float(0.0), mi.Bool(True))
+        lams, lam_weights = sample_wavelength_sets(mi, sampler, ray.wavelengths, mi.Bool(active),
+                                                   self.wavelength_sets, self.wavelength_distribution)
+        K = len(lams)
+        albedo = [self.albedo_of(lam) if self.sigma_t > 0.0 else mi.Spectrum(0.0) for lam in lams]
+        state0 = (tuple(mi.Spectrum(1.0) for _ in lams), tuple(mi.Spectrum(0.0) for _ in lams),
+                  mi.UInt32(0), mi.Bool(active), mi.Bool(False), mi.Point3f(ray.o), mi.Float(0.0),
+                  mi.Bool(True))
         n_slots = self.split_depth
-        slot0 = (mi.Bool(False), mi.Point3f(0.0), mi.Vector3f(0.0), mi.Spectrum(0.0), mi.Point3f(0.0),
-                 mi.Float(0.0), mi.Bool(False))
+        slot0 = (mi.Bool(False), mi.Point3f(0.0), mi.Vector3f(0.0), tuple(mi.Spectrum(0.0) for _ in range(K)),
+                 mi.Point3f(0.0), mi.Float(0.0), mi.Bool(False))
         ray0 = mi.Ray3f(ray)
 
         def cond(sampler, o, d, maxt, *state):
@@ -363,10 +435,10 @@ class FogPathEstimator:
             slots = [state[8 + 7 * k:15 + 7 * k] for k in range(n_slots)]
             beta, active = self.russian_roulette(sampler, beta, depth, active)
             r = mi.Ray3f(o, d, maxt, ray0.time, ray0.wavelengths)
-            r, st, slot = self.segment(scene, sampler, r, (beta, L, depth, active, *state[4:8]), albedo)
+            r, st, slot = self.segment(scene, sampler, r, (beta, L, depth, active, *state[4:8]), albedo, lams)
             for k in range(n_slots):
                 put = slot[0] & (depth == k)
-                slots[k] = tuple(dr.select(put, m, s) for m, s in zip(slot, slots[k]))
+                slots[k] = tuple(_select(put, m, s) for m, s in zip(slot, slots[k]))
             o, d, maxt, st, slots = self.resume_split(r, st, slots)
             return (sampler, o, d, maxt, *st, *(v for slot in slots for v in slot))
 
@@ -376,10 +448,12 @@ class FogPathEstimator:
                             cond=cond, body=body,
                             labels=("sampler", "o", "d", "maxt", "beta", "L", "depth", "active",
                                     "valid", "prev_p", "prev_pdf", "prev_delta") + slot_labels)
-        L, valid = out[5], out[8]
+        L, valid = list(out[5]), out[8]
+        if lam_weights is not None:
+            L = [film_spectrum(mi, L, lams, lam_weights, ray.wavelengths)]
         if not self.hide_environment:
             valid = mi.Bool(active)
-        return L, valid, []
+        return L[0], valid, []
 
     def aov_names(self):
         return []
@@ -408,6 +482,7 @@ def register_fog_path(mi) -> None:
             flat = [float(c) for c in str(props.get("equiangular_points", "")).split()]
             self.equiangular_points = [flat[i:i + 3] for i in range(0, len(flat) - 2, 3)]
             self.albedo = props.get_texture("albedo") if "albedo" in props else None
+            self.wavelength_sets, self.wavelength_distribution = wavelength_props(mi, props)
             if not (math.isfinite(self.sigma_t) and self.sigma_t >= 0.0):
                 raise ValueError(f"fog_path: sigma_t = {self.sigma_t!r} must be finite and >= 0")
             if not -1.0 < self.g < 1.0:

@@ -123,12 +123,13 @@ def positional_lights(scene_dict: dict) -> list[list[float]]:
             if isinstance(v, dict) and v.get("type") in ("point", "glspot") and "position" in v]
 
 
-def closed_form_plan(stock: Any, box_min, box_max) -> Any:
+def closed_form_plan(stock: Any, box_min, box_max, wavelengths: dict | None = None) -> Any:
     """``scattering`` rendered by ``fog_path`` (:mod:`.fog_path`): the stock plan's medium in
     closed form.
 
     ``stock`` is :func:`plan_scattering`'s plan; ``box_min``/``box_max`` the medium's box (the
-    bounds of the ``fog_boundary`` shape). The box shape, the medium and the sensor's medium
+    bounds of the ``fog_boundary`` shape); ``wavelengths`` the integrator's wavelength-set
+    properties (``wavelength_sets``, ``wavelength_emission``). The box shape, the medium and the sensor's medium
     leave the scene (the integrator holds them) and the camera's own view of the environment is
     hidden: the background is composited as for the stock plan (``raycast``: the coverage of a
     ray grid, the same map for both halves), with no environment to take out.
@@ -143,6 +144,7 @@ def closed_form_plan(stock: Any, box_min, box_max) -> Any:
     lights = positional_lights(stock.scene_dict)
     if lights:
         integ["equiangular_points"] = " ".join(repr(float(c)) for p in lights for c in p)
+    integ.update(wavelengths or {})
     d["integrator"] = integ
     # the film's alpha would be the coverage too, but per sample: it adds the silhouettes'
     # sampling noise to each half, which the stock plan's ray-grid coverage does not

@@ -84,6 +84,12 @@ PATH_WAVELENGTH_SETS = 2
 #: the cold main job took 10 min 55 s, while the direct steps reach their target within budget
 #: with one.
 DIRECT_WAVELENGTH_SETS = 1
+#: The same for ``fog_path`` (the scattering step): two. Once the camera segment is split, most
+#: of a fog headline's half-vs-half ΔE00 is colour noise from the wavelengths (fog_exp, 128 px,
+#: 64 spp per half: chroma-only p95 1.73 against lightness-only 0.88); two sets bring the p95
+#: from 1.85 to 1.17, next to the 1.15 of an RGB render of the same paths, for 1.1–1.5× the time;
+#: three gain nothing more (1.14, 1.6× the time), docs/reference.md §10.
+FOG_WAVELENGTH_SETS = 2
 
 
 def _tiny(values) -> bool:
@@ -628,7 +634,8 @@ def plan_scattering_step(scene: Scene, base: Plan, *, stock: bool = False) -> Pl
             "scattering medium")))
     elif closed_form:
         med = fog_medium(scene, base)
-        plan = closed_form_plan(plan, med["box_min"], med["box_max"])
+        plan = closed_form_plan(plan, med["box_min"], med["box_max"],
+                                wavelengths=_wavelength_props(scene, FOG_WAVELENGTH_SETS))
     return without_computed_ambient(scene, plan)
 
 
