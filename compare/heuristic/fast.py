@@ -21,25 +21,12 @@ import time
 
 import numpy as np
 
+from compare.core.aligned import aligned_copy as _np
+
 from .arrays import DrJitOps
 from .fog import apply_fog, fog_factor
 from .lighting import VecMaterial, light_vec
 from .raster import _EMPTY, _TRI_BITS, SUBPIXEL, edge_setup, pixel_weights
-
-
-def _np(a, dtype) -> np.ndarray:
-    """A contiguous 1-D copy of ``a`` starting on a 64-byte boundary.
-
-    Dr.Jit reads numpy memory in place and specialises its loads on the pointer's alignment, so an
-    unaligned buffer gives a different kernel (and a fresh LLVM compile, ~50 ms) on every call.
-    """
-    a = np.asarray(a, dtype=dtype).reshape(-1)
-    item = np.dtype(dtype).itemsize
-    buf = np.empty(a.size + 64 // item, dtype=dtype)
-    off = (-buf.ctypes.data % 64) // item
-    out = buf[off:off + a.size]
-    out[...] = a
-    return out
 
 
 def _types(dtype):

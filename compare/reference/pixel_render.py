@@ -24,6 +24,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from compare.core.aligned import aligned_copy
+
 
 def make_pixel_renderer(mi, mscene) -> Callable[[np.ndarray, int, int], tuple[np.ndarray, np.ndarray]]:
     """``render_pixels(pixels, spp, seed) -> (sums, counts)`` for the loaded scene ``mscene``.
@@ -61,9 +63,15 @@ def make_pixel_renderer(mi, mscene) -> Callable[[np.ndarray, int, int], tuple[np
             return sums, counts
         sampler = sensor.sampler().clone()
         sampler.set_sample_count(int(spp))
-        sampler.seed(int(seed), int(pixels.size * spp))
+        # as SamplingIntegrator::render does: the lanes of one slot are the samples 0..spp-1 of
+        # one sequence (unset, every lane is sample 0 of a sequence of its own, and ldsampler's
+        # stratification is lost: fog_exp's 16-spp pilot had p95 3.79 against 2.30)
+        sampler.set_samples_per_wavefront(int(spp))
+        # an opaque seed and an aligned pixel buffer: either one as it comes (a literal, any
+        # address) would make a call's kernel a new one (2–3 s of compiling for a path tracer)
+        sampler.seed(dr.opaque(mi.UInt32, int(seed)), int(pixels.size * spp))
         lane_pixel = np.repeat(pixels, spp)
-        idx = mi.UInt32(lane_pixel.astype(np.uint32))
+        idx = mi.UInt32(aligned_copy(lane_pixel, np.uint32))
         pos = mi.Vector2f(mi.Float(idx % width), mi.Float(idx // width)) + sampler.next_2d()
         aperture = sampler.next_2d() if sensor.needs_aperture_sample() else mi.Point2f(0.5)
         t = sensor.shutter_open()
