@@ -143,6 +143,38 @@ def test_adaptive_estimate_is_unbiased():
         assert abs(v.mean()) < 4 * se, (adaptive, v.mean(), se)
 
 
+def test_slots_only_renders_every_pass_on_the_pixel_renderer_and_stays_unbiased():
+    # With slots_only the pilot and the plain passes are pixel-renderer slots too (mi.render's
+    # film is never asked for), every pass adds to each pixel's own mean: over 24 renders the
+    # noisy quarter's estimate is within 4 standard errors of the truth (as the test above).
+    k = np.full((16, 16), 6400.0)
+    k[:8, :8] = 1.0
+    rel = []
+    for seed in range(24):
+        r = GammaRenderer(k)
+        res = run_passes(_no_film, mask=np.ones((16, 16), bool), to_xyz=lambda f: f[..., :3], seed=seed,
+                         noise_target_p95=0.5, max_spp=1024, max_time_s=None, accumulate=True,
+                         render_pixels=_with_alpha(r), slots_only=True, clock=r.clock)
+        assert all(p.slots for p in res.passes) and res.passes[0].kind == "fresh"
+        est = 0.5 * (res.half_a + res.half_b)
+        rel.append(est[:8, :8, :3].mean() / 0.4 - 1)
+    v = np.array(rel)
+    assert abs(v.mean()) < 4 * v.std(ddof=1) / np.sqrt(len(v)), (v.mean(), v.std(ddof=1))
+
+
+def _no_film(n, seed):
+    raise AssertionError("slots_only rendered a whole film")
+
+
+def _with_alpha(r: GammaRenderer):
+    """The stand-in's pixel renderer with the film's alpha channel added to its (P, 3) sums
+    (every sample covers its pixel)."""
+    def render_pixels(pixels, spp, seed):
+        sums, counts = r.pixels(pixels, spp, seed)
+        return np.concatenate([sums, counts[:, None]], axis=1), counts
+    return render_pixels
+
+
 def test_adaptive_budget_holds_and_the_reason_says_so():
     # Target out of reach: adaptive passes fill the budget and end within it (the simulated
     # clock is exact for this renderer, so the only slack is the prediction of a call pair).
@@ -194,6 +226,69 @@ def test_pixel_renderer_agrees_with_stock_mitsuba_render():
     # a pixel listed twice gets twice the samples, the others none
     sums, counts = render_pixels(np.array([3, 3, 7]), 16, 5)
     assert counts[3] == 32 and counts[7] == 16 and counts.sum() == 48 and (sums[counts == 0] == 0).all()
+
+
+@pytest.mark.reference
+def test_pixel_renderer_samples_as_stock_render_does():
+    # A freshly loaded cornell_box at 24 px, the pixel renderer called first (it must set the
+    # sampler up itself, not inherit what an earlier mi.render left): over 8 seeds, every pixel
+    # one 16-spp slot, the per-pixel variance of Y must match mi.render's at 16 spp (the same
+    # randomised point sets, stratified within each pixel, independent across seeds). Measured
+    # 1.10x; with each lane left as sample 0 of a sequence of its own, 0.33x (renders correlated
+    # across seeds: two halves would under-state their noise). Bounds 0.75–1.35: the ratio of
+    # two 576-pixel means of 8-sample variances of correlated pixels, about ±10 % at 2σ.
+    import mitsuba as mi
+
+    from compare.reference import VariantSelector
+    from compare.reference.pixel_render import make_pixel_renderer
+    from compare.reference.steps import plan_step
+    from compare.reference.translate import build_scene_dict
+    mi.set_variant(VariantSelector().choice().variant)
+    sc = _small_cornell(24)
+    mscene = mi.load_dict(build_scene_dict(mi, plan_step(sc, "global"), 16))
+    render_pixels = make_pixel_renderer(mi, mscene)
+    every = np.arange(24 * 24)
+    mine = []
+    for s in range(8):
+        sums, counts = render_pixels(every, 16, 100 + s)
+        mine.append(sums[:, 1] / counts)
+    mine = np.array(mine)
+    stock = np.array([np.array(mi.render(mscene, spp=16, seed=s))[..., 1].ravel() for s in range(8)])
+    ratio = mine.var(0, ddof=1).mean() / stock.var(0, ddof=1).mean()
+    assert 0.75 < ratio < 1.35, ratio
+
+
+@pytest.mark.reference
+@pytest.mark.parametrize("name, step", [("cornell_box", "global"), ("fog_exp", "scattering")])
+def test_pixel_renderer_calls_of_any_size_and_seed_share_one_kernel(name, step):
+    # After one call, calls of other sizes and seeds compile nothing: one kernel serves a whole
+    # render. A literal seed, a pixel buffer at another alignment, or a constant of the call's
+    # width inside the integrator (dr.mean over a Spectrum) would each compile a new one, 2–3 s
+    # of a 15-s budget here.
+    import dataclasses
+    from pathlib import Path
+
+    import drjit as dr
+    import mitsuba as mi
+
+    from compare.reference import VariantSelector
+    from compare.reference.pixel_render import make_pixel_renderer
+    from compare.reference.steps import plan_step
+    from compare.reference.translate import build_scene_dict
+    from compare.scene.load import load_scene
+    mi.set_variant(VariantSelector().choice().variant)
+    sc = load_scene(Path(__file__).resolve().parents[1] / "scenes" / f"{name}.toml")
+    sc = dataclasses.replace(sc, image=dataclasses.replace(sc.image, width=16, height=12))
+    mscene = mi.load_dict(build_scene_dict(mi, plan_step(sc, step), 16))
+    render_pixels = make_pixel_renderer(mi, mscene)
+    render_pixels(np.arange(16 * 12), 16, 1)
+    with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
+        dr.kernel_history()
+        for n, seed in ((16 * 12, 7), (101, 8), (3 * 16 * 12 + 13, 9)):
+            render_pixels(np.arange(n) % (16 * 12), 16, seed)
+        compiled = [k for k in dr.kernel_history()
+                    if not k.get("cache_hit") and k.get("operation_count", 0) > 1000]
+    assert compiled == [], [(k.get("size"), k.get("operation_count")) for k in compiled]
 
 
 @pytest.mark.reference

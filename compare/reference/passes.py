@@ -43,6 +43,8 @@ DEFAULT_NOISE_TARGET_P95 = 0.5
 DEFAULT_MAX_SPP = 8192
 #: Accumulating passes above this many spp per half are rendered in calls of this size.
 CHUNK_SPP = 64
+#: Channels of the reference film (X, Y, Z, alpha: ``xyza``), as the pixel renderer sums them.
+FILM_CHANNELS = 4
 
 
 def power_of_4_at_most(n: float) -> int:
@@ -92,6 +94,7 @@ class PassLog:
     call_spp: int = 0                   # spp of each render call of the pass (its kernel)
     new_kernel: bool = False            # the pass compiled a kernel (a call size not seen before)
     kind: str = ""                      # "fresh", "add" or "adaptive" (only the noisy tiles)
+    slots: bool = False                 # rendered by the pixel renderer (its one kernel)
 
 
 @dataclass
@@ -272,7 +275,7 @@ def fit_pass_cost(logs: list[PassLog], overhead_s: float = 0.0) -> PassCostModel
         rate = warm[-1].seconds / warm[-1].spp_per_half
         compile_s = max(0.0, cold[-1].seconds - rate * cold[-1].spp_per_half) if cold else DEFAULT_COMPILE_S
         return PassCostModel(rate, compile_s, overhead_s)
-    same_kernel = len(cold) >= 2 and (cold[-1].kind == "adaptive") == (cold[-2].kind == "adaptive")
+    same_kernel = len(cold) >= 2 and _renderer(cold[-1]) == _renderer(cold[-2])
     if same_kernel and cold[-1].spp_per_half != cold[-2].spp_per_half:
         p, q = cold[-2], cold[-1]
         slope = (q.seconds - p.seconds) / (q.spp_per_half - p.spp_per_half)
@@ -283,6 +286,11 @@ def fit_pass_cost(logs: list[PassLog], overhead_s: float = 0.0) -> PassCostModel
     # 9-spp adaptive pass that compiled for 3 s once stopped phong_vs_blinn with 8 s left)
     best = min(cold or logs, key=lambda p: p.seconds / max(p.spp_per_half, 1))
     return PassCostModel(best.seconds / max(best.spp_per_half, 1), DEFAULT_COMPILE_S, overhead_s)
+
+
+def _renderer(log: PassLog) -> bool:
+    """Whether a pass ran on the pixel renderer's kernel (slots) rather than ``mi.render``'s."""
+    return log.slots or log.kind == "adaptive"
 
 
 def fill_pass_size(remaining_s: float, model: PassCostModel, *, accumulate: bool, chunk: int,
@@ -352,6 +360,12 @@ class HalfSums:
     sum_b: np.ndarray
     count: np.ndarray
     shape: tuple[int, ...]
+
+    @classmethod
+    def empty(cls, shape: tuple[int, ...]) -> HalfSums:
+        """No samples yet in a film of ``shape`` (H, W, C)."""
+        p, c = int(np.prod(shape[:2])), shape[2]
+        return cls(np.zeros((p, c)), np.zeros((p, c)), np.zeros(p), tuple(shape))
 
     @classmethod
     def of_films(cls, film_a: np.ndarray, film_b: np.ndarray, n: float) -> HalfSums:
@@ -561,12 +575,15 @@ def _render_adaptive(st: _State, p: _Pass, k: int, seed: int, pixel_calls, *, de
 
 
 def _plan_adaptive(st: _State, *, target: float, cap: int | None, mask, tile: int,
-                   slot_spp: int, max_time_s: float | None, remaining: float) -> _Pass | str:
+                   slot_spp: int, max_time_s: float | None, remaining: float,
+                   uniform: bool = False) -> _Pass | str:
     """The next adaptive pass (pixel slots where the noise is), or the stop reason.
 
     Its size (pixel-samples per half) follows the accumulating rule (the total the measured p95
     needs, at most :data:`.adaptive.GROWTH` x the current total), less where the time left
-    allows less; :func:`.adaptive.allocate_extra` spreads it over the noisy tiles.
+    allows less; :func:`.adaptive.allocate_extra` spreads it over the noisy tiles, or with
+    ``uniform`` every pixel gets the same whole number of slots (a plain pass on the pixel
+    renderer's kernel, kind "add").
     """
     total = st.sums.mean_count
     want = min(max(total * (st.noise.p95 / target) ** 2 * 1.2, 2 * total), GROWTH * total) - total
@@ -577,6 +594,14 @@ def _plan_adaptive(st: _State, *, target: float, cap: int | None, mask, tile: in
         if want * st.pixels < slot_spp:
             return (f"time budget {max_time_s:g} s: no pass fits the remaining "
                     f"{max(remaining, 0):.3g} s")
+    if uniform:
+        per_pixel = int(want // slot_spp) * slot_spp
+        if cap is not None:
+            per_pixel = min(per_pixel, max(cap - int(st.sums.count.max()), 0) // slot_spp * slot_spp)
+        if per_pixel > 0:
+            extra = np.full(st.sums.count.shape, per_pixel, np.int64)
+            return _Pass("add", float(per_pixel), pixels=slot_order(extra, slot_spp), slot_spp=slot_spp)
+        # less time left than one slot per pixel: the slots it pays for go where the noise is
     extra = allocate_extra(st.sums.count_map(), st.noise.map, mask, target,
                            budget=want * st.pixels, tile=tile, step=slot_spp, cap=cap)
     if not extra.any():
@@ -623,7 +648,7 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                render_calls: Callable[[list[tuple[int, int]]], list[np.ndarray]] | None = None,
                render_pixels: Callable[[np.ndarray, int, int], tuple[np.ndarray, np.ndarray]] | None = None,
                render_pixel_calls: Callable[[list], list] | None = None,
-               adaptive_tile: int = 8, adaptive_after_spp: int = 16,
+               adaptive_tile: int = 8, adaptive_after_spp: int = 16, slots_only: bool = False,
                clock: Callable[[], float] = time.perf_counter) -> PassesResult:
     """Render passes until the noise target or a budget is reached, using the time budget.
 
@@ -673,6 +698,13 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
         ``render_pixel_calls([(pixels, spp, seed), ...]) -> [(sums, counts), ...]``: the
         adaptive calls of a pass at once (Dask), as ``render_calls``; default ``render_pixels``
         in turn.
+    slots_only
+        Where passes may go adaptive, render the pilot and the plain passes on the pixel
+        renderer too (every pixel the same number of 16-spp slots), so that one kernel serves
+        the whole render: ``mi.render`` compiles a kernel per distinct sample count and the
+        pixel renderer one of its own (each 1.5–3.6 s of a 15-s budget here). For samplers
+        whose sets keep their quality when split into 16-spp slots (``ldsampler``), not for
+        ``multijitter``.
     clock
         Seconds now (a test can drive the time budget with a simulated clock).
     """
@@ -689,6 +721,7 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
     pixel_calls = render_pixel_calls or (None if render_pixels is None else
                                          (lambda calls: [render_pixels(*c) for c in calls]))
     adaptive = accumulate and pixel_calls is not None and noise_target_p95 is not None
+    slots = adaptive and slots_only and mask is not None and fixed_spp is None
     st = _State()
     bar = tqdm(desc="reference", unit="pass", file=sys.stderr, disable=not progress, leave=False)
     reason = "spp budget reached"
@@ -699,7 +732,13 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
             # which leaves time for the noise statistic after the last
             deadline = None if max_time_s is None or k == 0 else t0 + max_time_s - st.overhead
             remaining = 0.0 if max_time_s is None else t0 + max_time_s - st.overhead - clock()
-            if k == 0:
+            if k == 0 and slots:
+                n_pix = int(np.prod(np.shape(mask)))
+                st.sums = HalfSums.empty((*np.shape(mask), FILM_CHANNELS))
+                st.pixels = n_pix
+                pilot = np.full(n_pix, first, np.int64)
+                p = _Pass("fresh", float(first), pixels=slot_order(pilot, first), slot_spp=first)
+            elif k == 0:
                 p = _Pass("fresh", first, chunk_spp if accumulate else first)
             elif noise_target_p95 is not None and st.noise.p95 <= noise_target_p95:
                 reason = f"noise target p95 <= {noise_target_p95:g} reached"
@@ -709,6 +748,10 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                 p = _plan_adaptive(st, target=noise_target_p95, cap=cap, mask=mask,
                                    tile=adaptive_tile, slot_spp=START_SPP_PER_HALF,
                                    max_time_s=max_time_s, remaining=remaining)
+            elif slots:
+                p = _plan_adaptive(st, target=noise_target_p95, cap=cap, mask=mask,
+                                   tile=adaptive_tile, slot_spp=START_SPP_PER_HALF,
+                                   max_time_s=max_time_s, remaining=remaining, uniform=True)
             else:
                 p = _plan_uniform(st, accumulate=accumulate, target=noise_target_p95, cap=cap,
                                   chunk_spp=chunk_spp, max_time_s=max_time_s, remaining=remaining)
@@ -717,13 +760,13 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                 break
             model = fit_pass_cost(st.logs, st.overhead) if st.logs else None
             ts = clock()
-            if p.kind == "adaptive":
+            if p.pixels is not None:
+                size, new_kernel = p.slot_spp, not st.slot_kernel
                 first_s = 0.0 if model is None else model.predict(
-                    min(p.n, ADAPTIVE_CALL_SAMPLES / max(st.pixels, 1)), not st.slot_kernel)
+                    min(p.n, ADAPTIVE_CALL_SAMPLES / max(st.pixels, 1)), new_kernel)
                 done, of = _render_adaptive(st, p, k, seed, pixel_calls, deadline=deadline,
                                             first_s=first_s, clock=clock,
                                             batch_all=render_pixel_calls is not None)
-                size, new_kernel = p.slot_spp, not st.slot_kernel
             else:
                 size = pass_calls(int(p.n), 0, p.chunk)[0][0]
                 new_kernel = size not in st.compiled
@@ -738,12 +781,12 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                 reason = (f"time budget {max_time_s:g} s: no pass fits the remaining "
                           f"{max(remaining, 0):.3g} s")
                 break
-            n_done = p.n * done / of if p.kind == "adaptive" else int(p.n) * done // of
+            n_done = p.n * done / of if p.pixels is not None else int(p.n) * done // of
             if not new_kernel and n_done > 0:
                 st.sample_rate = dt / (2 * n_done * max(st.pixels, 1))
             _measure(st, to_xyz, mask, clock)
             st.logs.append(PassLog(k, n_done, dt, st.noise.mean, st.noise.p95, st.total, size,
-                                   new_kernel, p.kind))
+                                   new_kernel, p.kind, p.pixels is not None))
             if fixed_spp is not None:
                 reason = "fixed spp"
                 break

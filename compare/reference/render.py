@@ -302,7 +302,10 @@ def render_plan(scene: Scene, step: str, *, spp: int | None = None, seed: int | 
                              max_time_s=_passes_budget(max_time_s, time.perf_counter() - t0),
                              fixed_spp=fixed, progress=progress,
                              accumulate=accumulate, chunk_spp=_chunk_spp(plan, W * H), render_calls=calls,
-                             render_pixels=pixels_fn, render_pixel_calls=pixel_calls)
+                             render_pixels=pixels_fn, render_pixel_calls=pixel_calls,
+                             # ldsampler's sets keep their quality in 16-spp slots (multijitter's
+                             # do not): one kernel, the pixel renderer's, serves every pass
+                             slots_only=plan.settings.get("sampler") == "ldsampler")
             compile_s = kernel_compile_s(dr.kernel_history())
     a = _composite(res.half_a, plan, coverage, miss_tr)
     b = _composite(res.half_b, plan, coverage, miss_tr)

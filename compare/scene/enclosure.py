@@ -61,7 +61,7 @@ def _hit_distance(origins: np.ndarray, dirs: np.ndarray, tris: np.ndarray,
             q = np.cross(s, e1[None])
             v = np.einsum("rtk,rtk->rt", d, q) * inv
             t = np.einsum("rtk,tk->rt", q, e2) * inv
-        ok = (np.abs(det) > 1e-12) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-6)
+            ok = (np.abs(det) > 1e-12) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-6)
         t = np.where(ok, t, np.inf)
         which[a:a + chunk] = np.argmin(t, axis=1)
         out[a:a + chunk] = t.min(axis=1)
