@@ -184,6 +184,34 @@ def test_adaptive_budget_holds_and_the_reason_says_so():
     assert 0.75 * 20 <= r.now <= 20.0 * 1.02, (r.now, res.stop_reason)
 
 
+def test_a_slot_pass_cut_by_the_budget_spends_the_time_left_on_part_of_its_next_pair(monkeypatch):
+    # Call pairs of 2^21 pixel-samples per half that take 4 s each against a 30-s budget, on a
+    # machine that gets 1.5x slower at 8 s, after the pass was planned: the pass no longer fits,
+    # and its whole pairs would leave up to a pair's time unused; the pair that does not fit is
+    # rendered in part (as many slots as the rate measured in the pass says the time left
+    # holds), so the render ends within 10 % of the budget and the stop reason says so. With
+    # the partial pair disabled the same render ends 4 s earlier (at 26.0 s, against 29.6).
+    from compare.reference import passes
+
+    class Slowing(GammaRenderer):
+        def pixels(self, pixels, spp, seed):
+            if self.now >= 8.0:
+                self.rate = base_rate * 1.5
+            return super().pixels(pixels, spp, seed)
+
+    base_rate = 4.0 / (2 * passes.ADAPTIVE_CALL_SAMPLES)
+
+    def run():
+        r = Slowing(_k_map(64), rate=base_rate)
+        res = _run(r, True, 1, noise_target_p95=1e-3, max_time_s=30.0)
+        return r.now, res.stop_reason
+    now, reason = run()
+    assert 0.9 * 30 <= now <= 30.0 * 1.02 and "of the next" in reason, (now, reason)
+    monkeypatch.setattr(passes, "MIN_PARTIAL_CALL_SAMPLES", 1 << 40)
+    now_whole, _ = run()
+    assert now_whole < now - 2.0, (now_whole, now)
+
+
 # ------------------------------------------------------------------- the pixel renderer, Mitsuba
 
 def _small_cornell(px: int):

@@ -336,6 +336,9 @@ def fill_pass_size(remaining_s: float, model: PassCostModel, *, accumulate: bool
 #: path tracing here, so a pass cut short by the budget wastes little of it, while the per-call
 #: cost (tracing the integrator, tens of ms) stays small.
 ADAPTIVE_CALL_SAMPLES = 1 << 21
+#: Fewest pixel-samples per half of the partial call pair that may end a slot pass on the budget
+#: (below, the per-call cost, tens of ms, is more than the samples' worth).
+MIN_PARTIAL_CALL_SAMPLES = 1 << 16
 
 
 @dataclass
@@ -559,18 +562,31 @@ def _render_adaptive(st: _State, p: _Pass, k: int, seed: int, pixel_calls, *, de
     if st.slot_kernel and st.sample_rate > 0 and chunks:      # measured, not the model's
         first_s = 2 * st.sample_rate * len(chunks[0]) * p.slot_spp
     base = 2 * (int(seed) * 1000 + k)
+    measured = {}
 
     def execute(i: int, j: int) -> None:
+        ts = clock()
         calls = [(chunks[c], p.slot_spp, (base + h) * 4096 + c) for c in range(i, j) for h in (0, 1)]
         out = pixel_calls(calls)
         for (sa, na), (sb, nb) in zip(out[0::2], out[1::2]):   # in call order: same image anywhere
             if not np.array_equal(na, nb):
                 raise AssertionError("adaptive halves got different sample counts")
             st.sums.add_sums(sa, sb, na)
+        measured["rate"] = (clock() - ts) / max(2 * sum(len(chunks[c]) for c in range(i, j)) * p.slot_spp, 1)
 
     done = run_pairs_within([len(c) * p.slot_spp for c in chunks], execute, deadline=deadline,
                             first_s=first_s, clock=clock, batch=len(chunks) if batch_all else 1)
     st.slot_kernel = True
+    if 0 < done < len(chunks) and not batch_all and "rate" in measured:
+        # the pair that did not fit whole: as many of its slots as the time left holds, at the
+        # rate this pass measured (a call pair of 2^21 pixel-samples each is 7 s of the Cornell
+        # box at 256 px, too coarse a step to end a budget on)
+        fit = int(0.9 * (deadline - clock()) / (2 * measured["rate"] * p.slot_spp))
+        if fit * p.slot_spp >= MIN_PARTIAL_CALL_SAMPLES:
+            part = chunks[done][:fit]
+            chunks[done] = part
+            execute(done, done + 1)
+            return done + len(part) / max(per_call, 1), len(chunks)
     return done, len(chunks)
 
 
@@ -791,8 +807,10 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                 reason = "fixed spp"
                 break
             if done < of:
-                reason = (f"time budget {max_time_s:g} s: pass {k + 1} split after {done} of {of} "
-                          "call pairs (the next was predicted to end past the budget)")
+                whole = int(done)
+                part = "" if done == whole else f" and {done - whole:.0%} of the next, what the time left held"
+                reason = (f"time budget {max_time_s:g} s: pass {k + 1} split after {whole} of {of} "
+                          f"call pairs{part} (the next was predicted to end past the budget)")
                 break
             bar.set_postfix_str(f"pass {k + 1}, {2 * st.total} spp, p95 {st.noise.p95:.3g}, "
                                 f"{clock() - t0:.1f} s elapsed")
