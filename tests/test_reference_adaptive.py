@@ -341,3 +341,18 @@ def test_a_small_path_traced_reference_keeps_its_time_budget():
     r = render_reference(_small_cornell(24), selector=VariantSelector(), cache=False,
                          noise_target_p95=0.5, max_time_s=4.0)
     assert r.wall_s <= 4.0 * 1.1, (r.wall_s, r.extras["stop_reason"], r.extras["pass_times_s"])
+
+
+@pytest.mark.reference
+def test_a_fixed_spp_render_after_the_headline_compiles_nothing():
+    # The report's convergence levels are fixed-spp renders of a scene whose headline has just
+    # rendered: on the pixel renderer too, they reuse its kernel (a scene loaded again after the
+    # first is freed has the same kernel), where mi.render's kernel for their count would compile
+    # for 1.5–3 s each on a cold cache. Kernel compilation under 0.2 s: Dr.Jit's few small
+    # kernels of the noise statistic and compositing, not the integrator's.
+    from compare.reference import VariantSelector, render_reference
+    sc = _small_cornell(24)
+    render_reference(sc, selector=VariantSelector(), cache=False, noise_target_p95=0.5, max_time_s=3.0)
+    level = render_reference(sc, selector=VariantSelector(), cache=False, spp=32, seed=5)
+    assert level.extras["passes"][0]["slots"]
+    assert level.extras["compile_s"] < 0.2, level.extras["compile_s"]

@@ -159,7 +159,11 @@ def slot_order(extra: np.ndarray, step: int) -> np.ndarray:
 #: lose. Measured at 128 px, 20 s (gain at the pilot -> p95 adaptive vs plain):
 #: ambient_occlusion 1.01 -> 1.30 vs 0.80; emissive_neighbours 1.03 -> 1.45 vs 1.54;
 #: cornell_box 1.27 -> 4.78 vs 5.43; shininess_ladder 0.6-0.8 -> 3.75 vs 4.27 (the estimate is
-#: conservative where tiles' p95 exceed the image's). 1.1 keeps the first two plain.
+#: conservative where tiles' p95 exceed the image's). 1.1 keeps the first two plain. These were
+#: measured while the pixel renderer left the sampler's samples per wavefront as the last
+#: ``mi.render`` call had set them (docs/reference.md §5), which made its slots sample worse
+#: than stated; with that fixed, slots and plain passes sample alike, and the gate only chooses
+#: between two allocations of the same samples.
 MIN_GAIN = 1.1
 
 

@@ -737,7 +737,10 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
     pixel_calls = render_pixel_calls or (None if render_pixels is None else
                                          (lambda calls: [render_pixels(*c) for c in calls]))
     adaptive = accumulate and pixel_calls is not None and noise_target_p95 is not None
-    slots = adaptive and slots_only and mask is not None and fixed_spp is None
+    # a fixed-spp render too (the report's convergence levels), so that it reuses the kernel
+    # its scene's headline compiled
+    slots = (accumulate and pixel_calls is not None and slots_only and mask is not None
+             and first >= LD_BASE)
     st = _State()
     bar = tqdm(desc="reference", unit="pass", file=sys.stderr, disable=not progress, leave=False)
     reason = "spp budget reached"
@@ -752,8 +755,9 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                 n_pix = int(np.prod(np.shape(mask)))
                 st.sums = HalfSums.empty((*np.shape(mask), FILM_CHANNELS))
                 st.pixels = n_pix
+                slot = min(first, START_SPP_PER_HALF)
                 pilot = np.full(n_pix, first, np.int64)
-                p = _Pass("fresh", float(first), pixels=slot_order(pilot, first), slot_spp=first)
+                p = _Pass("fresh", float(first), pixels=slot_order(pilot, slot), slot_spp=slot)
             elif k == 0:
                 p = _Pass("fresh", first, chunk_spp if accumulate else first)
             elif noise_target_p95 is not None and st.noise.p95 <= noise_target_p95:
