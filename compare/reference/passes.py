@@ -751,15 +751,8 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
             # which leaves time for the noise statistic after the last
             deadline = None if max_time_s is None or k == 0 else t0 + max_time_s - st.overhead
             remaining = 0.0 if max_time_s is None else t0 + max_time_s - st.overhead - clock()
-            if k == 0 and slots:
-                n_pix = int(np.prod(np.shape(mask)))
-                st.sums = HalfSums.empty((*np.shape(mask), FILM_CHANNELS))
-                st.pixels = n_pix
-                slot = min(first, START_SPP_PER_HALF)
-                pilot = np.full(n_pix, first, np.int64)
-                p = _Pass("fresh", float(first), pixels=slot_order(pilot, slot), slot_spp=slot)
-            elif k == 0:
-                p = _Pass("fresh", first, chunk_spp if accumulate else first)
+            if k == 0:
+                p = _first_pass(st, first, mask if slots else None, accumulate, chunk_spp)
             elif noise_target_p95 is not None and st.noise.p95 <= noise_target_p95:
                 reason = f"noise target p95 <= {noise_target_p95:g} reached"
                 break
@@ -811,10 +804,7 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                 reason = "fixed spp"
                 break
             if done < of:
-                whole = int(done)
-                part = "" if done == whole else f" and {done - whole:.0%} of the next, what the time left held"
-                reason = (f"time budget {max_time_s:g} s: pass {k + 1} split after {whole} of {of} "
-                          f"call pairs{part} (the next was predicted to end past the budget)")
+                reason = _split_reason(max_time_s, k, done, of)
                 break
             bar.set_postfix_str(f"pass {k + 1}, {2 * st.total} spp, p95 {st.noise.p95:.3g}, "
                                 f"{clock() - t0:.1f} s elapsed")
@@ -828,6 +818,28 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
     a, b = st.sums.halves()
     return PassesResult(a, b, st.total, st.noise, st.logs, reason, st.bad,
                         spp_map=st.sums.count_map())
+
+
+def _first_pass(st: _State, first: int, slot_mask, accumulate: bool, chunk_spp: int) -> _Pass:
+    """The first pass (it always runs: it measures the cost), ``first`` spp per half; with
+    ``slot_mask`` (the (H, W) coverage mask) on the pixel renderer, every pixel the same slots,
+    the estimate's sums set up for them."""
+    if slot_mask is None:
+        return _Pass("fresh", first, chunk_spp if accumulate else first)
+    st.sums = HalfSums.empty((*np.shape(slot_mask), FILM_CHANNELS))
+    st.pixels = int(np.prod(np.shape(slot_mask)))
+    slot = min(first, START_SPP_PER_HALF)
+    pilot = np.full(st.pixels, first, np.int64)
+    return _Pass("fresh", float(first), pixels=slot_order(pilot, slot), slot_spp=slot)
+
+
+def _split_reason(max_time_s: float, k: int, done: float, of: int) -> str:
+    """The stop reason of pass ``k`` cut short after ``done`` of its ``of`` call pairs (a
+    fraction: part of the next one rendered in what the time left held)."""
+    whole = int(done)
+    part = "" if done == whole else f" and {done - whole:.0%} of the next, what the time left held"
+    return (f"time budget {max_time_s:g} s: pass {k + 1} split after {whole} of {of} "
+            f"call pairs{part} (the next was predicted to end past the budget)")
 
 
 def _call_size(n: int, chunked: bool, chunk: int) -> int:
