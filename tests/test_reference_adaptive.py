@@ -162,6 +162,18 @@ def test_slots_only_renders_every_pass_on_the_pixel_renderer_and_stays_unbiased(
     assert abs(v.mean()) < 4 * v.std(ddof=1) / np.sqrt(len(v)), (v.mean(), v.std(ddof=1))
 
 
+def test_slots_only_without_a_noise_target_fills_its_time_budget():
+    # No target, a 20-s budget: the plain slot passes grow until the budget ends them (the
+    # simulated clock is exact, so the render ends within 2 % of it and uses at least 90 %).
+    r = GammaRenderer(_k_map(64), rate=2e-6)
+    res = run_passes(_no_film, mask=np.ones((64, 64), bool), to_xyz=lambda f: f[..., :3], seed=1,
+                     noise_target_p95=None, max_spp=None, max_time_s=20.0, accumulate=True,
+                     render_pixels=_with_alpha(r), slots_only=True, clock=r.clock)
+    assert res.stop_reason.startswith("time budget 20 s"), res.stop_reason
+    assert 0.9 * 20 <= r.now <= 20.0 * 1.02, r.now
+    assert all(p.slots and p.kind in ("fresh", "add") for p in res.passes)
+
+
 def _no_film(n, seed):
     raise AssertionError("slots_only rendered a whole film")
 

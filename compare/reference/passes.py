@@ -602,7 +602,9 @@ def _plan_adaptive(st: _State, *, target: float, cap: int | None, mask, tile: in
     renderer's kernel, kind "add").
     """
     total = st.sums.mean_count
-    want = min(max(total * (st.noise.p95 / target) ** 2 * 1.2, 2 * total), GROWTH * total) - total
+    # no target (a budget only): grow by the most a pass may
+    need = total * (st.noise.p95 / target) ** 2 * 1.2 if target else math.inf
+    want = min(max(need, 2 * total), GROWTH * total) - total
     if max_time_s is not None:
         model = fit_pass_cost(st.logs, st.overhead)
         compile_s = 0.0 if st.slot_kernel else model.compile_s
@@ -617,6 +619,9 @@ def _plan_adaptive(st: _State, *, target: float, cap: int | None, mask, tile: in
         if per_pixel > 0:
             extra = np.full(st.sums.count.shape, per_pixel, np.int64)
             return _Pass("add", float(per_pixel), pixels=slot_order(extra, slot_spp), slot_spp=slot_spp)
+        if not target:
+            return (f"time budget {max_time_s:g} s: no pass fits the remaining {max(remaining, 0):.3g} s"
+                    if max_time_s is not None else "spp budget reached")
         # less time left than one slot per pixel: the slots it pays for go where the noise is
     extra = allocate_extra(st.sums.count_map(), st.noise.map, mask, target,
                            budget=want * st.pixels, tile=tile, step=slot_spp, cap=cap)
