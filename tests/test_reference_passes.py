@@ -130,7 +130,7 @@ def test_cost_model_of_two_different_kernels_is_the_cheaper_pass():
     # A pilot (16 spp, 2 s with its compile) and an adaptive pass that compiled the slot kernel
     # (9 spp, 4.9 s): no slope between two kernels; each time/spp over-estimates the rate, the
     # pilot's least. Taking the adaptive pass's 0.54 s/spp once ended a render with 8 s unused.
-    logs = [PassLog(0, 16, 2.0, 0, 0, 16, 16, True, "fresh"), PassLog(1, 9, 4.9, 0, 0, 25, 16, True, "adaptive")]
+    logs = [PassLog(0, 16, 2.0, 0, 0, 16, 16, True, "fresh"), PassLog(1, 9, 4.9, 0, 0, 25, 16, True, "adaptive", True)]
     assert fit_pass_cost(logs).rate == pytest.approx(2.0 / 16)
 
 

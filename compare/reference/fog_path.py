@@ -274,10 +274,11 @@ class FogPathEstimator:
 
     # -- one path segment -----------------------------------------------------------
 
-    def segment(self, scene, sampler, ray, state, albedo, lams):
+    def segment(self, scene, sampler, ray, state, albedo, mean_albedo, lams):
         """Trace one segment: both events' light, then one event continues the path.
 
-        ``albedo`` and ``lams``: the medium's albedo and the wavelengths, one per set; in
+        ``albedo`` and ``lams``: the medium's albedo and the wavelengths, one per set
+        (``mean_albedo`` the albedo's mean over every set's lanes, fixed for the path); in
         ``state`` beta and L are tuples of one Spectrum per set (the sets share every
         geometric decision and differ only in the values of emitters, BSDFs and albedo).
         Returns the continued ray, the state and the slot of the surface branch (pending where
@@ -302,7 +303,6 @@ class FogPathEstimator:
         more = active & (depth + 1 < self.max_depth)
 
         # the medium: one distance on [a, b] and its weight T(t − a)·σs/pdf
-        mean_albedo = sum(_lane_mean(alb) for alb in albedo) / len(albedo)
         in_medium = more & (mean_albedo * one_m_T > 0.0)
         t_med, w_dist = self.medium_distance(sampler, ray, a, b, one_m_T, in_medium)
         w_med = [alb * w_dist for alb in albedo]
@@ -416,6 +416,8 @@ class FogPathEstimator:
                                                    self.wavelength_sets, self.wavelength_distribution)
         K = len(lams)
         albedo = [self.albedo_of(lam) if self.sigma_t > 0.0 else mi.Spectrum(0.0) for lam in lams]
+        # fixed for the path: computed once here, not in every iteration of the loop
+        mean_albedo = sum(_lane_mean(alb) for alb in albedo) / K
         state0 = (tuple(mi.Spectrum(1.0) for _ in lams), tuple(mi.Spectrum(0.0) for _ in lams),
                   mi.UInt32(0), mi.Bool(active), mi.Bool(False), mi.Point3f(ray.o), mi.Float(0.0),
                   mi.Bool(True))
@@ -435,7 +437,8 @@ class FogPathEstimator:
             slots = [state[8 + 7 * k:15 + 7 * k] for k in range(n_slots)]
             beta, active = self.russian_roulette(sampler, beta, depth, active)
             r = mi.Ray3f(o, d, maxt, ray0.time, ray0.wavelengths)
-            r, st, slot = self.segment(scene, sampler, r, (beta, L, depth, active, *state[4:8]), albedo, lams)
+            r, st, slot = self.segment(scene, sampler, r, (beta, L, depth, active, *state[4:8]), albedo,
+                                       mean_albedo, lams)
             for k in range(n_slots):
                 put = slot[0] & (depth == k)
                 slots[k] = tuple(_select(put, m, s) for m, s in zip(slot, slots[k]))

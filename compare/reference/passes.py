@@ -94,7 +94,7 @@ class PassLog:
     call_spp: int = 0                   # spp of each render call of the pass (its kernel)
     new_kernel: bool = False            # the pass compiled a kernel (a call size not seen before)
     kind: str = ""                      # "fresh", "add" or "adaptive" (only the noisy tiles)
-    slots: bool = False                 # rendered by the pixel renderer (its one kernel)
+    slots: bool = False                 # rendered by the pixel renderer (its one kernel; every adaptive pass)
 
 
 @dataclass
@@ -275,7 +275,7 @@ def fit_pass_cost(logs: list[PassLog], overhead_s: float = 0.0) -> PassCostModel
         rate = warm[-1].seconds / warm[-1].spp_per_half
         compile_s = max(0.0, cold[-1].seconds - rate * cold[-1].spp_per_half) if cold else DEFAULT_COMPILE_S
         return PassCostModel(rate, compile_s, overhead_s)
-    same_kernel = len(cold) >= 2 and _renderer(cold[-1]) == _renderer(cold[-2])
+    same_kernel = len(cold) >= 2 and cold[-1].slots == cold[-2].slots
     if same_kernel and cold[-1].spp_per_half != cold[-2].spp_per_half:
         p, q = cold[-2], cold[-1]
         slope = (q.seconds - p.seconds) / (q.spp_per_half - p.spp_per_half)
@@ -286,11 +286,6 @@ def fit_pass_cost(logs: list[PassLog], overhead_s: float = 0.0) -> PassCostModel
     # 9-spp adaptive pass that compiled for 3 s once stopped phong_vs_blinn with 8 s left)
     best = min(cold or logs, key=lambda p: p.seconds / max(p.spp_per_half, 1))
     return PassCostModel(best.seconds / max(best.spp_per_half, 1), DEFAULT_COMPILE_S, overhead_s)
-
-
-def _renderer(log: PassLog) -> bool:
-    """Whether a pass ran on the pixel renderer's kernel (slots) rather than ``mi.render``'s."""
-    return log.slots or log.kind == "adaptive"
 
 
 def fill_pass_size(remaining_s: float, model: PassCostModel, *, accumulate: bool, chunk: int,
@@ -442,9 +437,10 @@ class _State:
 
 def run_pairs_within(samples: list[int], execute: Callable[[int, int], None], *,
                      deadline: float | None, first_s: float, clock: Callable[[], float],
-                     batch: int = 1) -> int:
+                     batch: int = 1) -> tuple[int, float | None]:
     """Run the pairs of render calls of a pass (one call per half each) in batches of ``batch``
-    while each batch is predicted to end by ``deadline``; returns how many pairs ran.
+    while each batch is predicted to end by ``deadline``; returns how many pairs ran and the
+    seconds per pixel-sample per half the last batch took (None if none ran).
 
     The first batch is predicted to take ``first_s`` (the fitted cost model); each later one
     the seconds per sample the batch before it measured, times its samples (the cost model
@@ -470,7 +466,7 @@ def run_pairs_within(samples: list[int], execute: Callable[[int, int], None], *,
         execute(done, stop)
         rate = (clock() - ts) / max(s, 1.0)
         done = stop
-    return done
+    return done, rate
 
 
 def _serial_calls(render: Callable[[int, int], np.ndarray]):
@@ -536,8 +532,8 @@ def _render_uniform(st: _State, p: _Pass, k: int, seed: int, calls_fn, *, deadli
                 st.sums.add_films(fa, fb, size)
 
     pixels = st.pixels or 1
-    done = run_pairs_within([size * pixels] * len(ca), execute, deadline=deadline, first_s=first_s,
-                            clock=clock, batch=len(ca) if batch_all else 1)
+    done, _ = run_pairs_within([size * pixels] * len(ca), execute, deadline=deadline, first_s=first_s,
+                               clock=clock, batch=len(ca) if batch_all else 1)
     if fresh and done:
         na = mean_of_calls([fa for fa, _ in parts])
         nb = mean_of_calls([fb for _, fb in parts])
@@ -562,26 +558,23 @@ def _render_adaptive(st: _State, p: _Pass, k: int, seed: int, pixel_calls, *, de
     if st.slot_kernel and st.sample_rate > 0 and chunks:      # measured, not the model's
         first_s = 2 * st.sample_rate * len(chunks[0]) * p.slot_spp
     base = 2 * (int(seed) * 1000 + k)
-    measured = {}
 
     def execute(i: int, j: int) -> None:
-        ts = clock()
         calls = [(chunks[c], p.slot_spp, (base + h) * 4096 + c) for c in range(i, j) for h in (0, 1)]
         out = pixel_calls(calls)
         for (sa, na), (sb, nb) in zip(out[0::2], out[1::2]):   # in call order: same image anywhere
             if not np.array_equal(na, nb):
                 raise AssertionError("adaptive halves got different sample counts")
             st.sums.add_sums(sa, sb, na)
-        measured["rate"] = (clock() - ts) / max(2 * sum(len(chunks[c]) for c in range(i, j)) * p.slot_spp, 1)
 
-    done = run_pairs_within([len(c) * p.slot_spp for c in chunks], execute, deadline=deadline,
-                            first_s=first_s, clock=clock, batch=len(chunks) if batch_all else 1)
+    done, rate = run_pairs_within([len(c) * p.slot_spp for c in chunks], execute, deadline=deadline,
+                                  first_s=first_s, clock=clock, batch=len(chunks) if batch_all else 1)
     st.slot_kernel = True
-    if 0 < done < len(chunks) and not batch_all and "rate" in measured:
+    if 0 < done < len(chunks) and not batch_all and rate:
         # the pair that did not fit whole: as many of its slots as the time left holds, at the
         # rate this pass measured (a call pair of 2^21 pixel-samples each is 7 s of the Cornell
         # box at 256 px, too coarse a step to end a budget on)
-        fit = int(0.9 * (deadline - clock()) / (2 * measured["rate"] * p.slot_spp))
+        fit = int(0.9 * (deadline - clock()) / (rate * p.slot_spp))
         if fit * p.slot_spp >= MIN_PARTIAL_CALL_SAMPLES:
             part = chunks[done][:fit]
             chunks[done] = part
