@@ -11,7 +11,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from compare.reference.adaptive import MIN_GAIN, allocate_extra, expected_gain, slot_order, tile_p95
+from compare.core.result import NoiseFloor
+from compare.reference.adaptive import (
+    MIN_GAIN,
+    MIN_GAIN_SLOTS,
+    allocate_extra,
+    expected_gain,
+    slot_order,
+    tile_p95,
+)
 from compare.reference.passes import run_passes
 
 
@@ -93,6 +101,21 @@ def test_expected_gain_of_even_and_uneven_noise():
     de[:8, :8] = 2.0
     g = expected_gain(counts, de, None, 0.5, tile=8)
     assert g == pytest.approx(16 / 4.75) and g >= MIN_GAIN
+
+
+def test_the_gate_asks_less_where_plain_passes_are_slots_of_the_same_kernel(monkeypatch):
+    # A predicted gain between the two thresholds: plain where the plain passes are mi.render
+    # calls (their large stratified sets sample a smooth integrand better than 16-spp slots),
+    # adaptive where they are slots of the same kernel (the same samples, allocated by need).
+    from compare.reference import passes
+    st = passes._State(slot_kernel=True)
+    st.sums = passes.HalfSums.empty((16, 16, 3))
+    st.noise = NoiseFloor(1.0, 1.0, np.ones((16, 16), np.float32))
+    gain = 0.5 * (MIN_GAIN + MIN_GAIN_SLOTS)
+    monkeypatch.setattr(passes, "expected_gain", lambda *a, **k: gain)
+    assert MIN_GAIN_SLOTS < gain < MIN_GAIN
+    assert passes._adaptive_pays(st, None, 0.5, 8, None, slots=True)
+    assert not passes._adaptive_pays(st, None, 0.5, 8, None, slots=False)
 
 
 def test_tile_p95_ignores_uncovered_and_nonfinite_pixels():

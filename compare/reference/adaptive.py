@@ -152,19 +152,22 @@ def slot_order(extra: np.ndarray, step: int) -> np.ndarray:
     return np.concatenate(rounds) if rounds else np.zeros(0, np.int64)
 
 
-#: Least predicted gain (:func:`expected_gain`) for a pass to go adaptive. The pixel renderer's
-#: 16-spp slots are stratified sets of 16 where the plain passes' calls are sets of hundreds: on
-#: a smooth integrand the same samples then have more variance (ambient_occlusion, 64x48, 256
-#: spp per pixel: 8.2e-6 against 5.1e-6), so where the noise is spread evenly adaptive passes
-#: lose. Measured at 128 px, 20 s (gain at the pilot -> p95 adaptive vs plain):
-#: ambient_occlusion 1.01 -> 1.30 vs 0.80; emissive_neighbours 1.03 -> 1.45 vs 1.54;
-#: cornell_box 1.27 -> 4.78 vs 5.43; shininess_ladder 0.6-0.8 -> 3.75 vs 4.27 (the estimate is
-#: conservative where tiles' p95 exceed the image's). 1.1 keeps the first two plain. These were
-#: measured while the pixel renderer left the sampler's samples per wavefront as the last
-#: ``mi.render`` call had set them (docs/reference.md §5), which made its slots sample worse
-#: than stated; with that fixed, slots and plain passes sample alike, and the gate only chooses
-#: between two allocations of the same samples.
+#: Least predicted gain (:func:`expected_gain`) for a pass to go adaptive where the plain passes
+#: are ``mi.render`` calls (``multijitter``): the pixel renderer's 16-spp slots are stratified
+#: sets of 16 where a plain pass's calls are sets of hundreds, so on a smooth integrand the same
+#: samples have more variance there (ambient_occlusion, 64x48, 256 spp per pixel: 8.2e-6 against
+#: 5.1e-6), and where the noise is spread evenly adaptive passes lose. 1.1 keeps such passes plain
+#: (ambient_occlusion and emissive_neighbours: predicted 1.01-1.03 at the pilot).
 MIN_GAIN = 1.1
+#: The same where the plain passes are slots of the same kernel (``run_passes(...,
+#: slots_only=True)``, ``ldsampler``): the two allocations then render the same samples, so a
+#: pass goes adaptive wherever the tiles are predicted to need no more than a plain pass. At
+#: the main job's 256 px and budgets, cold: fog_exp / fog_exp2 / fog_linear p95 0.75 / 0.75 /
+#: 0.79 in 15 s against 0.95 / 0.91 / 0.96 with the gate at 1.1 (which kept their second and
+#: third passes plain: the 16- and 32-spp maps' predicted gain was below it), spot_light and
+#: colour_material at their target in 11.9 / 12.2 s against 14.0 / 16.0 s, and the other
+#: path-traced headlines unchanged.
+MIN_GAIN_SLOTS = 1.0
 
 
 def expected_gain(counts: np.ndarray, de: np.ndarray, mask: np.ndarray | None, target: float,

@@ -32,7 +32,14 @@ import numpy as np
 from compare.core.errors import NumericalWarning
 from compare.core.result import NoiseFloor
 from compare.metrics.delta_e import delta_E_CIE2000_XYZ
-from compare.reference.adaptive import GROWTH, MIN_GAIN, allocate_extra, expected_gain, slot_order
+from compare.reference.adaptive import (
+    GROWTH,
+    MIN_GAIN,
+    MIN_GAIN_SLOTS,
+    allocate_extra,
+    expected_gain,
+    slot_order,
+)
 
 #: ``ldsampler`` rounds every sample count up to a power of 4 (measured, Mitsuba 3.9.1); the
 #: same counts (squares) suit ``multijitter``, used for path/volpath.
@@ -625,10 +632,12 @@ def _plan_adaptive(st: _State, *, target: float, cap: int | None, mask, tile: in
     return _Pass("adaptive", float(extra.sum()) / extra.size, pixels=pixels, slot_spp=slot_spp)
 
 
-def _adaptive_pays(st: _State, mask, target: float, tile: int, remaining: float | None) -> bool:
+def _adaptive_pays(st: _State, mask, target: float, tile: int, remaining: float | None,
+                   slots: bool = False) -> bool:
     """Whether the next pass should be adaptive (:func:`.adaptive.expected_gain`).
 
-    The gain G must reach :data:`.adaptive.MIN_GAIN`, and under a time budget the time it saves,
+    The gain G must reach :data:`.adaptive.MIN_GAIN` (:data:`.adaptive.MIN_GAIN_SLOTS` where
+    ``slots``: the plain passes are slots of the same kernel), and under a time budget the time it saves,
     about ``remaining``·(1 − 1/G), must exceed the compilation of the slot kernel where it is
     not compiled yet. Until a pass has reused a kernel that compilation is bounded by the first
     pass's whole time (it compiled the same integrator), afterwards :func:`fit_pass_cost`
@@ -638,7 +647,7 @@ def _adaptive_pays(st: _State, mask, target: float, tile: int, remaining: float 
     pilot.
     """
     gain = expected_gain(st.sums.count_map(), st.noise.map, mask, target, tile)
-    if gain < MIN_GAIN:
+    if gain < (MIN_GAIN_SLOTS if slots else MIN_GAIN):
         return False
     if remaining is None or st.slot_kernel or not st.logs:
         return True
@@ -755,7 +764,8 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                 reason = f"noise target p95 <= {noise_target_p95:g} reached"
                 break
             elif adaptive and st.total >= adaptive_after_spp and _adaptive_pays(
-                    st, mask, noise_target_p95, adaptive_tile, None if max_time_s is None else remaining):
+                    st, mask, noise_target_p95, adaptive_tile, None if max_time_s is None else remaining,
+                    slots=slots):
                 p = _plan_adaptive(st, target=noise_target_p95, cap=cap, mask=mask,
                                    tile=adaptive_tile, slot_spp=START_SPP_PER_HALF,
                                    max_time_s=max_time_s, remaining=remaining)
