@@ -53,7 +53,7 @@ def test_delta_e00_mean_agrees_with_colour_science(tmp_path: Path, capsys):
     d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
     lab = [colour.XYZ_to_Lab(colour.sRGB_to_XYZ(im / 255.0), d65) for im in (a, b)]
     expected = float(colour.delta_E(lab[0], lab[1], method="CIE 2000").mean())
-    assert got == pytest.approx(expected, rel=0.02)         # the bound; measured far tighter
+    assert got == pytest.approx(expected, rel=0.02)         # the acceptance bound; measured far tighter
     assert got == pytest.approx(expected, rel=1e-3)         # float32 pipeline vs colour's float64
     for name in ("index.html", "maps.exr", "delta_e.png", "reference.png", "test.png"):
         assert (out / name).is_file()

@@ -21,7 +21,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.reference]
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
-#: The bound of the done-when criterion: a fifth of the ΔE00 JND, which no heuristic shortcut
+#: The acceptance bound: a fifth of the ΔE00 JND, which no heuristic shortcut
 #: worth naming stays under on these scenes (their smallest taken link is an order larger).
 SPECTRAL_MAX = 0.2
 

@@ -112,7 +112,7 @@ def test_white_light_on_white_surface_is_neutral(selector):
     r = render(top_down_scene([light], mat, px=24), selector, spp=128)
     mean = r.xyz[r.object_id == 0].mean(axis=0)
     de = float(delta_e00_map(mean[None, None], WHITE_XYZ[None, None])[0, 0])
-    # The criterion: neutral to ΔE00 < 0.05 (Mitsuba's own white is ΔE 0.01 off). The
+    # The acceptance bound: neutral to ΔE00 < 0.05 (Mitsuba's own white is ΔE 0.01 off). The
     # colour of the mean is tested: per pixel, spectral noise at 64 spp/half is ΔE ~0.07.
     assert de < 0.05
 

@@ -32,7 +32,7 @@ def test_diffuse_sphere_agrees_with_heuristic():
     inner = binary_erosion(both, iterations=2)
     lit = inner & (test.xyz[..., 1] > 0.01)     # the unlit side is black in both: ΔE is 0 there
     de = delta_e00_map(ref.xyz, test.xyz)[lit]
-    # Criterion of the issue: mean ΔE00 < 0.5 over covered interior pixels. The measured noise
+    # The acceptance bound: mean ΔE00 < 0.5 over covered interior pixels. The measured noise
     # floor of the reference (half vs half) is reported with it; the estimate's own noise is
     # about half the half-vs-half figure, so noise alone cannot push the mean past 0.5 unless
     # the noise floor mean exceeds ~1.

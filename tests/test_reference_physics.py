@@ -85,7 +85,7 @@ SLOW = pytest.mark.slow
 def _assert_halves(full: np.ndarray, half: np.ndarray, what: str) -> None:
     # The same seed draws the same paths: a linear estimator gives exactly half (halving is
     # exact in binary floating point); 1e-5 of the brightest pixel allows for reassociated sums
-    # in the JIT. The acceptance bound, 0.5 ± 0.03 on the mean, follows from it.
+    # in the JIT. The acceptance bound, 0.5 ± 0.03 on the mean, follows from it.
     ratio = float(half[..., 1].mean() / full[..., 1].mean())
     assert abs(ratio - 0.5) <= 0.03, f"{what}: mean ratio {ratio}"
     dev = float(np.abs(half - 0.5 * full).max() / np.abs(full).max())

@@ -28,7 +28,7 @@ def test_invalid_cases_are_rejected_naming_the_key(case, tmp_path):
     assert exc.value.key
 
 
-def test_case_list_covers_the_issue():
+def test_case_list_covers_every_named_stiff_case():
     names = {c.name for c in CASES}
     for required in ("shininess_0", "shininess_1e6", "grazing_light", "backfacing_light", "zero_half_vector",
                      "point_light_on_surface", "scale_1e-4", "scale_1e4", "degenerate_mesh", "spot_cutoff_0",
