@@ -118,7 +118,7 @@ def main(argv=None) -> int:
         row = {"scene": name, "size": [sc.image.width, sc.image.height], "time_s": args.time,
                "adaptive": ad, "plain": pl, "before": bf, "stock": st}
         rows.append(row)
-        ext = [args.time * (r["p95"] / 0.5) ** 2 for r in (ad, pl, bf, st)]
+        ext = [r["wall_s"] * (r["p95"] / 0.5) ** 2 for r in (ad, pl, bf, st)]      # each from its own time
         print(f"| {name} | {sc.image.width}×{sc.image.height} | {args.time:g} | {ad['p95']:.2f} "
               f"({ad['mean']:.2f}) | {pl['p95']:.2f} ({pl['mean']:.2f}) | {bf['p95']:.2f} "
               f"({bf['mean']:.2f}) | {st['p95']:.2f} ({st['mean']:.2f}) | {ad['spp']} "
