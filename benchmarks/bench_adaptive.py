@@ -15,9 +15,9 @@ A benchmark, not a test. For each path-traced scene, in one run, each given the 
 
 Each reports the p95 (and mean) ΔE00 between its two halves over the covered pixels (the noise
 floor; the estimate's own error is about half of it), its spp and wall time. "Time to 0.5" is
-extrapolated from each render's p95 and its own wall time t with the Monte Carlo rate, t·(p95/0.5)² (a
-render that reaches the target stops before T), and labelled so. The
-four are timed warm (one short warm-up render of each first, which pays kernel compiles).
+extrapolated from each render's p95 and its own wall time t with the Monte Carlo rate,
+t·(p95/0.5)² (a render that reaches the target stops before T), and labelled so. The four are
+timed warm (one short warm-up render of each first, which pays kernel compiles).
 
 Usage: ``python benchmarks/bench_adaptive.py [--size 128] [--time 20]
 [--scenes cornell_box,...] [--json out.json]``
