@@ -249,13 +249,31 @@ def test_a_slot_pass_cut_by_the_budget_spends_the_time_left_on_part_of_its_next_
 
 # ------------------------------------------------------------------- the pixel renderer, Mitsuba
 
-def _small_cornell(px: int):
+def _suite_scene(name: str, width: int, height: int):
     import dataclasses
     from pathlib import Path
 
     from compare.scene.load import load_scene
-    sc = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "cornell_box.toml")
-    return dataclasses.replace(sc, image=dataclasses.replace(sc.image, width=px, height=px))
+    sc = load_scene(Path(__file__).resolve().parents[1] / "scenes" / f"{name}.toml")
+    return dataclasses.replace(sc, image=dataclasses.replace(sc.image, width=width, height=height))
+
+
+def _small_cornell(px: int):
+    return _suite_scene("cornell_box", px, px)
+
+
+def _loaded(sc, step: str = "global"):
+    """Mitsuba (in the selected variant), ``sc``'s step loaded as a Mitsuba scene, and its
+    pixel renderer."""
+    import mitsuba as mi
+
+    from compare.reference import VariantSelector
+    from compare.reference.pixel_render import make_pixel_renderer
+    from compare.reference.steps import plan_step
+    from compare.reference.translate import build_scene_dict
+    mi.set_variant(VariantSelector().choice().variant)
+    mscene = mi.load_dict(build_scene_dict(mi, plan_step(sc, step), 16))
+    return mi, mscene, make_pixel_renderer(mi, mscene)
 
 
 @pytest.mark.reference
@@ -264,17 +282,8 @@ def test_pixel_renderer_agrees_with_stock_mitsuba_render():
     # mi.render and 8 through the pixel renderer (every pixel one slot of 64 spp). The image
     # means of X, Y, Z and alpha must agree within 4 standard errors of their difference (SE
     # from the spread of the 8 calls of each). Per-pixel counts are what was asked.
-    import mitsuba as mi
-
-    from compare.reference import VariantSelector
-    from compare.reference.pixel_render import make_pixel_renderer
-    from compare.reference.steps import plan_step
-    from compare.reference.translate import build_scene_dict
-    mi.set_variant(VariantSelector().choice().variant)
-    sc = _small_cornell(16)
-    mscene = mi.load_dict(build_scene_dict(mi, plan_step(sc, "global"), 16))
+    mi, mscene, render_pixels = _loaded(_small_cornell(16))
     assert "path" in str(mscene.integrator()).lower()
-    render_pixels = make_pixel_renderer(mi, mscene)
     every = np.arange(16 * 16)
     stock = np.array([np.array(mi.render(mscene, spp=64, seed=s))[..., :4].reshape(-1, 4).mean(0)
                       for s in range(8)])
@@ -300,16 +309,7 @@ def test_pixel_renderer_samples_as_stock_render_does():
     # 1.10x; with each lane left as sample 0 of a sequence of its own, 0.33x (renders correlated
     # across seeds: two halves would under-state their noise). Bounds 0.75–1.35: the ratio of
     # two 576-pixel means of 8-sample variances of correlated pixels, about ±10 % at 2σ.
-    import mitsuba as mi
-
-    from compare.reference import VariantSelector
-    from compare.reference.pixel_render import make_pixel_renderer
-    from compare.reference.steps import plan_step
-    from compare.reference.translate import build_scene_dict
-    mi.set_variant(VariantSelector().choice().variant)
-    sc = _small_cornell(24)
-    mscene = mi.load_dict(build_scene_dict(mi, plan_step(sc, "global"), 16))
-    render_pixels = make_pixel_renderer(mi, mscene)
+    mi, mscene, render_pixels = _loaded(_small_cornell(24))
     every = np.arange(24 * 24)
     mine = []
     for s in range(8):
@@ -328,22 +328,9 @@ def test_pixel_renderer_calls_of_any_size_and_seed_share_one_kernel(name, step):
     # render. A literal seed, a pixel buffer at another alignment, or a constant of the call's
     # width inside the integrator (dr.mean over a Spectrum) would each compile a new one, 2–3 s
     # of a 15-s budget here.
-    import dataclasses
-    from pathlib import Path
-
     import drjit as dr
-    import mitsuba as mi
 
-    from compare.reference import VariantSelector
-    from compare.reference.pixel_render import make_pixel_renderer
-    from compare.reference.steps import plan_step
-    from compare.reference.translate import build_scene_dict
-    from compare.scene.load import load_scene
-    mi.set_variant(VariantSelector().choice().variant)
-    sc = load_scene(Path(__file__).resolve().parents[1] / "scenes" / f"{name}.toml")
-    sc = dataclasses.replace(sc, image=dataclasses.replace(sc.image, width=16, height=12))
-    mscene = mi.load_dict(build_scene_dict(mi, plan_step(sc, step), 16))
-    render_pixels = make_pixel_renderer(mi, mscene)
+    _, _, render_pixels = _loaded(_suite_scene(name, 16, 12), step)
     render_pixels(np.arange(16 * 12), 16, 1)
     with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
         dr.kernel_history()

@@ -52,8 +52,11 @@ from __future__ import annotations
 from compare.heuristic.fog import fog_factor
 from compare.reference.gl_material import AMBIENT, EMISSION
 from compare.reference.wavelength_sets import (
+    any_nonzero,
     at_wavelengths,
+    bsdf_sample_sets,
     film_spectrum,
+    largest_value,
     sample_wavelength_sets,
     wavelength_props,
 )
@@ -477,21 +480,13 @@ def register_ladder_direct(mi) -> None:
                 for k in sets:
                     L[k] += beta[k] * conn[k]
             u1, u2 = sampler.next_1d(more), sampler.next_2d(more)
-            bs, bw = bsdf.sample(ctx, sis[0], u1, u2, more)
-            # the same sample numbers give the same direction at every set (no dispersion in the
-            # project's BSDFs); only the weight f·cos/pdf differs
-            bws = [bw] + [bsdf.sample(ctx, sis[k], u1, u2, more)[1] for k in sets if k > 0]
+            bs, bws = bsdf_sample_sets(bsdf, ctx, sis, u1, u2, more)
             alive = more & (bs.pdf > 0)
-            nonzero = mi.Bool(False)
             for k in sets:
                 beta[k] = dr.select(alive, beta[k] * bws[k], 0.0)
-                nonzero |= dr.any(beta[k] != 0)
-            alive &= nonzero
+            alive &= any_nonzero(mi, beta)
             roulette = alive & (v >= self.rr_depth)
-            top = mi.Float(0.0)
-            for k in sets:
-                top = dr.maximum(top, dr.max(beta[k]))
-            q = dr.minimum(top, 0.95)
+            q = dr.minimum(largest_value(mi, beta), 0.95)
             alive &= ~roulette | (sampler.next_1d(roulette) < q)
             for k in sets:
                 beta[k] = dr.select(roulette, beta[k] / dr.maximum(q, 1e-30), beta[k])

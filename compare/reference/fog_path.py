@@ -65,8 +65,11 @@ from __future__ import annotations
 import math
 
 from compare.reference.wavelength_sets import (
+    any_nonzero,
     at_wavelengths,
+    bsdf_sample_sets,
     film_spectrum,
+    largest_value,
     sample_wavelength_sets,
     wavelength_props,
 )
@@ -107,15 +110,6 @@ def _lane_mean(spectrum):
     of its own (2–3 s each here).
     """
     return (spectrum[0] + spectrum[1] + spectrum[2] + spectrum[3]) * 0.25
-
-
-def _any_nonzero(betas):
-    """Whether any wavelength set's throughput is non-zero."""
-    _, dr = _jit()
-    out = dr.any(betas[0] != 0.0)
-    for b in betas[1:]:
-        out |= dr.any(b != 0.0)
-    return out
 
 
 def hg_value(g: float, cos_theta):
@@ -333,10 +327,7 @@ class FogPathEstimator:
         # continue from one of them
         d_med, w_phase = hg_sample(self.g, ray.d, sampler.next_2d(in_medium))
         u1, u2 = sampler.next_1d(hit & more), sampler.next_2d(hit & more)
-        bs, bw0 = bsdf.sample(ctx, sis[0], u1, u2, hit & more)
-        # the same sample numbers give the same direction at every set (no dispersion in the
-        # project's BSDFs); only the weight f·cos/pdf differs
-        bw = [bw0] + [bsdf.sample(ctx, sis[k], u1, u2, hit & more)[1] for k in sets if k > 0]
+        bs, bw = bsdf_sample_sets(bsdf, ctx, sis, u1, u2, hit & more)
         # the choice follows the two continued throughputs, both already sampled (measured on
         # fog_exp: 1.5x the efficiency of choosing by ā(1 − T) against T alone)
         s_med = mean_albedo * w_dist * w_phase
@@ -366,7 +357,7 @@ class FogPathEstimator:
         prev_p = dr.select(go_med, p_med, si.p)
         o = dr.select(go_med, p_med, surf_ray.o)
         d = dr.select(go_med, d_med, surf_ray.d)
-        active = (go_med | go_surf) & _any_nonzero(beta)
+        active = (go_med | go_surf) & any_nonzero(mi, beta)
         new_ray = mi.Ray3f(o, d, dr.largest(mi.Float), ray.time, ray.wavelengths)
         return new_ray, (tuple(beta), tuple(L), depth + 1, active, valid, prev_p, prev_pdf, prev_delta), slot
 
@@ -392,18 +383,15 @@ class FogPathEstimator:
             prev_pdf = dr.select(swap, s_pdf, prev_pdf)
             prev_delta = dr.select(swap, s_delta, prev_delta)
             depth = dr.select(swap, k + 1, depth)
-            active = active | (swap & _any_nonzero(s_beta))
+            active = active | (swap & any_nonzero(mi, s_beta))
             out[k] = (pending & ~swap, s_o, s_d, s_beta, s_p, s_pdf, s_delta)
         state = (beta, L, depth, active, valid, prev_p, prev_pdf, prev_delta)
         return o, d, maxt, state, out
 
     def russian_roulette(self, sampler, beta, depth, active):
         """``volpath``'s rule: after rr_depth events survive with min(max β, 0.95)."""
-        _, dr = _jit()
-        top = dr.max(beta[0])
-        for b in beta[1:]:
-            top = dr.maximum(top, dr.max(b))
-        q = dr.minimum(top, 0.95)
+        mi, dr = _jit()
+        q = dr.minimum(largest_value(mi, beta), 0.95)
         rr = active & (depth > self.rr_depth)
         active &= (sampler.next_1d(active) < q) | ~rr
         return tuple(dr.select(rr, b / dr.maximum(q, 1e-30), b) for b in beta), active

@@ -513,8 +513,7 @@ def _plan_uniform(st: _State, *, accumulate: bool, target: float | None, cap: in
                                   compiled=compiled, largest=max(compiled), room=room,
                                   total=total, alpha=qmc_rate(st.logs))
             if fill <= 0:
-                return (f"time budget {max_time_s:g} s: no pass fits the remaining "
-                        f"{max(remaining, 0):.3g} s")
+                return _no_pass_fits(max_time_s, remaining)
             if not accumulate:
                 st.filling = True
             kind, want = "add", fill
@@ -610,8 +609,7 @@ def _plan_adaptive(st: _State, *, target: float, cap: int | None, mask, tile: in
         compile_s = 0.0 if st.slot_kernel else model.compile_s
         want = min(want, (remaining - model.overhead_s - compile_s) / max(model.rate, 1e-12))
         if want * st.pixels < slot_spp:
-            return (f"time budget {max_time_s:g} s: no pass fits the remaining "
-                    f"{max(remaining, 0):.3g} s")
+            return _no_pass_fits(max_time_s, remaining)
     if uniform:
         per_pixel = int(want // slot_spp) * slot_spp
         if cap is not None:
@@ -620,14 +618,13 @@ def _plan_adaptive(st: _State, *, target: float, cap: int | None, mask, tile: in
             extra = np.full(st.sums.count.shape, per_pixel, np.int64)
             return _Pass("add", float(per_pixel), pixels=slot_order(extra, slot_spp), slot_spp=slot_spp)
         if not target:
-            return (f"time budget {max_time_s:g} s: no pass fits the remaining {max(remaining, 0):.3g} s"
-                    if max_time_s is not None else "spp budget reached")
+            return _no_pass_fits(max_time_s, remaining) if max_time_s is not None else "spp budget reached"
         # less time left than one slot per pixel: the slots it pays for go where the noise is
     extra = allocate_extra(st.sums.count_map(), st.noise.map, mask, target,
                            budget=want * st.pixels, tile=tile, step=slot_spp, cap=cap)
     if not extra.any():
         return ("spp budget reached" if max_time_s is None or want >= 1 else
-                f"time budget {max_time_s:g} s: no pass fits the remaining {max(remaining, 0):.3g} s")
+                _no_pass_fits(max_time_s, remaining))
     pixels = slot_order(extra, slot_spp)
     return _Pass("adaptive", float(extra.sum()) / extra.size, pixels=pixels, slot_spp=slot_spp)
 
@@ -637,8 +634,8 @@ def _adaptive_pays(st: _State, mask, target: float, tile: int, remaining: float 
     """Whether the next pass should be adaptive (:func:`.adaptive.expected_gain`).
 
     The gain G must reach :data:`.adaptive.MIN_GAIN` (:data:`.adaptive.MIN_GAIN_SLOTS` where
-    ``slots``: the plain passes are slots of the same kernel), and under a time budget the time it saves,
-    about ``remaining``·(1 − 1/G), must exceed the compilation of the slot kernel where it is
+    ``slots``: the plain passes are slots of the same kernel), and under a time budget the time
+    it saves, about ``remaining``·(1 − 1/G), must exceed the compilation of the slot kernel where it is
     not compiled yet. Until a pass has reused a kernel that compilation is bounded by the first
     pass's whole time (it compiled the same integrator), afterwards :func:`fit_pass_cost`
     separates it. Measured in the main job (256 px, 15 s, cold) without this rule: spot_light
@@ -763,16 +760,13 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
             elif noise_target_p95 is not None and st.noise.p95 <= noise_target_p95:
                 reason = f"noise target p95 <= {noise_target_p95:g} reached"
                 break
-            elif adaptive and st.total >= adaptive_after_spp and _adaptive_pays(
+            elif (pays := adaptive and st.total >= adaptive_after_spp and _adaptive_pays(
                     st, mask, noise_target_p95, adaptive_tile, None if max_time_s is None else remaining,
-                    slots=slots):
+                    slots=slots)) or slots:
+                # slot passes: where the noise is, or (a plain pass) every pixel alike
                 p = _plan_adaptive(st, target=noise_target_p95, cap=cap, mask=mask,
                                    tile=adaptive_tile, slot_spp=START_SPP_PER_HALF,
-                                   max_time_s=max_time_s, remaining=remaining)
-            elif slots:
-                p = _plan_adaptive(st, target=noise_target_p95, cap=cap, mask=mask,
-                                   tile=adaptive_tile, slot_spp=START_SPP_PER_HALF,
-                                   max_time_s=max_time_s, remaining=remaining, uniform=True)
+                                   max_time_s=max_time_s, remaining=remaining, uniform=not pays)
             else:
                 p = _plan_uniform(st, accumulate=accumulate, target=noise_target_p95, cap=cap,
                                   chunk_spp=chunk_spp, max_time_s=max_time_s, remaining=remaining)
@@ -799,8 +793,7 @@ def run_passes(render: Callable[[int, int], np.ndarray], *, mask: np.ndarray | N
                 st.pixels = int(np.prod(st.sums.shape[:2])) if st.sums is not None else 0
             dt = clock() - ts
             if done == 0:
-                reason = (f"time budget {max_time_s:g} s: no pass fits the remaining "
-                          f"{max(remaining, 0):.3g} s")
+                reason = _no_pass_fits(max_time_s, remaining)
                 break
             n_done = p.n * done / of if p.pixels is not None else int(p.n) * done // of
             if not new_kernel and n_done > 0:
@@ -839,6 +832,11 @@ def _first_pass(st: _State, first: int, slot_mask, accumulate: bool, chunk_spp: 
     slot = min(first, START_SPP_PER_HALF)
     pilot = np.full(st.pixels, first, np.int64)
     return _Pass("fresh", float(first), pixels=slot_order(pilot, slot), slot_spp=slot)
+
+
+def _no_pass_fits(max_time_s: float, remaining: float) -> str:
+    """The stop reason where the time left holds no pass."""
+    return f"time budget {max_time_s:g} s: no pass fits the remaining {max(remaining, 0):.3g} s"
 
 
 def _split_reason(max_time_s: float, k: int, done: float, of: int) -> str:

@@ -14,8 +14,8 @@ samples are summed per pixel in float64 (``numpy.bincount``).
 A slot is a run of ``spp`` consecutive lanes and the sampler is told so (its sample count and
 samples per wavefront both ``spp``, as ``render`` sets them), so ``ldsampler`` and
 ``multijitter`` see the layout they see in ``mi.render`` (lanes pixel-major, one stratified set
-per pixel): each slot is a stratified set of its own. The slot list is data, not a constant of the kernel, so
-one compiled kernel serves every pass (``tests/test_reference_adaptive.py`` checks the mean
+per pixel): each slot is a stratified set of its own. The slot list is data, not a constant of
+the kernel, so one compiled kernel serves every pass (``tests/test_reference_adaptive.py`` checks the mean
 against ``mi.render`` on the same scene).
 """
 

@@ -129,8 +129,8 @@ def closed_form_plan(stock: Any, box_min, box_max, wavelengths: dict | None = No
 
     ``stock`` is :func:`plan_scattering`'s plan; ``box_min``/``box_max`` the medium's box (the
     bounds of the ``fog_boundary`` shape); ``wavelengths`` the integrator's wavelength-set
-    properties (``wavelength_sets``, ``wavelength_emission``). The box shape, the medium and the sensor's medium
-    leave the scene (the integrator holds them) and the camera's own view of the environment is
+    properties (``wavelength_sets``, ``wavelength_emission``). The box shape, the medium and the
+    sensor's medium leave the scene (the integrator holds them) and the camera's own view of the environment is
     hidden: the background is composited as for the stock plan (``raycast``: the coverage of a
     ray grid, the same map for both halves), with no environment to take out.
     """

@@ -137,3 +137,30 @@ def at_wavelengths(mi, si, lams):
         sik.wavelengths = lam
         out.append(sik)
     return out
+
+
+def bsdf_sample_sets(bsdf, ctx, sis, u1, u2, active):
+    """One BSDF sample shared by the sets: the sample record (at the first set's interaction)
+    and its weight f·cos/pdf at each set of ``sis``. The same sample numbers give the same
+    direction at every set (the project's BSDFs have no dispersion); only the weight differs."""
+    bs, weight = bsdf.sample(ctx, sis[0], u1, u2, active)
+    return bs, [weight] + [bsdf.sample(ctx, sik, u1, u2, active)[1] for sik in sis[1:]]
+
+
+def any_nonzero(mi, spectra):
+    """Per lane: whether any set's Spectrum (a throughput) has a non-zero wavelength."""
+    import drjit as dr
+    out = mi.Bool(False)
+    for s in spectra:
+        out |= dr.any(s != 0.0)
+    return out
+
+
+def largest_value(mi, spectra):
+    """Per lane: the largest value over every set's wavelengths (Russian roulette's max β;
+    throughputs are ≥ 0)."""
+    import drjit as dr
+    top = mi.Float(0.0)
+    for s in spectra:
+        top = dr.maximum(top, dr.max(s))
+    return top
